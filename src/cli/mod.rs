@@ -1,0 +1,109 @@
+//! The command line: argument parsing (clap) and one function per subcommand. `main.rs` only
+//! calls [`main`].
+
+mod evaluate;
+mod simulate;
+
+use crate::model::{preset, Design};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Input the user must fix (bad preset, bad value, bad range): exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct InputError(pub String);
+
+#[derive(Parser)]
+#[command(
+    name = "stickslip",
+    version,
+    about = "Design, simulate and optimise piezo-actuated stick-slip microrobots",
+    long_about = "Design, simulate and optimise the 2DOF piezo-actuated stick-slip microrobot of \
+Saadabad, Moradi and Vossoughi (2019). Without a subcommand, opens the explorer on the built-in \
+Table 4 design."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+/// Where a design comes from: a preset file and overrides.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct DesignArgs {
+    /// Preset TOML file (default: the built-in Table 4 design).
+    #[arg(long, value_name = "FILE")]
+    pub preset: Option<PathBuf>,
+    /// Override a preset key, e.g. `--set frequency=7000` or `--set phase=0.5pi`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl DesignArgs {
+    /// Loads the preset and applies the overrides.
+    pub fn design(&self) -> Result<Design, InputError> {
+        let mut d = preset::load_or_builtin(self.preset.as_deref())
+            .map_err(|e| InputError(e.to_string()))?;
+        for a in &self.set {
+            d.apply_assignment(a)
+                .map_err(|e| InputError(format!("--set {a}: {e}")))?;
+        }
+        d.check_consistency().map_err(InputError)?;
+        Ok(d)
+    }
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate one design and print v̄, P̄, N_min, sticking and the energy balance.
+    Simulate(simulate::Args),
+    /// Evaluate designs given as JSON lines on stdin, in parallel, one JSON line out per line in.
+    Evaluate(evaluate::Args),
+    /// Print a named design of the paper as a preset TOML (table1, table4, prototype).
+    Preset {
+        /// table1, table4 or prototype.
+        name: String,
+    },
+}
+
+/// Runs the command line; the exit code is 0, 1 (runtime failure) or 2 (bad input).
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Simulate(args)) => simulate::run(&args),
+        Some(Command::Evaluate(args)) => evaluate::run(&args),
+        Some(Command::Preset { name }) => print_preset(&name),
+        None => simulate::run(&simulate::Args::default()),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<InputError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+fn print_preset(name: &str) -> anyhow::Result<ExitCode> {
+    use crate::model::Named;
+    let (which, title) = match name {
+        "table1" => (Named::Table1, "Table 1: the paper's initial design"),
+        "table4" => (
+            Named::Table4,
+            "Table 4: the paper's optimised design (built-in default)",
+        ),
+        "prototype" => (Named::Prototype, "Section 6: the fabricated prototype"),
+        other => {
+            return Err(InputError(format!(
+                "unknown preset `{other}`; known: table1, table4, prototype"
+            ))
+            .into())
+        }
+    };
+    print!("{}", preset::to_toml(&Design::named(which), title));
+    Ok(ExitCode::SUCCESS)
+}

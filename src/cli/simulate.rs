@@ -1,0 +1,84 @@
+//! `stickslip simulate`: one design, its figures, and optionally its time response as CSV.
+
+use super::{DesignArgs, InputError};
+use crate::dynamics::Start;
+use crate::model::preset::write_atomic;
+use crate::{metrics, report, trace};
+use anyhow::Context;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Options of `simulate`.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct Args {
+    #[command(flatten)]
+    design: DesignArgs,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Write the time response (t, x, u, v, N, contact states) to this CSV file.
+    #[arg(long, value_name = "FILE.csv")]
+    trace: Option<PathBuf>,
+    /// Samples per second of the trace.
+    #[arg(long, value_name = "HZ", default_value_t = 1e6)]
+    trace_rate: f64,
+    /// Duration of the trace (s); the paper's figures show the first 3 ms.
+    #[arg(long, value_name = "SECONDS", default_value_t = 3e-3)]
+    trace_duration: f64,
+    /// Start the trace from the steady-state guess instead of from rest.
+    #[arg(long)]
+    trace_steady: bool,
+}
+
+pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let design = args.design.design()?;
+    if args.trace.is_some() {
+        check_trace_options(args)?;
+    }
+    let eval = metrics::evaluate(&design).context("simulation failed")?;
+    if let Some(path) = &args.trace {
+        let start = if args.trace_steady {
+            Start::SteadyGuess
+        } else {
+            Start::Rest
+        };
+        let samples = trace::time_response(&design, start, args.trace_duration, args.trace_rate)
+            .context("trace simulation failed")?;
+        let bytes = trace::write_csv(&samples)?;
+        write_atomic(path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if args.json {
+        let mut obj = report::evaluation_json(&eval);
+        obj.insert("design".into(), report::design_json(&design).into());
+        println!("{}", serde_json::Value::Object(obj));
+    } else {
+        print!("{}", report::summary(&design, &eval));
+        if let Some(path) = &args.trace {
+            println!(
+                "trace               {} ({} s at {} samples/s)",
+                path.display(),
+                args.trace_duration,
+                args.trace_rate
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn check_trace_options(args: &Args) -> Result<(), InputError> {
+    let rate_ok = args.trace_rate.is_finite() && args.trace_rate > 0.0 && args.trace_rate <= 1e9;
+    if !rate_ok {
+        return Err(InputError(format!(
+            "--trace-rate {}: allowed (0, 1e9] samples/s",
+            args.trace_rate
+        )));
+    }
+    let samples = args.trace_duration * args.trace_rate;
+    if !(args.trace_duration > 0.0 && args.trace_duration.is_finite()) || samples > 5e7 {
+        return Err(InputError(format!(
+            "--trace-duration {}: must be positive and give at most 5e7 samples at --trace-rate {}",
+            args.trace_duration, args.trace_rate
+        )));
+    }
+    Ok(())
+}

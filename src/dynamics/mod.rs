@@ -1,0 +1,553 @@
+//! Exact integration of the stick-slip dynamics.
+//!
+//! Within a friction mode the motion is `ż = A·z` (see [`system`]), so a step is exactly
+//! `z(t+h) = exp(A·h)·z(t)`; the transition matrices of each visited mode are computed once per
+//! design. After each step the event functionals (a velocity reaching zero, a load reaching the
+//! friction limit, the normal force crossing zero) are checked at the step's ends, at its midpoint
+//! when it is there, and on the Hermite cubic through the ends, which catches a double crossing
+//! inside the step. A step with an event is redone on the exact Taylor series of the solution,
+//! whose root gives the event time to rounding; the step then continues in the new mode. Steps lie
+//! on a fixed grid of whole fractions of the drive period, so measurement windows span whole
+//! periods exactly.
+
+pub mod system;
+
+use system::{idx, Event, EventKind, Matrix};
+pub use system::{Contact, Mode, State, System};
+
+use crate::model::Design;
+
+/// A piece of trajectory within one mode, handed to an observer: start, midpoint and end.
+#[derive(Clone, Copy, Debug)]
+pub struct Segment {
+    /// The mode throughout.
+    pub mode: Mode,
+    /// Duration (s).
+    pub duration: f64,
+    /// State at the start (scaled).
+    pub start: State,
+    /// State at the midpoint (scaled).
+    pub mid: State,
+    /// State at the end (scaled).
+    pub end: State,
+}
+
+/// Something that watches the trajectory segment by segment (metrics, traces).
+pub trait Observer {
+    /// Called for every segment in time order.
+    fn segment(&mut self, system: &System, segment: &Segment);
+}
+
+/// The integration failed to make progress (only a degenerate design can cause this).
+#[derive(Debug, thiserror::Error)]
+#[error("more than {limit} friction events within one step at t = {time:.6e} s: the design is degenerate")]
+pub struct ChatterError {
+    /// Events allowed per step.
+    pub limit: usize,
+    /// Simulated time (s).
+    pub time: f64,
+}
+
+/// Most event functionals of one mode (both contacts stuck: two each, and lift-off).
+const MAX_EVENTS: usize = 5;
+/// Rows of [`ModeData::watch`]: the functionals, then their time derivatives.
+type Watch = nalgebra::SMatrix<f64, { 2 * MAX_EVENTS }, { system::DIM }>;
+type WatchValues = nalgebra::SVector<f64, { 2 * MAX_EVENTS }>;
+
+struct ModeData {
+    a: Matrix,
+    half: Matrix,
+    full: Matrix,
+    events: Vec<Event>,
+    /// Event functionals stacked: rows `0..n` are `w`, rows `n..2n` are `w·A`.
+    watch: Watch,
+}
+
+impl ModeData {
+    /// Whether some event may fire in a step from `z0` to `z1` (values `v0`, `v1` of `watch`):
+    /// at the end, at the midpoint, or on the Hermite cubic through both ends, which catches a
+    /// crossing and return within the step.
+    fn may_fire(&self, v0: &WatchValues, mid: Option<&State>, v1: &WatchValues, h: f64) -> bool {
+        let n = self.events.len();
+        (0..n).any(|j| {
+            let (g0, g1) = (v0[j], v1[j]);
+            if g1 > 0.0 || mid.is_some_and(|m| self.events[j].w.dot(m) > 0.0) {
+                return true;
+            }
+            let (d0, d1) = (v0[n + j] * h, v1[n + j] * h);
+            hermite_positive(g0, d0, g1, d1)
+        })
+    }
+}
+
+/// How the run starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// At rest: actuators off until t = 0, mv resting on its stack under gravity.
+    Rest,
+    /// On the friction-free periodic response (vertical exactly, horizontal nearly steady), so
+    /// that settling is short; friction then brings the motion to its own steady state.
+    SteadyGuess,
+}
+
+/// Most events allowed inside one step before the run is declared degenerate.
+const EVENTS_PER_STEP_LIMIT: usize = 200;
+/// Samples per segment when searching an event functional for its first root.
+const ROOT_SAMPLES: usize = 8;
+/// Most terms of the Taylor series of a step.
+const MAX_TAYLOR_TERMS: usize = 40;
+
+/// The integrator: state, mode and the per-mode transition matrices.
+pub struct Integrator {
+    system: System,
+    modes: Vec<Option<ModeData>>,
+    /// Scaled step.
+    h: f64,
+    steps_per_period: u64,
+    /// The fastest natural rate in scaled time, which bounds the Taylor terms.
+    fastest_rate: f64,
+    z: State,
+    mode: Mode,
+    step: u64,
+    offset: f64,
+    events: u64,
+}
+
+impl Integrator {
+    /// Prepares a run of `design` with `steps_per_cycle` steps per cycle of the fastest
+    /// horizontal mode.
+    pub fn new(design: &Design, start: Start) -> Self {
+        let system = System::new(design);
+        let period_scaled = 2.0 * std::f64::consts::PI / (system.omega * system.time_unit);
+        let cycle_scaled = 2.0 * std::f64::consts::PI; // ω_h = 1 in scaled time
+        let per_cycle = design.simulation.steps_per_cycle;
+        let steps_per_period = ((period_scaled / cycle_scaled * per_cycle).ceil() as u64).max(16);
+        let h = period_scaled / steps_per_period as f64;
+        let fastest_rate = (system.omega_vertical / system.omega_horizontal).max(1.0);
+        let z = initial_state(&system, design, start);
+        let mode = system.mode_of(&z);
+        Integrator {
+            system,
+            modes: (0..12).map(|_| None).collect(),
+            h,
+            steps_per_period,
+            fastest_rate,
+            z,
+            mode,
+            step: 0,
+            offset: 0.0,
+            events: 0,
+        }
+    }
+
+    /// The derived system.
+    pub fn system(&self) -> &System {
+        &self.system
+    }
+    /// Steps per drive period.
+    pub fn steps_per_period(&self) -> u64 {
+        self.steps_per_period
+    }
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        (self.step as f64 * self.h + self.offset) * self.system.time_unit
+    }
+    /// The state (scaled units; see [`System::to_si`]).
+    pub fn state(&self) -> &State {
+        &self.z
+    }
+    /// The current friction mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+    /// Friction events so far.
+    pub fn event_count(&self) -> u64 {
+        self.events
+    }
+
+    /// Taylor terms that make the series exact to rounding over `span` (scaled).
+    fn taylor_terms(&self, span: f64) -> usize {
+        let rho = span * self.fastest_rate;
+        let mut term = 1.0;
+        for k in 1..=MAX_TAYLOR_TERMS {
+            term *= rho / k as f64;
+            if term < 1e-18 {
+                return k.max(4);
+            }
+        }
+        MAX_TAYLOR_TERMS
+    }
+
+    fn mode_data(&mut self, mode: Mode) -> &ModeData {
+        let i = mode.index();
+        if self.modes[i].is_none() {
+            let a = self.system.matrix(mode);
+            let half = (a * (0.5 * self.h)).exp();
+            let full = half * half;
+            let events = self.system.events(mode, &a);
+            debug_assert!(events.len() <= MAX_EVENTS);
+            let mut watch = Watch::zeros();
+            for (j, e) in events.iter().enumerate() {
+                watch.set_row(j, &e.w.transpose());
+                watch.set_row(events.len() + j, &e.wa.transpose());
+            }
+            self.modes[i] = Some(ModeData {
+                a,
+                half,
+                full,
+                events,
+                watch,
+            });
+        }
+        self.modes[i].as_ref().expect("just filled")
+    }
+
+    /// Advances whole steps of the grid; the observer, if any, sees every segment.
+    pub fn advance_steps(
+        &mut self,
+        count: u64,
+        mut observer: Option<&mut dyn Observer>,
+    ) -> Result<(), ChatterError> {
+        self.advance_grid(count, &mut observer)
+    }
+
+    fn advance_grid(
+        &mut self,
+        count: u64,
+        observer: &mut Option<&mut dyn Observer>,
+    ) -> Result<(), ChatterError> {
+        if self.offset > 0.0 {
+            let rest = self.h - self.offset;
+            self.advance_within_step(rest, observer)?;
+        }
+        let mut start_values: Option<WatchValues> = None;
+        for _ in 0..count {
+            let (h, z0, mode) = (self.h, self.z, self.mode);
+            let observing = observer.is_some();
+            let md = self.mode_data(mode);
+            let (mid, end) = if observing {
+                let mid = md.half * z0;
+                (Some(mid), md.half * mid)
+            } else {
+                (None, md.full * z0)
+            };
+            let v0 = start_values.unwrap_or_else(|| md.watch * z0);
+            let v1 = md.watch * end;
+            if md.may_fire(&v0, mid.as_ref(), &v1, h) {
+                self.advance_within_step(h, observer)?;
+                start_values = None; // the mode may have changed
+            } else {
+                if let Some(obs) = observer.as_deref_mut() {
+                    let mid = mid.expect("computed when observing");
+                    let seg = Segment {
+                        mode,
+                        duration: h * self.system.time_unit,
+                        start: z0,
+                        mid,
+                        end,
+                    };
+                    obs.segment(&self.system, &seg);
+                }
+                self.z = end;
+                self.step += 1;
+                start_values = Some(v1);
+            }
+        }
+        Ok(())
+    }
+
+    /// Advances whole drive periods.
+    pub fn advance_periods(
+        &mut self,
+        periods: u64,
+        observer: Option<&mut dyn Observer>,
+    ) -> Result<(), ChatterError> {
+        self.advance_steps(periods * self.steps_per_period, observer)
+    }
+
+    /// Advances to simulated time `t` (s), which may fall between grid points.
+    pub fn advance_to(
+        &mut self,
+        t: f64,
+        mut observer: Option<&mut dyn Observer>,
+    ) -> Result<(), ChatterError> {
+        let target = t / self.system.time_unit;
+        loop {
+            let now = self.step as f64 * self.h + self.offset;
+            let remaining = target - now;
+            if remaining <= 1e-12 * self.h {
+                return Ok(());
+            }
+            let to_grid = self.h - self.offset;
+            if self.offset == 0.0 && remaining >= self.h {
+                let whole = (remaining / self.h).floor() as u64;
+                self.advance_grid(whole, &mut observer)?;
+            } else {
+                self.advance_within_step(remaining.min(to_grid), &mut observer)?;
+            }
+        }
+    }
+
+    /// Advances by `duration` (scaled) within the current step on the exact Taylor series,
+    /// handling every event on the way.
+    fn advance_within_step(
+        &mut self,
+        duration: f64,
+        observer: &mut Option<&mut dyn Observer>,
+    ) -> Result<(), ChatterError> {
+        let mut remaining = duration;
+        let mut fired = 0;
+        while remaining > 0.0 {
+            let mode = self.mode;
+            let z0 = self.z;
+            let terms = self.taylor_terms(remaining);
+            let md = self.mode_data(mode);
+            let series = TaylorSeries::new(&md.a, &z0, terms);
+            let full_end = series.at(remaining);
+            let (v0, v1) = (md.watch * z0, md.watch * full_end);
+            let n = md.events.len();
+            let mut first: Option<(f64, EventKind)> = None;
+            for (j, e) in md.events.iter().enumerate() {
+                let (d0, d1) = (v0[n + j] * remaining, v1[n + j] * remaining);
+                if v1[j] <= 0.0 && !hermite_positive(v0[j], d0, v1[j], d1) {
+                    continue;
+                }
+                let limit = first.map_or(remaining, |(t, _)| t);
+                if let Some(t) = series.first_root(&e.w, limit) {
+                    first = Some((t, e.kind));
+                }
+            }
+            let span = first.map_or(remaining, |(t, _)| t);
+            let end = if first.is_some() {
+                series.at(span)
+            } else {
+                full_end
+            };
+            if let Some(obs) = observer.as_deref_mut() {
+                let seg = Segment {
+                    mode,
+                    duration: span * self.system.time_unit,
+                    start: z0,
+                    mid: series.at(0.5 * span),
+                    end,
+                };
+                obs.segment(&self.system, &seg);
+            }
+            self.z = end;
+            remaining -= span;
+            self.offset += span;
+            if let Some((_, kind)) = first {
+                self.mode = self.system.switch(mode, kind, &mut self.z);
+                self.events += 1;
+                fired += 1;
+                if fired > EVENTS_PER_STEP_LIMIT {
+                    return Err(ChatterError {
+                        limit: EVENTS_PER_STEP_LIMIT,
+                        time: self.time(),
+                    });
+                }
+            }
+        }
+        if self.offset >= self.h * (1.0 - 1e-12) {
+            self.step += 1;
+            self.offset = 0.0;
+        }
+        Ok(())
+    }
+}
+
+/// Whether the cubic Hermite interpolant (see [`hermite_max`]) rises above zero inside (0, 1).
+/// Its Bézier control points `p0, p0 + m0/3, p1 − m1/3, p1` bound it, so most calls end there.
+fn hermite_positive(p0: f64, m0: f64, p1: f64, m1: f64) -> bool {
+    let hull = p0.max(p1).max(p0 + m0 / 3.0).max(p1 - m1 / 3.0);
+    hull > 0.0 && hermite_max(p0, m0, p1, m1) > 0.0
+}
+
+/// The largest value inside (0, 1) of the cubic Hermite interpolant with ends `p0`, `p1`
+/// and end slopes `m0`, `m1` (per unit of the parameter).
+fn hermite_max(p0: f64, m0: f64, p1: f64, m1: f64) -> f64 {
+    // p(s) = a s³ + b s² + c s + d
+    let a = 2.0 * p0 + m0 - 2.0 * p1 + m1;
+    let b = -3.0 * p0 - 2.0 * m0 + 3.0 * p1 - m1;
+    let c = m0;
+    let eval = |s: f64| ((a * s + b) * s + c) * s + p0;
+    // p'(s) = 3a s² + 2b s + c
+    let (qa, qb, qc) = (3.0 * a, 2.0 * b, c);
+    let mut best = f64::NEG_INFINITY;
+    let mut consider = |s: f64| {
+        if s > 0.0 && s < 1.0 {
+            best = best.max(eval(s));
+        }
+    };
+    if qa.abs() < 1e-300 {
+        if qb != 0.0 {
+            consider(-qc / qb);
+        }
+    } else {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc >= 0.0 {
+            let r = disc.sqrt();
+            consider((-qb + r) / (2.0 * qa));
+            consider((-qb - r) / (2.0 * qa));
+        }
+    }
+    best
+}
+
+/// The Taylor series `z(τ) = Σ Aᵏ z₀ τᵏ / k!` of the exact solution within one mode.
+struct TaylorSeries {
+    store: [State; MAX_TAYLOR_TERMS + 1],
+    len: usize,
+}
+
+impl TaylorSeries {
+    fn new(a: &Matrix, z0: &State, count: usize) -> Self {
+        let mut store = [State::zeros(); MAX_TAYLOR_TERMS + 1];
+        store[0] = *z0;
+        for k in 1..=count {
+            store[k] = a * store[k - 1] / k as f64;
+        }
+        TaylorSeries {
+            store,
+            len: count + 1,
+        }
+    }
+
+    fn terms(&self) -> &[State] {
+        &self.store[..self.len]
+    }
+
+    fn at(&self, tau: f64) -> State {
+        let terms = self.terms();
+        let mut acc = terms[terms.len() - 1];
+        for term in terms.iter().rev().skip(1) {
+            acc = acc * tau + term;
+        }
+        acc
+    }
+
+    /// The first time in (0, limit] at which `w·z` rises above zero, to rounding; `None` when
+    /// samples at `ROOT_SAMPLES` points find it nowhere positive.
+    fn first_root(&self, w: &State, limit: f64) -> Option<f64> {
+        let mut coeffs = [0.0; MAX_TAYLOR_TERMS + 1];
+        for (c, t) in coeffs.iter_mut().zip(self.terms()) {
+            *c = w.dot(t);
+        }
+        let coeffs = &coeffs[..self.len];
+        // Value and derivative by Horner's rule.
+        let g = |tau: f64| {
+            coeffs
+                .iter()
+                .rev()
+                .fold((0.0, 0.0), |(v, d), c| (v * tau + c, d * tau + v))
+        };
+        let mut lo = 0.0;
+        let mut hi = None;
+        for i in 1..=ROOT_SAMPLES {
+            let t = limit * i as f64 / ROOT_SAMPLES as f64;
+            if g(t).0 > 0.0 {
+                hi = Some(t);
+                break;
+            }
+            lo = t;
+        }
+        let mut hi = hi?;
+        // Newton's method kept inside the bracket [lo, hi], bisecting when it steps out; it
+        // stops once a step no longer moves the estimate.
+        let mut t = 0.5 * (lo + hi);
+        for _ in 0..100 {
+            let (v, d) = g(t);
+            if v > 0.0 {
+                hi = t;
+            } else {
+                lo = t;
+            }
+            let newton = t - v / d;
+            let next = if d != 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            if (next - t).abs() <= 4.0 * f64::EPSILON * t || hi - lo <= 4.0 * f64::EPSILON * hi {
+                return Some(next);
+            }
+            t = next;
+        }
+        Some(hi)
+    }
+}
+
+/// The starting state of a run, scaled.
+fn initial_state(system: &System, design: &Design, start: Start) -> State {
+    let r = &design.robot;
+    let d = &design.drive;
+    let mut si = State::zeros();
+    si[idx::ONE] = 1.0;
+    si[idx::C] = 1.0;
+    si[idx::V] = -r.vertical_mass * r.gravity / r.stiffness;
+    if start == Start::SteadyGuess {
+        let w = system.omega;
+        // Vertical: mv v̈ + b v̇ + k v = kV·Vv·sin ωt − mv g, exactly periodic.
+        let (amp, lag) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
+        let vv = r.voltage_coefficient * d.vertical();
+        si[idx::V] += vv * amp * (-lag).sin();
+        si[idx::VD] = vv * amp * w * (-lag).cos();
+        // Horizontal, friction-free: m_red r̈ + b ṙ + k r = kV·Vh·sin(ωt + φ), centre of mass at rest.
+        let inertia = system.main_inertia;
+        let total = inertia + r.horizontal_mass;
+        let reduced = inertia * r.horizontal_mass / total;
+        let (amp, lag) = harmonic_response(reduced, r.damping, r.stiffness, w);
+        let vh = r.voltage_coefficient * d.horizontal();
+        let rel = vh * amp * (d.phase - lag).sin();
+        let rel_rate = vh * amp * w * (d.phase - lag).cos();
+        si[idx::X] = -r.horizontal_mass / total * rel;
+        si[idx::U] = inertia / total * rel;
+        si[idx::XD] = -r.horizontal_mass / total * rel_rate;
+        si[idx::UD] = inertia / total * rel_rate;
+    }
+    system.to_scaled(&si)
+}
+
+/// Gain and phase lag of `m q̈ + b q̇ + k q = sin ωt`: `q = gain·sin(ωt − lag)`.
+pub fn harmonic_response(mass: f64, damping: f64, stiffness: f64, omega: f64) -> (f64, f64) {
+    let re = stiffness - mass * omega * omega;
+    let im = damping * omega;
+    (1.0 / re.hypot(im), im.atan2(re))
+}
+
+/// The least normal force of the periodic steady state, in closed form (model.md).
+pub fn steady_min_normal_force(design: &Design) -> f64 {
+    let r = &design.robot;
+    let w = design.drive.omega();
+    let (gain, _) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
+    (r.main_mass + r.vertical_mass) * r.gravity
+        - r.vertical_mass * w * w * r.voltage_coefficient * design.drive.vertical() * gain
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hermite_max_finds_inner_bump() {
+        // p(s) = -0.1 + s(1-s): ends negative, inner maximum 0.15 at s = 0.5.
+        let m = hermite_max(-0.1, 1.0, -0.1, -1.0);
+        assert!((m - 0.15).abs() < 1e-12, "{m}");
+        assert!(hermite_max(-1.0, -1.0, -1.0, 1.0) < 0.0);
+    }
+
+    #[test]
+    fn taylor_series_matches_matrix_exponential() {
+        let design = Design::table4();
+        let mut integ = Integrator::new(&design, Start::SteadyGuess);
+        let z0 = *integ.state();
+        let h = integ.h;
+        let terms = integ.taylor_terms(h);
+        let mode = integ.mode();
+        let md = integ.mode_data(mode);
+        let exact = md.full * z0;
+        let series = TaylorSeries::new(&md.a, &z0, terms).at(h);
+        let err = (exact - series).norm() / exact.norm();
+        assert!(err < 1e-13, "relative difference {err}");
+    }
+}

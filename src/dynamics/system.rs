@@ -1,0 +1,400 @@
+//! The equations of motion as a family of linear time-invariant systems, one per friction mode.
+//!
+//! The state is `z = [x, ẋ, u, u̇, v, v̇, c, s, 1]`: the horizontal positions and velocities of M
+//! and mh, the vertical displacement of mv, the drive oscillator (`c = cos ωt`, `s = sin ωt`)
+//! and a constant that carries gravity and kinetic friction. Within a mode `ż = A·z` exactly.
+//!
+//! Raw SI entries span 1 to 1e12, so the state is scaled: lengths in nanometres and time in units
+//! of `1/ω_h`, the period of the fastest horizontal mode over 2π. Every linear functional here
+//! returns SI values when applied to the scaled state.
+
+use crate::model::Design;
+use nalgebra::{SMatrix, SVector};
+
+/// State dimension.
+pub const DIM: usize = 9;
+/// A state vector (scaled units).
+pub type State = SVector<f64, DIM>;
+/// A system or transition matrix (scaled units).
+pub type Matrix = SMatrix<f64, DIM, DIM>;
+
+/// Indices into the state.
+pub mod idx {
+    /// x, position of M.
+    pub const X: usize = 0;
+    /// ẋ.
+    pub const XD: usize = 1;
+    /// u, position of mh.
+    pub const U: usize = 2;
+    /// u̇.
+    pub const UD: usize = 3;
+    /// v, vertical displacement of mv.
+    pub const V: usize = 4;
+    /// v̇.
+    pub const VD: usize = 5;
+    /// cos ωt.
+    pub const C: usize = 6;
+    /// sin ωt.
+    pub const S: usize = 7;
+    /// The constant 1.
+    pub const ONE: usize = 8;
+}
+
+/// The state of one contact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Contact {
+    /// At rest; static friction balances the applied force.
+    Stuck,
+    /// Sliding with positive velocity.
+    Forward,
+    /// Sliding with negative velocity.
+    Backward,
+    /// No normal force (main body only): the model's `y = 0` assumption is broken.
+    Lifted,
+}
+
+impl Contact {
+    /// +1, −1, or 0 (stuck or lifted): the sign of kinetic friction's opposition.
+    pub fn sign(self) -> f64 {
+        match self {
+            Contact::Forward => 1.0,
+            Contact::Backward => -1.0,
+            Contact::Stuck | Contact::Lifted => 0.0,
+        }
+    }
+    /// One letter for traces.
+    pub fn letter(self) -> char {
+        match self {
+            Contact::Stuck => 'S',
+            Contact::Forward => 'F',
+            Contact::Backward => 'B',
+            Contact::Lifted => 'L',
+        }
+    }
+    fn sliding(sign: f64) -> Contact {
+        if sign > 0.0 {
+            Contact::Forward
+        } else {
+            Contact::Backward
+        }
+    }
+    fn index(self) -> usize {
+        match self {
+            Contact::Stuck => 0,
+            Contact::Forward => 1,
+            Contact::Backward => 2,
+            Contact::Lifted => 3,
+        }
+    }
+}
+
+/// The friction mode: the state of contact 1 (M) and contact 2 (mh).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Mode {
+    /// Main body M on the substrate.
+    pub main: Contact,
+    /// Horizontal mass mh on the substrate.
+    pub aux: Contact,
+}
+
+impl Mode {
+    /// Index into a per-mode cache, 0..12.
+    pub fn index(self) -> usize {
+        self.main.index() * 3 + self.aux.index().min(2)
+    }
+}
+
+/// What an event functional watches, so that the mode switch knows what happened.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventKind {
+    /// Velocity of a sliding contact reached zero (0 = main, 1 = aux).
+    Halt(usize),
+    /// The applied force on a stuck contact reached the friction limit.
+    Break(usize),
+    /// The normal force on M reached zero (lift-off).
+    LiftOff,
+    /// The normal force on M became positive again.
+    Touchdown,
+}
+
+/// An event: `w·z` crossing zero from below.
+#[derive(Clone, Copy, Debug)]
+pub struct Event {
+    /// What it means.
+    pub kind: EventKind,
+    /// The functional (scaled state → SI value).
+    pub w: State,
+    /// `w·A`, the functional's time derivative.
+    pub wa: State,
+}
+
+/// The design turned into the linear functionals and constants the integrator needs.
+#[derive(Clone, Debug)]
+pub struct System {
+    /// Seconds per scaled time unit.
+    pub time_unit: f64,
+    /// Scale of each state component (SI value × scale = scaled value).
+    pub scale: State,
+    /// Angular drive frequency (rad/s).
+    pub omega: f64,
+    /// Internal force F on M, friction excluded (N).
+    pub internal_force: State,
+    /// Normal force N on M (N).
+    pub normal_force: State,
+    /// Horizontal and vertical drive voltages, times kV (N).
+    pub drive_force_h: State,
+    /// Vertical drive force kV·Vv (N).
+    pub drive_force_v: State,
+    /// Friction limit of mh, μ·mh·g (N).
+    pub aux_friction_limit: f64,
+    /// μ.
+    pub mu: f64,
+    /// M + mv (kg).
+    pub main_inertia: f64,
+    /// mh (kg).
+    pub aux_mass: f64,
+    /// mv (kg).
+    pub vertical_mass: f64,
+    /// k (N/m).
+    pub stiffness: f64,
+    /// b (N·s/m).
+    pub damping: f64,
+    /// g (m/s²).
+    pub gravity: f64,
+    /// The fastest horizontal natural angular frequency, √(k/m_red) (rad/s).
+    pub omega_horizontal: f64,
+    /// The vertical natural angular frequency √(k/mv) (rad/s).
+    pub omega_vertical: f64,
+}
+
+/// Length unit of the scaled state (m).
+const LENGTH_UNIT: f64 = 1e-9;
+
+impl System {
+    /// Derives the system of a design.
+    pub fn new(design: &Design) -> Self {
+        let r = &design.robot;
+        let d = &design.drive;
+        let main_inertia = r.main_mass + r.vertical_mass;
+        let reduced = main_inertia * r.horizontal_mass / (main_inertia + r.horizontal_mass);
+        let omega_horizontal = (r.stiffness / reduced).sqrt();
+        let omega_vertical = (r.stiffness / r.vertical_mass).sqrt();
+        let time_unit = 1.0 / omega_horizontal;
+        let (pos, vel) = (1.0 / LENGTH_UNIT, time_unit / LENGTH_UNIT);
+        let scale = State::from_column_slice(&[pos, vel, pos, vel, pos, vel, 1.0, 1.0, 1.0]);
+        let si = |v: State| v.component_div(&scale);
+
+        let (kv, vh, vv) = (r.voltage_coefficient, d.horizontal(), d.vertical());
+        let mut drive_h = State::zeros();
+        drive_h[idx::S] = kv * vh * d.phase.cos();
+        drive_h[idx::C] = kv * vh * d.phase.sin();
+        let mut drive_v = State::zeros();
+        drive_v[idx::S] = kv * vv;
+        let mut force = -drive_h;
+        force[idx::U] = r.stiffness;
+        force[idx::X] = -r.stiffness;
+        force[idx::UD] = r.damping;
+        force[idx::XD] = -r.damping;
+        let mut normal = drive_v;
+        normal[idx::ONE] = r.main_mass * r.gravity;
+        normal[idx::V] = -r.stiffness;
+        normal[idx::VD] = -r.damping;
+
+        System {
+            time_unit,
+            scale,
+            omega: d.omega(),
+            internal_force: si(force),
+            normal_force: si(normal),
+            drive_force_h: si(drive_h),
+            drive_force_v: si(drive_v),
+            aux_friction_limit: r.friction_coefficient * r.horizontal_mass * r.gravity,
+            mu: r.friction_coefficient,
+            main_inertia,
+            aux_mass: r.horizontal_mass,
+            vertical_mass: r.vertical_mass,
+            stiffness: r.stiffness,
+            damping: r.damping,
+            gravity: r.gravity,
+            omega_horizontal,
+            omega_vertical,
+        }
+    }
+
+    /// A unit functional reading state component `i` in SI units.
+    pub fn read(&self, i: usize) -> State {
+        let mut w = State::zeros();
+        w[i] = 1.0 / self.scale[i];
+        w
+    }
+
+    /// The system matrix of a mode (scaled units).
+    pub fn matrix(&self, mode: Mode) -> Matrix {
+        // Build in SI, then scale: A_s[i][j] = A[i][j]·s_i/s_j·time_unit.
+        let mut a = Matrix::zeros();
+        a[(idx::X, idx::XD)] = 1.0;
+        a[(idx::U, idx::UD)] = 1.0;
+        a[(idx::V, idx::VD)] = 1.0;
+        a[(idx::C, idx::S)] = -self.omega;
+        a[(idx::S, idx::C)] = self.omega;
+        let unscale = |w: &State| w.component_mul(&self.scale);
+        let (force, normal) = (unscale(&self.internal_force), unscale(&self.normal_force));
+        let main_row = match mode.main {
+            Contact::Stuck => State::zeros(),
+            Contact::Lifted => force / self.main_inertia,
+            c => (force - normal * (c.sign() * self.mu)) / self.main_inertia,
+        };
+        let aux_row = match mode.aux {
+            Contact::Stuck => State::zeros(),
+            c => {
+                let mut row = -force;
+                row[idx::ONE] -= c.sign() * self.aux_friction_limit;
+                row / self.aux_mass
+            }
+        };
+        let mut vertical_row = unscale(&self.drive_force_v);
+        vertical_row[idx::V] = -self.stiffness;
+        vertical_row[idx::VD] = -self.damping;
+        vertical_row[idx::ONE] = -self.vertical_mass * self.gravity;
+        let vertical_row = vertical_row / self.vertical_mass;
+        for j in 0..DIM {
+            a[(idx::XD, j)] = main_row[j];
+            a[(idx::UD, j)] = aux_row[j];
+            a[(idx::VD, j)] = vertical_row[j];
+        }
+        let mut scaled = Matrix::zeros();
+        for i in 0..DIM {
+            for j in 0..DIM {
+                scaled[(i, j)] = a[(i, j)] * self.scale[i] / self.scale[j] * self.time_unit;
+            }
+        }
+        scaled
+    }
+
+    /// The applied force (friction excluded) on contact `c` and its static friction limit.
+    pub fn contact_load(&self, contact: usize, z: &State) -> (f64, f64) {
+        let force = self.internal_force.dot(z);
+        if contact == 0 {
+            (force, self.mu * self.normal_force.dot(z))
+        } else {
+            (-force, self.aux_friction_limit)
+        }
+    }
+
+    /// The events to watch in a mode, each `w·z` crossing zero from below.
+    pub fn events(&self, mode: Mode, a: &Matrix) -> Vec<Event> {
+        let mut out = Vec::with_capacity(4);
+        let mut push = |kind, w: State| {
+            out.push(Event {
+                kind,
+                w,
+                wa: a.tr_mul(&w),
+            })
+        };
+        let force = self.internal_force;
+        let normal = self.normal_force;
+        let one = self.read(idx::ONE);
+        match mode.main {
+            Contact::Stuck => {
+                push(EventKind::Break(0), force - normal * self.mu);
+                push(EventKind::Break(0), -force - normal * self.mu);
+            }
+            Contact::Lifted => push(EventKind::Touchdown, normal),
+            c => push(EventKind::Halt(0), -self.read(idx::XD) * c.sign()),
+        }
+        if mode.main != Contact::Lifted {
+            push(EventKind::LiftOff, -normal);
+        }
+        match mode.aux {
+            Contact::Stuck => {
+                push(EventKind::Break(1), -force - one * self.aux_friction_limit);
+                push(EventKind::Break(1), force - one * self.aux_friction_limit);
+            }
+            c => push(EventKind::Halt(1), -self.read(idx::UD) * c.sign()),
+        }
+        out
+    }
+
+    /// The mode after `event` fired at state `z`; may zero a halted velocity in `z`.
+    pub fn switch(&self, mode: Mode, event: EventKind, z: &mut State) -> Mode {
+        let mut next = mode;
+        match event {
+            EventKind::Halt(c) => {
+                z[if c == 0 { idx::XD } else { idx::UD }] = 0.0;
+                let state = self.resting_contact(c, z);
+                if c == 0 {
+                    next.main = state
+                } else {
+                    next.aux = state
+                }
+            }
+            EventKind::Break(c) => {
+                let (load, _) = self.contact_load(c, z);
+                if c == 0 {
+                    next.main = Contact::sliding(load)
+                } else {
+                    next.aux = Contact::sliding(load)
+                }
+            }
+            EventKind::LiftOff => next.main = Contact::Lifted,
+            EventKind::Touchdown => {
+                let vel = z[idx::XD];
+                next.main = if vel == 0.0 {
+                    self.resting_contact(0, z)
+                } else {
+                    Contact::sliding(vel)
+                };
+            }
+        }
+        next
+    }
+
+    /// A contact at zero velocity sticks if the load is within the limit, else it slides.
+    fn resting_contact(&self, contact: usize, z: &State) -> Contact {
+        let (load, limit) = self.contact_load(contact, z);
+        if load.abs() <= limit {
+            Contact::Stuck
+        } else {
+            Contact::sliding(load)
+        }
+    }
+
+    /// The consistent mode of a state, from its velocities and loads.
+    pub fn mode_of(&self, z: &State) -> Mode {
+        let pick = |c: usize, vel: f64| {
+            if vel != 0.0 {
+                Contact::sliding(vel)
+            } else {
+                self.resting_contact(c, z)
+            }
+        };
+        let main = if self.normal_force.dot(z) <= 0.0 {
+            Contact::Lifted
+        } else {
+            pick(0, z[idx::XD])
+        };
+        Mode {
+            main,
+            aux: pick(1, z[idx::UD]),
+        }
+    }
+
+    /// Converts an SI state to scaled units.
+    pub fn to_scaled(&self, si: &State) -> State {
+        si.component_mul(&self.scale)
+    }
+
+    /// Converts a scaled state to SI units.
+    pub fn to_si(&self, z: &State) -> State {
+        z.component_div(&self.scale)
+    }
+
+    /// The drive phase state (c, s) at time t is (cos ωt, sin ωt).
+    pub fn drive_state(&self, t: f64, z: &mut State) {
+        let (s, c) = (self.omega * t).sin_cos();
+        z[idx::C] = c;
+        z[idx::S] = s;
+        z[idx::ONE] = 1.0;
+    }
+}

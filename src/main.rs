@@ -1,0 +1,4 @@
+//! The `stickslip` binary: everything lives in the library's `cli` module.
+fn main() -> std::process::ExitCode {
+    stickslip::cli::main()
+}

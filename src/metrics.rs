@@ -1,0 +1,275 @@
+//! Figures of merit over a steady-state window: mean velocity v̄, mean friction power P̄, least
+//! normal force N_min, the share of time each contact sticks, and the energy balance.
+//!
+//! [`evaluate`] settles the motion (until the once-per-period state stops changing), then
+//! measures whole periods. Powers are integrated with Simpson's rule on every segment between
+//! friction events, where they are smooth.
+
+use crate::dynamics::{
+    system::idx, ChatterError, Contact, Integrator, Observer, Segment, Start, State, System,
+};
+use crate::model::Design;
+use serde::Serialize;
+
+/// Energy bookkeeping over the window (J), and the balance residual.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct EnergyBalance {
+    /// Work of the horizontal stack's drive force.
+    pub input_horizontal: f64,
+    /// Work of the vertical stack's drive force.
+    pub input_vertical: f64,
+    /// Heat at contact 1 (M).
+    pub friction_main: f64,
+    /// Heat at contact 2 (mh).
+    pub friction_aux: f64,
+    /// Heat in both stacks' dampers.
+    pub damper: f64,
+    /// Change of kinetic, elastic and gravitational energy over the window.
+    pub stored_change: f64,
+    /// (input − friction − damper − stored change) / input: the integration error.
+    pub residual: f64,
+    /// (input − friction − damper) / input: how steady the window is as well.
+    pub steady_residual: f64,
+}
+
+/// Everything measured in one run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Evaluation {
+    /// v̄ (m/s).
+    pub mean_velocity: f64,
+    /// P̄, mean friction power at both contacts (W).
+    pub mean_power: f64,
+    /// N_min over the window (N).
+    pub min_normal_force: f64,
+    /// N_min ≤ 0: the body lifts off and the model's `y = 0` is broken.
+    pub separated: bool,
+    /// Share of window time M sticks.
+    pub stick_share_main: f64,
+    /// Share of window time mh sticks.
+    pub stick_share_aux: f64,
+    /// Whether settling met its tolerance before `max_settle_periods`.
+    pub settled: bool,
+    /// Drive periods simulated before the window.
+    pub settle_periods: u64,
+    /// Drive periods in the window.
+    pub window_periods: u64,
+    /// Friction events per drive period in the window.
+    pub events_per_period: f64,
+    /// Integration steps per drive period.
+    pub steps_per_period: u64,
+    /// Energy over the window.
+    pub energy: EnergyBalance,
+}
+
+impl Evaluation {
+    /// v̄/P̄ (m/J), the paper's selection figure; `None` unless v̄ > 0 and P̄ > 0.
+    pub fn ratio(&self) -> Option<f64> {
+        (self.mean_velocity > 0.0 && self.mean_power > 0.0)
+            .then(|| self.mean_velocity / self.mean_power)
+    }
+}
+
+/// Accumulates the window's integrals segment by segment.
+#[derive(Clone, Debug)]
+pub struct WindowAccumulator {
+    duration: f64,
+    energy: EnergyBalance,
+    stuck: [f64; 2],
+    min_normal: f64,
+    events_seen: u64,
+}
+
+impl Default for WindowAccumulator {
+    fn default() -> Self {
+        WindowAccumulator {
+            duration: 0.0,
+            energy: EnergyBalance::default(),
+            stuck: [0.0; 2],
+            min_normal: f64::INFINITY,
+            events_seen: 0,
+        }
+    }
+}
+
+/// The instantaneous powers at a state (W): inputs, frictions, damper.
+struct Powers {
+    input_h: f64,
+    input_v: f64,
+    friction_main: f64,
+    friction_aux: f64,
+    damper: f64,
+}
+
+fn powers(sys: &System, main: Contact, aux: Contact, z: &State) -> Powers {
+    let xd = z[idx::XD] / sys.scale[idx::XD];
+    let ud = z[idx::UD] / sys.scale[idx::UD];
+    let vd = z[idx::VD] / sys.scale[idx::VD];
+    let rel = ud - xd;
+    let normal = sys.normal_force.dot(z);
+    Powers {
+        input_h: sys.drive_force_h.dot(z) * rel,
+        input_v: sys.drive_force_v.dot(z) * vd,
+        // |Ff·ẋ| with Ff = μN·sgn(ẋ) while sliding, zero while stuck or lifted.
+        friction_main: main.sign() * sys.mu * normal * xd,
+        friction_aux: aux.sign() * sys.aux_friction_limit * ud,
+        damper: sys.damping * (rel * rel + vd * vd),
+    }
+}
+
+/// Kinetic, elastic and gravitational energy of a state (J).
+pub fn stored_energy(sys: &System, z: &State) -> f64 {
+    let si = sys.to_si(z);
+    let (xd, ud, vd) = (si[idx::XD], si[idx::UD], si[idx::VD]);
+    let (rel, v) = (si[idx::U] - si[idx::X], si[idx::V]);
+    0.5 * (sys.main_inertia * xd * xd + sys.aux_mass * ud * ud + sys.vertical_mass * vd * vd)
+        + 0.5 * sys.stiffness * (rel * rel + v * v)
+        + sys.vertical_mass * sys.gravity * v
+}
+
+impl Observer for WindowAccumulator {
+    fn segment(&mut self, sys: &System, seg: &Segment) {
+        let (m, a) = (seg.mode.main, seg.mode.aux);
+        let p = [&seg.start, &seg.mid, &seg.end].map(|z| powers(sys, m, a, z));
+        let simpson =
+            |f: fn(&Powers) -> f64| seg.duration / 6.0 * (f(&p[0]) + 4.0 * f(&p[1]) + f(&p[2]));
+        let e = &mut self.energy;
+        e.input_horizontal += simpson(|p| p.input_h);
+        e.input_vertical += simpson(|p| p.input_v);
+        e.friction_main += simpson(|p| p.friction_main);
+        e.friction_aux += simpson(|p| p.friction_aux);
+        e.damper += simpson(|p| p.damper);
+        if m == Contact::Stuck {
+            self.stuck[0] += seg.duration;
+        }
+        if a == Contact::Stuck {
+            self.stuck[1] += seg.duration;
+        }
+        let n = [&seg.start, &seg.mid, &seg.end].map(|z| sys.normal_force.dot(z));
+        self.min_normal = self.min_normal.min(parabola_min(n[0], n[1], n[2]));
+        self.duration += seg.duration;
+    }
+}
+
+/// The least value over [0, 1] of the parabola through (0, a), (½, b), (1, c).
+fn parabola_min(a: f64, b: f64, c: f64) -> f64 {
+    let ends = a.min(b).min(c);
+    let curvature = 2.0 * a - 4.0 * b + 2.0 * c;
+    let slope = -3.0 * a + 4.0 * b - c;
+    if curvature > 0.0 {
+        let s = -slope / (2.0 * curvature);
+        if s > 0.0 && s < 1.0 {
+            return ends.min(a + s * (slope + s * curvature));
+        }
+    }
+    ends
+}
+
+/// Settles the run, then measures `window_periods` whole periods.
+pub fn evaluate(design: &Design) -> Result<Evaluation, ChatterError> {
+    evaluate_from(design, Start::SteadyGuess)
+}
+
+/// [`evaluate`] from a chosen start; the steady state, and so the result, must not depend on it.
+pub fn evaluate_from(design: &Design, start: Start) -> Result<Evaluation, ChatterError> {
+    let settings = &design.simulation;
+    let mut integ = Integrator::new(design, start);
+    let (settled, settle_periods) = settle(&mut integ, design)?;
+    let window_periods = settings.window_periods as u64;
+    measure(&mut integ, window_periods, settled, settle_periods)
+}
+
+/// Measures `periods` whole periods from the integrator's present state.
+pub fn measure(
+    integ: &mut Integrator,
+    periods: u64,
+    settled: bool,
+    settle_periods: u64,
+) -> Result<Evaluation, ChatterError> {
+    let sys = integ.system().clone();
+    let start = *integ.state();
+    let events_before = integ.event_count();
+    let mut acc = WindowAccumulator::default();
+    integ.advance_periods(periods, Some(&mut acc))?;
+    let end = *integ.state();
+    let x_scale = sys.scale[idx::X];
+    let mean_velocity = (end[idx::X] - start[idx::X]) / x_scale / acc.duration;
+    let mut energy = acc.energy;
+    energy.stored_change = stored_energy(&sys, &end) - stored_energy(&sys, &start);
+    let input = energy.input_horizontal + energy.input_vertical;
+    let dissipated = energy.friction_main + energy.friction_aux + energy.damper;
+    let relative = |x: f64| {
+        if input.abs() > 0.0 {
+            x / input.abs()
+        } else {
+            0.0
+        }
+    };
+    energy.residual = relative(input - dissipated - energy.stored_change);
+    energy.steady_residual = relative(input - dissipated);
+    acc.events_seen = integ.event_count() - events_before;
+    Ok(Evaluation {
+        mean_velocity,
+        mean_power: (energy.friction_main + energy.friction_aux) / acc.duration,
+        min_normal_force: acc.min_normal,
+        separated: acc.min_normal <= 0.0,
+        stick_share_main: acc.stuck[0] / acc.duration,
+        stick_share_aux: acc.stuck[1] / acc.duration,
+        settled,
+        settle_periods,
+        window_periods: periods,
+        events_per_period: acc.events_seen as f64 / periods as f64,
+        steps_per_period: integ.steps_per_period(),
+        energy,
+    })
+}
+
+/// Runs whole periods until the once-per-period state (velocities, stack deflections and the
+/// step per period) changes by less than `settle_tolerance`, relative to the drive's own
+/// deflection and velocity scales. Returns whether it settled and the periods it took.
+pub fn settle(integ: &mut Integrator, design: &Design) -> Result<(bool, u64), ChatterError> {
+    let s = &design.simulation;
+    let sys = integ.system().clone();
+    let r = &design.robot;
+    let drive = r.voltage_coefficient * design.drive.horizontal().max(design.drive.vertical());
+    let deflection = (drive / r.stiffness).max(1e-15) * sys.scale[idx::X];
+    let speed = deflection * sys.omega * sys.time_unit;
+    let fingerprint = |z: &State, step: f64| {
+        [
+            z[idx::XD] / speed,
+            (z[idx::U] - z[idx::X]) / deflection,
+            z[idx::UD] / speed,
+            z[idx::V] / deflection,
+            z[idx::VD] / speed,
+            step / deflection,
+        ]
+    };
+    let mut previous: Option<[f64; 6]> = None;
+    let mut previous_change = f64::INFINITY;
+    let mut periods = 0u64;
+    let max = s.max_settle_periods as u64;
+    let min = s.min_settle_periods as u64;
+    while periods < max {
+        let x0 = integ.state()[idx::X];
+        integ.advance_periods(1, None)?;
+        periods += 1;
+        let z = integ.state();
+        let now = fingerprint(z, z[idx::X] - x0);
+        if let Some(prev) = previous {
+            let change = now
+                .iter()
+                .zip(prev.iter())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            // The transient shrinks by a factor ρ per period; what is left of it is about
+            // change·ρ/(1 − ρ), which a slowly contracting transient makes larger than `change`.
+            let rho = (change / previous_change).min(0.99);
+            let left = change * rho / (1.0 - rho);
+            if periods >= min && change.max(left) < s.settle_tolerance {
+                return Ok((true, periods));
+            }
+            previous_change = change;
+        }
+        previous = Some(now);
+    }
+    Ok((false, periods))
+}

@@ -1,0 +1,99 @@
+//! Human and machine renderings of results: the text summary of a run and its JSON object.
+
+use crate::metrics::Evaluation;
+use crate::model::Design;
+use serde_json::{json, Map, Value};
+use std::fmt::Write as _;
+
+/// The design in one line, in the units a user thinks in.
+pub fn design_line(d: &Design) -> String {
+    let (r, dr) = (&d.robot, &d.drive);
+    let amp = match (dr.horizontal_amplitude, dr.vertical_amplitude) {
+        (None, None) => format!("V {} V", dr.amplitude),
+        _ => format!("Vh {} V, Vv {} V", dr.horizontal(), dr.vertical()),
+    };
+    format!(
+        "M {} g, mh {} g, mv {} g, f {} Hz, phi {:.4}pi, {amp}, mu {}, b {} N*s/m",
+        r.main_mass * 1e3,
+        r.horizontal_mass * 1e3,
+        r.vertical_mass * 1e3,
+        dr.frequency,
+        dr.phase / std::f64::consts::PI,
+        r.friction_coefficient,
+        r.damping
+    )
+}
+
+/// The text summary printed by `simulate` and by the explorer when there is no terminal.
+pub fn summary(d: &Design, e: &Evaluation) -> String {
+    let mut s = String::new();
+    let per_period = |joules: f64| joules / e.window_periods as f64 * 1e6;
+    let en = &e.energy;
+    let _ = writeln!(s, "design              {}", design_line(d));
+    let _ = writeln!(s, "mean velocity       {:.6} mm/s", e.mean_velocity * 1e3);
+    let _ = writeln!(s, "mean friction power {:.6} mW", e.mean_power * 1e3);
+    let sep = if e.separated {
+        "SEPARATION: the body lifts off, the model's y = 0 is broken"
+    } else {
+        "no separation"
+    };
+    let _ = writeln!(s, "least normal force  {:.6} N ({sep})", e.min_normal_force);
+    match e.ratio() {
+        Some(r) => {
+            let _ = writeln!(s, "v/P                 {:.4} mm/s per mW", r);
+        }
+        None => {
+            let _ = writeln!(s, "v/P                 - (needs v > 0)");
+        }
+    }
+    let _ = writeln!(
+        s,
+        "sticking            M {:.1} % of the time, mh {:.1} %",
+        e.stick_share_main * 100.0,
+        e.stick_share_aux * 100.0
+    );
+    let _ = writeln!(
+        s,
+        "energy per period   in: horizontal {:.5} uJ + vertical {:.5} uJ; out: friction M {:.5} uJ + mh {:.5} uJ + dampers {:.5} uJ",
+        per_period(en.input_horizontal),
+        per_period(en.input_vertical),
+        per_period(en.friction_main),
+        per_period(en.friction_aux),
+        per_period(en.damper)
+    );
+    let _ = writeln!(
+        s,
+        "energy balance      residual {:.2e} of input (stored-energy change {:.2e} J)",
+        en.residual, en.stored_change
+    );
+    let settled = if e.settled {
+        "steady"
+    } else {
+        "NOT steady (max_settle_periods reached)"
+    };
+    let _ = writeln!(
+        s,
+        "measured            {settled} after {} periods; window {} periods; {} steps and {:.1} friction events per period",
+        e.settle_periods, e.window_periods, e.steps_per_period, e.events_per_period
+    );
+    s
+}
+
+/// The JSON object of an evaluation: SI values under stable names.
+pub fn evaluation_json(e: &Evaluation) -> Map<String, Value> {
+    let mut m = match serde_json::to_value(e).expect("evaluation serialises") {
+        Value::Object(m) => m,
+        _ => unreachable!("a struct serialises to an object"),
+    };
+    m.insert("ratio".into(), json!(e.ratio()));
+    m
+}
+
+/// Every preset key of a design with its value, for echoing inputs.
+pub fn design_json(d: &Design) -> Map<String, Value> {
+    crate::model::PARAMS
+        .iter()
+        .filter(|p| p.section == "robot" || p.section == "drive")
+        .map(|p| (p.key.to_string(), json!(d.get(p.key))))
+        .collect()
+}

@@ -1,0 +1,121 @@
+//! Time responses: the state sampled at a fixed rate, for `simulate --trace` and the explorer's
+//! live sparklines.
+
+use crate::dynamics::{system::idx, ChatterError, Contact, Integrator, Start};
+use crate::model::Design;
+use serde::Serialize;
+
+/// The state at one instant, in SI units.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Sample {
+    /// Time since the start (s).
+    pub t: f64,
+    /// Position of M (m).
+    pub x: f64,
+    /// Position of mh (m).
+    pub u: f64,
+    /// Vertical displacement of mv (m).
+    pub v: f64,
+    /// Velocity of M (m/s).
+    pub x_dot: f64,
+    /// Velocity of mh (m/s).
+    pub u_dot: f64,
+    /// Normal force on M (N).
+    pub normal_force: f64,
+    /// State of contact 1 (M).
+    pub main_contact: Contact,
+    /// State of contact 2 (mh).
+    pub aux_contact: Contact,
+}
+
+/// Samples a run at a fixed interval, one sample per call.
+pub struct Tracer {
+    integ: Integrator,
+    interval: f64,
+    index: u64,
+}
+
+impl Tracer {
+    /// A tracer of `design` from `start`, sampling every `interval` seconds.
+    pub fn new(design: &Design, start: Start, interval: f64) -> Self {
+        Tracer {
+            integ: Integrator::new(design, start),
+            interval,
+            index: 0,
+        }
+    }
+
+    /// The sample at the present time, then the tracer moves one interval on.
+    pub fn next_sample(&mut self) -> Result<Sample, ChatterError> {
+        let t = self.index as f64 * self.interval;
+        self.integ.advance_to(t, None)?;
+        self.index += 1;
+        let sys = self.integ.system();
+        let si = sys.to_si(self.integ.state());
+        let mode = self.integ.mode();
+        Ok(Sample {
+            t,
+            x: si[idx::X],
+            u: si[idx::U],
+            v: si[idx::V],
+            x_dot: si[idx::XD],
+            u_dot: si[idx::UD],
+            normal_force: sys.normal_force.dot(self.integ.state()),
+            main_contact: mode.main,
+            aux_contact: mode.aux,
+        })
+    }
+}
+
+/// The response over `duration` seconds at `sample_rate` samples per second (both ends included).
+pub fn time_response(
+    design: &Design,
+    start: Start,
+    duration: f64,
+    sample_rate: f64,
+) -> Result<Vec<Sample>, ChatterError> {
+    let interval = 1.0 / sample_rate;
+    let count = (duration * sample_rate).round() as u64 + 1;
+    let mut tracer = Tracer::new(design, start, interval);
+    (0..count).map(|_| tracer.next_sample()).collect()
+}
+
+/// Writes samples as CSV with a header naming each column and its unit.
+pub fn write_csv(samples: &[Sample]) -> Result<Vec<u8>, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "t_s",
+        "x_m",
+        "u_m",
+        "v_m",
+        "x_dot_m_per_s",
+        "u_dot_m_per_s",
+        "normal_force_n",
+        "main_contact",
+        "aux_contact",
+    ])?;
+    for s in samples {
+        w.write_record([
+            format!("{:e}", s.t),
+            format!("{:e}", s.x),
+            format!("{:e}", s.u),
+            format!("{:e}", s.v),
+            format!("{:e}", s.x_dot),
+            format!("{:e}", s.u_dot),
+            format!("{:e}", s.normal_force),
+            contact_name(s.main_contact).to_string(),
+            contact_name(s.aux_contact).to_string(),
+        ])?;
+    }
+    w.into_inner().map_err(|e| e.into_error().into())
+}
+
+/// The name of a contact state in CSV and JSON.
+pub fn contact_name(c: Contact) -> &'static str {
+    match c {
+        Contact::Stuck => "stuck",
+        Contact::Forward => "forward",
+        Contact::Backward => "backward",
+        Contact::Lifted => "lifted",
+    }
+}
