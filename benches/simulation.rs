@@ -1,1 +1,212 @@
-fn main() {}
+//! Simulation speed: evaluations per second on one core for the Table 4 design and a heavy one,
+//! the exact integrator against a plain fixed-step one at the same accuracy, and `evaluate`'s
+//! parallel scaling from one thread to two.
+//!
+//! `cargo bench --bench simulation`; the comparison table is printed before criterion's rows.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rayon::prelude::*;
+use std::hint::black_box;
+use std::time::Instant;
+use stickslip::dynamics::system::{idx, Contact, Mode, State, System};
+use stickslip::dynamics::{Integrator, Start};
+use stickslip::metrics::{evaluate, Evaluation};
+use stickslip::Design;
+
+fn heavy() -> Design {
+    let mut d = Design::table4();
+    d.robot.horizontal_mass = 0.1;
+    d.robot.vertical_mass = 0.02;
+    d.drive.frequency = 5000.0;
+    d.robot.damping = 50.0;
+    d
+}
+
+/// A plain fixed-step integrator for comparison: classical RK4 on each mode's linear system
+/// (for a linear system RK4 is the 4th-order Taylor polynomial of exp(A·h)), with friction
+/// events resolved only at step ends, as a textbook stick-slip code does. It runs the same
+/// settle and window periods as the exact integrator and reports (v̄, P̄, N_min).
+fn fixed_step(design: &Design, steps_per_cycle: f64, settle: u64, window: u64) -> (f64, f64, f64) {
+    let sys = System::new(design);
+    let exact = Integrator::new(design, Start::SteadyGuess);
+    let mut z = *exact.state();
+    let period = 2.0 * std::f64::consts::PI / (sys.omega * sys.time_unit);
+    let n = ((period / (2.0 * std::f64::consts::PI) * steps_per_cycle).ceil() as u64).max(16);
+    let h = period / n as f64;
+    let mut cache: Vec<Option<nalgebra::SMatrix<f64, 9, 9>>> = vec![None; 12];
+    let mut step_matrix = |mode: Mode| {
+        *cache[mode.index()].get_or_insert_with(|| {
+            let a = sys.matrix(mode) * h;
+            let a2 = a * a;
+            let a3 = a2 * a;
+            nalgebra::SMatrix::<f64, 9, 9>::identity() + a + a2 / 2.0 + a3 / 6.0 + a3 * a / 24.0
+        })
+    };
+    let mut mode = sys.mode_of(&z);
+    let xd = sys.read(idx::XD);
+    let ud = sys.read(idx::UD);
+    let friction = |mode: Mode, z: &State| {
+        mode.main.sign() * sys.mu * sys.normal_force.dot(z) * xd.dot(z)
+            + mode.aux.sign() * sys.aux_friction_limit * ud.dot(z)
+    };
+    let (mut energy, mut n_min, mut x_start) = (0.0, f64::INFINITY, 0.0);
+    for k in 0..(settle + window) * n {
+        if k == settle * n {
+            x_start = z[idx::X] / sys.scale[idx::X];
+        }
+        let before = friction(mode, &z);
+        z = step_matrix(mode) * z;
+        let measuring = k >= settle * n;
+        if measuring {
+            energy += 0.5 * (before + friction(mode, &z)) * h * sys.time_unit;
+            n_min = n_min.min(sys.normal_force.dot(&z));
+        }
+        mode = resolve_at_step_end(&sys, mode, &mut z);
+    }
+    let duration = window as f64 * period * sys.time_unit;
+    let v = (z[idx::X] / sys.scale[idx::X] - x_start) / duration;
+    (v, energy / duration, n_min)
+}
+
+/// Friction events of the fixed-step code: checked once per step, after it.
+fn resolve_at_step_end(sys: &System, mode: Mode, z: &mut State) -> Mode {
+    let mut next = mode;
+    for (c, vel_index) in [(0, idx::XD), (1, idx::UD)] {
+        let contact = if c == 0 { mode.main } else { mode.aux };
+        let (load, limit) = sys.contact_load(c, z);
+        let vel = z[vel_index];
+        let new = match contact {
+            Contact::Forward | Contact::Backward if vel * contact.sign() <= 0.0 => {
+                z[vel_index] = 0.0;
+                let (load, limit) = sys.contact_load(c, z);
+                if load.abs() <= limit {
+                    Contact::Stuck
+                } else if load > 0.0 {
+                    Contact::Forward
+                } else {
+                    Contact::Backward
+                }
+            }
+            Contact::Stuck if load.abs() > limit => {
+                if load > 0.0 {
+                    Contact::Forward
+                } else {
+                    Contact::Backward
+                }
+            }
+            other => other,
+        };
+        if c == 0 {
+            next.main = new
+        } else {
+            next.aux = new
+        }
+    }
+    next
+}
+
+fn per_second(f: impl Fn(), seconds: f64) -> f64 {
+    let start = Instant::now();
+    let mut count = 0u64;
+    while start.elapsed().as_secs_f64() < seconds {
+        f();
+        count += 1;
+    }
+    count as f64 / start.elapsed().as_secs_f64()
+}
+
+fn comparison_table() {
+    println!("\n| design | exact: evals/s (1 core) | fixed-step RK4: steps/cycle for 0.5 %/0.1 % | RK4 evals/s | exact / RK4 |");
+    println!("|---|---|---|---|---|");
+    for (name, d) in [
+        ("Table 4", Design::table4()),
+        ("heavy (mh 100 g, mv 20 g, 5 kHz, b 50)", heavy()),
+    ] {
+        let e: Evaluation = evaluate(&d).unwrap();
+        let exact_rate = per_second(
+            || {
+                black_box(evaluate(&d).unwrap());
+            },
+            2.0,
+        );
+        let (settle, window) = (e.settle_periods, e.window_periods);
+        let mut found = None;
+        let mut spc = 8.0;
+        while spc <= 8192.0 {
+            let (v, p, n) = fixed_step(&d, spc, settle, window);
+            let ok = (v - e.mean_velocity).abs() < 5e-3 * e.mean_velocity.abs()
+                && (p - e.mean_power).abs() < 5e-3 * e.mean_power
+                && (n - e.min_normal_force).abs() < 1e-3 * e.min_normal_force.abs();
+            if ok {
+                found = Some(spc);
+                break;
+            }
+            spc *= 2.0;
+        }
+        match found {
+            Some(spc) => {
+                let rk_rate = per_second(
+                    || {
+                        black_box(fixed_step(&d, spc, settle, window));
+                    },
+                    2.0,
+                );
+                println!(
+                    "| {name} | {exact_rate:.0} | {spc} | {rk_rate:.1} | {:.0}x |",
+                    exact_rate / rk_rate
+                );
+            }
+            None => println!("| {name} | {exact_rate:.0} | not reached by 8192 | - | - |"),
+        }
+    }
+    // evaluate's scaling: the same batch on a pool of one thread and of two.
+    let designs: Vec<Design> = (0..200)
+        .map(|i| {
+            let mut d = Design::table4();
+            d.drive.frequency = 5000.0 + 75.0 * i as f64;
+            d
+        })
+        .collect();
+    let mut rates = Vec::new();
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let rate = pool.install(|| {
+            per_second(
+                || {
+                    black_box(
+                        designs
+                            .par_iter()
+                            .map(|d| evaluate(d).unwrap())
+                            .collect::<Vec<_>>(),
+                    );
+                },
+                3.0,
+            )
+        }) * designs.len() as f64;
+        rates.push(rate);
+        println!(
+            "evaluate batch of {} designs on {threads} thread(s): {rate:.0} evals/s",
+            designs.len()
+        );
+    }
+    println!(
+        "speed-up from one thread to two: {:.2}x\n",
+        rates[1] / rates[0]
+    );
+}
+
+fn benches(c: &mut Criterion) {
+    comparison_table();
+    let mut group = c.benchmark_group("evaluate");
+    group.sample_size(30);
+    for (name, d) in [("table4", Design::table4()), ("heavy", heavy())] {
+        group.bench_function(name, |b| b.iter(|| evaluate(black_box(&d)).unwrap()));
+    }
+    group.finish();
+}
+
+criterion_group!(simulation, benches);
+criterion_main!(simulation);

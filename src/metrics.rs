@@ -51,7 +51,9 @@ pub struct Evaluation {
     pub settled: bool,
     /// Drive periods simulated before the window.
     pub settle_periods: u64,
-    /// Drive periods in the window.
+    /// Period of the steady motion in drive periods (2 after a period doubling).
+    pub orbit_periods: u64,
+    /// Drive periods in the window (a multiple of `orbit_periods`).
     pub window_periods: u64,
     /// Friction events per drive period in the window.
     pub events_per_period: f64,
@@ -73,48 +75,67 @@ impl Evaluation {
 #[derive(Clone, Debug)]
 pub struct WindowAccumulator {
     duration: f64,
-    energy: EnergyBalance,
+    /// Integrals of the [`Powers`] entries (J; the last entry, N, in N·s).
+    integrals: Powers,
     stuck: [f64; 2],
     min_normal: f64,
-    events_seen: u64,
+    /// Reads ẋ, u̇, v̇, N, kV·Vh and kV·Vv off a scaled state.
+    probe: nalgebra::SMatrix<f64, 6, 9>,
+    /// The end of the last segment and its powers, which the next segment starts from.
+    last_end: Option<(State, crate::dynamics::Mode, Powers)>,
 }
 
-impl Default for WindowAccumulator {
-    fn default() -> Self {
+impl WindowAccumulator {
+    /// An empty accumulator for a system.
+    pub fn new(sys: &System) -> Self {
+        let mut probe = nalgebra::SMatrix::<f64, 6, 9>::zeros();
+        let rows = [
+            sys.read(idx::XD),
+            sys.read(idx::UD),
+            sys.read(idx::VD),
+            sys.normal_force,
+            sys.drive_force_h,
+            sys.drive_force_v,
+        ];
+        for (i, r) in rows.iter().enumerate() {
+            probe.set_row(i, &r.transpose());
+        }
         WindowAccumulator {
             duration: 0.0,
-            energy: EnergyBalance::default(),
+            integrals: [0.0; 6],
             stuck: [0.0; 2],
             min_normal: f64::INFINITY,
-            events_seen: 0,
+            probe,
+            last_end: None,
         }
     }
-}
 
-/// The instantaneous powers at a state (W): inputs, frictions, damper.
-struct Powers {
-    input_h: f64,
-    input_v: f64,
-    friction_main: f64,
-    friction_aux: f64,
-    damper: f64,
-}
-
-fn powers(sys: &System, main: Contact, aux: Contact, z: &State) -> Powers {
-    let xd = z[idx::XD] / sys.scale[idx::XD];
-    let ud = z[idx::UD] / sys.scale[idx::UD];
-    let vd = z[idx::VD] / sys.scale[idx::VD];
-    let rel = ud - xd;
-    let normal = sys.normal_force.dot(z);
-    Powers {
-        input_h: sys.drive_force_h.dot(z) * rel,
-        input_v: sys.drive_force_v.dot(z) * vd,
-        // |Ff·ẋ| with Ff = μN·sgn(ẋ) while sliding, zero while stuck or lifted.
-        friction_main: main.sign() * sys.mu * normal * xd,
-        friction_aux: aux.sign() * sys.aux_friction_limit * ud,
-        damper: sys.damping * (rel * rel + vd * vd),
+    /// The instantaneous powers at a state.
+    fn powers(&self, sys: &System, mode: crate::dynamics::Mode, z: &State) -> Powers {
+        let q = self.probe * z;
+        let (xd, ud, vd, normal, drive_h, drive_v) = (q[0], q[1], q[2], q[3], q[4], q[5]);
+        let rel = ud - xd;
+        [
+            drive_h * rel,
+            drive_v * vd,
+            // |Ff·ẋ| with Ff = μN·sgn(ẋ) while sliding, zero while stuck or lifted.
+            mode.main.sign() * sys.mu * normal * xd,
+            mode.aux.sign() * sys.aux_friction_limit * ud,
+            sys.damping * (rel * rel + vd * vd),
+            normal,
+        ]
     }
 }
+
+/// Instantaneous powers (W): horizontal input, vertical input, friction at M, friction at mh,
+/// dampers; then the normal force (N).
+type Powers = [f64; 6];
+const INPUT_H: usize = 0;
+const INPUT_V: usize = 1;
+const FRICTION_MAIN: usize = 2;
+const FRICTION_AUX: usize = 3;
+const DAMPER: usize = 4;
+const NORMAL: usize = 5;
 
 /// Kinetic, elastic and gravitational energy of a state (J).
 pub fn stored_energy(sys: &System, z: &State) -> f64 {
@@ -128,25 +149,26 @@ pub fn stored_energy(sys: &System, z: &State) -> f64 {
 
 impl Observer for WindowAccumulator {
     fn segment(&mut self, sys: &System, seg: &Segment) {
-        let (m, a) = (seg.mode.main, seg.mode.aux);
-        let p = [&seg.start, &seg.mid, &seg.end].map(|z| powers(sys, m, a, z));
-        let simpson =
-            |f: fn(&Powers) -> f64| seg.duration / 6.0 * (f(&p[0]) + 4.0 * f(&p[1]) + f(&p[2]));
-        let e = &mut self.energy;
-        e.input_horizontal += simpson(|p| p.input_h);
-        e.input_vertical += simpson(|p| p.input_v);
-        e.friction_main += simpson(|p| p.friction_main);
-        e.friction_aux += simpson(|p| p.friction_aux);
-        e.damper += simpson(|p| p.damper);
-        if m == Contact::Stuck {
+        let start = match self.last_end {
+            Some((z, mode, p)) if z == seg.start && mode == seg.mode => p,
+            _ => self.powers(sys, seg.mode, &seg.start),
+        };
+        let mid = self.powers(sys, seg.mode, &seg.mid);
+        let end = self.powers(sys, seg.mode, &seg.end);
+        let w = seg.duration / 6.0;
+        for i in 0..6 {
+            self.integrals[i] += w * (start[i] + 4.0 * mid[i] + end[i]);
+        }
+        if seg.mode.main == Contact::Stuck {
             self.stuck[0] += seg.duration;
         }
-        if a == Contact::Stuck {
+        if seg.mode.aux == Contact::Stuck {
             self.stuck[1] += seg.duration;
         }
-        let n = [&seg.start, &seg.mid, &seg.end].map(|z| sys.normal_force.dot(z));
-        self.min_normal = self.min_normal.min(parabola_min(n[0], n[1], n[2]));
+        let n_min = parabola_min(start[NORMAL], mid[NORMAL], end[NORMAL]);
+        self.min_normal = self.min_normal.min(n_min);
         self.duration += seg.duration;
+        self.last_end = Some((seg.end, seg.mode, end));
     }
 }
 
@@ -173,27 +195,33 @@ pub fn evaluate(design: &Design) -> Result<Evaluation, ChatterError> {
 pub fn evaluate_from(design: &Design, start: Start) -> Result<Evaluation, ChatterError> {
     let settings = &design.simulation;
     let mut integ = Integrator::new(design, start);
-    let (settled, settle_periods) = settle(&mut integ, design)?;
-    let window_periods = settings.window_periods as u64;
-    measure(&mut integ, window_periods, settled, settle_periods)
+    let settling = settle(&mut integ, design)?;
+    let window_periods = settings.window_periods as u64 * settling.orbit_periods;
+    measure(&mut integ, window_periods, settling)
 }
 
 /// Measures `periods` whole periods from the integrator's present state.
 pub fn measure(
     integ: &mut Integrator,
     periods: u64,
-    settled: bool,
-    settle_periods: u64,
+    settling: Settling,
 ) -> Result<Evaluation, ChatterError> {
     let sys = integ.system().clone();
     let start = *integ.state();
     let events_before = integ.event_count();
-    let mut acc = WindowAccumulator::default();
+    let mut acc = WindowAccumulator::new(&sys);
     integ.advance_periods(periods, Some(&mut acc))?;
     let end = *integ.state();
     let x_scale = sys.scale[idx::X];
     let mean_velocity = (end[idx::X] - start[idx::X]) / x_scale / acc.duration;
-    let mut energy = acc.energy;
+    let mut energy = EnergyBalance {
+        input_horizontal: acc.integrals[INPUT_H],
+        input_vertical: acc.integrals[INPUT_V],
+        friction_main: acc.integrals[FRICTION_MAIN],
+        friction_aux: acc.integrals[FRICTION_AUX],
+        damper: acc.integrals[DAMPER],
+        ..EnergyBalance::default()
+    };
     energy.stored_change = stored_energy(&sys, &end) - stored_energy(&sys, &start);
     let input = energy.input_horizontal + energy.input_vertical;
     let dissipated = energy.friction_main + energy.friction_aux + energy.damper;
@@ -206,7 +234,7 @@ pub fn measure(
     };
     energy.residual = relative(input - dissipated - energy.stored_change);
     energy.steady_residual = relative(input - dissipated);
-    acc.events_seen = integ.event_count() - events_before;
+    let events_seen = integ.event_count() - events_before;
     Ok(Evaluation {
         mean_velocity,
         mean_power: (energy.friction_main + energy.friction_aux) / acc.duration,
@@ -214,19 +242,31 @@ pub fn measure(
         separated: acc.min_normal <= 0.0,
         stick_share_main: acc.stuck[0] / acc.duration,
         stick_share_aux: acc.stuck[1] / acc.duration,
-        settled,
-        settle_periods,
+        settled: settling.settled,
+        settle_periods: settling.periods,
+        orbit_periods: settling.orbit_periods,
         window_periods: periods,
-        events_per_period: acc.events_seen as f64 / periods as f64,
+        events_per_period: events_seen as f64 / periods as f64,
         steps_per_period: integ.steps_per_period(),
         energy,
     })
 }
 
+/// The outcome of settling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Settling {
+    /// Whether the tolerance was met before `max_settle_periods`.
+    pub settled: bool,
+    /// Drive periods it took.
+    pub periods: u64,
+    /// The period of the steady motion in drive periods: 1, or 2 after a period doubling.
+    pub orbit_periods: u64,
+}
+
 /// Runs whole periods until the once-per-period state (velocities, stack deflections and the
-/// step per period) changes by less than `settle_tolerance`, relative to the drive's own
-/// deflection and velocity scales. Returns whether it settled and the periods it took.
-pub fn settle(integ: &mut Integrator, design: &Design) -> Result<(bool, u64), ChatterError> {
+/// step per period) repeats to within `settle_tolerance`, relative to the drive's own deflection
+/// and velocity scales, after one period or (a period-doubled orbit) after two.
+pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, ChatterError> {
     let s = &design.simulation;
     let sys = integ.system().clone();
     let r = &design.robot;
@@ -243,8 +283,15 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<(bool, u64), Ch
             step / deflection,
         ]
     };
-    let mut previous: Option<[f64; 6]> = None;
-    let mut previous_change = f64::INFINITY;
+    let distance = |a: &[f64; 6], b: &[f64; 6]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    // history[0] is one period back, history[1] two.
+    let mut history: [Option<[f64; 6]>; 2] = [None, None];
+    let mut previous_change = [f64::INFINITY; 2];
     let mut periods = 0u64;
     let max = s.max_settle_periods as u64;
     let min = s.min_settle_periods as u64;
@@ -254,22 +301,28 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<(bool, u64), Ch
         periods += 1;
         let z = integ.state();
         let now = fingerprint(z, z[idx::X] - x0);
-        if let Some(prev) = previous {
-            let change = now
-                .iter()
-                .zip(prev.iter())
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            // The transient shrinks by a factor ρ per period; what is left of it is about
+        for lag in 0..2 {
+            let Some(past) = history[lag] else { continue };
+            let change = distance(&now, &past);
+            // The transient shrinks by a factor ρ per orbit; what is left of it is about
             // change·ρ/(1 − ρ), which a slowly contracting transient makes larger than `change`.
-            let rho = (change / previous_change).min(0.99);
+            let rho = (change / previous_change[lag]).min(0.99);
             let left = change * rho / (1.0 - rho);
+            previous_change[lag] = change;
             if periods >= min && change.max(left) < s.settle_tolerance {
-                return Ok((true, periods));
+                return Ok(Settling {
+                    settled: true,
+                    periods,
+                    orbit_periods: lag as u64 + 1,
+                });
             }
-            previous_change = change;
         }
-        previous = Some(now);
+        history[1] = history[0];
+        history[0] = Some(now);
     }
-    Ok((false, periods))
+    Ok(Settling {
+        settled: false,
+        periods,
+        orbit_periods: 1,
+    })
 }

@@ -55,7 +55,7 @@ type Watch = nalgebra::SMatrix<f64, { 2 * MAX_EVENTS }, { system::DIM }>;
 type WatchValues = nalgebra::SVector<f64, { 2 * MAX_EVENTS }>;
 
 struct ModeData {
-    a: Matrix,
+    a: SparseSystem,
     half: Matrix,
     full: Matrix,
     events: Vec<Event>,
@@ -106,6 +106,8 @@ pub struct Integrator {
     steps_per_period: u64,
     /// The fastest natural rate in scaled time, which bounds the Taylor terms.
     fastest_rate: f64,
+    /// Storage of the Taylor series of the step being resolved.
+    series_buffer: Vec<State>,
     z: State,
     mode: Mode,
     step: u64,
@@ -132,6 +134,7 @@ impl Integrator {
             h,
             steps_per_period,
             fastest_rate,
+            series_buffer: Vec::with_capacity(MAX_TAYLOR_TERMS + 1),
             z,
             mode,
             step: 0,
@@ -171,7 +174,7 @@ impl Integrator {
         let mut term = 1.0;
         for k in 1..=MAX_TAYLOR_TERMS {
             term *= rho / k as f64;
-            if term < 1e-18 {
+            if term < 1e-16 {
                 return k.max(4);
             }
         }
@@ -192,7 +195,7 @@ impl Integrator {
                 watch.set_row(events.len() + j, &e.wa.transpose());
             }
             self.modes[i] = Some(ModeData {
-                a,
+                a: SparseSystem::new(&a),
                 half,
                 full,
                 events,
@@ -301,8 +304,10 @@ impl Integrator {
             let mode = self.mode;
             let z0 = self.z;
             let terms = self.taylor_terms(remaining);
-            let md = self.mode_data(mode);
-            let series = TaylorSeries::new(&md.a, &z0, terms);
+            self.mode_data(mode);
+            let buffer = std::mem::take(&mut self.series_buffer);
+            let md = &self.modes[mode.index()].as_ref().expect("filled above");
+            let series = TaylorSeries::new(&md.a, &z0, terms, buffer);
             let full_end = series.at(remaining);
             let (v0, v1) = (md.watch * z0, md.watch * full_end);
             let n = md.events.len();
@@ -313,7 +318,14 @@ impl Integrator {
                     continue;
                 }
                 let limit = first.map_or(remaining, |(t, _)| t);
-                if let Some(t) = series.first_root(&e.w, limit) {
+                // One crossing, nothing to scan for, when the end is above zero and the cubic
+                // through the ends rises monotonically (its Bézier control points increase).
+                let single = limit == remaining
+                    && v1[j] > 0.0
+                    && v0[j] <= v0[j] + d0 / 3.0
+                    && v0[j] + d0 / 3.0 <= v1[j] - d1 / 3.0
+                    && v1[j] - d1 / 3.0 <= v1[j];
+                if let Some(t) = series.first_root(&e.w, limit, single) {
                     first = Some((t, e.kind));
                 }
             }
@@ -333,6 +345,7 @@ impl Integrator {
                 };
                 obs.segment(&self.system, &seg);
             }
+            self.series_buffer = series.buffer;
             self.z = end;
             remaining -= span;
             self.offset += span;
@@ -394,27 +407,65 @@ fn hermite_max(p0: f64, m0: f64, p1: f64, m1: f64) -> f64 {
     best
 }
 
+/// A mode's system matrix stored by its structure: the kinematic rows (`ẋ`, `u̇`, `v̇` as
+/// derivatives of the positions, the drive oscillator) are fixed, so only the three acceleration
+/// rows are dense. Applying it costs about a third of a dense 9×9 product, and the Taylor series of
+/// an event step is a chain of such products.
+struct SparseSystem {
+    /// Rows of ẍ, ü and v̈.
+    accelerations: [State; 3],
+    /// Scaled drive frequency: `ċ = −ω·s`, `ṡ = ω·c`.
+    omega: f64,
+}
+
+impl SparseSystem {
+    fn new(a: &Matrix) -> Self {
+        debug_assert_eq!(a[(idx::X, idx::XD)], 1.0);
+        let row = |i: usize| a.row(i).transpose();
+        SparseSystem {
+            accelerations: [row(idx::XD), row(idx::UD), row(idx::VD)],
+            omega: a[(idx::S, idx::C)],
+        }
+    }
+
+    #[inline]
+    fn apply(&self, z: &State) -> State {
+        let mut out = State::zeros();
+        out[idx::X] = z[idx::XD];
+        out[idx::U] = z[idx::UD];
+        out[idx::V] = z[idx::VD];
+        out[idx::C] = -self.omega * z[idx::S];
+        out[idx::S] = self.omega * z[idx::C];
+        out[idx::XD] = self.accelerations[0].dot(z);
+        out[idx::UD] = self.accelerations[1].dot(z);
+        out[idx::VD] = self.accelerations[2].dot(z);
+        out
+    }
+}
+
 /// The Taylor series `z(τ) = Σ Aᵏ z₀ τᵏ / k!` of the exact solution within one mode.
 struct TaylorSeries {
-    store: [State; MAX_TAYLOR_TERMS + 1],
+    /// `Aᵏ z₀ / k!` in `buffer[..len]`; the buffer (`MAX_TAYLOR_TERMS + 1` long) is kept across
+    /// calls so that nothing is allocated or cleared per event.
+    buffer: Vec<State>,
     len: usize,
 }
 
 impl TaylorSeries {
-    fn new(a: &Matrix, z0: &State, count: usize) -> Self {
-        let mut store = [State::zeros(); MAX_TAYLOR_TERMS + 1];
-        store[0] = *z0;
+    fn new(a: &SparseSystem, z0: &State, count: usize, mut buffer: Vec<State>) -> Self {
+        buffer.resize(MAX_TAYLOR_TERMS + 1, State::zeros());
+        buffer[0] = *z0;
         for k in 1..=count {
-            store[k] = a * store[k - 1] / k as f64;
+            buffer[k] = a.apply(&buffer[k - 1]) * (1.0 / k as f64);
         }
         TaylorSeries {
-            store,
+            buffer,
             len: count + 1,
         }
     }
 
     fn terms(&self) -> &[State] {
-        &self.store[..self.len]
+        &self.buffer[..self.len]
     }
 
     fn at(&self, tau: f64) -> State {
@@ -427,8 +478,9 @@ impl TaylorSeries {
     }
 
     /// The first time in (0, limit] at which `w·z` rises above zero, to rounding; `None` when
-    /// samples at `ROOT_SAMPLES` points find it nowhere positive.
-    fn first_root(&self, w: &State, limit: f64) -> Option<f64> {
+    /// samples at `ROOT_SAMPLES` points find it nowhere positive. With `single`, the caller knows
+    /// there is one crossing in (0, limit] and the scan is skipped.
+    fn first_root(&self, w: &State, limit: f64, single: bool) -> Option<f64> {
         let mut coeffs = [0.0; MAX_TAYLOR_TERMS + 1];
         for (c, t) in coeffs.iter_mut().zip(self.terms()) {
             *c = w.dot(t);
@@ -443,7 +495,10 @@ impl TaylorSeries {
         };
         let mut lo = 0.0;
         let mut hi = None;
-        for i in 1..=ROOT_SAMPLES {
+        if single {
+            hi = Some(limit);
+        }
+        for i in 1..=ROOT_SAMPLES * usize::from(!single) {
             let t = limit * i as f64 / ROOT_SAMPLES as f64;
             if g(t).0 > 0.0 {
                 hi = Some(t);
@@ -453,8 +508,14 @@ impl TaylorSeries {
         }
         let mut hi = hi?;
         // Newton's method kept inside the bracket [lo, hi], bisecting when it steps out; it
-        // stops once a step no longer moves the estimate.
-        let mut t = 0.5 * (lo + hi);
+        // stops once a step no longer moves the estimate. It starts where the chord crosses.
+        let (g_lo, g_hi) = (g(lo).0, g(hi).0);
+        let chord = lo + (hi - lo) * (-g_lo / (g_hi - g_lo));
+        let mut t = if chord > lo && chord < hi {
+            chord
+        } else {
+            0.5 * (lo + hi)
+        };
         for _ in 0..100 {
             let (v, d) = g(t);
             if v > 0.0 {
@@ -546,7 +607,7 @@ mod tests {
         let mode = integ.mode();
         let md = integ.mode_data(mode);
         let exact = md.full * z0;
-        let series = TaylorSeries::new(&md.a, &z0, terms).at(h);
+        let series = TaylorSeries::new(&md.a, &z0, terms, Vec::new()).at(h);
         let err = (exact - series).norm() / exact.norm();
         assert!(err < 1e-13, "relative difference {err}");
     }

@@ -348,7 +348,7 @@ pub const PARAMS: &[ParamSpec] = &[
         true,
         1e6,
         Integer,
-        "whole drive periods measured"
+        "whole orbits measured (an orbit is 1 drive period, or 2 after period doubling)"
     ),
     spec!(
         "simulation",
@@ -656,11 +656,11 @@ pub fn unknown_key_message(key: &str) -> String {
 impl Default for SimSettings {
     fn default() -> Self {
         SimSettings {
-            steps_per_cycle: 8.0,
-            window_periods: 2.0,
+            steps_per_cycle: 6.0,
+            window_periods: 1.0,
             settle_tolerance: 1e-5,
             min_settle_periods: 3.0,
-            max_settle_periods: 2000.0,
+            max_settle_periods: 1000.0,
         }
     }
 }
@@ -693,11 +693,10 @@ mod tests {
     fn every_key_round_trips_through_get_and_set() {
         let mut d = Design::table4();
         for p in PARAMS {
-            let v = if p.kind == ValueKind::Integer {
-                7.0
-            } else {
-                0.5
-            };
+            let v = [0.5, 7.0, 10.0]
+                .into_iter()
+                .find(|v| p.check(*v).is_ok())
+                .expect("a test value in range");
             d.set(p.key, v).unwrap();
             assert_eq!(d.get(p.key), Some(v), "{}", p.key);
         }
