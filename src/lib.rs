@@ -10,6 +10,7 @@ pub mod cli;
 pub mod dynamics;
 pub mod metrics;
 pub mod model;
+pub mod optimize;
 pub mod report;
 pub mod trace;
 

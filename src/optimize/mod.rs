@@ -1,0 +1,439 @@
+//! A generic, incremental, deterministic NSGA-II (Deb et al. 2002).
+//!
+//! The engine knows nothing of the physics: a [`Problem`] gives bounds, objectives and a
+//! constraint violation. [`Nsga2::step`] advances one generation, so a caller can pause, resume,
+//! restart, checkpoint ([`Checkpoint`]) and watch ([`Snapshot`]) the run. All randomness comes from
+//! one seeded ChaCha8 stream used on the calling thread; evaluations run in parallel on rayon and
+//! are collected in order, so results are bit-identical whatever the thread count.
+
+pub mod hypervolume;
+pub mod microrobot;
+pub mod operators;
+pub mod problems;
+pub mod sorting;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// What evaluating one candidate gives.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Outcome {
+    /// Objectives, all minimised.
+    pub objectives: Vec<f64>,
+    /// Total constraint violation, 0 when feasible.
+    pub violation: f64,
+    /// Further outputs the problem reports (see [`Problem::extra_names`]).
+    pub extra: Vec<f64>,
+}
+
+/// An optimisation problem: box-bounded variables, minimised objectives, one total violation.
+pub trait Problem: Send + Sync {
+    /// Short name (`zdt1`, `microrobot`, …).
+    fn name(&self) -> &str;
+    /// Lower and upper bound of each variable.
+    fn bounds(&self) -> Vec<(f64, f64)>;
+    /// Names of the variables, for output files.
+    fn variable_names(&self) -> Vec<String> {
+        (1..=self.bounds().len()).map(|i| format!("x{i}")).collect()
+    }
+    /// Names of the objectives, for output files.
+    fn objective_names(&self) -> Vec<String>;
+    /// Names of the entries of [`Outcome::extra`].
+    fn extra_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// Evaluates one candidate.
+    fn evaluate(&self, x: &[f64]) -> Outcome;
+    /// Evaluates a batch in parallel, in order.
+    fn evaluate_batch(&self, xs: &[Vec<f64>]) -> Vec<Outcome> {
+        xs.par_iter().map(|x| self.evaluate(x)).collect()
+    }
+    /// Maps objectives into the space where the hypervolume is measured.
+    fn normalize(&self, objectives: &[f64]) -> Vec<f64> {
+        objectives.to_vec()
+    }
+    /// Reference point of the hypervolume, in the normalised space.
+    fn reference_point(&self) -> Vec<f64>;
+    /// Points on the true front (objective space), where it is known.
+    fn true_front(&self) -> Option<Vec<Vec<f64>>> {
+        None
+    }
+    /// The mutation rate per variable this problem suggests when the user gives none.
+    fn default_mutation_rate(&self) -> f64 {
+        1.0 / self.bounds().len() as f64
+    }
+}
+
+/// NSGA-II settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// Individuals per generation (even).
+    pub population: usize,
+    /// Probability of mutating each variable.
+    pub mutation_rate: f64,
+    /// Probability of crossing a pair of parents.
+    pub crossover_rate: f64,
+    /// SBX distribution index.
+    pub crossover_eta: f64,
+    /// Polynomial mutation distribution index.
+    pub mutation_eta: f64,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// One member of the population.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Individual {
+    /// Variables.
+    pub x: Vec<f64>,
+    /// What its evaluation gave.
+    pub outcome: Outcome,
+    /// Front index, 0 for the first front.
+    pub rank: usize,
+    /// Crowding distance within its front.
+    pub crowding: f64,
+}
+
+impl Individual {
+    /// Whether all constraints hold.
+    pub fn feasible(&self) -> bool {
+        self.outcome.violation <= 0.0
+    }
+}
+
+/// What a watcher needs to know after a generation.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    /// Generations completed (0 after initialisation).
+    pub generation: u64,
+    /// Evaluations so far.
+    pub evaluations: u64,
+    /// The population, ranked.
+    pub population: Vec<Individual>,
+    /// Members of the first front.
+    pub front_size: usize,
+    /// Feasible members of the population.
+    pub feasible: usize,
+    /// Hypervolume of the feasible first front (normalised space).
+    pub hypervolume: f64,
+}
+
+/// The complete state of a run, to resume it bit for bit.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// The problem's name, checked on resume.
+    pub problem: String,
+    /// Settings of the run.
+    pub settings: Settings,
+    /// Generations completed.
+    pub generation: u64,
+    /// Evaluations so far.
+    pub evaluations: u64,
+    /// Seed of the random stream.
+    pub rng_seed: [u8; 32],
+    /// Position in the random stream (a u128, as text).
+    pub rng_word_pos: String,
+    /// The population.
+    pub population: Vec<Individual>,
+}
+
+/// A resume that cannot continue.
+#[derive(Debug, thiserror::Error)]
+pub enum ResumeError {
+    /// The checkpoint is of another problem.
+    #[error("the checkpoint is of problem `{found}`, not `{expected}`")]
+    WrongProblem {
+        /// In the checkpoint.
+        found: String,
+        /// Asked for.
+        expected: String,
+    },
+    /// The checkpoint does not hold a usable state.
+    #[error("the checkpoint is damaged: {0}")]
+    Damaged(String),
+}
+
+/// The NSGA-II engine.
+pub struct Nsga2 {
+    problem: Arc<dyn Problem>,
+    settings: Settings,
+    rng: ChaCha8Rng,
+    population: Vec<Individual>,
+    generation: u64,
+    evaluations: u64,
+    bounds: Vec<(f64, f64)>,
+}
+
+impl Nsga2 {
+    /// A new run: a random initial population, evaluated and ranked.
+    pub fn new(problem: Arc<dyn Problem>, mut settings: Settings) -> Self {
+        settings.population = settings.population.max(4).next_multiple_of(2);
+        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+        let bounds = problem.bounds();
+        let xs: Vec<Vec<f64>> = (0..settings.population)
+            .map(|_| {
+                bounds
+                    .iter()
+                    .map(|&(lo, hi)| lo + (hi - lo) * rng.random::<f64>())
+                    .collect()
+            })
+            .collect();
+        let outcomes = problem.evaluate_batch(&xs);
+        let candidates: Vec<Individual> = xs
+            .into_iter()
+            .zip(outcomes)
+            .map(|(x, outcome)| Individual {
+                x,
+                outcome,
+                rank: 0,
+                crowding: 0.0,
+            })
+            .collect();
+        let evaluations = candidates.len() as u64;
+        let mut engine = Nsga2 {
+            problem,
+            settings,
+            rng,
+            population: Vec::new(),
+            generation: 0,
+            evaluations,
+            bounds,
+        };
+        engine.population = engine.survive(candidates);
+        engine
+    }
+
+    /// Resumes a run from a checkpoint of the same problem.
+    pub fn from_checkpoint(problem: Arc<dyn Problem>, cp: Checkpoint) -> Result<Self, ResumeError> {
+        if cp.problem != problem.name() {
+            return Err(ResumeError::WrongProblem {
+                found: cp.problem,
+                expected: problem.name().to_string(),
+            });
+        }
+        let word_pos: u128 = cp
+            .rng_word_pos
+            .parse()
+            .map_err(|_| ResumeError::Damaged("bad random-stream position".into()))?;
+        let bounds = problem.bounds();
+        let valid = cp.population.len() == cp.settings.population
+            && cp.population.iter().all(|i| i.x.len() == bounds.len());
+        if !valid {
+            return Err(ResumeError::Damaged(
+                "population does not fit the problem".into(),
+            ));
+        }
+        let mut rng = ChaCha8Rng::from_seed(cp.rng_seed);
+        rng.set_word_pos(word_pos);
+        Ok(Nsga2 {
+            problem,
+            settings: cp.settings,
+            rng,
+            population: cp.population,
+            generation: cp.generation,
+            evaluations: cp.evaluations,
+            bounds,
+        })
+    }
+
+    /// The state to resume from.
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            problem: self.problem.name().to_string(),
+            settings: self.settings,
+            generation: self.generation,
+            evaluations: self.evaluations,
+            rng_seed: self.rng.get_seed(),
+            rng_word_pos: self.rng.get_word_pos().to_string(),
+            population: self.population.clone(),
+        }
+    }
+
+    /// The problem being solved.
+    pub fn problem(&self) -> &Arc<dyn Problem> {
+        &self.problem
+    }
+    /// The settings in force.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+    /// Generations completed.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+    /// Evaluations so far.
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
+    /// The ranked population.
+    pub fn population(&self) -> &[Individual] {
+        &self.population
+    }
+
+    /// Advances one generation: selection, variation, evaluation, survival.
+    pub fn step(&mut self) {
+        let n = self.settings.population;
+        let mut children: Vec<Vec<f64>> = Vec::with_capacity(n);
+        // Children that copy a member or an earlier child are bred again (as pymoo does): a copy
+        // costs an evaluation and adds nothing. After many tries copies are let through.
+        let mut tries = 0;
+        let mut parents: Vec<usize> = Vec::new();
+        while children.len() < n {
+            if parents.len() < 2 {
+                parents = self.select_parents();
+            }
+            let (a, b) = (parents.pop().expect("refilled"), parents.pop().expect("refilled"));
+            let (pa, pb) = (&self.population[a].x, &self.population[b].x);
+            let (mut c1, mut c2) = if self.rng.random::<f64>() < self.settings.crossover_rate {
+                operators::sbx(&mut self.rng, pa, pb, &self.bounds, self.settings.crossover_eta)
+            } else {
+                (pa.clone(), pb.clone())
+            };
+            for c in [&mut c1, &mut c2] {
+                operators::polynomial_mutation(
+                    &mut self.rng,
+                    c,
+                    &self.bounds,
+                    self.settings.mutation_rate,
+                    self.settings.mutation_eta,
+                );
+            }
+            tries += 1;
+            for c in [c1, c2] {
+                let copy = self.population.iter().any(|p| p.x == c) || children.contains(&c);
+                if !copy || tries > 100 * n {
+                    children.push(c);
+                }
+            }
+        }
+        children.truncate(n);
+        let outcomes = self.problem.evaluate_batch(&children);
+        self.evaluations += n as u64;
+        let mut candidates = std::mem::take(&mut self.population);
+        candidates.extend(children.into_iter().zip(outcomes).map(|(x, outcome)| Individual {
+            x,
+            outcome,
+            rank: 0,
+            crowding: 0.0,
+        }));
+        self.population = self.survive(candidates);
+        self.generation += 1;
+    }
+
+    /// Parents for a round of mating: binary tournaments between the members of two random
+    /// permutations of the population, so that every member competes exactly twice.
+    fn select_parents(&mut self) -> Vec<usize> {
+        let n = self.population.len();
+        let mut entrants: Vec<usize> = Vec::with_capacity(2 * n);
+        for _ in 0..2 {
+            let mut perm: Vec<usize> = (0..n).collect();
+            for i in (1..n).rev() {
+                let j = self.rng.random_range(0..=i);
+                perm.swap(i, j);
+            }
+            entrants.extend(perm);
+        }
+        let mut winners: Vec<usize> = entrants
+            .chunks_exact(2)
+            .map(|pair| self.tournament(pair[0], pair[1]))
+            .collect();
+        winners.reverse(); // taken from the back
+        winners
+    }
+
+    /// Binary tournament: less violation wins; between feasible members, the dominating one;
+    /// then the larger crowding distance; then a coin toss.
+    fn tournament(&mut self, a: usize, b: usize) -> usize {
+        use std::cmp::Ordering;
+        let (x, y) = (&self.population[a], &self.population[b]);
+        let (vx, vy) = (x.outcome.violation.max(0.0), y.outcome.violation.max(0.0));
+        let mut order = vx.total_cmp(&vy);
+        if order == Ordering::Equal && vx == 0.0 {
+            if sorting::dominates(&x.outcome.objectives, &y.outcome.objectives) {
+                order = Ordering::Less;
+            } else if sorting::dominates(&y.outcome.objectives, &x.outcome.objectives) {
+                order = Ordering::Greater;
+            }
+        }
+        if order == Ordering::Equal {
+            order = y.crowding.total_cmp(&x.crowding);
+        }
+        match order {
+            Ordering::Less => a,
+            Ordering::Greater => b,
+            Ordering::Equal => {
+                if self.rng.random::<bool>() {
+                    a
+                } else {
+                    b
+                }
+            }
+        }
+    }
+
+    /// Ranks the candidates and keeps the best `population`: whole fronts while they fit, then
+    /// the most spread-out members of the next. Candidates are shuffled first so that every tie
+    /// is broken by the seeded stream.
+    fn survive(&mut self, mut candidates: Vec<Individual>) -> Vec<Individual> {
+        for i in (1..candidates.len()).rev() {
+            let j = self.rng.random_range(0..=i);
+            candidates.swap(i, j);
+        }
+        let objectives: Vec<&[f64]> = candidates.iter().map(|c| c.outcome.objectives.as_slice()).collect();
+        let violations: Vec<f64> = candidates.iter().map(|c| c.outcome.violation).collect();
+        let fronts = sorting::sort_fronts(&objectives, &violations);
+        let target = self.settings.population;
+        let mut chosen: Vec<(usize, usize, f64)> = Vec::with_capacity(target);
+        for (rank, front) in fronts.iter().enumerate() {
+            if chosen.len() >= target {
+                break;
+            }
+            let refs: Vec<&[f64]> = front.iter().map(|&i| objectives[i]).collect();
+            let room = target - chosen.len();
+            let members: Vec<(usize, f64)> = if front.len() > room {
+                sorting::prune_by_crowding(&refs, room)
+                    .into_iter()
+                    .map(|(j, c)| (front[j], c))
+                    .collect()
+            } else {
+                front.iter().copied().zip(sorting::crowding_distance(&refs)).collect()
+            };
+            chosen.extend(members.into_iter().map(|(i, c)| (i, rank, c)));
+        }
+        let mut slots: Vec<Option<Individual>> = candidates.into_iter().map(Some).collect();
+        chosen
+            .into_iter()
+            .map(|(i, rank, crowding)| {
+                let mut ind = slots[i].take().expect("each candidate is chosen once");
+                ind.rank = rank;
+                ind.crowding = crowding;
+                ind
+            })
+            .collect()
+    }
+
+    /// The state a watcher shows.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            generation: self.generation,
+            evaluations: self.evaluations,
+            population: self.population.clone(),
+            front_size: self.population.iter().filter(|i| i.rank == 0).count(),
+            feasible: self.population.iter().filter(|i| i.feasible()).count(),
+            hypervolume: front_hypervolume(self.problem.as_ref(), &self.population),
+        }
+    }
+}
+
+/// Hypervolume of the feasible first-front members, in the problem's normalised space.
+pub fn front_hypervolume(problem: &dyn Problem, population: &[Individual]) -> f64 {
+    let points: Vec<Vec<f64>> = population
+        .iter()
+        .filter(|i| i.rank == 0 && i.feasible())
+        .map(|i| problem.normalize(&i.outcome.objectives))
+        .collect();
+    hypervolume::hypervolume(&points, &problem.reference_point())
+}
