@@ -250,3 +250,115 @@ fn evaluate_is_identical_on_one_and_two_threads() {
     };
     assert_eq!(run("1"), run("2"));
 }
+
+#[test]
+fn optimize_writes_results_and_resumes_to_the_same_answer() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let go = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "optimize",
+            "--problem",
+            "zdt1",
+            "--population",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        stickslip(&args, None)
+    };
+    let straight = go(&a, &["--generations", "8"]);
+    assert!(straight.status.success(), "{}", text(&straight.stderr));
+    for f in [
+        "front.csv",
+        "history.csv",
+        "summary.json",
+        "checkpoint.json",
+    ] {
+        assert!(a.join(f).exists(), "{f}");
+    }
+    assert!(go(&b, &["--generations", "4"]).status.success());
+    let resumed = go(&b, &["--generations", "8", "--resume"]);
+    assert!(resumed.status.success(), "{}", text(&resumed.stderr));
+    let front = |d: &std::path::Path| std::fs::read_to_string(d.join("front.csv")).unwrap();
+    assert_eq!(front(&a), front(&b));
+    let history = std::fs::read_to_string(b.join("history.csv")).unwrap();
+    assert_eq!(
+        history.lines().count(),
+        1 + 9,
+        "header and generations 0..=8"
+    );
+    let summary = json(&std::fs::read_to_string(a.join("summary.json")).unwrap());
+    assert_eq!(summary["generations"], 8);
+    assert!(summary["igd"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn optimize_microrobot_writes_a_selected_preset_that_simulates() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("robot");
+    let run = stickslip(
+        &[
+            "optimize",
+            "--population",
+            "16",
+            "--generations",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    let header = std::fs::read_to_string(out.join("front.csv")).unwrap();
+    let header = header.lines().next().unwrap();
+    for col in [
+        "horizontal_mass",
+        "vertical_mass",
+        "frequency",
+        "phase",
+        "mean_velocity",
+        "mean_power",
+        "min_normal_force",
+        "feasible",
+        "rank",
+        "ratio",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == col),
+            "{col} missing in {header}"
+        );
+    }
+    let selected = out.join("selected.toml");
+    let sim = stickslip(
+        &["simulate", "--json", "--preset", selected.to_str().unwrap()],
+        None,
+    );
+    assert!(sim.status.success(), "{}", text(&sim.stderr));
+    let summary = json(&std::fs::read_to_string(out.join("summary.json")).unwrap());
+    let v = json(text(&sim.stdout).trim())["mean_velocity"]
+        .as_f64()
+        .unwrap();
+    let chosen = summary["selected"]["mean_velocity"].as_f64().unwrap();
+    assert!((v - chosen).abs() < 1e-9 * chosen.abs(), "{v} vs {chosen}");
+}
+
+#[test]
+fn optimize_rejects_bad_options() {
+    let out = stickslip(&["optimize", "--problem", "zdt9"], None);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("allowed microrobot, zdt1"));
+    let dir = tempfile::tempdir().unwrap();
+    let out = stickslip(
+        &[
+            "optimize",
+            "--resume",
+            "--out",
+            dir.path().to_str().unwrap(),
+        ],
+        None,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("--resume: cannot read"));
+}

@@ -2,6 +2,7 @@
 //! calls [`main`].
 
 mod evaluate;
+mod optimize;
 mod simulate;
 
 use crate::model::{preset, Design};
@@ -59,6 +60,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Evaluate designs given as JSON lines on stdin, in parallel, one JSON line out per line in.
     Evaluate(evaluate::Args),
+    /// Optimise with NSGA-II: the microrobot (the paper's Section 3) or a benchmark problem.
+    Optimize(optimize::Args),
     /// Print a named design of the paper as a preset TOML (table1, table4, prototype).
     Preset {
         /// table1, table4 or prototype.
@@ -72,6 +75,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Simulate(args)) => simulate::run(&args),
         Some(Command::Evaluate(args)) => evaluate::run(&args),
+        Some(Command::Optimize(args)) => optimize::run(&args),
         Some(Command::Preset { name }) => print_preset(&name),
         None => simulate::run(&simulate::Args::default()),
     };

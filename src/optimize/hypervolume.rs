@@ -34,9 +34,19 @@ fn hv2(points: &[&[f64]], r: &[f64]) -> f64 {
 }
 
 /// f64 keys in total order.
-#[derive(Clone, Copy, PartialEq, PartialOrd)]
+#[derive(Clone, Copy)]
 struct Key(f64);
+impl PartialEq for Key {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other).is_eq()
+    }
+}
 impl Eq for Key {}
+impl PartialOrd for Key {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
 impl Ord for Key {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
         self.0.total_cmp(&other.0)
@@ -136,11 +146,16 @@ mod tests {
         loop {
             if index.iter().zip(&axes).all(|(&i, a)| i + 1 < a.len()) {
                 let corner: Vec<f64> = index.iter().zip(&axes).map(|(&i, a)| a[i]).collect();
-                let covered = points
-                    .iter()
-                    .any(|p| p.iter().zip(&corner).all(|(x, c)| x <= c) && p.iter().zip(r).all(|(x, rr)| x < rr));
+                let covered = points.iter().any(|p| {
+                    p.iter().zip(&corner).all(|(x, c)| x <= c)
+                        && p.iter().zip(r).all(|(x, rr)| x < rr)
+                });
                 if covered {
-                    total += index.iter().zip(&axes).map(|(&i, a)| a[i + 1] - a[i]).product::<f64>();
+                    total += index
+                        .iter()
+                        .zip(&axes)
+                        .map(|(&i, a)| a[i + 1] - a[i])
+                        .product::<f64>();
                 }
             }
             // next index

@@ -96,7 +96,9 @@ impl Problem for Microrobot {
     }
 
     fn extra_names(&self) -> Vec<String> {
-        ["mean_velocity", "mean_power", "min_normal_force"].map(String::from).to_vec()
+        ["mean_velocity", "mean_power", "min_normal_force"]
+            .map(String::from)
+            .to_vec()
     }
 
     fn evaluate(&self, x: &[f64]) -> Outcome {
@@ -111,7 +113,11 @@ impl Problem for Microrobot {
         };
         let v = e.mean_velocity;
         let weight = (design.robot.main_mass + design.robot.vertical_mass) * design.robot.gravity;
-        let backward = if v > 0.0 { 0.0 } else { (1e-9 - v) / VELOCITY_SCALE };
+        let backward = if v > 0.0 {
+            0.0
+        } else {
+            (1e-9 - v) / VELOCITY_SCALE
+        };
         let separation = (-e.min_normal_force).max(0.0);
         let mut objectives = vec![if v > 0.0 { 1.0 / v } else { NOT_MOVING }, e.mean_power];
         let violation = match self.formulation {
@@ -153,14 +159,19 @@ pub fn acceptable(ind: &Individual) -> bool {
 
 /// v̄/P̄ (m/J) of a member that moves forward.
 pub fn ratio(ind: &Individual) -> Option<f64> {
-    let (v, p) = (ind.outcome.extra[extra::MEAN_VELOCITY], ind.outcome.extra[extra::MEAN_POWER]);
+    let (v, p) = (
+        ind.outcome.extra[extra::MEAN_VELOCITY],
+        ind.outcome.extra[extra::MEAN_POWER],
+    );
     (v > 0.0 && p > 0.0).then(|| v / p)
 }
 
 /// Acceptable first-front members, largest v̄/P̄ first (the paper's Section 4.1 choice first).
 pub fn ranked_by_ratio(population: &[Individual]) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..population.len())
-        .filter(|&i| population[i].rank == 0 && acceptable(&population[i]) && ratio(&population[i]).is_some())
+        .filter(|&i| {
+            population[i].rank == 0 && acceptable(&population[i]) && ratio(&population[i]).is_some()
+        })
         .collect();
     idx.sort_by(|&a, &b| {
         ratio(&population[b])

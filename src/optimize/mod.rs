@@ -22,11 +22,67 @@ use std::sync::Arc;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Outcome {
     /// Objectives, all minimised.
+    #[serde(with = "json_floats::many")]
     pub objectives: Vec<f64>,
     /// Total constraint violation, 0 when feasible.
+    #[serde(with = "json_floats::one")]
     pub violation: f64,
     /// Further outputs the problem reports (see [`Problem::extra_names`]).
+    #[serde(with = "json_floats::many")]
     pub extra: Vec<f64>,
+}
+
+/// JSON has no infinities or NaN (crowding distances are infinite at a front's ends, a failed
+/// evaluation reports NaN): such values are written as the strings `inf`, `-inf` and `nan`.
+mod json_floats {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    #[serde(untagged)]
+    enum Float {
+        Number(f64),
+        Text(String),
+    }
+
+    fn wrap(v: f64) -> Float {
+        if v.is_finite() {
+            Float::Number(v)
+        } else {
+            Float::Text(v.to_string().to_lowercase())
+        }
+    }
+
+    fn unwrap<E: serde::de::Error>(f: Float) -> Result<f64, E> {
+        match f {
+            Float::Number(v) => Ok(v),
+            Float::Text(t) => t
+                .parse()
+                .map_err(|_| E::custom(format!("not a number: {t}"))),
+        }
+    }
+
+    pub mod one {
+        use super::*;
+        pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+            wrap(*v).serialize(s)
+        }
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+            unwrap(Float::deserialize(d)?)
+        }
+    }
+
+    pub mod many {
+        use super::*;
+        pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+            v.iter().map(|x| wrap(*x)).collect::<Vec<_>>().serialize(s)
+        }
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+            Vec::<Float>::deserialize(d)?
+                .into_iter()
+                .map(unwrap)
+                .collect()
+        }
+    }
 }
 
 /// An optimisation problem: box-bounded variables, minimised objectives, one total violation.
@@ -94,6 +150,7 @@ pub struct Individual {
     /// Front index, 0 for the first front.
     pub rank: usize,
     /// Crowding distance within its front.
+    #[serde(with = "json_floats::one")]
     pub crowding: f64,
 }
 
@@ -285,10 +342,19 @@ impl Nsga2 {
             if parents.len() < 2 {
                 parents = self.select_parents();
             }
-            let (a, b) = (parents.pop().expect("refilled"), parents.pop().expect("refilled"));
+            let (a, b) = (
+                parents.pop().expect("refilled"),
+                parents.pop().expect("refilled"),
+            );
             let (pa, pb) = (&self.population[a].x, &self.population[b].x);
             let (mut c1, mut c2) = if self.rng.random::<f64>() < self.settings.crossover_rate {
-                operators::sbx(&mut self.rng, pa, pb, &self.bounds, self.settings.crossover_eta)
+                operators::sbx(
+                    &mut self.rng,
+                    pa,
+                    pb,
+                    &self.bounds,
+                    self.settings.crossover_eta,
+                )
             } else {
                 (pa.clone(), pb.clone())
             };
@@ -313,12 +379,17 @@ impl Nsga2 {
         let outcomes = self.problem.evaluate_batch(&children);
         self.evaluations += n as u64;
         let mut candidates = std::mem::take(&mut self.population);
-        candidates.extend(children.into_iter().zip(outcomes).map(|(x, outcome)| Individual {
-            x,
-            outcome,
-            rank: 0,
-            crowding: 0.0,
-        }));
+        candidates.extend(
+            children
+                .into_iter()
+                .zip(outcomes)
+                .map(|(x, outcome)| Individual {
+                    x,
+                    outcome,
+                    rank: 0,
+                    crowding: 0.0,
+                }),
+        );
         self.population = self.survive(candidates);
         self.generation += 1;
     }
@@ -382,7 +453,10 @@ impl Nsga2 {
             let j = self.rng.random_range(0..=i);
             candidates.swap(i, j);
         }
-        let objectives: Vec<&[f64]> = candidates.iter().map(|c| c.outcome.objectives.as_slice()).collect();
+        let objectives: Vec<&[f64]> = candidates
+            .iter()
+            .map(|c| c.outcome.objectives.as_slice())
+            .collect();
         let violations: Vec<f64> = candidates.iter().map(|c| c.outcome.violation).collect();
         let fronts = sorting::sort_fronts(&objectives, &violations);
         let target = self.settings.population;
@@ -399,7 +473,11 @@ impl Nsga2 {
                     .map(|(j, c)| (front[j], c))
                     .collect()
             } else {
-                front.iter().copied().zip(sorting::crowding_distance(&refs)).collect()
+                front
+                    .iter()
+                    .copied()
+                    .zip(sorting::crowding_distance(&refs))
+                    .collect()
             };
             chosen.extend(members.into_iter().map(|(i, c)| (i, rank, c)));
         }

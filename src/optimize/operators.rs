@@ -43,7 +43,11 @@ pub fn sbx<R: Rng>(
         if rng.random::<f64>() > 0.5 || (a[i] - b[i]).abs() <= 1e-14 || hi <= lo {
             continue;
         }
-        let (y1, y2) = if a[i] < b[i] { (a[i], b[i]) } else { (b[i], a[i]) };
+        let (y1, y2) = if a[i] < b[i] {
+            (a[i], b[i])
+        } else {
+            (b[i], a[i])
+        };
         let u: f64 = rng.random();
         let spread = |beta: f64| {
             let alpha = 2.0 - 1.0 / pow(beta, eta + 1.0);

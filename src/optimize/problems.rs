@@ -96,7 +96,14 @@ impl Problem for Benchmark {
             Kind::Bnh => vec![(0.0, 5.0), (0.0, 3.0)],
             Kind::Srn => vec![(-20.0, 20.0); 2],
             Kind::Tnk => vec![(1e-12, PI); 2],
-            Kind::Osy => vec![(0.0, 10.0), (0.0, 10.0), (1.0, 5.0), (0.0, 6.0), (1.0, 5.0), (0.0, 10.0)],
+            Kind::Osy => vec![
+                (0.0, 10.0),
+                (0.0, 10.0),
+                (1.0, 5.0),
+                (0.0, 6.0),
+                (1.0, 5.0),
+                (0.0, 10.0),
+            ],
         }
     }
 
@@ -124,10 +131,16 @@ impl Problem for Benchmark {
                 let g: f64 = x[2..].iter().map(|v| (v - 0.5).powi(2)).sum();
                 let (a, b) = (x[0] * PI / 2.0, x[1] * PI / 2.0);
                 let r = 1.0 + g;
-                (vec![r * a.cos() * b.cos(), r * a.cos() * b.sin(), r * a.sin()], vec![])
+                (
+                    vec![r * a.cos() * b.cos(), r * a.cos() * b.sin(), r * a.sin()],
+                    vec![],
+                )
             }
             Kind::Bnh => (
-                vec![4.0 * x[0] * x[0] + 4.0 * x[1] * x[1], (x[0] - 5.0).powi(2) + (x[1] - 5.0).powi(2)],
+                vec![
+                    4.0 * x[0] * x[0] + 4.0 * x[1] * x[1],
+                    (x[0] - 5.0).powi(2) + (x[1] - 5.0).powi(2),
+                ],
                 vec![
                     (x[0] - 5.0).powi(2) + x[1] * x[1] - 25.0,
                     7.7 - (x[0] - 8.0).powi(2) - (x[1] + 3.0).powi(2),
@@ -168,7 +181,7 @@ impl Problem for Benchmark {
         };
         Outcome {
             objectives,
-            violation: violations.iter().map(|g| g.max(0.0)).sum(),
+            violation: violations.iter().map(|g| g.max(0.0)).sum::<f64>() + 0.0,
             extra: Vec::new(),
         }
     }
@@ -212,11 +225,14 @@ fn true_front(kind: Kind) -> Vec<Vec<f64>> {
             })
             .collect(),
         Kind::Dtlz2 => {
-            let k = 60;
+            let k = 100;
             let mut pts = Vec::new();
             for i in 0..k {
                 for j in 0..k {
-                    let (a, b) = (i as f64 / (k - 1) as f64 * PI / 2.0, j as f64 / (k - 1) as f64 * PI / 2.0);
+                    let (a, b) = (
+                        i as f64 / (k - 1) as f64 * PI / 2.0,
+                        j as f64 / (k - 1) as f64 * PI / 2.0,
+                    );
                     pts.push(vec![a.cos() * b.cos(), a.cos() * b.sin(), a.sin()]);
                 }
             }
@@ -226,7 +242,10 @@ fn true_front(kind: Kind) -> Vec<Vec<f64>> {
             .map(|i| {
                 let s = 5.0 * t(i);
                 let (x1, x2) = if s <= 3.0 { (s, s) } else { (s, 3.0) };
-                vec![4.0 * x1 * x1 + 4.0 * x2 * x2, (x1 - 5.0).powi(2) + (x2 - 5.0).powi(2)]
+                vec![
+                    4.0 * x1 * x1 + 4.0 * x2 * x2,
+                    (x1 - 5.0).powi(2) + (x2 - 5.0).powi(2),
+                ]
             })
             .collect(),
         Kind::Srn => (0..n)
@@ -236,7 +255,10 @@ fn true_front(kind: Kind) -> Vec<Vec<f64>> {
                 let lo = (x1 + 10.0) / 3.0;
                 let hi = (225.0 - x1 * x1).sqrt();
                 let x2 = lo + (hi - lo) * t(i);
-                vec![2.0 + (x1 - 2.0).powi(2) + (x2 - 1.0).powi(2), 9.0 * x1 - (x2 - 1.0).powi(2)]
+                vec![
+                    2.0 + (x1 - 2.0).powi(2) + (x2 - 1.0).powi(2),
+                    9.0 * x1 - (x2 - 1.0).powi(2),
+                ]
             })
             .collect(),
         Kind::Tnk => {
@@ -254,7 +276,11 @@ fn true_front(kind: Kind) -> Vec<Vec<f64>> {
         }
         Kind::Osy => {
             let mut pts = Vec::new();
-            let b = Benchmark { kind: Kind::Osy, front: Vec::new(), scale: None };
+            let b = Benchmark {
+                kind: Kind::Osy,
+                front: Vec::new(),
+                scale: None,
+            };
             let mut add = |x: [f64; 6]| pts.push(b.evaluate(&x).objectives);
             for i in 0..n {
                 let s = t(i);

@@ -149,9 +149,17 @@ pub fn crowding_distance(objectives: &[&[f64]]) -> Vec<f64> {
     }
     let m = objectives[0].len();
     let mut sorted = unique.clone();
+    #[allow(clippy::needless_range_loop)] // k is the objective inside each point
     for k in 0..m {
-        sorted.sort_by(|&a, &b| objectives[a][k].total_cmp(&objectives[b][k]).then(a.cmp(&b)));
-        let (lo, hi) = (objectives[sorted[0]][k], objectives[sorted[sorted.len() - 1]][k]);
+        sorted.sort_by(|&a, &b| {
+            objectives[a][k]
+                .total_cmp(&objectives[b][k])
+                .then(a.cmp(&b))
+        });
+        let (lo, hi) = (
+            objectives[sorted[0]][k],
+            objectives[sorted[sorted.len() - 1]][k],
+        );
         distance[sorted[0]] = f64::INFINITY;
         distance[sorted[sorted.len() - 1]] = f64::INFINITY;
         let span = hi - lo;
@@ -174,6 +182,7 @@ fn lexicographic(a: &[f64], b: &[f64]) -> Ordering {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // brute force reads clearest with indices
 mod tests {
     use super::*;
     use proptest::prelude::*;
@@ -217,13 +226,11 @@ mod tests {
     fn points(m: usize) -> impl Strategy<Value = (Vec<Vec<f64>>, Vec<f64>)> {
         // Few distinct values so that ties and duplicates are common.
         let value = (0..6i32).prop_map(|v| v as f64);
-        prop::collection::vec((prop::collection::vec(value, m), 0..4i32), 1..40).prop_map(
-            |rows| {
-                let f = rows.iter().map(|(o, _)| o.clone()).collect();
-                let v = rows.iter().map(|(_, c)| (*c - 2).max(0) as f64).collect();
-                (f, v)
-            },
-        )
+        prop::collection::vec((prop::collection::vec(value, m), 0..4i32), 1..40).prop_map(|rows| {
+            let f = rows.iter().map(|(o, _)| o.clone()).collect();
+            let v = rows.iter().map(|(_, c)| (*c - 2).max(0) as f64).collect();
+            (f, v)
+        })
     }
 
     proptest! {
@@ -268,13 +275,22 @@ mod tests {
 
     #[test]
     fn flat_objective_and_small_fronts() {
-        let f = [vec![0.0, 1.0], vec![1.0, 1.0], vec![2.0, 1.0], vec![3.0, 1.0]];
+        let f = [
+            vec![0.0, 1.0],
+            vec![1.0, 1.0],
+            vec![2.0, 1.0],
+            vec![3.0, 1.0],
+        ];
         let refs: Vec<&[f64]> = f.iter().map(|x| x.as_slice()).collect();
         let d = crowding_distance(&refs);
         assert!(d[0].is_infinite() && d[3].is_infinite());
         assert!((d[1] - 2.0 / 3.0).abs() < 1e-15 && (d[2] - 2.0 / 3.0).abs() < 1e-15);
-        assert!(crowding_distance(&refs[..2]).iter().all(|x| x.is_infinite()));
-        assert!(crowding_distance(&refs[..1]).iter().all(|x| x.is_infinite()));
+        assert!(crowding_distance(&refs[..2])
+            .iter()
+            .all(|x| x.is_infinite()));
+        assert!(crowding_distance(&refs[..1])
+            .iter()
+            .all(|x| x.is_infinite()));
     }
 }
 
@@ -318,7 +334,11 @@ pub fn prune_by_crowding(objectives: &[&[f64]], keep: usize) -> Vec<(usize, f64)
     let mut span = vec![0.0; m];
     for k in 0..m {
         let mut sorted: Vec<usize> = (0..n).filter(|&i| alive[i]).collect();
-        sorted.sort_by(|&a, &b| objectives[a][k].total_cmp(&objectives[b][k]).then(a.cmp(&b)));
+        sorted.sort_by(|&a, &b| {
+            objectives[a][k]
+                .total_cmp(&objectives[b][k])
+                .then(a.cmp(&b))
+        });
         for w in sorted.windows(2) {
             next[k][w[0]] = w[1];
             prev[k][w[1]] = w[0];
@@ -386,7 +406,10 @@ pub fn prune_by_crowding(objectives: &[&[f64]], keep: usize) -> Vec<(usize, f64)
             }
         }
     }
-    (0..n).filter(|&i| alive[i]).map(|i| (i, current[i])).collect()
+    (0..n)
+        .filter(|&i| alive[i])
+        .map(|i| (i, current[i]))
+        .collect()
 }
 
 #[cfg(test)]
@@ -396,16 +419,30 @@ mod prune_tests {
     #[test]
     fn pruning_keeps_ends_and_even_spread() {
         // 0, 1, 2, 2.1, 3, 4 on a line: pruning to 5 drops one of the close pair.
-        let pts: Vec<Vec<f64>> = [0.0, 1.0, 2.0, 2.1, 3.0, 4.0].iter().map(|&x| vec![x, 4.0 - x]).collect();
+        let pts: Vec<Vec<f64>> = [0.0, 1.0, 2.0, 2.1, 3.0, 4.0]
+            .iter()
+            .map(|&x| vec![x, 4.0 - x])
+            .collect();
         let refs: Vec<&[f64]> = pts.iter().map(|p| p.as_slice()).collect();
-        let kept: Vec<usize> = prune_by_crowding(&refs, 5).into_iter().map(|(i, _)| i).collect();
+        let kept: Vec<usize> = prune_by_crowding(&refs, 5)
+            .into_iter()
+            .map(|(i, _)| i)
+            .collect();
         assert!(kept.contains(&0) && kept.contains(&5));
         assert_eq!(kept.len(), 5);
         assert!(!(kept.contains(&2) && kept.contains(&3)));
         // Copies go first.
-        let dup: Vec<Vec<f64>> = vec![vec![0.0, 1.0], vec![0.5, 0.5], vec![0.5, 0.5], vec![1.0, 0.0]];
+        let dup: Vec<Vec<f64>> = vec![
+            vec![0.0, 1.0],
+            vec![0.5, 0.5],
+            vec![0.5, 0.5],
+            vec![1.0, 0.0],
+        ];
         let refs: Vec<&[f64]> = dup.iter().map(|p| p.as_slice()).collect();
-        let kept: Vec<usize> = prune_by_crowding(&refs, 3).into_iter().map(|(i, _)| i).collect();
+        let kept: Vec<usize> = prune_by_crowding(&refs, 3)
+            .into_iter()
+            .map(|(i, _)| i)
+            .collect();
         assert_eq!(kept, vec![0, 1, 3]);
     }
 }
