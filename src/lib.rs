@@ -6,6 +6,7 @@
 //! - [`metrics`]: v̄, P̄, N_min and the energy balance over a steady window.
 #![warn(missing_docs)]
 
+pub mod app;
 pub mod cli;
 pub mod dynamics;
 pub mod metrics;
@@ -13,6 +14,7 @@ pub mod model;
 pub mod optimize;
 pub mod report;
 pub mod trace;
+pub mod tui;
 
 pub use metrics::{evaluate, Evaluation};
 pub use model::Design;

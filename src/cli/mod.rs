@@ -2,6 +2,7 @@
 //! calls [`main`].
 
 mod evaluate;
+mod explore;
 mod optimize;
 mod simulate;
 
@@ -56,6 +57,8 @@ impl DesignArgs {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Open the explorer (the default): live simulation, optimizer and Pareto front.
+    Tui(explore::Args),
     /// Simulate one design and print v̄, P̄, N_min, sticking and the energy balance.
     Simulate(simulate::Args),
     /// Evaluate designs given as JSON lines on stdin, in parallel, one JSON line out per line in.
@@ -77,7 +80,8 @@ pub fn main() -> ExitCode {
         Some(Command::Evaluate(args)) => evaluate::run(&args),
         Some(Command::Optimize(args)) => optimize::run(&args),
         Some(Command::Preset { name }) => print_preset(&name),
-        None => simulate::run(&simulate::Args::default()),
+        Some(Command::Tui(args)) => explore::run(&args),
+        None => explore::run(&explore::Args::default()),
     };
     match result {
         Ok(code) => code,

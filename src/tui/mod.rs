@@ -1,0 +1,190 @@
+//! The terminal face of the explorer: terminal setup and teardown (also on error, panic and
+//! Ctrl-C), an input thread, and the event loop that redraws only when something changed, at
+//! most [`FRAME_INTERVAL`] apart. Only this module knows the terminal.
+
+pub mod render;
+
+use crate::app::workers::{OptimizerOptions, Workers};
+use crate::app::{App, Key, Msg};
+use crate::model::Design;
+use ratatui::backend::{Backend, CrosstermBackend};
+use ratatui::crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use ratatui::crossterm::{cursor, execute, terminal};
+use ratatui::Terminal;
+use render::Theme;
+use std::io::BufWriter;
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+/// Shortest time between two frames (about 30 frames/s).
+pub const FRAME_INTERVAL: Duration = Duration::from_millis(33);
+
+/// Options of the explorer.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Colours and plot marker.
+    pub theme: Theme,
+    /// The optimizer thread's settings.
+    pub optimizer: OptimizerOptions,
+}
+
+/// Restores the terminal when dropped: on return, on error and while unwinding.
+struct TerminalGuard;
+
+impl TerminalGuard {
+    fn enter() -> std::io::Result<Self> {
+        terminal::enable_raw_mode()?;
+        let guard = TerminalGuard;
+        execute!(
+            std::io::stdout(),
+            terminal::EnterAlternateScreen,
+            cursor::Hide
+        )?;
+        Ok(guard)
+    }
+}
+
+fn restore_terminal() {
+    let _ = terminal::disable_raw_mode();
+    let _ = execute!(
+        std::io::stdout(),
+        terminal::LeaveAlternateScreen,
+        cursor::Show
+    );
+}
+
+impl Drop for TerminalGuard {
+    fn drop(&mut self) {
+        restore_terminal();
+    }
+}
+
+/// Maps a terminal key event to the explorer's keys.
+pub fn map_key(k: KeyEvent) -> Option<Key> {
+    if k.kind == KeyEventKind::Release {
+        return None;
+    }
+    let shift = k.modifiers.contains(KeyModifiers::SHIFT);
+    Some(match k.code {
+        KeyCode::Char('c') if k.modifiers.contains(KeyModifiers::CONTROL) => Key::Interrupt,
+        KeyCode::Char(c) => Key::Char(c),
+        KeyCode::Up => Key::Up,
+        KeyCode::Down => Key::Down,
+        KeyCode::Left => Key::Left { large: shift },
+        KeyCode::Right => Key::Right { large: shift },
+        KeyCode::PageUp => Key::Right { large: true },
+        KeyCode::PageDown => Key::Left { large: true },
+        KeyCode::Enter => Key::Enter,
+        KeyCode::Esc => Key::Esc,
+        KeyCode::Tab => Key::Tab,
+        KeyCode::BackTab => Key::BackTab,
+        KeyCode::Backspace => Key::Backspace,
+        _ => return None,
+    })
+}
+
+/// Runs the explorer in the terminal until the user quits.
+pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()> {
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        restore_terminal();
+        default_hook(info);
+    }));
+    let guard = TerminalGuard::enter()?;
+    let backend = CrosstermBackend::new(BufWriter::with_capacity(1 << 16, std::io::stdout()));
+    let mut term = Terminal::new(backend)?;
+    term.clear()?;
+    let save_dir = std::env::current_dir()?;
+    let (app, effects) = App::new(design, source);
+    let (workers, from_workers) = Workers::start(&design, options.optimizer, &save_dir);
+    for e in effects {
+        workers.perform(e);
+    }
+    // Input thread: terminal events into the same channel as the workers' messages.
+    let input = workers.sender();
+    std::thread::Builder::new()
+        .name("input".into())
+        .spawn(move || loop {
+            let msg = match event::read() {
+                Ok(Event::Key(k)) => map_key(k).map(Msg::Key),
+                Ok(Event::Resize(..)) => Some(Msg::Resize),
+                Ok(_) => None,
+                Err(_) => return,
+            };
+            if let Some(m) = msg {
+                if input.send(m).is_err() {
+                    return;
+                }
+            }
+        })?;
+    // A SIGINT from outside the terminal (kill -INT) quits as Ctrl-C does.
+    let interrupt = workers.sender();
+    let _ = ctrlc::set_handler(move || {
+        let _ = interrupt.send(Msg::Key(Key::Interrupt));
+    });
+    let result = run_loop(&mut term, app, &workers, &from_workers, &options.theme);
+    drop(term);
+    drop(guard);
+    workers.stop();
+    result.map(|_| ())
+}
+
+/// What a run of the loop did, for benchmarks.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LoopStats {
+    /// Frames drawn.
+    pub frames: u64,
+    /// Messages handled.
+    pub messages: u64,
+}
+
+/// The event loop, generic over the backend so that tests and benchmarks run the real code:
+/// wait for a message (key, worker result) with a timeout, update, and draw when something
+/// changed and the last frame is at least [`FRAME_INTERVAL`] old.
+pub fn run_loop<B: Backend>(
+    term: &mut Terminal<B>,
+    mut app: App,
+    workers: &Workers,
+    messages: &Receiver<Msg>,
+    theme: &Theme,
+) -> anyhow::Result<(App, LoopStats)>
+where
+    B::Error: Send + Sync + 'static,
+{
+    let mut stats = LoopStats::default();
+    let mut dirty = true;
+    let mut last_draw = Instant::now() - FRAME_INTERVAL;
+    loop {
+        if dirty && last_draw.elapsed() >= FRAME_INTERVAL {
+            term.draw(|f| render::draw(f, &app, theme))?;
+            stats.frames += 1;
+            dirty = false;
+            last_draw = Instant::now();
+        }
+        let wait = if dirty {
+            FRAME_INTERVAL.saturating_sub(last_draw.elapsed())
+        } else {
+            Duration::from_secs(1)
+        };
+        match messages.recv_timeout(wait) {
+            Ok(first) => {
+                let mut next = Some(first);
+                while let Some(msg) = next {
+                    stats.messages += 1;
+                    for e in app.update(msg) {
+                        workers.perform(e);
+                    }
+                    next = messages.try_recv().ok();
+                }
+                dirty = true;
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => break,
+        }
+        if app.quitting {
+            break;
+        }
+    }
+    term.backend_mut().flush()?;
+    Ok((app, stats))
+}
