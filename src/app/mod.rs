@@ -184,12 +184,16 @@ pub struct App {
     pub cursor: usize,
     /// Whether the user wants the optimizer running (its reports say whether it is).
     pub optimizer_wanted: bool,
+    /// Sparklines frozen: new samples are dropped so the traces can be read.
+    pub frozen: bool,
     /// Help shown.
     pub show_help: bool,
     /// Leaving.
     pub quitting: bool,
     /// Tag of the current design.
     pub version: u64,
+    /// Counts changes that show on screen, so that the loop redraws only after one.
+    pub revision: u64,
 }
 
 impl App {
@@ -212,9 +216,11 @@ impl App {
             },
             cursor: 0,
             optimizer_wanted: true,
+            frozen: false,
             show_help: false,
             quitting: false,
             version: 0,
+            revision: 0,
         };
         let effects = vec![app.simulate_effect()];
         (app, effects)
@@ -253,20 +259,26 @@ impl App {
 
     /// Applies a message; returns what must happen outside.
     pub fn update(&mut self, msg: Msg) -> Vec<Effect> {
+        // Results of an older design, and samples while frozen, change nothing on screen.
+        let ignored = match &msg {
+            Msg::Figures { version, .. } => *version != self.version,
+            Msg::Samples { version, .. } => *version != self.version || self.frozen,
+            _ => false,
+        };
+        if ignored {
+            return Vec::new();
+        }
+        self.revision += 1;
         match msg {
             Msg::Key(key) => self.key(key),
-            Msg::Figures { version, result } => {
-                if version == self.version {
-                    self.figures = Some(result);
-                }
+            Msg::Figures { result, .. } => {
+                self.figures = Some(result);
                 Vec::new()
             }
-            Msg::Samples { version, samples } => {
-                if version == self.version {
-                    self.samples.extend(samples);
-                    while self.samples.len() > SAMPLES_PER_SPAN {
-                        self.samples.pop_front();
-                    }
+            Msg::Samples { samples, .. } => {
+                self.samples.extend(samples);
+                while self.samples.len() > SAMPLES_PER_SPAN {
+                    self.samples.pop_front();
                 }
                 Vec::new()
             }
@@ -390,6 +402,18 @@ impl App {
                 )))]
             }
             Key::Char('s') => vec![Effect::Save(Box::new(self.design))],
+            Key::Char('f') => {
+                self.frozen = !self.frozen;
+                self.say(
+                    if self.frozen {
+                        "sparklines frozen (f to go on)"
+                    } else {
+                        "sparklines live"
+                    },
+                    false,
+                );
+                Vec::new()
+            }
             Key::Char('t') | Key::Char('T') => {
                 let n = SPANS.len();
                 self.span_index = if key == Key::Char('t') {

@@ -168,6 +168,7 @@ where
         };
         match messages.recv_timeout(wait) {
             Ok(first) => {
+                let revision = app.revision;
                 let mut next = Some(first);
                 while let Some(msg) = next {
                     stats.messages += 1;
@@ -176,7 +177,7 @@ where
                     }
                     next = messages.try_recv().ok();
                 }
-                dirty = true;
+                dirty |= app.revision != revision;
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,

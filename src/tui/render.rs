@@ -452,7 +452,7 @@ fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     frame.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-const KEYS: &str = "? help  q quit  Tab panel  arrows move/step  Enter type  space pause  r restart  b best  a apply  s save  t span";
+const KEYS: &str = "? help  q quit  Tab panel  arrows move/step  Enter type  space pause  r restart  b best  a apply  s save  t span  f freeze";
 
 fn status_line(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let line = match &app.message {
@@ -480,6 +480,7 @@ fn help_overlay(frame: &mut Frame, area: Rect, theme: &Theme) {
         Line::from("r                 restart the optimizer around the current design"),
         Line::from("s                 save the design as a preset TOML"),
         Line::from("t / T             longer / shorter sparkline span"),
+        Line::from("f                 freeze / unfreeze the sparklines"),
         Line::from("q, Ctrl-C         quit"),
         Line::from(""),
         Line::from(Span::styled("any key closes this help", theme.dim())),

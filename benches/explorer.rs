@@ -1,0 +1,210 @@
+//! The explorer's costs: render time per frame at 120×40 with a 400-point front; the time from a
+//! key press to the bytes that show it while the optimizer keeps both cores busy; and the bytes
+//! written to the terminal per second when nothing changes and while the front updates.
+//!
+//! `cargo bench --bench explorer` (prints a table; takes about half a minute).
+
+use ratatui::backend::{CrosstermBackend, TestBackend};
+use ratatui::layout::Rect;
+use ratatui::symbols::Marker;
+use ratatui::{Terminal, TerminalOptions, Viewport};
+use std::io::Write;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use stickslip::app::workers::{OptimizerOptions, Workers};
+use stickslip::app::{App, FrontPoint, Key, Msg, OptimizerView, SAMPLES_PER_SPAN};
+use stickslip::dynamics::Start;
+use stickslip::optimize::microrobot::{self, Formulation, Microrobot};
+use stickslip::optimize::{Nsga2, Settings};
+use stickslip::tui::render::{draw, Theme};
+use stickslip::tui::run_loop;
+use stickslip::Design;
+
+const THEME: Theme = Theme {
+    marker: Marker::Braille,
+    color: true,
+};
+
+/// Bytes written, and when a watched text first appeared in them.
+#[derive(Default)]
+struct Tap {
+    bytes: u64,
+    recent: Vec<u8>,
+    watch: Option<(String, Instant)>,
+    seen: Option<Duration>,
+}
+
+#[derive(Clone, Default)]
+struct TapWriter(Arc<Mutex<Tap>>);
+
+impl Write for TapWriter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let mut t = self.0.lock().unwrap();
+        t.bytes += buf.len() as u64;
+        t.recent.extend_from_slice(buf);
+        if let Some((text, since)) = t.watch.clone() {
+            if t.seen.is_none() && String::from_utf8_lossy(&t.recent).contains(&text) {
+                t.seen = Some(since.elapsed());
+            }
+        }
+        if t.recent.len() > 1 << 16 {
+            let cut = t.recent.len() - (1 << 15);
+            t.recent.drain(..cut);
+        }
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+fn full_front_app() -> App {
+    let design = Design::table4();
+    let (mut app, _) = App::new(design, "bench");
+    app.update(Msg::Figures {
+        version: 0,
+        result: Ok(stickslip::evaluate(&design).unwrap()),
+    });
+    let samples = stickslip::trace::time_response(
+        &design,
+        Start::SteadyGuess,
+        app.span(),
+        SAMPLES_PER_SPAN as f64 / app.span(),
+    )
+    .unwrap();
+    app.update(Msg::Samples {
+        version: 0,
+        samples,
+    });
+    let problem = Arc::new(Microrobot::new(design, Formulation::Constrained));
+    let s = Settings {
+        population: 400,
+        mutation_rate: 0.02,
+        crossover_rate: 0.9,
+        crossover_eta: 15.0,
+        mutation_eta: 20.0,
+        seed: 1,
+    };
+    let mut e = Nsga2::new(problem, s);
+    for _ in 0..5 {
+        e.step();
+    }
+    let pop = e.population();
+    app.update(Msg::Optimizer(OptimizerView {
+        generation: 5,
+        generations: 200,
+        evaluations: e.evaluations(),
+        evaluations_per_second: 0.0,
+        front_size: pop.iter().filter(|i| i.rank == 0).count(),
+        acceptable: pop.iter().filter(|i| microrobot::acceptable(i)).count(),
+        hypervolume: 0.0,
+        running: true,
+        points: pop
+            .iter()
+            .map(|i| FrontPoint {
+                velocity: i.outcome.extra[0],
+                power: i.outcome.extra[1],
+                acceptable: microrobot::acceptable(i),
+                first_front: i.rank == 0,
+                x: [i.x[0], i.x[1], i.x[2], i.x[3]],
+            })
+            .collect(),
+        ranked: microrobot::ranked_by_ratio(pop),
+    }));
+    app
+}
+
+fn main() {
+    // 1. Render time.
+    let app = full_front_app();
+    let mut term = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    let n = 300;
+    let t = Instant::now();
+    for _ in 0..n {
+        term.draw(|f| draw(f, &app, &THEME)).unwrap();
+    }
+    println!(
+        "render 120x40 with {} front points: {:.3} ms per frame",
+        app.optimizer.points.len(),
+        t.elapsed().as_secs_f64() * 1e3 / n as f64
+    );
+
+    // 2 and 3. The real loop on a crossterm backend writing into a tap.
+    let tap = TapWriter::default();
+    let backend = CrosstermBackend::new(tap.clone());
+    let mut term = Terminal::with_options(
+        backend,
+        TerminalOptions {
+            viewport: Viewport::Fixed(Rect::new(0, 0, 120, 40)),
+        },
+    )
+    .unwrap();
+    let design = Design::table4();
+    let dir = std::env::temp_dir();
+    let (app, effects) = App::new(design, "bench");
+    let (workers, rx) = Workers::start(&design, OptimizerOptions::default(), &dir);
+    for e in effects {
+        workers.perform(e);
+    }
+    let input = workers.sender();
+    let handle = std::thread::spawn(move || {
+        let (_app, stats) = run_loop(&mut term, app, &workers, &rx, &THEME).unwrap();
+        workers.stop();
+        stats
+    });
+    std::thread::sleep(Duration::from_secs(4));
+    let bytes_at = |d: Duration| {
+        let b0 = tap.0.lock().unwrap().bytes;
+        std::thread::sleep(d);
+        (tap.0.lock().unwrap().bytes - b0) as f64 / d.as_secs_f64()
+    };
+    println!(
+        "bytes/s while the optimizer runs and the traces stream: {:.0}",
+        bytes_at(Duration::from_secs(3))
+    );
+    // Key latency: open the help (its title is one run of text) and time the bytes that show it.
+    let mut latencies = Vec::new();
+    for _ in 0..20 {
+        {
+            let mut t = tap.0.lock().unwrap();
+            t.watch = Some(("stickslip explorer keys".to_string(), Instant::now()));
+            t.seen = None;
+            t.recent.clear();
+        }
+        input.send(Msg::Key(Key::Char('?'))).unwrap();
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while tap.0.lock().unwrap().seen.is_none() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        latencies.push(tap.0.lock().unwrap().seen.unwrap_or(Duration::from_secs(2)));
+        input.send(Msg::Key(Key::Esc)).unwrap();
+        std::thread::sleep(Duration::from_millis(150));
+    }
+    latencies.sort();
+    println!(
+        "key to frame with the optimizer on both cores: median {:.1} ms, max {:.1} ms (of {})",
+        latencies[latencies.len() / 2].as_secs_f64() * 1e3,
+        latencies.last().unwrap().as_secs_f64() * 1e3,
+        latencies.len()
+    );
+    // Nothing changing: freeze the traces and pause the optimizer.
+    input.send(Msg::Key(Key::Char('f'))).unwrap();
+    input.send(Msg::Key(Key::Char(' '))).unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    println!(
+        "bytes/s with traces frozen and the optimizer paused: {:.0}",
+        bytes_at(Duration::from_secs(3))
+    );
+    input.send(Msg::Key(Key::Char(' '))).unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    println!(
+        "bytes/s with traces frozen and the optimizer running: {:.0}",
+        bytes_at(Duration::from_secs(3))
+    );
+    input.send(Msg::Key(Key::Char('q'))).unwrap();
+    let stats = handle.join().unwrap();
+    println!(
+        "loop: {} frames for {} messages",
+        stats.frames, stats.messages
+    );
+}
