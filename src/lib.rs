@@ -12,7 +12,9 @@ pub mod dynamics;
 pub mod metrics;
 pub mod model;
 pub mod optimize;
+pub mod plan;
 pub mod report;
+pub mod sweep;
 pub mod trace;
 pub mod tui;
 

@@ -4,7 +4,9 @@
 mod evaluate;
 mod explore;
 mod optimize;
+mod plan;
 mod simulate;
+mod sweep;
 
 use crate::model::{preset, Design};
 use clap::{Parser, Subcommand};
@@ -65,6 +67,10 @@ enum Command {
     Evaluate(evaluate::Args),
     /// Optimise with NSGA-II: the microrobot (the paper's Section 3) or a benchmark problem.
     Optimize(optimize::Args),
+    /// The paper's sweeps around a design: CSV and SVG plots.
+    Sweep(sweep::Args),
+    /// Plan the least-power drive (V, f, φ) that reaches a wanted velocity without separation.
+    Plan(plan::Args),
     /// Print a named design of the paper as a preset TOML (table1, table4, prototype).
     Preset {
         /// table1, table4 or prototype.
@@ -79,6 +85,8 @@ pub fn main() -> ExitCode {
         Some(Command::Simulate(args)) => simulate::run(&args),
         Some(Command::Evaluate(args)) => evaluate::run(&args),
         Some(Command::Optimize(args)) => optimize::run(&args),
+        Some(Command::Sweep(args)) => sweep::run_sweep(&args),
+        Some(Command::Plan(args)) => plan::run(&args),
         Some(Command::Preset { name }) => print_preset(&name),
         Some(Command::Tui(args)) => explore::run(&args),
         None => explore::run(&explore::Args::default()),

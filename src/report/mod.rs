@@ -1,4 +1,7 @@
-//! Human and machine renderings of results: the text summary of a run and its JSON object.
+//! Human and machine renderings of results: the text summary of a run, its JSON object, and
+//! SVG plots ([`plots`]).
+
+pub mod plots;
 
 use crate::metrics::Evaluation;
 use crate::model::Design;
