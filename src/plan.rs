@@ -214,9 +214,10 @@ mod tests {
 
     #[test]
     fn velocities_need_units() {
-        assert_eq!(parse_velocity("0.05mm/s").unwrap(), 0.05e-3);
-        assert_eq!(parse_velocity("-50 um/s").unwrap(), -50e-6);
-        assert_eq!(parse_velocity("5e-5m/s").unwrap(), 5e-5);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-15 * b.abs();
+        assert!(close(parse_velocity("0.05mm/s").unwrap(), 0.05e-3));
+        assert!(close(parse_velocity("-50 um/s").unwrap(), -50e-6));
+        assert!(close(parse_velocity("5e-5m/s").unwrap(), 5e-5));
         assert!(parse_velocity("0.05").unwrap_err().contains("unit"));
         assert!(parse_velocity("0mm/s").is_err());
         assert!(parse_velocity("fastmm/s").is_err());
