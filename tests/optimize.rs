@@ -181,3 +181,24 @@ fn selection_ranks_acceptable_front_by_ratio() {
         .filter(|i| i.rank == 0 && microrobot::acceptable(i))
         .all(|i| microrobot::ratio(i).unwrap_or(0.0) <= best));
 }
+
+#[test]
+fn a_normal_force_margin_makes_designs_below_it_infeasible() {
+    let x = [0.0147, 0.0036, 9306.0, 0.35 * std::f64::consts::PI]; // Table 4: N_min ≈ 0.2956 N
+    let mut base = Design::table4();
+    base.optimizer.normal_force_margin = 0.25;
+    assert_eq!(
+        Microrobot::new(base, Formulation::Constrained)
+            .evaluate(&x)
+            .violation,
+        0.0
+    );
+    base.optimizer.normal_force_margin = 0.35;
+    let o = Microrobot::new(base, Formulation::Constrained).evaluate(&x);
+    let weight = (0.050 + 0.0036) * 9.81;
+    assert!(
+        (o.violation - (0.35 - o.extra[2]) / weight).abs() < 1e-12,
+        "{}",
+        o.violation
+    );
+}

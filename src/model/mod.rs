@@ -95,6 +95,9 @@ pub struct OptimizerSettings {
     pub mutation_eta: f64,
     /// Seed of the random generator.
     pub seed: f64,
+    /// Least normal force an acceptable design keeps (N); 0 allows designs at the edge of
+    /// lift-off, a positive margin keeps the robot safely on the ground.
+    pub normal_force_margin: f64,
 }
 
 /// A complete design: robot, drive, and how it is simulated and optimised.
@@ -450,6 +453,16 @@ pub const PARAMS: &[ParamSpec] = &[
         Integer,
         "random seed"
     ),
+    spec!(
+        "optimizer",
+        "normal_force_margin",
+        "N",
+        0.0,
+        true,
+        1e3,
+        Real,
+        "least N_min an acceptable design keeps (0: up to the edge of lift-off)"
+    ),
 ];
 
 /// Looks up a key, with or without its section (`main_mass` or `robot.main_mass`).
@@ -561,6 +574,7 @@ impl Design {
             "crossover_eta" => o.crossover_eta,
             "mutation_eta" => o.mutation_eta,
             "seed" => o.seed,
+            "normal_force_margin" => o.normal_force_margin,
             _ => unreachable!("every spec key is matched"),
         })
     }
@@ -602,6 +616,7 @@ impl Design {
             "crossover_eta" => &mut o.crossover_eta,
             "mutation_eta" => &mut o.mutation_eta,
             "seed" => &mut o.seed,
+            "normal_force_margin" => &mut o.normal_force_margin,
             _ => unreachable!("every spec key is matched"),
         };
         *slot = value;
@@ -675,6 +690,7 @@ impl Default for OptimizerSettings {
             crossover_eta: 15.0,
             mutation_eta: 20.0,
             seed: 1.0,
+            normal_force_margin: 0.0,
         }
     }
 }

@@ -119,9 +119,10 @@ impl Problem for Microrobot {
             (1e-9 - v) / VELOCITY_SCALE
         };
         let separation = (-e.min_normal_force).max(0.0);
+        let below_margin = (self.base.optimizer.normal_force_margin - e.min_normal_force).max(0.0);
         let mut objectives = vec![if v > 0.0 { 1.0 / v } else { NOT_MOVING }, e.mean_power];
         let violation = match self.formulation {
-            Formulation::Constrained => backward + separation / weight,
+            Formulation::Constrained => backward + below_margin.max(separation) / weight,
             Formulation::PaperThreeObjectives => {
                 objectives.push(separation);
                 backward
@@ -152,7 +153,8 @@ impl Problem for Microrobot {
     }
 }
 
-/// Whether a member is acceptable: constraints met and no separation.
+/// Whether a member is acceptable: constraints met (so its N_min keeps the margin, when one is
+/// set) and no separation.
 pub fn acceptable(ind: &Individual) -> bool {
     ind.feasible() && ind.outcome.extra[extra::MIN_NORMAL_FORCE] > 0.0
 }

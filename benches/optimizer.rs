@@ -1,0 +1,137 @@
+//! NSGA-II figures: quality at the full budgets (medians of seeds 1–5), ZDT1's run time on
+//! one core, the engine's overhead per generation at population 400 with evaluations excluded,
+//! and the paper's microrobot run (population 400, 200 generations) on all cores.
+//!
+//! `cargo bench --bench optimizer` (about a minute).
+
+use std::sync::Arc;
+use std::time::Instant;
+use stickslip::optimize::microrobot::{Formulation, Microrobot};
+use stickslip::optimize::{problems, Nsga2, Outcome, Problem, Settings};
+use stickslip::Design;
+
+fn settings(p: &dyn Problem, population: usize, seed: u64) -> Settings {
+    Settings {
+        population,
+        mutation_rate: p.default_mutation_rate(),
+        crossover_rate: 0.9,
+        crossover_eta: 15.0,
+        mutation_eta: 20.0,
+        seed,
+    }
+}
+
+fn run(p: Arc<dyn Problem>, population: usize, generations: u64, seed: u64) -> Nsga2 {
+    let s = settings(p.as_ref(), population, seed);
+    let mut e = Nsga2::new(p, s);
+    for _ in 0..generations {
+        e.step();
+    }
+    e
+}
+
+/// ZDT1 with a counter of the time spent evaluating.
+struct Timed(problems::Benchmark, std::sync::Mutex<f64>);
+impl Problem for Timed {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        self.0.bounds()
+    }
+    fn objective_names(&self) -> Vec<String> {
+        self.0.objective_names()
+    }
+    fn evaluate(&self, x: &[f64]) -> Outcome {
+        self.0.evaluate(x)
+    }
+    fn evaluate_batch(&self, xs: &[Vec<f64>]) -> Vec<Outcome> {
+        let t = Instant::now();
+        let out = self.0.evaluate_batch(xs);
+        *self.1.lock().unwrap() += t.elapsed().as_secs_f64();
+        out
+    }
+    fn reference_point(&self) -> Vec<f64> {
+        self.0.reference_point()
+    }
+}
+
+fn main() {
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    println!("| problem | budget | median hypervolume (seeds 1-5) | bar | true front |");
+    println!("|---|---|---|---|---|");
+    let cases: [(&str, usize, u64, &str); 8] = [
+        ("zdt1", 100, 200, ">= 0.8680 (pymoo)"),
+        ("zdt2", 100, 200, ">= 0.5344 (pymoo)"),
+        ("zdt3", 100, 200, ">= 1.3261 (pymoo)"),
+        ("dtlz2", 400, 250, ">= 0.760"),
+        ("bnh", 100, 200, ">= 99 % of true"),
+        ("srn", 100, 200, ">= 99 % of true"),
+        ("tnk", 100, 200, ">= 99 % of true"),
+        ("osy", 100, 200, ">= 99 % of true"),
+    ];
+    for (name, pop, gens, bar) in cases {
+        let bench = problems::by_name(name).unwrap();
+        let truth = bench.true_hypervolume();
+        let p: Arc<dyn Problem> = Arc::new(bench);
+        let mut hv: Vec<f64> = (1..=5)
+            .map(|s| run(p.clone(), pop, gens, s).snapshot().hypervolume)
+            .collect();
+        hv.sort_by(f64::total_cmp);
+        println!(
+            "| {name} | {pop} x {gens} | {:.4} ({:.2} % of true) | {bar} | {truth:.4} |",
+            hv[2],
+            100.0 * hv[2] / truth
+        );
+    }
+    // ZDT1 run time on one core.
+    let p: Arc<dyn Problem> = Arc::new(problems::by_name("zdt1").unwrap());
+    let mut times: Vec<f64> = (0..5)
+        .map(|s| {
+            one.install(|| {
+                let t = Instant::now();
+                run(p.clone(), 100, 200, s + 1);
+                t.elapsed().as_secs_f64()
+            })
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    println!(
+        "\nZDT1, population 100 x 200 generations, one core: median {:.1} ms",
+        times[2] * 1e3
+    );
+    // Overhead per generation at population 400, evaluations excluded.
+    let timed = Arc::new(Timed(
+        problems::by_name("zdt1").unwrap(),
+        std::sync::Mutex::new(0.0),
+    ));
+    let p: Arc<dyn Problem> = timed.clone();
+    let (total, gens) = one.install(|| {
+        let mut e = Nsga2::new(p.clone(), settings(p.as_ref(), 400, 1));
+        *timed.1.lock().unwrap() = 0.0;
+        let t = Instant::now();
+        for _ in 0..100 {
+            e.step();
+        }
+        (t.elapsed().as_secs_f64(), 100.0)
+    });
+    let eval = *timed.1.lock().unwrap();
+    println!(
+        "overhead per generation at population 400 (ZDT1, evaluations excluded): {:.3} ms",
+        (total - eval) / gens * 1e3
+    );
+    // The paper's run.
+    let robot: Arc<dyn Problem> =
+        Arc::new(Microrobot::new(Design::table4(), Formulation::Constrained));
+    let t = Instant::now();
+    let e = run(robot, 400, 200, 1);
+    println!(
+        "microrobot, population 400 x 200 generations ({} evaluations), {} threads: {:.1} s",
+        e.evaluations(),
+        rayon::current_num_threads(),
+        t.elapsed().as_secs_f64()
+    );
+}
