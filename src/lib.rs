@@ -4,6 +4,14 @@
 //! - [`model`]: parameters, presets and validation;
 //! - [`dynamics`]: the exact piecewise-linear integrator with friction events;
 //! - [`metrics`]: v̄, P̄, N_min and the energy balance over a steady window.
+//!
+//! ```
+//! // Simulate the paper's Table 4 design and read its figures of merit.
+//! let design = stickslip::Design::table4();
+//! let e = stickslip::evaluate(&design).unwrap();
+//! assert!((e.mean_velocity * 1e3 - 0.0776).abs() < 0.001); // mm/s
+//! assert!(!e.separated);
+//! ```
 #![warn(missing_docs)]
 
 pub mod app;
