@@ -27,9 +27,13 @@ pub struct InputError(pub String);
 Saadabad, Moradi and Vossoughi (2019). Without a subcommand, opens the explorer on the built-in \
 Table 4 design."
 )]
+#[command(args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// The explorer's options, when no subcommand is given.
+    #[command(flatten)]
+    explore: explore::Args,
 }
 
 /// Where a design comes from: a preset file and overrides.
@@ -89,7 +93,7 @@ pub fn main() -> ExitCode {
         Some(Command::Plan(args)) => plan::run(&args),
         Some(Command::Preset { name }) => print_preset(&name),
         Some(Command::Tui(args)) => explore::run(&args),
-        None => explore::run(&explore::Args::default()),
+        None => explore::run(&cli.explore),
     };
     match result {
         Ok(code) => code,
