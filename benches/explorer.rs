@@ -11,10 +11,10 @@ use ratatui::{Terminal, TerminalOptions, Viewport};
 use std::io::Write;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use stickslip::app::workers::{OptimizerOptions, Workers};
-use stickslip::app::{App, FrontPoint, Key, Msg, OptimizerView, SAMPLES_PER_SPAN};
+use stickslip::app::workers::{view_of, OptimizerOptions, Workers};
+use stickslip::app::{App, Key, Msg, SAMPLES_PER_SPAN};
 use stickslip::dynamics::Start;
-use stickslip::optimize::microrobot::{self, Formulation, Microrobot};
+use stickslip::optimize::microrobot::{Formulation, Microrobot};
 use stickslip::optimize::{Nsga2, Settings};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::tui::run_loop;
@@ -89,28 +89,7 @@ fn full_front_app() -> App {
     for _ in 0..5 {
         e.step();
     }
-    let pop = e.population();
-    app.update(Msg::Optimizer(OptimizerView {
-        generation: 5,
-        generations: 200,
-        evaluations: e.evaluations(),
-        evaluations_per_second: 0.0,
-        front_size: pop.iter().filter(|i| i.rank == 0).count(),
-        acceptable: pop.iter().filter(|i| microrobot::acceptable(i)).count(),
-        hypervolume: 0.0,
-        running: true,
-        points: pop
-            .iter()
-            .map(|i| FrontPoint {
-                velocity: i.outcome.extra[0],
-                power: i.outcome.extra[1],
-                acceptable: microrobot::acceptable(i),
-                first_front: i.rank == 0,
-                x: [i.x[0], i.x[1], i.x[2], i.x[3]],
-            })
-            .collect(),
-        ranked: microrobot::ranked_by_ratio(pop),
-    }));
+    app.update(Msg::Optimizer(view_of(&e, 200, 0.0, true)));
     app
 }
 

@@ -6,10 +6,10 @@ use ratatui::symbols::Marker;
 use ratatui::Terminal;
 use std::sync::Arc;
 use std::time::Duration;
-use stickslip::app::workers::{Headless, OptimizerOptions};
-use stickslip::app::{App, FrontPoint, Key, Msg, OptimizerView, SAMPLES_PER_SPAN};
+use stickslip::app::workers::{view_of, Headless, OptimizerOptions};
+use stickslip::app::{App, Key, Msg, OptimizerView, SAMPLES_PER_SPAN};
 use stickslip::dynamics::Start;
-use stickslip::optimize::microrobot::{self, Formulation, Microrobot};
+use stickslip::optimize::microrobot::{Formulation, Microrobot};
 use stickslip::optimize::{Nsga2, Settings};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::Design;
@@ -58,28 +58,9 @@ fn small_run_view(design: &Design) -> OptimizerView {
     for _ in 0..3 {
         e.step();
     }
-    let pop = e.population();
-    OptimizerView {
-        generation: e.generation(),
-        generations: 200,
-        evaluations: e.evaluations(),
-        evaluations_per_second: 5000.0,
-        front_size: pop.iter().filter(|i| i.rank == 0).count(),
-        acceptable: pop.iter().filter(|i| microrobot::acceptable(i)).count(),
-        hypervolume: 0.5,
-        running: true,
-        points: pop
-            .iter()
-            .map(|i| FrontPoint {
-                velocity: i.outcome.extra[0],
-                power: i.outcome.extra[1],
-                acceptable: microrobot::acceptable(i),
-                first_front: i.rank == 0,
-                x: [i.x[0], i.x[1], i.x[2], i.x[3]],
-            })
-            .collect(),
-        ranked: microrobot::ranked_by_ratio(pop),
-    }
+    let mut view = view_of(&e, 200, 5000.0, true);
+    view.hypervolume = 0.5;
+    view
 }
 
 fn render(app: &App, w: u16, h: u16) -> Terminal<TestBackend> {

@@ -146,7 +146,8 @@ fn new_engine(design: &Design, options: &OptimizerOptions) -> (Nsga2, u64) {
     (Nsga2::new(problem, settings), o.generations as u64)
 }
 
-fn view_of(engine: &Nsga2, generations: u64, rate: f64, running: bool) -> OptimizerView {
+/// The explorer's view of a microrobot run: its points, ranking by v̄/P̄ and status.
+pub fn view_of(engine: &Nsga2, generations: u64, rate: f64, running: bool) -> OptimizerView {
     let pop = engine.population();
     let points = pop
         .iter()

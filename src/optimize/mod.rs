@@ -155,6 +155,16 @@ pub struct Individual {
 }
 
 impl Individual {
+    /// A freshly evaluated candidate, not yet ranked.
+    pub fn unranked(x: Vec<f64>, outcome: Outcome) -> Self {
+        Individual {
+            x,
+            outcome,
+            rank: 0,
+            crowding: 0.0,
+        }
+    }
+
     /// Whether all constraints hold.
     pub fn feasible(&self) -> bool {
         self.outcome.violation <= 0.0
@@ -242,12 +252,7 @@ impl Nsga2 {
         let candidates: Vec<Individual> = xs
             .into_iter()
             .zip(outcomes)
-            .map(|(x, outcome)| Individual {
-                x,
-                outcome,
-                rank: 0,
-                crowding: 0.0,
-            })
+            .map(|(x, outcome)| Individual::unranked(x, outcome))
             .collect();
         let evaluations = candidates.len() as u64;
         let mut engine = Nsga2 {
@@ -383,12 +388,7 @@ impl Nsga2 {
             children
                 .into_iter()
                 .zip(outcomes)
-                .map(|(x, outcome)| Individual {
-                    x,
-                    outcome,
-                    rank: 0,
-                    crowding: 0.0,
-                }),
+                .map(|(x, outcome)| Individual::unranked(x, outcome)),
         );
         self.population = self.survive(candidates);
         self.generation += 1;
@@ -401,10 +401,7 @@ impl Nsga2 {
         let mut entrants: Vec<usize> = Vec::with_capacity(2 * n);
         for _ in 0..2 {
             let mut perm: Vec<usize> = (0..n).collect();
-            for i in (1..n).rev() {
-                let j = self.rng.random_range(0..=i);
-                perm.swap(i, j);
-            }
+            shuffle(&mut self.rng, &mut perm);
             entrants.extend(perm);
         }
         let mut winners: Vec<usize> = entrants
@@ -449,10 +446,7 @@ impl Nsga2 {
     /// the most spread-out members of the next. Candidates are shuffled first so that every tie
     /// is broken by the seeded stream.
     fn survive(&mut self, mut candidates: Vec<Individual>) -> Vec<Individual> {
-        for i in (1..candidates.len()).rev() {
-            let j = self.rng.random_range(0..=i);
-            candidates.swap(i, j);
-        }
+        shuffle(&mut self.rng, &mut candidates);
         let objectives: Vec<&[f64]> = candidates
             .iter()
             .map(|c| c.outcome.objectives.as_slice())
@@ -503,6 +497,15 @@ impl Nsga2 {
             feasible: self.population.iter().filter(|i| i.feasible()).count(),
             hypervolume: front_hypervolume(self.problem.as_ref(), &self.population),
         }
+    }
+}
+
+/// Fisher–Yates with `random_range(0..=i)`: written out so that the stream of draws, and so every
+/// seeded result, does not change with the rand crate's own shuffle.
+fn shuffle<T>(rng: &mut ChaCha8Rng, items: &mut [T]) {
+    for i in (1..items.len()).rev() {
+        let j = rng.random_range(0..=i);
+        items.swap(i, j);
     }
 }
 

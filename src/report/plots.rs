@@ -23,7 +23,9 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(23, 190, 207),
 ];
 
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+/// Lower and upper bounds of the finite values, padded by 5 % (never empty, never zero-width),
+/// for plot axes here and in the explorer.
+pub fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -32,10 +34,10 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    let pad = if hi > lo {
+    let pad = if hi - lo > 1e-12 * lo.abs() {
         (hi - lo) * 0.05
     } else {
-        lo.abs().max(1e-12) * 0.05
+        lo.abs().max(1e-9) * 0.05
     };
     (lo - pad, hi + pad)
 }
@@ -51,8 +53,8 @@ pub fn line_plot(
     {
         let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let (xlo, xhi) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
-        let (ylo, yhi) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+        let (xlo, xhi) = padded_range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+        let (ylo, yhi) = padded_range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 22))
             .margin(12)

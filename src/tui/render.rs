@@ -3,6 +3,7 @@
 
 use crate::app::fields::FIELDS;
 use crate::app::{App, Focus};
+use crate::report::plots::padded_range as bounds;
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::Marker;
@@ -498,22 +499,4 @@ fn help_overlay(frame: &mut Frame, area: Rect, theme: &Theme) {
         Paragraph::new(text).block(Block::default().borders(Borders::ALL).title(" Help ")),
         rect,
     );
-}
-
-/// Lower and upper plot bounds of finite values, never empty.
-fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-    if !lo.is_finite() {
-        return (0.0, 1.0);
-    }
-    if hi - lo <= 1e-12 * lo.abs().max(1e-300) {
-        let pad = lo.abs().max(1e-9) * 0.01;
-        return (lo - pad, hi + pad);
-    }
-    let pad = (hi - lo) * 0.05;
-    (lo - pad, hi + pad)
 }
