@@ -69,13 +69,24 @@ impl ModeData {
     /// crossing and return within the step.
     fn may_fire(&self, v0: &WatchValues, mid: Option<&State>, v1: &WatchValues, h: f64) -> bool {
         let n = self.events.len();
+        let (g0, g1) = (&v0.as_slice()[..n], &v1.as_slice()[..n]);
+        let (d0, d1) = (&v0.as_slice()[n..2 * n], &v1.as_slice()[n..2 * n]);
+        let third = h / 3.0;
+        // The Bézier hull of the cubic: if no control point is positive, nothing can fire.
+        let quiet = (0..n).all(|j| {
+            g0[j]
+                .max(g1[j])
+                .max(g0[j] + d0[j] * third)
+                .max(g1[j] - d1[j] * third)
+                <= 0.0
+        });
+        if quiet && mid.is_none() {
+            return false;
+        }
         (0..n).any(|j| {
-            let (g0, g1) = (v0[j], v1[j]);
-            if g1 > 0.0 || mid.is_some_and(|m| self.events[j].w.dot(m) > 0.0) {
-                return true;
-            }
-            let (d0, d1) = (v0[n + j] * h, v1[n + j] * h);
-            hermite_positive(g0, d0, g1, d1)
+            g1[j] > 0.0
+                || mid.is_some_and(|m| self.events[j].w.dot(m) > 0.0)
+                || hermite_positive(g0[j], d0[j] * h, g1[j], d1[j] * h)
         })
     }
 }
@@ -237,7 +248,11 @@ impl Integrator {
             let v0 = start_values.unwrap_or_else(|| md.watch * z0);
             let v1 = md.watch * end;
             if md.may_fire(&v0, mid.as_ref(), &v1, h) {
-                self.advance_within_step(h, observer)?;
+                if observing {
+                    self.advance_within_step(h, observer)?;
+                } else {
+                    self.advance_in_halves(v0)?;
+                }
                 start_values = None; // the mode may have changed
             } else {
                 if let Some(obs) = observer.as_deref_mut() {
@@ -254,6 +269,32 @@ impl Integrator {
                 self.z = end;
                 self.step += 1;
                 start_values = Some(v1);
+            }
+        }
+        Ok(())
+    }
+
+    /// A step with a possible event, unobserved: each half is taken exactly with the half-step
+    /// matrix when it is free of events, and resolved on the Taylor series otherwise. Series over
+    /// half a step need fewer terms, and an event-free half costs one product.
+    fn advance_in_halves(&mut self, start_values: WatchValues) -> Result<(), ChatterError> {
+        let half = 0.5 * self.h;
+        let mut v0 = Some(start_values);
+        for _ in 0..2 {
+            let (z0, mode) = (self.z, self.mode);
+            let md = self.mode_data(mode);
+            let end = md.half * z0;
+            let start = v0.take().unwrap_or_else(|| md.watch * z0);
+            let v1 = md.watch * end;
+            if md.may_fire(&start, None, &v1, half) {
+                self.advance_within_step(half, &mut None)?;
+            } else {
+                self.z = end;
+                self.offset += half;
+                if self.offset >= self.h * (1.0 - 1e-12) {
+                    self.step += 1;
+                    self.offset = 0.0;
+                }
             }
         }
         Ok(())
@@ -516,7 +557,7 @@ impl TaylorSeries {
         } else {
             0.5 * (lo + hi)
         };
-        for _ in 0..100 {
+        for _ in 0..60 {
             let (v, d) = g(t);
             if v > 0.0 {
                 hi = t;
