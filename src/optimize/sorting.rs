@@ -127,9 +127,6 @@ fn sort_general(f: &[&[f64]], members: &[usize]) -> Vec<Vec<usize>> {
 /// so duplicates neither crowd out their neighbours nor survive on borrowed distance.
 pub fn crowding_distance(objectives: &[&[f64]]) -> Vec<f64> {
     let n = objectives.len();
-    if n <= 2 {
-        return vec![f64::INFINITY; n];
-    }
     // Unique points, keeping the first occurrence.
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| lexicographic(objectives[a], objectives[b]).then(a.cmp(&b)));
