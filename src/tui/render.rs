@@ -111,7 +111,7 @@ pub fn draw(frame: &mut Frame, app: &App, theme: &Theme) {
     design_panel(frame, top[0], app, theme);
     position_panel(frame, traces[0], app, theme);
     normal_force_panel(frame, traces[1], app, theme);
-    figures_panel(frame, bottom[0], app, theme);
+    figures_panel(frame, bottom[0], app, theme, !wide);
     front_panel(frame, bottom[1], app, theme, !wide);
     if wide {
         optimizer_panel(frame, bottom[2], app, theme);
@@ -248,7 +248,7 @@ fn normal_force_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     frame.render_widget(spark, area);
 }
 
-fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
+fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_optimizer: bool) {
     let block = Block::default().borders(Borders::ALL).title(" Figures ");
     let lines: Vec<Line> = match &app.figures {
         None => vec![Line::from("computing...")],
@@ -283,21 +283,41 @@ fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             ]
         }
     };
+    let mut lines = lines;
+    if with_optimizer {
+        let o = &app.optimizer;
+        lines.push(Line::from(Span::styled(
+            format!(
+                "{:.0} ev/s | front {}",
+                o.evaluations_per_second, o.front_size
+            ),
+            theme.accent(),
+        )));
+    }
     frame.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-fn optimizer_status(app: &App) -> String {
-    let o = &app.optimizer;
-    let state = if o.generation >= o.generations && o.generations > 0 {
+/// `finished`, `running` or `paused`.
+fn optimizer_state(o: &crate::app::OptimizerView) -> &'static str {
+    if o.generation >= o.generations && o.generations > 0 {
         "finished"
     } else if o.running {
         "running"
     } else {
         "paused"
-    };
+    }
+}
+
+/// The optimizer's status for narrow terminals, in the front panel's title.
+fn optimizer_status(app: &App) -> String {
+    let o = &app.optimizer;
     format!(
-        "gen {}/{} {state} | {:.0}/s | hv {:.4} | ok {}",
-        o.generation, o.generations, o.evaluations_per_second, o.hypervolume, o.acceptable
+        "gen {}/{} {} | hv {:.4} | ok {}",
+        o.generation,
+        o.generations,
+        optimizer_state(o),
+        o.hypervolume,
+        o.acceptable
     )
 }
 
@@ -405,12 +425,10 @@ fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_sta
 
 fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let o = &app.optimizer;
-    let state = if o.generation >= o.generations && o.generations > 0 {
-        Span::styled("finished", theme.good())
-    } else if o.running {
-        Span::styled("running", theme.accent())
-    } else {
-        Span::styled("paused", theme.best())
+    let state = match optimizer_state(o) {
+        "finished" => Span::styled("finished", theme.good()),
+        "running" => Span::styled("running", theme.accent()),
+        other => Span::styled(other, theme.best()),
     };
     let mut lines = vec![
         Line::from(vec![
