@@ -152,7 +152,7 @@ fn comparison_table() {
                     2.0,
                 );
                 println!(
-                    "| {name} | {exact_rate:.0} | {spc} | {rk_rate:.1} | {:.0}x |",
+                    "| {name} | {exact_rate:.0} | {spc} | {rk_rate:.0} | {:.1}x |",
                     exact_rate / rk_rate
                 );
             }
