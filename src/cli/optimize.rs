@@ -132,8 +132,8 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let interrupted = Arc::new(AtomicBool::new(false));
     {
         let flag = interrupted.clone();
-        // A second handler cannot be installed in the same process (tests call run twice); the
-        // first one already sets a flag that nothing else reads, so the error is harmless.
+        // ctrlc takes one handler per process; failing to set one only means Ctrl-C kills the
+        // run without a checkpoint, so the error is not fatal.
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
     }
     let bar = indicatif::ProgressBar::new(generations);

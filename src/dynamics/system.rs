@@ -63,15 +63,6 @@ impl Contact {
             Contact::Stuck | Contact::Lifted => 0.0,
         }
     }
-    /// One letter for traces.
-    pub fn letter(self) -> char {
-        match self {
-            Contact::Stuck => 'S',
-            Contact::Forward => 'F',
-            Contact::Backward => 'B',
-            Contact::Lifted => 'L',
-        }
-    }
     fn sliding(sign: f64) -> Contact {
         if sign > 0.0 {
             Contact::Forward
