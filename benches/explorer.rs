@@ -81,7 +81,7 @@ fn full_front_app() -> App {
         population: 400,
         mutation_rate: 0.02,
         crossover_rate: 0.9,
-        crossover_eta: 15.0,
+        crossover_eta: 20.0,
         mutation_eta: 20.0,
         seed: 1,
     };

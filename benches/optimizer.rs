@@ -15,7 +15,7 @@ fn settings(p: &dyn Problem, population: usize, seed: u64) -> Settings {
         population,
         mutation_rate: p.default_mutation_rate(),
         crossover_rate: 0.9,
-        crossover_eta: 15.0,
+        crossover_eta: 20.0,
         mutation_eta: 20.0,
         seed,
     }

@@ -50,7 +50,7 @@ fn small_run_view(design: &Design) -> OptimizerView {
         population: 24,
         mutation_rate: 0.02,
         crossover_rate: 0.9,
-        crossover_eta: 15.0,
+        crossover_eta: 20.0,
         mutation_eta: 20.0,
         seed: 1,
     };

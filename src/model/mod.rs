@@ -687,7 +687,8 @@ impl Default for OptimizerSettings {
             generations: 200.0,
             mutation_rate: 0.02,
             crossover_rate: 0.9,
-            crossover_eta: 15.0,
+            // Deb et al. (2002) ran NSGA-II with η_c = η_m = 20; pymoo defaults η_c to 15.
+            crossover_eta: 20.0,
             mutation_eta: 20.0,
             seed: 1.0,
             normal_force_margin: 0.0,
