@@ -13,8 +13,14 @@ fn main() {
             population: pop,
             mutation_rate: p.default_mutation_rate(),
             crossover_rate: 0.9,
-            crossover_eta: std::env::var("ETA_C").ok().and_then(|v| v.parse().ok()).unwrap_or(15.0),
-            mutation_eta: std::env::var("ETA_M").ok().and_then(|v| v.parse().ok()).unwrap_or(20.0),
+            crossover_eta: std::env::var("ETA_C")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(15.0),
+            mutation_eta: std::env::var("ETA_M")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(20.0),
             seed,
         };
         let mut e = Nsga2::new(p.clone(), s);

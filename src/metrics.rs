@@ -55,6 +55,8 @@ pub struct Evaluation {
     pub orbit_periods: u64,
     /// Drive periods in the window (a multiple of `orbit_periods`).
     pub window_periods: u64,
+    /// Length of the window (s): the energies over it divided by this are mean powers (W).
+    pub window_seconds: f64,
     /// Friction events per drive period in the window.
     pub events_per_period: f64,
     /// Integration steps per drive period.
@@ -246,6 +248,7 @@ pub fn measure(
         settle_periods: settling.periods,
         orbit_periods: settling.orbit_periods,
         window_periods: periods,
+        window_seconds: acc.duration,
         events_per_period: events_seen as f64 / periods as f64,
         steps_per_period: integ.steps_per_period(),
         energy,

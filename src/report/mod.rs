@@ -30,7 +30,7 @@ pub fn design_line(d: &Design) -> String {
 /// The text summary printed by `simulate` and by the explorer when there is no terminal.
 pub fn summary(d: &Design, e: &Evaluation) -> String {
     let mut s = String::new();
-    let per_period = |joules: f64| joules / e.window_periods as f64 * 1e6;
+    let mean_mw = |joules: f64| joules / e.window_seconds * 1e3;
     let en = &e.energy;
     let _ = writeln!(s, "design              {}", design_line(d));
     let _ = writeln!(s, "mean velocity       {:.6} mm/s", e.mean_velocity * 1e3);
@@ -57,12 +57,12 @@ pub fn summary(d: &Design, e: &Evaluation) -> String {
     );
     let _ = writeln!(
         s,
-        "energy per period   in: horizontal {:.5} uJ + vertical {:.5} uJ; out: friction M {:.5} uJ + mh {:.5} uJ + dampers {:.5} uJ",
-        per_period(en.input_horizontal),
-        per_period(en.input_vertical),
-        per_period(en.friction_main),
-        per_period(en.friction_aux),
-        per_period(en.damper)
+        "mean powers         in: horizontal stack {:.5} mW + vertical stack {:.5} mW; out: friction at M {:.5} mW + at mh {:.5} mW + dampers {:.5} mW",
+        mean_mw(en.input_horizontal),
+        mean_mw(en.input_vertical),
+        mean_mw(en.friction_main),
+        mean_mw(en.friction_aux),
+        mean_mw(en.damper)
     );
     let _ = writeln!(
         s,
