@@ -2,6 +2,10 @@
 //! one core, the engine's overhead per generation at population 400 with evaluations excluded,
 //! and the paper's microrobot run (population 400, 200 generations) on all cores.
 //!
+//! The spread over seeds 1–40 follows: the bars take the median of five seeds, and where a run
+//! either finds a region of the front or misses it (OSY's region AB), five seeds are a lottery.
+//! `benches/pymoo_reference.py` measures pymoo the same way.
+//!
 //! `cargo bench --bench optimizer` (about a minute).
 
 use std::sync::Arc;
@@ -56,6 +60,31 @@ impl Problem for Timed {
     }
 }
 
+/// Seeds for the spread of outcomes.
+const SPREAD_SEEDS: u64 = 40;
+
+/// Final hypervolumes of seeds 1..=seeds, sorted, and the true front's.
+fn hypervolumes(name: &str, population: usize, generations: u64, seeds: u64) -> (Vec<f64>, f64) {
+    let bench = problems::by_name(name).unwrap();
+    let truth = bench.true_hypervolume();
+    let p: Arc<dyn Problem> = Arc::new(bench);
+    let mut hv: Vec<f64> = (1..=seeds)
+        .map(|s| {
+            run(p.clone(), population, generations, s)
+                .snapshot()
+                .hypervolume
+        })
+        .collect();
+    hv.sort_by(f64::total_cmp);
+    (hv, truth)
+}
+
+/// Median of sorted values (the mean of the middle two for an even count, as numpy's).
+fn median(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    (sorted[(n - 1) / 2] + sorted[n / 2]) / 2.0
+}
+
 fn main() {
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -74,18 +103,26 @@ fn main() {
         ("osy", 100, 200, ">= 99 % of true"),
     ];
     for (name, pop, gens, bar) in cases {
-        let bench = problems::by_name(name).unwrap();
-        let truth = bench.true_hypervolume();
-        let p: Arc<dyn Problem> = Arc::new(bench);
-        let mut hv: Vec<f64> = (1..=5)
-            .map(|s| run(p.clone(), pop, gens, s).snapshot().hypervolume)
-            .collect();
-        hv.sort_by(f64::total_cmp);
+        let (hv, truth) = hypervolumes(name, pop, gens, 5);
         println!(
             "| {name} | {pop} x {gens} | {:.4} ({:.2} % of true) | {bar} | {truth:.4} |",
-            hv[2],
-            100.0 * hv[2] / truth
+            median(&hv),
+            100.0 * median(&hv) / truth
         );
+    }
+    println!("\nSpread over seeds 1-{SPREAD_SEEDS}, population 100 x 200 generations:");
+    for name in ["zdt1", "zdt2", "zdt3", "osy"] {
+        let (hv, truth) = hypervolumes(name, 100, 200, SPREAD_SEEDS);
+        print!(
+            "{name}: median {:.4} ({:.1} % of true)",
+            median(&hv),
+            100.0 * median(&hv) / truth
+        );
+        if name == "osy" {
+            let reached = hv.iter().filter(|&&h| h >= 0.99 * truth).count();
+            print!(", runs >= 99 % of true: {reached}/{SPREAD_SEEDS}");
+        }
+        println!();
     }
     // ZDT1 run time on one core.
     let p: Arc<dyn Problem> = Arc::new(problems::by_name("zdt1").unwrap());

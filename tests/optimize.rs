@@ -51,6 +51,10 @@ fn zdt_medians_reach_pymoo() {
 
 #[test]
 fn constrained_problems_end_feasible_near_the_true_front() {
+    // OSY's region AB (x5 = 5) is cut off from BC (x5 = 1) by an infeasible gap; a run either
+    // finds it early or never does. That happens in 18 of 40 seeds for us and for pymoo 0.6.2
+    // alike (`cargo bench --bench optimizer`, `benches/pymoo_reference.py`), so the median of
+    // five seeds is held to 97 %, and the best of them to the full 99 %.
     for (name, share) in [("bnh", 0.99), ("srn", 0.99), ("tnk", 0.99), ("osy", 0.97)] {
         let bench = problems::by_name(name).unwrap();
         let truth = bench.true_hypervolume();
@@ -69,6 +73,11 @@ fn constrained_problems_end_feasible_near_the_true_front() {
             hv[2] >= share * truth,
             "{name}: median {} of true {truth}",
             hv[2]
+        );
+        assert!(
+            hv[4] >= 0.99 * truth,
+            "{name}: best {} of true {truth}",
+            hv[4]
         );
     }
 }
