@@ -76,86 +76,63 @@ impl Field {
     }
 }
 
+/// Masses, frequency and voltage step by 1 % and 10 % of their value.
+const BY_ONE_AND_TEN_PERCENT: Stepping = Stepping::Relative {
+    small: 0.01,
+    large: 0.1,
+};
+
+const fn field(
+    key: &'static str,
+    label: &'static str,
+    unit: &'static str,
+    to_display: f64,
+    stepping: Stepping,
+) -> Field {
+    Field {
+        key,
+        label,
+        unit,
+        to_display,
+        stepping,
+    }
+}
+
 /// The fields in display order.
 pub const FIELDS: [Field; 8] = [
-    Field {
-        key: "main_mass",
-        label: "M",
-        unit: "g",
-        to_display: 1e3,
-        stepping: Stepping::Relative {
-            small: 0.01,
-            large: 0.1,
-        },
-    },
-    Field {
-        key: "horizontal_mass",
-        label: "mh",
-        unit: "g",
-        to_display: 1e3,
-        stepping: Stepping::Relative {
-            small: 0.01,
-            large: 0.1,
-        },
-    },
-    Field {
-        key: "vertical_mass",
-        label: "mv",
-        unit: "g",
-        to_display: 1e3,
-        stepping: Stepping::Relative {
-            small: 0.01,
-            large: 0.1,
-        },
-    },
-    Field {
-        key: "frequency",
-        label: "f",
-        unit: "kHz",
-        to_display: 1e-3,
-        stepping: Stepping::Relative {
-            small: 0.01,
-            large: 0.1,
-        },
-    },
-    Field {
-        key: "phase",
-        label: "phi",
-        unit: "pi rad",
-        to_display: 1.0 / PI,
-        stepping: Stepping::Absolute {
+    field("main_mass", "M", "g", 1e3, BY_ONE_AND_TEN_PERCENT),
+    field("horizontal_mass", "mh", "g", 1e3, BY_ONE_AND_TEN_PERCENT),
+    field("vertical_mass", "mv", "g", 1e3, BY_ONE_AND_TEN_PERCENT),
+    field("frequency", "f", "kHz", 1e-3, BY_ONE_AND_TEN_PERCENT),
+    field(
+        "phase",
+        "phi",
+        "pi rad",
+        1.0 / PI,
+        Stepping::Absolute {
             small: 0.01 * PI,
             large: 0.1 * PI,
         },
-    },
-    Field {
-        key: "amplitude",
-        label: "V",
-        unit: "V",
-        to_display: 1.0,
-        stepping: Stepping::Relative {
+    ),
+    field("amplitude", "V", "V", 1.0, BY_ONE_AND_TEN_PERCENT),
+    field(
+        "friction_coefficient",
+        "mu",
+        "",
+        1.0,
+        Stepping::Absolute {
             small: 0.01,
             large: 0.1,
         },
-    },
-    Field {
-        key: "friction_coefficient",
-        label: "mu",
-        unit: "",
-        to_display: 1.0,
-        stepping: Stepping::Absolute {
-            small: 0.01,
-            large: 0.1,
-        },
-    },
-    Field {
-        key: "damping",
-        label: "b",
-        unit: "N*s/m",
-        to_display: 1.0,
-        stepping: Stepping::Relative {
+    ),
+    field(
+        "damping",
+        "b",
+        "N*s/m",
+        1.0,
+        Stepping::Relative {
             small: 0.05,
             large: 0.5,
         },
-    },
+    ),
 ];

@@ -321,6 +321,16 @@ fn optimizer_status(app: &App) -> String {
     )
 }
 
+/// One layer of the front's scatter plot.
+fn scatter<'a>(name: &'a str, marker: Marker, style: Style, data: &'a [(f64, f64)]) -> Dataset<'a> {
+    Dataset::default()
+        .name(name)
+        .marker(marker)
+        .graph_type(GraphType::Scatter)
+        .style(style)
+        .data(data)
+}
+
 fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_status: bool) {
     let focused = app.focus == Focus::Front;
     let o = &app.optimizer;
@@ -366,36 +376,11 @@ fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_sta
         title = format!(" Front | {} ", optimizer_status(app));
     }
     let datasets = vec![
-        Dataset::default()
-            .name("separating")
-            .marker(Marker::Dot)
-            .graph_type(GraphType::Scatter)
-            .style(theme.dim())
-            .data(&infeasible),
-        Dataset::default()
-            .name("feasible")
-            .marker(theme.marker)
-            .graph_type(GraphType::Scatter)
-            .style(Style::default())
-            .data(&feasible),
-        Dataset::default()
-            .name("front")
-            .marker(theme.marker)
-            .graph_type(GraphType::Scatter)
-            .style(theme.accent())
-            .data(&front),
-        Dataset::default()
-            .name("selected")
-            .marker(Marker::Block)
-            .graph_type(GraphType::Scatter)
-            .style(theme.selected())
-            .data(&selected),
-        Dataset::default()
-            .name("best v/P")
-            .marker(Marker::Block)
-            .graph_type(GraphType::Scatter)
-            .style(theme.best())
-            .data(&best),
+        scatter("separating", Marker::Dot, theme.dim(), &infeasible),
+        scatter("feasible", theme.marker, Style::default(), &feasible),
+        scatter("front", theme.marker, theme.accent(), &front),
+        scatter("selected", Marker::Block, theme.selected(), &selected),
+        scatter("best v/P", Marker::Block, theme.best(), &best),
     ];
     let axis_labels =
         |lo: f64, hi: f64| vec![Span::raw(format!("{lo:.3}")), Span::raw(format!("{hi:.3}"))];
