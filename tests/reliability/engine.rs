@@ -1,0 +1,4 @@
+//! Reliability reproducers: engine.
+
+#[allow(unused_imports)]
+use super::support;

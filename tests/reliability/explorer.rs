@@ -1,0 +1,4 @@
+//! Reliability reproducers: explorer.
+
+#[allow(unused_imports)]
+use super::support;

@@ -1,0 +1,4 @@
+//! Reliability reproducers: io.
+
+#[allow(unused_imports)]
+use super::support;

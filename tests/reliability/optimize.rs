@@ -1,0 +1,4 @@
+//! Reliability reproducers: optimize.
+
+#[allow(unused_imports)]
+use super::support;
