@@ -6,7 +6,7 @@
 //! friction events, where they are smooth.
 
 use crate::dynamics::{
-    system::idx, ChatterError, Contact, Integrator, Observer, Segment, Start, State, System,
+    system::idx, CancelFlag, Contact, Integrator, Observer, Segment, SimError, Start, State, System,
 };
 use crate::model::Design;
 use serde::Serialize;
@@ -188,18 +188,99 @@ fn parabola_min(a: f64, b: f64, c: f64) -> f64 {
     ends
 }
 
+/// Why an evaluation gave no figures. Each is a reported failure, never a number.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    /// The run itself stopped (work limit, degenerate design, cancelled).
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The motion did not become periodic within `max_settle_periods`.
+    #[error("not steady after {periods} periods (simulation.max_settle_periods): the figures would depend on when they were measured")]
+    Unsettled {
+        /// Periods simulated.
+        periods: u64,
+    },
+    /// A figure came out as NaN or infinite.
+    #[error("{figure} is not a finite number")]
+    NonFinite {
+        /// The figure's key.
+        figure: &'static str,
+    },
+    /// Input and dissipated energy disagree by more than `energy_tolerance`.
+    #[error("energy balance fails: residual {residual:.2e} of the input exceeds {tolerance:.0e} (simulation.energy_tolerance); the integration is not accurate for this design")]
+    Energy {
+        /// The relative residual.
+        residual: f64,
+        /// The tolerance.
+        tolerance: f64,
+    },
+}
+
+/// The measurement window's steps: this many times the settling grid's, and at least
+/// [`WINDOW_MIN_STEPS`] per period. Chosen so that across the verified region the energy balance
+/// closes to well under `energy_tolerance` (README, "Verified region").
+pub const WINDOW_REFINEMENT: u64 = 2;
+/// Least steps per drive period in the measurement window.
+pub const WINDOW_MIN_STEPS: u64 = 64;
+
 /// Settles the run, then measures `window_periods` whole periods.
-pub fn evaluate(design: &Design) -> Result<Evaluation, ChatterError> {
-    evaluate_from(design, Start::SteadyGuess)
+pub fn evaluate(design: &Design) -> Result<Evaluation, EvalError> {
+    run(design, Start::SteadyGuess, None)
 }
 
 /// [`evaluate`] from a chosen start; the steady state, and so the result, must not depend on it.
-pub fn evaluate_from(design: &Design, start: Start) -> Result<Evaluation, ChatterError> {
+pub fn evaluate_from(design: &Design, start: Start) -> Result<Evaluation, EvalError> {
+    run(design, start, None)
+}
+
+/// [`evaluate`] that stops with [`SimError::Cancelled`] soon after `cancel` is set.
+pub fn evaluate_cancellable(design: &Design, cancel: &CancelFlag) -> Result<Evaluation, EvalError> {
+    run(design, Start::SteadyGuess, Some(cancel.clone()))
+}
+
+fn run(design: &Design, start: Start, cancel: Option<CancelFlag>) -> Result<Evaluation, EvalError> {
     let settings = &design.simulation;
     let mut integ = Integrator::new(design, start);
+    if let Some(flag) = cancel {
+        integ.set_cancel(flag);
+    }
     let settling = settle(&mut integ, design)?;
-    let window_periods = settings.window_periods as u64 * settling.orbit_periods;
-    measure(&mut integ, window_periods, settling)
+    if !settling.settled {
+        return Err(EvalError::Unsettled {
+            periods: settling.periods,
+        });
+    }
+    let window_periods = (settings.window_periods as u64).saturating_mul(settling.orbit_periods);
+    integ.refine(WINDOW_REFINEMENT, WINDOW_MIN_STEPS);
+    let e = measure(&mut integ, window_periods, settling)?;
+    accept(&e, settings.energy_tolerance)
+}
+
+/// Passes an evaluation whose figures are finite and whose energy balance closes.
+pub fn accept(e: &Evaluation, energy_tolerance: f64) -> Result<Evaluation, EvalError> {
+    let figures = [
+        ("mean_velocity", e.mean_velocity),
+        ("mean_power", e.mean_power),
+        ("min_normal_force", e.min_normal_force),
+        ("stick_share_main", e.stick_share_main),
+        ("stick_share_aux", e.stick_share_aux),
+        ("energy.residual", e.energy.residual),
+        (
+            "energy.input",
+            e.energy.input_horizontal + e.energy.input_vertical,
+        ),
+        ("energy.damper", e.energy.damper),
+    ];
+    if let Some((figure, _)) = figures.iter().find(|(_, v)| !v.is_finite()) {
+        return Err(EvalError::NonFinite { figure });
+    }
+    if e.energy.residual.abs() > energy_tolerance {
+        return Err(EvalError::Energy {
+            residual: e.energy.residual,
+            tolerance: energy_tolerance,
+        });
+    }
+    Ok(*e)
 }
 
 /// Measures `periods` whole periods from the integrator's present state.
@@ -207,7 +288,7 @@ pub fn measure(
     integ: &mut Integrator,
     periods: u64,
     settling: Settling,
-) -> Result<Evaluation, ChatterError> {
+) -> Result<Evaluation, SimError> {
     let sys = integ.system().clone();
     let start = *integ.state();
     let events_before = integ.event_count();
@@ -269,7 +350,7 @@ pub struct Settling {
 /// Runs whole periods until the once-per-period state (velocities, stack deflections and the
 /// step per period) repeats to within `settle_tolerance`, relative to the drive's own deflection
 /// and velocity scales, after one period or (a period-doubled orbit) after two.
-pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, ChatterError> {
+pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimError> {
     let s = &design.simulation;
     let sys = integ.system().clone();
     let r = &design.robot;
@@ -304,6 +385,9 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, Chatt
         periods += 1;
         let z = integ.state();
         let now = fingerprint(z, z[idx::X] - x0);
+        if !now.iter().all(|v| v.is_finite()) {
+            return Err(SimError::NonFinite { time: integ.time() });
+        }
         for lag in 0..2 {
             let Some(past) = history[lag] else { continue };
             let change = distance(&now, &past);

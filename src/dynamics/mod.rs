@@ -38,15 +38,49 @@ pub trait Observer {
     fn segment(&mut self, system: &System, segment: &Segment);
 }
 
-/// The integration failed to make progress (only a degenerate design can cause this).
-#[derive(Debug, thiserror::Error)]
-#[error("more than {limit} friction events within one step at t = {time:.6e} s: the design is degenerate")]
-pub struct ChatterError {
-    /// Events allowed per step.
-    pub limit: usize,
-    /// Simulated time (s).
-    pub time: f64,
+/// Why a run stopped before its end. Each is a reported failure, never a number.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The friction events piled up inside one step: the design is degenerate.
+    #[error("more than {limit} friction events within one step at t = {time:.6e} s: the design is degenerate")]
+    Chatter {
+        /// Events allowed per step.
+        limit: usize,
+        /// Simulated time (s).
+        time: f64,
+    },
+    /// The work limit on integration steps (`simulation.max_steps`) was reached.
+    #[error("needs more than {limit} integration steps (simulation.max_steps; raise it for a longer run)")]
+    StepLimit {
+        /// Steps allowed per run.
+        limit: u64,
+    },
+    /// The work limit on friction events (`simulation.max_events`) was reached.
+    #[error("needs more than {limit} friction events (simulation.max_events; raise it for a longer run)")]
+    EventLimit {
+        /// Events allowed per run.
+        limit: u64,
+    },
+    /// The state stopped being a finite number (a design outside the verified region).
+    #[error("the state became non-finite at t = {time:.6e} s")]
+    NonFinite {
+        /// Simulated time (s).
+        time: f64,
+    },
+    /// The caller asked the run to stop.
+    #[error("cancelled")]
+    Cancelled,
 }
+
+/// The old name of [`SimError`], kept for callers that only pass it on.
+pub type ChatterError = SimError;
+
+/// A shared flag that stops a run at its next check (a worker being replaced, the user quitting).
+pub type CancelFlag = std::sync::Arc<std::sync::atomic::AtomicBool>;
+
+/// Steps between two looks at the cancel flag and the state's finiteness: rare enough to cost
+/// nothing, often enough (well under a millisecond) that a cancelled run stops at once.
+const CHECK_EVERY: u64 = 256;
 
 /// Most event functionals of one mode (both contacts stuck: two each, and lift-off).
 const MAX_EVENTS: usize = 5;
@@ -124,6 +158,10 @@ pub struct Integrator {
     step: u64,
     offset: f64,
     events: u64,
+    /// Work limits of the run: grid steps and friction events.
+    max_steps: u64,
+    max_events: u64,
+    cancel: Option<CancelFlag>,
 }
 
 impl Integrator {
@@ -151,7 +189,55 @@ impl Integrator {
             step: 0,
             offset: 0.0,
             events: 0,
+            max_steps: design.simulation.max_steps as u64,
+            max_events: design.simulation.max_events as u64,
+            cancel: None,
         }
+    }
+
+    /// Refines the grid to `factor` times as many steps per period, and at least `min_steps`,
+    /// at a period boundary. Settling only has to find the events, but a measurement window
+    /// integrates powers with Simpson's rule per step, whose error grows as h⁴ with the internal
+    /// mode's ringing after each event: refining the window alone keeps the energy balance closed
+    /// at a fraction of the cost of refining the whole run.
+    pub fn refine(&mut self, factor: u64, min_steps: u64) {
+        debug_assert!(self.offset == 0.0 && self.step % self.steps_per_period == 0);
+        let periods = self.step / self.steps_per_period;
+        let period_scaled = self.h * self.steps_per_period as f64;
+        self.steps_per_period = (self.steps_per_period * factor).max(min_steps);
+        self.h = period_scaled / self.steps_per_period as f64;
+        self.step = periods * self.steps_per_period;
+        self.modes.iter_mut().for_each(|m| *m = None);
+    }
+
+    /// Makes the run stop with [`SimError::Cancelled`] soon after `flag` is set.
+    pub fn set_cancel(&mut self, flag: CancelFlag) {
+        self.cancel = Some(flag);
+    }
+
+    /// The checks made every [`CHECK_EVERY`] steps: work limits, finiteness, cancellation.
+    fn check(&self) -> Result<(), SimError> {
+        if self.step >= self.max_steps {
+            return Err(SimError::StepLimit {
+                limit: self.max_steps,
+            });
+        }
+        if self.events > self.max_events {
+            return Err(SimError::EventLimit {
+                limit: self.max_events,
+            });
+        }
+        if !self.z.iter().all(|v| v.is_finite()) {
+            return Err(SimError::NonFinite { time: self.time() });
+        }
+        let cancelled = self
+            .cancel
+            .as_ref()
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed));
+        if cancelled {
+            return Err(SimError::Cancelled);
+        }
+        Ok(())
     }
 
     /// The derived system.
@@ -221,7 +307,7 @@ impl Integrator {
         &mut self,
         count: u64,
         mut observer: Option<&mut dyn Observer>,
-    ) -> Result<(), ChatterError> {
+    ) -> Result<(), SimError> {
         self.advance_grid(count, &mut observer)
     }
 
@@ -229,13 +315,17 @@ impl Integrator {
         &mut self,
         count: u64,
         observer: &mut Option<&mut dyn Observer>,
-    ) -> Result<(), ChatterError> {
+    ) -> Result<(), SimError> {
         if self.offset > 0.0 {
             let rest = self.h - self.offset;
             self.advance_within_step(rest, observer)?;
         }
+        self.check()?;
         let mut start_values: Option<WatchValues> = None;
-        for _ in 0..count {
+        for i in 0..count {
+            if i % CHECK_EVERY == CHECK_EVERY - 1 {
+                self.check()?;
+            }
             let (h, z0, mode) = (self.h, self.z, self.mode);
             let observing = observer.is_some();
             let md = self.mode_data(mode);
@@ -271,13 +361,13 @@ impl Integrator {
                 start_values = Some(v1);
             }
         }
-        Ok(())
+        self.check()
     }
 
     /// A step with a possible event, unobserved: each half is taken exactly with the half-step
     /// matrix when it is free of events, and resolved on the Taylor series otherwise. Series over
     /// half a step need fewer terms, and an event-free half costs one product.
-    fn advance_in_halves(&mut self, start_values: WatchValues) -> Result<(), ChatterError> {
+    fn advance_in_halves(&mut self, start_values: WatchValues) -> Result<(), SimError> {
         let half = 0.5 * self.h;
         let mut v0 = Some(start_values);
         for _ in 0..2 {
@@ -305,8 +395,8 @@ impl Integrator {
         &mut self,
         periods: u64,
         observer: Option<&mut dyn Observer>,
-    ) -> Result<(), ChatterError> {
-        self.advance_steps(periods * self.steps_per_period, observer)
+    ) -> Result<(), SimError> {
+        self.advance_steps(periods.saturating_mul(self.steps_per_period), observer)
     }
 
     /// Advances to simulated time `t` (s), which may fall between grid points.
@@ -314,7 +404,7 @@ impl Integrator {
         &mut self,
         t: f64,
         mut observer: Option<&mut dyn Observer>,
-    ) -> Result<(), ChatterError> {
+    ) -> Result<(), SimError> {
         let target = t / self.system.time_unit;
         loop {
             let now = self.step as f64 * self.h + self.offset;
@@ -338,7 +428,7 @@ impl Integrator {
         &mut self,
         duration: f64,
         observer: &mut Option<&mut dyn Observer>,
-    ) -> Result<(), ChatterError> {
+    ) -> Result<(), SimError> {
         let mut remaining = duration;
         let mut fired = 0;
         while remaining > 0.0 {
@@ -395,7 +485,7 @@ impl Integrator {
                 self.events += 1;
                 fired += 1;
                 if fired > EVENTS_PER_STEP_LIMIT {
-                    return Err(ChatterError {
+                    return Err(SimError::Chatter {
                         limit: EVENTS_PER_STEP_LIMIT,
                         time: self.time(),
                     });

@@ -74,8 +74,14 @@ pub struct SimSettings {
     pub settle_tolerance: f64,
     /// Drive periods simulated at least before the window starts.
     pub min_settle_periods: f64,
-    /// Drive periods after which settling gives up (the run is then flagged unsettled).
+    /// Drive periods after which settling gives up (the evaluation then fails as unsettled).
     pub max_settle_periods: f64,
+    /// Work limit: integration steps per run, after which the run fails instead of going on.
+    pub max_steps: f64,
+    /// Work limit: friction events per run.
+    pub max_events: f64,
+    /// Largest energy-balance residual, relative to the input, of an accepted evaluation.
+    pub energy_tolerance: f64,
 }
 
 /// NSGA-II settings (preset section `[optimizer]`), defaults from the paper's Table 3.
@@ -207,9 +213,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "robot",
         "main_mass",
         "kg",
-        0.0,
-        false,
-        1e3,
+        0.010,
+        true,
+        0.200,
         Real,
         "M, main body resting on the substrate"
     ),
@@ -217,9 +223,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "robot",
         "horizontal_mass",
         "kg",
-        0.0,
-        false,
-        1e3,
+        0.002,
+        true,
+        0.200,
         Real,
         "mh, horizontal auxiliary mass, on the substrate"
     ),
@@ -227,9 +233,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "robot",
         "vertical_mass",
         "kg",
-        0.0,
-        false,
-        1e3,
+        0.0005,
+        true,
+        0.050,
         Real,
         "mv, vertical auxiliary mass on top of M"
     ),
@@ -237,9 +243,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "robot",
         "stiffness",
         "N/m",
-        0.0,
-        false,
-        1e15,
+        1e8,
+        true,
+        1e11,
         Real,
         "k, stiffness of each piezo stack"
     ),
@@ -247,9 +253,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "robot",
         "damping",
         "N*s/m",
-        0.0,
-        false,
-        1e9,
+        10.0,
+        true,
+        1000.0,
         Real,
         "b, damping of each piezo stack"
     ),
@@ -257,9 +263,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "robot",
         "voltage_coefficient",
         "N/V",
-        0.0,
+        0.1,
         true,
-        1e6,
+        10.0,
         Real,
         "kV, force per volt of each stack"
     ),
@@ -269,7 +275,7 @@ pub const PARAMS: &[ParamSpec] = &[
         "",
         0.0,
         true,
-        10.0,
+        1.5,
         Real,
         "mu, Coulomb friction coefficient at both contacts"
     ),
@@ -277,9 +283,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "robot",
         "gravity",
         "m/s^2",
-        0.0,
-        false,
-        1e3,
+        1.0,
+        true,
+        25.0,
         Real,
         "g, gravitational acceleration"
     ),
@@ -289,7 +295,7 @@ pub const PARAMS: &[ParamSpec] = &[
         "V",
         0.0,
         true,
-        1e5,
+        200.0,
         Real,
         "V, voltage amplitude of both stacks"
     ),
@@ -297,9 +303,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "drive",
         "frequency",
         "Hz",
-        0.0,
-        false,
-        1e7,
+        1e3,
+        true,
+        5e4,
         Real,
         "f, drive frequency"
     ),
@@ -319,7 +325,7 @@ pub const PARAMS: &[ParamSpec] = &[
         "V",
         0.0,
         true,
-        1e5,
+        200.0,
         Real,
         "horizontal stack amplitude, when not `amplitude`"
     ),
@@ -329,7 +335,7 @@ pub const PARAMS: &[ParamSpec] = &[
         "V",
         0.0,
         true,
-        1e5,
+        200.0,
         Real,
         "vertical stack amplitude, when not `amplitude`"
     ),
@@ -339,7 +345,7 @@ pub const PARAMS: &[ParamSpec] = &[
         "",
         4.0,
         true,
-        1e4,
+        256.0,
         Real,
         "steps per cycle of the fastest internal mode"
     ),
@@ -349,7 +355,7 @@ pub const PARAMS: &[ParamSpec] = &[
         "",
         1.0,
         true,
-        1e6,
+        1e4,
         Integer,
         "whole orbits measured (an orbit is 1 drive period, or 2 after period doubling)"
     ),
@@ -357,9 +363,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "simulation",
         "settle_tolerance",
         "",
-        0.0,
-        false,
-        1.0,
+        1e-12,
+        true,
+        1e-2,
         Real,
         "relative per-period change that counts as steady"
     ),
@@ -379,9 +385,39 @@ pub const PARAMS: &[ParamSpec] = &[
         "",
         1.0,
         true,
-        1e7,
+        1e6,
         Integer,
-        "drive periods after which settling gives up"
+        "drive periods after which settling gives up (the evaluation then fails)"
+    ),
+    spec!(
+        "simulation",
+        "max_steps",
+        "",
+        1e3,
+        true,
+        1e10,
+        Integer,
+        "work limit: integration steps per run, after which it fails"
+    ),
+    spec!(
+        "simulation",
+        "max_events",
+        "",
+        1e2,
+        true,
+        1e9,
+        Integer,
+        "work limit: friction events per run, after which it fails"
+    ),
+    spec!(
+        "simulation",
+        "energy_tolerance",
+        "",
+        1e-9,
+        true,
+        0.1,
+        Real,
+        "largest energy-balance residual (share of the input) of an accepted run"
     ),
     spec!(
         "optimizer",
@@ -567,6 +603,9 @@ impl Design {
             "settle_tolerance" => s.settle_tolerance,
             "min_settle_periods" => s.min_settle_periods,
             "max_settle_periods" => s.max_settle_periods,
+            "max_steps" => s.max_steps,
+            "max_events" => s.max_events,
+            "energy_tolerance" => s.energy_tolerance,
             "population" => o.population,
             "generations" => o.generations,
             "mutation_rate" => o.mutation_rate,
@@ -609,6 +648,9 @@ impl Design {
             "settle_tolerance" => &mut s.settle_tolerance,
             "min_settle_periods" => &mut s.min_settle_periods,
             "max_settle_periods" => &mut s.max_settle_periods,
+            "max_steps" => &mut s.max_steps,
+            "max_events" => &mut s.max_events,
+            "energy_tolerance" => &mut s.energy_tolerance,
             "population" => &mut o.population,
             "generations" => &mut o.generations,
             "mutation_rate" => &mut o.mutation_rate,
@@ -675,7 +717,12 @@ impl Default for SimSettings {
             window_periods: 1.0,
             settle_tolerance: 1e-5,
             min_settle_periods: 3.0,
-            max_settle_periods: 1000.0,
+            // Lightly damped designs near lift-off and nearly frictionless ones contract slowly:
+            // in the verified region some need 60,000 periods (see README, "Verified region").
+            max_settle_periods: 100_000.0,
+            max_steps: 2e7,
+            max_events: 2e6,
+            energy_tolerance: 1e-3,
         }
     }
 }
