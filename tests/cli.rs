@@ -92,7 +92,7 @@ fn bad_preset_names_file_line_key_and_range_and_writes_nothing() {
     assert!(
         err.contains("bad.toml:3:")
             && err.contains("vertical_mass")
-            && err.contains("(0, 1000] kg"),
+            && err.contains("[0.0005, 0.05] kg"),
         "{err}"
     );
     assert!(!trace.exists(), "nothing may be written on bad input");
@@ -119,7 +119,7 @@ fn bad_set_value_is_an_error() {
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(
-        err.contains("friction_coefficient") && err.contains("[0, 10]"),
+        err.contains("friction_coefficient") && err.contains("[0, 1.5]"),
         "{err}"
     );
     let out = stickslip(&["simulate", "--set", "frequency=fast"], None);
@@ -213,7 +213,7 @@ fn evaluate_keeps_order_and_reports_bad_lines() {
         .contains("unknown key `frequncy`"));
     let e = lines[3]["error"].as_str().unwrap();
     assert!(
-        e.contains("line 5") && e.contains("main_mass") && e.contains("(0, 1000] kg"),
+        e.contains("line 5") && e.contains("main_mass") && e.contains("[0.01, 0.2] kg"),
         "{e}"
     );
     let v = lines[4]["mean_velocity"].as_f64().unwrap();

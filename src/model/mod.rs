@@ -755,22 +755,35 @@ mod tests {
 
     #[test]
     fn every_key_round_trips_through_get_and_set() {
+        // Every key gets its own value before any is read back, so two keys writing one field
+        // would fail.
+        let value = |i: usize, p: &ParamSpec| {
+            let max = p.max.min(p.min.abs().max(1.0) * 1e3);
+            let v = p.min + (max - p.min) * (i + 1) as f64 / (PARAMS.len() + 2) as f64;
+            match p.kind {
+                ValueKind::Integer => v.round(),
+                ValueKind::Real => v,
+            }
+        };
         let mut d = Design::table4();
-        for p in PARAMS {
-            let v = [0.5, 7.0, 10.0]
-                .into_iter()
-                .find(|v| p.check(*v).is_ok())
-                .expect("a test value in range");
-            d.set(p.key, v).unwrap();
-            assert_eq!(d.get(p.key), Some(v), "{}", p.key);
+        for (i, p) in PARAMS.iter().enumerate() {
+            d.set(p.key, value(i, p)).unwrap();
         }
+        let mut seen = Vec::new();
+        for (i, p) in PARAMS.iter().enumerate() {
+            assert_eq!(d.get(p.key), Some(value(i, p)), "{}", p.key);
+            seen.push(value(i, p).to_bits());
+        }
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), PARAMS.len(), "test values must be distinct");
     }
 
     #[test]
     fn out_of_range_names_key_and_range() {
         let mut d = Design::table4();
         let e = d.set("main_mass", -1.0).unwrap_err();
-        assert!(e.contains("main_mass") && e.contains("(0, 1000] kg"), "{e}");
+        assert!(e.contains("main_mass") && e.contains("[0.01, 0.2] kg"), "{e}");
         assert!(d.set("friction_coefficient", f64::NAN).is_err());
         assert!(d.set("nonsense", 1.0).unwrap_err().contains("unknown key"));
         assert!(d.set("window_periods", 2.5).unwrap_err().contains("whole"));

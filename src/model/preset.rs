@@ -204,7 +204,7 @@ mod tests {
         let e = parse(text, "p.toml").unwrap_err().to_string();
         assert!(e.starts_with("p.toml:3:"), "{e}");
         assert!(
-            e.contains("horizontal_mass") && e.contains("(0, 1000] kg"),
+            e.contains("horizontal_mass") && e.contains("[0.002, 0.2] kg"),
             "{e}"
         );
 
