@@ -11,16 +11,8 @@ use std::time::Instant;
 use stickslip::dynamics::system::{idx, Contact, Mode, State, System};
 use stickslip::dynamics::{Integrator, Start};
 use stickslip::metrics::{evaluate, Evaluation};
+use stickslip::fixtures::heavy;
 use stickslip::Design;
-
-fn heavy() -> Design {
-    let mut d = Design::table4();
-    d.robot.horizontal_mass = 0.1;
-    d.robot.vertical_mass = 0.02;
-    d.drive.frequency = 5000.0;
-    d.robot.damping = 50.0;
-    d
-}
 
 /// A plain fixed-step integrator for comparison: classical RK4 on each mode's linear system
 /// (for a linear system RK4 is the 4th-order Taylor polynomial of exp(A·h)), with friction

@@ -17,6 +17,7 @@
 pub mod app;
 pub mod cli;
 pub mod dynamics;
+pub mod fixtures;
 pub mod metrics;
 pub mod model;
 pub mod optimize;

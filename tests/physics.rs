@@ -1,12 +1,11 @@
 //! The checks of model.md: reference values, symmetries, conservation, the closed-form normal
 //! force, the energy balance, convergence and independence of the window and the start.
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use stickslip::dynamics::{steady_min_normal_force, Start};
 use stickslip::metrics::{evaluate, evaluate_from, Evaluation};
 use stickslip::trace::time_response;
+use stickslip::fixtures::{heavy, paper_box as box_designs};
 use stickslip::Design;
 
 fn eval(d: &Design) -> Evaluation {
@@ -15,35 +14,6 @@ fn eval(d: &Design) -> Evaluation {
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
-}
-
-/// Designs drawn from the box of the simulation issue, seeded.
-fn box_designs(count: usize, seed: u64) -> Vec<Design> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..count)
-        .map(|_| {
-            let mut d = Design::table4();
-            d.robot.horizontal_mass = rng.random_range(0.010..0.100);
-            d.robot.vertical_mass = rng.random_range(0.002..0.020);
-            d.robot.main_mass = rng.random_range(0.030..0.070);
-            d.drive.frequency = rng.random_range(5e3..20e3);
-            d.drive.phase = rng.random_range(0.0..PI);
-            d.drive.amplitude = rng.random_range(20.0..160.0);
-            d.robot.friction_coefficient = rng.random_range(0.05..1.0);
-            d.robot.damping = rng.random_range(50.0..300.0);
-            d
-        })
-        .collect()
-}
-
-/// The heavy corner of the box, slowest to settle.
-fn heavy() -> Design {
-    let mut d = Design::table4();
-    d.robot.horizontal_mass = 0.1;
-    d.robot.vertical_mass = 0.02;
-    d.drive.frequency = 5000.0;
-    d.robot.damping = 50.0;
-    d
 }
 
 #[test]
