@@ -151,7 +151,8 @@ fn backward_or_still_designs_are_infeasible() {
         0.0036,
         9306.0,
         1.35 * std::f64::consts::PI - std::f64::consts::PI,
-    ]);
+    ])
+    .unwrap();
     assert!(mirrored.drive.phase < std::f64::consts::PI);
     let e = stickslip::evaluate(&{
         let mut d = Design::table4();

@@ -3,8 +3,8 @@
 
 use super::{DesignArgs, InputError};
 use crate::model::preset::{to_toml, write_atomic};
-use crate::optimize::microrobot::{self, Formulation, Microrobot};
-use crate::optimize::{hypervolume, problems, Checkpoint, Nsga2, Problem, Settings};
+use crate::optimize::microrobot::{self, Microrobot};
+use crate::optimize::{hypervolume, Individual, Nsga2, Problem, Settings};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -14,12 +14,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+mod checkpoint;
+
+use checkpoint::{Built, RunFile, RunRecord};
+
 /// Options of `optimize`.
 #[derive(clap::Args, Clone, Debug)]
 pub struct Args {
-    /// microrobot, zdt1, zdt2, zdt3, dtlz2, bnh, srn, tnk or osy.
-    #[arg(long, default_value = "microrobot")]
-    problem: String,
+    /// microrobot (the default), zdt1, zdt2, zdt3, dtlz2, bnh, srn, tnk or osy.
+    #[arg(long)]
+    problem: Option<String>,
     #[command(flatten)]
     design: DesignArgs,
     /// Individuals per generation (microrobot default: the preset's, 400; benchmarks: 100).
@@ -34,25 +38,16 @@ pub struct Args {
     /// Mutation probability per variable (microrobot default: the preset's 0.02; benchmarks 1/n).
     #[arg(long)]
     mutation_rate: Option<f64>,
-    /// Microrobot: `constrained` (1/v̄ and P̄, no separation allowed) or `paper` (the paper's
-    /// three objectives: 1/v̄, P̄ and the separation penalty).
-    #[arg(long, default_value = "constrained")]
-    formulation: String,
+    /// Microrobot: `constrained` (the default: 1/v̄ and P̄, no separation allowed) or `paper`
+    /// (the paper's three objectives: 1/v̄, P̄ and the separation penalty).
+    #[arg(long)]
+    formulation: Option<String>,
     /// Folder for front.csv, history.csv, summary.json, selected.toml and checkpoint.json.
     #[arg(long, default_value = "optimize-out")]
     out: PathBuf,
-    /// Continue the run saved in the folder's checkpoint.
+    /// Continue the run saved in the folder's checkpoint; options that contradict it are refused.
     #[arg(long)]
     resume: bool,
-}
-
-/// What the checkpoint file holds: the engine state and the run's history.
-#[derive(Serialize, Deserialize)]
-struct RunFile {
-    engine: Checkpoint,
-    generations: u64,
-    history: Vec<HistoryRow>,
-    seconds: f64,
 }
 
 #[derive(Clone, Serialize, Deserialize)]
@@ -65,70 +60,26 @@ struct HistoryRow {
     best_ratio: Option<f64>,
 }
 
-pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let design = args.design.design()?;
-    let mut robot: Option<Arc<Microrobot>> = None;
-    let problem: Arc<dyn Problem> = if args.problem == "microrobot" {
-        let formulation = match args.formulation.as_str() {
-            "constrained" => Formulation::Constrained,
-            "paper" => Formulation::PaperThreeObjectives,
-            other => {
-                return Err(InputError(format!(
-                    "--formulation {other}: allowed `constrained` or `paper`"
-                ))
-                .into())
-            }
-        };
-        let r = Arc::new(Microrobot::new(design, formulation));
-        robot = Some(r.clone());
-        r
-    } else {
-        let p = problems::by_name(&args.problem).ok_or_else(|| {
-            InputError(format!(
-                "--problem {}: allowed microrobot, {}",
-                args.problem,
-                problems::NAMES.join(", ")
-            ))
-        })?;
-        Arc::new(p)
-    };
-    let is_robot = robot.is_some();
-    let checkpoint_path = args.out.join("checkpoint.json");
-    let (mut engine, mut history, mut seconds, generations) = if args.resume {
-        let text = std::fs::read_to_string(&checkpoint_path).map_err(|e| {
-            InputError(format!(
-                "--resume: cannot read {}: {e}",
-                checkpoint_path.display()
-            ))
-        })?;
-        let file: RunFile = serde_json::from_str(&text).map_err(|e| {
-            InputError(format!(
-                "--resume: {} is not a checkpoint: {e}",
-                checkpoint_path.display()
-            ))
-        })?;
-        let generations = args.generations.unwrap_or(file.generations);
-        let engine = Nsga2::from_checkpoint(problem.clone(), file.engine)
-            .map_err(|e| InputError(format!("--resume: {e}")))?;
-        (engine, file.history, file.seconds, generations)
-    } else {
-        let settings = settings_of(args, &design, problem.as_ref(), is_robot)?;
-        let generations = args
-            .generations
-            .unwrap_or(design.optimizer.generations as u64);
-        std::fs::create_dir_all(&args.out)
-            .with_context(|| format!("cannot create {}", args.out.display()))?;
-        let started = Instant::now();
-        let engine = Nsga2::new(problem.clone(), settings);
-        let history = vec![history_row(&engine, is_robot)];
-        (
-            engine,
-            history,
-            started.elapsed().as_secs_f64(),
-            generations,
-        )
-    };
+/// The result files of a run, all replaced together: a new run removes the previous run's.
+const RESULT_FILES: [&str; 5] = [
+    "front.csv",
+    "history.csv",
+    "summary.json",
+    "selected.toml",
+    "checkpoint.json",
+];
 
+/// A run in progress: the engine and what is written beside it.
+struct Run {
+    engine: Nsga2,
+    record: RunRecord,
+    robot: Option<Arc<Microrobot>>,
+    generations: u64,
+    history: Vec<HistoryRow>,
+    seconds: f64,
+}
+
+pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let interrupted = Arc::new(AtomicBool::new(false));
     {
         let flag = interrupted.clone();
@@ -136,58 +87,170 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         // run without a checkpoint, so the error is not fatal.
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
     }
+    let checkpoint_path = args.out.join("checkpoint.json");
+    let run = if args.resume {
+        resume(args, &checkpoint_path)?
+    } else {
+        let Some(run) = fresh(args, &interrupted)? else {
+            eprintln!("interrupted during the initial population: nothing written");
+            return Ok(ExitCode::from(130));
+        };
+        run
+    };
+    advance(run, &args.out, &interrupted)
+}
+
+/// A new run: checks the options, evaluates the initial population (interruptibly), and only
+/// then clears the folder of the previous run's results.
+fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
+    let record = RunRecord::from_args(args)?;
+    let Built { problem, robot } = record.build()?;
+    let settings = settings_of(args, &record.base, problem.as_ref(), robot.is_some())?;
+    let generations = args
+        .generations
+        .unwrap_or(record.base.optimizer.generations as u64);
+    check_generations(generations)
+        .map_err(|e| InputError(format!("--generations {generations}: {e}")))?;
+    eprintln!(
+        "evaluating the initial population of {}",
+        settings.population
+    );
+    let started = Instant::now();
+    let stop = || interrupted.load(Ordering::SeqCst);
+    let Some(engine) = Nsga2::new_unless(problem, settings, &stop) else {
+        return Ok(None);
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    remove_results(&args.out)?;
+    let history = vec![history_row(&engine, robot.is_some())];
+    Ok(Some(Run {
+        engine,
+        record,
+        robot,
+        generations,
+        history,
+        seconds: started.elapsed().as_secs_f64(),
+    }))
+}
+
+/// Removes the result files of a previous run, so that none is left beside the new run's.
+fn remove_results(dir: &Path) -> anyhow::Result<()> {
+    remove_results_named(dir, &RESULT_FILES)
+}
+
+/// Removes the named files of `dir` that exist; the error names the file.
+fn remove_results_named(dir: &Path, names: &[&str]) -> anyhow::Result<()> {
+    for name in names {
+        let path = dir.join(name);
+        match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(e).with_context(|| format!("cannot remove {}", path.display()))
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// Continues the run saved in `path`, refusing a damaged file or contradicting options.
+fn resume(args: &Args, path: &Path) -> anyhow::Result<Run> {
+    let file: RunFile = checkpoint::load(path, args)?;
+    let Built { problem, robot } = file.run.build()?;
+    let generations = args.generations.unwrap_or(file.generations);
+    check_generations(generations)
+        .map_err(|e| InputError(format!("--generations {generations}: {e}")))?;
+    if generations < file.engine.generation {
+        return Err(InputError(format!(
+            "--generations {generations}: the checkpoint is at generation {} already",
+            file.engine.generation
+        ))
+        .into());
+    }
+    let engine = Nsga2::from_checkpoint(problem, file.engine)
+        .map_err(|e| InputError(format!("--resume: {}: {e}", path.display())))?;
+    Ok(Run {
+        engine,
+        record: file.run,
+        robot,
+        generations,
+        history: file.history,
+        seconds: file.seconds,
+    })
+}
+
+/// Runs the remaining generations with a progress bar, checkpointing every 10; on Ctrl-C writes
+/// the checkpoint and the results so far and exits with 130.
+fn advance(mut run: Run, out: &Path, interrupted: &AtomicBool) -> anyhow::Result<ExitCode> {
+    let checkpoint_path = out.join("checkpoint.json");
+    let bar = progress_bar(run.generations, run.engine.generation());
+    let started = Instant::now();
+    let base_seconds = run.seconds;
+    let mut since = (Instant::now(), run.engine.evaluations());
+    while run.engine.generation() < run.generations {
+        if interrupted.load(Ordering::SeqCst) {
+            bar.abandon();
+            run.seconds = base_seconds + started.elapsed().as_secs_f64();
+            save_checkpoint(&checkpoint_path, &run)?;
+            write_outputs(out, &run)?;
+            eprintln!(
+                "interrupted at generation {}; checkpoint written to {}; continue with --resume",
+                run.engine.generation(),
+                checkpoint_path.display()
+            );
+            return Ok(ExitCode::from(130));
+        }
+        run.engine.step();
+        let row = history_row(&run.engine, run.robot.is_some());
+        let rate = (run.engine.evaluations() - since.1) as f64
+            / since.0.elapsed().as_secs_f64().max(1e-9);
+        since = (Instant::now(), run.engine.evaluations());
+        bar.set_position(run.engine.generation());
+        bar.set_message(progress_message(rate, &row));
+        run.history.push(row);
+        if run.engine.generation() % 10 == 0 {
+            run.seconds = base_seconds + started.elapsed().as_secs_f64();
+            save_checkpoint(&checkpoint_path, &run)?;
+        }
+    }
+    bar.finish();
+    run.seconds = base_seconds + started.elapsed().as_secs_f64();
+    save_checkpoint(&checkpoint_path, &run)?;
+    let summary = write_outputs(out, &run)?;
+    println!("{}", serde_json::to_string_pretty(&summary)?);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn progress_bar(generations: u64, at: u64) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(generations);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} gen {pos}/{len} {msg}")
             .expect("valid template"),
     );
-    bar.set_position(engine.generation());
-    let started = Instant::now();
-    let mut since = (Instant::now(), engine.evaluations());
-    while engine.generation() < generations {
-        if interrupted.load(Ordering::SeqCst) {
-            bar.abandon();
-            seconds += started.elapsed().as_secs_f64();
-            save_checkpoint(&checkpoint_path, &engine, generations, &history, seconds)?;
-            write_outputs(&args.out, &engine, &history, seconds, robot.as_deref())?;
-            eprintln!(
-                "interrupted at generation {}; checkpoint written to {}; continue with --resume",
-                engine.generation(),
-                checkpoint_path.display()
-            );
-            return Ok(ExitCode::from(130));
-        }
-        engine.step();
-        let row = history_row(&engine, is_robot);
-        let rate =
-            (engine.evaluations() - since.1) as f64 / since.0.elapsed().as_secs_f64().max(1e-9);
-        since = (Instant::now(), engine.evaluations());
-        bar.set_position(engine.generation());
-        bar.set_message(format!(
-            "{rate:.0} evals/s  front {}  hv {:.5}{}",
-            row.front_size,
-            row.hypervolume,
-            row.best_ratio
-                .map(|r| format!("  best v/P {:.4} mm/s per mW", r))
-                .unwrap_or_default()
-        ));
-        history.push(row);
-        if engine.generation() % 10 == 0 {
-            save_checkpoint(
-                &checkpoint_path,
-                &engine,
-                generations,
-                &history,
-                seconds + started.elapsed().as_secs_f64(),
-            )?;
-        }
-    }
-    bar.finish();
-    seconds += started.elapsed().as_secs_f64();
-    save_checkpoint(&checkpoint_path, &engine, generations, &history, seconds)?;
-    let summary = write_outputs(&args.out, &engine, &history, seconds, robot.as_deref())?;
-    println!("{}", serde_json::to_string_pretty(&summary)?);
-    Ok(ExitCode::SUCCESS)
+    bar.set_position(at);
+    bar
+}
+
+fn progress_message(rate: f64, row: &HistoryRow) -> String {
+    format!(
+        "{rate:.0} evals/s  front {}  hv {:.5}{}",
+        row.front_size,
+        row.hypervolume,
+        row.best_ratio
+            .map(|r| format!("  best v/P {:.4} mm/s per mW", r))
+            .unwrap_or_default()
+    )
+}
+
+/// A number against its preset range ([`crate::model::PARAMS`]), as `--KEY` text.
+fn check_spec(key: &str, value: f64) -> Result<(), String> {
+    let spec = crate::model::spec(key).ok_or_else(|| format!("no spec for `{key}`"))?;
+    spec.check(value)
+}
+
+/// Generations to run, against the preset range.
+fn check_generations(generations: u64) -> Result<(), String> {
+    check_spec("generations", generations as f64)
 }
 
 fn settings_of(
@@ -197,29 +260,32 @@ fn settings_of(
     is_robot: bool,
 ) -> Result<Settings, InputError> {
     let o = &design.optimizer;
-    let population = args
+    let asked = args
         .population
         .unwrap_or(if is_robot { o.population as usize } else { 100 });
-    if !(4..=1_000_000).contains(&population) {
-        return Err(InputError(format!(
-            "--population {population}: allowed [4, 1000000]"
-        )));
+    let option = |name: &str, key: &str, v: f64| {
+        check_spec(key, v).map_err(|e| InputError(format!("--{name} {v}: {e}")))
+    };
+    option("population", "population", asked as f64)?;
+    // Presets allow any whole population and the explorer rounds it the same way, so an odd
+    // one is rounded, not refused; but never silently.
+    let population = asked.next_multiple_of(2);
+    if population != asked {
+        eprintln!("population {asked} rounded up to {population}: NSGA-II mates in pairs");
     }
     let mutation_rate = args
         .mutation_rate
         .unwrap_or(problem.default_mutation_rate());
-    if !(0.0..=1.0).contains(&mutation_rate) {
-        return Err(InputError(format!(
-            "--mutation-rate {mutation_rate}: allowed [0, 1]"
-        )));
-    }
+    option("mutation-rate", "mutation_rate", mutation_rate)?;
+    let seed = args.seed.unwrap_or(o.seed as u64);
+    option("seed", "seed", seed as f64)?;
     Ok(Settings {
         population,
         mutation_rate,
         crossover_rate: o.crossover_rate,
         crossover_eta: o.crossover_eta,
         mutation_eta: o.mutation_eta,
-        seed: args.seed.unwrap_or(o.seed as u64),
+        seed,
     })
 }
 
@@ -241,39 +307,64 @@ fn history_row(engine: &Nsga2, is_robot: bool) -> HistoryRow {
     }
 }
 
-fn save_checkpoint(
-    path: &Path,
-    engine: &Nsga2,
-    generations: u64,
-    history: &[HistoryRow],
-    seconds: f64,
-) -> anyhow::Result<()> {
-    let file = RunFile {
-        engine: engine.checkpoint(),
-        generations,
-        history: history.to_vec(),
-        seconds,
-    };
-    write_atomic(path, serde_json::to_string(&file)?.as_bytes())
-        .with_context(|| format!("cannot write {}", path.display()))
+/// Writes one result file atomically; the error names the file.
+fn write(path: &Path, contents: &[u8]) -> anyhow::Result<()> {
+    write_atomic(path, contents).with_context(|| format!("cannot write {}", path.display()))
 }
 
-fn write_outputs(
-    dir: &Path,
-    engine: &Nsga2,
-    history: &[HistoryRow],
-    seconds: f64,
-    robot: Option<&Microrobot>,
-) -> anyhow::Result<serde_json::Value> {
-    let is_robot = robot.is_some();
-    let problem = engine.problem();
-    let pop = engine.population();
-    let ranked = if is_robot {
-        microrobot::ranked_by_ratio(pop)
-    } else {
-        Vec::new()
+fn save_checkpoint(path: &Path, run: &Run) -> anyhow::Result<()> {
+    let file = RunFile {
+        format: checkpoint::FORMAT,
+        run: run.record.clone(),
+        engine: run.engine.checkpoint(),
+        generations: run.generations,
+        history: run.history.clone(),
+        seconds: run.seconds,
     };
-    // front.csv: every member, best rank first (and for the robot, best ratio first within it).
+    write(path, serde_json::to_string(&file)?.as_bytes())
+}
+
+/// Writes front.csv, history.csv, selected.toml (or removes a stale one when no member is
+/// acceptable) and summary.json; returns the summary.
+fn write_outputs(dir: &Path, run: &Run) -> anyhow::Result<serde_json::Value> {
+    let pop = run.engine.population();
+    let ranked = match run.robot {
+        Some(_) => microrobot::ranked_by_ratio(pop),
+        None => Vec::new(),
+    };
+    write(&dir.join("front.csv"), &front_csv(run, &ranked)?)?;
+    write(&dir.join("history.csv"), &history_csv(run)?)?;
+    let mut summary = summary_of(run);
+    let selected = dir.join("selected.toml");
+    match (&run.robot, ranked.first()) {
+        (Some(robot), Some(&best)) => {
+            let ind = &pop[best];
+            summary["selected"] = selected_json(ind);
+            let design = robot
+                .design(&ind.x)
+                .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
+            let text = to_toml(
+                &design,
+                "NSGA-II selection: the acceptable front member with the largest v/P",
+            );
+            write(&selected, text.as_bytes())?;
+        }
+        _ => remove_results_named(dir, &["selected.toml"])?,
+    }
+    write(
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    Ok(summary)
+}
+
+/// Every member, best rank first (and for the robot, best ratio first within it).
+fn front_csv(run: &Run, ranked: &[usize]) -> anyhow::Result<Vec<u8>> {
+    let (problem, pop, is_robot) = (
+        run.engine.problem(),
+        run.engine.population(),
+        run.robot.is_some(),
+    );
     let mut order: Vec<usize> = (0..pop.len()).collect();
     order.sort_by_key(|&i| {
         (
@@ -292,29 +383,35 @@ fn write_outputs(
     }
     w.write_record(&header)?;
     for &i in &order {
-        let ind = &pop[i];
-        let mut row: Vec<String> = ind.x.iter().map(|v| format!("{v:e}")).collect();
-        row.extend(ind.outcome.objectives.iter().map(|v| format!("{v:e}")));
-        row.extend(ind.outcome.extra.iter().map(|v| format!("{v:e}")));
-        let feasible = if is_robot {
-            microrobot::acceptable(ind)
-        } else {
-            ind.feasible()
-        };
-        row.push(format!("{:e}", ind.outcome.violation));
-        row.push(feasible.to_string());
-        row.push(ind.rank.to_string());
-        if is_robot {
-            row.push(
-                microrobot::ratio(ind)
-                    .map(|r| format!("{r:e}"))
-                    .unwrap_or_default(),
-            );
-        }
-        w.write_record(&row)?;
+        w.write_record(front_row(&pop[i], is_robot))?;
     }
-    write_atomic(&dir.join("front.csv"), &w.into_inner()?)?;
+    Ok(w.into_inner()?)
+}
 
+fn front_row(ind: &Individual, is_robot: bool) -> Vec<String> {
+    let mut row: Vec<String> = ind.x.iter().map(|v| format!("{v:e}")).collect();
+    row.extend(ind.outcome.objectives.iter().map(|v| format!("{v:e}")));
+    row.extend(ind.outcome.extra.iter().map(|v| format!("{v:e}")));
+    let feasible = if is_robot {
+        microrobot::acceptable(ind)
+    } else {
+        ind.feasible()
+    };
+    row.push(format!("{:e}", ind.outcome.violation));
+    row.push(feasible.to_string());
+    row.push(ind.rank.to_string());
+    if is_robot {
+        row.push(
+            microrobot::ratio(ind)
+                .map(|r| format!("{r:e}"))
+                .unwrap_or_default(),
+        );
+    }
+    row
+}
+
+fn history_csv(run: &Run) -> anyhow::Result<Vec<u8>> {
+    let is_robot = run.robot.is_some();
     let mut h = csv::Writer::from_writer(Vec::new());
     let mut cols = vec![
         "generation",
@@ -327,7 +424,7 @@ fn write_outputs(
         cols.push("best_ratio");
     }
     h.write_record(&cols)?;
-    for r in history {
+    for r in &run.history {
         let mut row = vec![
             r.generation.to_string(),
             r.evaluations.to_string(),
@@ -340,16 +437,25 @@ fn write_outputs(
         }
         h.write_record(&row)?;
     }
-    write_atomic(&dir.join("history.csv"), &h.into_inner()?)?;
+    Ok(h.into_inner()?)
+}
 
-    let last = history.last().expect("history has the initial row");
+/// summary.json without the selected design.
+fn summary_of(run: &Run) -> serde_json::Value {
+    let (engine, problem, pop) = (
+        &run.engine,
+        run.engine.problem(),
+        run.engine.population(),
+    );
+    // The history always holds the initial row: a run starts with it, a resume checks it.
+    let last = run.history.last().cloned().unwrap_or_else(|| history_row(engine, false));
     let mut summary = json!({
         "problem": problem.name(),
         "population": engine.settings().population,
         "generations": engine.generation(),
         "seed": engine.settings().seed,
         "evaluations": engine.evaluations(),
-        "seconds": seconds,
+        "seconds": run.seconds,
         "hypervolume": last.hypervolume,
         "front_size": last.front_size,
         "feasible": last.feasible,
@@ -367,29 +473,19 @@ fn write_outputs(
         summary["igd"] = json!(hypervolume::igd(&obtained, &front));
         summary["true_front_hypervolume"] = json!(truth_hv);
     }
-    if let Some(robot) = robot {
+    if run.robot.is_some() {
         summary["acceptable"] = json!(pop.iter().filter(|i| microrobot::acceptable(i)).count());
-        if let Some(&best) = ranked.first() {
-            let ind = &pop[best];
-            let design = robot.design(&ind.x);
-            summary["selected"] = json!({
-                "horizontal_mass": ind.x[0], "vertical_mass": ind.x[1],
-                "frequency": ind.x[2], "phase": ind.x[3],
-                "mean_velocity": ind.outcome.extra[microrobot::extra::MEAN_VELOCITY],
-                "mean_power": ind.outcome.extra[microrobot::extra::MEAN_POWER],
-                "min_normal_force": ind.outcome.extra[microrobot::extra::MIN_NORMAL_FORCE],
-                "ratio": microrobot::ratio(ind),
-            });
-            let text = to_toml(
-                &design,
-                "NSGA-II selection: the acceptable front member with the largest v/P",
-            );
-            write_atomic(&dir.join("selected.toml"), text.as_bytes())?;
-        }
     }
-    write_atomic(
-        &dir.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    Ok(summary)
+    summary
+}
+
+fn selected_json(ind: &Individual) -> serde_json::Value {
+    json!({
+        "horizontal_mass": ind.x[0], "vertical_mass": ind.x[1],
+        "frequency": ind.x[2], "phase": ind.x[3],
+        "mean_velocity": ind.outcome.extra[microrobot::extra::MEAN_VELOCITY],
+        "mean_power": ind.outcome.extra[microrobot::extra::MEAN_POWER],
+        "min_normal_force": ind.outcome.extra[microrobot::extra::MIN_NORMAL_FORCE],
+        "ratio": microrobot::ratio(ind),
+    })
 }

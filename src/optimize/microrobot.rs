@@ -5,7 +5,7 @@
 //! moves backward), so `1/v̄` never rewards it; its first objective is a large sentinel.
 
 use super::{Individual, Outcome, Problem};
-use crate::metrics::evaluate;
+use crate::metrics::{evaluate, Evaluation};
 use crate::model::Design;
 use std::f64::consts::PI;
 
@@ -34,6 +34,9 @@ pub const VARIABLES: [(&str, f64, f64); 4] = [
 
 /// 1/v̄ given to designs that do not move forward (s/m).
 pub const NOT_MOVING: f64 = 1e12;
+/// Violation of a failed evaluation: beyond any real design's (a backward design's violation is
+/// its speed in units of 0.1 mm/s).
+const FAILED_VIOLATION: f64 = 1e6;
 /// Velocity of the hypervolume reference point: 0.01 mm/s.
 const REFERENCE_VELOCITY: f64 = 1e-5;
 /// Power of the hypervolume reference point: 1 mW.
@@ -59,13 +62,57 @@ impl Microrobot {
         Microrobot { base, formulation }
     }
 
-    /// The full design of a variable vector.
-    pub fn design(&self, x: &[f64]) -> Design {
+    /// The full design of a variable vector; an error names a variable outside its preset range
+    /// (the optimizer keeps to [`VARIABLES`], which lie inside, but a vector may come from a file).
+    pub fn design(&self, x: &[f64]) -> Result<Design, String> {
         let mut d = self.base;
         for ((key, _, _), &v) in VARIABLES.iter().zip(x) {
-            d.set(key, v).expect("bounds lie inside the allowed ranges");
+            d.set(key, v)?;
         }
-        d
+        Ok(d)
+    }
+
+    /// The outcome of a failed evaluation: infeasible beyond any real design, objectives a
+    /// finite sentinel, extras NaN (so it is never acceptable and has no ratio).
+    fn failed(&self) -> Outcome {
+        Outcome {
+            objectives: vec![NOT_MOVING; self.objective_names().len()],
+            violation: FAILED_VIOLATION,
+            extra: vec![f64::NAN; 3],
+        }
+    }
+
+    /// Maps an evaluation to objectives and violation. Every error, an unsettled run and a
+    /// non-finite figure are failures: a number from such a run is not a measurement.
+    fn outcome<E>(&self, design: &Design, result: Result<Evaluation, E>) -> Outcome {
+        let e = match result {
+            Ok(e) if e.settled && figures_finite(&e) => e,
+            _ => return self.failed(),
+        };
+        let v = e.mean_velocity;
+        let weight = (design.robot.main_mass + design.robot.vertical_mass) * design.robot.gravity;
+        let backward = if v > 0.0 {
+            0.0
+        } else {
+            (1e-9 - v) / VELOCITY_SCALE
+        };
+        let separation = (-e.min_normal_force).max(0.0);
+        let below_margin = (self.base.optimizer.normal_force_margin - e.min_normal_force).max(0.0);
+        // The cap keeps 1/v̄ finite for a v̄ so small it is standing still anyway.
+        let inverse = if v > 0.0 { (1.0 / v).min(NOT_MOVING) } else { NOT_MOVING };
+        let mut objectives = vec![inverse, e.mean_power];
+        let violation = match self.formulation {
+            Formulation::Constrained => backward + below_margin.max(separation) / weight,
+            Formulation::PaperThreeObjectives => {
+                objectives.push(separation);
+                backward
+            }
+        };
+        Outcome {
+            objectives,
+            violation,
+            extra: vec![v, e.mean_power, e.min_normal_force],
+        }
     }
 
     /// The base design.
@@ -102,36 +149,9 @@ impl Problem for Microrobot {
     }
 
     fn evaluate(&self, x: &[f64]) -> Outcome {
-        let design = self.design(x);
-        let Ok(e) = evaluate(&design) else {
-            // A degenerate run: infeasible beyond any real design.
-            return Outcome {
-                objectives: vec![NOT_MOVING; self.objective_names().len()],
-                violation: 1e6,
-                extra: vec![f64::NAN; 3],
-            };
-        };
-        let v = e.mean_velocity;
-        let weight = (design.robot.main_mass + design.robot.vertical_mass) * design.robot.gravity;
-        let backward = if v > 0.0 {
-            0.0
-        } else {
-            (1e-9 - v) / VELOCITY_SCALE
-        };
-        let separation = (-e.min_normal_force).max(0.0);
-        let below_margin = (self.base.optimizer.normal_force_margin - e.min_normal_force).max(0.0);
-        let mut objectives = vec![if v > 0.0 { 1.0 / v } else { NOT_MOVING }, e.mean_power];
-        let violation = match self.formulation {
-            Formulation::Constrained => backward + below_margin.max(separation) / weight,
-            Formulation::PaperThreeObjectives => {
-                objectives.push(separation);
-                backward
-            }
-        };
-        Outcome {
-            objectives,
-            violation,
-            extra: vec![v, e.mean_power, e.min_normal_force],
+        match self.design(x) {
+            Ok(design) => self.outcome(&design, evaluate(&design)),
+            Err(_) => self.failed(),
         }
     }
 
@@ -151,6 +171,13 @@ impl Problem for Microrobot {
     fn default_mutation_rate(&self) -> f64 {
         self.base.optimizer.mutation_rate
     }
+}
+
+/// Whether the figures the objectives are made of are numbers.
+fn figures_finite(e: &Evaluation) -> bool {
+    [e.mean_velocity, e.mean_power, e.min_normal_force]
+        .iter()
+        .all(|v| v.is_finite())
 }
 
 /// Whether a member is acceptable: constraints met (so its N_min keeps the margin, when one is

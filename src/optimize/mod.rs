@@ -140,6 +140,47 @@ pub struct Settings {
     pub seed: u64,
 }
 
+/// Initial candidates evaluated between two looks at the stop flag of [`Nsga2::new_unless`].
+const INITIAL_CHUNK: usize = 256;
+
+impl Settings {
+    /// The settings' names, values and preset keys, the one list that checks and comparisons
+    /// walk.
+    fn fields(&self) -> [(&'static str, f64); 6] {
+        [
+            ("population", self.population as f64),
+            ("mutation_rate", self.mutation_rate),
+            ("crossover_rate", self.crossover_rate),
+            ("crossover_eta", self.crossover_eta),
+            ("mutation_eta", self.mutation_eta),
+            ("seed", self.seed as f64),
+        ]
+    }
+
+    /// Checks every setting against its preset range (the [`crate::model::PARAMS`] spec), and
+    /// that the population is even, as mating in pairs needs.
+    pub fn check(&self) -> Result<(), String> {
+        for (key, value) in self.fields() {
+            let spec = crate::model::spec(key).ok_or_else(|| format!("no spec for `{key}`"))?;
+            spec.check(value).map_err(|e| format!("{key}: {e}"))?;
+        }
+        if self.population % 2 != 0 {
+            return Err(format!("population {} is odd", self.population));
+        }
+        Ok(())
+    }
+
+    /// What differs from `other`, one entry per field, e.g. `seed 3, not 5`.
+    pub fn differences(&self, other: &Settings) -> Vec<String> {
+        self.fields()
+            .into_iter()
+            .zip(other.fields())
+            .filter(|((_, a), (_, b))| a != b)
+            .map(|((key, a), (_, b))| format!("{key} {a}, not {b}"))
+            .collect()
+    }
+}
+
 /// One member of the population.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Individual {
@@ -236,7 +277,18 @@ pub struct Nsga2 {
 
 impl Nsga2 {
     /// A new run: a random initial population, evaluated and ranked.
-    pub fn new(problem: Arc<dyn Problem>, mut settings: Settings) -> Self {
+    pub fn new(problem: Arc<dyn Problem>, settings: Settings) -> Self {
+        Self::new_unless(problem, settings, &|| false).expect("never asked to stop")
+    }
+
+    /// [`Nsga2::new`], asking `stop` between chunks of the initial evaluation so that a large
+    /// population can be interrupted; `None` when it was. The chunks do not change the result:
+    /// every candidate is drawn before any is evaluated.
+    pub fn new_unless(
+        problem: Arc<dyn Problem>,
+        mut settings: Settings,
+        stop: &dyn Fn() -> bool,
+    ) -> Option<Self> {
         settings.population = settings.population.max(4).next_multiple_of(2);
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
         let bounds = problem.bounds();
@@ -248,7 +300,13 @@ impl Nsga2 {
                     .collect()
             })
             .collect();
-        let outcomes = problem.evaluate_batch(&xs);
+        let mut outcomes = Vec::with_capacity(xs.len());
+        for chunk in xs.chunks(INITIAL_CHUNK) {
+            if stop() {
+                return None;
+            }
+            outcomes.extend(problem.evaluate_batch(chunk));
+        }
         let candidates: Vec<Individual> = xs
             .into_iter()
             .zip(outcomes)
@@ -265,10 +323,12 @@ impl Nsga2 {
             bounds,
         };
         engine.population = engine.survive(candidates);
-        engine
+        Some(engine)
     }
 
-    /// Resumes a run from a checkpoint of the same problem.
+    /// Resumes a run from a checkpoint of the same problem, after checking that it holds a
+    /// state this engine can continue: a file may have been edited, and a bad gene or a short
+    /// objective vector would otherwise surface as a panic deep in a worker or in sorting.
     pub fn from_checkpoint(problem: Arc<dyn Problem>, cp: Checkpoint) -> Result<Self, ResumeError> {
         if cp.problem != problem.name() {
             return Err(ResumeError::WrongProblem {
@@ -280,24 +340,26 @@ impl Nsga2 {
             .rng_word_pos
             .parse()
             .map_err(|_| ResumeError::Damaged("bad random-stream position".into()))?;
-        let bounds = problem.bounds();
-        let valid = cp.population.len() == cp.settings.population
-            && cp.population.iter().all(|i| i.x.len() == bounds.len());
-        if !valid {
-            return Err(ResumeError::Damaged(
-                "population does not fit the problem".into(),
-            ));
+        cp.settings.check().map_err(ResumeError::Damaged)?;
+        let expected = (cp.generation.checked_add(1))
+            .and_then(|g| g.checked_mul(cp.settings.population as u64));
+        if expected != Some(cp.evaluations) {
+            return Err(ResumeError::Damaged(format!(
+                "{} evaluations do not fit generation {} of population {}",
+                cp.evaluations, cp.generation, cp.settings.population
+            )));
         }
+        check_population(problem.as_ref(), &cp).map_err(ResumeError::Damaged)?;
         let mut rng = ChaCha8Rng::from_seed(cp.rng_seed);
         rng.set_word_pos(word_pos);
         Ok(Nsga2 {
+            bounds: problem.bounds(),
             problem,
             settings: cp.settings,
             rng,
             population: cp.population,
             generation: cp.generation,
             evaluations: cp.evaluations,
-            bounds,
         })
     }
 
@@ -498,6 +560,56 @@ impl Nsga2 {
             hypervolume: front_hypervolume(self.problem.as_ref(), &self.population),
         }
     }
+}
+
+/// Whether a checkpoint's population fits the problem: its recorded size (at least 4), genes
+/// finite and within bounds, as many finite objectives and extras as the problem gives (an extra
+/// may be NaN, the mark of a failed evaluation), a finite violation and a crowding distance.
+fn check_population(problem: &dyn Problem, cp: &Checkpoint) -> Result<(), String> {
+    let n = cp.population.len();
+    if n != cp.settings.population {
+        return Err(format!(
+            "the population has {n} members, the settings say {}",
+            cp.settings.population
+        ));
+    }
+    let bounds = problem.bounds();
+    let (objectives, extras) = (problem.objective_names().len(), problem.extra_names().len());
+    for (i, ind) in cp.population.iter().enumerate() {
+        check_member(ind, &bounds, objectives, extras)
+            .map_err(|e| format!("population[{i}]: {e}"))?;
+    }
+    Ok(())
+}
+
+fn check_member(
+    ind: &Individual,
+    bounds: &[(f64, f64)],
+    objectives: usize,
+    extras: usize,
+) -> Result<(), String> {
+    if ind.x.len() != bounds.len() {
+        return Err(format!("{} genes, the problem has {}", ind.x.len(), bounds.len()));
+    }
+    for (j, (&v, &(lo, hi))) in ind.x.iter().zip(bounds).enumerate() {
+        if !(lo..=hi).contains(&v) {
+            return Err(format!("x[{j}] = {v} is outside [{lo}, {hi}]"));
+        }
+    }
+    let o = &ind.outcome;
+    if o.objectives.len() != objectives || o.objectives.iter().any(|v| !v.is_finite()) {
+        return Err(format!("needs {objectives} finite objectives, has {:?}", o.objectives));
+    }
+    if o.extra.len() != extras || o.extra.iter().any(|v| v.is_infinite()) {
+        return Err(format!("needs {extras} extra outputs, finite or nan, has {:?}", o.extra));
+    }
+    if !(o.violation.is_finite() && o.violation >= 0.0) {
+        return Err(format!("violation {} is not finite and ≥ 0", o.violation));
+    }
+    if ind.crowding.is_nan() || ind.crowding < 0.0 {
+        return Err(format!("crowding distance {} is not ≥ 0", ind.crowding));
+    }
+    Ok(())
 }
 
 /// Fisher–Yates with `random_range(0..=i)`: written out so that the stream of draws, and so every

@@ -1,0 +1,207 @@
+//! `checkpoint.json`: the engine state, and everything else the run depends on (problem,
+//! formulation, the full base design), so that `--resume` continues exactly the run that was
+//! saved, and refuses options that contradict it instead of mixing two runs.
+
+use super::{Args, HistoryRow};
+use crate::cli::InputError;
+use crate::model::{Design, PARAMS};
+use crate::optimize::microrobot::{Formulation, Microrobot};
+use crate::optimize::{problems, Checkpoint, Problem, Settings};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::Arc;
+
+/// The format this version writes and reads; older files lack `format` altogether.
+pub const FORMAT: u32 = 2;
+
+/// What the checkpoint file holds.
+#[derive(Serialize, Deserialize)]
+pub struct RunFile {
+    /// [`FORMAT`].
+    pub format: u32,
+    /// What the run optimises.
+    pub run: RunRecord,
+    /// The engine state.
+    pub engine: Checkpoint,
+    /// Generations to run in total.
+    pub generations: u64,
+    /// One row per generation completed, and the initial population's.
+    pub history: Vec<HistoryRow>,
+    /// Run time so far.
+    pub seconds: f64,
+}
+
+/// The problem of a run: name, formulation (microrobot only) and the base design, every preset
+/// key of it (the benchmarks read its optimizer section).
+#[derive(Clone, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// `microrobot` or a benchmark's name.
+    pub problem: String,
+    /// `constrained` or `paper`; `None` for a benchmark.
+    pub formulation: Option<String>,
+    /// The design from the preset and `--set`, before the command-line options.
+    pub base: Design,
+}
+
+/// The problem of a record, and the microrobot problem when it is one.
+pub struct Built {
+    pub problem: Arc<dyn Problem>,
+    pub robot: Option<Arc<Microrobot>>,
+}
+
+impl RunRecord {
+    /// The record of a new run from its options.
+    pub fn from_args(args: &Args) -> Result<Self, InputError> {
+        let problem = args.problem.as_deref().unwrap_or("microrobot").to_string();
+        let formulation = (problem == "microrobot")
+            .then(|| args.formulation.as_deref().unwrap_or("constrained").to_string());
+        Ok(RunRecord {
+            problem,
+            formulation,
+            base: args.design.design()?,
+        })
+    }
+
+    /// Builds the problem; an unknown problem or formulation is an input error.
+    pub fn build(&self) -> Result<Built, InputError> {
+        if self.problem == "microrobot" {
+            let formulation = match self.formulation.as_deref() {
+                Some("constrained") => Formulation::Constrained,
+                Some("paper") => Formulation::PaperThreeObjectives,
+                other => {
+                    return Err(InputError(format!(
+                        "--formulation {}: allowed `constrained` or `paper`",
+                        other.unwrap_or("(none)")
+                    )))
+                }
+            };
+            let robot = Arc::new(Microrobot::new(self.base, formulation));
+            return Ok(Built {
+                problem: robot.clone(),
+                robot: Some(robot),
+            });
+        }
+        let p = problems::by_name(&self.problem).ok_or_else(|| {
+            InputError(format!(
+                "--problem {}: allowed microrobot, {}",
+                self.problem,
+                problems::NAMES.join(", ")
+            ))
+        })?;
+        Ok(Built {
+            problem: Arc::new(p),
+            robot: None,
+        })
+    }
+
+    /// Checks every key of the base design against its range, as a preset would be.
+    fn check_base(&self) -> Result<(), String> {
+        for p in PARAMS {
+            if let Some(v) = self.base.get(p.key) {
+                p.check(v).map_err(|e| format!("base design `{}`: {e}", p.key))?;
+            }
+        }
+        self.base.check_consistency()
+    }
+
+    /// The ways the options contradict this record: `formulation constrained, not paper`.
+    /// Absent options agree; a preset or `--set` is compared key by key, except `generations`,
+    /// which a resume may change.
+    fn contradictions(&self, args: &Args) -> Result<Vec<String>, InputError> {
+        let mut found = Vec::new();
+        if let Some(p) = args.problem.as_deref().filter(|&p| p != self.problem) {
+            found.push(format!("problem {}, not {p}", self.problem));
+        }
+        if let (Some(asked), Some(made)) = (&args.formulation, &self.formulation) {
+            if asked != made {
+                found.push(format!("formulation {made}, not {asked}"));
+            }
+        }
+        if args.design.preset.is_some() || !args.design.set.is_empty() {
+            let asked = args.design.design()?;
+            let text = |v: Option<f64>| v.map_or("unset".to_string(), |v| v.to_string());
+            for p in PARAMS.iter().filter(|p| p.key != "generations") {
+                let (made, now) = (self.base.get(p.key), asked.get(p.key));
+                if made != now {
+                    found.push(format!("{} {}, not {}", p.key, text(made), text(now)));
+                }
+            }
+        }
+        Ok(found)
+    }
+}
+
+/// The settings the options ask for on a resume: each given option, else the recorded value.
+fn asked_settings(args: &Args, recorded: &Settings) -> Settings {
+    Settings {
+        population: args
+            .population
+            .map_or(recorded.population, |n| n.next_multiple_of(2)),
+        seed: args.seed.unwrap_or(recorded.seed),
+        mutation_rate: args.mutation_rate.unwrap_or(recorded.mutation_rate),
+        ..*recorded
+    }
+}
+
+/// Reads and checks the checkpoint of a resume: its format, its record, that the options agree
+/// with it, and its history. The engine state is checked by `Nsga2::from_checkpoint`.
+pub fn load(path: &Path, args: &Args) -> Result<RunFile, InputError> {
+    let damaged = |what: String| InputError(format!("--resume: {}: {what}", path.display()));
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError(format!("--resume: cannot read {}: {e}", path.display())))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| damaged(format!("not a checkpoint: {e}")))?;
+    match value.get("format").map(|f| f.as_u64()) {
+        None => {
+            return Err(damaged(
+                "predates the field `format` (an older stickslip wrote it) and does not record \
+                 the run's problem and design; rerun without --resume"
+                    .into(),
+            ))
+        }
+        Some(Some(f)) if f == FORMAT as u64 => {}
+        Some(f) => {
+            return Err(damaged(format!(
+                "checkpoint format {}, this stickslip reads format {FORMAT}",
+                f.map_or("?".to_string(), |f| f.to_string())
+            )))
+        }
+    }
+    let file: RunFile = serde_json::from_value(value).map_err(|e| damaged(e.to_string()))?;
+    file.run.check_base().map_err(damaged)?;
+    file.run.build().map_err(|e| damaged(e.0))?;
+    let mut found = file.run.contradictions(args)?;
+    found.extend(file.engine.settings.differences(&asked_settings(args, &file.engine.settings)));
+    if !found.is_empty() {
+        return Err(InputError(format!(
+            "--resume: the checkpoint was made with {}",
+            found.join("; ")
+        )));
+    }
+    file.check_progress().map_err(damaged)?;
+    Ok(file)
+}
+
+impl RunFile {
+    /// The target within range and not behind the run, a row of history per generation, a time.
+    fn check_progress(&self) -> Result<(), String> {
+        super::check_generations(self.generations)?;
+        let done = self.engine.generation;
+        if done > self.generations {
+            return Err(format!(
+                "generation {done} is beyond the run's target of {}",
+                self.generations
+            ));
+        }
+        if self.history.len() as u64 != done.saturating_add(1) {
+            return Err(format!(
+                "{} rows of history for generation {done}",
+                self.history.len()
+            ));
+        }
+        if !(self.seconds.is_finite() && self.seconds >= 0.0) {
+            return Err(format!("run time {} is not a duration", self.seconds));
+        }
+        Ok(())
+    }
+}
