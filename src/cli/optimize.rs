@@ -104,7 +104,9 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
 /// then clears the folder of the previous run's results.
 fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     let record = RunRecord::from_args(args)?;
-    let Built { problem, robot } = record.build()?;
+    let Built { problem, robot } = record
+        .build()
+        .map_err(|e| InputError(format!("--{}", e.0)))?;
     let settings = settings_of(args, &record.base, problem.as_ref(), robot.is_some())?;
     let generations = args
         .generations

@@ -70,7 +70,7 @@ impl RunRecord {
                 Some("paper") => Formulation::PaperThreeObjectives,
                 other => {
                     return Err(InputError(format!(
-                        "--formulation {}: allowed `constrained` or `paper`",
+                        "formulation {}: allowed `constrained` or `paper`",
                         other.unwrap_or("(none)")
                     )))
                 }
@@ -83,7 +83,7 @@ impl RunRecord {
         }
         let p = problems::by_name(&self.problem).ok_or_else(|| {
             InputError(format!(
-                "--problem {}: allowed microrobot, {}",
+                "problem {}: allowed microrobot, {}",
                 self.problem,
                 problems::NAMES.join(", ")
             ))
