@@ -210,3 +210,86 @@ pub fn ranked_by_ratio(population: &[Individual]) -> Vec<usize> {
     });
     idx
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimize::{Nsga2, Settings};
+    use std::sync::Arc;
+
+    const TABLE4: [f64; 4] = [0.0147, 0.0036, 9306.0, 0.35 * PI];
+
+    /// A base whose runs cannot settle: one period allowed, a tolerance no run meets.
+    fn unsettled_base() -> Design {
+        let mut base = Design::table4();
+        base.simulation.min_settle_periods = 1.0;
+        base.simulation.max_settle_periods = 1.0;
+        base.simulation.settle_tolerance = 1e-12;
+        base
+    }
+
+    /// Whether an outcome is the failure mark (NaN extras compare unequal, so field by field).
+    fn is_failed(p: &Microrobot, o: &Outcome) -> bool {
+        let f = p.failed();
+        o.objectives == f.objectives
+            && o.violation == f.violation
+            && o.extra.len() == f.extra.len()
+            && o.extra.iter().all(|v| v.is_nan())
+    }
+
+    fn assert_failed(p: &Microrobot, o: &Outcome) {
+        assert!(is_failed(p, o), "{o:?}");
+        let ind = Individual::unranked(TABLE4.to_vec(), o.clone());
+        assert!(!ind.feasible() && !acceptable(&ind) && ratio(&ind).is_none());
+        assert!(ranked_by_ratio(&[ind]).is_empty(), "a failed member is selected");
+    }
+
+    #[test]
+    fn every_error_is_an_infeasible_outcome() {
+        for formulation in [Formulation::Constrained, Formulation::PaperThreeObjectives] {
+            let p = Microrobot::new(Design::table4(), formulation);
+            let design = p.design(&TABLE4).unwrap();
+            let err: Result<Evaluation, &str> = Err("any failure of the engine");
+            assert_failed(&p, &p.outcome(&design, err));
+            assert!(p.failed().violation > p.evaluate(&[0.0147, 0.0036, 9306.0, 0.95 * PI]).violation);
+        }
+    }
+
+    #[test]
+    fn an_unsettled_run_is_infeasible() {
+        let p = Microrobot::new(unsettled_base(), Formulation::Constrained);
+        let design = p.design(&TABLE4).unwrap();
+        // Today an unsettled run is an `Ok` flagged unsettled; with the engine's change, an `Err`.
+        assert!(evaluate(&design).map_or(true, |e| !e.settled));
+        assert_failed(&p, &p.evaluate(&TABLE4));
+    }
+
+    #[test]
+    fn a_gene_outside_the_preset_range_is_infeasible_not_a_panic() {
+        let p = Microrobot::new(Design::table4(), Formulation::Constrained);
+        for bad in [-1.0, f64::NAN] {
+            let x = [bad, 0.0036, 9306.0, 1.0];
+            assert!(p.design(&x).is_err());
+            assert_failed(&p, &p.evaluate(&x));
+        }
+    }
+
+    #[test]
+    fn failed_evaluations_never_reach_the_front_or_the_selection() {
+        let p = Arc::new(Microrobot::new(unsettled_base(), Formulation::Constrained));
+        let settings = Settings {
+            population: 8,
+            mutation_rate: 0.25,
+            crossover_rate: 0.9,
+            crossover_eta: 20.0,
+            mutation_eta: 20.0,
+            seed: 1,
+        };
+        let mut engine = Nsga2::new(p.clone(), settings);
+        engine.step();
+        let snap = engine.snapshot();
+        assert!(snap.population.iter().all(|i| is_failed(&p, &i.outcome)));
+        assert_eq!((snap.feasible, snap.hypervolume), (0, 0.0));
+        assert!(ranked_by_ratio(&snap.population).is_empty());
+    }
+}
