@@ -146,13 +146,14 @@ fn backward_or_still_designs_are_infeasible() {
     // φ + π mirrors the motion: it moves backward and must not be rewarded.
     let mut backward_base = Design::table4();
     backward_base.drive.phase = 0.35 * std::f64::consts::PI + std::f64::consts::PI;
-    let mirrored = Microrobot::new(backward_base, Formulation::Constrained).design(&[
-        0.0147,
-        0.0036,
-        9306.0,
-        1.35 * std::f64::consts::PI - std::f64::consts::PI,
-    ])
-    .unwrap();
+    let mirrored = Microrobot::new(backward_base, Formulation::Constrained)
+        .design(&[
+            0.0147,
+            0.0036,
+            9306.0,
+            1.35 * std::f64::consts::PI - std::f64::consts::PI,
+        ])
+        .unwrap();
     assert!(mirrored.drive.phase < std::f64::consts::PI);
     let e = stickslip::evaluate(&{
         let mut d = Design::table4();

@@ -204,13 +204,13 @@ fn advance(mut run: Run, out: &Path, interrupted: &AtomicBool) -> anyhow::Result
         }
         run.engine.step();
         let row = history_row(&run.engine, run.robot.is_some());
-        let rate = (run.engine.evaluations() - since.1) as f64
-            / since.0.elapsed().as_secs_f64().max(1e-9);
+        let rate =
+            (run.engine.evaluations() - since.1) as f64 / since.0.elapsed().as_secs_f64().max(1e-9);
         since = (Instant::now(), run.engine.evaluations());
         bar.set_position(run.engine.generation());
         bar.set_message(progress_message(rate, &row));
         run.history.push(row);
-        if run.engine.generation() % 10 == 0 {
+        if run.engine.generation().is_multiple_of(10) {
             run.seconds = base_seconds + started.elapsed().as_secs_f64();
             save_checkpoint(&checkpoint_path, &run)?;
         }
@@ -444,13 +444,13 @@ fn history_csv(run: &Run) -> anyhow::Result<Vec<u8>> {
 
 /// summary.json without the selected design.
 fn summary_of(run: &Run) -> serde_json::Value {
-    let (engine, problem, pop) = (
-        &run.engine,
-        run.engine.problem(),
-        run.engine.population(),
-    );
+    let (engine, problem, pop) = (&run.engine, run.engine.problem(), run.engine.population());
     // The history always holds the initial row: a run starts with it, a resume checks it.
-    let last = run.history.last().cloned().unwrap_or_else(|| history_row(engine, false));
+    let last = run
+        .history
+        .last()
+        .cloned()
+        .unwrap_or_else(|| history_row(engine, false));
     let mut summary = json!({
         "problem": problem.name(),
         "population": engine.settings().population,

@@ -99,7 +99,11 @@ impl Microrobot {
         let separation = (-e.min_normal_force).max(0.0);
         let below_margin = (self.base.optimizer.normal_force_margin - e.min_normal_force).max(0.0);
         // The cap keeps 1/v̄ finite for a v̄ so small it is standing still anyway.
-        let inverse = if v > 0.0 { (1.0 / v).min(NOT_MOVING) } else { NOT_MOVING };
+        let inverse = if v > 0.0 {
+            (1.0 / v).min(NOT_MOVING)
+        } else {
+            NOT_MOVING
+        };
         let mut objectives = vec![inverse, e.mean_power];
         let violation = match self.formulation {
             Formulation::Constrained => backward + below_margin.max(separation) / weight,
@@ -241,7 +245,10 @@ mod tests {
         assert!(is_failed(p, o), "{o:?}");
         let ind = Individual::unranked(TABLE4.to_vec(), o.clone());
         assert!(!ind.feasible() && !acceptable(&ind) && ratio(&ind).is_none());
-        assert!(ranked_by_ratio(&[ind]).is_empty(), "a failed member is selected");
+        assert!(
+            ranked_by_ratio(&[ind]).is_empty(),
+            "a failed member is selected"
+        );
     }
 
     #[test]
@@ -251,7 +258,9 @@ mod tests {
             let design = p.design(&TABLE4).unwrap();
             let err: Result<Evaluation, &str> = Err("any failure of the engine");
             assert_failed(&p, &p.outcome(&design, err));
-            assert!(p.failed().violation > p.evaluate(&[0.0147, 0.0036, 9306.0, 0.95 * PI]).violation);
+            assert!(
+                p.failed().violation > p.evaluate(&[0.0147, 0.0036, 9306.0, 0.95 * PI]).violation
+            );
         }
     }
 

@@ -164,7 +164,7 @@ impl Settings {
             let spec = crate::model::spec(key).ok_or_else(|| format!("no spec for `{key}`"))?;
             spec.check(value).map_err(|e| format!("{key}: {e}"))?;
         }
-        if self.population % 2 != 0 {
+        if !self.population.is_multiple_of(2) {
             return Err(format!("population {} is odd", self.population));
         }
         Ok(())
@@ -589,7 +589,11 @@ fn check_member(
     extras: usize,
 ) -> Result<(), String> {
     if ind.x.len() != bounds.len() {
-        return Err(format!("{} genes, the problem has {}", ind.x.len(), bounds.len()));
+        return Err(format!(
+            "{} genes, the problem has {}",
+            ind.x.len(),
+            bounds.len()
+        ));
     }
     for (j, (&v, &(lo, hi))) in ind.x.iter().zip(bounds).enumerate() {
         if !(lo..=hi).contains(&v) {
@@ -598,10 +602,16 @@ fn check_member(
     }
     let o = &ind.outcome;
     if o.objectives.len() != objectives || o.objectives.iter().any(|v| !v.is_finite()) {
-        return Err(format!("needs {objectives} finite objectives, has {:?}", o.objectives));
+        return Err(format!(
+            "needs {objectives} finite objectives, has {:?}",
+            o.objectives
+        ));
     }
     if o.extra.len() != extras || o.extra.iter().any(|v| v.is_infinite()) {
-        return Err(format!("needs {extras} extra outputs, finite or nan, has {:?}", o.extra));
+        return Err(format!(
+            "needs {extras} extra outputs, finite or nan, has {:?}",
+            o.extra
+        ));
     }
     if !(o.violation.is_finite() && o.violation >= 0.0) {
         return Err(format!("violation {} is not finite and ≥ 0", o.violation));

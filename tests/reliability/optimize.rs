@@ -112,14 +112,22 @@ fn resume_lists_every_contradicting_option_and_preset_key() {
 fn resume_with_agreeing_or_absent_options_matches_a_straight_run() {
     let (straight, resumed) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let set = ["--set", "friction_coefficient=0.4"];
-    small_run(straight.path(), &[&set[..], &["--generations", "4"]].concat());
+    small_run(
+        straight.path(),
+        &[&set[..], &["--generations", "4"]].concat(),
+    );
     small_run(resumed.path(), &set);
     // Some options repeated (they agree), the rest absent: both continue the saved run.
     let again = [&SMALL[..], &set, &["--generations", "3", "--resume"]].concat();
     assert_eq!(code(&optimize(resumed.path(), &again)), Some(0));
     let out = optimize(resumed.path(), &["--resume", "--generations", "4"]);
     assert_eq!(code(&out), Some(0), "{}", stderr(&out));
-    for f in ["front.csv", "history.csv", "checkpoint.json", "selected.toml"] {
+    for f in [
+        "front.csv",
+        "history.csv",
+        "checkpoint.json",
+        "selected.toml",
+    ] {
         let (a, b) = (straight.path().join(f), resumed.path().join(f));
         assert_eq!(a.exists(), b.exists(), "{f}");
         if a.exists() && f != "checkpoint.json" {
@@ -145,8 +153,14 @@ fn assert_edit_refused(edit: impl Fn(&mut Value), needle: &str) {
 
 #[test]
 fn a_gene_outside_its_bounds_is_refused_before_any_evaluation() {
-    assert_edit_refused(|cp| cp["engine"]["population"][0]["x"][0] = 1.0.into(), "x[0]");
-    assert_edit_refused(|cp| cp["engine"]["population"][3]["x"][2] = (-5e3).into(), "x[2]");
+    assert_edit_refused(
+        |cp| cp["engine"]["population"][0]["x"][0] = 1.0.into(),
+        "x[0]",
+    );
+    assert_edit_refused(
+        |cp| cp["engine"]["population"][3]["x"][2] = (-5e3).into(),
+        "x[2]",
+    );
 }
 
 #[test]
@@ -162,7 +176,10 @@ fn impossible_settings_and_progress_are_refused() {
         |cp| cp["engine"]["settings"]["mutation_rate"] = 5.0.into(),
         "mutation_rate: 5 is outside",
     );
-    assert_edit_refused(|cp| cp["engine"]["generation"] = 1000.into(), "generation 1000");
+    assert_edit_refused(
+        |cp| cp["engine"]["generation"] = 1000.into(),
+        "generation 1000",
+    );
     assert_edit_refused(
         |cp| {
             let pop = cp["engine"]["population"].as_array_mut().unwrap();
@@ -252,7 +269,11 @@ fn ctrl_c_during_the_initial_population_is_reported_and_writes_nothing() {
         rest.contains("interrupted during the initial population: nothing written"),
         "{rest}"
     );
-    assert_eq!(files_of(dir.path()), before, "the previous run's files changed");
+    assert_eq!(
+        files_of(dir.path()),
+        before,
+        "the previous run's files changed"
+    );
 }
 
 /// No temporary of an atomic write is left in the folder.
@@ -278,7 +299,11 @@ fn a_result_that_cannot_be_replaced_is_named() {
         let out = optimize(dir.path(), &[&SMALL[..], &["--generations", "1"]].concat());
         let path = dir.path().join(name);
         assert_eq!(code(&out), Some(1), "{name}: {}", stderr(&out));
-        assert!(stderr(&out).contains(&*path.to_string_lossy()), "{}", stderr(&out));
+        assert!(
+            stderr(&out).contains(&*path.to_string_lossy()),
+            "{}",
+            stderr(&out)
+        );
         assert_no_temporaries(dir.path());
     }
 }
@@ -293,7 +318,11 @@ fn a_write_error_on_resume_names_the_file() {
         let out = optimize(dir.path(), &["--resume", "--generations", "3"]);
         let path = dir.path().join(name);
         assert_eq!(code(&out), Some(1), "{name}: {}", stderr(&out));
-        assert!(stderr(&out).contains(&*path.to_string_lossy()), "{}", stderr(&out));
+        assert!(
+            stderr(&out).contains(&*path.to_string_lossy()),
+            "{}",
+            stderr(&out)
+        );
         assert_no_temporaries(dir.path());
     }
 }
@@ -302,7 +331,10 @@ fn a_write_error_on_resume_names_the_file() {
 fn population_and_generations_keep_the_preset_bounds() {
     let range = |key: &str| stickslip::model::spec(key).unwrap().range_text();
     let max = |key: &str| format!("{}", stickslip::model::spec(key).unwrap().max + 1.0);
-    for (option, key) in [("--population", "population"), ("--generations", "generations")] {
+    for (option, key) in [
+        ("--population", "population"),
+        ("--generations", "generations"),
+    ] {
         let dir = tempfile::tempdir().unwrap();
         let out_dir = dir.path().join("out");
         let out = optimize(&out_dir, &[option, &max(key)]);

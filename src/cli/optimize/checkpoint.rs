@@ -53,8 +53,12 @@ impl RunRecord {
     /// The record of a new run from its options.
     pub fn from_args(args: &Args) -> Result<Self, InputError> {
         let problem = args.problem.as_deref().unwrap_or("microrobot").to_string();
-        let formulation = (problem == "microrobot")
-            .then(|| args.formulation.as_deref().unwrap_or("constrained").to_string());
+        let formulation = (problem == "microrobot").then(|| {
+            args.formulation
+                .as_deref()
+                .unwrap_or("constrained")
+                .to_string()
+        });
         Ok(RunRecord {
             problem,
             formulation,
@@ -98,7 +102,8 @@ impl RunRecord {
     fn check_base(&self) -> Result<(), String> {
         for p in PARAMS {
             if let Some(v) = self.base.get(p.key) {
-                p.check(v).map_err(|e| format!("base design `{}`: {e}", p.key))?;
+                p.check(v)
+                    .map_err(|e| format!("base design `{}`: {e}", p.key))?;
             }
         }
         self.base.check_consistency()
@@ -149,8 +154,8 @@ pub fn load(path: &Path, args: &Args) -> Result<RunFile, InputError> {
     let damaged = |what: String| InputError(format!("--resume: {}: {what}", path.display()));
     let text = std::fs::read_to_string(path)
         .map_err(|e| InputError(format!("--resume: cannot read {}: {e}", path.display())))?;
-    let value: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| damaged(format!("not a checkpoint: {e}")))?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| damaged(format!("not a checkpoint: {e}")))?;
     match value.get("format").map(|f| f.as_u64()) {
         None => {
             return Err(damaged(
@@ -171,7 +176,11 @@ pub fn load(path: &Path, args: &Args) -> Result<RunFile, InputError> {
     file.run.check_base().map_err(damaged)?;
     file.run.build().map_err(|e| damaged(e.0))?;
     let mut found = file.run.contradictions(args)?;
-    found.extend(file.engine.settings.differences(&asked_settings(args, &file.engine.settings)));
+    found.extend(
+        file.engine
+            .settings
+            .differences(&asked_settings(args, &file.engine.settings)),
+    );
     if !found.is_empty() {
         return Err(InputError(format!(
             "--resume: the checkpoint was made with {}",
