@@ -445,12 +445,8 @@ fn history_csv(run: &Run) -> anyhow::Result<Vec<u8>> {
 /// summary.json without the selected design.
 fn summary_of(run: &Run) -> serde_json::Value {
     let (engine, problem, pop) = (&run.engine, run.engine.problem(), run.engine.population());
-    // The history always holds the initial row: a run starts with it, a resume checks it.
-    let last = run
-        .history
-        .last()
-        .cloned()
-        .unwrap_or_else(|| history_row(engine, false));
+    // The state itself, not the history's last row, which an edited checkpoint could contradict.
+    let last = history_row(engine, run.robot.is_some());
     let mut summary = json!({
         "problem": problem.name(),
         "population": engine.settings().population,

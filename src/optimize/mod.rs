@@ -144,8 +144,7 @@ pub struct Settings {
 const INITIAL_CHUNK: usize = 256;
 
 impl Settings {
-    /// The settings' names, values and preset keys, the one list that checks and comparisons
-    /// walk.
+    /// Each setting under its preset key: the one list that checks and comparisons walk.
     fn fields(&self) -> [(&'static str, f64); 6] {
         [
             ("population", self.population as f64),
