@@ -156,22 +156,7 @@ pub fn load(path: &Path, args: &Args) -> Result<RunFile, InputError> {
         .map_err(|e| InputError(format!("--resume: cannot read {}: {e}", path.display())))?;
     let value: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| damaged(format!("not a checkpoint: {e}")))?;
-    match value.get("format").map(|f| f.as_u64()) {
-        None => {
-            return Err(damaged(
-                "predates the field `format` (an older stickslip wrote it) and does not record \
-                 the run's problem and design; rerun without --resume"
-                    .into(),
-            ))
-        }
-        Some(Some(f)) if f == FORMAT as u64 => {}
-        Some(f) => {
-            return Err(damaged(format!(
-                "checkpoint format {}, this stickslip reads format {FORMAT}",
-                f.map_or("?".to_string(), |f| f.to_string())
-            )))
-        }
-    }
+    check_format(&value).map_err(damaged)?;
     let file: RunFile = serde_json::from_value(value).map_err(|e| damaged(e.to_string()))?;
     file.run.check_base().map_err(damaged)?;
     file.run.build().map_err(|e| damaged(e.0))?;
@@ -189,6 +174,25 @@ pub fn load(path: &Path, args: &Args) -> Result<RunFile, InputError> {
     }
     file.check_progress().map_err(damaged)?;
     Ok(file)
+}
+
+/// Whether the file is of this version's format; a file without the field is older than it.
+fn check_format(value: &serde_json::Value) -> Result<(), String> {
+    if !value.is_object() {
+        return Err("not a checkpoint: not a JSON object".into());
+    }
+    match value.get("format").map(|f| f.as_u64()) {
+        None => Err(
+            "predates the field `format` (an older stickslip wrote it) and does not \
+                     record the run's problem and design; rerun without --resume"
+                .into(),
+        ),
+        Some(Some(f)) if f == FORMAT as u64 => Ok(()),
+        Some(f) => Err(format!(
+            "checkpoint format {}, this stickslip reads format {FORMAT}",
+            f.map_or("?".to_string(), |f| f.to_string())
+        )),
+    }
 }
 
 impl RunFile {
