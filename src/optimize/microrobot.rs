@@ -5,7 +5,7 @@
 //! moves backward), so `1/v̄` never rewards it; its first objective is a large sentinel.
 
 use super::{Individual, Outcome, Problem};
-use crate::metrics::evaluate;
+use crate::metrics::{evaluate, Evaluation};
 use crate::model::Design;
 use std::f64::consts::PI;
 
@@ -34,6 +34,9 @@ pub const VARIABLES: [(&str, f64, f64); 4] = [
 
 /// 1/v̄ given to designs that do not move forward (s/m).
 pub const NOT_MOVING: f64 = 1e12;
+/// Violation of a failed evaluation: beyond any real design's (a backward design's violation is
+/// its speed in units of 0.1 mm/s).
+const FAILED_VIOLATION: f64 = 1e6;
 /// Velocity of the hypervolume reference point: 0.01 mm/s.
 const REFERENCE_VELOCITY: f64 = 1e-5;
 /// Power of the hypervolume reference point: 1 mW.
@@ -59,13 +62,61 @@ impl Microrobot {
         Microrobot { base, formulation }
     }
 
-    /// The full design of a variable vector.
-    pub fn design(&self, x: &[f64]) -> Design {
+    /// The full design of a variable vector; an error names a variable outside its preset range
+    /// (the optimizer keeps to [`VARIABLES`], which lie inside, but a vector may come from a file).
+    pub fn design(&self, x: &[f64]) -> Result<Design, String> {
         let mut d = self.base;
         for ((key, _, _), &v) in VARIABLES.iter().zip(x) {
-            d.set(key, v).expect("bounds lie inside the allowed ranges");
+            d.set(key, v)?;
         }
-        d
+        Ok(d)
+    }
+
+    /// The outcome of a failed evaluation: infeasible beyond any real design, objectives a
+    /// finite sentinel, extras NaN (so it is never acceptable and has no ratio).
+    fn failed(&self) -> Outcome {
+        Outcome {
+            objectives: vec![NOT_MOVING; self.objective_names().len()],
+            violation: FAILED_VIOLATION,
+            extra: vec![f64::NAN; 3],
+        }
+    }
+
+    /// Maps an evaluation to objectives and violation. Every error, an unsettled run and a
+    /// non-finite figure are failures: a number from such a run is not a measurement.
+    fn outcome<E>(&self, design: &Design, result: Result<Evaluation, E>) -> Outcome {
+        let e = match result {
+            Ok(e) if e.settled && figures_finite(&e) => e,
+            _ => return self.failed(),
+        };
+        let v = e.mean_velocity;
+        let weight = (design.robot.main_mass + design.robot.vertical_mass) * design.robot.gravity;
+        let backward = if v > 0.0 {
+            0.0
+        } else {
+            (1e-9 - v) / VELOCITY_SCALE
+        };
+        let separation = (-e.min_normal_force).max(0.0);
+        let below_margin = (self.base.optimizer.normal_force_margin - e.min_normal_force).max(0.0);
+        // The cap keeps 1/v̄ finite for a v̄ so small it is standing still anyway.
+        let inverse = if v > 0.0 {
+            (1.0 / v).min(NOT_MOVING)
+        } else {
+            NOT_MOVING
+        };
+        let mut objectives = vec![inverse, e.mean_power];
+        let violation = match self.formulation {
+            Formulation::Constrained => backward + below_margin.max(separation) / weight,
+            Formulation::PaperThreeObjectives => {
+                objectives.push(separation);
+                backward
+            }
+        };
+        Outcome {
+            objectives,
+            violation,
+            extra: vec![v, e.mean_power, e.min_normal_force],
+        }
     }
 
     /// The base design.
@@ -102,36 +153,9 @@ impl Problem for Microrobot {
     }
 
     fn evaluate(&self, x: &[f64]) -> Outcome {
-        let design = self.design(x);
-        let Ok(e) = evaluate(&design) else {
-            // A degenerate run: infeasible beyond any real design.
-            return Outcome {
-                objectives: vec![NOT_MOVING; self.objective_names().len()],
-                violation: 1e6,
-                extra: vec![f64::NAN; 3],
-            };
-        };
-        let v = e.mean_velocity;
-        let weight = (design.robot.main_mass + design.robot.vertical_mass) * design.robot.gravity;
-        let backward = if v > 0.0 {
-            0.0
-        } else {
-            (1e-9 - v) / VELOCITY_SCALE
-        };
-        let separation = (-e.min_normal_force).max(0.0);
-        let below_margin = (self.base.optimizer.normal_force_margin - e.min_normal_force).max(0.0);
-        let mut objectives = vec![if v > 0.0 { 1.0 / v } else { NOT_MOVING }, e.mean_power];
-        let violation = match self.formulation {
-            Formulation::Constrained => backward + below_margin.max(separation) / weight,
-            Formulation::PaperThreeObjectives => {
-                objectives.push(separation);
-                backward
-            }
-        };
-        Outcome {
-            objectives,
-            violation,
-            extra: vec![v, e.mean_power, e.min_normal_force],
+        match self.design(x) {
+            Ok(design) => self.outcome(&design, evaluate(&design)),
+            Err(_) => self.failed(),
         }
     }
 
@@ -151,6 +175,13 @@ impl Problem for Microrobot {
     fn default_mutation_rate(&self) -> f64 {
         self.base.optimizer.mutation_rate
     }
+}
+
+/// Whether the figures the objectives are made of are numbers.
+fn figures_finite(e: &Evaluation) -> bool {
+    [e.mean_velocity, e.mean_power, e.min_normal_force]
+        .iter()
+        .all(|v| v.is_finite())
 }
 
 /// Whether a member is acceptable: constraints met (so its N_min keeps the margin, when one is
@@ -182,4 +213,92 @@ pub fn ranked_by_ratio(population: &[Individual]) -> Vec<usize> {
             .then(a.cmp(&b))
     });
     idx
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimize::{Nsga2, Settings};
+    use std::sync::Arc;
+
+    const TABLE4: [f64; 4] = [0.0147, 0.0036, 9306.0, 0.35 * PI];
+
+    /// A base whose runs cannot settle: one period allowed, a tolerance no run meets.
+    fn unsettled_base() -> Design {
+        let mut base = Design::table4();
+        base.simulation.min_settle_periods = 1.0;
+        base.simulation.max_settle_periods = 1.0;
+        base.simulation.settle_tolerance = 1e-12;
+        base
+    }
+
+    /// Whether an outcome is the failure mark (NaN extras compare unequal, so field by field).
+    fn is_failed(p: &Microrobot, o: &Outcome) -> bool {
+        let f = p.failed();
+        o.objectives == f.objectives
+            && o.violation == f.violation
+            && o.extra.len() == f.extra.len()
+            && o.extra.iter().all(|v| v.is_nan())
+    }
+
+    fn assert_failed(p: &Microrobot, o: &Outcome) {
+        assert!(is_failed(p, o), "{o:?}");
+        let ind = Individual::unranked(TABLE4.to_vec(), o.clone());
+        assert!(!ind.feasible() && !acceptable(&ind) && ratio(&ind).is_none());
+        assert!(
+            ranked_by_ratio(&[ind]).is_empty(),
+            "a failed member is selected"
+        );
+    }
+
+    #[test]
+    fn every_error_is_an_infeasible_outcome() {
+        for formulation in [Formulation::Constrained, Formulation::PaperThreeObjectives] {
+            let p = Microrobot::new(Design::table4(), formulation);
+            let design = p.design(&TABLE4).unwrap();
+            let err: Result<Evaluation, &str> = Err("any failure of the engine");
+            assert_failed(&p, &p.outcome(&design, err));
+            assert!(
+                p.failed().violation > p.evaluate(&[0.0147, 0.0036, 9306.0, 0.95 * PI]).violation
+            );
+        }
+    }
+
+    #[test]
+    fn an_unsettled_run_is_infeasible() {
+        let p = Microrobot::new(unsettled_base(), Formulation::Constrained);
+        let design = p.design(&TABLE4).unwrap();
+        // Today an unsettled run is an `Ok` flagged unsettled; with the engine's change, an `Err`.
+        assert!(evaluate(&design).map_or(true, |e| !e.settled));
+        assert_failed(&p, &p.evaluate(&TABLE4));
+    }
+
+    #[test]
+    fn a_gene_outside_the_preset_range_is_infeasible_not_a_panic() {
+        let p = Microrobot::new(Design::table4(), Formulation::Constrained);
+        for bad in [-1.0, f64::NAN] {
+            let x = [bad, 0.0036, 9306.0, 1.0];
+            assert!(p.design(&x).is_err());
+            assert_failed(&p, &p.evaluate(&x));
+        }
+    }
+
+    #[test]
+    fn failed_evaluations_never_reach_the_front_or_the_selection() {
+        let p = Arc::new(Microrobot::new(unsettled_base(), Formulation::Constrained));
+        let settings = Settings {
+            population: 8,
+            mutation_rate: 0.25,
+            crossover_rate: 0.9,
+            crossover_eta: 20.0,
+            mutation_eta: 20.0,
+            seed: 1,
+        };
+        let mut engine = Nsga2::new(p.clone(), settings);
+        engine.step();
+        let snap = engine.snapshot();
+        assert!(snap.population.iter().all(|i| is_failed(&p, &i.outcome)));
+        assert_eq!((snap.feasible, snap.hypervolume), (0, 0.0));
+        assert!(ranked_by_ratio(&snap.population).is_empty());
+    }
 }
