@@ -347,6 +347,12 @@ pub struct Settling {
     pub orbit_periods: u64,
 }
 
+/// Contraction ratios remembered per lag in [`settle`].
+const RATIO_MEMORY: usize = 3;
+/// The largest contraction ratio per period [`settle`] believes; slower transients are
+/// bounded by the remaining-transient estimate `change·ρ/(1 − ρ)` at this ratio.
+const MAX_RATIO: f64 = 0.99;
+
 /// Runs whole periods until the once-per-period state (velocities, stack deflections and the
 /// step per period) repeats to within `settle_tolerance`, relative to the drive's own deflection
 /// and velocity scales, after one period or (a period-doubled orbit) after two.
@@ -376,6 +382,9 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimEr
     // history[0] is one period back, history[1] two.
     let mut history: [Option<[f64; 6]>; 2] = [None, None];
     let mut previous_change = [f64::INFINITY; 2];
+    // The last few contraction ratios per lag: an oscillating transient (a complex pair of the
+    // once-per-period map) makes single ratios dip, so the largest recent one is the estimate.
+    let mut ratios = [[1.0f64; RATIO_MEMORY]; 2];
     let mut periods = 0u64;
     let max = s.max_settle_periods as u64;
     let min = s.min_settle_periods as u64;
@@ -393,7 +402,9 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimEr
             let change = distance(&now, &past);
             // The transient shrinks by a factor ρ per orbit; what is left of it is about
             // change·ρ/(1 − ρ), which a slowly contracting transient makes larger than `change`.
-            let rho = (change / previous_change[lag]).min(0.99);
+            ratios[lag].rotate_right(1);
+            ratios[lag][0] = change / previous_change[lag];
+            let rho = ratios[lag].iter().copied().fold(0.0, f64::max).min(MAX_RATIO);
             let left = change * rho / (1.0 - rho);
             previous_change[lag] = change;
             if periods >= min && change.max(left) < s.settle_tolerance {

@@ -89,10 +89,11 @@ pub fn run(base: &Design, axes: &[Axis], progress: &(dyn Fn() + Sync)) -> Vec<Po
     grid.into_par_iter()
         .map(|values| {
             let mut d = *base;
-            for (axis, &v) in axes.iter().zip(&values) {
-                d.set(&axis.key, v).expect("axis values were checked");
-            }
-            let result = evaluate(&d).map_err(|e| e.to_string());
+            let set: Result<(), String> = axes
+                .iter()
+                .zip(&values)
+                .try_for_each(|(axis, &v)| d.set(&axis.key, v));
+            let result = set.and_then(|()| evaluate(&d).map_err(|e| e.to_string()));
             progress();
             Point { values, result }
         })
@@ -100,7 +101,8 @@ pub fn run(base: &Design, axes: &[Axis], progress: &(dyn Fn() + Sync)) -> Vec<Po
 }
 
 /// The sweep as CSV: the swept keys, then `mean_velocity`, `mean_power`, `min_normal_force`,
-/// `separated` (SI units).
+/// `separated` (SI units), and `error`: empty for an evaluated point; for a failed one, why it
+/// failed, with the figures left empty (never NaN).
 pub fn to_csv(axes: &[Axis], points: &[Point]) -> Result<Vec<u8>, csv::Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header: Vec<String> = axes.iter().map(|a| a.key.clone()).collect();
@@ -110,6 +112,7 @@ pub fn to_csv(axes: &[Axis], points: &[Point]) -> Result<Vec<u8>, csv::Error> {
             "mean_power",
             "min_normal_force",
             "separated",
+            "error",
         ]
         .map(String::from),
     );
@@ -122,8 +125,12 @@ pub fn to_csv(axes: &[Axis], points: &[Point]) -> Result<Vec<u8>, csv::Error> {
                 format!("{:e}", e.mean_power),
                 format!("{:e}", e.min_normal_force),
                 e.separated.to_string(),
+                String::new(),
             ]),
-            Err(_) => row.extend(["NaN", "NaN", "NaN", ""].map(String::from)),
+            Err(why) => {
+                row.extend(["", "", "", ""].map(String::from));
+                row.push(why.clone());
+            }
         }
         w.write_record(&row)?;
     }

@@ -201,7 +201,7 @@ impl Integrator {
     /// mode's ringing after each event: refining the window alone keeps the energy balance closed
     /// at a fraction of the cost of refining the whole run.
     pub fn refine(&mut self, factor: u64, min_steps: u64) {
-        debug_assert!(self.offset == 0.0 && self.step % self.steps_per_period == 0);
+        debug_assert!(self.offset == 0.0 && self.step.is_multiple_of(self.steps_per_period));
         let periods = self.step / self.steps_per_period;
         let period_scaled = self.h * self.steps_per_period as f64;
         self.steps_per_period = (self.steps_per_period * factor).max(min_steps);
