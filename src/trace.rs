@@ -45,6 +45,12 @@ impl Tracer {
         }
     }
 
+    /// Stops the run with `SimError::Cancelled` soon after `flag` is set (the explorer's
+    /// streaming of a design that was replaced, or of an explorer that is quitting).
+    pub fn set_cancel(&mut self, flag: crate::dynamics::CancelFlag) {
+        self.integ.set_cancel(flag);
+    }
+
     /// The sample at the present time, then the tracer moves one interval on.
     pub fn next_sample(&mut self) -> Result<Sample, ChatterError> {
         let t = self.index as f64 * self.interval;

@@ -6,19 +6,25 @@
 //! - The optimizer worker owns an [`Nsga2`] on the microrobot problem, steps it one generation at
 //!   a time (evaluations in parallel on rayon) and reports a view after each one.
 //!
-//! Both talk to the UI only through channels; the UI never waits on them.
+//! Both talk to the UI only through channels; the UI never waits on them. Every job and every
+//! optimizer run carries its own [`CancelFlag`]: a new design cancels the old simulation, a
+//! restart cancels the old run, and quitting cancels both, so no slow design or huge population
+//! holds up the figures of the next one or the exit. A flag is set only after the job that
+//! replaces it was sent (or the channel closed), so a cancelled worker always finds its next
+//! instruction waiting and never needs to clear a flag.
 
 use super::{App, Effect, FrontPoint, Msg, OptimizerCommand, OptimizerView, SAMPLES_PER_SPAN};
-use crate::dynamics::Start;
-use crate::metrics::evaluate;
+use crate::dynamics::{CancelFlag, SimError, Start};
+use crate::metrics::{evaluate_cancellable, EvalError};
 use crate::model::preset::{to_toml, write_atomic};
 use crate::model::Design;
-use crate::optimize::microrobot::{self, Formulation, Microrobot};
-use crate::optimize::{front_hypervolume, Nsga2, Settings};
+use crate::optimize::microrobot::{self, Formulation, Microrobot, NOT_MOVING};
+use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
 use crate::trace::Tracer;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
-use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender, TryRecvError};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -27,15 +33,27 @@ pub struct SimulationJob {
     design: Design,
     span: f64,
     version: u64,
+    cancel: CancelFlag,
 }
 
 /// How often the simulation worker sends new samples.
 const TICK: Duration = Duration::from_millis(50);
 /// Wall-clock seconds over which one span of simulated time scrolls by.
 const PLAYBACK_SECONDS: f64 = 3.0;
+/// How long [`Workers::stop`] waits for the workers after cancelling them. Cancelled work ends
+/// within milliseconds; the wait is bounded all the same so that quitting never hangs on
+/// work the flags cannot reach (an evaluation already running inside the optimizer).
+pub const STOP_GRACE: Duration = Duration::from_millis(150);
 
-/// Starts the simulation worker; it ends when the job sender is dropped.
-pub fn spawn_simulation(to_app: Sender<Msg>) -> (Sender<SimulationJob>, JoinHandle<()>) {
+fn new_flag() -> CancelFlag {
+    Arc::new(AtomicBool::new(false))
+}
+
+fn cancel(flag: &CancelFlag) {
+    flag.store(true, Ordering::Relaxed);
+}
+
+fn spawn_simulation(to_app: Sender<Msg>) -> (Sender<SimulationJob>, JoinHandle<()>) {
     let (tx, rx) = channel::<SimulationJob>();
     let handle = std::thread::Builder::new()
         .name("simulation".into())
@@ -44,58 +62,57 @@ pub fn spawn_simulation(to_app: Sender<Msg>) -> (Sender<SimulationJob>, JoinHand
     (tx, handle)
 }
 
+/// Runs jobs until the job sender is dropped.
 fn simulation_loop(rx: Receiver<SimulationJob>, to_app: Sender<Msg>) {
-    let mut job = match rx.recv() {
-        Ok(j) => j,
-        Err(_) => return,
-    };
-    loop {
-        let result = evaluate(&job.design).map_err(|e| e.to_string());
-        if to_app
-            .send(Msg::Figures {
-                version: job.version,
-                result,
-            })
-            .is_err()
-        {
-            return;
-        }
-        let interval = job.span / SAMPLES_PER_SPAN as f64;
-        let mut tracer = Tracer::new(&job.design, Start::Rest, interval);
-        let per_tick = ((SAMPLES_PER_SPAN as f64 * TICK.as_secs_f64() / PLAYBACK_SECONDS).ceil()
-            as usize)
-            .max(1);
-        let mut batch = SAMPLES_PER_SPAN;
-        let next = loop {
-            let samples: Result<Vec<_>, _> = (0..batch).map(|_| tracer.next_sample()).collect();
-            let Ok(samples) = samples else {
-                break rx.recv().ok();
-            };
-            if to_app
-                .send(Msg::Samples {
-                    version: job.version,
-                    samples,
-                })
-                .is_err()
-            {
-                return;
-            }
-            batch = per_tick;
-            match rx.recv_timeout(TICK) {
-                Ok(j) => break Some(j),
-                Err(RecvTimeoutError::Timeout) => continue,
-                Err(RecvTimeoutError::Disconnected) => return,
-            }
-        };
+    let mut next = rx.recv().ok();
+    while let Some(mut job) = next {
         // Skip to the newest job if several queued up.
-        match next {
-            Some(mut j) => {
-                while let Ok(newer) = rx.try_recv() {
-                    j = newer;
-                }
-                job = j;
-            }
-            None => return,
+        while let Ok(newer) = rx.try_recv() {
+            job = newer;
+        }
+        next = run_job(&job, &rx, &to_app);
+    }
+}
+
+/// Figures, then the streamed response until the next job; `None` when the explorer is gone.
+fn run_job(job: &SimulationJob, rx: &Receiver<SimulationJob>, to_app: &Sender<Msg>) -> Option<SimulationJob> {
+    let result = match evaluate_cancellable(&job.design, &job.cancel) {
+        // Cancelled: its replacement (or the closed channel) is already waiting.
+        Err(EvalError::Sim(SimError::Cancelled)) => return rx.recv().ok(),
+        r => r.map_err(|e| e.to_string()),
+    };
+    let figures = Msg::Figures {
+        version: job.version,
+        result,
+    };
+    to_app.send(figures).ok()?;
+    stream(job, rx, to_app)
+}
+
+/// Streams the response from rest: a span at once, then a tick's worth per tick.
+fn stream(job: &SimulationJob, rx: &Receiver<SimulationJob>, to_app: &Sender<Msg>) -> Option<SimulationJob> {
+    let interval = job.span / SAMPLES_PER_SPAN as f64;
+    let mut tracer = Tracer::new(&job.design, Start::Rest, interval);
+    tracer.set_cancel(job.cancel.clone());
+    let per_tick =
+        ((SAMPLES_PER_SPAN as f64 * TICK.as_secs_f64() / PLAYBACK_SECONDS).ceil() as usize).max(1);
+    let mut batch = SAMPLES_PER_SPAN;
+    loop {
+        let samples: Result<Vec<_>, _> = (0..batch).map(|_| tracer.next_sample()).collect();
+        let Ok(samples) = samples else {
+            // Failed (the figures say why) or cancelled: wait for the next job.
+            return rx.recv().ok();
+        };
+        let msg = Msg::Samples {
+            version: job.version,
+            samples,
+        };
+        to_app.send(msg).ok()?;
+        batch = per_tick;
+        match rx.recv_timeout(TICK) {
+            Ok(j) => return Some(j),
+            Err(RecvTimeoutError::Timeout) => continue,
+            Err(RecvTimeoutError::Disconnected) => return None,
         }
     }
 }
@@ -107,6 +124,8 @@ pub struct OptimizerOptions {
     pub enabled: bool,
     /// Population (default: the preset's).
     pub population: Option<usize>,
+    /// Generations (default: the preset's).
+    pub generations: Option<u64>,
 }
 
 impl Default for OptimizerOptions {
@@ -114,36 +133,173 @@ impl Default for OptimizerOptions {
         OptimizerOptions {
             enabled: true,
             population: None,
+            generations: None,
         }
     }
 }
 
-/// Starts the optimizer worker; it ends when the command sender is dropped.
-pub fn spawn_optimizer(
+/// The microrobot problem with a cancel flag: once it is set, every evaluation not yet started
+/// returns [`Cancellable::cancelled`] at once, and batches stop between chunks, so that a
+/// generation (or an initial population of a million) ends within a chunk's time. The
+/// generation it ends is discarded by the worker, never shown.
+pub struct Cancellable {
+    inner: Microrobot,
+    cancel: CancelFlag,
+}
+
+impl Cancellable {
+    /// `inner`, stopped by `cancel`.
+    pub fn new(inner: Microrobot, cancel: CancelFlag) -> Self {
+        Cancellable { inner, cancel }
+    }
+
+    fn is_cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// The outcome of an evaluation that did not run: infeasible beyond any real design.
+    pub fn cancelled(&self) -> Outcome {
+        Outcome {
+            objectives: vec![NOT_MOVING; self.inner.objective_names().len()],
+            violation: f64::INFINITY,
+            extra: vec![f64::NAN; self.inner.extra_names().len()],
+        }
+    }
+}
+
+/// Evaluations per chunk of a batch: a few per rayon thread, so the flag is seen often while
+/// the threads stay busy.
+fn chunk_size() -> usize {
+    8 * rayon::current_num_threads().max(1)
+}
+
+impl Problem for Cancellable {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        self.inner.bounds()
+    }
+    fn variable_names(&self) -> Vec<String> {
+        self.inner.variable_names()
+    }
+    fn objective_names(&self) -> Vec<String> {
+        self.inner.objective_names()
+    }
+    fn extra_names(&self) -> Vec<String> {
+        self.inner.extra_names()
+    }
+    fn evaluate(&self, x: &[f64]) -> Outcome {
+        if self.is_cancelled() {
+            return self.cancelled();
+        }
+        self.inner.evaluate(x)
+    }
+    fn evaluate_batch(&self, xs: &[Vec<f64>]) -> Vec<Outcome> {
+        use rayon::prelude::*;
+        let mut out = Vec::with_capacity(xs.len());
+        for chunk in xs.chunks(chunk_size()) {
+            if self.is_cancelled() {
+                out.resize_with(xs.len(), || self.cancelled());
+                break;
+            }
+            out.par_extend(chunk.par_iter().map(|x| self.evaluate(x)));
+        }
+        out
+    }
+    fn normalize(&self, objectives: &[f64]) -> Vec<f64> {
+        self.inner.normalize(objectives)
+    }
+    fn reference_point(&self) -> Vec<f64> {
+        self.inner.reference_point()
+    }
+    fn default_mutation_rate(&self) -> f64 {
+        self.inner.default_mutation_rate()
+    }
+}
+
+/// Commands as the optimizer worker gets them: a restart brings the new run's flag.
+enum Command {
+    Pause,
+    Resume,
+    Restart(Box<Design>, CancelFlag),
+}
+
+fn spawn_optimizer(
     design: Design,
     options: OptimizerOptions,
+    cancel: CancelFlag,
     to_app: Sender<Msg>,
-) -> (Sender<OptimizerCommand>, JoinHandle<()>) {
-    let (tx, rx) = channel::<OptimizerCommand>();
+) -> (Sender<Command>, JoinHandle<()>) {
+    let (tx, rx) = channel::<Command>();
     let handle = std::thread::Builder::new()
         .name("optimizer".into())
-        .spawn(move || optimizer_loop(design, options, rx, to_app))
+        .spawn(move || optimizer_loop(design, options, cancel, rx, to_app))
         .expect("thread starts");
     (tx, handle)
 }
 
-fn new_engine(design: &Design, options: &OptimizerOptions) -> (Nsga2, u64) {
-    let o = &design.optimizer;
-    let settings = Settings {
-        population: options.population.unwrap_or(o.population as usize),
-        mutation_rate: o.mutation_rate,
-        crossover_rate: o.crossover_rate,
-        crossover_eta: o.crossover_eta,
-        mutation_eta: o.mutation_eta,
-        seed: o.seed as u64,
-    };
-    let problem = Arc::new(Microrobot::new(*design, Formulation::Constrained));
-    (Nsga2::new(problem, settings), o.generations as u64)
+/// One optimizer run and its flag.
+struct Run {
+    engine: Nsga2,
+    generations: u64,
+    cancel: CancelFlag,
+    /// Recent evaluations per second.
+    rate: f64,
+}
+
+impl Run {
+    /// A new run around `design`; `None` when it was cancelled before its population was ready.
+    fn start(design: &Design, options: &OptimizerOptions, cancel: CancelFlag) -> Option<Run> {
+        let o = &design.optimizer;
+        let settings = Settings {
+            population: options.population.unwrap_or(o.population as usize),
+            mutation_rate: o.mutation_rate,
+            crossover_rate: o.crossover_rate,
+            crossover_eta: o.crossover_eta,
+            mutation_eta: o.mutation_eta,
+            seed: o.seed as u64,
+        };
+        let problem = Cancellable::new(
+            Microrobot::new(*design, Formulation::Constrained),
+            cancel.clone(),
+        );
+        let started = Instant::now();
+        let engine = Nsga2::new(Arc::new(problem), settings);
+        let mut run = Run {
+            engine,
+            generations: options.generations.unwrap_or(o.generations as u64),
+            cancel,
+            rate: 0.0,
+        };
+        run.measure(started, 0);
+        (!run.cancelled()).then_some(run)
+    }
+
+    fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    fn finished(&self) -> bool {
+        self.engine.generation() >= self.generations
+    }
+
+    fn measure(&mut self, since: Instant, before: u64) {
+        let done = self.engine.evaluations() - before;
+        self.rate = done as f64 / since.elapsed().as_secs_f64().max(1e-9);
+    }
+
+    /// One generation; `false` when it was cancelled (the run is then worthless).
+    fn step(&mut self) -> bool {
+        let (t, before) = (Instant::now(), self.engine.evaluations());
+        self.engine.step();
+        self.measure(t, before);
+        !self.cancelled()
+    }
+
+    fn view(&self, running: bool) -> Msg {
+        Msg::Optimizer(view_of(&self.engine, self.generations, self.rate, running))
+    }
 }
 
 /// The explorer's view of a microrobot run: its points, ranking by v̄/P̄ and status.
@@ -173,66 +329,75 @@ pub fn view_of(engine: &Nsga2, generations: u64, rate: f64, running: bool) -> Op
     }
 }
 
+/// The next command: waits when there is nothing to step; `Err` when the explorer is gone.
+fn next_command(rx: &Receiver<Command>, idle: bool) -> Result<Option<Command>, ()> {
+    if idle {
+        return rx.recv().map(Some).map_err(|_| ());
+    }
+    match rx.try_recv() {
+        Ok(c) => Ok(Some(c)),
+        Err(TryRecvError::Empty) => Ok(None),
+        Err(TryRecvError::Disconnected) => Err(()),
+    }
+}
+
+/// Steps the run and obeys commands until the command sender is dropped. A cancelled run is
+/// dropped unseen; its replacement (or the closed channel) is already waiting.
 fn optimizer_loop(
     design: Design,
     options: OptimizerOptions,
-    rx: Receiver<OptimizerCommand>,
+    cancel: CancelFlag,
+    rx: Receiver<Command>,
     to_app: Sender<Msg>,
 ) {
-    let started = Instant::now();
-    let (mut engine, mut generations) = new_engine(&design, &options);
-    let mut rate = engine.evaluations() as f64 / started.elapsed().as_secs_f64().max(1e-9);
+    let mut run = Run::start(&design, &options, cancel);
     let mut running = true;
-    if to_app
-        .send(Msg::Optimizer(view_of(&engine, generations, rate, running)))
-        .is_err()
-    {
-        return;
-    }
+    let mut report = run.is_some();
     loop {
-        let idle = !running || engine.generation() >= generations;
-        let command = if idle {
-            match rx.recv() {
-                Ok(c) => Some(c),
-                Err(_) => return,
+        if let Some(r) = run.as_ref().filter(|_| report) {
+            if to_app.send(r.view(running)).is_err() {
+                return;
             }
-        } else {
-            match rx.try_recv() {
-                Ok(c) => Some(c),
-                Err(std::sync::mpsc::TryRecvError::Empty) => None,
-                Err(std::sync::mpsc::TryRecvError::Disconnected) => return,
-            }
+        }
+        let idle = !running || run.as_ref().is_none_or(Run::finished);
+        let Ok(command) = next_command(&rx, idle) else {
+            return;
         };
-        let commanded = command.is_some();
+        report = true;
         match command {
-            Some(OptimizerCommand::Pause) => running = false,
-            Some(OptimizerCommand::Resume) => running = true,
-            Some(OptimizerCommand::Restart(d)) => {
-                let t = Instant::now();
-                (engine, generations) = new_engine(&d, &options);
-                rate = engine.evaluations() as f64 / t.elapsed().as_secs_f64().max(1e-9);
+            Some(Command::Pause) => running = false,
+            Some(Command::Resume) => running = true,
+            Some(Command::Restart(d, flag)) => {
+                run = Run::start(&d, &options, flag);
                 running = true;
             }
             None => {
-                let (t, before) = (Instant::now(), engine.evaluations());
-                engine.step();
-                rate = (engine.evaluations() - before) as f64 / t.elapsed().as_secs_f64().max(1e-9);
+                if !run.as_mut().is_some_and(Run::step) {
+                    run = None;
+                }
             }
-        }
-        let report = || Msg::Optimizer(view_of(&engine, generations, rate, running));
-        if (commanded || !idle) && to_app.send(report()).is_err() {
-            return;
         }
     }
 }
 
-/// The channels to the workers, and where presets are saved.
+/// The channels to the workers, the flags of their current work, and where presets are saved.
 pub struct Workers {
     simulation: Option<Sender<SimulationJob>>,
-    optimizer: Option<Sender<OptimizerCommand>>,
+    optimizer: Option<Sender<Command>>,
+    /// Flags of the current simulation job and optimizer run (replaced with each new one).
+    simulation_cancel: Mutex<CancelFlag>,
+    optimizer_cancel: Mutex<CancelFlag>,
     to_app: Sender<Msg>,
     save_dir: PathBuf,
     handles: Vec<JoinHandle<()>>,
+}
+
+/// Sets the current flag and puts a fresh one in its place; returns the fresh one.
+fn replace_flag(slot: &Mutex<CancelFlag>) -> CancelFlag {
+    let fresh = new_flag();
+    let mut current = slot.lock().unwrap_or_else(|e| e.into_inner());
+    cancel(&std::mem::replace(&mut *current, fresh.clone()));
+    fresh
 }
 
 impl Workers {
@@ -245,14 +410,17 @@ impl Workers {
         let (to_app, from_workers) = channel();
         let (sim, h1) = spawn_simulation(to_app.clone());
         let mut handles = vec![h1];
+        let run_flag = new_flag();
         let optimizer = options.enabled.then(|| {
-            let (opt, h2) = spawn_optimizer(*design, options, to_app.clone());
+            let (opt, h2) = spawn_optimizer(*design, options, run_flag.clone(), to_app.clone());
             handles.push(h2);
             opt
         });
         let workers = Workers {
             simulation: Some(sim),
             optimizer,
+            simulation_cancel: Mutex::new(new_flag()),
+            optimizer_cancel: Mutex::new(run_flag),
             to_app,
             save_dir: save_dir.to_path_buf(),
             handles,
@@ -272,20 +440,8 @@ impl Workers {
                 design,
                 span,
                 version,
-            } => {
-                if let Some(s) = &self.simulation {
-                    let _ = s.send(SimulationJob {
-                        design: *design,
-                        span,
-                        version,
-                    });
-                }
-            }
-            Effect::Optimizer(cmd) => {
-                if let Some(o) = &self.optimizer {
-                    let _ = o.send(cmd);
-                }
-            }
+            } => self.simulate(*design, span, version),
+            Effect::Optimizer(cmd) => self.command(cmd),
             Effect::Save(design) => {
                 let result = save_preset(&self.save_dir, &design);
                 let _ = self.to_app.send(Msg::Saved(result));
@@ -294,13 +450,61 @@ impl Workers {
         }
     }
 
-    /// Stops the workers and waits for them.
-    pub fn stop(mut self) {
+    /// A new job replaces the running one: the old job's flag is set, so its figures and
+    /// samples (stale anyway) never hold up the new design's.
+    fn simulate(&self, design: Design, span: f64, version: u64) {
+        let Some(s) = &self.simulation else { return };
+        let cancel = replace_flag(&self.simulation_cancel);
+        let _ = s.send(SimulationJob {
+            design,
+            span,
+            version,
+            cancel,
+        });
+    }
+
+    /// A restart cancels the current run (never shown again); pause and resume act between
+    /// generations.
+    fn command(&self, cmd: OptimizerCommand) {
+        let Some(o) = &self.optimizer else { return };
+        let command = match cmd {
+            OptimizerCommand::Pause => Command::Pause,
+            OptimizerCommand::Resume => Command::Resume,
+            OptimizerCommand::Restart(d) => {
+                Command::Restart(d, replace_flag(&self.optimizer_cancel))
+            }
+        };
+        let _ = o.send(command);
+    }
+
+    /// Cancels the workers and waits for them at most [`STOP_GRACE`]; see [`Workers::stop_within`].
+    pub fn stop(self) -> bool {
+        self.stop_within(STOP_GRACE)
+    }
+
+    /// Closes the channels, cancels the current work and waits up to `grace` for the workers
+    /// to end. Says whether all did; one that did not is left to end with the process, so that
+    /// quitting never waits on it.
+    pub fn stop_within(mut self, grace: Duration) -> bool {
+        // Closed channels first: a cancelled worker then finds nothing more to do.
         self.simulation.take();
         self.optimizer.take();
-        for h in self.handles.drain(..) {
-            let _ = h.join();
+        for slot in [&self.simulation_cancel, &self.optimizer_cancel] {
+            cancel(&slot.lock().unwrap_or_else(|e| e.into_inner()));
         }
+        let deadline = Instant::now() + grace;
+        while !self.handles.iter().all(JoinHandle::is_finished) && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let mut all = true;
+        for h in self.handles.drain(..) {
+            if h.is_finished() {
+                all &= h.join().is_ok();
+            } else {
+                all = false;
+            }
+        }
+        all
     }
 }
 
@@ -374,8 +578,13 @@ impl Headless {
         true
     }
 
-    /// Stops the workers.
-    pub fn stop(self) {
-        self.workers.stop();
+    /// Stops the workers as quitting does; says whether they all ended.
+    pub fn stop(self) -> bool {
+        self.workers.stop()
+    }
+
+    /// Stops the workers, waiting up to `grace` for them; says whether they all ended.
+    pub fn stop_within(self, grace: Duration) -> bool {
+        self.workers.stop_within(grace)
     }
 }

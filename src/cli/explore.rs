@@ -1,8 +1,9 @@
 //! `stickslip` / `stickslip tui`: the explorer, or its headless summary when stdout is not a
 //! terminal.
 
-use super::DesignArgs;
+use super::{DesignArgs, InputError};
 use crate::app::workers::OptimizerOptions;
+use crate::model::spec;
 use crate::tui::render::Theme;
 use crate::{metrics, report, tui};
 use anyhow::Context;
@@ -21,6 +22,9 @@ pub struct Args {
     /// Population of the explorer's optimizer (default: the preset's).
     #[arg(long)]
     population: Option<usize>,
+    /// Generations of the explorer's optimizer (default: the preset's).
+    #[arg(long)]
+    generations: Option<u64>,
     /// Do not run the optimizer.
     #[arg(long)]
     no_optimizer: bool,
@@ -40,8 +44,18 @@ pub enum MarkerArg {
     Block,
 }
 
+/// Refuses an option outside the range of its preset key, so that the command line and presets
+/// allow the same values.
+fn check_option(option: &str, key: &str, value: Option<f64>) -> Result<(), InputError> {
+    let Some(v) = value else { return Ok(()) };
+    let s = spec(key).expect("the explorer's options are preset keys");
+    s.check(v).map_err(|e| InputError(format!("--{option}: {e}")))
+}
+
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let design = args.design.design()?;
+    check_option("population", "population", args.population.map(|n| n as f64))?;
+    check_option("generations", "generations", args.generations.map(|n| n as f64))?;
     let source = args
         .design
         .preset
@@ -67,6 +81,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         optimizer: OptimizerOptions {
             enabled: !args.no_optimizer,
             population: args.population,
+            generations: args.generations,
         },
     };
     tui::run(design, &source, options)?;
