@@ -1,5 +1,5 @@
-//! The terminal face of the explorer: terminal setup and teardown (also on error, panic and
-//! Ctrl-C), an input thread, and the event loop that redraws only when something changed, at
+//! The terminal face of the explorer: terminal setup and teardown (also on error, panic,
+//! Ctrl-C, SIGINT, SIGTERM and SIGHUP), an input thread, and the event loop that redraws only when something changed, at
 //! most [`FRAME_INTERVAL`] apart. Only this module knows the terminal.
 
 pub mod render;
@@ -117,16 +117,30 @@ pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()>
                 }
             }
         })?;
-    // A SIGINT from outside the terminal (kill -INT) quits as Ctrl-C does.
-    let interrupt = workers.sender();
-    let _ = ctrlc::set_handler(move || {
-        let _ = interrupt.send(Msg::Key(Key::Interrupt));
-    });
+    on_signal_quit(workers.sender());
     let result = run_loop(&mut term, app, &workers, &from_workers, &options.theme);
     drop(term);
     drop(guard);
-    workers.stop();
+    // The terminal is back; a worker still busy after the grace ends with the process.
+    let _ = workers.stop();
     result.map(|_| ())
+}
+
+/// How long a signal waits for the loop to quit before it restores the terminal and exits by
+/// itself: a safety net, since a handled SIGTERM no longer kills the process.
+const SIGNAL_GRACE: Duration = Duration::from_secs(2);
+
+/// SIGINT from outside the terminal (kill -INT), SIGTERM and SIGHUP (the SSH connection
+/// dropped) quit as Ctrl-C does, so the terminal is restored: raw mode off, the main screen
+/// back, the cursor shown.
+fn on_signal_quit(to_app: std::sync::mpsc::Sender<Msg>) {
+    let _ = ctrlc::set_handler(move || {
+        let _ = to_app.send(Msg::Key(Key::Interrupt));
+        // Normally the process has ended long before this sleep is over.
+        std::thread::sleep(SIGNAL_GRACE);
+        restore_terminal();
+        std::process::exit(1);
+    });
 }
 
 /// What a run of the loop did, for benchmarks.
