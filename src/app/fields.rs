@@ -62,6 +62,49 @@ impl Field {
         shown / self.to_display
     }
 
+    /// The allowed range in the field's unit, e.g. `[10, 200] g`.
+    pub fn range_text(&self) -> String {
+        let s = spec(self.key).expect("fields are preset keys");
+        let open = if s.min_inclusive { '[' } else { '(' };
+        let (lo, hi) = (s.min * self.to_display, s.max * self.to_display);
+        format!("{open}{}, {}]{}", tidy(lo), tidy(hi), self.unit_suffix())
+    }
+
+    /// ` g`, or nothing for a field without a unit.
+    fn unit_suffix(&self) -> String {
+        if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        }
+    }
+
+    /// The SI value of a value typed in the field's unit, or why it is refused, in that unit
+    /// (the preset's range check decides; only the words are the field's).
+    pub fn parse_display(&self, shown: f64) -> Result<f64, String> {
+        let s = spec(self.key).expect("fields are preset keys");
+        let value = self.from_display(shown);
+        // A bound typed as shown (200 g, 1 pi rad) must not fall out by a rounding of the
+        // unit conversion.
+        let value = [s.min, s.max]
+            .into_iter()
+            .find(|b| (value - b).abs() <= 1e-12 * b.abs())
+            .unwrap_or(value);
+        match s.check(value) {
+            Ok(()) => Ok(value),
+            Err(_) if !shown.is_finite() => Err(format!(
+                "{shown} is not a finite number; allowed {}",
+                self.range_text()
+            )),
+            Err(_) => Err(format!(
+                "{}{} is outside {}",
+                tidy(shown),
+                self.unit_suffix(),
+                self.range_text()
+            )),
+        }
+    }
+
     /// The value as shown, with its unit.
     pub fn show(&self, value: f64) -> String {
         let v = value * self.to_display;
@@ -73,6 +116,18 @@ impl Field {
             3
         };
         format!("{v:.digits$} {}", self.unit)
+    }
+}
+
+/// A number for messages: at most 10 decimals, no trailing zeros (0.01 kg shows as `10` g,
+/// not `10.000000000000002`).
+fn tidy(v: f64) -> String {
+    let text = format!("{v:.10}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    if text == "-0" {
+        "0".to_string()
+    } else {
+        text.to_string()
     }
 }
 

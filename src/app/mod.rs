@@ -309,7 +309,8 @@ impl App {
         }
         if let Some(text) = self.editing.as_mut() {
             match key {
-                Key::Char(c) if c.is_ascii_digit() || ".-+eE".contains(c) => text.push(c),
+                // Any character: what cannot be read as a number is refused on Enter, quoted.
+                Key::Char(c) => text.push(c),
                 Key::Backspace => {
                     text.pop();
                 }
@@ -477,16 +478,18 @@ impl App {
             );
             return Vec::new();
         };
-        let value = f.from_display(shown);
-        let mut candidate = self.design;
-        match candidate.set(f.key, value) {
-            Ok(()) => {
+        let checked = f.parse_display(shown).and_then(|value| {
+            let mut candidate = self.design;
+            candidate.set(f.key, value).map(|()| (candidate, value))
+        });
+        match checked {
+            Ok((candidate, value)) => {
                 self.design = candidate;
                 self.say(format!("{} set to {}", f.label, f.show(value)), false);
                 self.design_changed()
             }
             Err(e) => {
-                self.say(format!("refused: {e}"), true);
+                self.say(format!("refused: {e}; {} unchanged", f.label), true);
                 Vec::new()
             }
         }
