@@ -294,7 +294,14 @@ fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_o
             theme.accent(),
         )));
     }
-    frame.render_widget(Paragraph::new(lines).block(block), area);
+    let paragraph = Paragraph::new(lines).block(block);
+    // A failure's reason is long: wrapped, so that all of it shows.
+    let paragraph = if matches!(app.figures, Some(Err(_))) {
+        paragraph.wrap(ratatui::widgets::Wrap { trim: true })
+    } else {
+        paragraph
+    };
+    frame.render_widget(paragraph, area);
 }
 
 /// `finished`, `running` or `paused`.
