@@ -98,6 +98,20 @@ fn snapshot_help_overlay_80x24() {
     insta::assert_snapshot!(render(&app, 80, 24).backend());
 }
 
+/// A design whose evaluation fails: the figures panel gives the reason, wrapped, and no number.
+#[test]
+fn snapshot_failed_figures_80x24() {
+    let mut app = fed_app();
+    let mut design = Design::table4();
+    design.set("max_steps", 1e3).unwrap();
+    let reason = stickslip::evaluate(&design).unwrap_err().to_string();
+    app.update(Msg::Figures {
+        version: 0,
+        result: Err(reason),
+    });
+    insta::assert_snapshot!(render(&app, 80, 24).backend());
+}
+
 #[test]
 fn tiny_terminals_do_not_panic_and_say_so() {
     let app = fed_app();
@@ -150,7 +164,7 @@ fn a_bad_typed_value_is_refused_with_a_message() {
     assert_eq!(app.design, before);
     let (text, error) = app.message.clone().unwrap();
     assert!(
-        error && text.contains("refused") && text.contains("vertical_mass"),
+        error && text.contains("refused: -3 g is outside [0.5, 50] g; mv unchanged"),
         "{text}"
     );
     assert!(screen_text(&render(&app, 80, 24)).contains("refused"));
@@ -212,6 +226,7 @@ fn headless(population: usize) -> Headless {
         OptimizerOptions {
             enabled: true,
             population: Some(population),
+            ..OptimizerOptions::default()
         },
         &dir,
     )
@@ -275,7 +290,7 @@ fn saving_writes_a_preset_that_reads_back() {
         Design::table4(),
         OptimizerOptions {
             enabled: false,
-            population: None,
+            ..OptimizerOptions::default()
         },
         dir.path(),
     );
