@@ -75,7 +75,11 @@ fn simulation_loop(rx: Receiver<SimulationJob>, to_app: Sender<Msg>) {
 }
 
 /// Figures, then the streamed response until the next job; `None` when the explorer is gone.
-fn run_job(job: &SimulationJob, rx: &Receiver<SimulationJob>, to_app: &Sender<Msg>) -> Option<SimulationJob> {
+fn run_job(
+    job: &SimulationJob,
+    rx: &Receiver<SimulationJob>,
+    to_app: &Sender<Msg>,
+) -> Option<SimulationJob> {
     let result = match evaluate_cancellable(&job.design, &job.cancel) {
         // Cancelled: its replacement (or the closed channel) is already waiting.
         Err(EvalError::Sim(SimError::Cancelled)) => return rx.recv().ok(),
@@ -90,7 +94,11 @@ fn run_job(job: &SimulationJob, rx: &Receiver<SimulationJob>, to_app: &Sender<Ms
 }
 
 /// Streams the response from rest: a span at once, then a tick's worth per tick.
-fn stream(job: &SimulationJob, rx: &Receiver<SimulationJob>, to_app: &Sender<Msg>) -> Option<SimulationJob> {
+fn stream(
+    job: &SimulationJob,
+    rx: &Receiver<SimulationJob>,
+    to_app: &Sender<Msg>,
+) -> Option<SimulationJob> {
     let interval = job.span / SAMPLES_PER_SPAN as f64;
     let mut tracer = Tracer::new(&job.design, Start::Rest, interval);
     tracer.set_cancel(job.cancel.clone());

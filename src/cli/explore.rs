@@ -49,13 +49,22 @@ pub enum MarkerArg {
 fn check_option(option: &str, key: &str, value: Option<f64>) -> Result<(), InputError> {
     let Some(v) = value else { return Ok(()) };
     let s = spec(key).expect("the explorer's options are preset keys");
-    s.check(v).map_err(|e| InputError(format!("--{option}: {e}")))
+    s.check(v)
+        .map_err(|e| InputError(format!("--{option}: {e}")))
 }
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let design = args.design.design()?;
-    check_option("population", "population", args.population.map(|n| n as f64))?;
-    check_option("generations", "generations", args.generations.map(|n| n as f64))?;
+    check_option(
+        "population",
+        "population",
+        args.population.map(|n| n as f64),
+    )?;
+    check_option(
+        "generations",
+        "generations",
+        args.generations.map(|n| n as f64),
+    )?;
     let source = args
         .design
         .preset

@@ -56,7 +56,10 @@ fn quitting_cancels_a_simulation_deep_in_a_slow_design() {
     let h = Headless::new(slow_design(), no_optimizer(), dir.path());
     // Let the worker get well into the evaluation.
     std::thread::sleep(Duration::from_millis(300));
-    assert!(h.stop_within(HANG), "the simulation worker is still running");
+    assert!(
+        h.stop_within(HANG),
+        "the simulation worker is still running"
+    );
 }
 
 #[test]
@@ -69,7 +72,10 @@ fn quitting_cancels_an_initial_population_of_a_million() {
     let mut h = Headless::new(Design::table4(), options, dir.path());
     // The figures come while the optimizer is busy with its first population.
     assert!(h.wait_until(HANG, |a| a.figures.is_some()));
-    assert_eq!(h.app.optimizer.evaluations, 0, "no view before the population is ready");
+    assert_eq!(
+        h.app.optimizer.evaluations, 0,
+        "no view before the population is ready"
+    );
     assert!(h.stop_within(HANG), "the optimizer worker is still running");
 }
 
@@ -247,8 +253,14 @@ fn a_failed_evaluation_shows_why_not_numbers() {
     };
     assert!(reason.contains("max_steps"), "{reason}");
     let text = screen(&h.app);
-    assert!(text.contains("failed:") && text.contains("max_steps"), "{text}");
+    assert!(
+        text.contains("failed:") && text.contains("max_steps"),
+        "{text}"
+    );
     // No figure lines: not v/P, not Nmin, and no NaN anywhere.
-    assert!(!text.contains("NaN") && !text.contains("Nmin") && !text.contains("v/P "), "{text}");
+    assert!(
+        !text.contains("NaN") && !text.contains("Nmin") && !text.contains("v/P "),
+        "{text}"
+    );
     assert!(h.stop_within(HANG));
 }

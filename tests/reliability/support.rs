@@ -87,7 +87,17 @@ impl Tmux {
         );
         let t = Tmux { socket };
         let ok = t
-            .command(&["new-session", "-d", "-s", "main", "-x", "120", "-y", "40", &line])
+            .command(&[
+                "new-session",
+                "-d",
+                "-s",
+                "main",
+                "-x",
+                "120",
+                "-y",
+                "40",
+                &line,
+            ])
             .status
             .success();
         assert!(ok, "tmux starts a session");
