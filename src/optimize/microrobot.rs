@@ -5,7 +5,8 @@
 //! moves backward), so `1/v̄` never rewards it; its first objective is a large sentinel.
 
 use super::{Individual, Outcome, Problem};
-use crate::metrics::evaluate;
+use crate::dynamics::CancelFlag;
+use crate::metrics::{evaluate, evaluate_cancellable};
 use crate::model::Design;
 use std::f64::consts::PI;
 
@@ -22,6 +23,7 @@ pub enum Formulation {
 pub struct Microrobot {
     base: Design,
     formulation: Formulation,
+    cancel: Option<CancelFlag>,
 }
 
 /// The variables and their bounds (paper's Table 2), by preset key.
@@ -56,7 +58,18 @@ pub mod extra {
 impl Microrobot {
     /// The problem around `base` (masses, actuators, friction and the measurement settings).
     pub fn new(base: Design, formulation: Formulation) -> Self {
-        Microrobot { base, formulation }
+        Microrobot {
+            base,
+            formulation,
+            cancel: None,
+        }
+    }
+
+    /// Stops each evaluation soon after `flag` is set; it then counts as a degenerate run. The
+    /// explorer cancels the run it replaces or quits, even inside a slow evaluation.
+    pub fn with_cancel(mut self, flag: CancelFlag) -> Self {
+        self.cancel = Some(flag);
+        self
     }
 
     /// The full design of a variable vector.
@@ -103,7 +116,11 @@ impl Problem for Microrobot {
 
     fn evaluate(&self, x: &[f64]) -> Outcome {
         let design = self.design(x);
-        let Ok(e) = evaluate(&design) else {
+        let result = match &self.cancel {
+            Some(flag) => evaluate_cancellable(&design, flag),
+            None => evaluate(&design),
+        };
+        let Ok(e) = result else {
             // A degenerate run: infeasible beyond any real design.
             return Outcome {
                 objectives: vec![NOT_MOVING; self.objective_names().len()],
