@@ -42,7 +42,7 @@ const TICK: Duration = Duration::from_millis(50);
 const PLAYBACK_SECONDS: f64 = 3.0;
 /// How long [`Workers::stop`] waits for the workers after cancelling them. Cancelled work ends
 /// within milliseconds; the wait is bounded all the same so that quitting never hangs on
-/// work the flags cannot reach (an evaluation already running inside the optimizer).
+/// work the flags cannot reach (the optimizer's breeding and sorting of a huge population).
 pub const STOP_GRACE: Duration = Duration::from_millis(150);
 
 fn new_flag() -> CancelFlag {
@@ -147,9 +147,10 @@ impl Default for OptimizerOptions {
 }
 
 /// The microrobot problem with a cancel flag: once it is set, every evaluation not yet started
-/// returns [`Cancellable::cancelled`] at once, and batches stop between chunks, so that a
-/// generation (or an initial population of a million) ends within a chunk's time. The
-/// generation it ends is discarded by the worker, never shown.
+/// returns [`Cancellable::cancelled`] at once and batches stop between chunks, so that a
+/// generation (or an initial population of a million) ends within a chunk's time; give the
+/// inner problem the same flag (`Microrobot::with_cancel`) to stop running evaluations too.
+/// The generation it ends is discarded by the worker, never shown.
 pub struct Cancellable {
     inner: Microrobot,
     cancel: CancelFlag,
@@ -268,10 +269,8 @@ impl Run {
             mutation_eta: o.mutation_eta,
             seed: o.seed as u64,
         };
-        let problem = Cancellable::new(
-            Microrobot::new(*design, Formulation::Constrained),
-            cancel.clone(),
-        );
+        let inner = Microrobot::new(*design, Formulation::Constrained).with_cancel(cancel.clone());
+        let problem = Cancellable::new(inner, cancel.clone());
         let started = Instant::now();
         let engine = Nsga2::new(Arc::new(problem), settings);
         let mut run = Run {

@@ -63,6 +63,19 @@ fn quitting_cancels_a_simulation_deep_in_a_slow_design() {
 }
 
 #[test]
+fn quitting_cancels_an_optimizer_evaluation_of_a_slow_design() {
+    let dir = tempfile::tempdir().unwrap();
+    let options = OptimizerOptions {
+        population: Some(8),
+        ..OptimizerOptions::default()
+    };
+    let h = Headless::new(slow_design(), options, dir.path());
+    // Let both workers get well into their evaluations.
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(h.stop_within(HANG), "a worker is still running");
+}
+
+#[test]
 fn quitting_cancels_an_initial_population_of_a_million() {
     let dir = tempfile::tempdir().unwrap();
     let options = OptimizerOptions {
