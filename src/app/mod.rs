@@ -471,7 +471,9 @@ impl App {
 
     fn apply_typed(&mut self, text: &str) -> Vec<Effect> {
         let f = &FIELDS[self.field];
-        let Some(shown) = crate::model::parse_number(text) else {
+        // A plain number in the field's unit: `0.35pi` typed into the phase field (shown in
+        // pi rad) would otherwise be taken as 0.35 pi^2.
+        let Some(shown) = text.trim().parse::<f64>().ok() else {
             self.say(
                 format!("`{text}` is not a number; {} unchanged", f.label),
                 true,
