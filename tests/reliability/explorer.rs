@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
 use stickslip::app::workers::{Cancellable, Headless, OptimizerOptions, Workers};
-use stickslip::app::{App, Effect, Key, Msg};
+use stickslip::app::{App, Effect, Key, Msg, OptimizerCommand};
 use stickslip::optimize::microrobot::{Formulation, Microrobot};
 use stickslip::optimize::Problem;
 use stickslip::tui::render::{draw, Theme};
@@ -111,6 +111,27 @@ fn a_new_design_is_not_stuck_behind_a_slow_old_one() {
     let (version, result) = figures.expect("the new design's figures arrive");
     assert_eq!(version, 1, "the slow design's figures never come");
     assert!(result.is_ok(), "{result:?}");
+    assert!(workers.stop_within(HANG));
+}
+
+#[test]
+fn a_restart_is_not_stuck_behind_a_slow_old_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let options = OptimizerOptions {
+        population: Some(8),
+        ..OptimizerOptions::default()
+    };
+    let (workers, rx) = Workers::start(&slow_design(), options, dir.path());
+    std::thread::sleep(Duration::from_millis(300));
+    let restart = OptimizerCommand::Restart(Box::new(Design::table4()));
+    workers.perform(Effect::Optimizer(restart));
+    let view = std::iter::from_fn(|| rx.recv_timeout(HANG).ok()).find_map(|m| match m {
+        Msg::Optimizer(v) => Some(v),
+        _ => None,
+    });
+    let view = view.expect("the new run reports");
+    // The new run's initial population: the old run, minutes per evaluation, never reports.
+    assert_eq!((view.generation, view.evaluations), (0, 8), "{view:?}");
     assert!(workers.stop_within(HANG));
 }
 
