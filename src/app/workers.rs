@@ -9,9 +9,9 @@
 //! Both talk to the UI only through channels; the UI never waits on them. Every job and every
 //! optimizer run carries its own [`CancelFlag`]: a new design cancels the old simulation, a
 //! restart cancels the old run, and quitting cancels both, so no slow design or huge population
-//! holds up the figures of the next one or the exit. A flag is set only after the job that
-//! replaces it was sent (or the channel closed), so a cancelled worker always finds its next
-//! instruction waiting and never needs to clear a flag.
+//! holds up the figures of the next one or the exit. A flag is set only when its work is
+//! replaced (the new job or run follows on the channel) or the channel is closed, so a
+//! cancelled worker simply waits for its next instruction and no flag is ever cleared.
 
 use super::{App, Effect, FrontPoint, Msg, OptimizerCommand, OptimizerView, SAMPLES_PER_SPAN};
 use crate::dynamics::{CancelFlag, SimError, Start};
