@@ -309,7 +309,8 @@ impl App {
         }
         if let Some(text) = self.editing.as_mut() {
             match key {
-                Key::Char(c) if c.is_ascii_digit() || ".-+eE".contains(c) => text.push(c),
+                // Any character: what cannot be read as a number is refused on Enter, quoted.
+                Key::Char(c) => text.push(c),
                 Key::Backspace => {
                     text.pop();
                 }
@@ -470,23 +471,27 @@ impl App {
 
     fn apply_typed(&mut self, text: &str) -> Vec<Effect> {
         let f = &FIELDS[self.field];
-        let Some(shown) = crate::model::parse_number(text) else {
+        // A plain number in the field's unit: `0.35pi` typed into the phase field (shown in
+        // pi rad) would otherwise be taken as 0.35 pi^2.
+        let Some(shown) = text.trim().parse::<f64>().ok() else {
             self.say(
                 format!("`{text}` is not a number; {} unchanged", f.label),
                 true,
             );
             return Vec::new();
         };
-        let value = f.from_display(shown);
-        let mut candidate = self.design;
-        match candidate.set(f.key, value) {
-            Ok(()) => {
+        let checked = f.parse_display(shown).and_then(|value| {
+            let mut candidate = self.design;
+            candidate.set(f.key, value).map(|()| (candidate, value))
+        });
+        match checked {
+            Ok((candidate, value)) => {
                 self.design = candidate;
                 self.say(format!("{} set to {}", f.label, f.show(value)), false);
                 self.design_changed()
             }
             Err(e) => {
-                self.say(format!("refused: {e}"), true);
+                self.say(format!("refused: {e}; {} unchanged", f.label), true);
                 Vec::new()
             }
         }
