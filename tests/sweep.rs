@@ -95,7 +95,7 @@ fn frequency_amplitude_sweep_writes_csv_and_valid_svg_with_a_series_per_amplitud
     let csv = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
     assert_eq!(
         csv.lines().next().unwrap(),
-        "amplitude,frequency,mean_velocity,mean_power,min_normal_force,separated"
+        "amplitude,frequency,mean_velocity,mean_power,min_normal_force,separated,error"
     );
     assert_eq!(csv.lines().count(), 1 + 8 * 13);
     for file in ["velocity.svg", "power.svg", "min_normal_force.svg"] {
