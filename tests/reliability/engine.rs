@@ -1,4 +1,270 @@
-//! Reliability reproducers: engine.
+//! Reliability reproducers: the engine. Outside the verified region a value is refused (exit 2);
+//! inside it every evaluation settles, closes its energy balance and agrees with a refined
+//! reference; a failed evaluation is an error everywhere, never a number.
 
-#[allow(unused_imports)]
-use super::support;
+use super::support::{code, run, stderr, stdout};
+use rayon::prelude::*;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use stickslip::dynamics::{steady_min_normal_force, SimError};
+use stickslip::fixtures::verified_region;
+use stickslip::metrics::{evaluate, evaluate_cancellable, EvalError};
+use stickslip::Design;
+
+/// The audit's values that gave NaN, infinite or absurd figures with exit 0, or hung.
+const OUTSIDE: [&str; 11] = [
+    "damping=1e9",
+    "damping=1e5",
+    "stiffness=1e-300",
+    "stiffness=1e15",
+    "vertical_mass=1e-7",
+    "vertical_mass=1e-6",
+    "frequency=0.001",
+    "frequency=1e-300",
+    "horizontal_mass=1e-20",
+    "window_periods=1e6",
+    "amplitude=1e5",
+];
+
+#[test]
+fn values_outside_the_verified_region_are_refused_naming_the_range() {
+    for set in OUTSIDE {
+        let out = run(&["simulate", "--json", "--set", set], None);
+        let err = stderr(&out);
+        let key = set.split('=').next().unwrap();
+        assert_eq!(code(&out), Some(2), "{set}: {err}");
+        assert!(
+            err.contains(key) && err.contains("allowed range"),
+            "{set}: {err}"
+        );
+        assert!(stdout(&out).is_empty(), "{set}: nothing on stdout");
+    }
+}
+
+#[test]
+fn sweep_and_plan_refuse_values_outside_the_region_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("sweep");
+    let out = run(
+        &[
+            "sweep", "key", "--key", "damping", "--from", "1e5", "--to", "1e9", "--steps", "5",
+            "--out",
+        ]
+        .into_iter()
+        .chain([out_dir.to_str().unwrap()])
+        .collect::<Vec<_>>(),
+        None,
+    );
+    assert_eq!(code(&out), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("damping"), "{}", stderr(&out));
+    assert!(!out_dir.exists(), "nothing may be written on bad input");
+
+    let out = run(
+        &[
+            "plan",
+            "--velocity",
+            "0.05mm/s",
+            "--set",
+            "damping=1e6",
+            "--json",
+        ],
+        None,
+    );
+    assert_eq!(code(&out), Some(2), "{}", stderr(&out));
+    assert!(!stdout(&out).contains("reachable"));
+}
+
+#[test]
+fn evaluate_refuses_a_line_outside_the_region_without_hanging() {
+    let line = br#"{"horizontal_mass":1e-6,"frequency":100,"stiffness":1e15}"#;
+    let out = run(&["evaluate"], Some(line));
+    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
+    let e = v["error"].as_str().unwrap();
+    assert!(
+        e.starts_with("line 1:") && e.contains("allowed range"),
+        "{e}"
+    );
+    assert!(v.get("mean_velocity").is_none());
+}
+
+/// `simulate` with settings that make the Table 4 run fail one of its checks.
+fn failing_simulate(sets: &[&str]) -> (Option<i32>, String, String) {
+    let mut args = vec!["simulate", "--json"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let out = run(&args, None);
+    (code(&out), stdout(&out), stderr(&out))
+}
+
+#[test]
+fn a_failed_check_is_exit_1_with_the_reason_and_no_figures() {
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["max_steps=1000"],
+            "needs more than 1000 integration steps",
+        ),
+        (
+            &["max_events=100", "window_periods=100"],
+            "needs more than 100 friction events",
+        ),
+        (
+            &["max_settle_periods=4", "settle_tolerance=1e-12"],
+            "not steady after 4 periods",
+        ),
+        (&["energy_tolerance=1e-9"], "energy balance fails"),
+    ];
+    for (sets, why) in cases {
+        let (status, out, err) = failing_simulate(sets);
+        assert_eq!(status, Some(1), "{sets:?}: {err}");
+        assert!(err.contains(why), "{sets:?}: {err}");
+        assert!(out.is_empty(), "{sets:?}: no figures on stdout: {out}");
+    }
+}
+
+#[test]
+fn evaluate_reports_a_failed_check_as_an_error_object() {
+    let lines = b"{\"max_steps\": 1000}\n{}\n{\"energy_tolerance\": 1e-9}\n";
+    let out = run(&["evaluate"], Some(lines));
+    assert_eq!(code(&out), Some(1));
+    let rows: Vec<serde_json::Value> = stdout(&out)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 3);
+    let e0 = rows[0]["error"].as_str().unwrap();
+    assert!(
+        e0.contains("line 1") && e0.contains("needs more than"),
+        "{e0}"
+    );
+    assert!(rows[1]["mean_velocity"].as_f64().unwrap() > 0.0);
+    let e2 = rows[2]["error"].as_str().unwrap();
+    assert!(e2.contains("energy balance fails"), "{e2}");
+    assert!(rows[2].get("mean_velocity").is_none());
+}
+
+#[test]
+fn a_failed_sweep_row_carries_its_reason_and_no_number() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("s");
+    let out = run(
+        &[
+            "sweep",
+            "key",
+            "--key",
+            "frequency",
+            "--from",
+            "1000",
+            "--to",
+            "9306",
+            "--steps",
+            "2",
+            // 1 kHz needs about 10,000 steps to settle, Table 4's 9.3 kHz about 1,300.
+            "--set",
+            "max_steps=3000",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+        None,
+    );
+    let csv = std::fs::read_to_string(out_dir.join("sweep.csv")).unwrap_or_default();
+    assert_eq!(code(&out), Some(1), "{}\n{csv}", stderr(&out));
+    assert!(stderr(&out).contains("1 failed"), "{}", stderr(&out));
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    assert!(rows[1].contains("needs more than 3000"), "{csv}");
+    assert!(!csv.to_lowercase().contains("nan"), "{csv}");
+    assert!(
+        rows[2].ends_with(','),
+        "an evaluated row has an empty error: {csv}"
+    );
+}
+
+#[test]
+fn plan_counts_failed_evaluations_as_out_of_reach() {
+    let out = run(
+        &[
+            "plan",
+            "--velocity",
+            "0.05mm/s",
+            "--set",
+            "energy_tolerance=1e-9",
+            "--json",
+        ],
+        None,
+    );
+    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
+    assert_eq!(v["reachable"], false, "{v}");
+}
+
+#[test]
+fn a_cancelled_run_stops_with_cancelled() {
+    let flag = Arc::new(AtomicBool::new(true));
+    let r = evaluate_cancellable(&Design::table4(), &flag);
+    assert_eq!(r.unwrap_err(), EvalError::Sim(SimError::Cancelled));
+    flag.store(false, std::sync::atomic::Ordering::Relaxed);
+    assert_eq!(
+        evaluate_cancellable(&Design::table4(), &flag).unwrap(),
+        evaluate(&Design::table4()).unwrap()
+    );
+}
+
+/// The weight on the main contact, the scale of normal forces.
+fn weight(d: &Design) -> f64 {
+    (d.robot.main_mass + d.robot.vertical_mass) * d.robot.gravity
+}
+
+#[test]
+fn every_design_of_the_verified_region_evaluates_and_closes_its_energy_balance() {
+    let designs = verified_region(2000, 3);
+    let failures: Vec<String> = designs
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, d)| match evaluate(d) {
+            Err(e) => Some(format!("design {i}: {e}")),
+            Ok(e) => {
+                // N_min of the steady state in closed form: the vertical part is linear.
+                let closed = steady_min_normal_force(d);
+                let scale = weight(d).max(closed.abs());
+                let off = (e.min_normal_force - closed).abs() / scale;
+                (off > 1e-3 || !e.settled || e.energy.residual.abs() > 1e-3)
+                    .then(|| format!("design {i}: N_min off by {off:.1e}, {e:?}"))
+            }
+        })
+        .collect();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// A reference run: 8× finer steps, a 10⁴ times tighter settling, an 8-orbit window.
+fn reference(d: &Design) -> Design {
+    let mut r = *d;
+    r.simulation.steps_per_cycle *= 8.0;
+    r.simulation.settle_tolerance = 1e-9;
+    r.simulation.min_settle_periods = 20.0;
+    r.simulation.window_periods = 8.0;
+    r.simulation.max_settle_periods = 1e6;
+    r.simulation.max_steps = 1e10;
+    r
+}
+
+#[test]
+fn the_verified_region_agrees_with_a_refined_reference() {
+    let designs = verified_region(80, 2);
+    let failures: Vec<String> = designs
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, d)| {
+            let (a, b) = (evaluate(d).unwrap(), evaluate(&reference(d)).unwrap());
+            let v_scale = b.mean_velocity.abs().max(1e-6);
+            let dv = (a.mean_velocity - b.mean_velocity).abs() / v_scale;
+            let dp = (a.mean_power - b.mean_power).abs() / b.mean_power;
+            let dn = (a.min_normal_force - b.min_normal_force).abs()
+                / weight(d).max(b.min_normal_force.abs());
+            (dv > 5e-3 || dp > 5e-3 || dn > 1e-3)
+                .then(|| format!("design {i}: v {dv:.1e}, P {dp:.1e}, N {dn:.1e}"))
+        })
+        .collect();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
