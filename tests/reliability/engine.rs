@@ -170,7 +170,8 @@ fn a_failed_sweep_row_carries_its_reason_and_no_number() {
     );
     let csv = std::fs::read_to_string(out_dir.join("sweep.csv")).unwrap_or_default();
     assert_eq!(code(&out), Some(1), "{}\n{csv}", stderr(&out));
-    assert!(stderr(&out).contains("1 failed"), "{}", stderr(&out));
+    let said = stdout(&out) + &stderr(&out);
+    assert!(said.contains("1 failed"), "{said}");
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows.len(), 3, "{csv}");
     assert!(rows[1].contains("needs more than 3000"), "{csv}");
