@@ -10,8 +10,8 @@ use std::hint::black_box;
 use std::time::Instant;
 use stickslip::dynamics::system::{idx, Contact, Mode, State, System};
 use stickslip::dynamics::{Integrator, Start};
-use stickslip::metrics::{evaluate, Evaluation};
 use stickslip::fixtures::heavy;
+use stickslip::metrics::{evaluate, Evaluation};
 use stickslip::Design;
 
 /// A plain fixed-step integrator for comparison: classical RK4 on each mode's linear system

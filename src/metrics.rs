@@ -404,7 +404,11 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimEr
             // change·ρ/(1 − ρ), which a slowly contracting transient makes larger than `change`.
             ratios[lag].rotate_right(1);
             ratios[lag][0] = change / previous_change[lag];
-            let rho = ratios[lag].iter().copied().fold(0.0, f64::max).min(MAX_RATIO);
+            let rho = ratios[lag]
+                .iter()
+                .copied()
+                .fold(0.0, f64::max)
+                .min(MAX_RATIO);
             let left = change * rho / (1.0 - rho);
             previous_change[lag] = change;
             if periods >= min && change.max(left) < s.settle_tolerance {

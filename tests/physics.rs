@@ -3,9 +3,9 @@
 
 use std::f64::consts::PI;
 use stickslip::dynamics::{steady_min_normal_force, Start};
+use stickslip::fixtures::{heavy, paper_box as box_designs};
 use stickslip::metrics::{evaluate, evaluate_from, Evaluation};
 use stickslip::trace::time_response;
-use stickslip::fixtures::{heavy, paper_box as box_designs};
 use stickslip::Design;
 
 fn eval(d: &Design) -> Evaluation {

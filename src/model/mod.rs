@@ -718,8 +718,8 @@ impl Default for SimSettings {
             settle_tolerance: 1e-5,
             min_settle_periods: 3.0,
             // Lightly damped designs near lift-off and nearly frictionless ones contract slowly:
-            // in the verified region some need 60,000 periods (see README, "Verified region").
-            max_settle_periods: 100_000.0,
+            // in the verified region some need 120,000 periods (see README, "Verified region").
+            max_settle_periods: 200_000.0,
             max_steps: 2e7,
             max_events: 2e6,
             energy_tolerance: 1e-3,
@@ -783,7 +783,10 @@ mod tests {
     fn out_of_range_names_key_and_range() {
         let mut d = Design::table4();
         let e = d.set("main_mass", -1.0).unwrap_err();
-        assert!(e.contains("main_mass") && e.contains("[0.01, 0.2] kg"), "{e}");
+        assert!(
+            e.contains("main_mass") && e.contains("[0.01, 0.2] kg"),
+            "{e}"
+        );
         assert!(d.set("friction_coefficient", f64::NAN).is_err());
         assert!(d.set("nonsense", 1.0).unwrap_err().contains("unknown key"));
         assert!(d.set("window_periods", 2.5).unwrap_err().contains("whole"));
