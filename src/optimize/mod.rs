@@ -404,6 +404,10 @@ impl Nsga2 {
         // costs an evaluation and adds nothing. After many tries copies are let through.
         let mut tries = 0;
         let mut parents: Vec<usize> = Vec::new();
+        // Genes seen so far, by value: a set keeps the copy test linear in the population (a
+        // scan of the population per child made a generation of a million take hours).
+        let mut seen: std::collections::HashSet<Vec<u64>> =
+            self.population.iter().map(|p| gene_key(&p.x)).collect();
         while children.len() < n {
             if parents.len() < 2 {
                 parents = self.select_parents();
@@ -435,8 +439,8 @@ impl Nsga2 {
             }
             tries += 1;
             for c in [c1, c2] {
-                let copy = self.population.iter().any(|p| p.x == c) || children.contains(&c);
-                if !copy || tries > 100 * n {
+                let fresh = seen.insert(gene_key(&c));
+                if fresh || tries > 100 * n {
                     children.push(c);
                 }
             }
@@ -638,4 +642,9 @@ pub fn front_hypervolume(problem: &dyn Problem, population: &[Individual]) -> f6
         .map(|i| problem.normalize(&i.outcome.objectives))
         .collect();
     hypervolume::hypervolume(&points, &problem.reference_point())
+}
+/// A variable vector as a set key: equal genes give equal keys (`-0.0` counts as `0.0`, as `==`
+/// says).
+fn gene_key(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| (v + 0.0).to_bits()).collect()
 }
