@@ -74,15 +74,40 @@ pub fn time_response(
     duration: f64,
     sample_rate: f64,
 ) -> Result<Vec<Sample>, ChatterError> {
+    samples(design, start, duration, sample_rate).collect()
+}
+
+/// The same samples as [`time_response`], one at a time, for traces too long to hold.
+pub fn samples(
+    design: &Design,
+    start: Start,
+    duration: f64,
+    sample_rate: f64,
+) -> impl Iterator<Item = Result<Sample, ChatterError>> {
     let interval = 1.0 / sample_rate;
     let count = (duration * sample_rate).round() as u64 + 1;
     let mut tracer = Tracer::new(design, start, interval);
-    (0..count).map(|_| tracer.next_sample()).collect()
+    (0..count).map(move |_| tracer.next_sample())
 }
 
-/// Writes samples as CSV with a header naming each column and its unit.
-pub fn write_csv(samples: &[Sample]) -> Result<Vec<u8>, csv::Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
+/// Why a trace could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum TraceError {
+    /// The simulation failed.
+    #[error("trace simulation failed: {0}")]
+    Simulation(#[from] ChatterError),
+    /// The output could not be written.
+    #[error(transparent)]
+    Write(#[from] std::io::Error),
+}
+
+/// Writes samples as CSV with a header naming each column and its unit, as they come, so that
+/// memory stays flat however long the trace.
+pub fn write_csv<W: std::io::Write>(
+    out: W,
+    samples: impl Iterator<Item = Result<Sample, ChatterError>>,
+) -> Result<(), TraceError> {
+    let mut w = csv::Writer::from_writer(out);
     w.write_record([
         "t_s",
         "x_m",
@@ -93,8 +118,10 @@ pub fn write_csv(samples: &[Sample]) -> Result<Vec<u8>, csv::Error> {
         "normal_force_n",
         "main_contact",
         "aux_contact",
-    ])?;
+    ])
+    .map_err(io_error)?;
     for s in samples {
+        let s = s?;
         w.write_record([
             format!("{:e}", s.t),
             format!("{:e}", s.x),
@@ -105,9 +132,19 @@ pub fn write_csv(samples: &[Sample]) -> Result<Vec<u8>, csv::Error> {
             format!("{:e}", s.normal_force),
             contact_name(s.main_contact).to_string(),
             contact_name(s.aux_contact).to_string(),
-        ])?;
+        ])
+        .map_err(io_error)?;
     }
-    w.into_inner().map_err(|e| e.into_error().into())
+    w.flush()?;
+    Ok(())
+}
+
+/// The CSV writer only fails on I/O (records are plain strings).
+fn io_error(e: csv::Error) -> std::io::Error {
+    match e.into_kind() {
+        csv::ErrorKind::Io(e) => e,
+        other => std::io::Error::other(format!("{other:?}")),
+    }
 }
 
 /// The name of a contact state in CSV and JSON.

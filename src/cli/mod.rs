@@ -8,10 +8,26 @@ mod plan;
 mod simulate;
 mod sweep;
 
+use crate::model::text::cut;
 use crate::model::{preset, Design};
 use clap::{Parser, Subcommand};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// Standard output could not be written (a closed pipe, a full disk).
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write to stdout: {0}")]
+pub struct StdoutError(pub std::io::Error);
+
+/// Writes `text` to stdout and flushes it: the one way the commands print results. Unlike
+/// `print!`, a failure is an error, not a panic; [`main`] ends quietly on a closed pipe.
+pub fn write_stdout(text: &str) -> Result<(), StdoutError> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(StdoutError)
+}
 
 /// Input the user must fix (bad preset, bad value, bad range): exit code 2.
 #[derive(Debug, thiserror::Error)]
@@ -54,7 +70,7 @@ impl DesignArgs {
             .map_err(|e| InputError(e.to_string()))?;
         for a in &self.set {
             d.apply_assignment(a)
-                .map_err(|e| InputError(format!("--set {a}: {e}")))?;
+                .map_err(|e| InputError(format!("--set {}: {e}", cut(a))))?;
         }
         d.check_consistency().map_err(InputError)?;
         Ok(d)
@@ -97,6 +113,9 @@ pub fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
+        // A reader that stops reading (`| head`, `| true`) is not a failure: end quietly, as
+        // Unix filters do.
+        Err(e) if is_closed_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             if e.downcast_ref::<InputError>().is_some() {
@@ -106,6 +125,11 @@ pub fn main() -> ExitCode {
             }
         }
     }
+}
+
+fn is_closed_pipe(e: &anyhow::Error) -> bool {
+    e.downcast_ref::<StdoutError>()
+        .is_some_and(|StdoutError(io)| io.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
 fn print_preset(name: &str) -> anyhow::Result<ExitCode> {
@@ -124,6 +148,6 @@ fn print_preset(name: &str) -> anyhow::Result<ExitCode> {
             .into())
         }
     };
-    print!("{}", preset::to_toml(&Design::named(which), title));
+    write_stdout(&preset::to_toml(&Design::named(which), title))?;
     Ok(ExitCode::SUCCESS)
 }

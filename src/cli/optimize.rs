@@ -186,7 +186,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     seconds += started.elapsed().as_secs_f64();
     save_checkpoint(&checkpoint_path, &engine, generations, &history, seconds)?;
     let summary = write_outputs(&args.out, &engine, &history, seconds, robot.as_deref())?;
-    println!("{}", serde_json::to_string_pretty(&summary)?);
+    super::write_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -1,6 +1,6 @@
 //! `stickslip plan --velocity V`: the least-power drive that reaches a wanted velocity.
 
-use super::{DesignArgs, InputError};
+use super::{write_stdout, DesignArgs, InputError};
 use crate::plan::{parse_velocity, plan, Drive, Limits, Plan};
 use serde_json::json;
 use std::process::ExitCode;
@@ -52,45 +52,25 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let direction = if target > 0.0 { "forward" } else { "backward" };
     match answer {
         Plan::Reached(d) => {
-            if args.json {
+            let text = if args.json {
                 let mut o = drive_json(&d);
                 o["reachable"] = json!(true);
                 o["target_velocity"] = json!(target);
                 o["seconds"] = json!(seconds);
-                println!("{o}");
+                format!("{o}\n")
             } else {
-                let e = &d.evaluation;
-                println!("target velocity     {:.6} mm/s ({direction})", target * 1e3);
-                println!(
-                    "drive               V {:.3} V, f {:.1} Hz, phi {:.4}pi ({:.4} rad)",
-                    d.amplitude,
-                    d.frequency,
-                    d.phase / std::f64::consts::PI,
-                    d.phase
-                );
-                println!(
-                    "reaches             {:.6} mm/s with {:.6} mW of friction power",
-                    e.mean_velocity * 1e3,
-                    e.mean_power * 1e3
-                );
-                println!(
-                    "least normal force  {:.4} N (no separation)",
-                    e.min_normal_force
-                );
-                println!("use it              stickslip simulate --set amplitude={} --set frequency={} --set phase={}", d.amplitude, d.frequency, d.phase);
-                println!("planned in          {seconds:.2} s");
-            }
+                reached_text(&d, target, direction, seconds)
+            };
+            write_stdout(&text)?;
             Ok(ExitCode::SUCCESS)
         }
         Plan::OutOfReach(fastest) => {
             if args.json {
-                println!(
-                    "{}",
-                    json!({
-                        "reachable": false, "target_velocity": target,
-                        "fastest": fastest.as_ref().map(drive_json), "seconds": seconds,
-                    })
-                );
+                let o = json!({
+                    "reachable": false, "target_velocity": target,
+                    "fastest": fastest.as_ref().map(drive_json), "seconds": seconds,
+                });
+                write_stdout(&format!("{o}\n"))?;
             }
             match fastest {
                 Some(d) => eprintln!(
@@ -102,4 +82,35 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::from(1))
         }
     }
+}
+
+/// The text answer for a reached velocity.
+fn reached_text(d: &Drive, target: f64, direction: &str, seconds: f64) -> String {
+    let e = &d.evaluation;
+    let pi = std::f64::consts::PI;
+    [
+        format!("target velocity     {:.6} mm/s ({direction})", target * 1e3),
+        format!(
+            "drive               V {:.3} V, f {:.1} Hz, phi {:.4}pi ({:.4} rad)",
+            d.amplitude,
+            d.frequency,
+            d.phase / pi,
+            d.phase
+        ),
+        format!(
+            "reaches             {:.6} mm/s with {:.6} mW of friction power",
+            e.mean_velocity * 1e3,
+            e.mean_power * 1e3
+        ),
+        format!(
+            "least normal force  {:.4} N (no separation)",
+            e.min_normal_force
+        ),
+        format!(
+            "use it              stickslip simulate --set amplitude={} --set frequency={} --set phase={}",
+            d.amplitude, d.frequency, d.phase
+        ),
+        format!("planned in          {seconds:.2} s\n"),
+    ]
+    .join("\n")
 }

@@ -1,11 +1,13 @@
 //! `stickslip simulate`: one design, its figures, and optionally its time response as CSV.
 
-use super::{DesignArgs, InputError};
+use super::{write_stdout, DesignArgs, InputError};
 use crate::dynamics::Start;
-use crate::model::preset::write_atomic;
+use crate::model::preset::AtomicFile;
+use crate::model::text::short_number;
+use crate::trace::TraceError;
 use crate::{metrics, report, trace};
 use anyhow::Context;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Options of `simulate`.
@@ -37,32 +39,42 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let eval = metrics::evaluate(&design).context("simulation failed")?;
     if let Some(path) = &args.trace {
-        let start = if args.trace_steady {
-            Start::SteadyGuess
-        } else {
-            Start::Rest
-        };
-        let samples = trace::time_response(&design, start, args.trace_duration, args.trace_rate)
-            .context("trace simulation failed")?;
-        let bytes = trace::write_csv(&samples)?;
-        write_atomic(path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+        write_trace(args, &design, path)?;
     }
-    if args.json {
+    let text = if args.json {
         let mut obj = report::evaluation_json(&eval);
         obj.insert("design".into(), report::design_json(&design).into());
-        println!("{}", serde_json::Value::Object(obj));
+        format!("{}\n", serde_json::Value::Object(obj))
     } else {
-        print!("{}", report::summary(&design, &eval));
+        let mut text = report::summary(&design, &eval);
         if let Some(path) = &args.trace {
-            println!(
-                "trace               {} ({} s at {} samples/s)",
+            text += &format!(
+                "trace               {} ({} s at {} samples/s)\n",
                 path.display(),
                 args.trace_duration,
                 args.trace_rate
             );
         }
-    }
+        text
+    };
+    write_stdout(&text)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Streams the time response into `path` (atomically: a failed trace leaves no file).
+fn write_trace(args: &Args, design: &crate::Design, path: &Path) -> anyhow::Result<()> {
+    let start = if args.trace_steady {
+        Start::SteadyGuess
+    } else {
+        Start::Rest
+    };
+    let samples = trace::samples(design, start, args.trace_duration, args.trace_rate);
+    let mut file = AtomicFile::create(path)?;
+    match trace::write_csv(&mut file, samples) {
+        Ok(()) => Ok(file.commit()?),
+        Err(TraceError::Write(e)) => Err(file.error(e).into()),
+        Err(e) => Err(e.into()),
+    }
 }
 
 fn check_trace_options(args: &Args) -> Result<(), InputError> {
@@ -70,14 +82,15 @@ fn check_trace_options(args: &Args) -> Result<(), InputError> {
     if !rate_ok {
         return Err(InputError(format!(
             "--trace-rate {}: allowed (0, 1e9] samples/s",
-            args.trace_rate
+            short_number(args.trace_rate)
         )));
     }
     let samples = args.trace_duration * args.trace_rate;
     if !(args.trace_duration > 0.0 && args.trace_duration.is_finite()) || samples > 5e7 {
         return Err(InputError(format!(
             "--trace-duration {}: must be positive and give at most 5e7 samples at --trace-rate {}",
-            args.trace_duration, args.trace_rate
+            short_number(args.trace_duration),
+            short_number(args.trace_rate)
         )));
     }
     Ok(())

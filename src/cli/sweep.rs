@@ -1,13 +1,15 @@
 //! `stickslip sweep KIND`: the paper's sweeps around a design, as CSV and SVG plots.
 
-use super::{DesignArgs, InputError};
-use crate::model::preset::write_atomic;
+use super::{write_stdout, DesignArgs, InputError};
+use crate::model::preset::{commit_all, AtomicFile};
 use crate::model::spec;
+use crate::model::text::{cut, short_number};
 use crate::report::plots::{line_plot, Series};
 use crate::sweep::{run, to_csv, Axis, Point};
 use anyhow::Context;
 use std::f64::consts::PI;
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -38,10 +40,11 @@ pub struct Args {
     #[arg(long)]
     key: Option<String>,
     /// Start of the swept range, SI units (defaults: the paper's ranges).
-    #[arg(long, allow_negative_numbers = true)]
+    // Hyphen values so that `-inf` reaches our check instead of clap's "unexpected argument".
+    #[arg(long, allow_hyphen_values = true)]
     from: Option<f64>,
     /// End of the swept range, SI units.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     to: Option<f64>,
     /// Points in the swept range, ends included.
     #[arg(long)]
@@ -49,6 +52,7 @@ pub struct Args {
     /// Amplitudes of the frequency-amplitude sweep (V), comma separated.
     #[arg(
         long,
+        allow_hyphen_values = true,
         value_delimiter = ',',
         default_value = "20,40,60,80,100,120,140,160"
     )]
@@ -59,21 +63,22 @@ pub struct Args {
 }
 
 /// The swept key, the paper's default range and steps.
-fn defaults(kind: Kind, key: Option<&str>) -> Result<(String, f64, f64, usize), InputError> {
+fn defaults(kind: Kind, key: Option<&str>) -> Result<(String, Option<(f64, f64)>, usize), InputError> {
     Ok(match kind {
-        Kind::FrequencyAmplitude => ("frequency".into(), 5e3, 20e3, 61),
-        Kind::Phase => ("phase".into(), 0.0, 2.0 * PI, 73),
-        Kind::Friction => ("friction_coefficient".into(), 0.0, 1.0, 51),
-        Kind::Amplitude => ("amplitude".into(), 10.0, 160.0, 31),
+        Kind::FrequencyAmplitude => ("frequency".into(), Some((5e3, 20e3)), 61),
+        Kind::Phase => ("phase".into(), Some((0.0, 2.0 * PI)), 73),
+        Kind::Friction => ("friction_coefficient".into(), Some((0.0, 1.0)), 51),
+        Kind::Amplitude => ("amplitude".into(), Some((10.0, 160.0)), 31),
         Kind::Key => {
             let key = key.ok_or_else(|| InputError("sweep key needs --key NAME".into()))?;
             let s = spec(key).ok_or_else(|| InputError(crate::model::unknown_key_message(key)))?;
             if s.section != "robot" && s.section != "drive" {
                 return Err(InputError(format!(
-                    "--key {key}: only [robot] and [drive] keys can be swept"
+                    "--key {}: only [robot] and [drive] keys can be swept",
+                    cut(key)
                 )));
             }
-            (s.key.to_string(), f64::NAN, f64::NAN, 41)
+            (s.key.to_string(), None, 41)
         }
     })
 }
@@ -95,22 +100,9 @@ fn display(key: &str) -> (String, f64) {
 
 pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     let design = args.design.design()?;
-    let (key, from, to, steps) = defaults(args.kind, args.key.as_deref())?;
-    let from = args.from.unwrap_or(from);
-    let to = args.to.unwrap_or(to);
-    if from.is_nan() || to.is_nan() {
-        return Err(InputError(format!("sweep key needs --from and --to for `{key}`")).into());
-    }
-    let steps = args.steps.unwrap_or(steps);
-    let x_axis = Axis::linear(&key, from, to, steps).map_err(InputError)?;
-    let axes = if args.kind == Kind::FrequencyAmplitude {
-        vec![
-            Axis::list("amplitude", args.amplitudes.clone()).map_err(InputError)?,
-            x_axis,
-        ]
-    } else {
-        vec![x_axis]
-    };
+    let axes = axes(args)?;
+    // The folder is made before the (possibly long) run so that a bad --out fails at once.
+    let created = !args.out.exists();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let total = axes.iter().map(|a| a.values.len()).product::<usize>() as u64;
@@ -123,19 +115,22 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     let points = run(&design, &axes, &|| bar.inc(1));
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
-    write_atomic(&args.out.join("sweep.csv"), &to_csv(&axes, &points)?)?;
-    let written = write_plots(&args.out, &axes, &points)?;
+    let written = write_outputs(&args.out, &axes, &points).inspect_err(|_| {
+        if created {
+            // Only removes the folder if it is still empty: nothing new is left behind.
+            let _ = std::fs::remove_dir(&args.out);
+        }
+    })?;
     let failed = points.iter().filter(|p| p.result.is_err()).count();
     let separated = points
         .iter()
         .filter(|p| p.result.as_ref().is_ok_and(|e| e.separated))
         .count();
-    println!(
-        "{} designs in {seconds:.2} s ({separated} separated, {failed} failed); wrote {} and {}",
+    write_stdout(&format!(
+        "{} designs in {seconds:.2} s ({separated} separated, {failed} failed); wrote {}\n",
         points.len(),
-        args.out.join("sweep.csv").display(),
         written.join(", ")
-    );
+    ))?;
     Ok(if failed > 0 {
         ExitCode::from(1)
     } else {
@@ -143,13 +138,58 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     })
 }
 
+/// The swept axes from the options, every value checked: bad input is exit 2 before any run.
+fn axes(args: &Args) -> Result<Vec<Axis>, InputError> {
+    let (key, range, steps) = defaults(args.kind, args.key.as_deref())?;
+    let (from, to) = match (args.from, args.to, range) {
+        (Some(from), Some(to), _) => (from, to),
+        (from, to, Some((f, t))) => (from.unwrap_or(f), to.unwrap_or(t)),
+        _ => {
+            return Err(InputError(format!(
+                "sweep key needs --from and --to for `{key}`"
+            )))
+        }
+    };
+    check_value(&format!("--from {}", short_number(from)), &key, from)?;
+    check_value(&format!("--to {}", short_number(to)), &key, to)?;
+    let steps = args.steps.unwrap_or(steps);
+    let x_axis = Axis::linear(&key, from, to, steps).map_err(InputError)?;
+    if args.kind != Kind::FrequencyAmplitude {
+        return Ok(vec![x_axis]);
+    }
+    for &v in &args.amplitudes {
+        check_value(&format!("--amplitudes {}", short_number(v)), "amplitude", v)?;
+    }
+    let amplitudes = Axis::list("amplitude", args.amplitudes.clone()).map_err(InputError)?;
+    Ok(vec![amplitudes, x_axis])
+}
+
+/// A swept value must be allowed for its key, e.g. "--from nan: `phase` must be a finite number".
+fn check_value(option: &str, key: &str, value: f64) -> Result<(), InputError> {
+    let s = spec(key).ok_or_else(|| InputError(crate::model::unknown_key_message(key)))?;
+    s.check(value)
+        .map_err(|e| InputError(format!("{option}: `{}` {e}", s.key)))
+}
+
+/// Writes sweep.csv and the plots as one set: every file goes to a temporary first, and they are
+/// renamed only when all were written, so the folder never mixes a new CSV with old plots.
+fn write_outputs(dir: &Path, axes: &[Axis], points: &[Point]) -> anyhow::Result<Vec<String>> {
+    let mut contents = vec![("sweep.csv", to_csv(axes, points)?)];
+    contents.extend(plots(axes, points)?);
+    let mut files = Vec::new();
+    for (name, bytes) in &contents {
+        let mut file = AtomicFile::create(&dir.join(name))?;
+        file.write_all(bytes).map_err(|e| file.error(e))?;
+        files.push(file);
+    }
+    let written = files.iter().map(|f| f.path().display().to_string()).collect();
+    commit_all(files)?;
+    Ok(written)
+}
+
 /// velocity.svg, power.svg and min_normal_force.svg: against the last axis, one series per
 /// value of the first axis when there are two.
-fn write_plots(
-    dir: &std::path::Path,
-    axes: &[Axis],
-    points: &[Point],
-) -> anyhow::Result<Vec<String>> {
+fn plots(axes: &[Axis], points: &[Point]) -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
     let x = axes.last().expect("one axis at least");
     let (x_label, x_scale) = display(&x.key);
     let groups: Vec<(String, &[Point])> = if axes.len() == 2 {
@@ -189,7 +229,7 @@ fn write_plots(
             |e| e.min_normal_force,
         ),
     ];
-    let mut written = Vec::new();
+    let mut svgs = Vec::new();
     for (file, what, y_label, value) in figures {
         let series: Vec<Series> = groups
             .iter()
@@ -212,9 +252,7 @@ fn write_plots(
             x_label.split(" (").next().unwrap_or(&x.key)
         );
         let svg = line_plot(&title, &x_label, y_label, &series).map_err(anyhow::Error::msg)?;
-        let path = dir.join(file);
-        write_atomic(&path, svg.as_bytes())?;
-        written.push(path.display().to_string());
+        svgs.push((file, svg.into_bytes()));
     }
-    Ok(written)
+    Ok(svgs)
 }

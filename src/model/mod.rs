@@ -7,9 +7,11 @@
 //! the same thing everywhere and is validated in one place.
 
 pub mod preset;
+pub mod text;
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+use text::{cut, short_number};
 
 /// The robot's bodies, actuators and contacts (preset section `[robot]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -144,23 +146,24 @@ pub struct ParamSpec {
 }
 
 impl ParamSpec {
-    /// The allowed range in words, e.g. `(0, 1e3] kg`.
+    /// The allowed range in words, e.g. `(0, 1000] kg` or `(0, 1e15] N/m`.
     pub fn range_text(&self) -> String {
         let open = if self.min_inclusive { '[' } else { '(' };
         let max = if self.max.is_infinite() {
             "inf)".to_string()
         } else {
-            format!("{}]", self.max)
+            format!("{}]", short_number(self.max))
         };
         let unit = if self.unit.is_empty() {
             String::new()
         } else {
             format!(" {}", self.unit)
         };
-        format!("{open}{}, {max}{unit}", self.min)
+        format!("{open}{}, {max}{unit}", short_number(self.min))
     }
 
-    /// Checks a value against the range and kind; the error says why, without the location.
+    /// Checks a value against the range and kind. The error says why, without the location, and
+    /// reads on after the key: "`phase` must be a finite number, allowed …".
     pub fn check(&self, value: f64) -> Result<(), String> {
         if !value.is_finite() {
             return Err(format!(
@@ -175,12 +178,16 @@ impl ParamSpec {
         };
         if below || value > self.max {
             return Err(format!(
-                "{value} is outside the allowed range {}",
-                self.range_text()
+                "must lie in {}, got {}",
+                self.range_text(),
+                short_number(value)
             ));
         }
         if self.kind == ValueKind::Integer && value.fract() != 0.0 {
-            return Err(format!("must be a whole number, got {value}"));
+            return Err(format!(
+                "must be a whole number, got {}",
+                short_number(value)
+            ));
         }
         Ok(())
     }
@@ -583,7 +590,7 @@ impl Design {
     pub fn set(&mut self, key: &str, value: f64) -> Result<(), String> {
         let spec = spec(key).ok_or_else(|| unknown_key_message(key))?;
         spec.check(value)
-            .map_err(|e| format!("`{}`: {e}", spec.key))?;
+            .map_err(|e| format!("`{}` {e}", spec.key))?;
         let (r, d, s, o) = (
             &mut self.robot,
             &mut self.drive,
@@ -635,14 +642,18 @@ impl Design {
         Ok(())
     }
 
-    /// Parses `KEY=VALUE` (as given to `--set`) and applies it.
+    /// Parses `KEY=VALUE` (as given to `--set`) and applies it. The key is checked before the
+    /// value, so a mistyped key is named as such rather than blamed on its value.
     pub fn apply_assignment(&mut self, assignment: &str) -> Result<(), String> {
         let (key, value) = assignment
             .split_once('=')
-            .ok_or_else(|| format!("`{assignment}` is not KEY=VALUE"))?;
+            .ok_or_else(|| format!("`{}` is not KEY=VALUE", cut(assignment)))?;
         let (key, value) = (key.trim(), value.trim());
-        let number: f64 =
-            parse_number(value).ok_or_else(|| format!("`{key}`: `{value}` is not a number"))?;
+        if spec(key).is_none() {
+            return Err(unknown_key_message(key));
+        }
+        let number: f64 = parse_number(value)
+            .ok_or_else(|| format!("`{key}`: `{}` is not a number", cut(value)))?;
         self.set(key, number)
     }
 }
@@ -665,7 +676,7 @@ pub fn parse_number(text: &str) -> Option<f64> {
 /// The message for a key that is not in [`PARAMS`].
 pub fn unknown_key_message(key: &str) -> String {
     let all: Vec<&str> = PARAMS.iter().map(|p| p.key).collect();
-    format!("unknown key `{key}`; known keys: {}", all.join(", "))
+    format!("unknown key `{}`; known keys: {}", cut(key), all.join(", "))
 }
 
 impl Default for SimSettings {

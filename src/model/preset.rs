@@ -1,9 +1,12 @@
 //! Presets: designs as TOML files, read with errors that name the file, line and key, and
 //! written with a comment per key so that a saved design documents itself.
 
+use super::text::cut;
 use super::{keys_of, spec, Design, PARAMS};
 use std::fmt::Write as _;
-use std::path::Path;
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
 
 /// The built-in default design (Table 4), embedded so that no file is needed.
 pub const BUILTIN_TABLE4: &str = include_str!("../../presets/table4-optimized.toml");
@@ -20,20 +23,26 @@ pub struct PresetError {
     pub message: String,
 }
 
-/// Reads a preset file.
+/// Reads a preset file. Text that is not UTF-8 is an error naming the line where it stops.
 pub fn load(path: &Path) -> Result<Design, PresetError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| PresetError {
+    let error = |line, message| PresetError {
         source_name: name.clone(),
-        line: None,
-        message: format!("cannot read: {e}"),
+        line,
+        message,
+    };
+    let bytes = std::fs::read(path).map_err(|e| error(None, format!("cannot read: {e}")))?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let good = &bytes[..e.valid_up_to()];
+        let line = good.iter().filter(|&&b| b == b'\n').count() + 1;
+        error(Some(line), "not UTF-8 text".into())
     })?;
-    parse(&text, &name)
+    parse(text, &name)
 }
 
 /// Reads a preset from text. Keys that are absent keep the built-in (Table 4) value.
 pub fn parse(text: &str, source_name: &str) -> Result<Design, PresetError> {
-    let error = |span: Option<std::ops::Range<usize>>, message: String| PresetError {
+    let error = |span: Option<Span>, message: String| PresetError {
         source_name: source_name.to_string(),
         line: span.map(|s| line_of(text, s.start)),
         message,
@@ -41,56 +50,83 @@ pub fn parse(text: &str, source_name: &str) -> Result<Design, PresetError> {
     let doc = toml::de::DeTable::parse(text)
         .map_err(|e| error(e.span(), e.message().trim().to_string()))?;
     let mut design = Design::table4();
+    // Where each key was set, so that an error between keys can point at a line.
+    let mut spans: Vec<(&str, Span)> = Vec::new();
     for (section_name, section_value) in doc.get_ref() {
         let section_name = section_name.get_ref().as_ref();
         if section_name == "description" {
             continue;
         }
-        let section_span = section_value.span();
-        if keys_of(section_name).is_empty() {
-            return Err(error(
-                Some(section_span),
-                format!(
-                    "unknown section `{section_name}`; allowed: [robot], [drive], [simulation], [optimizer] and `description`"
-                ),
-            ));
-        }
-        let section = section_value.get_ref().as_table().ok_or_else(|| {
-            error(
-                Some(section_span.clone()),
-                format!("`{section_name}` must be a table"),
-            )
-        })?;
+        let span = section_value.span();
+        let section = section_table(section_name, section_value.get_ref())
+            .map_err(|m| error(Some(span), m))?;
         for (key, value) in section {
-            let (key, span) = (key.get_ref().as_ref(), value.span());
-            let spec = spec(key)
-                .filter(|p| p.section == section_name)
-                .ok_or_else(|| {
-                    error(
-                        Some(span.clone()),
-                        format!(
-                            "unknown key `{key}` in [{section_name}]; allowed: {}",
-                            keys_of(section_name).join(", ")
-                        ),
-                    )
-                })?;
-            let number = number_of(value.get_ref()).ok_or_else(|| {
-                error(
-                    Some(span.clone()),
-                    format!(
-                        "key `{key}` must be a number ({}), got {}",
-                        spec.range_text(),
-                        value.get_ref().type_str()
-                    ),
-                )
-            })?;
-            design
-                .set(key, number)
-                .map_err(|m| error(Some(span), format!("key {m}")))?;
+            let span = value.span();
+            let key = set_key(&mut design, section_name, key.get_ref(), value.get_ref())
+                .map_err(|m| error(Some(span.clone()), m))?;
+            spans.push((key, span));
         }
     }
-    design.check_consistency().map_err(|m| error(None, m))?;
+    design.check_consistency().map_err(|m| {
+        // The later of the two settle bounds is the line to fix.
+        let span = spans
+            .iter()
+            .filter(|(k, _)| k.ends_with("_settle_periods"))
+            .max_by_key(|(_, s)| s.start)
+            .map(|(_, s)| s.clone());
+        error(span, m)
+    })?;
     Ok(design)
+}
+
+type Span = std::ops::Range<usize>;
+type DeTableRef<'a> = toml::de::DeTable<'a>;
+
+/// The table of a top-level entry, or why it is not a section of keys.
+fn section_table<'v, 'a>(
+    name: &str,
+    value: &'v toml::de::DeValue<'a>,
+) -> Result<&'v DeTableRef<'a>, String> {
+    if keys_of(name).is_empty() {
+        return Err(match spec(name) {
+            Some(p) => format!(
+                "`{}` is a key of [{}]: put it under a `[{}]` line",
+                p.key, p.section, p.section
+            ),
+            None => format!(
+                "unknown section `{}`; allowed: [robot], [drive], [simulation], [optimizer] and `description`",
+                cut(name)
+            ),
+        });
+    }
+    value
+        .as_table()
+        .ok_or_else(|| format!("`{name}` must be a table"))
+}
+
+/// Checks one `key = value` of a section and sets it; returns the key's canonical name.
+fn set_key(
+    design: &mut Design,
+    section: &str,
+    key: &str,
+    value: &toml::de::DeValue<'_>,
+) -> Result<&'static str, String> {
+    let spec = spec(key).filter(|p| p.section == section).ok_or_else(|| {
+        format!(
+            "unknown key `{}` in [{section}]; allowed: {}",
+            cut(key),
+            keys_of(section).join(", ")
+        )
+    })?;
+    let number = number_of(value).ok_or_else(|| {
+        format!(
+            "key `{key}` must be a number ({}), got {}",
+            spec.range_text(),
+            value.type_str()
+        )
+    })?;
+    design.set(key, number).map_err(|m| format!("key {m}"))?;
+    Ok(spec.key)
 }
 
 /// The built-in default design.
@@ -166,21 +202,134 @@ pub fn to_toml(design: &Design, description: &str) -> String {
     out
 }
 
-/// Writes a file atomically: a temporary file in the same folder, then a rename.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| std::io::Error::other("path has no file name"))?;
-    let tmp_name = format!(".{}.tmp{}", file_name.to_string_lossy(), std::process::id());
-    let tmp = match dir {
-        Some(d) => d.join(tmp_name),
-        None => tmp_name.into(),
-    };
-    std::fs::write(&tmp, contents)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
+/// Writes a file atomically: a temporary file in the same folder, then a rename. Every error
+/// names the path, and no temporary file is left behind.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let mut file = AtomicFile::create(path)?;
+    file.write_all(contents).map_err(|e| file.error(e))?;
+    file.commit()
+}
+
+/// A file being written atomically: bytes go (buffered) to a temporary file beside the target,
+/// [`AtomicFile::commit`] renames it over the target, and dropping it uncommitted (an error, a
+/// panic) removes the temporary, so a failed write leaves neither half a file nor a stray one.
+///
+/// A target that exists and is not a regular file (`/dev/null`, a FIFO) is written directly:
+/// renaming over a device would replace it.
+pub struct AtomicFile {
+    path: PathBuf,
+    /// The temporary file, until renamed; `None` when writing the target directly.
+    tmp: Option<PathBuf>,
+    out: BufWriter<File>,
+}
+
+impl AtomicFile {
+    /// Starts writing `path`.
+    pub fn create(path: &Path) -> io::Result<Self> {
+        let named = |e| name_path(path, e);
+        let direct = std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir());
+        if direct {
+            let file = File::create(path).map_err(named)?;
+            return Ok(AtomicFile {
+                path: path.into(),
+                tmp: None,
+                out: BufWriter::new(file),
+            });
+        }
+        let file_name = path
+            .file_name()
+            .ok_or_else(|| named(io::Error::other("path has no file name")))?;
+        let tmp_name = format!(".{}.tmp{}", file_name.to_string_lossy(), std::process::id());
+        let tmp = match path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            Some(d) => d.join(tmp_name),
+            None => tmp_name.into(),
+        };
+        let file = File::create(&tmp).map_err(named)?;
+        Ok(AtomicFile {
+            path: path.into(),
+            tmp: Some(tmp),
+            out: BufWriter::new(file),
+        })
+    }
+
+    /// The target path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// An I/O error while writing this file, with its path.
+    pub fn error(&self, e: io::Error) -> io::Error {
+        name_path(&self.path, e)
+    }
+
+    /// Flushes the buffer and renames the temporary over the target.
+    pub fn commit(mut self) -> io::Result<()> {
+        self.finish()?;
+        self.rename()
+    }
+
+    /// Flushes everything to the temporary file.
+    fn finish(&mut self) -> io::Result<()> {
+        self.out.flush().map_err(|e| self.error(e))?;
+        self.out.get_ref().sync_all().or_else(|e| match self.tmp {
+            // Devices and FIFOs may not support fsync; their data is already written.
+            None => Ok(()),
+            Some(_) => Err(self.error(e)),
+        })
+    }
+
+    fn rename(mut self) -> io::Result<()> {
+        match self.tmp.take() {
+            None => Ok(()),
+            Some(tmp) => std::fs::rename(&tmp, &self.path).map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                self.error(e)
+            }),
+        }
+    }
+}
+
+/// Commits files together: all are flushed before any is renamed, so a failure while writing
+/// (a full disk) leaves the previous set untouched. Should a rename then fail, the files already
+/// renamed are removed too, so the folder never mixes new files with old ones.
+pub fn commit_all(mut files: Vec<AtomicFile>) -> io::Result<()> {
+    for f in &mut files {
+        f.finish()?;
+    }
+    let mut renamed: Vec<PathBuf> = Vec::new();
+    for f in files {
+        let path = f.path.clone();
+        if let Err(e) = f.rename() {
+            for p in &renamed {
+                let _ = std::fs::remove_file(p);
+            }
+            return Err(e);
+        }
+        renamed.push(path);
+    }
+    Ok(())
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.out.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if let Some(tmp) = self.tmp.take() {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
+/// The error with the path in its message, keeping its kind.
+fn name_path(path: &Path, e: io::Error) -> io::Error {
+    io::Error::new(e.kind(), format!("cannot write {}: {e}", path.display()))
 }
 
 #[cfg(test)]
