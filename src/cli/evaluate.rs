@@ -1,17 +1,30 @@
 //! `stickslip evaluate`: JSON lines in, JSON lines out, in input order, evaluated in parallel.
 //!
 //! Each input line is an object whose keys are preset keys (flat: `frequency`, `main_mass`, …);
-//! missing keys come from the preset. A bad line gets an error object naming the line; the others
-//! still run, and the exit code is 1 if any line failed.
+//! missing keys come from the preset. A bad line (not JSON, not UTF-8, a repeated or unknown key,
+//! a value out of range) gets an error object naming the line; the others still run, and the
+//! exit code is 1 if any line failed. Results stream out chunk by chunk, so the first ones come
+//! at once and memory stays bounded however long the input.
 
-use super::DesignArgs;
+use super::{write_stdout, DesignArgs};
 use crate::metrics;
+use crate::model::text::cut;
 use crate::model::{self, Design};
 use crate::report;
+use anyhow::Context;
 use rayon::prelude::*;
+use serde::de::{self, Deserialize, Deserializer, MapAccess, Visitor};
 use serde_json::{Map, Value};
-use std::io::{BufRead, Write};
+use std::io::BufRead;
 use std::process::ExitCode;
+
+/// Lines evaluated together: enough to keep every core busy, few enough that results come out
+/// soon and the chunk's text stays small.
+const CHUNK_LINES: usize = 256;
+
+/// Longest line read, in bytes; a longer line is an error for that line and is skipped, so one
+/// endless line cannot exhaust memory.
+const MAX_LINE_BYTES: usize = 1 << 20;
 
 /// Options of `evaluate`.
 #[derive(clap::Args, Clone, Debug, Default)]
@@ -20,72 +33,177 @@ pub struct Args {
     design: DesignArgs,
 }
 
+/// One input line: its 1-based number and its bytes, or why it was not read whole.
+type Line = (usize, Result<Vec<u8>, String>);
+
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let base = args.design.design()?;
-    let lines: Vec<String> = std::io::stdin().lock().lines().collect::<Result<_, _>>()?;
-    let outputs: Vec<(bool, String)> = lines
-        .par_iter()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| {
-            let (ok, obj) = evaluate_line(&base, i + 1, l);
-            (ok, Value::Object(obj).to_string())
-        })
-        .collect();
-    let mut out = std::io::stdout().lock();
-    let mut failed = 0;
-    for (ok, text) in &outputs {
-        writeln!(out, "{text}")?;
-        failed += usize::from(!ok);
+    let mut input = std::io::stdin().lock();
+    let (mut line_number, mut lines, mut failed) = (0, 0, 0);
+    loop {
+        let chunk = read_chunk(&mut input, &mut line_number).context("cannot read stdin")?;
+        if chunk.is_empty() {
+            break;
+        }
+        let outputs: Vec<(bool, String)> = chunk
+            .par_iter()
+            .map(|(n, bytes)| {
+                let (ok, obj) = evaluate_line(&base, *n, bytes.as_deref());
+                (ok, Value::Object(obj).to_string())
+            })
+            .collect();
+        let mut text = String::new();
+        for (ok, line) in &outputs {
+            text.push_str(line);
+            text.push('\n');
+            failed += usize::from(!ok);
+        }
+        lines += outputs.len();
+        write_stdout(&text)?;
     }
-    out.flush()?;
     if failed > 0 {
-        eprintln!("error: {failed} of {} lines failed", outputs.len());
+        eprintln!("error: {failed} of {lines} lines failed");
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
 }
 
+/// Up to [`CHUNK_LINES`] non-blank lines; empty at the end of the input.
+fn read_chunk(input: &mut impl BufRead, line_number: &mut usize) -> std::io::Result<Vec<Line>> {
+    let mut chunk = Vec::new();
+    let mut buf = Vec::new();
+    while chunk.len() < CHUNK_LINES {
+        let Some(whole) = read_line(input, &mut buf)? else {
+            break;
+        };
+        *line_number += 1;
+        if !whole {
+            let message = format!("longer than {MAX_LINE_BYTES} bytes");
+            chunk.push((*line_number, Err(message)));
+        } else if !buf.trim_ascii().is_empty() {
+            chunk.push((*line_number, Ok(std::mem::take(&mut buf))));
+        }
+    }
+    Ok(chunk)
+}
+
+/// Reads one line into `buf` as bytes (text that is not UTF-8 is that line's error, not the
+/// run's). `None` at the end of the input; `Some(false)` for a line too long, skipped to its end.
+fn read_line(input: &mut impl BufRead, buf: &mut Vec<u8>) -> std::io::Result<Option<bool>> {
+    buf.clear();
+    let limit = MAX_LINE_BYTES as u64 + 1;
+    if std::io::Read::take(&mut *input, limit).read_until(b'\n', buf)? == 0 {
+        return Ok(None);
+    }
+    if buf.len() <= MAX_LINE_BYTES || buf.ends_with(b"\n") {
+        return Ok(Some(true));
+    }
+    buf.clear();
+    loop {
+        let available = input.fill_buf()?;
+        if available.is_empty() {
+            break;
+        }
+        match available.iter().position(|&b| b == b'\n') {
+            Some(i) => {
+                input.consume(i + 1);
+                break;
+            }
+            None => {
+                let n = available.len();
+                input.consume(n);
+            }
+        }
+    }
+    Ok(Some(false))
+}
+
 /// One line: the echoed inputs with the results, or an error object.
-fn evaluate_line(base: &Design, line: usize, text: &str) -> (bool, Map<String, Value>) {
+fn evaluate_line(
+    base: &Design,
+    line: usize,
+    bytes: Result<&[u8], &String>,
+) -> (bool, Map<String, Value>) {
     let mut out = Map::new();
     out.insert("line".into(), line.into());
-    match design_of_line(base, text) {
+    let design = bytes
+        .map_err(String::clone)
+        .and_then(|b| design_of_line(base, b));
+    let result = design.and_then(|(design, inputs)| {
+        out.extend(inputs);
+        metrics::evaluate(&design).map_err(|e| e.to_string())
+    });
+    match result {
+        Ok(e) => {
+            out.extend(report::evaluation_json(&e));
+            (true, out)
+        }
         Err(message) => {
             out.insert("error".into(), format!("line {line}: {message}").into());
             (false, out)
         }
-        Ok((design, inputs)) => {
-            out.extend(inputs);
-            match metrics::evaluate(&design) {
-                Ok(e) => {
-                    out.extend(report::evaluation_json(&e));
-                    (true, out)
-                }
-                Err(e) => {
-                    out.insert("error".into(), format!("line {line}: {e}").into());
-                    (false, out)
-                }
-            }
-        }
     }
 }
 
-fn design_of_line(base: &Design, text: &str) -> Result<(Design, Map<String, Value>), String> {
-    let value: Value = serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
-    let Value::Object(inputs) = value else {
-        return Err("expected a JSON object of preset keys".into());
-    };
+fn design_of_line(base: &Design, bytes: &[u8]) -> Result<(Design, Map<String, Value>), String> {
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| format!("not UTF-8 text (byte {})", e.valid_up_to() + 1))?;
+    let UniqueObject(inputs) = serde_json::from_str(text).map_err(json_error)?;
     let mut design = *base;
     for (key, v) in &inputs {
-        let number = v
-            .as_f64()
-            .ok_or_else(|| format!("key `{key}` must be a number, got {v}"))?;
         if model::spec(key).is_none() {
             return Err(model::unknown_key_message(key));
         }
+        let number = v
+            .as_f64()
+            .ok_or_else(|| format!("key `{key}` must be a number, got {}", cut(&v.to_string())))?;
         design.set(key, number)?;
     }
     design.check_consistency()?;
     Ok((design, inputs))
+}
+
+/// A JSON error in a line's terms: serde_json's "at line 1" is always 1 here, so only the column
+/// is kept, after the (cut) description.
+fn json_error(e: serde_json::Error) -> String {
+    let text = e.to_string();
+    let position = format!(" at line {} column {}", e.line(), e.column());
+    let what = cut(text.strip_suffix(&position).unwrap_or(&text));
+    let prefix = match e.classify() {
+        serde_json::error::Category::Data => "",
+        _ => "not JSON: ",
+    };
+    format!("{prefix}{what} (column {})", e.column())
+}
+
+/// A JSON object whose keys are all different. serde_json's maps silently keep the last of a
+/// repeated key, which would evaluate a design other than the one the user may have meant.
+struct UniqueObject(Map<String, Value>);
+
+impl<'de> Deserialize<'de> for UniqueObject {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_map(UniqueObjectVisitor)
+    }
+}
+
+struct UniqueObjectVisitor;
+
+impl<'de> Visitor<'de> for UniqueObjectVisitor {
+    type Value = UniqueObject;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a JSON object of preset keys")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<UniqueObject, A::Error> {
+        let mut out = Map::new();
+        while let Some(key) = map.next_key::<String>()? {
+            if out.contains_key(&key) {
+                let message = format!("duplicate key `{}`", cut(&key));
+                return Err(de::Error::custom(message));
+            }
+            out.insert(key, map.next_value()?);
+        }
+        Ok(UniqueObject(out))
+    }
 }
