@@ -143,7 +143,8 @@ fn print_preset(name: &str) -> anyhow::Result<ExitCode> {
         "prototype" => (Named::Prototype, "Section 6: the fabricated prototype"),
         other => {
             return Err(InputError(format!(
-                "unknown preset `{other}`; known: table1, table4, prototype"
+                "unknown preset `{}`; known: table1, table4, prototype",
+                cut(other)
             ))
             .into())
         }

@@ -2,6 +2,7 @@
 
 use super::{write_stdout, DesignArgs, InputError};
 use crate::plan::{parse_velocity, plan, Drive, Limits, Plan};
+use crate::model::text::{cut, short_number};
 use serde_json::json;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -15,7 +16,7 @@ pub struct Args {
     #[command(flatten)]
     design: DesignArgs,
     /// Largest amplitude the planner may use (V).
-    #[arg(long, default_value_t = 160.0)]
+    #[arg(long, default_value_t = 160.0, allow_hyphen_values = true)]
     max_amplitude: f64,
     /// Print one JSON object.
     #[arg(long)]
@@ -34,11 +35,11 @@ fn drive_json(d: &Drive) -> serde_json::Value {
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let design = args.design.design()?;
     let target =
-        parse_velocity(&args.velocity).map_err(|e| InputError(format!("--velocity {e}")))?;
+        parse_velocity(&args.velocity).map_err(|e| InputError(format!("--velocity {}", cut_quoted(&e))))?;
     if !(args.max_amplitude > 0.0 && args.max_amplitude <= 1e5) {
         return Err(InputError(format!(
             "--max-amplitude {}: allowed (0, 100000] V",
-            args.max_amplitude
+            short_number(args.max_amplitude)
         ))
         .into());
     }
@@ -74,10 +75,10 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
             }
             match fastest {
                 Some(d) => eprintln!(
-                    "error: {:.6} mm/s is out of reach without separation at up to {} V; the fastest {direction} drive found reaches {:.6} mm/s (V {:.2} V, f {:.0} Hz, phi {:.3}pi)",
-                    target * 1e3, args.max_amplitude, d.evaluation.mean_velocity * 1e3, d.amplitude, d.frequency, d.phase / std::f64::consts::PI
+                    "error: {} mm/s is out of reach without separation at up to {} V; the fastest {direction} drive found reaches {:.6} mm/s (V {:.2} V, f {:.0} Hz, phi {:.3}pi)",
+                    short_number(target * 1e3), short_number(args.max_amplitude), d.evaluation.mean_velocity * 1e3, d.amplitude, d.frequency, d.phase / std::f64::consts::PI
                 ),
-                None => eprintln!("error: no drive up to {} V moves this robot {direction} without separation", args.max_amplitude),
+                None => eprintln!("error: no drive up to {} V moves this robot {direction} without separation", short_number(args.max_amplitude)),
             }
             Ok(ExitCode::from(1))
         }
@@ -113,4 +114,15 @@ fn reached_text(d: &Drive, target: f64, direction: &str, seconds: f64) -> String
         format!("planned in          {seconds:.2} s\n"),
     ]
     .join("\n")
+}
+
+/// The message with each `quoted` piece of user text cut, since the planner echoes the velocity
+/// (and its number) whole.
+fn cut_quoted(message: &str) -> String {
+    message
+        .split('`')
+        .enumerate()
+        .map(|(i, part)| if i % 2 == 1 { cut(part) } else { part.to_string() })
+        .collect::<Vec<_>>()
+        .join("`")
 }
