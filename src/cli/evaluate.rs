@@ -15,7 +15,7 @@ use anyhow::Context;
 use rayon::prelude::*;
 use serde::de::{self, Deserialize, Deserializer, MapAccess, Visitor};
 use serde_json::{Map, Value};
-use std::io::BufRead;
+use std::io::{BufRead, BufReader, Read};
 use std::process::ExitCode;
 
 /// Lines evaluated together: enough to keep every core busy, few enough that results come out
@@ -38,7 +38,7 @@ type Line = (usize, Result<Vec<u8>, String>);
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let base = args.design.design()?;
-    let mut input = std::io::stdin().lock();
+    let mut input = BufReader::with_capacity(1 << 16, std::io::stdin().lock());
     let (mut line_number, mut lines, mut failed) = (0, 0, 0);
     loop {
         let chunk = read_chunk(&mut input, &mut line_number).context("cannot read stdin")?;
@@ -68,11 +68,16 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Up to [`CHUNK_LINES`] non-blank lines; empty at the end of the input.
-fn read_chunk(input: &mut impl BufRead, line_number: &mut usize) -> std::io::Result<Vec<Line>> {
+/// Up to [`CHUNK_LINES`] non-blank lines; empty at the end of the input. The chunk also ends
+/// when the lines read so far are all that has arrived, so that a caller feeding one line at a
+/// time gets each answer before it sends the next.
+fn read_chunk<R: Read>(
+    input: &mut BufReader<R>,
+    line_number: &mut usize,
+) -> std::io::Result<Vec<Line>> {
     let mut chunk = Vec::new();
     let mut buf = Vec::new();
-    while chunk.len() < CHUNK_LINES {
+    while chunk.len() < CHUNK_LINES && (chunk.is_empty() || !input.buffer().is_empty()) {
         let Some(whole) = read_line(input, &mut buf)? else {
             break;
         };
@@ -92,7 +97,7 @@ fn read_chunk(input: &mut impl BufRead, line_number: &mut usize) -> std::io::Res
 fn read_line(input: &mut impl BufRead, buf: &mut Vec<u8>) -> std::io::Result<Option<bool>> {
     buf.clear();
     let limit = MAX_LINE_BYTES as u64 + 1;
-    if std::io::Read::take(&mut *input, limit).read_until(b'\n', buf)? == 0 {
+    if Read::take(&mut *input, limit).read_until(b'\n', buf)? == 0 {
         return Ok(None);
     }
     if buf.len() <= MAX_LINE_BYTES || buf.ends_with(b"\n") {
