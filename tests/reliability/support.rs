@@ -23,12 +23,16 @@ pub fn run_in(dir: Option<&Path>, args: &[&str], stdin: Option<&[u8]>) -> Output
     }
     let mut child = cmd.spawn().expect("binary starts");
     let mut input = child.stdin.take().expect("piped stdin");
-    if let Some(bytes) = stdin {
+    let bytes = stdin.unwrap_or_default().to_vec();
+    // Written from a thread while the output is read: a child that streams its answers would
+    // otherwise block on a full stdout pipe while we block on its full stdin.
+    let writer = std::thread::spawn(move || {
         // A child that exits early closes its end; that is not a test failure.
-        let _ = input.write_all(bytes);
-    }
-    drop(input);
-    child.wait_with_output().expect("binary runs")
+        let _ = input.write_all(&bytes);
+    });
+    let out = child.wait_with_output().expect("binary runs");
+    writer.join().expect("stdin writer");
+    out
 }
 
 /// Standard output as text.
@@ -44,4 +48,72 @@ pub fn stderr(out: &Output) -> String {
 /// The exit code (`None` when killed by a signal).
 pub fn code(out: &Output) -> Option<i32> {
     out.status.code()
+}
+
+/// Runs `stickslip ARGS` in `dir` with `stdin` and `stdout` given (stderr captured).
+pub fn run_to(dir: &Path, args: &[&str], stdin: Stdio, stdout: Stdio) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stickslip"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(stdin)
+        .stdout(stdout)
+        .stderr(Stdio::piped())
+        .output()
+        .expect("binary runs")
+}
+
+/// The write end of a pipe whose read end is already closed: a reader that has gone away, as
+/// `stickslip … | true` gives once `true` has exited, but without the race of a shell pipeline.
+pub fn closed_pipe() -> Stdio {
+    let mut reader = Command::new("true")
+        .stdin(Stdio::piped())
+        .spawn()
+        .expect("`true` starts");
+    let write_end = reader.stdin.take().expect("piped stdin");
+    reader.wait().expect("`true` exits");
+    Stdio::from(write_end)
+}
+
+/// `/dev/full`: every write fails with "no space left on device".
+pub fn full_disk() -> Stdio {
+    Stdio::from(std::fs::File::create("/dev/full").expect("/dev/full opens"))
+}
+
+/// Runs `stickslip ARGS` in `dir` where a file may grow to at most `kib` KiB (`ulimit -f`, with
+/// SIGXFSZ ignored so that the write fails with EFBIG instead of killing the process): a disk
+/// that fills up part-way through a write.
+pub fn run_with_file_limit(dir: &Path, kib: u32, args: &[&str]) -> Output {
+    // POSIX sh counts `ulimit -f` in 512-byte blocks.
+    let script = format!("trap '' XFSZ; ulimit -f {}; exec \"$0\" \"$@\"", kib * 2);
+    Command::new("sh")
+        .arg("-c")
+        .arg(script)
+        .arg(env!("CARGO_BIN_EXE_stickslip"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .output()
+        .expect("sh runs")
+}
+
+/// The names in a folder, sorted.
+pub fn names_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .expect("folder lists")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// Asserts the run did not panic: never exit 101, never "panicked" on stderr.
+pub fn assert_no_panic(out: &Output, what: &str) {
+    let err = stderr(out);
+    assert!(
+        code(out) != Some(101) && !err.contains("panicked"),
+        "{what}: panicked ({:?}): {err}",
+        code(out)
+    );
 }
