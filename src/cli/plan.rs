@@ -1,8 +1,8 @@
 //! `stickslip plan --velocity V`: the least-power drive that reaches a wanted velocity.
 
 use super::{write_stdout, DesignArgs, InputError};
-use crate::plan::{parse_velocity, plan, Drive, Limits, Plan};
 use crate::model::text::{cut, short_number};
+use crate::plan::{parse_velocity, plan, Drive, Limits, Plan};
 use serde_json::json;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -34,8 +34,8 @@ fn drive_json(d: &Drive) -> serde_json::Value {
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let design = args.design.design()?;
-    let target =
-        parse_velocity(&args.velocity).map_err(|e| InputError(format!("--velocity {}", cut_quoted(&e))))?;
+    let target = parse_velocity(&args.velocity)
+        .map_err(|e| InputError(format!("--velocity {}", cut_quoted(&e))))?;
     if !(args.max_amplitude > 0.0 && args.max_amplitude <= 1e5) {
         return Err(InputError(format!(
             "--max-amplitude {}: allowed (0, 100000] V",
@@ -122,7 +122,13 @@ fn cut_quoted(message: &str) -> String {
     message
         .split('`')
         .enumerate()
-        .map(|(i, part)| if i % 2 == 1 { cut(part) } else { part.to_string() })
+        .map(|(i, part)| {
+            if i % 2 == 1 {
+                cut(part)
+            } else {
+                part.to_string()
+            }
+        })
         .collect::<Vec<_>>()
         .join("`")
 }

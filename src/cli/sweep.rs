@@ -62,8 +62,11 @@ pub struct Args {
     out: PathBuf,
 }
 
+/// A sweep's default range (`from`, `to`), when it has one.
+type DefaultRange = Option<(f64, f64)>;
+
 /// The swept key, the paper's default range and steps.
-fn defaults(kind: Kind, key: Option<&str>) -> Result<(String, Option<(f64, f64)>, usize), InputError> {
+fn defaults(kind: Kind, key: Option<&str>) -> Result<(String, DefaultRange, usize), InputError> {
     Ok(match kind {
         Kind::FrequencyAmplitude => ("frequency".into(), Some((5e3, 20e3)), 61),
         Kind::Phase => ("phase".into(), Some((0.0, 2.0 * PI)), 73),
@@ -182,7 +185,10 @@ fn write_outputs(dir: &Path, axes: &[Axis], points: &[Point]) -> anyhow::Result<
         file.write_all(bytes).map_err(|e| file.error(e))?;
         files.push(file);
     }
-    let written = files.iter().map(|f| f.path().display().to_string()).collect();
+    let written = files
+        .iter()
+        .map(|f| f.path().display().to_string())
+        .collect();
     commit_all(files)?;
     Ok(written)
 }

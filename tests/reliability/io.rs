@@ -60,7 +60,10 @@ fn a_full_disk_on_stdout_is_exit_1_naming_stdout() {
     for (args, out) in run_each(support::full_disk) {
         let err = stderr(&out);
         assert_eq!(code(&out), Some(1), "{args}: {err}");
-        assert!(err.contains("stdout") && err.contains("No space left"), "{args}: {err}");
+        assert!(
+            err.contains("stdout") && err.contains("No space left"),
+            "{args}: {err}"
+        );
     }
 }
 
@@ -81,10 +84,17 @@ fn evaluate_a_line_that_is_not_utf8_is_an_error_for_that_line_only() {
     assert!(lines[0]["mean_velocity"].is_number(), "{}", lines[0]);
     assert_eq!(lines[1]["line"], 2);
     let error = lines[1]["error"].as_str().unwrap();
-    assert!(error.starts_with("line 2:") && error.contains("UTF-8"), "{error}");
+    assert!(
+        error.starts_with("line 2:") && error.contains("UTF-8"),
+        "{error}"
+    );
     assert_eq!(lines[2]["line"], 4);
     assert!(lines[2]["mean_velocity"].is_number(), "{}", lines[2]);
-    assert!(stderr(&out).contains("1 of 3 lines failed"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("1 of 3 lines failed"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
@@ -165,8 +175,16 @@ fn a_trace_that_fills_the_disk_leaves_no_file_and_names_its_path() {
     let out = support::run_with_file_limit(dir.path(), 16, &args);
     support::assert_no_panic(&out, "trace");
     assert_eq!(code(&out), Some(1), "{}", stderr(&out));
-    assert!(stderr(&out).contains("cannot write t.csv"), "{}", stderr(&out));
-    assert_eq!(names_in(dir.path()), Vec::<String>::new(), "no temporary left");
+    assert!(
+        stderr(&out).contains("cannot write t.csv"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(
+        names_in(dir.path()),
+        Vec::<String>::new(),
+        "no temporary left"
+    );
 }
 
 #[test]
@@ -193,7 +211,9 @@ fn read_all(dir: &Path) -> Vec<(String, Vec<u8>)> {
 fn a_failed_sweep_leaves_the_previous_set_untouched() {
     let dir = tempfile::tempdir().unwrap();
     fn sweep(from: &str) -> Vec<&str> {
-        let args = ["sweep", "phase", "--steps", "3", "--from", from, "--to", "3"];
+        let args = [
+            "sweep", "phase", "--steps", "3", "--from", from, "--to", "3",
+        ];
         [&args[..], &["--out", "out"]].concat()
     }
     let first = support::run_in(Some(dir.path()), &sweep("0"), None);
@@ -204,8 +224,16 @@ fn a_failed_sweep_leaves_the_previous_set_untouched() {
     let out = support::run_with_file_limit(dir.path(), 4, &sweep("1"));
     support::assert_no_panic(&out, "sweep");
     assert_eq!(code(&out), Some(1), "{}", stderr(&out));
-    assert!(stderr(&out).contains("cannot write out/"), "{}", stderr(&out));
-    assert_eq!(read_all(&dir.path().join("out")), before, "old set kept whole");
+    assert!(
+        stderr(&out).contains("cannot write out/"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(
+        read_all(&dir.path().join("out")),
+        before,
+        "old set kept whole"
+    );
 }
 
 #[test]
@@ -240,7 +268,10 @@ fn refused(dir: &Path, args: &[&str], stdin: Option<&[u8]>) -> String {
     let err = stderr(&out);
     assert_eq!(code(&out), Some(2), "{args:?}: {err}");
     assert!(err.len() < 600, "{args:?}: message of {} bytes", err.len());
-    let left: Vec<String> = names_in(dir).into_iter().filter(|n| n != "p.toml").collect();
+    let left: Vec<String> = names_in(dir)
+        .into_iter()
+        .filter(|n| n != "p.toml")
+        .collect();
     assert!(left.is_empty(), "{args:?} wrote {left:?}");
     err
 }
@@ -270,7 +301,11 @@ fn huge_keys_sections_and_values_are_cut_in_messages() {
     let line = format!("{{\"{long}\": 1}}\n{{\"phase\": \"{long}\"}}\n");
     let out = support::run(&["evaluate"], Some(line.as_bytes()));
     for l in stdout(&out).lines() {
-        assert!(l.len() < 600 && l.contains("kkk…"), "{} bytes: {l:.200}", l.len());
+        assert!(
+            l.len() < 600 && l.contains("kkk…"),
+            "{} bytes: {l:.200}",
+            l.len()
+        );
     }
 }
 
@@ -286,7 +321,10 @@ fn the_settle_bounds_error_names_file_and_line() {
 fn a_known_key_at_top_level_is_named_with_its_section() {
     let err = refused_preset(b"description = \"x\"\ngravity = 9.81\n");
     assert!(err.contains("p.toml:2:"), "{err}");
-    assert!(err.contains("`gravity`") && err.contains("[robot]"), "{err}");
+    assert!(
+        err.contains("`gravity`") && err.contains("[robot]"),
+        "{err}"
+    );
     assert!(!err.contains("unknown section"), "{err}");
     let err = refused_preset(b"frequency = 7000\n");
     assert!(err.contains("[drive]"), "{err}");
@@ -295,7 +333,10 @@ fn a_known_key_at_top_level_is_named_with_its_section() {
 #[test]
 fn huge_numbers_print_short_also_in_ranges() {
     let err = refused_preset(b"[robot]\nmain_mass = 1e308\n");
-    assert!(err.contains("1e308") && err.contains("(0, 1000] kg"), "{err}");
+    assert!(
+        err.contains("1e308") && err.contains("(0, 1000] kg"),
+        "{err}"
+    );
     let err = refused_preset(b"[robot]\nstiffness = -1.5e300\n");
     assert!(err.contains("-1.5e300") && err.contains("1e15"), "{err}");
     assert!(!err.contains("0000000000"), "{err}");
@@ -329,9 +370,14 @@ fn sweep_refuses_non_finite_ranges_by_name() {
             "{args:?}: {err}"
         );
     }
-    let args = ["sweep", "key", "--key", "phase", "--from", "nan", "--to", "1"];
+    let args = [
+        "sweep", "key", "--key", "phase", "--from", "nan", "--to", "1",
+    ];
     let err = refused(dir.path(), &args, None);
-    assert!(err.contains("--from NaN") && !err.contains("needs --from"), "{err}");
+    assert!(
+        err.contains("--from NaN") && !err.contains("needs --from"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -11,13 +11,38 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stickslip::model::{preset, Design, PARAMS};
 
-const SEED: u64 = 0x5715_c4_5119;
+const SEED: u64 = 0x0057_15c4_5119;
 
 /// Values that are wrong in some way: out of range, non-finite, not numbers, not TOML.
 const CORRUPT: &[&str] = &[
-    "nan", "inf", "-inf", "+inf", "1e308", "1e400", "-1e308", "-1", "0", "-0.0", "5e-324",
-    "99999999999999999999", "0x7fffffffffffffff", "0b101", "1_000", "+1", ".5", "1.", "",
-    "\"text\"", "'x'", "true", "[1, 2]", "{ a = 1 }", "1979-05-27", "0.5pi", "1e3e3", "--1",
+    "nan",
+    "inf",
+    "-inf",
+    "+inf",
+    "1e308",
+    "1e400",
+    "-1e308",
+    "-1",
+    "0",
+    "-0.0",
+    "5e-324",
+    "99999999999999999999",
+    "0x7fffffffffffffff",
+    "0b101",
+    "1_000",
+    "+1",
+    ".5",
+    "1.",
+    "",
+    "\"text\"",
+    "'x'",
+    "true",
+    "[1, 2]",
+    "{ a = 1 }",
+    "1979-05-27",
+    "0.5pi",
+    "1e3e3",
+    "--1",
 ];
 
 /// A shrunk or stretched copy of a typical value: accepted, and within today's engine.
@@ -32,7 +57,10 @@ fn value_text(rng: &mut ChaCha8Rng) -> String {
         1 => format!("{:e}", f64::from_bits(rng.random())),
         2 => format!("{}", rng.random::<i64>()),
         3 => format!("\"{}\"", "v".repeat(rng.random_range(100..20_000))),
-        4 => format!("{}", rng.random_range(-2.0..2.0) * 10f64.powi(rng.random_range(-12..16))),
+        4 => format!(
+            "{}",
+            rng.random_range(-2.0..2.0) * 10f64.powi(rng.random_range(-12..16))
+        ),
         _ => format!("{}", moderate(rng, 1.0)),
     }
 }
@@ -118,15 +146,26 @@ fn assignment_text(rng: &mut ChaCha8Rng) -> String {
 fn assert_in_range(d: &Design, input: &str) {
     for p in PARAMS {
         if let Some(v) = d.get(p.key) {
-            assert!(p.check(v).is_ok(), "{} = {v} accepted from {input:.300}", p.key);
+            assert!(
+                p.check(v).is_ok(),
+                "{} = {v} accepted from {input:.300}",
+                p.key
+            );
         }
     }
-    assert!(d.check_consistency().is_ok(), "inconsistent from {input:.300}");
+    assert!(
+        d.check_consistency().is_ok(),
+        "inconsistent from {input:.300}"
+    );
 }
 
 /// A refusal is a short message, not an echo of the input.
 fn assert_short(message: &str, input: &str) {
-    assert!(message.len() < 800, "{} bytes for {input:.300}", message.len());
+    assert!(
+        message.len() < 800,
+        "{} bytes for {input:.300}",
+        message.len()
+    );
 }
 
 fn guarded<T>(input: &str, f: impl FnOnce() -> T) -> T {
@@ -161,7 +200,10 @@ fn presets_and_assignments_in_process() {
         }
     }
     // The generator must exercise both sides, or the test says little.
-    assert!(accepted > 200 && refused > 2000, "{accepted} accepted, {refused} refused");
+    assert!(
+        accepted > 200 && refused > 2000,
+        "{accepted} accepted, {refused} refused"
+    );
 }
 
 /// What the command line should do with a preset's bytes and an assignment: Ok when accepted.
@@ -200,13 +242,20 @@ fn presets_and_assignments_through_the_binary() {
         // Refused input: simulate with a trace must write nothing. Accepted input: evaluate
         // with no lines reads the design and evaluates nothing, which keeps the run fast.
         let args: &[&str] = match want {
-            Err(_) => &["simulate", "--preset", "p.toml", "--set", &set, "--trace", "t.csv"],
+            Err(_) => &[
+                "simulate", "--preset", "p.toml", "--set", &set, "--trace", "t.csv",
+            ],
             Ok(()) => &["evaluate", "--preset", "p.toml", "--set", &set],
         };
         let out = support::run_in(Some(dir.path()), args, Some(b""));
         support::assert_no_panic(&out, &input);
         let expected_code = if want.is_ok() { 0 } else { 2 };
-        assert_eq!(code(&out), Some(expected_code), "{input:.300}: {}", stderr(&out));
+        assert_eq!(
+            code(&out),
+            Some(expected_code),
+            "{input:.300}: {}",
+            stderr(&out)
+        );
         assert_eq!(names_in(dir.path()), ["p.toml"], "{input:.300}");
         assert_short(&stderr(&out), &input);
         refused += usize::from(want.is_err());
@@ -221,7 +270,11 @@ fn accepted_presets_simulate_to_finite_figures() {
     for _ in 0..40 {
         let text = near_paper_preset(&mut rng);
         std::fs::write(dir.path().join("p.toml"), &text).unwrap();
-        let out = support::run_in(Some(dir.path()), &["simulate", "--json", "--preset", "p.toml"], None);
+        let out = support::run_in(
+            Some(dir.path()),
+            &["simulate", "--json", "--preset", "p.toml"],
+            None,
+        );
         support::assert_no_panic(&out, &text);
         assert_eq!(code(&out), Some(0), "{text}: {}", stderr(&out));
         let v: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
@@ -236,7 +289,10 @@ fn assert_finite_figures(v: &serde_json::Value, input: &str) {
     for (key, figure) in obj {
         match figure {
             serde_json::Value::Number(n) => {
-                assert!(n.as_f64().is_some_and(f64::is_finite), "{key} in {v} ({input:.200})")
+                assert!(
+                    n.as_f64().is_some_and(f64::is_finite),
+                    "{key} in {v} ({input:.200})"
+                )
             }
             serde_json::Value::Object(_) => assert_finite_figures(figure, input),
             serde_json::Value::Null if key == "ratio" => {
@@ -254,7 +310,13 @@ fn assert_finite_figures(v: &serde_json::Value, input: &str) {
 
 /// One evaluate input line and whether it must be refused.
 fn evaluate_line(rng: &mut ChaCha8Rng) -> (Vec<u8>, bool) {
-    let keys = ["main_mass", "horizontal_mass", "vertical_mass", "frequency", "amplitude"];
+    let keys = [
+        "main_mass",
+        "horizontal_mass",
+        "vertical_mass",
+        "frequency",
+        "amplitude",
+    ];
     let mut good = Vec::new();
     for k in keys {
         if rng.random_bool(0.4) {
@@ -272,18 +334,30 @@ fn evaluate_line(rng: &mut ChaCha8Rng) -> (Vec<u8>, bool) {
         }
         7 => {
             let text = object(&good);
-            (text[..rng.random_range(0..text.len())].as_bytes().to_vec(), true)
+            (
+                text.as_bytes()[..rng.random_range(0..text.len())].to_vec(),
+                true,
+            )
         }
         8 => (b"{\"frequency\": \xff\xfe7000}".to_vec(), true),
-        _ => (["5", "\"x\"", "[]", "null", "{bad"][rng.random_range(0..5)].into(), true),
+        _ => (
+            ["5", "\"x\"", "[]", "null", "{bad"][rng.random_range(0..5)].into(),
+            true,
+        ),
     }
 }
 
 /// A `"key": value` that makes a line bad.
 fn bad_field(rng: &mut ChaCha8Rng) -> String {
     match rng.random_range(0..6) {
-        0 => format!("\"frequency\": {}", ["1e308", "-1", "0", "1e400"][rng.random_range(0..4)]),
-        1 => format!("\"phase\": {}", ["\"x\"", "null", "[1]", "{}", "true"][rng.random_range(0..5)]),
+        0 => format!(
+            "\"frequency\": {}",
+            ["1e308", "-1", "0", "1e400"][rng.random_range(0..4)]
+        ),
+        1 => format!(
+            "\"phase\": {}",
+            ["\"x\"", "null", "[1]", "{}", "true"][rng.random_range(0..5)]
+        ),
         2 => format!("\"{}\": 1", "k".repeat(rng.random_range(81..20_000))),
         3 => "\"frequency\": 7000, \"frequency\": 8000".to_string(),
         4 => "\"nonsense\": 1".to_string(),
@@ -320,7 +394,12 @@ fn check_batch(input: &[u8], expect: &[(usize, bool)]) {
     let out = support::run(&["evaluate"], Some(input));
     support::assert_no_panic(&out, "evaluate batch");
     let any_bad = expect.iter().any(|(_, bad)| *bad);
-    assert_eq!(code(&out), Some(if any_bad { 1 } else { 0 }), "{}", stderr(&out));
+    assert_eq!(
+        code(&out),
+        Some(if any_bad { 1 } else { 0 }),
+        "{}",
+        stderr(&out)
+    );
     let text = stdout(&out);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), expect.len(), "one output line per input line");
