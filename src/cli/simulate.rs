@@ -22,10 +22,21 @@ pub struct Args {
     #[arg(long, value_name = "FILE.csv")]
     trace: Option<PathBuf>,
     /// Samples per second of the trace.
-    #[arg(long, value_name = "HZ", default_value_t = 1e6)]
+    // Hyphen values so that `-inf` or `-1` reach our check instead of clap's "unexpected argument".
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 1e6,
+        allow_hyphen_values = true
+    )]
     trace_rate: f64,
     /// Duration of the trace (s); the paper's figures show the first 3 ms.
-    #[arg(long, value_name = "SECONDS", default_value_t = 3e-3)]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 3e-3,
+        allow_hyphen_values = true
+    )]
     trace_duration: f64,
     /// Start the trace from the steady-state guess instead of from rest.
     #[arg(long)]

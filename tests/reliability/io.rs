@@ -381,6 +381,16 @@ fn sweep_refuses_non_finite_ranges_by_name() {
 }
 
 #[test]
+fn trace_options_refuse_negative_and_non_finite_values_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    for (option, value) in [("--trace-rate", "-inf"), ("--trace-duration", "-1")] {
+        let args = ["simulate", "--trace", "t.csv", option, value];
+        let err = refused(dir.path(), &args, None);
+        assert!(err.contains(&format!("{option} {value}:")), "{err}");
+    }
+}
+
+#[test]
 fn an_assignment_names_a_bad_key_before_its_value() {
     let dir = tempfile::tempdir().unwrap();
     let err = refused(dir.path(), &["simulate", "--set", "ph ase==1"], None);

@@ -177,7 +177,7 @@ fn guarded<T>(input: &str, f: impl FnOnce() -> T) -> T {
 fn presets_and_assignments_in_process() {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED);
     let (mut accepted, mut refused) = (0, 0);
-    for _ in 0..4000 {
+    for _ in 0..6000 {
         let text = preset_text(&mut rng);
         match guarded(&text, || preset::parse(&text, "fuzz.toml")) {
             Ok(d) => {
@@ -191,7 +191,7 @@ fn presets_and_assignments_in_process() {
             }
         }
     }
-    for _ in 0..4000 {
+    for _ in 0..6000 {
         let a = assignment_text(&mut rng);
         let mut d = Design::table4();
         match guarded(&a, || d.apply_assignment(&a)) {
@@ -201,7 +201,7 @@ fn presets_and_assignments_in_process() {
     }
     // The generator must exercise both sides, or the test says little.
     assert!(
-        accepted > 200 && refused > 2000,
+        accepted > 300 && refused > 3000,
         "{accepted} accepted, {refused} refused"
     );
 }
