@@ -79,14 +79,14 @@ pub fn parse(text: &str, source_name: &str) -> Result<Design, PresetError> {
     Ok(design)
 }
 
+/// Byte offsets of a TOML item in the text.
 type Span = std::ops::Range<usize>;
-type DeTableRef<'a> = toml::de::DeTable<'a>;
 
 /// The table of a top-level entry, or why it is not a section of keys.
 fn section_table<'v, 'a>(
     name: &str,
     value: &'v toml::de::DeValue<'a>,
-) -> Result<&'v DeTableRef<'a>, String> {
+) -> Result<&'v toml::de::DeTable<'a>, String> {
     if keys_of(name).is_empty() {
         return Err(match spec(name) {
             Some(p) => format!(

@@ -121,8 +121,9 @@ fn evaluate_skips_a_line_too_long_to_hold_and_goes_on() {
     assert!(lines[1]["mean_velocity"].is_number());
 }
 
-/// Results stream: with stdin still open, the answer to the first line arrives. Were output
-/// held to the end of the input, the read below would never return (this test would hang).
+/// Results stream: with stdin still open, the answer to each line arrives. Were output held to
+/// the end of the input, no answer would come; the generous wait only keeps such a regression
+/// from hanging the suite (it measures nothing).
 #[test]
 fn evaluate_answers_each_line_before_the_input_ends() {
     use std::io::{BufRead, BufReader, Write};
@@ -133,12 +134,19 @@ fn evaluate_answers_each_line_before_the_input_ends() {
         .spawn()
         .unwrap();
     let mut input = child.stdin.take().unwrap();
-    let mut output = BufReader::new(child.stdout.take().unwrap());
+    let output = BufReader::new(child.stdout.take().unwrap());
+    let (answers, answer) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in output.lines() {
+            let _ = answers.send(line.unwrap());
+        }
+    });
     for frequency in [7000, 8000] {
         writeln!(input, "{{\"frequency\": {frequency}}}").unwrap();
         input.flush().unwrap();
-        let mut line = String::new();
-        output.read_line(&mut line).unwrap();
+        let line = answer
+            .recv_timeout(std::time::Duration::from_secs(300))
+            .expect("an answer while stdin is still open: results must stream");
         let v: serde_json::Value = serde_json::from_str(&line).unwrap();
         assert_eq!(v["frequency"], frequency, "{line}");
     }
