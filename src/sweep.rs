@@ -37,7 +37,7 @@ impl Axis {
             .map(|i| from + (to - from) * i as f64 / (steps - 1) as f64)
             .collect();
         for v in [from, to] {
-            s.check(v).map_err(|e| format!("`{key}` = {e}"))?;
+            s.check(v).map_err(|e| format!("`{key}` {e}"))?;
         }
         Ok(Axis {
             key: s.key.to_string(),
@@ -52,7 +52,7 @@ impl Axis {
             return Err(format!("no values given for `{key}`"));
         }
         for &v in &values {
-            s.check(v).map_err(|e| format!("`{key}` = {e}"))?;
+            s.check(v).map_err(|e| format!("`{key}` {e}"))?;
         }
         Ok(Axis {
             key: s.key.to_string(),

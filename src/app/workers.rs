@@ -529,7 +529,7 @@ pub fn save_preset(dir: &Path, design: &Design) -> Result<String, String> {
         .find(|p| !p.exists())
         .ok_or("no free file name")?;
     let text = to_toml(design, "saved from the stickslip explorer");
-    write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    write_atomic(&path, text.as_bytes()).map_err(|e| e.to_string())?;
     Ok(path.display().to_string())
 }
 

@@ -75,7 +75,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "stdout is not a terminal: printing the headless summary instead of the explorer"
         );
         let e = metrics::evaluate(&design).context("simulation failed")?;
-        print!("{}", report::summary(&design, &e));
+        super::write_stdout(&report::summary(&design, &e))?;
         return Ok(ExitCode::SUCCESS);
     }
     let marker = match args.marker {

@@ -219,7 +219,7 @@ fn advance(mut run: Run, out: &Path, interrupted: &AtomicBool) -> anyhow::Result
     run.seconds = base_seconds + started.elapsed().as_secs_f64();
     save_checkpoint(&checkpoint_path, &run)?;
     let summary = write_outputs(out, &run)?;
-    println!("{}", serde_json::to_string_pretty(&summary)?);
+    super::write_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -309,9 +309,9 @@ fn history_row(engine: &Nsga2, is_robot: bool) -> HistoryRow {
     }
 }
 
-/// Writes one result file atomically; the error names the file.
+/// Writes one result file atomically; the error names the file (`write_atomic` does).
 fn write(path: &Path, contents: &[u8]) -> anyhow::Result<()> {
-    write_atomic(path, contents).with_context(|| format!("cannot write {}", path.display()))
+    Ok(write_atomic(path, contents)?)
 }
 
 fn save_checkpoint(path: &Path, run: &Run) -> anyhow::Result<()> {

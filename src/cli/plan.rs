@@ -1,6 +1,7 @@
 //! `stickslip plan --velocity V`: the least-power drive that reaches a wanted velocity.
 
-use super::{DesignArgs, InputError};
+use super::{write_stdout, DesignArgs, InputError};
+use crate::model::text::{cut, short_number};
 use crate::plan::{parse_velocity, plan, Drive, Limits, Plan};
 use serde_json::json;
 use std::process::ExitCode;
@@ -15,7 +16,7 @@ pub struct Args {
     #[command(flatten)]
     design: DesignArgs,
     /// Largest amplitude the planner may use (V).
-    #[arg(long, default_value_t = 160.0)]
+    #[arg(long, default_value_t = 160.0, allow_hyphen_values = true)]
     max_amplitude: f64,
     /// Print one JSON object.
     #[arg(long)]
@@ -33,12 +34,12 @@ fn drive_json(d: &Drive) -> serde_json::Value {
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let design = args.design.design()?;
-    let target =
-        parse_velocity(&args.velocity).map_err(|e| InputError(format!("--velocity {e}")))?;
+    let target = parse_velocity(&args.velocity)
+        .map_err(|e| InputError(format!("--velocity {}", cut_quoted(&e))))?;
     if !(args.max_amplitude > 0.0 && args.max_amplitude <= 1e5) {
         return Err(InputError(format!(
             "--max-amplitude {}: allowed (0, 100000] V",
-            args.max_amplitude
+            short_number(args.max_amplitude)
         ))
         .into());
     }
@@ -52,54 +53,82 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let direction = if target > 0.0 { "forward" } else { "backward" };
     match answer {
         Plan::Reached(d) => {
-            if args.json {
+            let text = if args.json {
                 let mut o = drive_json(&d);
                 o["reachable"] = json!(true);
                 o["target_velocity"] = json!(target);
                 o["seconds"] = json!(seconds);
-                println!("{o}");
+                format!("{o}\n")
             } else {
-                let e = &d.evaluation;
-                println!("target velocity     {:.6} mm/s ({direction})", target * 1e3);
-                println!(
-                    "drive               V {:.3} V, f {:.1} Hz, phi {:.4}pi ({:.4} rad)",
-                    d.amplitude,
-                    d.frequency,
-                    d.phase / std::f64::consts::PI,
-                    d.phase
-                );
-                println!(
-                    "reaches             {:.6} mm/s with {:.6} mW of friction power",
-                    e.mean_velocity * 1e3,
-                    e.mean_power * 1e3
-                );
-                println!(
-                    "least normal force  {:.4} N (no separation)",
-                    e.min_normal_force
-                );
-                println!("use it              stickslip simulate --set amplitude={} --set frequency={} --set phase={}", d.amplitude, d.frequency, d.phase);
-                println!("planned in          {seconds:.2} s");
-            }
+                reached_text(&d, target, direction, seconds)
+            };
+            write_stdout(&text)?;
             Ok(ExitCode::SUCCESS)
         }
         Plan::OutOfReach(fastest) => {
             if args.json {
-                println!(
-                    "{}",
-                    json!({
-                        "reachable": false, "target_velocity": target,
-                        "fastest": fastest.as_ref().map(drive_json), "seconds": seconds,
-                    })
-                );
+                let o = json!({
+                    "reachable": false, "target_velocity": target,
+                    "fastest": fastest.as_ref().map(drive_json), "seconds": seconds,
+                });
+                write_stdout(&format!("{o}\n"))?;
             }
             match fastest {
                 Some(d) => eprintln!(
-                    "error: {:.6} mm/s is out of reach without separation at up to {} V; the fastest {direction} drive found reaches {:.6} mm/s (V {:.2} V, f {:.0} Hz, phi {:.3}pi)",
-                    target * 1e3, args.max_amplitude, d.evaluation.mean_velocity * 1e3, d.amplitude, d.frequency, d.phase / std::f64::consts::PI
+                    "error: {} mm/s is out of reach without separation at up to {} V; the fastest {direction} drive found reaches {:.6} mm/s (V {:.2} V, f {:.0} Hz, phi {:.3}pi)",
+                    short_number(target * 1e3), short_number(args.max_amplitude), d.evaluation.mean_velocity * 1e3, d.amplitude, d.frequency, d.phase / std::f64::consts::PI
                 ),
-                None => eprintln!("error: no drive up to {} V moves this robot {direction} without separation", args.max_amplitude),
+                None => eprintln!("error: no drive up to {} V moves this robot {direction} without separation", short_number(args.max_amplitude)),
             }
             Ok(ExitCode::from(1))
         }
     }
+}
+
+/// The text answer for a reached velocity.
+fn reached_text(d: &Drive, target: f64, direction: &str, seconds: f64) -> String {
+    let e = &d.evaluation;
+    let pi = std::f64::consts::PI;
+    [
+        format!("target velocity     {:.6} mm/s ({direction})", target * 1e3),
+        format!(
+            "drive               V {:.3} V, f {:.1} Hz, phi {:.4}pi ({:.4} rad)",
+            d.amplitude,
+            d.frequency,
+            d.phase / pi,
+            d.phase
+        ),
+        format!(
+            "reaches             {:.6} mm/s with {:.6} mW of friction power",
+            e.mean_velocity * 1e3,
+            e.mean_power * 1e3
+        ),
+        format!(
+            "least normal force  {:.4} N (no separation)",
+            e.min_normal_force
+        ),
+        format!(
+            "use it              stickslip simulate --set amplitude={} --set frequency={} --set phase={}",
+            d.amplitude, d.frequency, d.phase
+        ),
+        format!("planned in          {seconds:.2} s\n"),
+    ]
+    .join("\n")
+}
+
+/// The message with each `quoted` piece of user text cut, since the planner echoes the velocity
+/// (and its number) whole.
+fn cut_quoted(message: &str) -> String {
+    message
+        .split('`')
+        .enumerate()
+        .map(|(i, part)| {
+            if i % 2 == 1 {
+                cut(part)
+            } else {
+                part.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("`")
 }

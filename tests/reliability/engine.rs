@@ -34,7 +34,7 @@ fn values_outside_the_verified_region_are_refused_naming_the_range() {
         let key = set.split('=').next().unwrap();
         assert_eq!(code(&out), Some(2), "{set}: {err}");
         assert!(
-            err.contains(key) && err.contains("allowed range"),
+            err.contains(key) && err.contains("must lie in"),
             "{set}: {err}"
         );
         assert!(stdout(&out).is_empty(), "{set}: nothing on stdout");
@@ -81,10 +81,7 @@ fn evaluate_refuses_a_line_outside_the_region_without_hanging() {
     assert_eq!(code(&out), Some(1), "{}", stderr(&out));
     let v: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
     let e = v["error"].as_str().unwrap();
-    assert!(
-        e.starts_with("line 1:") && e.contains("allowed range"),
-        "{e}"
-    );
+    assert!(e.starts_with("line 1:") && e.contains("must lie in"), "{e}");
     assert!(v.get("mean_velocity").is_none());
 }
 

@@ -208,9 +208,9 @@ fn sighup_restores_the_terminal() {
 #[test]
 fn population_and_generations_are_bounded_as_in_presets() {
     for (option, value, range) in [
-        ("--population", "2000000", "[4, 1000000]"),
-        ("--population", "2", "[4, 1000000]"),
-        ("--generations", "20000000", "[0, 10000000]"),
+        ("--population", "2000000", "[4, 1e6]"),
+        ("--population", "2", "[4, 1e6]"),
+        ("--generations", "20000000", "[0, 1e7]"),
     ] {
         let out = support::run(&[option, value], None);
         let err = support::stderr(&out);

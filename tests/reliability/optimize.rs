@@ -170,11 +170,11 @@ fn impossible_settings_and_progress_are_refused() {
             cp["engine"]["settings"]["population"] = 0.into();
             cp["engine"]["population"] = Value::Array(Vec::new());
         },
-        "population: 0 is outside",
+        "population: must lie in [4, 1e6], got 0",
     );
     assert_edit_refused(
         |cp| cp["engine"]["settings"]["mutation_rate"] = 5.0.into(),
-        "mutation_rate: 5 is outside",
+        "mutation_rate: must lie in [0, 1], got 5",
     );
     assert_edit_refused(
         |cp| cp["engine"]["generation"] = 1000.into(),
