@@ -116,13 +116,38 @@ fn near_paper_preset(rng: &mut ChaCha8Rng) -> String {
     use stickslip::model::Named;
     let which = [Named::Table1, Named::Table4, Named::Prototype][rng.random_range(0..3)];
     let mut d = Design::named(which);
-    for key in ["horizontal_mass", "vertical_mass", "frequency", "amplitude"] {
+    for key in ROBOT_AND_DRIVE {
         if rng.random_bool(0.5) {
-            let v = moderate(rng, d.get(key).unwrap());
-            d.set(key, v).unwrap();
+            d.set(key, anywhere_in_range(rng, key)).unwrap();
         }
     }
     preset::to_toml(&d, "fuzz")
+}
+
+/// The robot and drive keys whose whole allowed range (the verified region) the fuzz draws from.
+const ROBOT_AND_DRIVE: [&str; 11] = [
+    "main_mass",
+    "horizontal_mass",
+    "vertical_mass",
+    "stiffness",
+    "damping",
+    "voltage_coefficient",
+    "friction_coefficient",
+    "gravity",
+    "frequency",
+    "amplitude",
+    "phase",
+];
+
+/// A value anywhere in the key's allowed range: log-uniform where the range is positive.
+fn anywhere_in_range(rng: &mut ChaCha8Rng, key: &str) -> f64 {
+    let p = stickslip::model::spec(key).unwrap();
+    let v = if p.min > 0.0 {
+        rng.random_range(p.min.ln()..=p.max.ln()).exp()
+    } else {
+        rng.random_range(p.min..=p.max)
+    };
+    v.clamp(p.min, p.max)
 }
 
 /// `KEY=VALUE` as it might be typed.
@@ -194,7 +219,10 @@ fn presets_and_assignments_in_process() {
     for _ in 0..6000 {
         let a = assignment_text(&mut rng);
         let mut d = Design::table4();
-        match guarded(&a, || d.apply_assignment(&a)) {
+        // As the command line does: every assignment, then the relations between keys.
+        match guarded(&a, || {
+            d.apply_assignment(&a).and_then(|()| d.check_consistency())
+        }) {
             Ok(()) => assert_in_range(&d, &a),
             Err(e) => assert_short(&e, &a),
         }
@@ -310,17 +338,10 @@ fn assert_finite_figures(v: &serde_json::Value, input: &str) {
 
 /// One evaluate input line and whether it must be refused.
 fn evaluate_line(rng: &mut ChaCha8Rng) -> (Vec<u8>, bool) {
-    let keys = [
-        "main_mass",
-        "horizontal_mass",
-        "vertical_mass",
-        "frequency",
-        "amplitude",
-    ];
     let mut good = Vec::new();
-    for k in keys {
-        if rng.random_bool(0.4) {
-            let v = moderate(rng, Design::table4().get(k).unwrap());
+    for k in ROBOT_AND_DRIVE {
+        if rng.random_bool(0.3) {
+            let v = anywhere_in_range(rng, k);
             good.push(format!("\"{k}\": {v}"));
         }
     }
