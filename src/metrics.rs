@@ -47,7 +47,8 @@ pub struct Evaluation {
     pub stick_share_main: f64,
     /// Share of window time mh sticks.
     pub stick_share_aux: f64,
-    /// Whether settling met its tolerance before `max_settle_periods`.
+    /// Whether settling met its tolerance before `max_settle_periods`: always true for what
+    /// [`evaluate`] returns (an unsettled run is an [`EvalError::Unsettled`]).
     pub settled: bool,
     /// Drive periods simulated before the window.
     pub settle_periods: u64,
@@ -59,7 +60,7 @@ pub struct Evaluation {
     pub window_seconds: f64,
     /// Friction events per drive period in the window.
     pub events_per_period: f64,
-    /// Integration steps per drive period.
+    /// Integration steps per drive period in the window (the settling grid has half as many).
     pub steps_per_period: u64,
     /// Energy over the window.
     pub energy: EnergyBalance,
@@ -349,8 +350,9 @@ pub struct Settling {
 
 /// Contraction ratios remembered per lag in [`settle`].
 const RATIO_MEMORY: usize = 3;
-/// The largest contraction ratio per period [`settle`] believes; slower transients are
-/// bounded by the remaining-transient estimate `change·ρ/(1 − ρ)` at this ratio.
+/// The largest contraction ratio per period [`settle`] believes. The remaining transient is
+/// estimated as `change·ρ/(1 − ρ)`; for a transient slower than this the estimate is low, which
+/// the accuracy tests against a reference with a 10⁴ times tighter tolerance bound in practice.
 const MAX_RATIO: f64 = 0.99;
 
 /// Runs whole periods until the once-per-period state (velocities, stack deflections and the

@@ -58,18 +58,20 @@ const FINE: usize = 7;
 /// Bisection steps on V (relative precision 2⁻³⁰).
 const BISECTIONS: usize = 30;
 
-fn with_drive(base: &Design, amplitude: f64, frequency: f64, phase: f64) -> Design {
+/// The base design driven at (V, f, φ) on both stacks; `None` outside the allowed ranges, which
+/// the planner then treats as out of reach (never a design outside the verified region).
+fn with_drive(base: &Design, amplitude: f64, frequency: f64, phase: f64) -> Option<Design> {
     let mut d = *base;
-    d.drive.amplitude = amplitude;
     d.drive.horizontal_amplitude = None;
     d.drive.vertical_amplitude = None;
-    d.drive.frequency = frequency;
-    d.drive.phase = phase;
-    d
+    d.set("amplitude", amplitude).ok()?;
+    d.set("frequency", frequency).ok()?;
+    d.set("phase", phase).ok()?;
+    Some(d)
 }
 
 fn run(base: &Design, v: f64, f: f64, phi: f64) -> Option<Drive> {
-    let e = evaluate(&with_drive(base, v, f, phi)).ok()?;
+    let e = evaluate(&with_drive(base, v, f, phi)?).ok()?;
     Some(Drive {
         amplitude: v,
         frequency: f,

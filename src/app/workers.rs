@@ -18,7 +18,7 @@ use crate::dynamics::{CancelFlag, SimError, Start};
 use crate::metrics::{evaluate_cancellable, EvalError};
 use crate::model::preset::{to_toml, write_atomic};
 use crate::model::Design;
-use crate::optimize::microrobot::{self, Formulation, Microrobot, NOT_MOVING};
+use crate::optimize::microrobot::{self, Formulation, Microrobot};
 use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
 use crate::trace::Tracer;
 use std::path::{Path, PathBuf};
@@ -166,13 +166,10 @@ impl Cancellable {
         self.cancel.load(Ordering::Relaxed)
     }
 
-    /// The outcome of an evaluation that did not run: infeasible beyond any real design.
+    /// The outcome of an evaluation that did not run: that of a failed one (the generation it
+    /// belongs to is discarded anyway).
     pub fn cancelled(&self) -> Outcome {
-        Outcome {
-            objectives: vec![NOT_MOVING; self.inner.objective_names().len()],
-            violation: f64::INFINITY,
-            extra: vec![f64::NAN; self.inner.extra_names().len()],
-        }
+        self.inner.failed()
     }
 }
 
@@ -327,7 +324,10 @@ pub fn view_of(engine: &Nsga2, generations: u64, rate: f64, running: bool) -> Op
         generations,
         evaluations: engine.evaluations(),
         evaluations_per_second: rate,
-        front_size: pop.iter().filter(|i| i.rank == 0).count(),
+        front_size: pop
+            .iter()
+            .filter(|i| i.rank == 0 && !microrobot::is_failure(i))
+            .count(),
         acceptable: pop.iter().filter(|i| microrobot::acceptable(i)).count(),
         hypervolume: front_hypervolume(engine.problem().as_ref(), pop),
         running,

@@ -85,7 +85,14 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         let flag = interrupted.clone();
         // ctrlc takes one handler per process; failing to set one only means Ctrl-C kills the
         // run without a checkpoint, so the error is not fatal.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+        // The first signal (SIGINT, SIGTERM, SIGHUP) asks for a checkpoint at the end of the
+        // generation; a second one, for a user who cannot wait that long, ends the run at once.
+        let _ = ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::SeqCst) {
+                eprintln!("interrupted again: stopped without a checkpoint of this generation");
+                std::process::exit(130);
+            }
+        });
     }
     let checkpoint_path = args.out.join("checkpoint.json");
     let run = if args.resume {
@@ -296,7 +303,10 @@ fn history_row(engine: &Nsga2, is_robot: bool) -> HistoryRow {
     HistoryRow {
         generation: engine.generation(),
         evaluations: engine.evaluations(),
-        front_size: pop.iter().filter(|i| i.rank == 0).count(),
+        front_size: pop
+            .iter()
+            .filter(|i| i.rank == 0 && !(is_robot && microrobot::is_failure(i)))
+            .count(),
         feasible: pop.iter().filter(|i| i.feasible()).count(),
         hypervolume: crate::optimize::front_hypervolume(engine.problem().as_ref(), pop),
         best_ratio: is_robot
@@ -367,21 +377,21 @@ fn front_csv(run: &Run, ranked: &[usize]) -> anyhow::Result<Vec<u8>> {
         run.engine.population(),
         run.robot.is_some(),
     );
+    // Place in the ratio order by member, looked up once (a search per comparison made this
+    // quadratic in the population).
+    let mut place = vec![usize::MAX; pop.len()];
+    for (k, &i) in ranked.iter().enumerate() {
+        place[i] = k;
+    }
     let mut order: Vec<usize> = (0..pop.len()).collect();
-    order.sort_by_key(|&i| {
-        (
-            pop[i].rank,
-            ranked.iter().position(|&r| r == i).unwrap_or(usize::MAX),
-            i,
-        )
-    });
+    order.sort_by_key(|&i| (pop[i].rank, place[i], i));
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = problem.variable_names();
     header.extend(problem.objective_names());
     header.extend(problem.extra_names());
     header.extend(["violation", "feasible", "rank"].map(String::from));
     if is_robot {
-        header.push("ratio".into());
+        header.extend(["ratio", "failed"].map(String::from));
     }
     w.write_record(&header)?;
     for &i in &order {
@@ -391,9 +401,18 @@ fn front_csv(run: &Run, ranked: &[usize]) -> anyhow::Result<Vec<u8>> {
 }
 
 fn front_row(ind: &Individual, is_robot: bool) -> Vec<String> {
+    // A failed evaluation has no figures: its cells stay empty rather than show sentinels.
+    let failed = is_robot && microrobot::is_failure(ind);
+    let number = |v: &f64| {
+        if failed {
+            String::new()
+        } else {
+            format!("{v:e}")
+        }
+    };
     let mut row: Vec<String> = ind.x.iter().map(|v| format!("{v:e}")).collect();
-    row.extend(ind.outcome.objectives.iter().map(|v| format!("{v:e}")));
-    row.extend(ind.outcome.extra.iter().map(|v| format!("{v:e}")));
+    row.extend(ind.outcome.objectives.iter().map(number));
+    row.extend(ind.outcome.extra.iter().map(number));
     let feasible = if is_robot {
         microrobot::acceptable(ind)
     } else {
@@ -408,6 +427,7 @@ fn front_row(ind: &Individual, is_robot: bool) -> Vec<String> {
                 .map(|r| format!("{r:e}"))
                 .unwrap_or_default(),
         );
+        row.push(failed.to_string());
     }
     row
 }

@@ -36,9 +36,14 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let design = args.design.design()?;
     let target = parse_velocity(&args.velocity)
         .map_err(|e| InputError(format!("--velocity {}", cut_quoted(&e))))?;
-    if !(args.max_amplitude > 0.0 && args.max_amplitude <= 1e5) {
+    // The amplitude's own range (the verified region), and more than nothing.
+    let amplitude = crate::model::spec("amplitude").expect("a known key");
+    if let Err(e) = amplitude.check(args.max_amplitude) {
+        return Err(InputError(format!("--max-amplitude: {e}")).into());
+    }
+    if args.max_amplitude <= 0.0 {
         return Err(InputError(format!(
-            "--max-amplitude {}: allowed (0, 100000] V",
+            "--max-amplitude {}: must be above 0 V",
             short_number(args.max_amplitude)
         ))
         .into());

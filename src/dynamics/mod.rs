@@ -156,6 +156,8 @@ pub struct Integrator {
     z: State,
     mode: Mode,
     step: u64,
+    /// Steps taken so far, whatever the grid (the work limit counts these).
+    work: u64,
     offset: f64,
     events: u64,
     /// Work limits of the run: grid steps and friction events.
@@ -187,6 +189,7 @@ impl Integrator {
             z,
             mode,
             step: 0,
+            work: 0,
             offset: 0.0,
             events: 0,
             max_steps: design.simulation.max_steps as u64,
@@ -217,7 +220,7 @@ impl Integrator {
 
     /// The checks made every [`CHECK_EVERY`] steps: work limits, finiteness, cancellation.
     fn check(&self) -> Result<(), SimError> {
-        if self.step >= self.max_steps {
+        if self.work >= self.max_steps {
             return Err(SimError::StepLimit {
                 limit: self.max_steps,
             });
@@ -358,6 +361,7 @@ impl Integrator {
                 }
                 self.z = end;
                 self.step += 1;
+                self.work += 1;
                 start_values = Some(v1);
             }
         }
@@ -383,6 +387,7 @@ impl Integrator {
                 self.offset += half;
                 if self.offset >= self.h * (1.0 - 1e-12) {
                     self.step += 1;
+                    self.work += 1;
                     self.offset = 0.0;
                 }
             }
@@ -494,6 +499,7 @@ impl Integrator {
         }
         if self.offset >= self.h * (1.0 - 1e-12) {
             self.step += 1;
+            self.work += 1;
             self.offset = 0.0;
         }
         Ok(())

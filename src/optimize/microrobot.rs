@@ -48,6 +48,12 @@ const REFERENCE_PENALTY: f64 = 1.0;
 /// Velocity scale of the backward-motion violation (m/s).
 const VELOCITY_SCALE: f64 = 1e-4;
 
+/// Whether a member stands for a failed evaluation ([`Microrobot::failed`]): its objectives
+/// are sentinels and its figures NaN, so files show it without numbers.
+pub fn is_failure(ind: &Individual) -> bool {
+    ind.outcome.violation >= FAILED_VIOLATION
+}
+
 /// Indices into [`Outcome::extra`].
 pub mod extra {
     /// v̄ (m/s).
@@ -87,7 +93,7 @@ impl Microrobot {
 
     /// The outcome of a failed evaluation: infeasible beyond any real design, objectives a
     /// finite sentinel, extras NaN (so it is never acceptable and has no ratio).
-    fn failed(&self) -> Outcome {
+    pub fn failed(&self) -> Outcome {
         Outcome {
             objectives: vec![NOT_MOVING; self.objective_names().len()],
             violation: FAILED_VIOLATION,
@@ -285,8 +291,10 @@ mod tests {
     fn an_unsettled_run_is_infeasible() {
         let p = Microrobot::new(unsettled_base(), Formulation::Constrained);
         let design = p.design(&TABLE4).unwrap();
-        // Today an unsettled run is an `Ok` flagged unsettled; with the engine's change, an `Err`.
-        assert!(evaluate(&design).map_or(true, |e| !e.settled));
+        assert!(matches!(
+            evaluate(&design),
+            Err(crate::metrics::EvalError::Unsettled { .. })
+        ));
         assert_failed(&p, &p.evaluate(&TABLE4));
     }
 

@@ -48,7 +48,7 @@ pub fn sort_fronts<T: AsRef<[f64]>>(objectives: &[T], violations: &[f64]) -> Vec
         let v = violations[infeasible[i]];
         let j = infeasible[i..]
             .iter()
-            .position(|&k| violations[k] != v)
+            .position(|&k| violations[k].total_cmp(&v).is_ne())
             .map_or(infeasible.len(), |p| i + p);
         fronts.push(infeasible[i..j].to_vec());
         i = j;

@@ -214,24 +214,51 @@ fn weight(d: &Design) -> f64 {
     (d.robot.main_mass + d.robot.vertical_mass) * d.robot.gravity
 }
 
+/// Runs `f` on a pool of its own, so that these long parallel tests never hold up the explorer
+/// tests' workers on rayon's global pool (which would make those depend on scheduling).
+fn own_pool<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .build()
+        .expect("a thread pool")
+        .install(f)
+}
+
+#[test]
+fn a_run_cancelled_midway_stops_with_cancelled() {
+    // A long run: at least 100,000 periods of settling (about ten million steps, seconds).
+    let mut d = Design::table4();
+    d.simulation.min_settle_periods = 100_000.0;
+    let flag = Arc::new(AtomicBool::new(false));
+    let worker = {
+        let flag = flag.clone();
+        std::thread::spawn(move || evaluate_cancellable(&d, &flag))
+    };
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    flag.store(true, std::sync::atomic::Ordering::Relaxed);
+    let result = worker.join().expect("no panic");
+    assert_eq!(result.unwrap_err(), EvalError::Sim(SimError::Cancelled));
+}
+
 #[test]
 fn every_design_of_the_verified_region_evaluates_and_closes_its_energy_balance() {
     let designs = verified_region(2000, 3);
-    let failures: Vec<String> = designs
-        .par_iter()
-        .enumerate()
-        .filter_map(|(i, d)| match evaluate(d) {
-            Err(e) => Some(format!("design {i}: {e}")),
-            Ok(e) => {
-                // N_min of the steady state in closed form: the vertical part is linear.
-                let closed = steady_min_normal_force(d);
-                let scale = weight(d).max(closed.abs());
-                let off = (e.min_normal_force - closed).abs() / scale;
-                (off > 1e-3 || !e.settled || e.energy.residual.abs() > 1e-3)
-                    .then(|| format!("design {i}: N_min off by {off:.1e}, {e:?}"))
-            }
-        })
-        .collect();
+    let failures: Vec<String> = own_pool(|| {
+        designs
+            .par_iter()
+            .enumerate()
+            .filter_map(|(i, d)| match evaluate(d) {
+                Err(e) => Some(format!("design {i}: {e}")),
+                Ok(e) => {
+                    // N_min of the steady state in closed form: the vertical part is linear.
+                    let closed = steady_min_normal_force(d);
+                    let scale = weight(d).max(closed.abs());
+                    let off = (e.min_normal_force - closed).abs() / scale;
+                    (off > 1e-3 || !e.settled || e.energy.residual.abs() > 1e-3)
+                        .then(|| format!("design {i}: N_min off by {off:.1e}, {e:?}"))
+                }
+            })
+            .collect()
+    });
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
@@ -250,19 +277,21 @@ fn reference(d: &Design) -> Design {
 #[test]
 fn the_verified_region_agrees_with_a_refined_reference() {
     let designs = verified_region(80, 2);
-    let failures: Vec<String> = designs
-        .par_iter()
-        .enumerate()
-        .filter_map(|(i, d)| {
-            let (a, b) = (evaluate(d).unwrap(), evaluate(&reference(d)).unwrap());
-            let v_scale = b.mean_velocity.abs().max(1e-6);
-            let dv = (a.mean_velocity - b.mean_velocity).abs() / v_scale;
-            let dp = (a.mean_power - b.mean_power).abs() / b.mean_power;
-            let dn = (a.min_normal_force - b.min_normal_force).abs()
-                / weight(d).max(b.min_normal_force.abs());
-            (dv > 5e-3 || dp > 5e-3 || dn > 1e-3)
-                .then(|| format!("design {i}: v {dv:.1e}, P {dp:.1e}, N {dn:.1e}"))
-        })
-        .collect();
+    let failures: Vec<String> = own_pool(|| {
+        designs
+            .par_iter()
+            .enumerate()
+            .filter_map(|(i, d)| {
+                let (a, b) = (evaluate(d).unwrap(), evaluate(&reference(d)).unwrap());
+                let v_scale = b.mean_velocity.abs().max(1e-6);
+                let dv = (a.mean_velocity - b.mean_velocity).abs() / v_scale;
+                let dp = (a.mean_power - b.mean_power).abs() / b.mean_power;
+                let dn = (a.min_normal_force - b.min_normal_force).abs()
+                    / weight(d).max(b.min_normal_force.abs());
+                (dv > 5e-3 || dp > 5e-3 || dn > 1e-3)
+                    .then(|| format!("design {i}: v {dv:.1e}, P {dp:.1e}, N {dn:.1e}"))
+            })
+            .collect()
+    });
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

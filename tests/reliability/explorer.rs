@@ -151,7 +151,10 @@ fn a_cancelled_problem_evaluates_nothing_more() {
     assert_eq!(live, own, "a live flag changes nothing");
     let stopped = problem(true).evaluate_batch(&xs);
     assert_eq!(stopped.len(), xs.len());
-    assert!(stopped.iter().all(|o| o.violation.is_infinite()));
+    let failed = Microrobot::new(Design::table4(), Formulation::Constrained).failed();
+    assert!(stopped
+        .iter()
+        .all(|o| o.violation == failed.violation && o.objectives == failed.objectives));
 }
 
 /// The binary in tmux: `act` (keys or a signal) must end it with the terminal restored.

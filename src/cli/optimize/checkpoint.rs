@@ -53,6 +53,12 @@ impl RunRecord {
     /// The record of a new run from its options.
     pub fn from_args(args: &Args) -> Result<Self, InputError> {
         let problem = args.problem.as_deref().unwrap_or("microrobot").to_string();
+        if problem != "microrobot" && args.formulation.is_some() {
+            return Err(InputError(format!(
+                "--formulation applies to the microrobot only, not to --problem {}",
+                crate::model::text::cut(&problem)
+            )));
+        }
         let formulation = (problem == "microrobot").then(|| {
             args.formulation
                 .as_deref()
@@ -117,10 +123,14 @@ impl RunRecord {
         if let Some(p) = args.problem.as_deref().filter(|&p| p != self.problem) {
             found.push(format!("problem {}, not {p}", self.problem));
         }
-        if let (Some(asked), Some(made)) = (&args.formulation, &self.formulation) {
-            if asked != made {
+        match (&args.formulation, &self.formulation) {
+            (Some(asked), Some(made)) if asked != made => {
                 found.push(format!("formulation {made}, not {asked}"));
             }
+            (Some(asked), None) => {
+                found.push(format!("no formulation (a benchmark), not {asked}"));
+            }
+            _ => {}
         }
         if args.design.preset.is_some() || !args.design.set.is_empty() {
             let asked = args.design.design()?;
@@ -139,9 +149,9 @@ impl RunRecord {
 /// The settings the options ask for on a resume: each given option, else the recorded value.
 fn asked_settings(args: &Args, recorded: &Settings) -> Settings {
     Settings {
-        population: args
-            .population
-            .map_or(recorded.population, |n| n.next_multiple_of(2)),
+        population: args.population.map_or(recorded.population, |n| {
+            n.checked_next_multiple_of(2).unwrap_or(n)
+        }),
         seed: args.seed.unwrap_or(recorded.seed),
         mutation_rate: args.mutation_rate.unwrap_or(recorded.mutation_rate),
         ..*recorded
