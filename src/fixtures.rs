@@ -45,6 +45,18 @@ pub const UNIFORM_KEYS: [&str; 3] = [
     "vertical_amplitude",
 ];
 
+/// A value anywhere in a key's allowed range: log-uniform where the range is positive (scales
+/// spanning decades), uniform where it starts at zero.
+pub fn draw(rng: &mut ChaCha8Rng, key: &str) -> f64 {
+    let p = spec(key).expect("a known key");
+    let v = if p.min > 0.0 {
+        rng.random_range(p.min.ln()..=p.max.ln()).exp()
+    } else {
+        rng.random_range(p.min..=p.max)
+    };
+    v.clamp(p.min, p.max)
+}
+
 /// Designs drawn, seeded, from every robot and drive key's whole allowed range: the region in
 /// which the engine is verified (README, "Verified region"). Positive scale keys are
 /// log-uniform, μ and the two amplitudes uniform, φ uniform over [0, 2π).
@@ -53,20 +65,26 @@ pub fn verified_region(count: usize, seed: u64) -> Vec<Design> {
     (0..count)
         .map(|_| {
             let mut d = Design::table4();
-            for key in LOG_UNIFORM_KEYS {
-                let p = spec(key).expect("a known key");
-                let v = rng.random_range(p.min.ln()..=p.max.ln()).exp();
-                d.set(key, v.clamp(p.min, p.max)).expect("inside the range");
-            }
-            for key in UNIFORM_KEYS {
-                let p = spec(key).expect("a known key");
-                d.set(key, rng.random_range(p.min..=p.max))
-                    .expect("inside the range");
+            for key in LOG_UNIFORM_KEYS.iter().chain(&UNIFORM_KEYS) {
+                let v = draw(&mut rng, key);
+                d.set(key, v).expect("inside the range");
             }
             d.drive.phase = rng.random_range(0.0..2.0 * PI);
             d
         })
         .collect()
+}
+
+/// The text of a rendered terminal buffer, row by row (for tests of what the explorer shows).
+pub fn buffer_text(buf: &ratatui::buffer::Buffer) -> String {
+    let mut s = String::new();
+    for y in 0..buf.area.height {
+        for x in 0..buf.area.width {
+            s.push_str(buf[(x, y)].symbol());
+        }
+        s.push('\n');
+    }
+    s
 }
 
 /// The heavy corner of the paper's box, slowest to settle there (mh 100 g, mv 20 g, 5 kHz,

@@ -270,15 +270,7 @@ fn screen(app: &App) -> String {
     };
     let mut term = Terminal::new(TestBackend::new(80, 24)).unwrap();
     term.draw(|f| draw(f, app, &theme)).unwrap();
-    let buf = term.backend().buffer();
-    let mut s = String::new();
-    for y in 0..buf.area.height {
-        for x in 0..buf.area.width {
-            s.push_str(buf[(x, y)].symbol());
-        }
-        s.push('\n');
-    }
-    s
+    stickslip::fixtures::buffer_text(term.backend().buffer())
 }
 
 #[test]

@@ -297,15 +297,20 @@ fn a_result_that_cannot_be_replaced_is_named() {
         // A non-empty folder in the file's place can be neither removed nor renamed over.
         std::fs::create_dir_all(dir.path().join(name).join("x")).unwrap();
         let out = optimize(dir.path(), &[&SMALL[..], &["--generations", "1"]].concat());
-        let path = dir.path().join(name);
-        assert_eq!(code(&out), Some(1), "{name}: {}", stderr(&out));
-        assert!(
-            stderr(&out).contains(&*path.to_string_lossy()),
-            "{}",
-            stderr(&out)
-        );
-        assert_no_temporaries(dir.path());
+        assert_write_error_names(&out, dir.path(), name);
     }
+}
+
+/// A failed write: exit 1, the file's path in the message, no temporary left.
+fn assert_write_error_names(out: &Output, dir: &Path, name: &str) {
+    let path = dir.join(name);
+    assert_eq!(code(out), Some(1), "{name}: {}", stderr(out));
+    assert!(
+        stderr(out).contains(&*path.to_string_lossy()),
+        "{}",
+        stderr(out)
+    );
+    assert_no_temporaries(dir);
 }
 
 #[test]
@@ -316,14 +321,7 @@ fn a_write_error_on_resume_names_the_file() {
         std::fs::remove_file(dir.path().join(name)).unwrap();
         std::fs::create_dir_all(dir.path().join(name).join("x")).unwrap();
         let out = optimize(dir.path(), &["--resume", "--generations", "3"]);
-        let path = dir.path().join(name);
-        assert_eq!(code(&out), Some(1), "{name}: {}", stderr(&out));
-        assert!(
-            stderr(&out).contains(&*path.to_string_lossy()),
-            "{}",
-            stderr(&out)
-        );
-        assert_no_temporaries(dir.path());
+        assert_write_error_names(&out, dir.path(), name);
     }
 }
 

@@ -116,7 +116,7 @@ fn near_paper_preset(rng: &mut ChaCha8Rng) -> String {
     use stickslip::model::Named;
     let which = [Named::Table1, Named::Table4, Named::Prototype][rng.random_range(0..3)];
     let mut d = Design::named(which);
-    for key in ROBOT_AND_DRIVE {
+    for key in robot_and_drive() {
         if rng.random_bool(0.5) {
             d.set(key, anywhere_in_range(rng, key)).unwrap();
         }
@@ -125,29 +125,17 @@ fn near_paper_preset(rng: &mut ChaCha8Rng) -> String {
 }
 
 /// The robot and drive keys whose whole allowed range (the verified region) the fuzz draws from.
-const ROBOT_AND_DRIVE: [&str; 11] = [
-    "main_mass",
-    "horizontal_mass",
-    "vertical_mass",
-    "stiffness",
-    "damping",
-    "voltage_coefficient",
-    "friction_coefficient",
-    "gravity",
-    "frequency",
-    "amplitude",
-    "phase",
-];
+fn robot_and_drive() -> impl Iterator<Item = &'static str> {
+    use stickslip::fixtures::{LOG_UNIFORM_KEYS, UNIFORM_KEYS};
+    LOG_UNIFORM_KEYS
+        .into_iter()
+        .chain(UNIFORM_KEYS)
+        .chain(["amplitude", "phase"])
+}
 
-/// A value anywhere in the key's allowed range: log-uniform where the range is positive.
+/// A value anywhere in the key's allowed range.
 fn anywhere_in_range(rng: &mut ChaCha8Rng, key: &str) -> f64 {
-    let p = stickslip::model::spec(key).unwrap();
-    let v = if p.min > 0.0 {
-        rng.random_range(p.min.ln()..=p.max.ln()).exp()
-    } else {
-        rng.random_range(p.min..=p.max)
-    };
-    v.clamp(p.min, p.max)
+    stickslip::fixtures::draw(rng, key)
 }
 
 /// `KEY=VALUE` as it might be typed.
@@ -339,7 +327,7 @@ fn assert_finite_figures(v: &serde_json::Value, input: &str) {
 /// One evaluate input line and whether it must be refused.
 fn evaluate_line(rng: &mut ChaCha8Rng) -> (Vec<u8>, bool) {
     let mut good = Vec::new();
-    for k in ROBOT_AND_DRIVE {
+    for k in robot_and_drive() {
         if rng.random_bool(0.3) {
             let v = anywhere_in_range(rng, k);
             good.push(format!("\"{k}\": {v}"));
