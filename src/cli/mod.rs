@@ -98,9 +98,34 @@ enum Command {
     },
 }
 
+/// Reports what clap refused (exit 2), or prints help and version (exit 0). clap echoes the
+/// offending value whole, so each line of its message is cut like any echoed user text.
+fn parse_failure(e: clap::Error) -> ExitCode {
+    if !e.use_stderr() {
+        let _ = write_stdout(&e.render().to_string());
+        return ExitCode::SUCCESS;
+    }
+    let text = e.render().to_string();
+    let lines: Vec<String> = text.lines().map(cut_line).collect();
+    eprintln!("{}", lines.join("\n"));
+    ExitCode::from(2)
+}
+
+/// A line of a message, cut to twice the echo limit (a line also holds the message's own words).
+fn cut_line(line: &str) -> String {
+    let limit = 2 * crate::model::text::ECHO_LIMIT;
+    match line.char_indices().nth(limit) {
+        Some((end, _)) => format!("{}…", &line[..end]),
+        None => line.to_string(),
+    }
+}
+
 /// Runs the command line; the exit code is 0, 1 (runtime failure) or 2 (bad input).
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return parse_failure(e),
+    };
     let result = match cli.command {
         Some(Command::Simulate(args)) => simulate::run(&args),
         Some(Command::Evaluate(args)) => evaluate::run(&args),

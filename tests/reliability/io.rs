@@ -412,3 +412,30 @@ fn an_assignment_names_a_bad_key_before_its_value() {
     let err = refused(dir.path(), &["simulate", "--set", "phase==1"], None);
     assert!(err.contains("`phase`: `=1` is not a number"), "{err}");
 }
+
+#[test]
+fn a_huge_option_value_is_cut_in_clap_messages_too() {
+    let huge = "9".repeat(100_000);
+    for args in [
+        vec!["optimize", "--population", huge.as_str()],
+        vec!["sweep", "key", "--steps", huge.as_str(), "--out", "x"],
+        vec![
+            "plan",
+            "--velocity",
+            "1mm/s",
+            "--max-amplitude",
+            huge.as_str(),
+        ],
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = support::run_in(Some(dir.path()), &args, None);
+        let err = stderr(&out);
+        assert_eq!(code(&out), Some(2), "{}: {err:.200}", args[0]);
+        assert!(err.len() < 800, "{}: {} bytes", args[0], err.len());
+        assert!(
+            !err.contains(&huge[..200]),
+            "the value is not echoed whole: {err:.300}"
+        );
+        assert!(names_in(dir.path()).is_empty(), "nothing written");
+    }
+}
