@@ -502,14 +502,15 @@ impl App {
             self.say("no front member to apply yet", true);
             return Vec::new();
         };
-        for (key, value) in ["horizontal_mass", "vertical_mass", "frequency", "phase"]
-            .iter()
-            .zip(p.x)
-        {
-            self.design
-                .set(key, value)
-                .expect("front members lie within the ranges");
+        // The optimiser's variables, in its order; a member outside a key's range (it cannot be:
+        // the bounds lie inside, a unit test checks) is refused rather than applied in part.
+        let mut design = self.design;
+        let keys = crate::optimize::microrobot::VARIABLES.iter().map(|v| v.0);
+        if let Err(e) = keys.zip(p.x).try_for_each(|(key, v)| design.set(key, v)) {
+            self.say(format!("cannot apply that member: {e}"), true);
+            return Vec::new();
         }
+        self.design = design;
         self.say(
             format!(
                 "applied front member #{} by v/P to the simulation",

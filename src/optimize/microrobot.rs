@@ -288,6 +288,14 @@ mod tests {
     }
 
     #[test]
+    fn the_variables_bounds_lie_inside_the_preset_ranges() {
+        for (key, lo, hi) in VARIABLES {
+            let spec = crate::model::spec(key).unwrap();
+            assert!(spec.check(lo).is_ok() && spec.check(hi).is_ok(), "{key}");
+        }
+    }
+
+    #[test]
     fn an_unsettled_run_is_infeasible() {
         let p = Microrobot::new(unsettled_base(), Formulation::Constrained);
         let design = p.design(&TABLE4).unwrap();
