@@ -360,33 +360,10 @@ const MAX_RATIO: f64 = 0.99;
 /// and velocity scales, after one period or (a period-doubled orbit) after two.
 pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimError> {
     let s = &design.simulation;
-    let sys = integ.system().clone();
-    let r = &design.robot;
-    let drive = r.voltage_coefficient * design.drive.horizontal().max(design.drive.vertical());
-    let deflection = (drive / r.stiffness).max(1e-15) * sys.scale[idx::X];
-    let speed = deflection * sys.omega * sys.time_unit;
-    let fingerprint = |z: &State, step: f64| {
-        [
-            z[idx::XD] / speed,
-            (z[idx::U] - z[idx::X]) / deflection,
-            z[idx::UD] / speed,
-            z[idx::V] / deflection,
-            z[idx::VD] / speed,
-            step / deflection,
-        ]
-    };
-    let distance = |a: &[f64; 6], b: &[f64; 6]| {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
-    };
+    let scales = Fingerprint::new(integ.system(), design);
     // history[0] is one period back, history[1] two.
     let mut history: [Option<[f64; 6]>; 2] = [None, None];
-    let mut previous_change = [f64::INFINITY; 2];
-    // The last few contraction ratios per lag: an oscillating transient (a complex pair of the
-    // once-per-period map) makes single ratios dip, so the largest recent one is the estimate.
-    let mut ratios = [[1.0f64; RATIO_MEMORY]; 2];
+    let mut transients = [Transient::default(); 2];
     let mut periods = 0u64;
     let max = s.max_settle_periods as u64;
     let min = s.min_settle_periods as u64;
@@ -394,26 +371,14 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimEr
         let x0 = integ.state()[idx::X];
         integ.advance_periods(1, None)?;
         periods += 1;
-        let z = integ.state();
-        let now = fingerprint(z, z[idx::X] - x0);
+        let now = scales.of(integ.state(), x0);
         if !now.iter().all(|v| v.is_finite()) {
             return Err(SimError::NonFinite { time: integ.time() });
         }
         for lag in 0..2 {
             let Some(past) = history[lag] else { continue };
-            let change = distance(&now, &past);
-            // The transient shrinks by a factor ρ per orbit; what is left of it is about
-            // change·ρ/(1 − ρ), which a slowly contracting transient makes larger than `change`.
-            ratios[lag].rotate_right(1);
-            ratios[lag][0] = change / previous_change[lag];
-            let rho = ratios[lag]
-                .iter()
-                .copied()
-                .fold(0.0, f64::max)
-                .min(MAX_RATIO);
-            let left = change * rho / (1.0 - rho);
-            previous_change[lag] = change;
-            if periods >= min && change.max(left) < s.settle_tolerance {
+            let left = transients[lag].left(distance(&now, &past));
+            if periods >= min && left < s.settle_tolerance {
                 return Ok(Settling {
                     settled: true,
                     periods,
@@ -429,4 +394,79 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimEr
         periods,
         orbit_periods: 1,
     })
+}
+
+/// The once-per-period state that settling compares: velocities, stack deflections and the step
+/// per period, relative to the drive's own deflection and velocity scales.
+struct Fingerprint {
+    deflection: f64,
+    speed: f64,
+}
+
+impl Fingerprint {
+    fn new(sys: &System, design: &Design) -> Self {
+        let r = &design.robot;
+        let drive = r.voltage_coefficient * design.drive.horizontal().max(design.drive.vertical());
+        let deflection = (drive / r.stiffness).max(1e-15) * sys.scale[idx::X];
+        Fingerprint {
+            deflection,
+            speed: deflection * sys.omega * sys.time_unit,
+        }
+    }
+
+    /// The fingerprint of state `z`, a period after the main body stood at `x0`.
+    fn of(&self, z: &State, x0: f64) -> [f64; 6] {
+        let (d, v) = (self.deflection, self.speed);
+        [
+            z[idx::XD] / v,
+            (z[idx::U] - z[idx::X]) / d,
+            z[idx::UD] / v,
+            z[idx::V] / d,
+            z[idx::VD] / v,
+            (z[idx::X] - x0) / d,
+        ]
+    }
+}
+
+/// The largest difference between two fingerprints.
+fn distance(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// What is left of a transient, from the change of the fingerprint at one lag, period by period.
+#[derive(Clone, Copy)]
+struct Transient {
+    previous_change: f64,
+    /// The last few contraction ratios: an oscillating transient (a complex pair of the
+    /// once-per-period map) makes single ratios dip, so the largest recent one is the estimate.
+    ratios: [f64; RATIO_MEMORY],
+}
+
+impl Default for Transient {
+    fn default() -> Self {
+        Transient {
+            previous_change: f64::INFINITY,
+            ratios: [1.0; RATIO_MEMORY],
+        }
+    }
+}
+
+impl Transient {
+    /// The larger of this period's change and the transient still left after it: shrinking by
+    /// a factor ρ per orbit, that is about change·ρ/(1 − ρ), more than `change` when slow.
+    fn left(&mut self, change: f64) -> f64 {
+        self.ratios.rotate_right(1);
+        self.ratios[0] = change / self.previous_change;
+        self.previous_change = change;
+        let rho = self
+            .ratios
+            .iter()
+            .copied()
+            .fold(0.0, f64::max)
+            .min(MAX_RATIO);
+        change.max(change * rho / (1.0 - rho))
+    }
 }
