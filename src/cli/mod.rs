@@ -29,6 +29,17 @@ pub fn write_stdout(text: &str) -> Result<(), StdoutError> {
         .map_err(StdoutError)
 }
 
+/// Refuses an `--out` that exists and is not a folder, before any work (bad input, exit 2).
+pub(crate) fn check_out_folder(path: &std::path::Path) -> Result<(), InputError> {
+    if path.exists() && !path.is_dir() {
+        return Err(InputError(format!(
+            "--out {}: exists and is not a folder",
+            crate::model::text::cut(&path.to_string_lossy())
+        )));
+    }
+    Ok(())
+}
+
 /// Input the user must fix (bad preset, bad value, bad range): exit code 2.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]

@@ -65,7 +65,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 o["seconds"] = json!(seconds);
                 format!("{o}\n")
             } else {
-                reached_text(&d, target, direction, seconds)
+                reached_text(&d, target, direction, seconds, &base_options(&args.design))
             };
             write_stdout(&text)?;
             Ok(ExitCode::SUCCESS)
@@ -90,8 +90,35 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// The user's own `--preset` and `--set` options, as a command line repeats them, so that the
+/// suggested `simulate` runs the planned robot and not the built-in one (shell-quoted).
+fn base_options(args: &super::DesignArgs) -> String {
+    let quote = |t: &str| format!("'{}'", t.replace('\'', r"'\''"));
+    let mut out = String::new();
+    if let Some(p) = &args.preset {
+        out.push_str(&format!(" --preset {}", quote(&p.to_string_lossy())));
+    }
+    // The planner chooses the drive itself (one amplitude for both stacks): the user's drive
+    // settings are left out so that the suggestion's own ones hold.
+    let drive = [
+        "amplitude",
+        "horizontal_amplitude",
+        "vertical_amplitude",
+        "frequency",
+        "phase",
+    ];
+    let is_drive = |a: &str| {
+        let key = a.split('=').next().unwrap_or("").trim();
+        drive.contains(&key.strip_prefix("drive.").unwrap_or(key))
+    };
+    for a in args.set.iter().filter(|a| !is_drive(a)) {
+        out.push_str(&format!(" --set {}", quote(a)));
+    }
+    out
+}
+
 /// The text answer for a reached velocity.
-fn reached_text(d: &Drive, target: f64, direction: &str, seconds: f64) -> String {
+fn reached_text(d: &Drive, target: f64, direction: &str, seconds: f64, base: &str) -> String {
     let e = &d.evaluation;
     let pi = std::f64::consts::PI;
     [
@@ -113,7 +140,7 @@ fn reached_text(d: &Drive, target: f64, direction: &str, seconds: f64) -> String
             e.min_normal_force
         ),
         format!(
-            "use it              stickslip simulate --set amplitude={} --set frequency={} --set phase={}",
+            "use it              stickslip simulate{base} --set amplitude={} --set frequency={} --set phase={}",
             d.amplitude, d.frequency, d.phase
         ),
         format!("planned in          {seconds:.2} s\n"),

@@ -102,6 +102,7 @@ fn display(key: &str) -> (String, f64) {
 }
 
 pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
+    super::check_out_folder(&args.out)?;
     let design = args.design.design()?;
     let axes = axes(args)?;
     // The folder is made before the (possibly long) run so that a bad --out fails at once.

@@ -139,6 +139,24 @@ pub enum Start {
 const EVENTS_PER_STEP_LIMIT: usize = 200;
 /// Samples per segment when searching an event functional for its first root.
 const ROOT_SAMPLES: usize = 8;
+/// Largest product of a step and the fastest rate of the system, so that the Taylor series of a
+/// step converges within [`MAX_TAYLOR_TERMS`] terms without cancellation.
+const MAX_SERIES_SPAN: f64 = 3.0;
+
+/// An upper bound of the system's eigenvalues' magnitudes in scaled time: for each oscillator
+/// (the reduced horizontal mass and mv on a stack k, b), `c + √(c² + k/m)` with `c = b/2m` bounds
+/// both an underdamped pair (√(k/m)) and an overdamped one's fast root.
+fn fastest_rate(system: &System, design: &Design) -> f64 {
+    let r = &design.robot;
+    let rate = |m: f64| {
+        let c = r.damping / (2.0 * m);
+        c + (c * c + r.stiffness / m).sqrt()
+    };
+    let inertia = system.main_inertia;
+    let reduced = inertia * r.horizontal_mass / (inertia + r.horizontal_mass);
+    (rate(reduced).max(rate(r.vertical_mass)) / system.omega_horizontal).max(1.0)
+}
+
 /// Most terms of the Taylor series of a step.
 const MAX_TAYLOR_TERMS: usize = 40;
 
@@ -174,9 +192,14 @@ impl Integrator {
         let period_scaled = 2.0 * std::f64::consts::PI / (system.omega * system.time_unit);
         let cycle_scaled = 2.0 * std::f64::consts::PI; // ω_h = 1 in scaled time
         let per_cycle = design.simulation.steps_per_cycle;
-        let steps_per_period = ((period_scaled / cycle_scaled * per_cycle).ceil() as u64).max(16);
+        let fastest_rate = fastest_rate(&system, design);
+        // Enough steps to resolve the horizontal mode, and short enough that the Taylor series of
+        // an event step stays well conditioned (a heavily damped light mv decays at b/mv, far
+        // faster than any oscillation: on a coarse step its series overflowed).
+        let steps_per_period = ((period_scaled / cycle_scaled * per_cycle).ceil() as u64)
+            .max((period_scaled * fastest_rate / MAX_SERIES_SPAN).ceil() as u64)
+            .max(16);
         let h = period_scaled / steps_per_period as f64;
-        let fastest_rate = (system.omega_vertical / system.omega_horizontal).max(1.0);
         let z = initial_state(&system, design, start);
         let mode = system.mode_of(&z);
         Integrator {

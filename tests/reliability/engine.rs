@@ -295,3 +295,30 @@ fn the_verified_region_agrees_with_a_refined_reference() {
     });
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+#[test]
+fn plans_suggested_command_runs_the_planned_robot() {
+    let out = run(
+        &["plan", "--velocity", "0.05mm/s", "--set", "main_mass=0.06"],
+        None,
+    );
+    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
+    let text = stdout(&out);
+    let line = text.lines().find(|l| l.starts_with("use it")).unwrap();
+    let command = line.trim_start_matches("use it").trim();
+    assert!(command.contains("main_mass=0.06"), "{command}");
+    // Run the suggestion as a user would paste it, through the shell.
+    let shell = command.replacen("stickslip", env!("CARGO_BIN_EXE_stickslip"), 1);
+    let sim = std::process::Command::new("sh")
+        .args(["-c", &format!("{shell} --json")])
+        .output()
+        .unwrap();
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
+    let speed = v["mean_velocity"].as_f64().unwrap();
+    assert!((speed - 0.05e-3).abs() < 1e-3 * 0.05e-3, "{speed}");
+}

@@ -439,3 +439,34 @@ fn a_huge_option_value_is_cut_in_clap_messages_too() {
         assert!(names_in(dir.path()).is_empty(), "nothing written");
     }
 }
+
+#[test]
+fn an_out_that_is_a_file_is_bad_input_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("afile"), b"keep").unwrap();
+    for args in [
+        vec![
+            "optimize",
+            "--population",
+            "8",
+            "--generations",
+            "1",
+            "--out",
+            "afile",
+        ],
+        vec!["sweep", "friction", "--out", "afile"],
+    ] {
+        let out = support::run_in(Some(dir.path()), &args, None);
+        let err = stderr(&out);
+        assert_eq!(code(&out), Some(2), "{}: {err}", args[0]);
+        assert!(
+            err.contains("afile") && err.contains("not a folder"),
+            "{err}"
+        );
+        assert!(
+            !err.contains("evaluating"),
+            "refused before any work: {err}"
+        );
+        assert_eq!(std::fs::read(dir.path().join("afile")).unwrap(), b"keep");
+    }
+}
