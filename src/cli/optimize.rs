@@ -90,7 +90,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         // generation; a second one, for a user who cannot wait that long, ends the run at once.
         let _ = ctrlc::set_handler(move || {
             if flag.swap(true, Ordering::SeqCst) {
-                eprintln!("interrupted again: stopped without a checkpoint of this generation");
+                eprintln!("interrupted again: stopped at once; checkpoint.json, if there is one, is from an earlier generation");
                 std::process::exit(130);
             }
         });
