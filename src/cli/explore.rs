@@ -1,9 +1,8 @@
 //! `stickslip` / `stickslip tui`: the explorer, or its headless summary when stdout is not a
 //! terminal.
 
-use super::{DesignArgs, InputError};
+use super::{check_option, DesignArgs};
 use crate::app::workers::OptimizerOptions;
-use crate::model::spec;
 use crate::tui::render::Theme;
 use crate::{metrics, report, tui};
 use anyhow::Context;
@@ -42,15 +41,6 @@ pub enum MarkerArg {
     Dot,
     /// A full block per cell.
     Block,
-}
-
-/// Refuses an option outside the range of its preset key, so that the command line and presets
-/// allow the same values.
-fn check_option(option: &str, key: &str, value: Option<f64>) -> Result<(), InputError> {
-    let Some(v) = value else { return Ok(()) };
-    let s = spec(key).expect("the explorer's options are preset keys");
-    s.check(v)
-        .map_err(|e| InputError(format!("--{option}: {e}")))
 }
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {

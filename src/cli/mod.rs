@@ -29,6 +29,15 @@ pub fn write_stdout(text: &str) -> Result<(), StdoutError> {
         .map_err(StdoutError)
 }
 
+/// Refuses an option outside the range of its preset key, so that the command line and presets
+/// allow the same values.
+pub(crate) fn check_option(option: &str, key: &str, value: Option<f64>) -> Result<(), InputError> {
+    let Some(v) = value else { return Ok(()) };
+    let s = crate::model::spec(key).expect("options are checked against known preset keys");
+    s.check(v)
+        .map_err(|e| InputError(format!("--{option}: {e}")))
+}
+
 /// Refuses an `--out` that exists and is not a folder, before any work (bad input, exit 2).
 pub(crate) fn check_out_folder(path: &std::path::Path) -> Result<(), InputError> {
     if path.exists() && !path.is_dir() {

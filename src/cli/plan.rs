@@ -37,10 +37,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let target = parse_velocity(&args.velocity)
         .map_err(|e| InputError(format!("--velocity {}", cut_quoted(&e))))?;
     // The amplitude's own range (the verified region), and more than nothing.
-    let amplitude = crate::model::spec("amplitude").expect("a known key");
-    if let Err(e) = amplitude.check(args.max_amplitude) {
-        return Err(InputError(format!("--max-amplitude: {e}")).into());
-    }
+    super::check_option("max-amplitude", "amplitude", Some(args.max_amplitude))?;
     if args.max_amplitude <= 0.0 {
         return Err(InputError(format!(
             "--max-amplitude {}: must be above 0 V",
