@@ -191,23 +191,14 @@ fn fastest(base: &Design, target: f64, limits: &Limits, grid: &[(f64, f64)]) -> 
 
 /// Parses a velocity with its unit: `0.05mm/s`, `-50um/s`, `5e-5 m/s`.
 pub fn parse_velocity(text: &str) -> Result<f64, String> {
-    let t = text.trim().replace(' ', "");
-    for (unit, factor) in [("mm/s", 1e-3), ("um/s", 1e-6), ("µm/s", 1e-6), ("m/s", 1.0)] {
-        if let Some(number) = t.strip_suffix(unit) {
-            let v: f64 = number
-                .parse()
-                .map_err(|_| format!("`{text}`: `{number}` is not a number"))?;
-            if !v.is_finite() || v == 0.0 {
-                return Err(format!(
-                    "`{text}`: the velocity must be finite and not zero"
-                ));
-            }
-            return Ok(v * factor);
-        }
+    let v = crate::model::units::Quantity::Velocity.parse_with_unit(text)?;
+    if !v.is_finite() || v == 0.0 {
+        return Err(format!(
+            "`{}`: the velocity must be finite and not zero",
+            crate::model::text::cut(text.trim())
+        ));
     }
-    Err(format!(
-        "`{text}`: give the velocity with a unit, e.g. 0.05mm/s, 50um/s or 5e-5m/s"
-    ))
+    Ok(v)
 }
 
 #[cfg(test)]

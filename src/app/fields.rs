@@ -1,12 +1,13 @@
 //! The design fields the explorer edits, in the units a user thinks in (g, kHz, π rad).
 
-use crate::model::spec;
+use crate::model::text::cut;
+use crate::model::{spec, ParamSpec};
 use std::f64::consts::PI;
 
 /// How a field steps: by a factor (masses, frequency) or by an amount (phase, μ).
 #[derive(Clone, Copy, Debug)]
 pub enum Stepping {
-    /// Multiply by (1 ± small) or (1 ± large).
+    /// Multiply or divide by (1 + small) or (1 + large).
     Relative {
         /// Small step.
         small: f64,
@@ -22,33 +23,54 @@ pub enum Stepping {
     },
 }
 
-/// One editable field.
+/// One editable field: a preset key and how it steps. Its label, units and range come from the
+/// parameter table.
 #[derive(Clone, Copy, Debug)]
 pub struct Field {
     /// Preset key.
     pub key: &'static str,
-    /// Label.
-    pub label: &'static str,
-    /// Display unit.
-    pub unit: &'static str,
-    /// Display value = SI value × this.
-    pub to_display: f64,
     /// Step rule.
     pub stepping: Stepping,
 }
 
 impl Field {
-    /// The value after one step in `direction` (±1), kept inside the key's range.
+    /// The key's line of the parameter table.
+    pub fn spec(&self) -> &'static ParamSpec {
+        spec(self.key).expect("fields are preset keys")
+    }
+
+    /// Short label (`mh`).
+    pub fn label(&self) -> &'static str {
+        self.spec().label
+    }
+
+    /// The unit the field is shown and typed in (`g`).
+    pub fn unit(&self) -> &'static str {
+        self.spec().display().symbol
+    }
+
+    /// An SI value in the field's unit.
+    fn shown(&self, value: f64) -> f64 {
+        self.spec().display().from_si(value)
+    }
+
+    /// The value after one step in `direction` (±1), kept inside the key's range. A step up and
+    /// a step down are inverses: up multiplies by (1 + s) or adds s, down divides or subtracts.
     pub fn step(&self, value: f64, direction: f64, large: bool) -> f64 {
         let next = match self.stepping {
             Stepping::Relative { small, large: big } => {
-                value * (1.0 + direction * if large { big } else { small })
+                let factor = 1.0 + if large { big } else { small };
+                if direction > 0.0 {
+                    value * factor
+                } else {
+                    value / factor
+                }
             }
             Stepping::Absolute { small, large: big } => {
                 value + direction * if large { big } else { small }
             }
         };
-        let s = spec(self.key).expect("fields are preset keys");
+        let s = self.spec();
         let lo = if s.min_inclusive {
             s.min
         } else {
@@ -57,57 +79,51 @@ impl Field {
         next.clamp(lo, s.max)
     }
 
-    /// SI value of a typed display value.
-    pub fn from_display(&self, shown: f64) -> f64 {
-        shown / self.to_display
-    }
-
     /// The allowed range in the field's unit, e.g. `[10, 200] g`.
     pub fn range_text(&self) -> String {
-        let s = spec(self.key).expect("fields are preset keys");
+        let s = self.spec();
         let open = if s.min_inclusive { '[' } else { '(' };
-        let (lo, hi) = (s.min * self.to_display, s.max * self.to_display);
+        let (lo, hi) = (self.shown(s.min), self.shown(s.max));
         format!("{open}{}, {}]{}", tidy(lo), tidy(hi), self.unit_suffix())
     }
 
     /// ` g`, or nothing for a field without a unit.
     fn unit_suffix(&self) -> String {
-        if self.unit.is_empty() {
+        if self.unit().is_empty() {
             String::new()
         } else {
-            format!(" {}", self.unit)
+            format!(" {}", self.unit())
         }
     }
 
-    /// The SI value of a value typed in the field's unit, or why it is refused, in that unit
-    /// (the preset's range check decides; only the words are the field's).
-    pub fn parse_display(&self, shown: f64) -> Result<f64, String> {
-        let s = spec(self.key).expect("fields are preset keys");
-        let value = self.from_display(shown);
+    /// The SI value of typed text: a bare number is in the field's unit (`14.7` in g), or the
+    /// text carries any unit of the key (`0.02 kg`, `11.3kHz`, `0.35pi`). Refusals quote the
+    /// text and give the range in the field's unit.
+    pub fn parse_text(&self, text: &str) -> Result<f64, String> {
+        let s = self.spec();
+        let value = s.quantity.parse(text, s.display())?;
         // A bound typed as shown (200 g, 1 pi rad) must not fall out by a rounding of the
         // unit conversion.
         let value = [s.min, s.max]
             .into_iter()
             .find(|b| (value - b).abs() <= 1e-12 * b.abs())
             .unwrap_or(value);
+        let typed = text.trim();
+        // A bare number is shown with the unit it was read in.
+        let typed = if typed.parse::<f64>().is_ok() {
+            format!("{typed}{}", self.unit_suffix())
+        } else {
+            format!("`{}`", cut(typed))
+        };
         match s.check(value) {
             Ok(()) => Ok(value),
-            Err(_) if !shown.is_finite() => Err(format!(
-                "{shown} is not a finite number; allowed {}",
-                self.range_text()
-            )),
-            Err(_) => Err(format!(
-                "{}{} is outside {}",
-                tidy(shown),
-                self.unit_suffix(),
-                self.range_text()
-            )),
+            Err(_) => Err(format!("{typed} is outside {}", self.range_text())),
         }
     }
 
     /// The value as shown, with its unit.
     pub fn show(&self, value: f64) -> String {
-        let v = value * self.to_display;
+        let v = self.shown(value);
         let digits = if v.abs() >= 100.0 {
             1
         } else if v.abs() >= 10.0 {
@@ -115,7 +131,7 @@ impl Field {
         } else {
             3
         };
-        format!("{v:.digits$} {}", self.unit)
+        format!("{v:.digits$} {}", self.unit())
     }
 }
 
@@ -137,44 +153,26 @@ const BY_ONE_AND_TEN_PERCENT: Stepping = Stepping::Relative {
     large: 0.1,
 };
 
-const fn field(
-    key: &'static str,
-    label: &'static str,
-    unit: &'static str,
-    to_display: f64,
-    stepping: Stepping,
-) -> Field {
-    Field {
-        key,
-        label,
-        unit,
-        to_display,
-        stepping,
-    }
+const fn field(key: &'static str, stepping: Stepping) -> Field {
+    Field { key, stepping }
 }
 
 /// The fields in display order.
 pub const FIELDS: [Field; 8] = [
-    field("main_mass", "M", "g", 1e3, BY_ONE_AND_TEN_PERCENT),
-    field("horizontal_mass", "mh", "g", 1e3, BY_ONE_AND_TEN_PERCENT),
-    field("vertical_mass", "mv", "g", 1e3, BY_ONE_AND_TEN_PERCENT),
-    field("frequency", "f", "kHz", 1e-3, BY_ONE_AND_TEN_PERCENT),
+    field("main_mass", BY_ONE_AND_TEN_PERCENT),
+    field("horizontal_mass", BY_ONE_AND_TEN_PERCENT),
+    field("vertical_mass", BY_ONE_AND_TEN_PERCENT),
+    field("frequency", BY_ONE_AND_TEN_PERCENT),
     field(
         "phase",
-        "phi",
-        "pi rad",
-        1.0 / PI,
         Stepping::Absolute {
             small: 0.01 * PI,
             large: 0.1 * PI,
         },
     ),
-    field("amplitude", "V", "V", 1.0, BY_ONE_AND_TEN_PERCENT),
+    field("amplitude", BY_ONE_AND_TEN_PERCENT),
     field(
         "friction_coefficient",
-        "mu",
-        "",
-        1.0,
         Stepping::Absolute {
             small: 0.01,
             large: 0.1,
@@ -182,9 +180,6 @@ pub const FIELDS: [Field; 8] = [
     ),
     field(
         "damping",
-        "b",
-        "N*s/m",
-        1.0,
         Stepping::Relative {
             small: 0.05,
             large: 0.5,

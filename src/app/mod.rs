@@ -211,7 +211,7 @@ impl App {
             span_index: 1,
             optimizer: OptimizerView {
                 running: true,
-                generations: design.optimizer.generations as u64,
+                generations: design.optimizer.generations,
                 ..OptimizerView::default()
             },
             cursor: 0,
@@ -367,8 +367,9 @@ impl App {
                 let f = &FIELDS[self.field];
                 self.say(
                     format!(
-                        "type {} in {}, Enter to apply, Esc to cancel",
-                        f.label, f.unit
+                        "type {} in {} (or with a unit), Enter to apply, Esc to cancel",
+                        f.label(),
+                        f.unit()
                     ),
                     false,
                 );
@@ -471,27 +472,18 @@ impl App {
 
     fn apply_typed(&mut self, text: &str) -> Vec<Effect> {
         let f = &FIELDS[self.field];
-        // A plain number in the field's unit: `0.35pi` typed into the phase field (shown in
-        // pi rad) would otherwise be taken as 0.35 pi^2.
-        let Some(shown) = text.trim().parse::<f64>().ok() else {
-            self.say(
-                format!("`{text}` is not a number; {} unchanged", f.label),
-                true,
-            );
-            return Vec::new();
-        };
-        let checked = f.parse_display(shown).and_then(|value| {
+        let checked = f.parse_text(text).and_then(|value| {
             let mut candidate = self.design;
             candidate.set(f.key, value).map(|()| (candidate, value))
         });
         match checked {
             Ok((candidate, value)) => {
                 self.design = candidate;
-                self.say(format!("{} set to {}", f.label, f.show(value)), false);
+                self.say(format!("{} set to {}", f.label(), f.show(value)), false);
                 self.design_changed()
             }
             Err(e) => {
-                self.say(format!("refused: {e}; {} unchanged", f.label), true);
+                self.say(format!("refused: {e}; {} unchanged", f.label()), true);
                 Vec::new()
             }
         }

@@ -259,12 +259,12 @@ impl Run {
     fn start(design: &Design, options: &OptimizerOptions, cancel: CancelFlag) -> Option<Run> {
         let o = &design.optimizer;
         let settings = Settings {
-            population: options.population.unwrap_or(o.population as usize),
+            population: options.population.unwrap_or(o.population),
             mutation_rate: o.mutation_rate,
             crossover_rate: o.crossover_rate,
             crossover_eta: o.crossover_eta,
             mutation_eta: o.mutation_eta,
-            seed: o.seed as u64,
+            seed: o.seed,
         };
         let inner = Microrobot::new(*design, Formulation::Constrained).with_cancel(cancel.clone());
         let problem = Cancellable::new(inner, cancel.clone());
@@ -272,7 +272,7 @@ impl Run {
         let engine = Nsga2::new(Arc::new(problem), settings);
         let mut run = Run {
             engine,
-            generations: options.generations.unwrap_or(o.generations as u64),
+            generations: options.generations.unwrap_or(o.generations),
             cancel,
             rate: 0.0,
         };

@@ -150,19 +150,27 @@ fn evaluate_line(
     }
 }
 
-fn design_of_line(base: &Design, bytes: &[u8]) -> Result<(Design, Map<String, Value>), String> {
+/// The design of one input line: `base` with the line's keys set (numbers SI, strings with a
+/// unit of their key), and the line's object for the echo.
+pub fn design_of_line(base: &Design, bytes: &[u8]) -> Result<(Design, Map<String, Value>), String> {
     let text = std::str::from_utf8(bytes)
         .map_err(|e| format!("not UTF-8 text (byte {})", e.valid_up_to() + 1))?;
     let UniqueObject(inputs) = serde_json::from_str(text).map_err(json_error)?;
     let mut design = *base;
     for (key, v) in &inputs {
-        if model::spec(key).is_none() {
-            return Err(model::unknown_key_message(key));
-        }
-        let number = v
-            .as_f64()
-            .ok_or_else(|| format!("key `{key}` must be a number, got {}", cut(&v.to_string())))?;
-        design.set(key, number)?;
+        let spec = model::spec(key).ok_or_else(|| model::unknown_key_message(key))?;
+        // A number is SI; a string may carry a unit of the key ("9.306 kHz", "0.35pi").
+        let number = match (v.as_f64(), v.as_str()) {
+            (Some(n), _) => n,
+            (None, Some(text)) => spec.parse(text)?,
+            (None, None) => {
+                return Err(format!(
+                    "key `{key}` must be a number or a string with a unit, got {}",
+                    cut(&v.to_string())
+                ))
+            }
+        };
+        spec.set(&mut design, number)?;
     }
     design.check_consistency()?;
     Ok((design, inputs))

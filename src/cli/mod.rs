@@ -1,7 +1,7 @@
 //! The command line: argument parsing (clap) and one function per subcommand. `main.rs` only
 //! calls [`main`].
 
-mod evaluate;
+pub mod evaluate;
 mod explore;
 mod optimize;
 mod plan;

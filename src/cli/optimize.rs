@@ -118,7 +118,7 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     let settings = settings_of(args, &record.base, problem.as_ref(), robot.is_some())?;
     let generations = args
         .generations
-        .unwrap_or(record.base.optimizer.generations as u64);
+        .unwrap_or(record.base.optimizer.generations);
     check_generations(generations)
         .map_err(|e| InputError(format!("--generations {generations}: {e}")))?;
     eprintln!(
@@ -272,7 +272,7 @@ fn settings_of(
     let o = &design.optimizer;
     let asked = args
         .population
-        .unwrap_or(if is_robot { o.population as usize } else { 100 });
+        .unwrap_or(if is_robot { o.population } else { 100 });
     let option = |name: &str, key: &str, v: f64| {
         check_spec(key, v).map_err(|e| InputError(format!("--{name} {v}: {e}")))
     };
@@ -287,7 +287,7 @@ fn settings_of(
         .mutation_rate
         .unwrap_or(problem.default_mutation_rate());
     option("mutation-rate", "mutation_rate", mutation_rate)?;
-    let seed = args.seed.unwrap_or(o.seed as u64);
+    let seed = args.seed.unwrap_or(o.seed);
     option("seed", "seed", seed as f64)?;
     Ok(Settings {
         population,

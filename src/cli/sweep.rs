@@ -75,7 +75,7 @@ fn defaults(kind: Kind, key: Option<&str>) -> Result<(String, DefaultRange, usiz
         Kind::Key => {
             let key = key.ok_or_else(|| InputError("sweep key needs --key NAME".into()))?;
             let s = spec(key).ok_or_else(|| InputError(crate::model::unknown_key_message(key)))?;
-            if s.section != "robot" && s.section != "drive" {
+            if !s.section.is_design() {
                 return Err(InputError(format!(
                     "--key {}: only [robot] and [drive] keys can be swept",
                     cut(key)

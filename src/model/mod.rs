@@ -1,17 +1,21 @@
 //! The design of a 2DOF stick-slip microrobot: its parameters with units and allowed ranges,
 //! the named designs of the paper, and the settings of the simulation and the optimizer.
 //!
-//! Every numeric setting has one [`ParamSpec`] in [`PARAMS`]: its preset section and key, unit,
-//! allowed range and meaning. Presets, `--set KEY=VALUE`, `evaluate`'s JSON lines, sweeps and the
+//! Every numeric setting has one line in the parameter table [`PARAMS`] (see [`params`]): its
+//! section, key, quantity and units, allowed range, kind and accessor. Presets, `--set KEY=VALUE`, `evaluate`'s JSON lines, sweeps and the
 //! explorer all read and write values through [`Design::get`] / [`Design::set`], so a key means
 //! the same thing everywhere and is validated in one place.
 
+pub mod params;
 pub mod preset;
 pub mod text;
+pub mod units;
+
+pub use params::{keys_of, spec, unknown_key_message, ParamSpec, Section, ValueKind, PARAMS};
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
-use text::{cut, short_number};
+use text::cut;
 
 /// The robot's bodies, actuators and contacts (preset section `[robot]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -90,9 +94,9 @@ pub struct SimSettings {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OptimizerSettings {
     /// Individuals per generation.
-    pub population: f64,
+    pub population: usize,
     /// Generations to run.
-    pub generations: f64,
+    pub generations: u64,
     /// Probability of mutating each variable.
     pub mutation_rate: f64,
     /// Probability of crossing a pair of parents.
@@ -102,7 +106,7 @@ pub struct OptimizerSettings {
     /// Distribution index of polynomial mutation.
     pub mutation_eta: f64,
     /// Seed of the random generator.
-    pub seed: f64,
+    pub seed: u64,
     /// Least normal force an acceptable design keeps (N); 0 allows designs at the edge of
     /// lift-off, a positive margin keeps the robot safely on the ground.
     pub normal_force_margin: f64,
@@ -119,413 +123,6 @@ pub struct Design {
     pub simulation: SimSettings,
     /// Optimizer settings.
     pub optimizer: OptimizerSettings,
-}
-
-/// Whether a value is any real or must be a whole number.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ValueKind {
-    /// Any finite real.
-    Real,
-    /// A whole number.
-    Integer,
-}
-
-/// The specification of one numeric key.
-#[derive(Clone, Copy, Debug)]
-pub struct ParamSpec {
-    /// Preset section (`robot`, `drive`, `simulation`, `optimizer`).
-    pub section: &'static str,
-    /// Key, unique across sections.
-    pub key: &'static str,
-    /// SI unit as shown to users.
-    pub unit: &'static str,
-    /// Lower bound.
-    pub min: f64,
-    /// Whether `min` itself is allowed.
-    pub min_inclusive: bool,
-    /// Upper bound (inclusive).
-    pub max: f64,
-    /// Real or whole number.
-    pub kind: ValueKind,
-    /// One line for help texts and preset comments.
-    pub doc: &'static str,
-}
-
-impl ParamSpec {
-    /// The allowed range in words, e.g. `(0, 1000] kg` or `(0, 1e15] N/m`.
-    pub fn range_text(&self) -> String {
-        let open = if self.min_inclusive { '[' } else { '(' };
-        let max = if self.max.is_infinite() {
-            "inf)".to_string()
-        } else {
-            format!("{}]", short_number(self.max))
-        };
-        let unit = if self.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" {}", self.unit)
-        };
-        format!("{open}{}, {max}{unit}", short_number(self.min))
-    }
-
-    /// Checks a value against the range and kind. The error says why, without the location, and
-    /// reads on after the key: "`phase` must be a finite number, allowed …".
-    pub fn check(&self, value: f64) -> Result<(), String> {
-        if !value.is_finite() {
-            return Err(format!(
-                "must be a finite number, allowed {}",
-                self.range_text()
-            ));
-        }
-        let below = if self.min_inclusive {
-            value < self.min
-        } else {
-            value <= self.min
-        };
-        if below || value > self.max {
-            return Err(format!(
-                "must lie in {}, got {}",
-                self.range_text(),
-                short_number(value)
-            ));
-        }
-        if self.kind == ValueKind::Integer && value.fract() != 0.0 {
-            return Err(format!(
-                "must be a whole number, got {}",
-                short_number(value)
-            ));
-        }
-        Ok(())
-    }
-}
-
-macro_rules! spec {
-    ($section:literal, $key:literal, $unit:literal, $min:expr, $incl:expr, $max:expr, $kind:ident, $doc:literal) => {
-        ParamSpec {
-            section: $section,
-            key: $key,
-            unit: $unit,
-            min: $min,
-            min_inclusive: $incl,
-            max: $max,
-            kind: ValueKind::$kind,
-            doc: $doc,
-        }
-    };
-}
-
-/// Every numeric key, in preset order.
-pub const PARAMS: &[ParamSpec] = &[
-    spec!(
-        "robot",
-        "main_mass",
-        "kg",
-        0.010,
-        true,
-        0.200,
-        Real,
-        "M, main body resting on the substrate"
-    ),
-    spec!(
-        "robot",
-        "horizontal_mass",
-        "kg",
-        0.002,
-        true,
-        0.200,
-        Real,
-        "mh, horizontal auxiliary mass, on the substrate"
-    ),
-    spec!(
-        "robot",
-        "vertical_mass",
-        "kg",
-        0.0005,
-        true,
-        0.050,
-        Real,
-        "mv, vertical auxiliary mass on top of M"
-    ),
-    spec!(
-        "robot",
-        "stiffness",
-        "N/m",
-        1e8,
-        true,
-        1e11,
-        Real,
-        "k, stiffness of each piezo stack"
-    ),
-    spec!(
-        "robot",
-        "damping",
-        "N*s/m",
-        10.0,
-        true,
-        1000.0,
-        Real,
-        "b, damping of each piezo stack"
-    ),
-    spec!(
-        "robot",
-        "voltage_coefficient",
-        "N/V",
-        0.1,
-        true,
-        10.0,
-        Real,
-        "kV, force per volt of each stack"
-    ),
-    spec!(
-        "robot",
-        "friction_coefficient",
-        "",
-        0.0,
-        true,
-        1.5,
-        Real,
-        "mu, Coulomb friction coefficient at both contacts"
-    ),
-    spec!(
-        "robot",
-        "gravity",
-        "m/s^2",
-        1.0,
-        true,
-        25.0,
-        Real,
-        "g, gravitational acceleration"
-    ),
-    spec!(
-        "drive",
-        "amplitude",
-        "V",
-        0.0,
-        true,
-        200.0,
-        Real,
-        "V, voltage amplitude of both stacks"
-    ),
-    spec!(
-        "drive",
-        "frequency",
-        "Hz",
-        1e3,
-        true,
-        5e4,
-        Real,
-        "f, drive frequency"
-    ),
-    spec!(
-        "drive",
-        "phase",
-        "rad",
-        -100.0,
-        true,
-        100.0,
-        Real,
-        "phi = phi_h - phi_v, phase difference (phi_v = 0)"
-    ),
-    spec!(
-        "drive",
-        "horizontal_amplitude",
-        "V",
-        0.0,
-        true,
-        200.0,
-        Real,
-        "horizontal stack amplitude, when not `amplitude`"
-    ),
-    spec!(
-        "drive",
-        "vertical_amplitude",
-        "V",
-        0.0,
-        true,
-        200.0,
-        Real,
-        "vertical stack amplitude, when not `amplitude`"
-    ),
-    spec!(
-        "simulation",
-        "steps_per_cycle",
-        "",
-        4.0,
-        true,
-        256.0,
-        Real,
-        "steps per cycle of the fastest internal mode"
-    ),
-    spec!(
-        "simulation",
-        "window_periods",
-        "",
-        1.0,
-        true,
-        1e4,
-        Integer,
-        "whole orbits measured (an orbit is 1 drive period, or 2 after period doubling)"
-    ),
-    spec!(
-        "simulation",
-        "settle_tolerance",
-        "",
-        1e-12,
-        true,
-        1e-2,
-        Real,
-        "relative per-period change that counts as steady"
-    ),
-    spec!(
-        "simulation",
-        "min_settle_periods",
-        "",
-        0.0,
-        true,
-        1e6,
-        Integer,
-        "drive periods simulated at least before measuring"
-    ),
-    spec!(
-        "simulation",
-        "max_settle_periods",
-        "",
-        1.0,
-        true,
-        1e6,
-        Integer,
-        "drive periods after which settling gives up (the evaluation then fails)"
-    ),
-    spec!(
-        "simulation",
-        "max_steps",
-        "",
-        1e3,
-        true,
-        1e10,
-        Integer,
-        "work limit: integration steps per run, after which it fails"
-    ),
-    spec!(
-        "simulation",
-        "max_events",
-        "",
-        1e2,
-        true,
-        1e9,
-        Integer,
-        "work limit: friction events per run, after which it fails"
-    ),
-    spec!(
-        "simulation",
-        "energy_tolerance",
-        "",
-        1e-9,
-        true,
-        0.1,
-        Real,
-        "largest energy-balance residual (share of the input) of an accepted run"
-    ),
-    spec!(
-        "optimizer",
-        "population",
-        "",
-        4.0,
-        true,
-        1e6,
-        Integer,
-        "individuals per generation"
-    ),
-    spec!(
-        "optimizer",
-        "generations",
-        "",
-        0.0,
-        true,
-        1e7,
-        Integer,
-        "generations to run"
-    ),
-    spec!(
-        "optimizer",
-        "mutation_rate",
-        "",
-        0.0,
-        true,
-        1.0,
-        Real,
-        "probability of mutating each variable"
-    ),
-    spec!(
-        "optimizer",
-        "crossover_rate",
-        "",
-        0.0,
-        true,
-        1.0,
-        Real,
-        "probability of crossing a pair"
-    ),
-    spec!(
-        "optimizer",
-        "crossover_eta",
-        "",
-        0.0,
-        false,
-        1e3,
-        Real,
-        "SBX distribution index"
-    ),
-    spec!(
-        "optimizer",
-        "mutation_eta",
-        "",
-        0.0,
-        false,
-        1e3,
-        Real,
-        "polynomial mutation distribution index"
-    ),
-    spec!(
-        "optimizer",
-        "seed",
-        "",
-        0.0,
-        true,
-        9.007_199_254_740_992e15,
-        Integer,
-        "random seed"
-    ),
-    spec!(
-        "optimizer",
-        "normal_force_margin",
-        "N",
-        0.0,
-        true,
-        1e3,
-        Real,
-        "least N_min an acceptable design keeps (0: up to the edge of lift-off)"
-    ),
-];
-
-/// Looks up a key, with or without its section (`main_mass` or `robot.main_mass`).
-pub fn spec(key: &str) -> Option<&'static ParamSpec> {
-    let (section, name) = match key.split_once('.') {
-        Some((s, n)) => (Some(s), n),
-        None => (None, key),
-    };
-    PARAMS
-        .iter()
-        .find(|p| p.key == name && section.is_none_or(|s| s == p.section))
-}
-
-/// The keys allowed in a section, for error messages.
-pub fn keys_of(section: &str) -> Vec<&'static str> {
-    PARAMS
-        .iter()
-        .filter(|p| p.section == section)
-        .map(|p| p.key)
-        .collect()
 }
 
 /// A named design of the paper.
@@ -589,87 +186,14 @@ impl Design {
 
     /// The value of a key; `None` for an unknown key or an unset optional amplitude.
     pub fn get(&self, key: &str) -> Option<f64> {
-        let spec = spec(key)?;
-        let (r, d, s, o) = (&self.robot, &self.drive, &self.simulation, &self.optimizer);
-        Some(match spec.key {
-            "main_mass" => r.main_mass,
-            "horizontal_mass" => r.horizontal_mass,
-            "vertical_mass" => r.vertical_mass,
-            "stiffness" => r.stiffness,
-            "damping" => r.damping,
-            "voltage_coefficient" => r.voltage_coefficient,
-            "friction_coefficient" => r.friction_coefficient,
-            "gravity" => r.gravity,
-            "amplitude" => d.amplitude,
-            "frequency" => d.frequency,
-            "phase" => d.phase,
-            "horizontal_amplitude" => return d.horizontal_amplitude,
-            "vertical_amplitude" => return d.vertical_amplitude,
-            "steps_per_cycle" => s.steps_per_cycle,
-            "window_periods" => s.window_periods,
-            "settle_tolerance" => s.settle_tolerance,
-            "min_settle_periods" => s.min_settle_periods,
-            "max_settle_periods" => s.max_settle_periods,
-            "max_steps" => s.max_steps,
-            "max_events" => s.max_events,
-            "energy_tolerance" => s.energy_tolerance,
-            "population" => o.population,
-            "generations" => o.generations,
-            "mutation_rate" => o.mutation_rate,
-            "crossover_rate" => o.crossover_rate,
-            "crossover_eta" => o.crossover_eta,
-            "mutation_eta" => o.mutation_eta,
-            "seed" => o.seed,
-            "normal_force_margin" => o.normal_force_margin,
-            _ => unreachable!("every spec key is matched"),
-        })
+        spec(key)?.get(self)
     }
 
     /// Sets a key after checking its range; the error names the key and the allowed range.
     pub fn set(&mut self, key: &str, value: f64) -> Result<(), String> {
-        let spec = spec(key).ok_or_else(|| unknown_key_message(key))?;
-        spec.check(value)
-            .map_err(|e| format!("`{}` {e}", spec.key))?;
-        let (r, d, s, o) = (
-            &mut self.robot,
-            &mut self.drive,
-            &mut self.simulation,
-            &mut self.optimizer,
-        );
-        let slot: &mut f64 = match spec.key {
-            "main_mass" => &mut r.main_mass,
-            "horizontal_mass" => &mut r.horizontal_mass,
-            "vertical_mass" => &mut r.vertical_mass,
-            "stiffness" => &mut r.stiffness,
-            "damping" => &mut r.damping,
-            "voltage_coefficient" => &mut r.voltage_coefficient,
-            "friction_coefficient" => &mut r.friction_coefficient,
-            "gravity" => &mut r.gravity,
-            "amplitude" => &mut d.amplitude,
-            "frequency" => &mut d.frequency,
-            "phase" => &mut d.phase,
-            "horizontal_amplitude" => d.horizontal_amplitude.insert(value),
-            "vertical_amplitude" => d.vertical_amplitude.insert(value),
-            "steps_per_cycle" => &mut s.steps_per_cycle,
-            "window_periods" => &mut s.window_periods,
-            "settle_tolerance" => &mut s.settle_tolerance,
-            "min_settle_periods" => &mut s.min_settle_periods,
-            "max_settle_periods" => &mut s.max_settle_periods,
-            "max_steps" => &mut s.max_steps,
-            "max_events" => &mut s.max_events,
-            "energy_tolerance" => &mut s.energy_tolerance,
-            "population" => &mut o.population,
-            "generations" => &mut o.generations,
-            "mutation_rate" => &mut o.mutation_rate,
-            "crossover_rate" => &mut o.crossover_rate,
-            "crossover_eta" => &mut o.crossover_eta,
-            "mutation_eta" => &mut o.mutation_eta,
-            "seed" => &mut o.seed,
-            "normal_force_margin" => &mut o.normal_force_margin,
-            _ => unreachable!("every spec key is matched"),
-        };
-        *slot = value;
-        Ok(())
+        spec(key)
+            .ok_or_else(|| unknown_key_message(key))?
+            .set(self, value)
     }
 
     /// Checks relations between keys that no single range can express.
@@ -684,41 +208,17 @@ impl Design {
         Ok(())
     }
 
-    /// Parses `KEY=VALUE` (as given to `--set`) and applies it. The key is checked before the
-    /// value, so a mistyped key is named as such rather than blamed on its value.
+    /// Parses `KEY=VALUE` (as given to `--set`, the value with or without a unit of its key:
+    /// `frequency=9.3kHz`, `phase=0.35pi`) and applies it. The key is checked before the value,
+    /// so a mistyped key is named as such rather than blamed on its value.
     pub fn apply_assignment(&mut self, assignment: &str) -> Result<(), String> {
         let (key, value) = assignment
             .split_once('=')
             .ok_or_else(|| format!("`{}` is not KEY=VALUE", cut(assignment)))?;
-        let (key, value) = (key.trim(), value.trim());
-        if spec(key).is_none() {
-            return Err(unknown_key_message(key));
-        }
-        let number: f64 = parse_number(value)
-            .ok_or_else(|| format!("`{key}`: `{}` is not a number", cut(value)))?;
-        self.set(key, number)
+        let spec = spec(key.trim()).ok_or_else(|| unknown_key_message(key.trim()))?;
+        let number = spec.parse(value)?;
+        spec.set(self, number)
     }
-}
-
-/// Parses a number, also `pi`-multiples such as `0.35pi` for phases.
-pub fn parse_number(text: &str) -> Option<f64> {
-    let t = text.trim();
-    if let Some(m) = t.strip_suffix("pi").or_else(|| t.strip_suffix('π')) {
-        let m = m.trim().trim_end_matches('*');
-        let factor = if m.is_empty() {
-            1.0
-        } else {
-            m.parse::<f64>().ok()?
-        };
-        return Some(factor * PI);
-    }
-    t.parse().ok()
-}
-
-/// The message for a key that is not in [`PARAMS`].
-pub fn unknown_key_message(key: &str) -> String {
-    let all: Vec<&str> = PARAMS.iter().map(|p| p.key).collect();
-    format!("unknown key `{}`; known keys: {}", cut(key), all.join(", "))
 }
 
 impl Default for SimSettings {
@@ -741,14 +241,14 @@ impl Default for SimSettings {
 impl Default for OptimizerSettings {
     fn default() -> Self {
         OptimizerSettings {
-            population: 400.0,
-            generations: 200.0,
+            population: 400,
+            generations: 200,
             mutation_rate: 0.02,
             crossover_rate: 0.9,
             // Deb et al. (2002) ran NSGA-II with η_c = η_m = 20; pymoo defaults η_c to 15.
             crossover_eta: 20.0,
             mutation_eta: 20.0,
-            seed: 1.0,
+            seed: 1,
             normal_force_margin: 0.0,
         }
     }
@@ -771,9 +271,10 @@ mod tests {
         let value = |i: usize, p: &ParamSpec| {
             let max = p.max.min(p.min.abs().max(1.0) * 1e3);
             let v = p.min + (max - p.min) * (i + 1) as f64 / (PARAMS.len() + 2) as f64;
-            match p.kind {
-                ValueKind::Integer => v.round(),
-                ValueKind::Real => v,
+            if p.kind.is_whole() {
+                v.round()
+            } else {
+                v
             }
         };
         let mut d = Design::table4();

@@ -2,7 +2,7 @@
 //! written with a comment per key so that a saved design documents itself.
 
 use super::text::cut;
-use super::{keys_of, spec, Design, PARAMS};
+use super::{keys_of, spec, Design, Section, PARAMS};
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -58,11 +58,11 @@ pub fn parse(text: &str, source_name: &str) -> Result<Design, PresetError> {
             continue;
         }
         let span = section_value.span();
-        let section = section_table(section_name, section_value.get_ref())
+        let (section, table) = section_table(section_name, section_value.get_ref())
             .map_err(|m| error(Some(span), m))?;
-        for (key, value) in section {
+        for (key, value) in table {
             let span = value.span();
-            let key = set_key(&mut design, section_name, key.get_ref(), value.get_ref())
+            let key = set_key(&mut design, section, key.get_ref(), value.get_ref())
                 .map_err(|m| error(Some(span.clone()), m))?;
             spans.push((key, span));
         }
@@ -82,12 +82,12 @@ pub fn parse(text: &str, source_name: &str) -> Result<Design, PresetError> {
 /// Byte offsets of a TOML item in the text.
 type Span = std::ops::Range<usize>;
 
-/// The table of a top-level entry, or why it is not a section of keys.
+/// The section of a top-level entry and its table, or why it is not a section of keys.
 fn section_table<'v, 'a>(
     name: &str,
     value: &'v toml::de::DeValue<'a>,
-) -> Result<&'v toml::de::DeTable<'a>, String> {
-    if keys_of(name).is_empty() {
+) -> Result<(Section, &'v toml::de::DeTable<'a>), String> {
+    let Some(section) = Section::from_name(name) else {
         return Err(match spec(name) {
             Some(p) => format!(
                 "`{}` is a key of [{}]: put it under a `[{}]` line",
@@ -98,16 +98,18 @@ fn section_table<'v, 'a>(
                 cut(name)
             ),
         });
-    }
-    value
+    };
+    let table = value
         .as_table()
-        .ok_or_else(|| format!("`{name}` must be a table"))
+        .ok_or_else(|| format!("`{name}` must be a table"))?;
+    Ok((section, table))
 }
 
-/// Checks one `key = value` of a section and sets it; returns the key's canonical name.
+/// Checks one `key = value` of a section and sets it; returns the key's canonical name. A
+/// value is a number (SI) or a string with a unit of the key (`"9.306 kHz"`, `"0.35pi"`).
 fn set_key(
     design: &mut Design,
-    section: &str,
+    section: Section,
     key: &str,
     value: &toml::de::DeValue<'_>,
 ) -> Result<&'static str, String> {
@@ -118,14 +120,19 @@ fn set_key(
             keys_of(section).join(", ")
         )
     })?;
-    let number = number_of(value).ok_or_else(|| {
-        format!(
-            "key `{key}` must be a number ({}), got {}",
-            spec.range_text(),
-            value.type_str()
-        )
-    })?;
-    design.set(key, number).map_err(|m| format!("key {m}"))?;
+    let number = match (number_of(value), value.as_str()) {
+        (Some(n), _) => n,
+        (None, Some(text)) => spec.parse(text).map_err(|m| format!("key {m}"))?,
+        (None, None) => {
+            return Err(format!(
+                "key `{key}` must be a number ({}) or a string with a unit ({}), got {}",
+                spec.range_text(),
+                spec.quantity.units_text(),
+                value.type_str()
+            ))
+        }
+    };
+    spec.set(design, number).map_err(|m| format!("key {m}"))?;
     Ok(spec.key)
 }
 
@@ -177,13 +184,14 @@ pub fn to_toml(design: &Design, description: &str) -> String {
         "description = {}",
         toml::Value::String(description.into())
     );
-    let mut section = "";
+    let mut section = None;
     for p in PARAMS {
-        let Some(value) = design.get(p.key) else {
+        let Some(value) = p.get(design) else {
             continue;
         };
-        if p.section != section {
-            section = p.section;
+        if section != Some(p.section) {
+            section = Some(p.section);
+            let section = p.section;
             let _ = writeln!(out, "\n[{section}]");
         }
         let unit = if p.unit.is_empty() {
@@ -193,9 +201,10 @@ pub fn to_toml(design: &Design, description: &str) -> String {
         };
         let _ = writeln!(out, "# {}{unit}, allowed {}", p.doc, p.range_text());
         // `{:?}` prints the shortest text that parses back to the same f64.
-        let text = match p.kind {
-            super::ValueKind::Integer => format!("{}", value as i64),
-            super::ValueKind::Real => format!("{value:?}"),
+        let text = if p.kind.is_whole() {
+            format!("{}", value as i64)
+        } else {
+            format!("{value:?}")
         };
         let _ = writeln!(out, "{} = {text}", p.key);
     }
@@ -366,13 +375,31 @@ mod tests {
         let e = parse("[drive]\nfrequency = \"x\"\n", "p.toml")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("must be a number"), "{e}");
+        assert!(e.contains("`x` is not a number"), "{e}");
+        let e = parse("[drive]\nfrequency = \"9 kg\"\n", "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("p.toml:2:") && e.contains("Hz, kHz, MHz"),
+            "{e}"
+        );
+        let e = parse("[drive]\nfrequency = true\n", "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("must be a number") && e.contains("kHz"), "{e}");
 
         let e = parse("[robt]\nx = 1\n", "p.toml").unwrap_err().to_string();
         assert!(e.contains("unknown section `robt`"), "{e}");
 
         let e = parse("[robot\n", "p.toml").unwrap_err().to_string();
         assert!(e.starts_with("p.toml:1:"), "{e}");
+    }
+
+    #[test]
+    fn string_values_take_the_units_of_their_key() {
+        let text = "[robot]\nhorizontal_mass = \"14.7 g\"\nvertical_mass = \"3.6g\"\n\
+                    [drive]\nfrequency = \"9.306 kHz\"\nphase = \"0.35pi\"\n";
+        assert_eq!(parse(text, "p.toml").unwrap(), Design::table4());
     }
 
     #[test]

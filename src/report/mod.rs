@@ -96,7 +96,7 @@ pub fn evaluation_json(e: &Evaluation) -> Map<String, Value> {
 pub fn design_json(d: &Design) -> Map<String, Value> {
     crate::model::PARAMS
         .iter()
-        .filter(|p| p.section == "robot" || p.section == "drive")
+        .filter(|p| p.section.is_design())
         .map(|p| (p.key.to_string(), json!(d.get(p.key))))
         .collect()
 }

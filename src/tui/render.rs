@@ -129,8 +129,8 @@ fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         let value = app.design.get(f.key).unwrap_or(f64::NAN);
         let chosen = i == app.field;
         let text = match (&app.editing, chosen) {
-            (Some(typed), true) => format!("{:<4}[{}] {typed}_", f.label, f.unit),
-            _ => format!("{:<4}{}", f.label, f.show(value)),
+            (Some(typed), true) => format!("{:<4}[{}] {typed}_", f.label(), f.unit()),
+            _ => format!("{:<4}{}", f.label(), f.show(value)),
         };
         let style = if chosen && focused {
             Style::default().add_modifier(Modifier::REVERSED)

@@ -247,10 +247,14 @@ fn typed_values_are_refused_in_the_fields_unit() {
     assert!(m.ends_with("] pi rad; phi unchanged"), "{m}");
     let (_, m) = typed(0, "abc");
     assert!(m.contains("`abc` is not a number"), "{m}");
-    // The field is in pi rad already: a `pi` suffix is not read as a second factor of pi.
-    let (app, m) = typed(4, "0.35pi");
-    assert!(m.contains("`0.35pi` is not a number"), "{m}");
-    assert_eq!(app.design.drive.phase, Design::table4().drive.phase);
+    // The field is in pi rad already: a `pi` suffix is the unit, not a second factor of pi.
+    let (app, m) = typed(4, "0.4pi");
+    assert_eq!(app.design.drive.phase, 0.4 * std::f64::consts::PI, "{m}");
+    let (_, m) = typed(3, "9 kg");
+    assert!(
+        m.contains("`9 kg`: `kg` is not a unit of frequency; it takes Hz"),
+        "{m}"
+    );
 }
 
 #[test]

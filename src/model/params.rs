@@ -1,0 +1,327 @@
+//! The parameter table: one line per preset key, from which every lookup, range check, unit,
+//! label and accessor is derived (presets, `--set`, `evaluate`'s JSON, sweeps, the explorer's
+//! fields, the reports).
+
+use super::text::{cut, short_number};
+use super::units::{Quantity, Unit};
+use super::Design;
+
+/// A preset section.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Section {
+    /// `[robot]`: bodies, stacks, contacts.
+    Robot,
+    /// `[drive]`: the excitation.
+    Drive,
+    /// `[simulation]`: how a run is measured.
+    Simulation,
+    /// `[optimizer]`: NSGA-II settings.
+    Optimizer,
+}
+
+impl Section {
+    /// Every section, in preset order.
+    pub const ALL: [Section; 4] = [
+        Section::Robot,
+        Section::Drive,
+        Section::Simulation,
+        Section::Optimizer,
+    ];
+
+    /// The name in a preset (`robot`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Section::Robot => "robot",
+            Section::Drive => "drive",
+            Section::Simulation => "simulation",
+            Section::Optimizer => "optimizer",
+        }
+    }
+
+    /// The section of a name, if it is one.
+    pub fn from_name(name: &str) -> Option<Section> {
+        Section::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// Whether its keys describe the robot or its drive (rather than how it is computed).
+    pub const fn is_design(self) -> bool {
+        matches!(self, Section::Robot | Section::Drive)
+    }
+}
+
+impl std::fmt::Display for Section {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What values a key takes and how it is held.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ValueKind {
+    /// Any finite real.
+    Real,
+    /// A whole number held as a real (a limit that enters real arithmetic).
+    Integer,
+    /// A whole number held as an integer (population, generations).
+    Count,
+    /// A random seed, held as an unsigned integer.
+    Seed,
+}
+
+impl ValueKind {
+    /// Whether the value must be whole.
+    pub const fn is_whole(self) -> bool {
+        !matches!(self, ValueKind::Real)
+    }
+}
+
+/// The specification of one numeric key.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamSpec {
+    /// Preset section.
+    pub section: Section,
+    /// Key, unique across sections.
+    pub key: &'static str,
+    /// Short symbol for screens and plots (`mh`, `f`, `phi`).
+    pub label: &'static str,
+    /// What it measures, and so its units.
+    pub quantity: Quantity,
+    /// SI unit, as in files (empty for a pure number).
+    pub unit: &'static str,
+    /// Lower bound.
+    pub min: f64,
+    /// Whether `min` itself is allowed.
+    pub min_inclusive: bool,
+    /// Upper bound (inclusive).
+    pub max: f64,
+    /// Real or whole, and how it is held.
+    pub kind: ValueKind,
+    /// One line for help texts and preset comments.
+    pub doc: &'static str,
+    read: fn(&Design) -> Option<f64>,
+    write: fn(&mut Design, f64),
+}
+
+/// A field of [`Design`] that a key reads and writes as an f64.
+trait Slot {
+    fn read(&self) -> Option<f64>;
+    fn write(&mut self, v: f64);
+}
+
+impl Slot for f64 {
+    fn read(&self) -> Option<f64> {
+        Some(*self)
+    }
+    fn write(&mut self, v: f64) {
+        *self = v;
+    }
+}
+
+/// An optional amplitude: unset reads as `None`; setting it sets it.
+impl Slot for Option<f64> {
+    fn read(&self) -> Option<f64> {
+        *self
+    }
+    fn write(&mut self, v: f64) {
+        *self = Some(v);
+    }
+}
+
+// Counts and seeds are checked whole and in range (≤ 2^53) before they are written, so the
+// conversions are exact.
+impl Slot for usize {
+    fn read(&self) -> Option<f64> {
+        Some(*self as f64)
+    }
+    fn write(&mut self, v: f64) {
+        *self = v as usize;
+    }
+}
+
+impl Slot for u64 {
+    fn read(&self) -> Option<f64> {
+        Some(*self as f64)
+    }
+    fn write(&mut self, v: f64) {
+        *self = v as u64;
+    }
+}
+
+macro_rules! section {
+    (robot) => {
+        Section::Robot
+    };
+    (drive) => {
+        Section::Drive
+    };
+    (simulation) => {
+        Section::Simulation
+    };
+    (optimizer) => {
+        Section::Optimizer
+    };
+}
+
+/// One table line: `section.field, label, quantity, [min, max] (or above[min, max] for an
+/// open lower bound), kind, doc`.
+macro_rules! param {
+    ($sec:ident . $field:ident, $label:literal, $q:ident, [$min:expr, $max:expr], $kind:ident, $doc:literal) => {
+        param!(@ $sec.$field, $label, $q, $min, true, $max, $kind, $doc)
+    };
+    ($sec:ident . $field:ident, $label:literal, $q:ident, above[$min:expr, $max:expr], $kind:ident, $doc:literal) => {
+        param!(@ $sec.$field, $label, $q, $min, false, $max, $kind, $doc)
+    };
+    (@ $sec:ident . $field:ident, $label:literal, $q:ident, $min:expr, $incl:expr, $max:expr, $kind:ident, $doc:literal) => {
+        ParamSpec {
+            section: section!($sec),
+            key: stringify!($field),
+            label: $label,
+            quantity: Quantity::$q,
+            unit: Quantity::$q.si(),
+            min: $min,
+            min_inclusive: $incl,
+            max: $max,
+            kind: ValueKind::$kind,
+            doc: $doc,
+            read: |d: &Design| Slot::read(&d.$sec.$field),
+            write: |d: &mut Design, v: f64| Slot::write(&mut d.$sec.$field, v),
+        }
+    };
+}
+
+/// Largest seed: every whole number up to it is exact as an f64.
+const MAX_SEED: f64 = 9.007_199_254_740_992e15;
+
+/// Every numeric key, in preset order.
+#[rustfmt::skip]
+pub const PARAMS: &[ParamSpec] = &[
+    param!(robot.main_mass, "M", Mass, [0.010, 0.200], Real, "M, main body resting on the substrate"),
+    param!(robot.horizontal_mass, "mh", Mass, [0.002, 0.200], Real, "mh, horizontal auxiliary mass, on the substrate"),
+    param!(robot.vertical_mass, "mv", Mass, [0.0005, 0.050], Real, "mv, vertical auxiliary mass on top of M"),
+    param!(robot.stiffness, "k", Stiffness, [1e8, 1e11], Real, "k, stiffness of each piezo stack"),
+    param!(robot.damping, "b", Damping, [10.0, 1000.0], Real, "b, damping of each piezo stack"),
+    param!(robot.voltage_coefficient, "kV", ForcePerVolt, [0.1, 10.0], Real, "kV, force per volt of each stack"),
+    param!(robot.friction_coefficient, "mu", Number, [0.0, 1.5], Real, "mu, Coulomb friction coefficient at both contacts"),
+    param!(robot.gravity, "g", Acceleration, [1.0, 25.0], Real, "g, gravitational acceleration"),
+    param!(drive.amplitude, "V", Voltage, [0.0, 200.0], Real, "V, voltage amplitude of both stacks"),
+    param!(drive.frequency, "f", Frequency, [1e3, 5e4], Real, "f, drive frequency"),
+    param!(drive.phase, "phi", Angle, [-100.0, 100.0], Real, "phi = phi_h - phi_v, phase difference (phi_v = 0)"),
+    param!(drive.horizontal_amplitude, "Vh", Voltage, [0.0, 200.0], Real, "horizontal stack amplitude, when not `amplitude`"),
+    param!(drive.vertical_amplitude, "Vv", Voltage, [0.0, 200.0], Real, "vertical stack amplitude, when not `amplitude`"),
+    param!(simulation.steps_per_cycle, "steps/cycle", Number, [4.0, 256.0], Real, "steps per cycle of the fastest internal mode"),
+    param!(simulation.window_periods, "window", Number, [1.0, 1e4], Integer, "whole orbits measured (an orbit is 1 drive period, or 2 after period doubling)"),
+    param!(simulation.settle_tolerance, "settle tol", Number, [1e-12, 1e-2], Real, "relative per-period change that counts as steady"),
+    param!(simulation.min_settle_periods, "min settle", Number, [0.0, 1e6], Integer, "drive periods simulated at least before measuring"),
+    param!(simulation.max_settle_periods, "max settle", Number, [1.0, 1e6], Integer, "drive periods after which settling gives up (the evaluation then fails)"),
+    param!(simulation.max_steps, "max steps", Number, [1e3, 1e10], Integer, "work limit: integration steps per run, after which it fails"),
+    param!(simulation.max_events, "max events", Number, [1e2, 1e9], Integer, "work limit: friction events per run, after which it fails"),
+    param!(simulation.energy_tolerance, "energy tol", Number, [1e-9, 0.1], Real, "largest energy-balance residual (share of the input) of an accepted run"),
+    param!(optimizer.population, "population", Number, [4.0, 1e6], Count, "individuals per generation"),
+    param!(optimizer.generations, "generations", Number, [0.0, 1e7], Count, "generations to run"),
+    param!(optimizer.mutation_rate, "p_m", Number, [0.0, 1.0], Real, "probability of mutating each variable"),
+    param!(optimizer.crossover_rate, "p_c", Number, [0.0, 1.0], Real, "probability of crossing a pair"),
+    param!(optimizer.crossover_eta, "eta_c", Number, above[0.0, 1e3], Real, "SBX distribution index"),
+    param!(optimizer.mutation_eta, "eta_m", Number, above[0.0, 1e3], Real, "polynomial mutation distribution index"),
+    param!(optimizer.seed, "seed", Number, [0.0, MAX_SEED], Seed, "random seed"),
+    param!(optimizer.normal_force_margin, "N margin", Force, [0.0, 1e3], Real, "least N_min an acceptable design keeps (0: up to the edge of lift-off)"),
+];
+
+impl ParamSpec {
+    /// The value in a design; `None` for an unset optional amplitude.
+    pub fn get(&self, design: &Design) -> Option<f64> {
+        (self.read)(design)
+    }
+
+    /// Sets the value after checking it; the error names the key and the allowed range.
+    pub fn set(&self, design: &mut Design, value: f64) -> Result<(), String> {
+        self.check(value)
+            .map_err(|e| format!("`{}` {e}", self.key))?;
+        (self.write)(design, value);
+        Ok(())
+    }
+
+    /// Reads a value as typed (`9.306 kHz`, `0.35pi`, `1e4`): a bare number is SI. The error
+    /// names the key, the text and, for a wrong unit, the units the key takes.
+    pub fn parse(&self, text: &str) -> Result<f64, String> {
+        self.quantity
+            .parse(text, Quantity::Number.display())
+            .map_err(|e| format!("`{}`: {e}", self.key))
+    }
+
+    /// The unit values are shown in (g, kHz, π rad).
+    pub fn display(&self) -> Unit {
+        self.quantity.display()
+    }
+
+    /// The allowed range in words, e.g. `[0.01, 0.2] kg`.
+    pub fn range_text(&self) -> String {
+        let open = if self.min_inclusive { '[' } else { '(' };
+        let max = if self.max.is_infinite() {
+            "inf)".to_string()
+        } else {
+            format!("{}]", short_number(self.max))
+        };
+        let unit = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        format!("{open}{}, {max}{unit}", short_number(self.min))
+    }
+
+    /// Checks a value against the range and kind. The error says why, without the location, and
+    /// reads on after the key: "`phase` must be a finite number, allowed …".
+    pub fn check(&self, value: f64) -> Result<(), String> {
+        if !value.is_finite() {
+            return Err(format!(
+                "must be a finite number, allowed {}",
+                self.range_text()
+            ));
+        }
+        let below = if self.min_inclusive {
+            value < self.min
+        } else {
+            value <= self.min
+        };
+        if below || value > self.max {
+            return Err(format!(
+                "must lie in {}, got {}",
+                self.range_text(),
+                short_number(value)
+            ));
+        }
+        if self.kind.is_whole() && value.fract() != 0.0 {
+            return Err(format!(
+                "must be a whole number, got {}",
+                short_number(value)
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Looks up a key, with or without its section (`main_mass` or `robot.main_mass`).
+pub fn spec(key: &str) -> Option<&'static ParamSpec> {
+    let (section, name) = match key.split_once('.') {
+        Some((s, n)) => (Some(s), n),
+        None => (None, key),
+    };
+    PARAMS
+        .iter()
+        .find(|p| p.key == name && section.is_none_or(|s| s == p.section.name()))
+}
+
+/// The keys of a section, for error messages.
+pub fn keys_of(section: Section) -> Vec<&'static str> {
+    PARAMS
+        .iter()
+        .filter(|p| p.section == section)
+        .map(|p| p.key)
+        .collect()
+}
+
+/// The message for a key that is not in [`PARAMS`].
+pub fn unknown_key_message(key: &str) -> String {
+    let all: Vec<&str> = PARAMS.iter().map(|p| p.key).collect();
+    format!("unknown key `{}`; known keys: {}", cut(key), all.join(", "))
+}
