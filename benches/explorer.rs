@@ -14,8 +14,8 @@ use std::time::{Duration, Instant};
 use stickslip::app::workers::{view_of, OptimizerOptions, Workers};
 use stickslip::app::{App, Key, Msg, SAMPLES_PER_SPAN};
 use stickslip::dynamics::Start;
-use stickslip::optimize::microrobot::{Formulation, Microrobot};
 use stickslip::optimize::{Nsga2, Settings};
+use stickslip::study::problem::{Formulation, StudyProblem};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::tui::run_loop;
 use stickslip::Design;
@@ -76,7 +76,7 @@ fn full_front_app() -> App {
         version: 0,
         samples,
     });
-    let problem = Arc::new(Microrobot::new(design, Formulation::Constrained));
+    let problem = Arc::new(StudyProblem::formulated(design, Formulation::Constrained));
     let s = Settings {
         population: 400,
         mutation_rate: 0.02,

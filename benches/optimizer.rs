@@ -10,8 +10,8 @@
 
 use std::sync::Arc;
 use std::time::Instant;
-use stickslip::optimize::microrobot::{Formulation, Microrobot};
 use stickslip::optimize::{problems, Nsga2, Outcome, Problem, Settings};
+use stickslip::study::problem::{Formulation, StudyProblem};
 use stickslip::Design;
 
 fn settings(p: &dyn Problem, population: usize, seed: u64) -> Settings {
@@ -161,8 +161,10 @@ fn main() {
         (total - eval) / gens * 1e3
     );
     // The paper's run.
-    let robot: Arc<dyn Problem> =
-        Arc::new(Microrobot::new(Design::table4(), Formulation::Constrained));
+    let robot: Arc<dyn Problem> = Arc::new(StudyProblem::formulated(
+        Design::table4(),
+        Formulation::Constrained,
+    ));
     let t = Instant::now();
     let e = run(robot, 400, 200, 1);
     println!(

@@ -17,12 +17,14 @@
 pub mod app;
 pub mod cli;
 pub mod dynamics;
+pub mod figures;
 pub mod fixtures;
 pub mod metrics;
 pub mod model;
 pub mod optimize;
 pub mod plan;
 pub mod report;
+pub mod study;
 pub mod sweep;
 pub mod trace;
 pub mod tui;

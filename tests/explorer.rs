@@ -9,8 +9,8 @@ use std::time::Duration;
 use stickslip::app::workers::{view_of, Headless, OptimizerOptions};
 use stickslip::app::{App, Key, Msg, OptimizerView, SAMPLES_PER_SPAN};
 use stickslip::dynamics::Start;
-use stickslip::optimize::microrobot::{Formulation, Microrobot};
 use stickslip::optimize::{Nsga2, Settings};
+use stickslip::study::problem::{Formulation, StudyProblem};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::Design;
 
@@ -45,7 +45,7 @@ fn fed_app() -> App {
 }
 
 fn small_run_view(design: &Design) -> OptimizerView {
-    let problem = Arc::new(Microrobot::new(*design, Formulation::Constrained));
+    let problem = Arc::new(StudyProblem::formulated(*design, Formulation::Constrained));
     let settings = Settings {
         population: 24,
         mutation_rate: 0.02,

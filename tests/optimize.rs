@@ -3,8 +3,8 @@
 //! backward designs.
 
 use std::sync::Arc;
-use stickslip::optimize::microrobot::{self, Formulation, Microrobot};
 use stickslip::optimize::{problems, Checkpoint, Nsga2, Problem, Settings};
+use stickslip::study::problem::{self as microrobot, Formulation, StudyProblem};
 use stickslip::Design;
 
 fn settings(problem: &dyn Problem, population: usize, seed: u64) -> Settings {
@@ -92,7 +92,7 @@ fn dtlz2_at_a_reduced_budget() {
 fn robot_problem() -> Arc<dyn Problem> {
     let mut base = Design::table4();
     base.simulation.max_settle_periods = 400.0;
-    Arc::new(Microrobot::new(base, Formulation::Constrained))
+    Arc::new(StudyProblem::formulated(base, Formulation::Constrained))
 }
 
 #[test]
@@ -139,14 +139,14 @@ fn checkpoint_of_another_problem_is_refused() {
 
 #[test]
 fn backward_or_still_designs_are_infeasible() {
-    let p = Microrobot::new(Design::table4(), Formulation::Constrained);
+    let p = StudyProblem::formulated(Design::table4(), Formulation::Constrained);
     let forward = p.evaluate(&[0.0147, 0.0036, 9306.0, 0.35 * std::f64::consts::PI]);
     assert_eq!(forward.violation, 0.0);
     assert!((forward.objectives[0] - 1.0 / forward.extra[0]).abs() < 1e-9 * forward.objectives[0]);
     // φ + π mirrors the motion: it moves backward and must not be rewarded.
     let mut backward_base = Design::table4();
     backward_base.drive.phase = 0.35 * std::f64::consts::PI + std::f64::consts::PI;
-    let mirrored = Microrobot::new(backward_base, Formulation::Constrained)
+    let mirrored = StudyProblem::formulated(backward_base, Formulation::Constrained)
         .design(&[
             0.0147,
             0.0036,
@@ -198,13 +198,13 @@ fn a_normal_force_margin_makes_designs_below_it_infeasible() {
     let mut base = Design::table4();
     base.optimizer.normal_force_margin = 0.25;
     assert_eq!(
-        Microrobot::new(base, Formulation::Constrained)
+        StudyProblem::formulated(base, Formulation::Constrained)
             .evaluate(&x)
             .violation,
         0.0
     );
     base.optimizer.normal_force_margin = 0.35;
-    let o = Microrobot::new(base, Formulation::Constrained).evaluate(&x);
+    let o = StudyProblem::formulated(base, Formulation::Constrained).evaluate(&x);
     let weight = (0.050 + 0.0036) * 9.81;
     assert!(
         (o.violation - (0.35 - o.extra[2]) / weight).abs() < 1e-12,

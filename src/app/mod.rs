@@ -497,7 +497,9 @@ impl App {
         // The optimiser's variables, in its order; a member outside a key's range (it cannot be:
         // the bounds lie inside, a unit test checks) is refused rather than applied in part.
         let mut design = self.design;
-        let keys = crate::optimize::microrobot::VARIABLES.iter().map(|v| v.0);
+        let keys = crate::study::paper_variables()
+            .into_iter()
+            .map(|v| v.spec.key);
         if let Err(e) = keys.zip(p.x).try_for_each(|(key, v)| design.set(key, v)) {
             self.say(format!("cannot apply that member: {e}"), true);
             return Vec::new();

@@ -18,8 +18,8 @@ use crate::dynamics::{CancelFlag, SimError, Start};
 use crate::metrics::{evaluate_cancellable, EvalError};
 use crate::model::preset::{to_toml, write_atomic};
 use crate::model::Design;
-use crate::optimize::microrobot::{self, Formulation, Microrobot};
 use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
+use crate::study::problem::{self as microrobot, Formulation, StudyProblem};
 use crate::trace::Tracer;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -149,16 +149,16 @@ impl Default for OptimizerOptions {
 /// The microrobot problem with a cancel flag: once it is set, every evaluation not yet started
 /// returns [`Cancellable::cancelled`] at once and batches stop between chunks, so that a
 /// generation (or an initial population of a million) ends within a chunk's time; give the
-/// inner problem the same flag (`Microrobot::with_cancel`) to stop running evaluations too.
+/// inner problem the same flag (`StudyProblem::with_cancel`) to stop running evaluations too.
 /// The generation it ends is discarded by the worker, never shown.
 pub struct Cancellable {
-    inner: Microrobot,
+    inner: StudyProblem,
     cancel: CancelFlag,
 }
 
 impl Cancellable {
     /// `inner`, stopped by `cancel`.
-    pub fn new(inner: Microrobot, cancel: CancelFlag) -> Self {
+    pub fn new(inner: StudyProblem, cancel: CancelFlag) -> Self {
         Cancellable { inner, cancel }
     }
 
@@ -266,7 +266,8 @@ impl Run {
             mutation_eta: o.mutation_eta,
             seed: o.seed,
         };
-        let inner = Microrobot::new(*design, Formulation::Constrained).with_cancel(cancel.clone());
+        let inner =
+            StudyProblem::formulated(*design, Formulation::Constrained).with_cancel(cancel.clone());
         let problem = Cancellable::new(inner, cancel.clone());
         let started = Instant::now();
         let engine = Nsga2::new(Arc::new(problem), settings);

@@ -3,8 +3,8 @@
 
 use super::{DesignArgs, InputError};
 use crate::model::preset::{to_toml, write_atomic};
-use crate::optimize::microrobot::{self, Microrobot};
 use crate::optimize::{hypervolume, Individual, Nsga2, Problem, Settings};
+use crate::study::problem::{self as microrobot, StudyProblem};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -73,7 +73,7 @@ const RESULT_FILES: [&str; 5] = [
 struct Run {
     engine: Nsga2,
     record: RunRecord,
-    robot: Option<Arc<Microrobot>>,
+    robot: Option<Arc<StudyProblem>>,
     generations: u64,
     history: Vec<HistoryRow>,
     seconds: f64,

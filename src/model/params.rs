@@ -102,6 +102,13 @@ pub struct ParamSpec {
     write: fn(&mut Design, f64),
 }
 
+/// Keys are unique, so a key is its line.
+impl PartialEq for ParamSpec {
+    fn eq(&self, other: &Self) -> bool {
+        self.key == other.key
+    }
+}
+
 /// A field of [`Design`] that a key reads and writes as an f64.
 trait Slot {
     fn read(&self) -> Option<f64>;

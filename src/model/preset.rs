@@ -54,7 +54,8 @@ pub fn parse(text: &str, source_name: &str) -> Result<Design, PresetError> {
     let mut spans: Vec<(&str, Span)> = Vec::new();
     for (section_name, section_value) in doc.get_ref() {
         let section_name = section_name.get_ref().as_ref();
-        if section_name == "description" {
+        // `[study]` is read by `study::from_preset`; a design does not depend on it.
+        if section_name == "description" || section_name == "study" {
             continue;
         }
         let span = section_value.span();
@@ -94,7 +95,7 @@ fn section_table<'v, 'a>(
                 p.key, p.section, p.section
             ),
             None => format!(
-                "unknown section `{}`; allowed: [robot], [drive], [simulation], [optimizer] and `description`",
+                "unknown section `{}`; allowed: [robot], [drive], [simulation], [optimizer], [study] and `description`",
                 cut(name)
             ),
         });
@@ -150,7 +151,7 @@ pub fn load_or_builtin(path: Option<&Path>) -> Result<Design, PresetError> {
 }
 
 /// The value of a TOML integer or float.
-fn number_of(value: &toml::de::DeValue<'_>) -> Option<f64> {
+pub fn number_of(value: &toml::de::DeValue<'_>) -> Option<f64> {
     if let Some(i) = value.as_integer() {
         let digits = i.as_str().replace('_', "");
         let digits = digits
@@ -164,7 +165,8 @@ fn number_of(value: &toml::de::DeValue<'_>) -> Option<f64> {
     value.as_float()?.as_str().replace('_', "").parse().ok()
 }
 
-fn line_of(text: &str, offset: usize) -> usize {
+/// The 1-based line of a byte offset.
+pub fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
 

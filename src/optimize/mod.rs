@@ -7,7 +7,6 @@
 //! are collected in order, so results are bit-identical whatever the thread count.
 
 pub mod hypervolume;
-pub mod microrobot;
 pub mod operators;
 pub mod problems;
 pub mod sorting;

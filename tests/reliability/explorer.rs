@@ -11,8 +11,8 @@ use std::sync::Arc;
 use std::time::Duration;
 use stickslip::app::workers::{Cancellable, Headless, OptimizerOptions, Workers};
 use stickslip::app::{App, Effect, Key, Msg, OptimizerCommand};
-use stickslip::optimize::microrobot::{Formulation, Microrobot};
 use stickslip::optimize::Problem;
+use stickslip::study::problem::{Formulation, StudyProblem};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::Design;
 
@@ -139,7 +139,7 @@ fn a_restart_is_not_stuck_behind_a_slow_old_run() {
 fn a_cancelled_problem_evaluates_nothing_more() {
     let problem = |flag: bool| {
         Cancellable::new(
-            Microrobot::new(Design::table4(), Formulation::Constrained),
+            StudyProblem::formulated(Design::table4(), Formulation::Constrained),
             Arc::new(AtomicBool::new(flag)),
         )
     };
@@ -147,11 +147,12 @@ fn a_cancelled_problem_evaluates_nothing_more() {
         .map(|i| vec![0.02 + 0.001 * i as f64, 0.01, 10e3, 0.4])
         .collect();
     let live = problem(false).evaluate_batch(&xs);
-    let own = Microrobot::new(Design::table4(), Formulation::Constrained).evaluate_batch(&xs);
+    let own =
+        StudyProblem::formulated(Design::table4(), Formulation::Constrained).evaluate_batch(&xs);
     assert_eq!(live, own, "a live flag changes nothing");
     let stopped = problem(true).evaluate_batch(&xs);
     assert_eq!(stopped.len(), xs.len());
-    let failed = Microrobot::new(Design::table4(), Formulation::Constrained).failed();
+    let failed = StudyProblem::formulated(Design::table4(), Formulation::Constrained).failed();
     assert!(stopped
         .iter()
         .all(|o| o.violation == failed.violation && o.objectives == failed.objectives));

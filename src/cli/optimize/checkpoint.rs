@@ -5,8 +5,8 @@
 use super::{Args, HistoryRow};
 use crate::cli::InputError;
 use crate::model::{Design, PARAMS};
-use crate::optimize::microrobot::{Formulation, Microrobot};
 use crate::optimize::{problems, Checkpoint, Problem, Settings};
+use crate::study::problem::{Formulation, StudyProblem};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
@@ -46,7 +46,7 @@ pub struct RunRecord {
 /// The problem of a record, and the microrobot problem when it is one.
 pub struct Built {
     pub problem: Arc<dyn Problem>,
-    pub robot: Option<Arc<Microrobot>>,
+    pub robot: Option<Arc<StudyProblem>>,
 }
 
 impl RunRecord {
@@ -85,7 +85,7 @@ impl RunRecord {
                     )))
                 }
             };
-            let robot = Arc::new(Microrobot::new(self.base, formulation));
+            let robot = Arc::new(StudyProblem::formulated(self.base, formulation));
             return Ok(Built {
                 problem: robot.clone(),
                 robot: Some(robot),

@@ -1,0 +1,139 @@
+//! The figures of an evaluation by name: what studies optimise and constrain, and what reports
+//! and the explorer label, each with its quantity (and so its units) written once.
+
+use crate::metrics::Evaluation;
+use crate::model::text::cut;
+use crate::model::units::Quantity;
+
+/// One figure of an [`Evaluation`].
+#[derive(Clone, Copy, Debug)]
+pub struct Figure {
+    /// Name in files, studies and `evaluate`'s JSON (`mean_velocity`).
+    pub key: &'static str,
+    /// Short label for screens (`v̄`, `P̄ friction`).
+    pub label: &'static str,
+    /// What it measures.
+    pub quantity: Quantity,
+    /// One line for help and docs.
+    pub doc: &'static str,
+    read: fn(&Evaluation) -> f64,
+}
+
+impl PartialEq for Figure {
+    fn eq(&self, other: &Self) -> bool {
+        self.key == other.key
+    }
+}
+
+impl Figure {
+    /// The figure's value in an evaluation (NaN where it is undefined, e.g. v̄/P̄ at no power).
+    pub fn of(&self, e: &Evaluation) -> f64 {
+        (self.read)(e)
+    }
+}
+
+/// Mean power the two stacks deliver over the window (W).
+pub fn input_power(e: &Evaluation) -> f64 {
+    (e.energy.input_horizontal + e.energy.input_vertical) / e.window_seconds
+}
+
+/// Every figure a study may name.
+pub const FIGURES: &[Figure] = &[
+    Figure {
+        key: "mean_velocity",
+        label: "v\u{304}",
+        quantity: Quantity::Velocity,
+        doc: "mean velocity of the main body over the window",
+        read: |e| e.mean_velocity,
+    },
+    Figure {
+        key: "mean_power",
+        label: "P\u{304} friction",
+        quantity: Quantity::Power,
+        doc: "mean friction power at both contacts (the paper's Eq. 8)",
+        read: |e| e.mean_power,
+    },
+    Figure {
+        key: "input_power",
+        label: "P in",
+        quantity: Quantity::Power,
+        doc: "mean power both piezo stacks deliver (friction plus damper losses when steady)",
+        read: input_power,
+    },
+    Figure {
+        key: "min_normal_force",
+        label: "N_min",
+        quantity: Quantity::Force,
+        doc: "least normal force on the main body over the window (below 0: lift-off)",
+        read: |e| e.min_normal_force,
+    },
+    Figure {
+        key: "ratio",
+        label: "v\u{304}/P\u{304}",
+        quantity: Quantity::VelocityPerPower,
+        doc: "mean velocity per friction power, the paper's selection figure",
+        read: |e| {
+            if e.mean_velocity > 0.0 && e.mean_power > 0.0 {
+                e.mean_velocity / e.mean_power
+            } else {
+                f64::NAN
+            }
+        },
+    },
+    Figure {
+        key: "separation_penalty",
+        label: "sep",
+        quantity: Quantity::Force,
+        doc: "max(0, -N_min): how far the body would need to pull on the ground",
+        read: |e| (-e.min_normal_force).max(0.0),
+    },
+    Figure {
+        key: "stick_share_main",
+        label: "stick M",
+        quantity: Quantity::Number,
+        doc: "share of the window the main body sticks",
+        read: |e| e.stick_share_main,
+    },
+    Figure {
+        key: "stick_share_aux",
+        label: "stick mh",
+        quantity: Quantity::Number,
+        doc: "share of the window the horizontal mass sticks",
+        read: |e| e.stick_share_aux,
+    },
+];
+
+/// A figure by name.
+pub fn figure(key: &str) -> Option<&'static Figure> {
+    FIGURES.iter().find(|f| f.key == key)
+}
+
+/// A figure by name, or a message listing the names allowed.
+pub fn figure_or_error(key: &str) -> Result<&'static Figure, String> {
+    figure(key).ok_or_else(|| {
+        let all: Vec<&str> = FIGURES.iter().map(|f| f.key).collect();
+        format!("unknown figure `{}`; figures: {}", cut(key), all.join(", "))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn figures_read_table4_and_input_power_exceeds_friction_power() {
+        let e = crate::metrics::evaluate(&crate::Design::table4()).unwrap();
+        let get = |k| figure(k).unwrap().of(&e);
+        assert_eq!(get("mean_velocity"), e.mean_velocity);
+        assert_eq!(get("separation_penalty"), 0.0);
+        assert_eq!(get("ratio"), e.ratio().unwrap());
+        // Steady: what the stacks deliver is lost in friction and the dampers.
+        let damper = e.energy.damper / e.window_seconds;
+        let p_in = get("input_power");
+        assert!(p_in > e.mean_power, "{p_in} vs {}", e.mean_power);
+        assert!(((p_in - e.mean_power - damper) / p_in).abs() < 1e-3);
+        assert!(figure_or_error("speed")
+            .unwrap_err()
+            .contains("mean_velocity"));
+    }
+}

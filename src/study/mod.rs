@@ -1,0 +1,438 @@
+//! A design study: which keys vary and within what bounds, which figures are maximised or
+//! minimised, and which must stay above or below a bound. The paper's study (Table 2's four
+//! variables, v̄ up and P̄ down, no separation) is the default; a preset's `[study]` section or
+//! `--vary`, `--objective` and `--constraint` state another.
+
+pub mod problem;
+mod toml_section;
+
+use crate::figures::{figure_or_error, Figure};
+use crate::model::text::{cut, short_number};
+use crate::model::{spec, unknown_key_message, Design, ParamSpec};
+use std::f64::consts::PI;
+
+pub use problem::{Formulation, StudyProblem};
+pub use toml_section::from_preset;
+
+/// Most variables a study may have.
+pub const MAX_VARIABLES: usize = 12;
+/// Most objectives a study may have (NSGA-II's crowding loses its meaning beyond three).
+pub const MAX_OBJECTIVES: usize = 3;
+/// Most constraints a study may have.
+pub const MAX_CONSTRAINTS: usize = 16;
+
+/// A key that varies, and its bounds (SI).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Variable {
+    /// The key.
+    pub spec: &'static ParamSpec,
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+}
+
+impl Variable {
+    /// A variable after checking that the key is a robot or drive key and that `lo < hi` lie in
+    /// its range.
+    pub fn new(key: &str, lo: f64, hi: f64) -> Result<Self, String> {
+        let spec = spec(key).ok_or_else(|| unknown_key_message(key))?;
+        if !spec.section.is_design() {
+            return Err(format!(
+                "`{}` is a [{}] key; a study varies [robot] and [drive] keys",
+                spec.key, spec.section
+            ));
+        }
+        for b in [lo, hi] {
+            spec.check(b)
+                .map_err(|e| format!("bound of `{}` {e}", spec.key))?;
+        }
+        if lo >= hi {
+            return Err(format!(
+                "`{}`: the lower bound {} must be below the upper {}",
+                spec.key,
+                short_number(lo),
+                short_number(hi)
+            ));
+        }
+        Ok(Variable { spec, lo, hi })
+    }
+
+    /// Reads `KEY=LO..HI`, each bound with or without a unit of the key (`frequency=5kHz..20kHz`).
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let bad = || format!("`{}` is not KEY=LO..HI", cut(text));
+        let (key, range) = text.split_once('=').ok_or_else(bad)?;
+        let (lo, hi) = range.split_once("..").ok_or_else(bad)?;
+        let key = key.trim();
+        let spec = spec(key).ok_or_else(|| unknown_key_message(key))?;
+        Variable::new(key, spec.parse(lo)?, spec.parse(hi)?)
+    }
+}
+
+/// Whether a figure is to be made large or small.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sense {
+    /// Make it large.
+    Max,
+    /// Make it small.
+    Min,
+}
+
+/// A figure to maximise or minimise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Objective {
+    /// Which way.
+    pub sense: Sense,
+    /// What.
+    pub figure: &'static Figure,
+}
+
+impl Objective {
+    /// Reads `max mean_velocity` or `max:mean_velocity`.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let t = text.trim();
+        let (sense, name) = t
+            .split_once([':', ' '])
+            .ok_or_else(|| format!("`{}` is not `max FIGURE` or `min FIGURE`", cut(t)))?;
+        let sense = match sense {
+            "max" => Sense::Max,
+            "min" => Sense::Min,
+            other => {
+                return Err(format!(
+                    "`{}`: `{}` is neither `max` nor `min`",
+                    cut(t),
+                    cut(other)
+                ))
+            }
+        };
+        Ok(Objective {
+            sense,
+            figure: figure_or_error(name.trim())?,
+        })
+    }
+
+    /// `max mean_velocity`.
+    pub fn text(&self) -> String {
+        let sense = match self.sense {
+            Sense::Max => "max",
+            Sense::Min => "min",
+        };
+        format!("{sense} {}", self.figure.key)
+    }
+}
+
+/// Which side of its bound a constrained figure must stay.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Relation {
+    /// `>=`.
+    AtLeast,
+    /// `<=`.
+    AtMost,
+}
+
+/// A figure that must stay on one side of a bound.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Constraint {
+    /// What.
+    pub figure: &'static Figure,
+    /// Which side.
+    pub relation: Relation,
+    /// The bound (SI).
+    pub bound: f64,
+}
+
+impl Constraint {
+    /// Reads `FIGURE >= NUMBER` or `FIGURE <= NUMBER`, the number with or without a unit of the
+    /// figure (`min_normal_force>=0.1N`, `mean_power <= 88uW`).
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let t = text.trim();
+        let (name, relation, bound) = if let Some((n, b)) = t.split_once(">=") {
+            (n, Relation::AtLeast, b)
+        } else if let Some((n, b)) = t.split_once("<=") {
+            (n, Relation::AtMost, b)
+        } else {
+            return Err(format!(
+                "`{}` is not `FIGURE >= NUMBER` or `FIGURE <= NUMBER`",
+                cut(t)
+            ));
+        };
+        let figure = figure_or_error(name.trim())?;
+        let bound = figure
+            .quantity
+            .parse(bound, crate::model::units::Quantity::Number.display())
+            .map_err(|e| format!("constraint `{}`: {e}", cut(t)))?;
+        if !bound.is_finite() {
+            return Err(format!("constraint `{}`: the bound must be finite", cut(t)));
+        }
+        Ok(Constraint {
+            figure,
+            relation,
+            bound,
+        })
+    }
+
+    /// How far a value is on the wrong side (0 when met; 1 scale unit when undefined, as v̄/P̄
+    /// of a design that does not move).
+    pub fn shortfall(&self, value: f64) -> f64 {
+        if value.is_nan() {
+            return 1.0;
+        }
+        match self.relation {
+            Relation::AtLeast => self.bound - value,
+            Relation::AtMost => value - self.bound,
+        }
+        .max(0.0)
+    }
+
+    /// `min_normal_force >= 0.1`.
+    pub fn text(&self) -> String {
+        let op = match self.relation {
+            Relation::AtLeast => ">=",
+            Relation::AtMost => "<=",
+        };
+        format!("{} {op} {}", self.figure.key, short_number(self.bound))
+    }
+}
+
+/// A whole study.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Study {
+    /// What varies.
+    pub variables: Vec<Variable>,
+    /// What is optimised.
+    pub objectives: Vec<Objective>,
+    /// What must hold.
+    pub constraints: Vec<Constraint>,
+    /// Whether designs that lift off (N_min ≤ 0) are allowed; otherwise N_min ≥ 0 is a
+    /// constraint. A lifted-off design is never selected either way: the model assumes contact.
+    pub allow_separation: bool,
+}
+
+/// The paper's four variables and their bounds (Table 2).
+pub fn paper_variables() -> Vec<Variable> {
+    [
+        ("horizontal_mass", 0.010, 0.100),
+        ("vertical_mass", 0.002, 0.020),
+        ("frequency", 5000.0, 20000.0),
+        ("phase", 0.0, PI),
+    ]
+    .into_iter()
+    .map(|(k, lo, hi)| Variable::new(k, lo, hi).expect("the paper's bounds are in range"))
+    .collect()
+}
+
+fn objectives(texts: &[&str]) -> Vec<Objective> {
+    texts
+        .iter()
+        .map(|t| Objective::parse(t).expect("built-in objectives parse"))
+        .collect()
+}
+
+impl Study {
+    /// The default study: Table 2's variables, max v̄ and min P̄, no separation, and N_min at
+    /// least the base's `normal_force_margin` when that is above zero.
+    pub fn constrained(base: &Design) -> Self {
+        let margin = base.optimizer.normal_force_margin;
+        let constraints = (margin > 0.0)
+            .then(|| Constraint::parse(&format!("min_normal_force >= {margin:?}")))
+            .into_iter()
+            .map(|c| c.expect("a margin in range parses"))
+            .collect();
+        Study {
+            variables: paper_variables(),
+            objectives: objectives(&["max mean_velocity", "min mean_power"]),
+            constraints,
+            allow_separation: false,
+        }
+    }
+
+    /// The paper's own formulation: the separation penalty as a third objective.
+    pub fn paper() -> Self {
+        Study {
+            variables: paper_variables(),
+            objectives: objectives(&[
+                "max mean_velocity",
+                "min mean_power",
+                "min separation_penalty",
+            ]),
+            constraints: Vec::new(),
+            allow_separation: true,
+        }
+    }
+
+    /// A named study: `constrained` (the default) or `paper`.
+    pub fn named(name: &str, base: &Design) -> Result<Self, String> {
+        match name {
+            "constrained" => Ok(Study::constrained(base)),
+            "paper" => Ok(Study::paper()),
+            other => Err(format!(
+                "unknown formulation `{}`; allowed: constrained, paper",
+                cut(other)
+            )),
+        }
+    }
+
+    /// Checks the counts and that no key or objective figure repeats.
+    pub fn check(&self) -> Result<(), String> {
+        let count = |what: &str, n: usize, max: usize| {
+            if n == 0 || n > max {
+                Err(format!("a study has 1 to {max} {what}, not {n}"))
+            } else {
+                Ok(())
+            }
+        };
+        count("variables", self.variables.len(), MAX_VARIABLES)?;
+        count("objectives", self.objectives.len(), MAX_OBJECTIVES)?;
+        if self.constraints.len() > MAX_CONSTRAINTS {
+            return Err(format!(
+                "a study has at most {MAX_CONSTRAINTS} constraints, not {}",
+                self.constraints.len()
+            ));
+        }
+        for (i, v) in self.variables.iter().enumerate() {
+            if self.variables[..i].iter().any(|w| w.spec.key == v.spec.key) {
+                return Err(format!("variable `{}` is given twice", v.spec.key));
+            }
+        }
+        for (i, o) in self.objectives.iter().enumerate() {
+            if self.objectives[..i].iter().any(|p| p.figure == o.figure) {
+                return Err(format!("objective `{}` is given twice", o.figure.key));
+            }
+        }
+        Ok(())
+    }
+
+    /// The study in words, one line per part, for summaries.
+    pub fn describe(&self) -> serde_json::Value {
+        serde_json::json!({
+            "variables": self.variables.iter().map(|v| serde_json::json!({
+                "key": v.spec.key, "lo": v.lo, "hi": v.hi, "unit": v.spec.unit,
+            })).collect::<Vec<_>>(),
+            "objectives": self.objectives.iter().map(Objective::text).collect::<Vec<_>>(),
+            "constraints": self.constraints.iter().map(Constraint::text).collect::<Vec<_>>(),
+            "allow_separation": self.allow_separation,
+        })
+    }
+}
+
+/// What the command line says about a study; each list given replaces the preset's.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    /// `--vary KEY=LO..HI`.
+    pub vary: Vec<String>,
+    /// `--objective max:FIGURE`.
+    pub objectives: Vec<String>,
+    /// `--constraint 'FIGURE>=NUMBER'`.
+    pub constraints: Vec<String>,
+}
+
+impl Overrides {
+    /// The study with these lists in place of its own; errors name the option and its text.
+    pub fn apply(&self, mut study: Study) -> Result<Study, String> {
+        fn each<T>(
+            option: &str,
+            texts: &[String],
+            parse: fn(&str) -> Result<T, String>,
+        ) -> Result<Option<Vec<T>>, String> {
+            if texts.is_empty() {
+                return Ok(None);
+            }
+            let parsed: Result<Vec<T>, String> = texts
+                .iter()
+                .map(|t| parse(t).map_err(|e| format!("--{option} {}: {e}", cut(t))))
+                .collect();
+            parsed.map(Some)
+        }
+        if let Some(v) = each("vary", &self.vary, Variable::parse)? {
+            study.variables = v;
+        }
+        if let Some(o) = each("objective", &self.objectives, Objective::parse)? {
+            study.objectives = o;
+        }
+        if let Some(c) = each("constraint", &self.constraints, Constraint::parse)? {
+            study.constraints = c;
+        }
+        study.check()?;
+        Ok(study)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parts_parse_with_units_and_refuse_with_the_text() {
+        let v = Variable::parse("frequency=5kHz..20kHz").unwrap();
+        assert_eq!((v.lo, v.hi), (5e3, 2e4));
+        let c = Constraint::parse("mean_power<=88uW").unwrap();
+        assert_eq!((c.relation, c.bound), (Relation::AtMost, 88e-6));
+        assert_eq!(
+            Constraint::parse(" min_normal_force >= 0.1N")
+                .unwrap()
+                .bound,
+            0.1
+        );
+        let o = Objective::parse("max:mean_velocity").unwrap();
+        assert_eq!((o.sense, o.figure.key), (Sense::Max, "mean_velocity"));
+        for (bad, says) in [
+            ("frequency=5..60kHz", "[1000, 50000] Hz"),
+            ("frequency=20kHz..5kHz", "must be below"),
+            ("seed=1..2", "a study varies [robot] and [drive] keys"),
+            ("frequncy=1..2", "unknown key `frequncy`"),
+            ("frequency=5kHz", "KEY=LO..HI"),
+        ] {
+            let e = Variable::parse(bad).unwrap_err();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
+        let e = Constraint::parse("min_normal_force > 0.1").unwrap_err();
+        assert!(e.contains("`FIGURE >= NUMBER`"), "{e}");
+        let e = Constraint::parse("mean_power <= 3kg").unwrap_err();
+        assert!(e.contains("W, mW"), "{e}");
+        let e = Objective::parse("most mean_velocity").unwrap_err();
+        assert!(e.contains("neither `max` nor `min`"), "{e}");
+        let e = Objective::parse("max speed").unwrap_err();
+        assert!(e.contains("unknown figure `speed`"), "{e}");
+    }
+
+    #[test]
+    fn overrides_replace_lists_and_the_result_is_checked() {
+        let base = Study::constrained(&Design::table4());
+        let o = Overrides {
+            objectives: [
+                "max:mean_velocity",
+                "min:mean_power",
+                "min:input_power",
+                "max:ratio",
+            ]
+            .map(String::from)
+            .to_vec(),
+            ..Overrides::default()
+        };
+        assert!(o
+            .apply(base.clone())
+            .unwrap_err()
+            .contains("1 to 3 objectives"));
+        let o = Overrides {
+            vary: vec!["amplitude=20..160".into(), "frequency=5kHz..20kHz".into()],
+            ..Overrides::default()
+        };
+        let s = o.apply(base.clone()).unwrap();
+        assert_eq!(s.variables.len(), 2);
+        assert_eq!(s.objectives, base.objectives);
+        let o = Overrides {
+            vary: vec!["amplitude=20..160".into(), "amplitude=30..40".into()],
+            ..Overrides::default()
+        };
+        assert!(o.apply(base).unwrap_err().contains("twice"));
+    }
+
+    #[test]
+    fn the_margin_becomes_the_default_studys_constraint() {
+        assert!(Study::constrained(&Design::table4()).constraints.is_empty());
+        let mut d = Design::table4();
+        d.optimizer.normal_force_margin = 0.05;
+        let s = Study::constrained(&d);
+        assert_eq!(s.constraints[0].text(), "min_normal_force >= 0.05");
+    }
+}

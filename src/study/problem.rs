@@ -1,0 +1,475 @@
+//! A [`Study`] as an optimisation [`Problem`] over the robot: variables set on a base design,
+//! each evaluation's figures turned into objectives to minimise and a constraint violation.
+//!
+//! - `max mean_velocity` is minimised as 1/v̄, as in the paper (Eq. 10); any other `max F` as
+//!   −F and `min F` as F.
+//! - Moving forward is always required: a design that moves backward or not at all is
+//!   infeasible, its violation growing with how far it moves backward, so 1/v̄ never rewards it.
+//! - Each constrained figure adds its largest shortfall, in a natural scale of its quantity (N in
+//!   the robot's weight (M + mv)·g, speeds in 0.1 mm/s, powers in mW); separation, unless the
+//!   study allows it, is the constraint N_min ≥ 0.
+//! - A failed evaluation (an engine error, an unsettled run, a non-finite figure) is infeasible
+//!   beyond any real design, never a number on the front.
+
+use super::{Sense, Study};
+use crate::dynamics::CancelFlag;
+use crate::figures::{figure, Figure};
+use crate::metrics::{evaluate, evaluate_cancellable, Evaluation};
+use crate::model::units::Quantity;
+use crate::model::Design;
+use crate::optimize::{Individual, Outcome, Problem};
+
+/// The value minimised for `max mean_velocity` or any objective of a design that does not
+/// move forward (s/m, a sentinel beyond any real 1/v̄).
+pub const NOT_MOVING: f64 = 1e12;
+/// Violation of a failed evaluation: beyond any real design's.
+const FAILED_VIOLATION: f64 = 1e6;
+/// Velocity scale of the backward-motion violation (m/s).
+const VELOCITY_SCALE: f64 = 1e-4;
+
+/// Indices into [`Outcome::extra`]: every study's first three figures.
+pub mod extra {
+    /// v̄ (m/s).
+    pub const MEAN_VELOCITY: usize = 0;
+    /// P̄ (W).
+    pub const MEAN_POWER: usize = 1;
+    /// N_min (N).
+    pub const MIN_NORMAL_FORCE: usize = 2;
+}
+
+/// The figures every study reports, first, in [`extra`]'s order.
+const ALWAYS: [&str; 3] = ["mean_velocity", "mean_power", "min_normal_force"];
+
+/// A study over a base design.
+pub struct StudyProblem {
+    base: Design,
+    study: Study,
+    /// The figures reported per member: [`ALWAYS`], then those the study names.
+    figures: Vec<&'static Figure>,
+    cancel: Option<CancelFlag>,
+}
+
+/// The two named formulations of the paper's study.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Formulation {
+    /// [`Study::constrained`], the default: max v̄, min P̄, no separation.
+    Constrained,
+    /// [`Study::paper`]: the separation penalty as a third objective.
+    PaperThreeObjectives,
+}
+
+impl Formulation {
+    /// The study it names, around `base`.
+    pub fn study(self, base: &Design) -> Study {
+        match self {
+            Formulation::Constrained => Study::constrained(base),
+            Formulation::PaperThreeObjectives => Study::paper(),
+        }
+    }
+}
+
+/// Whether a member stands for a failed evaluation: its objectives are sentinels and its
+/// figures NaN, so files show it without numbers.
+pub fn is_failure(ind: &Individual) -> bool {
+    ind.outcome.violation >= FAILED_VIOLATION
+}
+
+impl StudyProblem {
+    /// The study around `base` (the keys it does not vary, and the measurement settings).
+    pub fn new(base: Design, study: Study) -> Self {
+        let mut figures: Vec<&'static Figure> = ALWAYS
+            .iter()
+            .map(|k| figure(k).expect("a known figure"))
+            .collect();
+        let named = study.objectives.iter().map(|o| o.figure);
+        for f in named.chain(study.constraints.iter().map(|c| c.figure)) {
+            if !figures.contains(&f) {
+                figures.push(f);
+            }
+        }
+        StudyProblem {
+            base,
+            study,
+            figures,
+            cancel: None,
+        }
+    }
+
+    /// A named formulation around `base`.
+    pub fn formulated(base: Design, formulation: Formulation) -> Self {
+        StudyProblem::new(base, formulation.study(&base))
+    }
+
+    /// Stops each evaluation soon after `flag` is set; it then counts as a failed run. The
+    /// explorer cancels the run it replaces or quits, even inside a slow evaluation.
+    pub fn with_cancel(mut self, flag: CancelFlag) -> Self {
+        self.cancel = Some(flag);
+        self
+    }
+
+    /// The study.
+    pub fn study(&self) -> &Study {
+        &self.study
+    }
+
+    /// The base design.
+    pub fn base(&self) -> &Design {
+        &self.base
+    }
+
+    /// The figures reported per member, in [`Outcome::extra`]'s order.
+    pub fn figures(&self) -> &[&'static Figure] {
+        &self.figures
+    }
+
+    /// The full design of a variable vector; an error names a variable outside its preset range
+    /// (the optimizer keeps to the bounds, which lie inside, but a vector may come from a file).
+    pub fn design(&self, x: &[f64]) -> Result<Design, String> {
+        let mut d = self.base;
+        for (v, &value) in self.study.variables.iter().zip(x) {
+            v.spec.set(&mut d, value)?;
+        }
+        Ok(d)
+    }
+
+    /// The outcome of a failed evaluation: infeasible beyond any real design, objectives a
+    /// finite sentinel, figures NaN (so it is never acceptable and has no ratio).
+    pub fn failed(&self) -> Outcome {
+        Outcome {
+            objectives: vec![NOT_MOVING; self.study.objectives.len()],
+            violation: FAILED_VIOLATION,
+            extra: vec![f64::NAN; self.figures.len()],
+        }
+    }
+
+    /// Maps an evaluation to objectives and violation. Every error, an unsettled run and a
+    /// non-finite figure are failures: a number from such a run is not a measurement.
+    fn outcome<E>(&self, design: &Design, result: Result<Evaluation, E>) -> Outcome {
+        let e = match result {
+            Ok(e) if e.settled && figures_finite(&e) => e,
+            _ => return self.failed(),
+        };
+        let objectives = self
+            .study
+            .objectives
+            .iter()
+            .map(|o| minimised(o.sense, o.figure, &e))
+            .collect();
+        Outcome {
+            objectives,
+            violation: self.violation(design, &e),
+            extra: self.figures.iter().map(|f| f.of(&e)).collect(),
+        }
+    }
+
+    /// Backward motion plus, per constrained figure, its largest shortfall in its scale.
+    fn violation(&self, design: &Design, e: &Evaluation) -> f64 {
+        let v = e.mean_velocity;
+        let backward = if v > 0.0 {
+            0.0
+        } else {
+            (1e-9 - v) / VELOCITY_SCALE
+        };
+        let weight = (design.robot.main_mass + design.robot.vertical_mass) * design.robot.gravity;
+        let separation = figure("min_normal_force").expect("a known figure");
+        let mut groups: Vec<(&Figure, f64)> = Vec::new();
+        let mut add =
+            |f: &'static Figure, shortfall: f64| match groups.iter_mut().find(|(g, _)| *g == f) {
+                Some((_, worst)) => *worst = worst.max(shortfall),
+                None => groups.push((f, shortfall)),
+            };
+        for c in &self.study.constraints {
+            add(c.figure, c.shortfall(c.figure.of(e)));
+        }
+        if !self.study.allow_separation {
+            add(separation, (-e.min_normal_force).max(0.0));
+        }
+        groups.iter().fold(backward, |total, (f, worst)| {
+            total + worst / violation_scale(f.quantity, weight)
+        })
+    }
+}
+
+/// The value NSGA-II minimises for an objective.
+fn minimised(sense: Sense, f: &Figure, e: &Evaluation) -> f64 {
+    let value = f.of(e);
+    match sense {
+        // The cap keeps 1/v̄ finite for a v̄ so small it is standing still anyway.
+        Sense::Max if f.key == "mean_velocity" => {
+            if value > 0.0 {
+                (1.0 / value).min(NOT_MOVING)
+            } else {
+                NOT_MOVING
+            }
+        }
+        _ if value.is_nan() => NOT_MOVING,
+        Sense::Max => -value,
+        Sense::Min => value,
+    }
+}
+
+/// The size of one unit of violation for a figure of this quantity.
+fn violation_scale(q: Quantity, weight: f64) -> f64 {
+    match q {
+        Quantity::Force => weight,
+        Quantity::Velocity => VELOCITY_SCALE,
+        Quantity::Power => 1e-3,
+        _ => 1.0,
+    }
+}
+
+/// The hypervolume's unit for a figure: 0.01 mm/s, 1 mW, 1 N, or 1.
+fn reference_scale(q: Quantity) -> f64 {
+    match q {
+        Quantity::Velocity => 1e-5,
+        Quantity::Power => 1e-3,
+        _ => 1.0,
+    }
+}
+
+impl Problem for StudyProblem {
+    fn name(&self) -> &str {
+        "microrobot"
+    }
+
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        self.study.variables.iter().map(|v| (v.lo, v.hi)).collect()
+    }
+
+    fn variable_names(&self) -> Vec<String> {
+        let keys = self.study.variables.iter();
+        keys.map(|v| v.spec.key.to_string()).collect()
+    }
+
+    fn objective_names(&self) -> Vec<String> {
+        let name = |o: &super::Objective| match o.sense {
+            Sense::Max if o.figure.key == "mean_velocity" => "inverse_velocity".to_string(),
+            Sense::Max => format!("negative_{}", o.figure.key),
+            Sense::Min => o.figure.key.to_string(),
+        };
+        self.study.objectives.iter().map(name).collect()
+    }
+
+    fn extra_names(&self) -> Vec<String> {
+        self.figures.iter().map(|f| f.key.to_string()).collect()
+    }
+
+    fn evaluate(&self, x: &[f64]) -> Outcome {
+        let Ok(design) = self.design(x) else {
+            return self.failed();
+        };
+        let result = match &self.cancel {
+            Some(flag) => evaluate_cancellable(&design, flag),
+            None => evaluate(&design),
+        };
+        self.outcome(&design, result)
+    }
+
+    /// 1/v̄ in 1/(0.01 mm/s); a minimised figure in its [`reference_scale`]; a maximised one
+    /// negated in it.
+    fn normalize(&self, f: &[f64]) -> Vec<f64> {
+        let objectives = self.study.objectives.iter().zip(f);
+        objectives
+            .map(|(o, &value)| match o.sense {
+                Sense::Max if o.figure.key == "mean_velocity" => value * 1e-5,
+                _ => value / reference_scale(o.figure.quantity),
+            })
+            .collect()
+    }
+
+    /// 1 for 1/v̄ (0.01 mm/s) and a minimised figure (1 mW, 1 N); 0 for a maximised one.
+    fn reference_point(&self) -> Vec<f64> {
+        let reference = |o: &super::Objective| match o.sense {
+            Sense::Max if o.figure.key != "mean_velocity" => 0.0,
+            _ => 1.0,
+        };
+        self.study.objectives.iter().map(reference).collect()
+    }
+
+    fn default_mutation_rate(&self) -> f64 {
+        self.base.optimizer.mutation_rate
+    }
+}
+
+/// Whether the figures every study reports are numbers.
+fn figures_finite(e: &Evaluation) -> bool {
+    [e.mean_velocity, e.mean_power, e.min_normal_force]
+        .iter()
+        .all(|v| v.is_finite())
+}
+
+/// Whether a member is acceptable: constraints met and no separation (the model assumes
+/// contact, so a lifted-off design is never chosen, even when a study allowed it).
+pub fn acceptable(ind: &Individual) -> bool {
+    ind.feasible() && ind.outcome.extra[extra::MIN_NORMAL_FORCE] > 0.0
+}
+
+/// v̄/P̄ (m/J) of a member that moves forward.
+pub fn ratio(ind: &Individual) -> Option<f64> {
+    let (v, p) = (
+        ind.outcome.extra[extra::MEAN_VELOCITY],
+        ind.outcome.extra[extra::MEAN_POWER],
+    );
+    (v > 0.0 && p > 0.0).then(|| v / p)
+}
+
+/// Acceptable first-front members, largest v̄/P̄ first (the paper's Section 4.1 choice first).
+pub fn ranked_by_ratio(population: &[Individual]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..population.len())
+        .filter(|&i| {
+            population[i].rank == 0 && acceptable(&population[i]) && ratio(&population[i]).is_some()
+        })
+        .collect();
+    idx.sort_by(|&a, &b| {
+        ratio(&population[b])
+            .unwrap()
+            .total_cmp(&ratio(&population[a]).unwrap())
+            .then(a.cmp(&b))
+    });
+    idx
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimize::{Nsga2, Settings};
+    use std::f64::consts::PI;
+    use std::sync::Arc;
+
+    const TABLE4: [f64; 4] = [0.0147, 0.0036, 9306.0, 0.35 * PI];
+
+    /// A base whose runs cannot settle: one period allowed, a tolerance no run meets.
+    fn unsettled_base() -> Design {
+        let mut base = Design::table4();
+        base.simulation.min_settle_periods = 1.0;
+        base.simulation.max_settle_periods = 1.0;
+        base.simulation.settle_tolerance = 1e-12;
+        base
+    }
+
+    /// Whether an outcome is the failure mark (NaN extras compare unequal, so field by field).
+    fn is_failed(p: &StudyProblem, o: &Outcome) -> bool {
+        let f = p.failed();
+        o.objectives == f.objectives
+            && o.violation == f.violation
+            && o.extra.len() == f.extra.len()
+            && o.extra.iter().all(|v| v.is_nan())
+    }
+
+    fn assert_failed(p: &StudyProblem, o: &Outcome) {
+        assert!(is_failed(p, o), "{o:?}");
+        let ind = Individual::unranked(TABLE4.to_vec(), o.clone());
+        assert!(!ind.feasible() && !acceptable(&ind) && ratio(&ind).is_none());
+        assert!(
+            ranked_by_ratio(&[ind]).is_empty(),
+            "a failed member is selected"
+        );
+    }
+
+    #[test]
+    fn every_error_is_an_infeasible_outcome() {
+        for formulation in [Formulation::Constrained, Formulation::PaperThreeObjectives] {
+            let p = StudyProblem::formulated(Design::table4(), formulation);
+            let design = p.design(&TABLE4).unwrap();
+            let err: Result<Evaluation, &str> = Err("any failure of the engine");
+            assert_failed(&p, &p.outcome(&design, err));
+            assert!(
+                p.failed().violation > p.evaluate(&[0.0147, 0.0036, 9306.0, 0.95 * PI]).violation
+            );
+        }
+    }
+
+    #[test]
+    fn constraints_mark_members_infeasible_by_their_shortfall() {
+        let base = Design::table4();
+        let e = evaluate(&base).unwrap();
+        let mut study = Study::constrained(&base);
+        let p = StudyProblem::new(base, study.clone());
+        assert_eq!(p.evaluate(&TABLE4).violation, 0.0);
+        // Table 4's P̄ is 73.1 µW: a 70 µW cap is missed by 3.1 µW, in mW.
+        study.constraints = vec![super::super::Constraint::parse("mean_power <= 70uW").unwrap()];
+        let p = StudyProblem::new(base, study);
+        let o = p.evaluate(&TABLE4);
+        assert!(
+            (o.violation - (e.mean_power - 70e-6) / 1e-3).abs() < 1e-15,
+            "{o:?}"
+        );
+        assert_eq!(
+            p.extra_names()[..3],
+            ["mean_velocity", "mean_power", "min_normal_force"]
+        );
+    }
+
+    #[test]
+    fn objectives_follow_their_sense() {
+        let base = Design::table4();
+        let e = evaluate(&base).unwrap();
+        let mut study = Study::constrained(&base);
+        study.objectives = [
+            "max:mean_velocity",
+            "min:input_power",
+            "max:min_normal_force",
+        ]
+        .map(|t| super::super::Objective::parse(t).unwrap())
+        .to_vec();
+        let p = StudyProblem::new(base, study);
+        let o = p.evaluate(&TABLE4);
+        let p_in = crate::figures::input_power(&e);
+        assert_eq!(
+            o.objectives,
+            vec![1.0 / e.mean_velocity, p_in, -e.min_normal_force]
+        );
+        assert_eq!(
+            p.objective_names(),
+            [
+                "inverse_velocity",
+                "input_power",
+                "negative_min_normal_force"
+            ]
+        );
+        assert_eq!(p.reference_point(), vec![1.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn an_unsettled_run_is_infeasible() {
+        let p = StudyProblem::formulated(unsettled_base(), Formulation::Constrained);
+        let design = p.design(&TABLE4).unwrap();
+        assert!(matches!(
+            evaluate(&design),
+            Err(crate::metrics::EvalError::Unsettled { .. })
+        ));
+        assert_failed(&p, &p.evaluate(&TABLE4));
+    }
+
+    #[test]
+    fn a_gene_outside_the_preset_range_is_infeasible_not_a_panic() {
+        let p = StudyProblem::formulated(Design::table4(), Formulation::Constrained);
+        for bad in [-1.0, f64::NAN] {
+            let x = [bad, 0.0036, 9306.0, 1.0];
+            assert!(p.design(&x).is_err());
+            assert_failed(&p, &p.evaluate(&x));
+        }
+    }
+
+    #[test]
+    fn failed_evaluations_never_reach_the_front_or_the_selection() {
+        let p = Arc::new(StudyProblem::formulated(
+            unsettled_base(),
+            Formulation::Constrained,
+        ));
+        let settings = Settings {
+            population: 8,
+            mutation_rate: 0.25,
+            crossover_rate: 0.9,
+            crossover_eta: 20.0,
+            mutation_eta: 20.0,
+            seed: 1,
+        };
+        let mut engine = Nsga2::new(p.clone(), settings);
+        engine.step();
+        let snap = engine.snapshot();
+        assert!(snap.population.iter().all(|i| is_failed(&p, &i.outcome)));
+        assert_eq!((snap.feasible, snap.hypervolume), (0, 0.0));
+        assert!(ranked_by_ratio(&snap.population).is_empty());
+    }
+}
