@@ -11,7 +11,8 @@ use crate::dynamics::{
 use crate::model::Design;
 use serde::Serialize;
 
-/// Energy bookkeeping over the window (J), and the balance residual.
+/// Energy bookkeeping over the window, in J per window (divide by
+/// [`Evaluation::window_seconds`] for mean powers in W), and the balance residual.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct EnergyBalance {
     /// Work of the horizontal stack's drive force.
@@ -37,8 +38,12 @@ pub struct EnergyBalance {
 pub struct Evaluation {
     /// v̄ (m/s).
     pub mean_velocity: f64,
-    /// P̄, mean friction power at both contacts (W).
+    /// P̄, mean friction power at both contacts (W): the paper's Eq. 8, the heat at the
+    /// contacts, not what the stacks deliver (that is [`Evaluation::input_power`]).
     pub mean_power: f64,
+    /// Mean power both stacks deliver to the mechanism (W): each stack's drive force kV·V(t)
+    /// times its extension rate. In steady state it is P̄ plus the dampers' heat.
+    pub input_power: f64,
     /// N_min over the window (N).
     pub min_normal_force: f64,
     /// N_min ≤ 0: the body lifts off and the model's `y = 0` is broken.
@@ -262,6 +267,7 @@ pub fn accept(e: &Evaluation, energy_tolerance: f64) -> Result<Evaluation, EvalE
     let figures = [
         ("mean_velocity", e.mean_velocity),
         ("mean_power", e.mean_power),
+        ("input_power", e.input_power),
         ("min_normal_force", e.min_normal_force),
         ("stick_share_main", e.stick_share_main),
         ("stick_share_aux", e.stick_share_aux),
@@ -322,6 +328,7 @@ pub fn measure(
     Ok(Evaluation {
         mean_velocity,
         mean_power: (energy.friction_main + energy.friction_aux) / acc.duration,
+        input_power: input / acc.duration,
         min_normal_force: acc.min_normal,
         separated: acc.min_normal <= 0.0,
         stick_share_main: acc.stuck[0] / acc.duration,

@@ -34,7 +34,16 @@ pub fn summary(d: &Design, e: &Evaluation) -> String {
     let en = &e.energy;
     let _ = writeln!(s, "design              {}", design_line(d));
     let _ = writeln!(s, "mean velocity       {:.6} mm/s", e.mean_velocity * 1e3);
-    let _ = writeln!(s, "mean friction power {:.6} mW", e.mean_power * 1e3);
+    let _ = writeln!(
+        s,
+        "P̄ friction          {:.6} mW (Eq. 8: heat at the contacts)",
+        e.mean_power * 1e3
+    );
+    let _ = writeln!(
+        s,
+        "P_in input power    {:.6} mW (what both stacks deliver: friction + dampers)",
+        e.input_power * 1e3
+    );
     let sep = if e.separated {
         "SEPARATION: the body lifts off, the model's y = 0 is broken"
     } else {
@@ -66,7 +75,7 @@ pub fn summary(d: &Design, e: &Evaluation) -> String {
     );
     let _ = writeln!(
         s,
-        "energy balance      residual {:.2e} of input (stored-energy change {:.2e} J)",
+        "energy balance      residual {:.2e} of input (stored-energy change {:.2e} J per window)",
         en.residual, en.stored_change
     );
     let settled = if e.settled {
