@@ -16,7 +16,7 @@
 use super::{App, Effect, FrontPoint, Msg, OptimizerCommand, OptimizerView, SAMPLES_PER_SPAN};
 use crate::dynamics::{CancelFlag, SimError, Start};
 use crate::metrics::{evaluate_cancellable, EvalError};
-use crate::model::preset::{to_toml, write_atomic};
+use crate::model::preset::write_atomic;
 use crate::model::Design;
 use crate::optimize::microrobot::{self, Formulation, Microrobot};
 use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
@@ -528,7 +528,12 @@ pub fn save_preset(dir: &Path, design: &Design) -> Result<String, String> {
         })
         .find(|p| !p.exists())
         .ok_or("no free file name")?;
-    let text = to_toml(design, "saved from the stickslip explorer");
+    let text = crate::report::described_preset(
+        design,
+        "saved from the stickslip explorer",
+        "explorer save",
+    )
+    .text;
     write_atomic(&path, text.as_bytes()).map_err(|e| e.to_string())?;
     Ok(path.display().to_string())
 }

@@ -5,6 +5,7 @@ mod evaluate;
 mod explore;
 mod optimize;
 mod plan;
+mod provenance;
 mod simulate;
 mod sweep;
 

@@ -1,10 +1,12 @@
 //! `stickslip optimize`: NSGA-II on the microrobot or a benchmark problem, with a progress bar,
 //! checkpoint and resume, and result files written atomically.
 
-use super::{DesignArgs, InputError};
-use crate::model::preset::{to_toml, write_atomic};
+use super::{provenance, DesignArgs, InputError};
+use crate::metrics::Evaluation;
+use crate::model::preset::write_atomic;
 use crate::optimize::microrobot::{self, Microrobot};
 use crate::optimize::{hypervolume, Individual, Nsga2, Problem, Settings};
+use crate::report::{described_preset, figures_text};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -48,6 +50,9 @@ pub struct Args {
     /// Continue the run saved in the folder's checkpoint; options that contradict it are refused.
     #[arg(long)]
     resume: bool,
+    /// Print summary.json's object as one JSON line instead of the text summary.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Clone, Serialize, Deserialize)]
@@ -61,11 +66,12 @@ struct HistoryRow {
 }
 
 /// The result files of a run, all replaced together: a new run removes the previous run's.
-const RESULT_FILES: [&str; 5] = [
+const RESULT_FILES: [&str; 6] = [
     "front.csv",
     "history.csv",
     "summary.json",
     "selected.toml",
+    provenance::FILE,
     "checkpoint.json",
 ];
 
@@ -105,7 +111,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         };
         run
     };
-    advance(run, &args.out, &interrupted)
+    advance(run, &args.out, &interrupted, args.json)
 }
 
 /// A new run: checks the options, evaluates the initial population (interruptibly), and only
@@ -191,7 +197,12 @@ fn resume(args: &Args, path: &Path) -> anyhow::Result<Run> {
 
 /// Runs the remaining generations with a progress bar, checkpointing every 10; on Ctrl-C writes
 /// the checkpoint and the results so far and exits with 130.
-fn advance(mut run: Run, out: &Path, interrupted: &AtomicBool) -> anyhow::Result<ExitCode> {
+fn advance(
+    mut run: Run,
+    out: &Path,
+    interrupted: &AtomicBool,
+    json: bool,
+) -> anyhow::Result<ExitCode> {
     let checkpoint_path = out.join("checkpoint.json");
     let bar = progress_bar(run.generations, run.engine.generation());
     let started = Instant::now();
@@ -227,7 +238,12 @@ fn advance(mut run: Run, out: &Path, interrupted: &AtomicBool) -> anyhow::Result
     run.seconds = base_seconds + started.elapsed().as_secs_f64();
     save_checkpoint(&checkpoint_path, &run)?;
     let summary = write_outputs(out, &run)?;
-    super::write_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
+    let text = if json {
+        format!("{summary}\n")
+    } else {
+        summary_text(&summary, out)
+    };
+    super::write_stdout(&text)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -338,7 +354,7 @@ fn save_checkpoint(path: &Path, run: &Run) -> anyhow::Result<()> {
 }
 
 /// Writes front.csv, history.csv, selected.toml (or removes a stale one when no member is
-/// acceptable) and summary.json; returns the summary.
+/// acceptable), provenance.json and summary.json; returns the summary.
 fn write_outputs(dir: &Path, run: &Run) -> anyhow::Result<serde_json::Value> {
     let pop = run.engine.population();
     let ranked = match run.robot {
@@ -351,24 +367,58 @@ fn write_outputs(dir: &Path, run: &Run) -> anyhow::Result<serde_json::Value> {
     let selected = dir.join("selected.toml");
     match (&run.robot, ranked.first()) {
         (Some(robot), Some(&best)) => {
-            let ind = &pop[best];
-            summary["selected"] = selected_json(ind);
             let design = robot
-                .design(&ind.x)
+                .design(&pop[best].x)
                 .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
-            let text = to_toml(
+            let origin = format!(
+                "optimize seed {}, generation {} of population {}: the largest v̄/P̄ of {} acceptable front members (row 1 of front.csv)",
+                run.engine.settings().seed,
+                run.engine.generation(),
+                run.engine.settings().population,
+                ranked.len()
+            );
+            let written = described_preset(
                 &design,
                 "NSGA-II selection: the acceptable front member with the largest v/P",
+                &origin,
             );
-            write(&selected, text.as_bytes())?;
+            let figures = written
+                .figures
+                .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
+            summary["selected"] = selected_json(&written.design, &figures);
+            write(&selected, written.text.as_bytes())?;
         }
         _ => remove_results_named(dir, &["selected.toml"])?,
     }
+    let record = provenance_of(run);
+    provenance::write(dir, &record)?;
+    summary["provenance"] = record;
     write(
         &dir.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
+        (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
     )?;
     Ok(summary)
+}
+
+/// The provenance of a run: the base design with the settings the run used.
+fn provenance_of(run: &Run) -> serde_json::Value {
+    let s = run.engine.settings();
+    let mut design = run.record.base;
+    // Each was checked against its key's range before the run started.
+    let used = [
+        ("population", s.population as f64),
+        ("generations", run.generations as f64),
+        ("mutation_rate", s.mutation_rate),
+        ("seed", s.seed as f64),
+    ];
+    for (key, value) in used {
+        let _ = design.set(key, value);
+    }
+    let extra = [
+        ("problem", json!(run.record.problem)),
+        ("formulation", json!(run.record.formulation)),
+    ];
+    provenance::record(Some(s.seed), &design, &extra)
 }
 
 /// Every member, best rank first (and for the robot, best ratio first within it).
@@ -498,13 +548,101 @@ fn summary_of(run: &Run) -> serde_json::Value {
     summary
 }
 
-fn selected_json(ind: &Individual) -> serde_json::Value {
-    json!({
-        "horizontal_mass": ind.x[0], "vertical_mass": ind.x[1],
-        "frequency": ind.x[2], "phase": ind.x[3],
-        "mean_velocity": ind.outcome.extra[microrobot::extra::MEAN_VELOCITY],
-        "mean_power": ind.outcome.extra[microrobot::extra::MEAN_POWER],
-        "min_normal_force": ind.outcome.extra[microrobot::extra::MIN_NORMAL_FORCE],
-        "ratio": microrobot::ratio(ind),
-    })
+/// The selected design (as written to selected.toml) and its figures, SI units.
+fn selected_json(design: &crate::Design, e: &Evaluation) -> serde_json::Value {
+    let mut out: serde_json::Map<String, serde_json::Value> = microrobot::VARIABLES
+        .iter()
+        .map(|(key, _, _)| (key.to_string(), json!(design.get(key))))
+        .collect();
+    for (key, value) in [
+        ("mean_velocity", e.mean_velocity),
+        ("mean_power", e.mean_power),
+        ("input_power", e.input_power),
+        ("min_normal_force", e.min_normal_force),
+    ] {
+        out.insert(key.into(), json!(value));
+    }
+    out.insert("ratio".into(), json!(e.ratio()));
+    out.into()
+}
+
+/// The text summary of a finished run, from its summary.json object: what ran, the front, the
+/// selected design in g, kHz and π, its figures, and where the files went.
+fn summary_text(summary: &serde_json::Value, out: &Path) -> String {
+    let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let mut lines = vec![format!(
+        "problem             {}{}, population {}, {} generations, seed {}",
+        summary["problem"].as_str().unwrap_or("?"),
+        summary["provenance"]["formulation"]
+            .as_str()
+            .map(|f| format!(" ({f})"))
+            .unwrap_or_default(),
+        summary["population"],
+        summary["generations"],
+        summary["seed"]
+    )];
+    lines.push(format!(
+        "evaluations         {} in {:.1} s",
+        summary["evaluations"],
+        number(&summary["seconds"])
+    ));
+    let acceptable = summary["acceptable"]
+        .as_u64()
+        .map(|a| format!(", {a} acceptable in the population"))
+        .unwrap_or_default();
+    lines.push(format!(
+        "front               {} members{acceptable}; hypervolume {:.6}",
+        summary["front_size"],
+        number(&summary["hypervolume"])
+    ));
+    if let Some(igd) = summary["igd"].as_f64() {
+        lines.push(format!(
+            "igd                 {igd:.6} (distance to the true front)"
+        ));
+    }
+    let sel = &summary["selected"];
+    if summary["problem"] == "microrobot" {
+        lines.push(match sel.is_object() {
+            true => selected_text(sel),
+            false => "selected            none: no acceptable front member".to_string(),
+        });
+    }
+    lines.push(format!(
+        "wrote               {}/ ({})",
+        out.display(),
+        written_files(sel.is_object())
+    ));
+    lines.join("\n") + "\n"
+}
+
+/// The selected design and its figures, two lines.
+fn selected_text(sel: &serde_json::Value) -> String {
+    let get = |k: &str| sel[k].as_f64().unwrap_or(f64::NAN);
+    let figures = figures_text(
+        get("mean_velocity"),
+        get("mean_power"),
+        get("input_power"),
+        get("min_normal_force"),
+    );
+    let ratio = sel["ratio"]
+        .as_f64()
+        .map(|r| format!(", v̄/P̄ {r:.4} mm/s per mW"))
+        .unwrap_or_default();
+    format!(
+        "selected            mh {:.4} g, mv {:.4} g, f {:.4} kHz, phi {:.4}pi (selected.toml)\nits figures         {figures}{ratio}",
+        get("horizontal_mass") * 1e3,
+        get("vertical_mass") * 1e3,
+        get("frequency") * 1e-3,
+        get("phase") / std::f64::consts::PI,
+    )
+}
+
+/// The result files in the folder, as the summary lists them.
+fn written_files(selected: bool) -> String {
+    RESULT_FILES
+        .iter()
+        .filter(|&&f| selected || f != "selected.toml")
+        .copied()
+        .collect::<Vec<_>>()
+        .join(", ")
 }

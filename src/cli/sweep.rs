@@ -125,6 +125,7 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
             let _ = std::fs::remove_dir(&args.out);
         }
     })?;
+    super::provenance::write(&args.out, &super::provenance::record(None, &design, &[]))?;
     let failed = points.iter().filter(|p| p.result.is_err()).count();
     let separated = points
         .iter()

@@ -163,7 +163,16 @@ fn line_of(text: &str, offset: usize) -> usize {
 
 /// Writes a design as a commented TOML preset that [`parse`] reads back exactly.
 pub fn to_toml(design: &Design, description: &str) -> String {
+    to_toml_with(design, description, &[])
+}
+
+/// [`to_toml`] with more comment lines at the top (each written as `# line`): what the design
+/// does and where it came from, for a saved or selected design.
+pub fn to_toml_with(design: &Design, description: &str, comments: &[String]) -> String {
     let mut out = String::new();
+    for line in comments {
+        let _ = writeln!(out, "# {line}");
+    }
     let _ = writeln!(
         out,
         "# stickslip preset. SI units; every key is optional (absent keys take the"
@@ -200,6 +209,30 @@ pub fn to_toml(design: &Design, description: &str) -> String {
         let _ = writeln!(out, "{} = {text}", p.key);
     }
     out
+}
+
+/// `value` rounded to `digits` significant digits (1 to 17; 17 keeps every f64 as it is).
+pub fn round_significant(value: f64, digits: usize) -> f64 {
+    if value == 0.0 || !value.is_finite() {
+        return value;
+    }
+    let digits = digits.clamp(1, 17);
+    format!("{value:.*e}", digits - 1).parse().unwrap_or(value)
+}
+
+/// The design with every real value rounded to `digits` significant digits, so that it is
+/// written as `11352.8` rather than `11352.817607604315`. Whole-number keys are kept, and so is
+/// a value whose rounding would leave its range.
+pub fn rounded(design: &Design, digits: usize) -> Design {
+    let mut d = *design;
+    for p in PARAMS.iter().filter(|p| p.kind == super::ValueKind::Real) {
+        if let Some(v) = design.get(p.key) {
+            if d.set(p.key, round_significant(v, digits)).is_err() {
+                let _ = d.set(p.key, v);
+            }
+        }
+    }
+    d
 }
 
 /// Writes a file atomically: a temporary file in the same folder, then a rename. Every error
@@ -373,6 +406,22 @@ mod tests {
 
         let e = parse("[robot\n", "p.toml").unwrap_err().to_string();
         assert!(e.starts_with("p.toml:1:"), "{e}");
+    }
+
+    #[test]
+    fn rounding_keeps_the_digits_asked_for_and_reads_back() {
+        assert_eq!(round_significant(11352.817607604315, 6), 11352.8);
+        assert_eq!(round_significant(-0.00123456789, 3), -0.00123);
+        assert_eq!(round_significant(0.1 + 0.2, 17), 0.1 + 0.2);
+        let mut d = Design::table4();
+        d.drive.frequency = 11352.817607604315;
+        let r = rounded(&d, 6);
+        assert_eq!(r.drive.frequency, 11352.8);
+        assert_eq!(r.optimizer.population, d.optimizer.population);
+        let text = to_toml_with(&r, "t", &["v 1 mm/s".into()]);
+        assert!(text.starts_with("# v 1 mm/s\n"), "{text}");
+        assert!(text.contains("frequency = 11352.8\n"), "{text}");
+        assert_eq!(parse(&text, "t").unwrap(), r);
     }
 
     #[test]

@@ -62,6 +62,8 @@ pub mod extra {
     pub const MEAN_POWER: usize = 1;
     /// N_min (N).
     pub const MIN_NORMAL_FORCE: usize = 2;
+    /// Mean power the stacks deliver (W).
+    pub const INPUT_POWER: usize = 3;
 }
 
 impl Microrobot {
@@ -97,7 +99,7 @@ impl Microrobot {
         Outcome {
             objectives: vec![NOT_MOVING; self.objective_names().len()],
             violation: FAILED_VIOLATION,
-            extra: vec![f64::NAN; 3],
+            extra: vec![f64::NAN; 4],
         }
     }
 
@@ -134,7 +136,7 @@ impl Microrobot {
         Outcome {
             objectives,
             violation,
-            extra: vec![v, e.mean_power, e.min_normal_force],
+            extra: vec![v, e.mean_power, e.min_normal_force, e.input_power],
         }
     }
 
@@ -166,9 +168,14 @@ impl Problem for Microrobot {
     }
 
     fn extra_names(&self) -> Vec<String> {
-        ["mean_velocity", "mean_power", "min_normal_force"]
-            .map(String::from)
-            .to_vec()
+        [
+            "mean_velocity",
+            "mean_power",
+            "min_normal_force",
+            "input_power",
+        ]
+        .map(String::from)
+        .to_vec()
     }
 
     fn evaluate(&self, x: &[f64]) -> Outcome {

@@ -3,8 +3,8 @@
 
 pub mod plots;
 
-use crate::metrics::Evaluation;
-use crate::model::Design;
+use crate::metrics::{self, EvalError, Evaluation};
+use crate::model::{preset, Design};
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 
@@ -89,6 +89,78 @@ pub fn summary(d: &Design, e: &Evaluation) -> String {
         e.settle_periods, e.window_periods, e.steps_per_period, e.events_per_period
     );
     s
+}
+
+/// The figures a saved preset's comment shows, at the digits `simulate` prints them.
+pub fn figures_line(e: &Evaluation) -> String {
+    figures_text(
+        e.mean_velocity,
+        e.mean_power,
+        e.input_power,
+        e.min_normal_force,
+    )
+}
+
+/// [`figures_line`] from the figures themselves (SI: m/s, W, W, N).
+pub fn figures_text(velocity: f64, friction: f64, input: f64, normal: f64) -> String {
+    format!(
+        "v̄ {:.6} mm/s, P̄ friction {:.6} mW, P_in {:.6} mW, N_min {:.6} N",
+        velocity * 1e3,
+        friction * 1e3,
+        input * 1e3,
+        normal
+    )
+}
+
+/// Significant digits tried for a saved preset's values, fewest first; 17 keeps them exact.
+const PRESET_DIGITS: [usize; 6] = [6, 7, 8, 10, 12, 17];
+
+/// A design written as a preset that says what it does and where it came from.
+pub struct DescribedPreset {
+    /// The design as written (values rounded); the figures are this design's.
+    pub design: Design,
+    /// Its figures, or why it has none.
+    pub figures: Result<Evaluation, EvalError>,
+    /// The TOML text.
+    pub text: String,
+}
+
+/// Writes `design` as a preset whose values have the fewest significant digits (of
+/// [`PRESET_DIGITS`]) that still give the same [`figures_line`], and whose first comment lines
+/// are those figures and `origin` ("optimize seed 1, member 17 of 400"). Re-evaluating the file
+/// gives the figures of its comment: they are computed from the rounded design itself.
+pub fn described_preset(design: &Design, description: &str, origin: &str) -> DescribedPreset {
+    let from = format!("from: {origin}; stickslip {}", env!("CARGO_PKG_VERSION"));
+    let exact = match metrics::evaluate(design) {
+        Ok(e) => e,
+        Err(e) => {
+            let comments = [format!("no figures: {e}"), from];
+            return DescribedPreset {
+                design: *design,
+                text: preset::to_toml_with(design, description, &comments),
+                figures: Err(e),
+            };
+        }
+    };
+    let shown = figures_line(&exact);
+    let (digits, rounded, figures) = PRESET_DIGITS
+        .iter()
+        .find_map(|&n| {
+            let d = preset::rounded(design, n);
+            let e = metrics::evaluate(&d).ok()?;
+            (figures_line(&e) == shown).then_some((n, d, e))
+        })
+        .unwrap_or((17, *design, exact));
+    let comments = [
+        shown,
+        from,
+        format!("values at {digits} significant digits, which give these figures"),
+    ];
+    DescribedPreset {
+        design: rounded,
+        text: preset::to_toml_with(&rounded, description, &comments),
+        figures: Ok(figures),
+    }
 }
 
 /// The JSON object of an evaluation: SI values under stable names.

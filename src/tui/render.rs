@@ -264,7 +264,9 @@ fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_o
             };
             vec![
                 Line::from(format!("v    {:.5} mm/s", e.mean_velocity * 1e3)),
-                Line::from(format!("P    {:.5} mW", e.mean_power * 1e3)),
+                // P̄ is the friction power of Eq. 8; the stacks deliver the input power.
+                Line::from(format!("P friction {:.5} mW", e.mean_power * 1e3)),
+                Line::from(format!("P input    {:.5} mW", e.input_power * 1e3)),
                 Line::from(format!("Nmin {:.4} N", e.min_normal_force)),
                 Line::from(vec![Span::raw("     "), sep]),
                 Line::from(match e.ratio() {

@@ -11,8 +11,9 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
 
-/// The format this version writes and reads; older files lack `format` altogether.
-pub const FORMAT: u32 = 2;
+/// The format this version writes and reads; older files lack `format` altogether. Format 3:
+/// a microrobot member's figures include its input power.
+pub const FORMAT: u32 = 3;
 
 /// What the checkpoint file holds.
 #[derive(Serialize, Deserialize)]
