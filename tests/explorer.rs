@@ -294,7 +294,9 @@ fn saving_writes_a_preset_that_reads_back() {
         .is_some_and(|m| m.0.contains("saved"))));
     let path = dir.path().join("stickslip-design.toml");
     let saved = stickslip::model::preset::load(&path).unwrap();
-    assert_eq!(saved, h.app.design);
+    // Written at the fewest digits that keep its figures (docs/files.md, selected.toml).
+    let written = stickslip::report::described_preset(&h.app.design, "", "").design;
+    assert_eq!(saved, written);
     assert!(h
         .app
         .message
