@@ -136,7 +136,11 @@ fn shown(e: &stickslip::Evaluation) -> Vec<String> {
 fn significant_digits(number: &str) -> usize {
     let mantissa = number.split(['e', 'E']).next().unwrap();
     let digits: String = mantissa.chars().filter(|c| c.is_ascii_digit()).collect();
-    digits.trim_start_matches('0').trim_end_matches('0').len().max(1)
+    digits
+        .trim_start_matches('0')
+        .trim_end_matches('0')
+        .len()
+        .max(1)
 }
 
 #[test]
@@ -169,7 +173,10 @@ fn selected_preset_comment_figures_reproduce_when_simulated() {
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no digits line in {toml}"));
     assert!(digits <= 17);
-    for line in toml.lines().filter(|l| !l.starts_with('#') && l.contains(" = ")) {
+    for line in toml
+        .lines()
+        .filter(|l| !l.starts_with('#') && l.contains(" = "))
+    {
         let value = line.split(" = ").nth(1).unwrap();
         if value.starts_with('"') {
             continue;
@@ -205,10 +212,19 @@ fn optimize_prints_text_unless_json() {
     // stdout is a pipe here: the text summary all the same, as simulate and plan print.
     let plain = small_optimize(&dir.path().join("a"), &[]);
     let t = text(&plain.stdout);
-    assert!(serde_json::from_str::<serde_json::Value>(&t).is_err(), "{t}");
-    assert!(t.starts_with("problem             microrobot (constrained)"), "{t}");
+    assert!(
+        serde_json::from_str::<serde_json::Value>(&t).is_err(),
+        "{t}"
+    );
+    assert!(
+        t.starts_with("problem             microrobot (constrained)"),
+        "{t}"
+    );
     assert!(t.contains("P̄ friction") && t.contains("P_in"), "{t}");
-    assert!(t.contains("selected.toml") && t.contains("provenance.json"), "{t}");
+    assert!(
+        t.contains("selected.toml") && t.contains("provenance.json"),
+        "{t}"
+    );
     let json = small_optimize(&dir.path().join("b"), &["--json"]);
     let t = text(&json.stdout);
     assert_eq!(t.lines().count(), 1, "{t}");
