@@ -35,8 +35,14 @@ pub fn record(seed: Option<u64>, design: &Design, extra: &[(&str, Value)]) -> Va
     out
 }
 
-/// Writes `record` as `dir/provenance.json`, atomically; the error names the file.
+/// Writes `record` as `dir/provenance.json`, atomically; the error names the file. Should the
+/// write fail, a provenance.json of an earlier run is removed: a folder never carries the record
+/// of another run than its results'.
 pub fn write(dir: &Path, record: &Value) -> anyhow::Result<()> {
+    let path = dir.join(FILE);
     let text = serde_json::to_string_pretty(record)? + "\n";
-    Ok(write_atomic(&dir.join(FILE), text.as_bytes())?)
+    write_atomic(&path, text.as_bytes()).map_err(|e| {
+        let _ = std::fs::remove_file(&path);
+        e.into()
+    })
 }

@@ -232,7 +232,11 @@ fn a_failed_sweep_leaves_the_previous_set_untouched() {
     let first = support::run_in(Some(dir.path()), &sweep("0"), None);
     assert_eq!(code(&first), Some(0), "{}", stderr(&first));
     let before = read_all(&dir.path().join("out"));
-    assert_eq!(before.len(), 4, "{before:?}");
+    assert_eq!(
+        before.len(),
+        5,
+        "sweep.csv, 3 plots, provenance.json: {before:?}"
+    );
     // sweep.csv (< 1 KiB) fits under the limit, the plots (~20 KiB) do not.
     let out = support::run_with_file_limit(dir.path(), 4, &sweep("1"));
     support::assert_no_panic(&out, "sweep");
