@@ -364,29 +364,9 @@ fn write_outputs(dir: &Path, run: &Run) -> anyhow::Result<serde_json::Value> {
     write(&dir.join("front.csv"), &front_csv(run, &ranked)?)?;
     write(&dir.join("history.csv"), &history_csv(run)?)?;
     let mut summary = summary_of(run);
-    let selected = dir.join("selected.toml");
     match (&run.robot, ranked.first()) {
         (Some(robot), Some(&best)) => {
-            let design = robot
-                .design(&pop[best].x)
-                .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
-            let origin = format!(
-                "optimize seed {}, generation {} of population {}: the largest v̄/P̄ of {} acceptable front members (row 1 of front.csv)",
-                run.engine.settings().seed,
-                run.engine.generation(),
-                run.engine.settings().population,
-                ranked.len()
-            );
-            let written = described_preset(
-                &design,
-                "NSGA-II selection: the acceptable front member with the largest v/P",
-                &origin,
-            );
-            let figures = written
-                .figures
-                .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
-            summary["selected"] = selected_json(&written.design, &figures);
-            write(&selected, written.text.as_bytes())?;
+            summary["selected"] = write_selected(dir, run, robot, best, ranked.len())?;
         }
         _ => remove_results_named(dir, &["selected.toml"])?,
     }
@@ -398,6 +378,37 @@ fn write_outputs(dir: &Path, run: &Run) -> anyhow::Result<serde_json::Value> {
         (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
     )?;
     Ok(summary)
+}
+
+/// Writes member `best` of the population (the largest v̄/P̄ of `acceptable` members) as
+/// selected.toml with its figures and origin; returns summary.json's `selected`.
+fn write_selected(
+    dir: &Path,
+    run: &Run,
+    robot: &Microrobot,
+    best: usize,
+    acceptable: usize,
+) -> anyhow::Result<serde_json::Value> {
+    let design = robot
+        .design(&run.engine.population()[best].x)
+        .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
+    let settings = run.engine.settings();
+    let origin = format!(
+        "optimize seed {}, generation {} of population {}: the largest v̄/P̄ of {acceptable} acceptable front members (row 1 of front.csv)",
+        settings.seed,
+        run.engine.generation(),
+        settings.population,
+    );
+    let written = described_preset(
+        &design,
+        "NSGA-II selection: the acceptable front member with the largest v/P",
+        &origin,
+    );
+    let figures = written
+        .figures
+        .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
+    write(&dir.join("selected.toml"), written.text.as_bytes())?;
+    Ok(selected_json(&written.design, &figures))
 }
 
 /// The provenance of a run: the base design with the settings the run used.
