@@ -32,11 +32,6 @@ impl Figure {
     }
 }
 
-/// Mean power the two stacks deliver over the window (W).
-pub fn input_power(e: &Evaluation) -> f64 {
-    (e.energy.input_horizontal + e.energy.input_vertical) / e.window_seconds
-}
-
 /// Every figure a study may name.
 pub const FIGURES: &[Figure] = &[
     Figure {
@@ -58,7 +53,7 @@ pub const FIGURES: &[Figure] = &[
         label: "P in",
         quantity: Quantity::Power,
         doc: "mean power both piezo stacks deliver (friction plus damper losses when steady)",
-        read: input_power,
+        read: |e| e.input_power,
     },
     Figure {
         key: "min_normal_force",

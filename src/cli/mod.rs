@@ -5,6 +5,7 @@ pub mod evaluate;
 mod explore;
 mod optimize;
 mod plan;
+mod provenance;
 mod simulate;
 mod sweep;
 

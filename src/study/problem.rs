@@ -35,10 +35,17 @@ pub mod extra {
     pub const MEAN_POWER: usize = 1;
     /// N_min (N).
     pub const MIN_NORMAL_FORCE: usize = 2;
+    /// Mean power the stacks deliver (W).
+    pub const INPUT_POWER: usize = 3;
 }
 
 /// The figures every study reports, first, in [`extra`]'s order.
-const ALWAYS: [&str; 3] = ["mean_velocity", "mean_power", "min_normal_force"];
+const ALWAYS: [&str; 4] = [
+    "mean_velocity",
+    "mean_power",
+    "min_normal_force",
+    "input_power",
+];
 
 /// A study over a base design.
 pub struct StudyProblem {
@@ -414,7 +421,7 @@ mod tests {
         .to_vec();
         let p = StudyProblem::new(base, study);
         let o = p.evaluate(&TABLE4);
-        let p_in = crate::figures::input_power(&e);
+        let p_in = e.input_power;
         assert_eq!(
             o.objectives,
             vec![1.0 / e.mean_velocity, p_in, -e.min_normal_force]
