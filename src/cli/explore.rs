@@ -55,11 +55,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         "generations",
         args.generations.map(|n| n as f64),
     )?;
-    let source = args
-        .design
-        .preset
-        .as_ref()
-        .map_or("built-in Table 4".to_string(), |p| p.display().to_string());
+    let source = args.design.source_name();
     if !std::io::stdout().is_terminal() {
         eprintln!(
             "stdout is not a terminal: printing the headless summary instead of the explorer"

@@ -5,15 +5,27 @@ mod evaluate;
 mod explore;
 mod optimize;
 mod plan;
+mod shell;
 mod simulate;
 mod sweep;
 
 use crate::model::text::cut;
 use crate::model::{preset, Design};
-use clap::{Parser, Subcommand};
-use std::io::Write;
-use std::path::PathBuf;
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// The file name that stands for standard input or output, as in most Unix tools.
+pub const STDIO: &str = "-";
+
+/// The name that messages give standard input, where they would name a file.
+pub const STDIN_NAME: &str = "<stdin>";
+
+/// Whether a file option names standard input or output (`-`).
+pub fn is_stdio(path: &Path) -> bool {
+    path.as_os_str() == STDIO
+}
 
 /// Standard output could not be written (a closed pipe, a full disk).
 #[derive(Debug, thiserror::Error)]
@@ -61,7 +73,10 @@ pub struct InputError(pub String);
     about = "Design, simulate and optimise piezo-actuated stick-slip microrobots",
     long_about = "Design, simulate and optimise the 2DOF piezo-actuated stick-slip microrobot of \
 Saadabad, Moradi and Vossoughi (2019). Without a subcommand, opens the explorer on the built-in \
-Table 4 design."
+Table 4 design.",
+    after_help = "Options written before a subcommand are that subcommand's: \
+`stickslip --set frequency=1e4 simulate` is `stickslip simulate --set frequency=1e4`. \
+A FILE of `-` is standard input (`--preset -`) or output (`--trace -`)."
 )]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
@@ -75,7 +90,7 @@ struct Cli {
 /// Where a design comes from: a preset file and overrides.
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct DesignArgs {
-    /// Preset TOML file (default: the built-in Table 4 design).
+    /// Preset TOML file, `-` for stdin (default: the built-in Table 4 design).
     #[arg(long, value_name = "FILE")]
     pub preset: Option<PathBuf>,
     /// Override a preset key, e.g. `--set frequency=7000` or `--set phase=0.5pi`.
@@ -86,8 +101,11 @@ pub struct DesignArgs {
 impl DesignArgs {
     /// Loads the preset and applies the overrides.
     pub fn design(&self) -> Result<Design, InputError> {
-        let mut d = preset::load_or_builtin(self.preset.as_deref())
-            .map_err(|e| InputError(e.to_string()))?;
+        let mut d = match self.preset.as_deref() {
+            Some(path) if is_stdio(path) => preset_from_stdin(),
+            path => preset::load_or_builtin(path),
+        }
+        .map_err(|e| InputError(e.to_string()))?;
         for a in &self.set {
             d.apply_assignment(a)
                 .map_err(|e| InputError(format!("--set {}: {e}", cut(a))))?;
@@ -95,6 +113,39 @@ impl DesignArgs {
         d.check_consistency().map_err(InputError)?;
         Ok(d)
     }
+
+    /// Where the design comes from, as messages and the explorer name it.
+    pub fn source_name(&self) -> String {
+        match self.preset.as_deref() {
+            None => "built-in Table 4".to_string(),
+            Some(path) if is_stdio(path) => STDIN_NAME.to_string(),
+            Some(path) => path.display().to_string(),
+        }
+    }
+}
+
+/// Reads a preset from standard input (`--preset -`); errors name `<stdin>` and the line, as
+/// they name a file's.
+fn preset_from_stdin() -> Result<Design, preset::PresetError> {
+    let error = |line, message| preset::PresetError {
+        source_name: STDIN_NAME.to_string(),
+        line,
+        message,
+    };
+    let mut bytes = Vec::new();
+    std::io::stdin()
+        .lock()
+        .read_to_end(&mut bytes)
+        .map_err(|e| error(None, format!("cannot read: {e}")))?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let line = bytes[..e.valid_up_to()]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1;
+        error(Some(line), "not UTF-8 text".into())
+    })?;
+    preset::parse(text, STDIN_NAME)
 }
 
 #[derive(Subcommand)]
@@ -115,6 +166,16 @@ enum Command {
     Preset {
         /// table1, table4 or prototype.
         name: String,
+    },
+    /// Print a shell completion script to stdout (see README: installing completions).
+    Completions {
+        /// The shell whose script to print.
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff) to stdout: the program's, or one subcommand's.
+    Man {
+        /// The subcommand whose page to print (its page is `stickslip-NAME(1)`).
+        subcommand: Option<String>,
     },
 }
 
@@ -142,20 +203,50 @@ fn cut_line(line: &str) -> String {
 
 /// Runs the command line; the exit code is 0, 1 (runtime failure) or 2 (bad input).
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
+    let args = shell::hoist_options(std::env::args_os().collect(), &Cli::command());
+    let parsed = Cli::command()
+        .try_get_matches_from(args)
+        .and_then(|m| Cli::from_arg_matches(&m).map(|cli| (m, cli)));
+    let (matches, cli) = match parsed {
+        Ok(parsed) => parsed,
         Err(e) => return parse_failure(e),
     };
-    let result = match cli.command {
+    let result = check_stdin_use(&matches)
+        .map_err(anyhow::Error::from)
+        .and_then(|()| run(cli));
+    exit_code(result)
+}
+
+/// `evaluate` reads its designs from stdin, so its preset cannot come from there too.
+fn check_stdin_use(matches: &clap::ArgMatches) -> Result<(), InputError> {
+    let preset = matches
+        .subcommand_matches("evaluate")
+        .and_then(|m| m.get_one::<PathBuf>("preset"));
+    match preset {
+        Some(path) if is_stdio(path) => Err(InputError(
+            "--preset -: evaluate reads its designs from stdin; give the preset as a file".into(),
+        )),
+        _ => Ok(()),
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
         Some(Command::Simulate(args)) => simulate::run(&args),
         Some(Command::Evaluate(args)) => evaluate::run(&args),
         Some(Command::Optimize(args)) => optimize::run(&args),
         Some(Command::Sweep(args)) => sweep::run_sweep(&args),
         Some(Command::Plan(args)) => plan::run(&args),
         Some(Command::Preset { name }) => print_preset(&name),
+        Some(Command::Completions { shell }) => shell::completions(shell, Cli::command()),
+        Some(Command::Man { subcommand }) => shell::man(subcommand.as_deref(), Cli::command()),
         Some(Command::Tui(args)) => explore::run(&args),
         None => explore::run(&cli.explore),
-    };
+    }
+}
+
+/// The exit code of a run's result, with its error reported on stderr.
+fn exit_code(result: anyhow::Result<ExitCode>) -> ExitCode {
     match result {
         Ok(code) => code,
         // A reader that stops reading (`| head`, `| true`) is not a failure: end quietly, as

@@ -1,6 +1,6 @@
 //! `stickslip simulate`: one design, its figures, and optionally its time response as CSV.
 
-use super::{write_stdout, DesignArgs, InputError};
+use super::{is_stdio, write_stdout, DesignArgs, InputError, StdoutError};
 use crate::dynamics::Start;
 use crate::model::preset::AtomicFile;
 use crate::model::text::short_number;
@@ -18,7 +18,8 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
-    /// Write the time response (t, x, u, v, N, contact states) to this CSV file.
+    /// Write the time response (t, x, u, v, N, contact states) to this CSV file; `-` writes it
+    /// to stdout, and the figures then go to stderr.
     #[arg(long, value_name = "FILE.csv")]
     trace: Option<PathBuf>,
     /// Samples per second of the trace.
@@ -59,16 +60,27 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         let mut text = report::summary(&design, &eval);
         if let Some(path) = &args.trace {
+            let name = if is_stdio(path) {
+                "stdout".to_string()
+            } else {
+                path.display().to_string()
+            };
             text += &format!(
-                "trace               {} ({} s at {} samples/s)\n",
-                path.display(),
-                args.trace_duration,
-                args.trace_rate
+                "trace               {name} ({} s at {} samples/s)\n",
+                args.trace_duration, args.trace_rate
             );
         }
         text
     };
-    write_stdout(&text)?;
+    // With `--trace -` stdout carries the CSV alone, so that it stays a valid file.
+    if args.trace.as_deref().is_some_and(is_stdio) {
+        use std::io::Write;
+        std::io::stderr()
+            .write_all(text.as_bytes())
+            .context("cannot write the figures to stderr")?;
+    } else {
+        write_stdout(&text)?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -80,6 +92,13 @@ fn write_trace(args: &Args, design: &crate::Design, path: &Path) -> anyhow::Resu
         Start::Rest
     };
     let samples = trace::samples(design, start, args.trace_duration, args.trace_rate);
+    if is_stdio(path) {
+        // A stream cannot be taken back: a failure part-way leaves the rows so far, and exit 1.
+        return match trace::write_csv(std::io::stdout().lock(), samples) {
+            Err(TraceError::Write(e)) => Err(StdoutError(e).into()),
+            other => Ok(other?),
+        };
+    }
     let mut file = AtomicFile::create(path)?;
     match trace::write_csv(&mut file, samples) {
         Ok(()) => Ok(file.commit()?),
