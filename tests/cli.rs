@@ -4,20 +4,22 @@ use std::io::Write;
 use std::process::{Command, Output, Stdio};
 
 fn stickslip(args: &[&str], stdin: Option<&str>) -> Output {
+    stickslip_in(std::path::Path::new("."), args, stdin.map(str::as_bytes))
+}
+
+/// Runs the binary in folder `dir`, with `stdin` as its standard input (none: closed at once).
+fn stickslip_in(dir: &std::path::Path, args: &[&str], stdin: Option<&[u8]>) -> Output {
     let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+        .current_dir(dir)
         .args(args)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("binary starts");
-    if let Some(text) = stdin {
-        child
-            .stdin
-            .take()
-            .unwrap()
-            .write_all(text.as_bytes())
-            .unwrap();
+    if let Some(bytes) = stdin {
+        // A program that refuses its options before reading stdin closes it: not a failure here.
+        let _ = child.stdin.take().unwrap().write_all(bytes);
     } else {
         drop(child.stdin.take());
     }
@@ -361,4 +363,230 @@ fn optimize_rejects_bad_options() {
     );
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("--resume: cannot read"));
+}
+
+/// The JSON figures of `simulate --json` with these extra options.
+fn simulate_json(args: &[&str], stdin: Option<&str>) -> serde_json::Value {
+    let out = stickslip(args, stdin);
+    assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+    json(text(&out.stdout).trim())
+}
+
+#[test]
+fn design_options_before_the_subcommand_are_the_subcommand_s() {
+    let after = simulate_json(
+        &[
+            "simulate",
+            "--json",
+            "--set",
+            "frequency=7000",
+            "--set",
+            "phase=0.5pi",
+        ],
+        None,
+    );
+    assert_eq!(after["design"]["frequency"].as_f64(), Some(7000.0));
+    let before = simulate_json(
+        &[
+            "--set",
+            "frequency=7000",
+            "simulate",
+            "--json",
+            "--set",
+            "phase=0.5pi",
+        ],
+        None,
+    );
+    assert_eq!(
+        before, after,
+        "every --set applies, before or after the name"
+    );
+    let both_before = simulate_json(
+        &[
+            "--set=frequency=7000",
+            "--set",
+            "phase=0.5pi",
+            "simulate",
+            "--json",
+        ],
+        None,
+    );
+    assert_eq!(both_before, after);
+    let default = simulate_json(&["simulate", "--json"], None);
+    assert_ne!(default["mean_velocity"], after["mean_velocity"]);
+
+    let dir = tempfile::tempdir().unwrap();
+    let preset = dir.path().join("p.toml");
+    std::fs::write(
+        &preset,
+        "[drive]\nfrequency = 7000\nphase = 1.5707963267948966\n",
+    )
+    .unwrap();
+    let from_file = simulate_json(
+        &["--preset", preset.to_str().unwrap(), "simulate", "--json"],
+        None,
+    );
+    assert_eq!(from_file["mean_velocity"], after["mean_velocity"]);
+}
+
+#[test]
+fn an_option_the_subcommand_lacks_is_refused_naming_it() {
+    let out = stickslip(&["--marker", "dot", "simulate"], None);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("'--marker'") && err.contains("stickslip simulate"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+    // The explorer's own options still work without a subcommand (headless: not a terminal).
+    let explorer = stickslip(&["--set", "frequency=7000", "--marker", "dot"], None);
+    assert!(explorer.status.success(), "{}", text(&explorer.stderr));
+    assert!(text(&explorer.stdout).contains("f 7000 Hz"));
+}
+
+#[test]
+fn preset_dash_reads_stdin_and_names_it_in_errors() {
+    let toml = "[drive]\nfrequency = 7000\nphase = 1.5707963267948966\n";
+    let from_stdin = simulate_json(&["simulate", "--json", "--preset", "-"], Some(toml));
+    assert_eq!(from_stdin["design"]["frequency"].as_f64(), Some(7000.0));
+    let dir = tempfile::tempdir().unwrap();
+    let preset = dir.path().join("p.toml");
+    std::fs::write(&preset, toml).unwrap();
+    let from_file = simulate_json(
+        &["simulate", "--json", "--preset", preset.to_str().unwrap()],
+        None,
+    );
+    assert_eq!(from_stdin, from_file);
+
+    let bad = stickslip(
+        &["simulate", "--preset", "-"],
+        Some("[drive]\nfrequency = 7000\nbogus = 1\n"),
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    let err = text(&bad.stderr);
+    assert!(err.contains("<stdin>:3:") && err.contains("bogus"), "{err}");
+    assert!(bad.stdout.is_empty());
+
+    let range = stickslip(
+        &["simulate", "--preset", "-"],
+        Some("[robot]\nvertical_mass = 0\n"),
+    );
+    assert_eq!(range.status.code(), Some(2));
+    let err = text(&range.stderr);
+    assert!(
+        err.contains("<stdin>:2:") && err.contains("vertical_mass"),
+        "{err}"
+    );
+
+    let binary = stickslip_in(
+        dir.path(),
+        &["simulate", "--preset", "-"],
+        Some(b"[drive]\n\xff\n"),
+    );
+    assert_eq!(binary.status.code(), Some(2));
+    assert!(
+        text(&binary.stderr).contains("<stdin>:2: not UTF-8"),
+        "{}",
+        text(&binary.stderr)
+    );
+}
+
+#[test]
+fn evaluate_refuses_a_preset_from_stdin_its_designs_use() {
+    let out = stickslip(&["evaluate", "--preset", "-"], Some("{}\n"));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("--preset -: evaluate reads its designs from stdin"));
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn trace_dash_writes_the_csv_to_stdout_and_the_figures_to_stderr() {
+    let dir = tempfile::tempdir().unwrap();
+    let options = ["--trace-rate", "1e5", "--trace-duration", "1e-3"];
+    let file_args = [&["simulate", "--trace", "t.csv"][..], &options].concat();
+    let to_file = stickslip_in(dir.path(), &file_args, None);
+    assert!(to_file.status.success(), "{}", text(&to_file.stderr));
+    let csv = std::fs::read(dir.path().join("t.csv")).unwrap();
+
+    let stdout_args = [&["simulate", "--trace", "-"][..], &options].concat();
+    let to_stdout = stickslip_in(dir.path(), &stdout_args, None);
+    assert!(to_stdout.status.success(), "{}", text(&to_stdout.stderr));
+    assert_eq!(
+        to_stdout.stdout, csv,
+        "stdout holds exactly the CSV the file would"
+    );
+    let figures = text(&to_stdout.stderr);
+    assert!(figures.contains("mean velocity") && figures.contains("trace               stdout"));
+    assert!(!dir.path().join("-").exists(), "no file named `-`");
+
+    let json_args = [&["simulate", "--json", "--trace", "-"][..], &options].concat();
+    let with_json = stickslip_in(dir.path(), &json_args, None);
+    assert_eq!(with_json.stdout, csv);
+    assert!(json(text(&with_json.stderr).trim())["mean_velocity"].is_number());
+}
+
+#[test]
+fn trace_dash_into_a_closed_pipe_ends_quietly() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+        .args(["simulate", "--trace", "-", "--trace-duration", "0.1"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    std::io::BufRead::read_line(&mut stdout, &mut first).unwrap();
+    assert!(first.starts_with("t_s,"), "{first}");
+    drop(stdout);
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(out.stderr.is_empty(), "{}", text(&out.stderr));
+}
+
+const SUBCOMMANDS: [&str; 9] = [
+    "tui",
+    "simulate",
+    "evaluate",
+    "optimize",
+    "sweep",
+    "plan",
+    "preset",
+    "completions",
+    "man",
+];
+
+#[test]
+fn completions_name_every_subcommand_and_the_design_options() {
+    for shell in ["bash", "zsh", "fish"] {
+        let out = stickslip(&["completions", shell], None);
+        assert!(out.status.success(), "{shell}: {}", text(&out.stderr));
+        let script = text(&out.stdout);
+        for word in SUBCOMMANDS.iter().chain(&["preset", "trace"]) {
+            assert!(script.contains(word), "{shell} script lacks {word}");
+        }
+    }
+    assert!(text(&stickslip(&["completions", "bash"], None).stdout).contains("complete -F"));
+    let bad = stickslip(&["completions", "tcsh"], None);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad.stderr).contains("tcsh"));
+}
+
+#[test]
+fn man_pages_for_the_program_and_each_subcommand() {
+    let out = stickslip(&["man"], None);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let page = text(&out.stdout);
+    assert!(page.contains(".TH stickslip 1"), "{page}");
+    for sub in SUBCOMMANDS {
+        let reference = format!("stickslip\\-{sub}(1)");
+        assert!(page.contains(&reference), "no {reference} in the page");
+    }
+    let simulate = text(&stickslip(&["man", "simulate"], None).stdout);
+    assert!(simulate.contains(".TH stickslip-simulate 1"), "{simulate}");
+    assert!(simulate.contains("\\-\\-trace") && simulate.contains("\\-\\-preset"));
+    let bad = stickslip(&["man", "bogus"], None);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad.stderr).contains("unknown subcommand `bogus`; known: tui, simulate"));
 }

@@ -78,7 +78,7 @@ Table 4 design.",
 `stickslip --set frequency=1e4 simulate` is `stickslip simulate --set frequency=1e4`. \
 A FILE of `-` is standard input (`--preset -`) or output (`--trace -`)."
 )]
-#[command(args_conflicts_with_subcommands = true)]
+#[command(args_conflicts_with_subcommands = true, propagate_version = true)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
