@@ -92,3 +92,49 @@ fn unknown_subcommand(name: &str, cmd: &clap::Command) -> InputError {
         known.join(", ")
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::hoist_options;
+    use clap::CommandFactory;
+
+    fn hoisted(line: &str) -> String {
+        let args = line.split(' ').map(Into::into).collect();
+        let out = hoist_options(args, &super::super::Cli::command());
+        let words: Vec<String> = out.iter().map(|a| a.to_string_lossy().into()).collect();
+        words.join(" ")
+    }
+
+    #[test]
+    fn options_before_a_subcommand_move_after_its_name_in_order() {
+        assert_eq!(
+            hoisted("stickslip --set a=1 --preset - simulate --set b=2"),
+            "stickslip simulate --set a=1 --preset - --set b=2"
+        );
+        assert_eq!(
+            hoisted("stickslip --set=a=1 --no-optimizer tui"),
+            "stickslip tui --set=a=1 --no-optimizer"
+        );
+        // A value that happens to be a subcommand's name is still the option's value.
+        assert_eq!(
+            hoisted("stickslip --preset simulate sweep"),
+            "stickslip sweep --preset simulate"
+        );
+    }
+
+    #[test]
+    fn anything_unrecognised_is_left_for_clap() {
+        for line in [
+            "stickslip --set a=1",
+            "stickslip simulate --set a=1",
+            "stickslip --bogus simulate",
+            "stickslip --help simulate",
+            "stickslip -h simulate",
+            "stickslip -- simulate",
+            "stickslip --set",
+            "stickslip --set a=1 notasubcommand",
+        ] {
+            assert_eq!(hoisted(line), line);
+        }
+    }
+}
