@@ -167,7 +167,7 @@ enum Command {
         /// table1, table4 or prototype.
         name: String,
     },
-    /// Print a shell completion script to stdout (see README: installing completions).
+    /// Print a shell completion script to stdout (README, "Install", says where it goes).
     Completions {
         /// The shell whose script to print.
         shell: clap_complete::Shell,
