@@ -12,6 +12,7 @@ mod sweep;
 
 use crate::model::text::cut;
 use crate::model::{preset, Design};
+use crate::study::Study;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -102,17 +103,29 @@ pub struct DesignArgs {
 impl DesignArgs {
     /// Loads the preset and applies the overrides.
     pub fn design(&self) -> Result<Design, InputError> {
-        let mut d = match self.preset.as_deref() {
-            Some(path) if is_stdio(path) => preset_from_stdin(),
-            path => preset::load_or_builtin(path),
+        Ok(self.load()?.0)
+    }
+
+    /// The design, and the study of the preset's `[study]` section if it has one (around the
+    /// design after `--set`, whose `normal_force_margin` the default study uses). The preset is
+    /// read once, so `--preset -` works too.
+    pub fn load(&self) -> Result<(Design, Option<Study>), InputError> {
+        let name = self.source_name();
+        let text = match self.preset.as_deref() {
+            Some(path) if is_stdio(path) => stdin_text(),
+            Some(path) => preset::read_text(path),
+            None => Ok(preset::BUILTIN_TABLE4.to_string()),
         }
         .map_err(|e| InputError(e.to_string()))?;
+        let mut d = preset::parse(&text, &name).map_err(|e| InputError(e.to_string()))?;
         for a in &self.set {
             d.apply_assignment(a)
                 .map_err(|e| InputError(format!("--set {}: {e}", cut(a))))?;
         }
         d.check_consistency().map_err(InputError)?;
-        Ok(d)
+        let study =
+            crate::study::from_preset(&text, &name, &d).map_err(|e| InputError(e.to_string()))?;
+        Ok((d, study))
     }
 
     /// Where the design comes from, as messages and the explorer name it.
@@ -125,28 +138,19 @@ impl DesignArgs {
     }
 }
 
-/// Reads a preset from standard input (`--preset -`); errors name `<stdin>` and the line, as
-/// they name a file's.
-fn preset_from_stdin() -> Result<Design, preset::PresetError> {
-    let error = |line, message| preset::PresetError {
-        source_name: STDIN_NAME.to_string(),
-        line,
-        message,
-    };
+/// The text of a preset on standard input (`--preset -`); errors name `<stdin>` and the line,
+/// as they name a file's.
+fn stdin_text() -> Result<String, preset::PresetError> {
     let mut bytes = Vec::new();
     std::io::stdin()
         .lock()
         .read_to_end(&mut bytes)
-        .map_err(|e| error(None, format!("cannot read: {e}")))?;
-    let text = std::str::from_utf8(&bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1;
-        error(Some(line), "not UTF-8 text".into())
-    })?;
-    preset::parse(text, STDIN_NAME)
+        .map_err(|e| preset::PresetError {
+            source_name: STDIN_NAME.to_string(),
+            line: None,
+            message: format!("cannot read: {e}"),
+        })?;
+    preset::utf8_text(bytes, STDIN_NAME)
 }
 
 #[derive(Subcommand)]

@@ -44,6 +44,8 @@ pub struct Args {
     /// (the paper's three objectives: 1/v̄, P̄ and the separation penalty).
     #[arg(long)]
     formulation: Option<String>,
+    #[command(flatten)]
+    study: StudyArgs,
     /// Folder for front.csv, history.csv, summary.json, selected.toml and checkpoint.json.
     #[arg(long, default_value = "optimize-out")]
     out: PathBuf,
@@ -53,6 +55,37 @@ pub struct Args {
     /// Print summary.json's object as one JSON line instead of the text summary.
     #[arg(long)]
     json: bool,
+}
+
+/// The study on the command line; each list given replaces the preset's (`[study]`).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct StudyArgs {
+    /// Vary a robot or drive key within bounds, units allowed: `frequency=5kHz..20kHz`
+    /// (repeat for each variable; default: the paper's mh, mv, f, phi).
+    #[arg(long, value_name = "KEY=LO..HI", allow_hyphen_values = true)]
+    vary: Vec<String>,
+    /// An objective: `max:mean_velocity`, `min:input_power` (1 to 3; default: max v̄, min P̄).
+    #[arg(long, value_name = "max|min:FIGURE")]
+    objective: Vec<String>,
+    /// A constraint: `'min_normal_force>=0.1N'`, `'mean_power<=88uW'` (repeatable).
+    #[arg(long, value_name = "FIGURE>=NUMBER", allow_hyphen_values = true)]
+    constraint: Vec<String>,
+    /// How the one design is chosen from the front: `max:FIGURE` or `min:FIGURE` (default:
+    /// the largest v̄/P̄).
+    #[arg(long, value_name = "max|min:FIGURE")]
+    select: Option<String>,
+}
+
+impl StudyArgs {
+    /// The options as study overrides.
+    pub fn overrides(&self) -> crate::study::Overrides {
+        crate::study::Overrides {
+            vary: self.vary.clone(),
+            objectives: self.objective.clone(),
+            constraints: self.constraint.clone(),
+            select: self.select.clone(),
+        }
+    }
 }
 
 #[derive(Clone, Serialize, Deserialize)]
@@ -357,8 +390,8 @@ fn save_checkpoint(path: &Path, run: &Run) -> anyhow::Result<()> {
 /// acceptable), provenance.json and summary.json; returns the summary.
 fn write_outputs(dir: &Path, run: &Run) -> anyhow::Result<serde_json::Value> {
     let pop = run.engine.population();
-    let ranked = match run.robot {
-        Some(_) => microrobot::ranked_by_ratio(pop),
+    let ranked = match &run.robot {
+        Some(robot) => robot.ranked(pop),
         None => Vec::new(),
     };
     write(&dir.join("front.csv"), &front_csv(run, &ranked)?)?;
@@ -389,19 +422,22 @@ fn write_selected(
     best: usize,
     acceptable: usize,
 ) -> anyhow::Result<serde_json::Value> {
-    let design = robot
+    let mut design = robot
         .design(&run.engine.population()[best].x)
         .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
+    // The run's own settings, which options may have changed from the preset's.
+    design.optimizer = used_design(run).optimizer;
     let settings = run.engine.settings();
+    let chosen = selection_text(robot);
     let origin = format!(
-        "optimize seed {}, generation {} of population {}: the largest v̄/P̄ of {acceptable} acceptable front members (row 1 of front.csv)",
+        "optimize seed {}, generation {} of population {}: {chosen} of {acceptable} acceptable front members (row 1 of front.csv)",
         settings.seed,
         run.engine.generation(),
         settings.population,
     );
     let written = described_preset(
         &design,
-        "NSGA-II selection: the acceptable front member with the largest v/P",
+        &format!("NSGA-II selection: the acceptable front member with {chosen}"),
         &origin,
     );
     let figures = written
@@ -414,6 +450,21 @@ fn write_selected(
 /// The provenance of a run: the base design with the settings the run used.
 fn provenance_of(run: &Run) -> serde_json::Value {
     let s = run.engine.settings();
+    let design = used_design(run);
+    let extra = [
+        ("problem", json!(run.record.problem)),
+        ("formulation", json!(run.record.formulation)),
+        (
+            "study",
+            json!(run.robot.as_ref().map(|r| r.study().describe())),
+        ),
+    ];
+    provenance::record(Some(s.seed), &design, &extra)
+}
+
+/// The base design with the optimizer settings the run used.
+fn used_design(run: &Run) -> crate::Design {
+    let s = run.engine.settings();
     let mut design = run.record.base;
     // Each was checked against its key's range before the run started.
     let used = [
@@ -425,11 +476,7 @@ fn provenance_of(run: &Run) -> serde_json::Value {
     for (key, value) in used {
         let _ = design.set(key, value);
     }
-    let extra = [
-        ("problem", json!(run.record.problem)),
-        ("formulation", json!(run.record.formulation)),
-    ];
-    provenance::record(Some(s.seed), &design, &extra)
+    design
 }
 
 /// Every member, best rank first (and for the robot, best ratio first within it).
@@ -553,10 +600,25 @@ fn summary_of(run: &Run) -> serde_json::Value {
         summary["igd"] = json!(hypervolume::igd(&obtained, &front));
         summary["true_front_hypervolume"] = json!(truth_hv);
     }
-    if run.robot.is_some() {
+    if let Some(robot) = &run.robot {
         summary["acceptable"] = json!(pop.iter().filter(|i| microrobot::acceptable(i)).count());
+        summary["study"] = robot.study().describe();
     }
     summary
+}
+
+/// How the study picks its one design, in words: `the largest v̄/P̄`.
+fn selection_text(robot: &StudyProblem) -> String {
+    match &robot.study().select {
+        None => "the largest v̄/P̄".into(),
+        Some(o) => {
+            let which = match o.sense {
+                crate::study::Sense::Max => "largest",
+                crate::study::Sense::Min => "smallest",
+            };
+            format!("the {which} {}", o.figure.key)
+        }
+    }
 }
 
 /// The selected design (as written to selected.toml) and its figures, SI units.

@@ -25,19 +25,29 @@ pub struct PresetError {
 
 /// Reads a preset file. Text that is not UTF-8 is an error naming the line where it stops.
 pub fn load(path: &Path) -> Result<Design, PresetError> {
-    let name = path.display().to_string();
-    let error = |line, message| PresetError {
-        source_name: name.clone(),
-        line,
-        message,
-    };
-    let bytes = std::fs::read(path).map_err(|e| error(None, format!("cannot read: {e}")))?;
-    let text = std::str::from_utf8(&bytes).map_err(|e| {
-        let good = &bytes[..e.valid_up_to()];
-        let line = good.iter().filter(|&&b| b == b'\n').count() + 1;
-        error(Some(line), "not UTF-8 text".into())
+    parse(&read_text(path)?, &path.display().to_string())
+}
+
+/// The text of a preset file; text that is not UTF-8 is an error naming the line where it stops.
+pub fn read_text(path: &Path) -> Result<String, PresetError> {
+    let bytes = std::fs::read(path).map_err(|e| PresetError {
+        source_name: path.display().to_string(),
+        line: None,
+        message: format!("cannot read: {e}"),
     })?;
-    parse(text, &name)
+    utf8_text(bytes, &path.display().to_string())
+}
+
+/// Bytes as text, or an error naming the line where they stop being UTF-8.
+pub fn utf8_text(bytes: Vec<u8>, source_name: &str) -> Result<String, PresetError> {
+    String::from_utf8(bytes).map_err(|e| {
+        let good = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        PresetError {
+            source_name: source_name.to_string(),
+            line: Some(good.iter().filter(|&&b| b == b'\n').count() + 1),
+            message: "not UTF-8 text".into(),
+        }
+    })
 }
 
 /// Reads a preset from text. Keys that are absent keep the built-in (Table 4) value.

@@ -206,6 +206,9 @@ pub struct Study {
     /// Whether designs that lift off (N_min ≤ 0) are allowed; otherwise N_min ≥ 0 is a
     /// constraint. A lifted-off design is never selected either way: the model assumes contact.
     pub allow_separation: bool,
+    /// How the one design is chosen among the acceptable front members: the largest or
+    /// smallest of a figure; `None` is the paper's largest v̄/P̄.
+    pub select: Option<Objective>,
 }
 
 /// The paper's four variables and their bounds (Table 2).
@@ -243,6 +246,7 @@ impl Study {
             objectives: objectives(&["max mean_velocity", "min mean_power"]),
             constraints,
             allow_separation: false,
+            select: None,
         }
     }
 
@@ -257,6 +261,7 @@ impl Study {
             ]),
             constraints: Vec::new(),
             allow_separation: true,
+            select: None,
         }
     }
 
@@ -302,7 +307,8 @@ impl Study {
         Ok(())
     }
 
-    /// The study in words, one line per part, for summaries.
+    /// The study for summaries: variables with bounds and units, objectives and constraints
+    /// as text.
     pub fn describe(&self) -> serde_json::Value {
         serde_json::json!({
             "variables": self.variables.iter().map(|v| serde_json::json!({
@@ -311,7 +317,68 @@ impl Study {
             "objectives": self.objectives.iter().map(Objective::text).collect::<Vec<_>>(),
             "constraints": self.constraints.iter().map(Constraint::text).collect::<Vec<_>>(),
             "allow_separation": self.allow_separation,
+            "select": self.select.as_ref().map_or("max ratio".to_string(), Objective::text),
         })
+    }
+}
+
+/// A study as plain text and numbers, for checkpoints and summaries: it reads back through the
+/// same checks as the command line, so a damaged file is refused, never trusted.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StudyText {
+    /// (key, lo, hi), SI.
+    pub variables: Vec<(String, f64, f64)>,
+    /// `max mean_velocity`, …
+    pub objectives: Vec<String>,
+    /// `min_normal_force >= 0.1`, …
+    pub constraints: Vec<String>,
+    /// See [`Study::allow_separation`].
+    pub allow_separation: bool,
+    /// See [`Study::select`].
+    #[serde(default)]
+    pub select: Option<String>,
+}
+
+impl From<&Study> for StudyText {
+    fn from(s: &Study) -> Self {
+        StudyText {
+            variables: s
+                .variables
+                .iter()
+                .map(|v| (v.spec.key.to_string(), v.lo, v.hi))
+                .collect(),
+            objectives: s.objectives.iter().map(Objective::text).collect(),
+            constraints: s.constraints.iter().map(Constraint::text).collect(),
+            allow_separation: s.allow_separation,
+            select: s.select.as_ref().map(Objective::text),
+        }
+    }
+}
+
+impl StudyText {
+    /// The study, checked as if typed.
+    pub fn study(&self) -> Result<Study, String> {
+        let study = Study {
+            variables: self
+                .variables
+                .iter()
+                .map(|(k, lo, hi)| Variable::new(k, *lo, *hi))
+                .collect::<Result<_, _>>()?,
+            objectives: self
+                .objectives
+                .iter()
+                .map(|t| Objective::parse(t))
+                .collect::<Result<_, _>>()?,
+            constraints: self
+                .constraints
+                .iter()
+                .map(|t| Constraint::parse(t))
+                .collect::<Result<_, _>>()?,
+            allow_separation: self.allow_separation,
+            select: self.select.as_deref().map(Objective::parse).transpose()?,
+        };
+        study.check()?;
+        Ok(study)
     }
 }
 
@@ -324,6 +391,8 @@ pub struct Overrides {
     pub objectives: Vec<String>,
     /// `--constraint 'FIGURE>=NUMBER'`.
     pub constraints: Vec<String>,
+    /// `--select max:FIGURE`.
+    pub select: Option<String>,
 }
 
 impl Overrides {
@@ -351,6 +420,10 @@ impl Overrides {
         }
         if let Some(c) = each("constraint", &self.constraints, Constraint::parse)? {
             study.constraints = c;
+        }
+        if let Some(t) = &self.select {
+            let select = Objective::parse(t).map_err(|e| format!("--select {}: {e}", cut(t)))?;
+            study.select = Some(select);
         }
         study.check()?;
         Ok(study)

@@ -88,7 +88,11 @@ impl StudyProblem {
             .iter()
             .map(|k| figure(k).expect("a known figure"))
             .collect();
-        let named = study.objectives.iter().map(|o| o.figure);
+        let named = study
+            .objectives
+            .iter()
+            .chain(&study.select)
+            .map(|o| o.figure);
         for f in named.chain(study.constraints.iter().map(|c| c.figure)) {
             if !figures.contains(&f) {
                 figures.push(f);
@@ -295,6 +299,36 @@ impl Problem for StudyProblem {
 
     fn default_mutation_rate(&self) -> f64 {
         self.base.optimizer.mutation_rate
+    }
+}
+
+impl StudyProblem {
+    /// Acceptable first-front members, best first by the study's selection (the largest v̄/P̄
+    /// unless it says otherwise), ties by index.
+    pub fn ranked(&self, population: &[Individual]) -> Vec<usize> {
+        let Some(select) = &self.study.select else {
+            return ranked_by_ratio(population);
+        };
+        let at = self
+            .figures
+            .iter()
+            .position(|f| *f == select.figure)
+            .expect("the selection's figure is reported");
+        let value = |i: usize| population[i].outcome.extra[at];
+        let mut idx: Vec<usize> = (0..population.len())
+            .filter(|&i| {
+                population[i].rank == 0 && acceptable(&population[i]) && !value(i).is_nan()
+            })
+            .collect();
+        idx.sort_by(|&a, &b| {
+            let order = value(a).total_cmp(&value(b));
+            match select.sense {
+                Sense::Max => order.reverse(),
+                Sense::Min => order,
+            }
+            .then(a.cmp(&b))
+        });
+        idx
     }
 }
 

@@ -6,6 +6,7 @@
 //! objectives = ["max mean_velocity", "min input_power"]
 //! constraints = ["min_normal_force >= 0.1 N", "mean_power <= 88uW"]
 //! allow_separation = false
+//! select = "max mean_velocity"   # default: the largest v̄/P̄
 //! ```
 //!
 //! Each entry is optional; an absent list is the default study's.
@@ -55,6 +56,12 @@ fn apply(study: &mut Study, key: &str, value: &Spanned<'_>) -> Result<(), String
         "variables" => study.variables = variables(v)?,
         "objectives" => study.objectives = strings(key, v, Objective::parse)?,
         "constraints" => study.constraints = strings(key, v, Constraint::parse)?,
+        "select" => {
+            let text = v
+                .as_str()
+                .ok_or_else(|| "`select` must be a string such as \"max ratio\"".to_string())?;
+            study.select = Some(Objective::parse(text)?);
+        }
         "allow_separation" => {
             study.allow_separation = v
                 .as_bool()
@@ -62,7 +69,7 @@ fn apply(study: &mut Study, key: &str, value: &Spanned<'_>) -> Result<(), String
         }
         other => {
             return Err(format!(
-                "unknown key `{}` in [study]; allowed: variables, objectives, constraints, allow_separation",
+                "unknown key `{}` in [study]; allowed: variables, objectives, constraints, allow_separation, select",
                 cut(other)
             ))
         }

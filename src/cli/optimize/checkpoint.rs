@@ -6,14 +6,14 @@ use super::{Args, HistoryRow};
 use crate::cli::InputError;
 use crate::model::{Design, PARAMS};
 use crate::optimize::{problems, Checkpoint, Problem, Settings};
-use crate::study::problem::{Formulation, StudyProblem};
+use crate::study::{Overrides, Study, StudyProblem, StudyText};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
 
 /// The format this version writes and reads; older files lack `format` altogether. Format 3:
 /// a microrobot member's figures include its input power.
-pub const FORMAT: u32 = 3;
+pub const FORMAT: u32 = 4;
 
 /// What the checkpoint file holds.
 #[derive(Serialize, Deserialize)]
@@ -32,14 +32,16 @@ pub struct RunFile {
     pub seconds: f64,
 }
 
-/// The problem of a run: name, formulation (microrobot only) and the base design, every preset
-/// key of it (the benchmarks read its optimizer section).
+/// The problem of a run: name, formulation and study (microrobot only) and the base design,
+/// every preset key of it (the benchmarks read its optimizer section).
 #[derive(Clone, Serialize, Deserialize)]
 pub struct RunRecord {
     /// `microrobot` or a benchmark's name.
     pub problem: String,
-    /// `constrained` or `paper`; `None` for a benchmark.
+    /// `constrained`, `paper` or `custom` (a study of the user's); `None` for a benchmark.
     pub formulation: Option<String>,
+    /// The study (microrobot only).
+    pub study: Option<StudyText>,
     /// The design from the preset and `--set`, before the command-line options.
     pub base: Design,
 }
@@ -50,43 +52,73 @@ pub struct Built {
     pub robot: Option<Arc<StudyProblem>>,
 }
 
+/// Whether any of `--vary`, `--objective`, `--constraint`, `--select` is given.
+fn study_options_given(o: &Overrides) -> bool {
+    !(o.vary.is_empty() && o.objectives.is_empty() && o.constraints.is_empty())
+        || o.select.is_some()
+}
+
+/// The study the options ask for around `base`: the named formulation if given, else the
+/// preset's `[study]`, else the default; then the command line's lists in place of its own.
+fn asked_study(args: &Args, base: &Design, preset: Option<Study>) -> Result<Study, InputError> {
+    let study = match args.formulation.as_deref() {
+        Some(name) => {
+            Study::named(name, base).map_err(|e| InputError(format!("--formulation: {e}")))?
+        }
+        None => preset.unwrap_or_else(|| Study::constrained(base)),
+    };
+    args.study.overrides().apply(study).map_err(InputError)
+}
+
+/// The name of a study: one of the named formulations, or `custom`.
+fn formulation_of(study: &Study, base: &Design) -> &'static str {
+    if *study == Study::constrained(base) {
+        "constrained"
+    } else if *study == Study::paper() {
+        "paper"
+    } else {
+        "custom"
+    }
+}
+
 impl RunRecord {
     /// The record of a new run from its options.
     pub fn from_args(args: &Args) -> Result<Self, InputError> {
         let problem = args.problem.as_deref().unwrap_or("microrobot").to_string();
-        if problem != "microrobot" && args.formulation.is_some() {
-            return Err(InputError(format!(
-                "--formulation applies to the microrobot only, not to --problem {}",
-                crate::model::text::cut(&problem)
-            )));
+        let (base, preset_study) = args.design.load()?;
+        if problem != "microrobot" {
+            if args.formulation.is_some() || study_options_given(&args.study.overrides()) {
+                return Err(InputError(format!(
+                    "--formulation, --vary, --objective, --constraint and --select apply to the microrobot only, not to --problem {}",
+                    crate::model::text::cut(&problem)
+                )));
+            }
+            return Ok(RunRecord {
+                problem,
+                formulation: None,
+                study: None,
+                base,
+            });
         }
-        let formulation = (problem == "microrobot").then(|| {
-            args.formulation
-                .as_deref()
-                .unwrap_or("constrained")
-                .to_string()
-        });
+        let study = asked_study(args, &base, preset_study)?;
         Ok(RunRecord {
             problem,
-            formulation,
-            base: args.design.design()?,
+            formulation: Some(formulation_of(&study, &base).to_string()),
+            study: Some(StudyText::from(&study)),
+            base,
         })
     }
 
-    /// Builds the problem; an unknown problem or formulation is an input error.
+    /// Builds the problem; an unknown problem or a study that does not check is an input error.
     pub fn build(&self) -> Result<Built, InputError> {
         if self.problem == "microrobot" {
-            let formulation = match self.formulation.as_deref() {
-                Some("constrained") => Formulation::Constrained,
-                Some("paper") => Formulation::PaperThreeObjectives,
-                other => {
-                    return Err(InputError(format!(
-                        "formulation {}: allowed `constrained` or `paper`",
-                        other.unwrap_or("(none)")
-                    )))
-                }
-            };
-            let robot = Arc::new(StudyProblem::formulated(self.base, formulation));
+            let study = self
+                .study
+                .as_ref()
+                .ok_or_else(|| InputError("a microrobot run without a study".into()))?
+                .study()
+                .map_err(|e| InputError(format!("study: {e}")))?;
+            let robot = Arc::new(StudyProblem::new(self.base, study));
             return Ok(Built {
                 problem: robot.clone(),
                 robot: Some(robot),
@@ -124,14 +156,13 @@ impl RunRecord {
         if let Some(p) = args.problem.as_deref().filter(|&p| p != self.problem) {
             found.push(format!("problem {}, not {p}", self.problem));
         }
-        match (&args.formulation, &self.formulation) {
-            (Some(asked), Some(made)) if asked != made => {
-                found.push(format!("formulation {made}, not {asked}"));
-            }
-            (Some(asked), None) => {
-                found.push(format!("no formulation (a benchmark), not {asked}"));
-            }
-            _ => {}
+        let asks_study = args.formulation.is_some()
+            || study_options_given(&args.study.overrides())
+            || args.design.preset.is_some();
+        if let (true, Some(made)) = (asks_study, &self.study) {
+            let (base, preset) = args.design.load()?;
+            let asked = StudyText::from(&asked_study(args, &base, preset)?);
+            found.extend(study_differences(made, &asked));
         }
         if args.design.preset.is_some() || !args.design.set.is_empty() {
             let asked = args.design.design()?;
@@ -145,6 +176,50 @@ impl RunRecord {
         }
         Ok(found)
     }
+}
+
+/// How two studies differ, part by part: `objectives [max mean_velocity, min mean_power], not
+/// [max mean_velocity]`.
+fn study_differences(made: &StudyText, asked: &StudyText) -> Vec<String> {
+    let list = |v: &[String]| format!("[{}]", v.join(", "));
+    let vars = |v: &[(String, f64, f64)]| {
+        let parts: Vec<String> = v
+            .iter()
+            .map(|(k, lo, hi)| format!("{k}={lo}..{hi}"))
+            .collect();
+        list(&parts)
+    };
+    let mut found = Vec::new();
+    if made.variables != asked.variables {
+        found.push(format!(
+            "variables {}, not {}",
+            vars(&made.variables),
+            vars(&asked.variables)
+        ));
+    }
+    for (what, a, b) in [
+        ("objectives", &made.objectives, &asked.objectives),
+        ("constraints", &made.constraints, &asked.constraints),
+    ] {
+        if a != b {
+            found.push(format!("{what} {}, not {}", list(a), list(b)));
+        }
+    }
+    if made.allow_separation != asked.allow_separation {
+        found.push(format!(
+            "allow_separation {}, not {}",
+            made.allow_separation, asked.allow_separation
+        ));
+    }
+    if made.select != asked.select {
+        let text = |s: &Option<String>| s.clone().unwrap_or_else(|| "max ratio".into());
+        found.push(format!(
+            "select {}, not {}",
+            text(&made.select),
+            text(&asked.select)
+        ));
+    }
+    found
 }
 
 /// The settings the options ask for on a resume: each given option, else the recorded value.
