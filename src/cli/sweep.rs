@@ -4,7 +4,7 @@ use super::{write_stdout, DesignArgs, InputError};
 use crate::model::preset::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
-use crate::report::plots::{line_plot, Series};
+use crate::report::plots::{line_plot, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
 use crate::sweep::{run, to_csv, Axis, Point};
 use anyhow::Context;
 use std::f64::consts::PI;
@@ -60,6 +60,12 @@ pub struct Args {
     /// Folder for sweep.csv and the SVG plots.
     #[arg(long, default_value = "sweep-out")]
     out: PathBuf,
+    /// Width of the plots in pixels (default 900).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(400..=10_000))]
+    width: Option<u32>,
+    /// Height of the plots in pixels (default 560).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(300..=10_000))]
+    height: Option<u32>,
 }
 
 /// A sweep's default range (`from`, `to`), when it has one.
@@ -86,17 +92,24 @@ fn defaults(kind: Kind, key: Option<&str>) -> Result<(String, DefaultRange, usiz
     })
 }
 
-/// How a key is shown on a plot axis: label and factor from SI.
-fn display(key: &str) -> (String, f64) {
+/// How a key is shown on a plot axis, and the factor from SI to the axis unit.
+fn display(key: &str) -> (AxisSpec, f64) {
+    let axis = |name: &str, unit: &str, scale| AxisSpec {
+        name: name.into(),
+        unit: unit.into(),
+        scale,
+    };
     match key {
-        "frequency" => ("frequency f (kHz)".into(), 1e-3),
-        "phase" => ("phase phi_h (rad), phi_v = 0".into(), 1.0),
-        "friction_coefficient" => ("friction coefficient mu".into(), 1.0),
-        "amplitude" => ("amplitude V (V)".into(), 1.0),
-        "main_mass" | "horizontal_mass" | "vertical_mass" => (format!("{key} (g)"), 1e3),
+        "frequency" => (axis("frequency f", "kHz", Scale::Linear), 1e-3),
+        "phase" => (axis("phase φ", "rad", Scale::Pi), 1.0),
+        "friction_coefficient" => (axis("friction coefficient μ", "", Scale::Linear), 1.0),
+        "amplitude" => (axis("amplitude V", "V", Scale::Linear), 1.0),
+        "main_mass" | "horizontal_mass" | "vertical_mass" => {
+            (axis(key, "g", Scale::Linear), 1e3)
+        }
         other => {
             let unit = spec(other).map_or("", |s| s.unit);
-            (format!("{other} ({unit})"), 1.0)
+            (axis(other, unit, Scale::Linear), 1.0)
         }
     }
 }
@@ -119,7 +132,11 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     let points = run(&design, &axes, &|| bar.inc(1));
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
-    let written = write_outputs(&args.out, &axes, &points).inspect_err(|_| {
+    let size = (
+        args.width.unwrap_or(DEFAULT_SIZE.0),
+        args.height.unwrap_or(DEFAULT_SIZE.1),
+    );
+    let written = write_outputs(&args.out, &axes, &points, size).inspect_err(|_| {
         if created {
             // Only removes the folder if it is still empty: nothing new is left behind.
             let _ = std::fs::remove_dir(&args.out);
@@ -177,9 +194,14 @@ fn check_value(option: &str, key: &str, value: f64) -> Result<(), InputError> {
 
 /// Writes sweep.csv and the plots as one set: every file goes to a temporary first, and they are
 /// renamed only when all were written, so the folder never mixes a new CSV with old plots.
-fn write_outputs(dir: &Path, axes: &[Axis], points: &[Point]) -> anyhow::Result<Vec<String>> {
+fn write_outputs(
+    dir: &Path,
+    axes: &[Axis],
+    points: &[Point],
+    size: (u32, u32),
+) -> anyhow::Result<Vec<String>> {
     let mut contents = vec![("sweep.csv", to_csv(axes, points)?)];
-    contents.extend(plots(axes, points)?);
+    contents.extend(plots(axes, points, size));
     let mut files = Vec::new();
     for (name, bytes) in &contents {
         let mut file = AtomicFile::create(&dir.join(name))?;
@@ -194,11 +216,11 @@ fn write_outputs(dir: &Path, axes: &[Axis], points: &[Point]) -> anyhow::Result<
     Ok(written)
 }
 
-/// velocity.svg, power.svg and min_normal_force.svg: against the last axis, one series per
-/// value of the first axis when there are two.
-fn plots(axes: &[Axis], points: &[Point]) -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
+/// velocity.svg, power.svg and min_normal_force.svg of `size` pixels: against the last axis,
+/// one series per value of the first axis when there are two.
+fn plots(axes: &[Axis], points: &[Point], size: (u32, u32)) -> Vec<(&'static str, Vec<u8>)> {
     let x = axes.last().expect("one axis at least");
-    let (x_label, x_scale) = display(&x.key);
+    let (x_axis, x_scale) = display(&x.key);
     let groups: Vec<(String, &[Point])> = if axes.len() == 2 {
         axes[0]
             .values
@@ -209,7 +231,7 @@ fn plots(axes: &[Axis], points: &[Point]) -> anyhow::Result<Vec<(&'static str, V
     } else {
         vec![("simulation".to_string(), points)]
     };
-    /// File, title, axis label, and the value plotted.
+    /// File, quantity, unit, and the value plotted in that unit.
     type Figure = (
         &'static str,
         &'static str,
@@ -217,28 +239,19 @@ fn plots(axes: &[Axis], points: &[Point]) -> anyhow::Result<Vec<(&'static str, V
         fn(&crate::metrics::Evaluation) -> f64,
     );
     let figures: [Figure; 3] = [
-        (
-            "velocity.svg",
-            "mean velocity",
-            "mean velocity v (mm/s)",
-            |e| e.mean_velocity * 1e3,
-        ),
-        (
-            "power.svg",
-            "mean friction power",
-            "mean friction power P (mW)",
-            |e| e.mean_power * 1e3,
-        ),
-        (
-            "min_normal_force.svg",
-            "least normal force",
-            "least normal force N_min (N)",
-            |e| e.min_normal_force,
-        ),
+        ("velocity.svg", "mean velocity v\u{304}", "mm/s", |e| {
+            e.mean_velocity * 1e3
+        }),
+        ("power.svg", "mean friction power P\u{304}", "mW", |e| {
+            e.mean_power * 1e3
+        }),
+        ("min_normal_force.svg", "least normal force Nₘᵢₙ", "N", |e| {
+            e.min_normal_force
+        }),
     ];
     let mut svgs = Vec::new();
-    for (file, what, y_label, value) in figures {
-        let series: Vec<Series> = groups
+    for (file, quantity, unit, value) in figures {
+        let series = groups
             .iter()
             .map(|(label, chunk)| Series {
                 label: label.clone(),
@@ -254,12 +267,18 @@ fn plots(axes: &[Axis], points: &[Point]) -> anyhow::Result<Vec<(&'static str, V
                     .collect(),
             })
             .collect();
-        let title = format!(
-            "{what} against {}",
-            x_label.split(" (").next().unwrap_or(&x.key)
-        );
-        let svg = line_plot(&title, &x_label, y_label, &series).map_err(anyhow::Error::msg)?;
-        svgs.push((file, svg.into_bytes()));
+        let plot = Plot {
+            title: format!("{quantity} against {}", x_axis.name),
+            x: x_axis.clone(),
+            y: AxisSpec {
+                name: quantity.into(),
+                unit: unit.into(),
+                scale: Scale::Linear,
+            },
+            series,
+            size,
+        };
+        svgs.push((file, line_plot(&plot).into_bytes()));
     }
-    Ok(svgs)
+    svgs
 }
