@@ -104,9 +104,7 @@ fn display(key: &str) -> (AxisSpec, f64) {
         "phase" => (axis("phase φ", "rad", Scale::Pi), 1.0),
         "friction_coefficient" => (axis("friction coefficient μ", "", Scale::Linear), 1.0),
         "amplitude" => (axis("amplitude V", "V", Scale::Linear), 1.0),
-        "main_mass" | "horizontal_mass" | "vertical_mass" => {
-            (axis(key, "g", Scale::Linear), 1e3)
-        }
+        "main_mass" | "horizontal_mass" | "vertical_mass" => (axis(key, "g", Scale::Linear), 1e3),
         other => {
             let unit = spec(other).map_or("", |s| s.unit);
             (axis(other, unit, Scale::Linear), 1.0)
@@ -245,9 +243,12 @@ fn plots(axes: &[Axis], points: &[Point], size: (u32, u32)) -> Vec<(&'static str
         ("power.svg", "mean friction power P\u{304}", "mW", |e| {
             e.mean_power * 1e3
         }),
-        ("min_normal_force.svg", "least normal force Nₘᵢₙ", "N", |e| {
-            e.min_normal_force
-        }),
+        (
+            "min_normal_force.svg",
+            "least normal force Nₘᵢₙ",
+            "N",
+            |e| e.min_normal_force,
+        ),
     ];
     let mut svgs = Vec::new();
     for (file, quantity, unit, value) in figures {

@@ -154,9 +154,14 @@ fn layout(plot: &Plot) -> Scene {
             legend::emptiest_corner(&data, &frame_box(&frame), (lw, lh))
         };
         if let Some(at) = corner {
-            let mut groups = vec![("grid", grid(&frame, &xt, &yt))];
-            groups.push(("axes", axes(plot, &frame, &xt, &yt, (w, h))));
-            groups.push(("data", data));
+            let mut groups = vec![
+                ("grid", grid(&frame, &xt, &yt)),
+                ("frame", frame_marks(&frame, &xt, &yt)),
+                ("x-ticks", x_tick_labels(&frame, &xt)),
+                ("y-ticks", y_tick_labels(&frame, &yt)),
+                ("captions", captions(plot, &frame, &xt, &yt, (w, h))),
+                ("data", data),
+            ];
             if !entries.is_empty() {
                 groups.push(("legend", legend::marks(&entries, at, (lw, lh))));
             }
@@ -195,33 +200,67 @@ fn grid(f: &Frame, xt: &Ticks, yt: &Ticks) -> Vec<Mark> {
         .collect()
 }
 
-/// The frame, tick marks, tick labels, axis labels and title.
-fn axes(plot: &Plot, f: &Frame, xt: &Ticks, yt: &Ticks, (w, h): (f64, f64)) -> Vec<Mark> {
+/// The frame and the tick marks.
+fn frame_marks(f: &Frame, xt: &Ticks, yt: &Ticks) -> Vec<Mark> {
     let mut marks = vec![Mark::Rect {
         xywh: [f.left, f.top, f.right - f.left, f.bottom - f.top],
         fill: None,
         stroke: Some((BLACK, 1.0)),
     }];
-    for (x, label) in xt.values.iter().zip(&xt.labels) {
+    for x in &xt.values {
         let px = f.px((*x, f.y.0)).0;
         marks.push(line(vec![(px, f.bottom), (px, f.bottom + TICK_LEN)]));
-        let at = (px, f.bottom + TICK_LEN + GAP + TICK * 0.8);
-        marks.push(text(at, label, TICK, Anchor::Middle, false));
     }
-    for (y, label) in yt.values.iter().zip(&yt.labels) {
+    for y in &yt.values {
         let py = f.px((f.x.0, *y)).1;
         marks.push(line(vec![(f.left - TICK_LEN, py), (f.left, py)]));
-        let at = (f.left - TICK_LEN - GAP, py + 0.36 * TICK);
-        marks.push(text(at, label, TICK, Anchor::End, false));
     }
+    marks
+}
+
+/// The tick labels below the x axis.
+fn x_tick_labels(f: &Frame, xt: &Ticks) -> Vec<Mark> {
+    let y = f.bottom + TICK_LEN + GAP + TICK * 0.8;
+    let at = |x: f64| (f.px((x, f.y.0)).0, y);
+    let labels = xt.values.iter().zip(&xt.labels);
+    labels
+        .map(|(x, l)| text(at(*x), l, TICK, Anchor::Middle, false))
+        .collect()
+}
+
+/// The tick labels left of the y axis.
+fn y_tick_labels(f: &Frame, yt: &Ticks) -> Vec<Mark> {
+    let x = f.left - TICK_LEN - GAP;
+    let at = |y: f64| (x, f.px((f.x.0, y)).1 + 0.36 * TICK);
+    let labels = yt.values.iter().zip(&yt.labels);
+    labels
+        .map(|(y, l)| text(at(*y), l, TICK, Anchor::End, false))
+        .collect()
+}
+
+/// The axis labels and the title.
+fn captions(plot: &Plot, f: &Frame, xt: &Ticks, yt: &Ticks, (w, h): (f64, f64)) -> Vec<Mark> {
     let mid_x = 0.5 * (f.left + f.right);
     let x_label = axis_label(&plot.x, xt.exponent);
-    marks.push(text((mid_x, h - PAD - 0.3 * LABEL), &x_label, LABEL, Anchor::Middle, false));
     let y_label = axis_label(&plot.y, yt.exponent);
-    let at = (PAD + LABEL, 0.5 * (f.top + f.bottom));
-    marks.push(text(at, &y_label, LABEL, Anchor::Middle, true));
-    marks.push(text((0.5 * w, PAD + TITLE), &plot.title, TITLE, Anchor::Middle, false));
-    marks
+    let y_at = (PAD + LABEL, 0.5 * (f.top + f.bottom));
+    vec![
+        text(
+            (mid_x, h - PAD - 0.3 * LABEL),
+            &x_label,
+            LABEL,
+            Anchor::Middle,
+            false,
+        ),
+        text(y_at, &y_label, LABEL, Anchor::Middle, true),
+        text(
+            (0.5 * w, PAD + TITLE),
+            &plot.title,
+            TITLE,
+            Anchor::Middle,
+            false,
+        ),
+    ]
 }
 
 /// `name (unit)`, with the power of ten factored out of the tick labels: `k (×10¹¹ N/m)`.
@@ -233,8 +272,7 @@ fn axis_label(axis: &AxisSpec, exponent: i32) -> String {
     };
     match (factor.is_empty(), axis.unit.is_empty()) {
         (true, true) => axis.name.clone(),
-        _ => format!("{} ({factor}{})", axis.name, axis.unit)
-            .replace(" )", ")"),
+        _ => format!("{} ({factor}{})", axis.name, axis.unit).replace(" )", ")"),
     }
 }
 

@@ -68,7 +68,11 @@ pub(super) fn size(entries: &[Entry]) -> (f64, f64) {
 /// bottom) farthest from every data mark, counting any distance beyond [`FAR`] as equal (then
 /// upper right, upper left, lower right, lower left in that order); `None` when every corner
 /// comes closer than [`CLEAR`] to some mark.
-pub(super) fn emptiest_corner(data: &[Mark], frame: &[f64; 4], (w, h): (f64, f64)) -> Option<(f64, f64)> {
+pub(super) fn emptiest_corner(
+    data: &[Mark],
+    frame: &[f64; 4],
+    (w, h): (f64, f64),
+) -> Option<(f64, f64)> {
     let [l, t, r, b] = *frame;
     let inset = 10.0;
     let corners = [

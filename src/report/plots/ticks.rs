@@ -172,7 +172,10 @@ mod tests {
         let mid = 0.5 * (0.29556 + 0.2955651);
         assert!((hi - lo - 0.05 * mid).abs() < 1e-12 && (lo + hi - 2.0 * mid).abs() < 1e-12);
         let t = ticks((lo, hi), Scale::Linear, 470.0, 70.0, &narrow);
-        assert_eq!(t.labels, ["0.2900", "0.2925", "0.2950", "0.2975", "0.3000", "0.3025"]);
+        assert_eq!(
+            t.labels,
+            ["0.2900", "0.2925", "0.2950", "0.2975", "0.3000", "0.3025"]
+        );
         let t = ticks((lo, hi), Scale::Linear, 470.0, 100.0, &narrow);
         assert_eq!(t.labels, ["0.290", "0.295", "0.300"]);
     }

@@ -1,0 +1,321 @@
+//! The sweep's figures as a reviewer reads them: parsed from the SVG the real `stickslip sweep`
+//! writes (small sweeps), checking text sizes, where the legend sits, the ticks and the size.
+
+use std::f64::consts::PI;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn stickslip(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stickslip"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Runs `sweep ARGS --out DIR` and returns the three SVGs by file name.
+fn sweep(dir: &Path, args: &[&str]) -> Vec<(String, String)> {
+    let mut all = vec!["sweep"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", dir.to_str().unwrap()]);
+    let run = stickslip(&all);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    ["velocity.svg", "power.svg", "min_normal_force.svg"]
+        .iter()
+        .map(|f| (f.to_string(), std::fs::read_to_string(dir.join(f)).unwrap()))
+        .collect()
+}
+
+/// The `<g class=CLASS>` group of a document, if any.
+fn group<'a>(doc: &'a roxmltree::Document, class: &str) -> Option<roxmltree::Node<'a, 'a>> {
+    doc.descendants()
+        .find(|n| n.tag_name().name() == "g" && n.attribute("class") == Some(class))
+}
+
+fn texts_of(doc: &roxmltree::Document, class: &str) -> Vec<String> {
+    let g = group(doc, class).unwrap_or_else(|| panic!("no {class} group"));
+    g.children()
+        .filter(|n| n.tag_name().name() == "text")
+        .map(|n| n.text().unwrap_or("").to_string())
+        .collect()
+}
+
+fn num(node: roxmltree::Node, attr: &str) -> f64 {
+    node.attribute(attr).unwrap().parse().unwrap()
+}
+
+/// Every vertex of the data: polyline points, dot centres and cross ends.
+fn data_vertices(doc: &roxmltree::Document) -> Vec<(f64, f64)> {
+    let data = group(doc, "data").expect("a data group");
+    let mut out = Vec::new();
+    for n in data.children().filter(|n| n.is_element()) {
+        match n.tag_name().name() {
+            "circle" => out.push((num(n, "cx"), num(n, "cy"))),
+            "polyline" => {
+                for pair in n.attribute("points").unwrap().split_whitespace() {
+                    let (x, y) = pair.split_once(',').unwrap();
+                    out.push((x.parse().unwrap(), y.parse().unwrap()));
+                }
+            }
+            "path" => {
+                let d = n.attribute("d").unwrap().replace(['M', 'L'], " ");
+                let v: Vec<f64> = d.split_whitespace().map(|t| t.parse().unwrap()).collect();
+                out.extend(v.chunks(2).map(|c| (c[0], c[1])));
+            }
+            other => panic!("unexpected {other} in the data"),
+        }
+    }
+    out
+}
+
+/// Left, top, right, bottom of the first rectangle of a group.
+fn rect_of(doc: &roxmltree::Document, class: &str) -> [f64; 4] {
+    let g = group(doc, class).unwrap_or_else(|| panic!("no {class} group"));
+    let r = g
+        .children()
+        .find(|n| n.tag_name().name() == "rect")
+        .unwrap();
+    let (x, y) = (num(r, "x"), num(r, "y"));
+    [x, y, x + num(r, "width"), y + num(r, "height")]
+}
+
+/// A tick label as a number, in units of π when it carries π.
+fn tick_value(label: &str) -> f64 {
+    let l = label.replace('\u{2212}', "-");
+    match l.strip_suffix('π') {
+        Some("") => 1.0,
+        Some("-") => -1.0,
+        Some(m) => m.parse().unwrap(),
+        None => l.parse().unwrap_or_else(|_| panic!("tick label {label:?}")),
+    }
+}
+
+/// Labels are distinct, evenly spaced by a round step (1, 2, 2.5 or 5 × 10^k), and written
+/// with the same number of decimals.
+fn assert_round(labels: &[String], what: &str) {
+    assert!(labels.len() >= 3, "{what}: only {labels:?}");
+    let v: Vec<f64> = labels.iter().map(|l| tick_value(l)).collect();
+    let step = v[1] - v[0];
+    for w in v.windows(2) {
+        assert!(
+            ((w[1] - w[0]) - step).abs() < 1e-9 * step.abs().max(1.0),
+            "{what}: {labels:?}"
+        );
+    }
+    let mantissa = step / 10f64.powf(step.log10().floor());
+    assert!(
+        [1.0, 2.0, 2.5, 5.0]
+            .iter()
+            .any(|m| (mantissa - m).abs() < 1e-6),
+        "{what}: step {step} of {labels:?}"
+    );
+    let v0 = v[0] / step;
+    assert!(
+        (v0 - v0.round()).abs() < 1e-6,
+        "{what}: {labels:?} not on the step"
+    );
+    let decimals = |l: &String| l.split_once('.').map_or(0, |(_, d)| d.len());
+    if !labels.iter().any(|l| l.contains('π')) {
+        assert!(
+            labels.iter().all(|l| decimals(l) == decimals(&labels[0])),
+            "{labels:?}"
+        );
+    }
+}
+
+#[test]
+fn every_text_is_at_least_14_px_at_the_default_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let svgs = sweep(dir.path(), &["frequency-amplitude", "--steps", "7"]);
+    for (file, svg) in svgs {
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let root = doc.root_element();
+        assert_eq!(
+            (root.attribute("width"), root.attribute("height")),
+            (Some("900"), Some("560"))
+        );
+        let texts: Vec<_> = doc
+            .descendants()
+            .filter(|n| n.tag_name().name() == "text")
+            .collect();
+        assert!(texts.len() > 20, "{file}: {} texts", texts.len());
+        for t in texts {
+            let size = num(t, "font-size");
+            assert!(size >= 14.0, "{file}: {:?} at {size} px", t.text());
+        }
+    }
+}
+
+#[test]
+fn the_legend_covers_no_data_and_lists_every_series() {
+    let dir = tempfile::tempdir().unwrap();
+    let svgs = sweep(dir.path(), &["frequency-amplitude", "--steps", "16"]);
+    for (file, svg) in svgs {
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let [l, t, r, b] = rect_of(&doc, "legend");
+        // Markers reach 5 px from their centre; lines 1 px.
+        for (x, y) in data_vertices(&doc) {
+            let inside = x > l - 5.0 && x < r + 5.0 && y > t - 5.0 && y < b + 5.0;
+            assert!(
+                !inside,
+                "{file}: data at ({x}, {y}) under the legend {:?}",
+                [l, t, r, b]
+            );
+        }
+        let labels = texts_of(&doc, "legend");
+        for v in [20, 40, 60, 80, 100, 120, 140, 160] {
+            assert!(labels.contains(&format!("{v} V")), "{file}: {labels:?}");
+        }
+        let frame = rect_of(&doc, "frame");
+        let in_frame = l >= frame[0] && r <= frame[2] && t >= frame[1] && b <= frame[3];
+        let beside = l > frame[2];
+        assert!(
+            in_frame || beside,
+            "{file}: legend {:?} frame {frame:?}",
+            [l, t, r, b]
+        );
+    }
+}
+
+#[test]
+fn a_phase_axis_is_ticked_in_multiples_of_pi_and_one_series_has_no_legend() {
+    let dir = tempfile::tempdir().unwrap();
+    let svgs = sweep(dir.path(), &["phase", "--steps", "9"]);
+    for (file, svg) in svgs {
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let x = texts_of(&doc, "x-ticks");
+        assert!(
+            x.iter().all(|l| l == "0" || l.ends_with('π')),
+            "{file}: {x:?}"
+        );
+        assert_round(&x, &file);
+        assert!(
+            x.contains(&"π".to_string()) && x.contains(&"2π".to_string()),
+            "{x:?}"
+        );
+        assert!(
+            group(&doc, "legend").is_none(),
+            "{file}: a legend for one series"
+        );
+        // The dots sit where their phase says: the first at 0, the last at 2π.
+        let frame = rect_of(&doc, "frame");
+        let xs: Vec<f64> = group(&doc, "data")
+            .unwrap()
+            .children()
+            .filter(|n| n.tag_name().name() == "circle")
+            .map(|n| num(n, "cx"))
+            .collect();
+        let ticks = group(&doc, "x-ticks").unwrap();
+        let tick_x = |label: &str| {
+            let n = ticks.children().find(|n| n.text() == Some(label)).unwrap();
+            num(n, "x")
+        };
+        assert!((xs[0] - tick_x("0")).abs() < 0.2 && (xs[8] - tick_x("2π")).abs() < 0.2);
+        assert!(xs[0] > frame[0] && xs[8] < frame[2]);
+        let half = (tick_x("π") - tick_x("0")) / PI;
+        assert!((xs[4] - xs[0] - PI * half).abs() < 0.3, "{xs:?}");
+    }
+}
+
+#[test]
+fn ticks_are_distinct_and_round_and_a_flat_curve_reads_flat() {
+    let dir = tempfile::tempdir().unwrap();
+    let svgs = sweep(
+        dir.path(),
+        &["friction", "--from", "0.2", "--to", "1", "--steps", "5"],
+    );
+    for (file, svg) in &svgs {
+        let doc = roxmltree::Document::parse(svg).unwrap();
+        assert_round(&texts_of(&doc, "x-ticks"), file);
+        assert_round(&texts_of(&doc, "y-ticks"), file);
+    }
+    // N_min does not depend on μ: its axis spans at least 4 % of its value (about 0.2956 N), its
+    // curve lies in the middle third of the plot height.
+    let doc = roxmltree::Document::parse(&svgs[2].1).unwrap();
+    let y: Vec<f64> = texts_of(&doc, "y-ticks")
+        .iter()
+        .map(|l| tick_value(l))
+        .collect();
+    let (lo, hi) = (y[0], y[y.len() - 1]);
+    assert!(
+        lo < 0.2956 && hi > 0.2956 && hi - lo >= 0.04 * 0.2956,
+        "{y:?}"
+    );
+    let frame = rect_of(&doc, "frame");
+    for (_, py) in data_vertices(&doc) {
+        let share = (py - frame[1]) / (frame[3] - frame[1]);
+        assert!(
+            (1.0 / 3.0..2.0 / 3.0).contains(&share),
+            "flat curve at {share} of the height"
+        );
+    }
+}
+
+#[test]
+fn width_and_height_set_the_figure_size_and_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "phase", "--steps", "5", "--width", "1200", "--height", "700",
+    ];
+    for (file, svg) in sweep(dir.path(), &args) {
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let root = doc.root_element();
+        assert_eq!(root.attribute("width"), Some("1200"), "{file}");
+        assert_eq!(root.attribute("height"), Some("700"), "{file}");
+        assert!(
+            rect_of(&doc, "frame")[2] > 1100.0,
+            "{file}: the plot did not widen"
+        );
+    }
+    let out = dir.path().join("bad");
+    let run = stickslip(&[
+        "sweep",
+        "phase",
+        "--width",
+        "10",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("--width") && err.contains("400"), "{err}");
+    assert!(!out.exists(), "bad input wrote {}", out.display());
+}
+
+#[test]
+fn a_legend_that_fits_in_no_corner_goes_beside_the_plot() {
+    use stickslip::report::plots::{line_plot, AxisSpec, Plot, Scale, Series};
+    let axis = |name: &str| AxisSpec {
+        name: name.into(),
+        unit: "m".into(),
+        scale: Scale::Linear,
+    };
+    // Twelve level lines across the whole width leave no corner free.
+    let series = (0..12)
+        .map(|i| Series {
+            label: format!("line {i}"),
+            points: (0..=40)
+                .map(|k| (f64::from(k), f64::from(i), false))
+                .collect(),
+        })
+        .collect();
+    let plot = Plot {
+        title: "crowded".into(),
+        x: axis("x"),
+        y: axis("y"),
+        series,
+        size: (900, 560),
+    };
+    let svg = line_plot(&plot);
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let legend = rect_of(&doc, "legend");
+    let frame = rect_of(&doc, "frame");
+    assert!(
+        legend[0] > frame[2] && legend[2] <= 900.0,
+        "{legend:?} {frame:?}"
+    );
+    assert_eq!(texts_of(&doc, "legend").len(), 12);
+}
