@@ -123,55 +123,60 @@ impl Frame {
 fn layout(plot: &Plot) -> Scene {
     let (w, h) = (f64::from(plot.size.0), f64::from(plot.size.1));
     let points = || plot.series.iter().flat_map(|s| s.points.iter());
-    let xr = data_range(points().map(|p| p.0), 0.02, 0.0);
-    let yr = data_range(points().map(|p| p.1), 0.05, 0.05);
     let top = PAD + TITLE * 1.4;
     let bottom = h - (PAD + LABEL * 1.3 + GAP + TICK * 1.2 + TICK_LEN + GAP);
+    let yr = data_range(points().map(|p| p.1), 0.05, 0.05);
     let yt = ticks(yr, plot.y.scale, bottom - top, 55.0, &|_| TICK);
     let widest = yt.labels.iter().map(|l| scene::text_width(l, TICK));
-    let left = PAD + LABEL * 1.3 + GAP + widest.fold(0.0, f64::max) + TICK_LEN + GAP;
+    let frame = Frame {
+        left: PAD + LABEL * 1.3 + GAP + widest.fold(0.0, f64::max) + TICK_LEN + GAP,
+        top,
+        right: w - PAD,
+        bottom,
+        x: data_range(points().map(|p| p.0), 0.02, 0.0),
+        y: yr,
+    };
     let entries = legend::entries(plot, &PALETTE, SEPARATED);
     let (lw, lh) = legend::size(&entries);
-    for outside in [false, true] {
-        let right = w - PAD - if outside { lw + 2.0 * PAD } else { 0.0 };
-        let xt = ticks(xr, plot.x.scale, right - left, 90.0, &|l| {
-            scene::text_width(l, TICK)
-        });
-        let frame = Frame {
-            left,
-            top,
-            right,
-            bottom,
-            x: xr,
-            y: yr,
-        };
-        let data = data_marks(plot, &frame);
-        let corner = if outside {
-            Some((right + 2.0 * PAD, top))
-        } else if entries.is_empty() {
-            Some((right, top))
-        } else {
-            legend::emptiest_corner(&data, &frame_box(&frame), (lw, lh))
-        };
-        if let Some(at) = corner {
-            let mut groups = vec![
-                ("grid", grid(&frame, &xt, &yt)),
-                ("frame", frame_marks(&frame, &xt, &yt)),
-                ("x-ticks", x_tick_labels(&frame, &xt)),
-                ("y-ticks", y_tick_labels(&frame, &yt)),
-                ("captions", captions(plot, &frame, &xt, &yt, (w, h))),
-                ("data", data),
-            ];
-            if !entries.is_empty() {
-                groups.push(("legend", legend::marks(&entries, at, (lw, lh))));
-            }
-            return Scene {
-                size: plot.size,
-                groups,
+    let mut data = data_marks(plot, &frame);
+    let corner = if entries.is_empty() {
+        Some((frame.right, frame.top))
+    } else {
+        legend::emptiest_corner(&data, &frame_box(&frame), (lw, lh))
+    };
+    let (frame, at) = match corner {
+        Some(at) => (frame, at),
+        None => {
+            let narrow = Frame {
+                right: frame.right - lw - 2.0 * PAD,
+                ..frame
             };
+            data = data_marks(plot, &narrow);
+            (narrow, (narrow.right + 2.0 * PAD, top))
         }
+    };
+    let xt = ticks(
+        frame.x,
+        plot.x.scale,
+        frame.right - frame.left,
+        90.0,
+        &|l| scene::text_width(l, TICK),
+    );
+    let mut groups = vec![
+        ("grid", grid(&frame, &xt, &yt)),
+        ("frame", frame_marks(&frame, &xt, &yt)),
+        ("x-ticks", x_tick_labels(&frame, &xt)),
+        ("y-ticks", y_tick_labels(&frame, &yt)),
+        ("captions", captions(plot, &frame, &xt, &yt, (w, h))),
+        ("data", data),
+    ];
+    if !entries.is_empty() {
+        groups.push(("legend", legend::marks(&entries, at, (lw, lh))));
     }
-    unreachable!("the legend always fits outside")
+    Scene {
+        size: plot.size,
+        groups,
+    }
 }
 
 /// Left, top, right, bottom of the plot area.

@@ -37,7 +37,7 @@ pub fn data_range(values: impl Iterator<Item = f64>, pad: f64, least: f64) -> (f
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
-    if !lo.is_finite() {
+    if !(lo.is_finite() && (hi - lo).is_finite()) {
         return (-1.0, 1.0);
     }
     let mid = 0.5 * (lo + hi);
@@ -63,7 +63,14 @@ pub fn ticks(
     let (lo, hi) = range;
     let unit = if scale == Scale::Pi { PI } else { 1.0 };
     let raw = (hi - lo) * min_spacing_px / length_px.max(1.0) / unit;
-    let k0 = raw.log10().floor() as i32 - 1;
+    if !(raw.is_finite() && raw > 0.0) {
+        return Ticks {
+            values: Vec::new(),
+            labels: Vec::new(),
+            exponent: 0,
+        };
+    }
+    let k0 = (raw.log10().floor() as i32).clamp(-320, 310) - 1;
     let mut last = None;
     for k in k0..k0 + 4 {
         for m in MANTISSAS {
