@@ -1,6 +1,8 @@
 #!/bin/sh
 # Regenerates every figure of docs/gallery from the built binary (cargo build --release first):
-# the paper's Figs. 13-18 on the Table 4 design, Figs. 20-21 on the prototype.
+# the paper's Figs. 13-18 on the Table 4 design, Figs. 20-21 on the prototype. The gallery holds
+# SVGs only; for a PNG, `rsvg-convert -z 2 FIG.svg -o FIG.png` (librsvg2-bin) renders one at
+# twice the size with the DejaVu Sans the layout assumes.
 set -eu
 cd "$(dirname "$0")/../.."
 bin=target/release/stickslip
