@@ -1,4 +1,5 @@
-//! Exact hypervolume (minimisation) for two objectives (a sort and a sweep) and three
+//! Exact hypervolume (minimisation) for one objective (the distance of the best point from the
+//! reference), two objectives (a sort and a sweep) and three
 //! (a sweep over the third objective keeping the two-dimensional staircase in an ordered map),
 //! both O(N log N); inverted generational distance.
 
@@ -13,9 +14,11 @@ pub fn hypervolume(points: &[Vec<f64>], reference: &[f64]) -> f64 {
         .map(|p| p.as_slice())
         .collect();
     match reference.len() {
+        1 => inside.iter().map(|p| reference[0] - p[0]).fold(0.0, f64::max),
         2 => hv2(&inside, reference),
         3 => hv3(&inside, reference),
-        m => panic!("hypervolume is implemented for 2 and 3 objectives, not {m}"),
+        // A study has 1 to 3 objectives and a benchmark 2 or 3; the checks refuse any other.
+        m => panic!("hypervolume is implemented for 1 to 3 objectives, not {m}"),
     }
 }
 
@@ -127,6 +130,13 @@ pub fn igd(obtained: &[Vec<f64>], truth: &[Vec<f64>]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_objective_is_the_best_points_distance_from_the_reference() {
+        let pts = vec![vec![0.25], vec![0.5], vec![2.0]];
+        assert_eq!(hypervolume(&pts, &[1.0]), 0.75);
+        assert_eq!(hypervolume(&[vec![3.0]], &[1.0]), 0.0);
+    }
     use proptest::prelude::*;
 
     /// Brute force: the union of boxes measured on the grid of all coordinates.

@@ -256,7 +256,7 @@ impl Problem for StudyProblem {
         let name = |o: &super::Objective| match o.sense {
             Sense::Max if o.figure.key == "mean_velocity" => "inverse_velocity".to_string(),
             Sense::Max => format!("negative_{}", o.figure.key),
-            Sense::Min => o.figure.key.to_string(),
+            Sense::Min => format!("min_{}", o.figure.key),
         };
         self.study.objectives.iter().map(name).collect()
     }
@@ -464,7 +464,7 @@ mod tests {
             p.objective_names(),
             [
                 "inverse_velocity",
-                "input_power",
+                "min_input_power",
                 "negative_min_normal_force"
             ]
         );

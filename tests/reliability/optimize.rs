@@ -191,8 +191,24 @@ fn impossible_settings_and_progress_are_refused() {
 
 #[test]
 fn outcomes_that_do_not_fit_the_problem_are_refused() {
-    // The record says `paper` (three objectives); the population has two: the sorting panic.
-    assert_edit_refused(|cp| cp["run"]["formulation"] = "paper".into(), "objectives");
+    // The record's study has three objectives; the population two: the sorting panic.
+    assert_edit_refused(
+        |cp| {
+            let study = &mut cp["run"]["study"];
+            study["objectives"] = serde_json::json!([
+                "max mean_velocity",
+                "min mean_power",
+                "min separation_penalty"
+            ]);
+            study["allow_separation"] = true.into();
+            cp["run"]["formulation"] = "paper".into();
+        },
+        "objectives",
+    );
+    assert_edit_refused(
+        |cp| cp["run"]["formulation"] = "paper".into(),
+        "does not match its study",
+    );
     assert_edit_refused(
         |cp| cp["engine"]["population"][1]["outcome"]["objectives"][0] = "inf".into(),
         "objectives",

@@ -118,6 +118,13 @@ impl RunRecord {
                 .ok_or_else(|| InputError("a microrobot run without a study".into()))?
                 .study()
                 .map_err(|e| InputError(format!("study: {e}")))?;
+            let named = formulation_of(&study, &self.base);
+            if self.formulation.as_deref() != Some(named) {
+                return Err(InputError(format!(
+                    "formulation {} does not match its study, which is {named}",
+                    self.formulation.as_deref().unwrap_or("(none)")
+                )));
+            }
             let robot = Arc::new(StudyProblem::new(self.base, study));
             return Ok(Built {
                 problem: robot.clone(),
@@ -155,6 +162,15 @@ impl RunRecord {
         let mut found = Vec::new();
         if let Some(p) = args.problem.as_deref().filter(|&p| p != self.problem) {
             found.push(format!("problem {}, not {p}", self.problem));
+        }
+        match (&args.formulation, &self.formulation) {
+            (Some(asked), Some(made)) if asked != made => {
+                found.push(format!("formulation {made}, not {asked}"));
+            }
+            (Some(asked), None) => {
+                found.push(format!("no formulation (a benchmark), not {asked}"));
+            }
+            _ => {}
         }
         let asks_study = args.formulation.is_some()
             || study_options_given(&args.study.overrides())
