@@ -76,6 +76,7 @@ pub fn verified_region(count: usize, seed: u64) -> Vec<Design> {
 }
 
 /// The text of a rendered terminal buffer, row by row (for tests of what the explorer shows).
+#[cfg(feature = "cli")]
 pub fn buffer_text(buf: &ratatui::buffer::Buffer) -> String {
     let mut s = String::new();
     for y in 0..buf.area.height {

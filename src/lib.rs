@@ -14,7 +14,9 @@
 //! ```
 #![warn(missing_docs)]
 
+#[cfg(feature = "cli")]
 pub mod app;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod dynamics;
 pub mod figures;
@@ -27,6 +29,7 @@ pub mod report;
 pub mod study;
 pub mod sweep;
 pub mod trace;
+#[cfg(feature = "cli")]
 pub mod tui;
 
 pub use metrics::{evaluate, Evaluation};

@@ -1,0 +1,163 @@
+//! `optimize`: NSGA-II over a study, one generation at a time without the GIL, with a Python
+//! callback and Ctrl-C (KeyboardInterrupt) looked at between generations.
+
+use super::{base_of, design_dict, value_error};
+use numpy::IntoPyArray;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+use std::sync::Arc;
+use stickslip::optimize::{Nsga2, Problem, Settings};
+use stickslip::study::{Constraint, Objective, Study, StudyProblem, Variable};
+use stickslip::Design;
+
+/// A study from Python: None (the default), a formulation name, or a dict with `variables`
+/// ({key: (lo, hi)}), `objectives`, `constraints` (lists of strings), `allow_separation`,
+/// `select`; absent entries keep the default study's.
+fn study_of(base: &Design, study: Option<&Bound<'_, PyAny>>) -> PyResult<Study> {
+    let Some(study) = study else {
+        return Ok(Study::constrained(base));
+    };
+    if let Ok(name) = study.cast::<PyString>() {
+        return Study::named(&name.to_cow()?, base).map_err(value_error);
+    }
+    let dict = study
+        .cast::<PyDict>()
+        .map_err(|_| value_error("study must be None, a formulation name or a dict"))?;
+    let mut s = Study::constrained(base);
+    for (k, v) in dict.iter() {
+        let key: String = k.extract()?;
+        set_part(&mut s, &key, &v)?;
+    }
+    s.check().map_err(value_error)?;
+    Ok(s)
+}
+
+fn set_part(s: &mut Study, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+    let texts = |v: &Bound<'_, PyAny>| v.extract::<Vec<String>>();
+    match key {
+        "variables" => {
+            let vars: Vec<(String, (f64, f64))> = v.extract::<std::collections::BTreeMap<String, (f64, f64)>>().map(|m| m.into_iter().collect()).or_else(|_| v.extract::<Vec<(String, (f64, f64))>>())?;
+            s.variables = vars
+                .into_iter()
+                .map(|(k, (lo, hi))| Variable::new(&k, lo, hi))
+                .collect::<Result<_, _>>()
+                .map_err(value_error)?;
+        }
+        "objectives" => s.objectives = parse_all(&texts(v)?, Objective::parse)?,
+        "constraints" => s.constraints = parse_all(&texts(v)?, Constraint::parse)?,
+        "allow_separation" => s.allow_separation = v.extract()?,
+        "select" => s.select = Some(Objective::parse(&v.extract::<String>()?).map_err(value_error)?),
+        other => {
+            return Err(value_error(format!(
+                "unknown study entry `{other}`; allowed: variables, objectives, constraints, allow_separation, select"
+            )))
+        }
+    }
+    Ok(())
+}
+
+fn parse_all<T>(texts: &[String], parse: fn(&str) -> Result<T, String>) -> PyResult<Vec<T>> {
+    texts
+        .iter()
+        .map(|t| parse(t).map_err(value_error))
+        .collect()
+}
+
+/// The snapshot a callback receives each generation.
+fn snapshot<'py>(py: Python<'py>, engine: &Nsga2) -> PyResult<Bound<'py, PyDict>> {
+    let s = engine.snapshot();
+    let out = PyDict::new(py);
+    out.set_item("generation", engine.generation())?;
+    out.set_item("evaluations", engine.evaluations())?;
+    out.set_item("feasible", s.feasible)?;
+    out.set_item("hypervolume", s.hypervolume)?;
+    Ok(out)
+}
+
+/// The final population as columns (variables, objectives as minimised, figures, feasible,
+/// rank), the study's ranking of acceptable first-front members, and the selected design.
+fn result<'py>(
+    py: Python<'py>,
+    engine: &Nsga2,
+    problem: &StudyProblem,
+) -> PyResult<Bound<'py, PyDict>> {
+    let pop = engine.population();
+    let front = PyDict::new(py);
+    let column = |f: &dyn Fn(&stickslip::optimize::Individual) -> f64| -> Vec<f64> {
+        pop.iter().map(f).collect()
+    };
+    for (i, name) in problem.variable_names().iter().enumerate() {
+        front.set_item(name, column(&|m| m.x[i]).into_pyarray(py))?;
+    }
+    for (i, name) in problem.objective_names().iter().enumerate() {
+        front.set_item(name, column(&|m| m.outcome.objectives[i]).into_pyarray(py))?;
+    }
+    for (i, name) in problem.extra_names().iter().enumerate() {
+        front.set_item(name, column(&|m| m.outcome.extra[i]).into_pyarray(py))?;
+    }
+    front.set_item(
+        "violation",
+        column(&|m| m.outcome.violation).into_pyarray(py),
+    )?;
+    let feasible: Vec<bool> = pop.iter().map(|m| m.feasible()).collect();
+    front.set_item("feasible", feasible.into_pyarray(py))?;
+    let rank: Vec<u64> = pop.iter().map(|m| m.rank as u64).collect();
+    front.set_item("rank", rank.into_pyarray(py))?;
+    let ranked = problem.ranked(pop);
+    let out = PyDict::new(py);
+    out.set_item("population", front)?;
+    out.set_item("ranked", ranked.clone().into_pyarray(py))?;
+    let selected = match ranked.first() {
+        Some(&best) => Some(design_dict(
+            py,
+            &problem.design(&pop[best].x).map_err(value_error)?,
+        )?),
+        None => None,
+    };
+    out.set_item("selected", selected)?;
+    out.set_item("generations", engine.generation())?;
+    out.set_item("evaluations", engine.evaluations())?;
+    Ok(out)
+}
+
+/// Runs NSGA-II on a study around `base` (a dict on top of Table 4); `callback(generation,
+/// snapshot)` after each generation. Ctrl-C raises KeyboardInterrupt between generations.
+#[pyfunction]
+#[pyo3(signature = (study=None, population=None, generations=None, seed=None, base=None, callback=None))]
+pub fn optimize<'py>(
+    py: Python<'py>,
+    study: Option<&Bound<'py, PyAny>>,
+    population: Option<usize>,
+    generations: Option<u64>,
+    seed: Option<u64>,
+    base: Option<&Bound<'py, PyDict>>,
+    callback: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let base = base_of(base)?;
+    let study = study_of(&base, study)?;
+    let o = &base.optimizer;
+    let settings = Settings {
+        population: population.unwrap_or(o.population).next_multiple_of(2),
+        mutation_rate: o.mutation_rate,
+        crossover_rate: o.crossover_rate,
+        crossover_eta: o.crossover_eta,
+        mutation_eta: o.mutation_eta,
+        seed: seed.unwrap_or(o.seed),
+    };
+    settings.check().map_err(value_error)?;
+    let generations = generations.unwrap_or(o.generations);
+    let problem = Arc::new(StudyProblem::new(base, study));
+    let shared: Arc<dyn Problem> = problem.clone();
+    let mut engine = py.detach(move || Nsga2::new(shared, settings));
+    while engine.generation() < generations {
+        py.check_signals()?;
+        engine = py.detach(move || {
+            engine.step();
+            engine
+        });
+        if let Some(cb) = callback {
+            cb.call1((engine.generation(), snapshot(py, &engine)?))?;
+        }
+    }
+    result(py, &engine, &problem)
+}
