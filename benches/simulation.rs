@@ -4,14 +4,14 @@
 //!
 //! `cargo bench --bench simulation`; the comparison table is printed before criterion's rows.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::Criterion;
 use rayon::prelude::*;
 use std::hint::black_box;
 use std::time::Instant;
 use stickslip::dynamics::system::{idx, Contact, Mode, State, System};
 use stickslip::dynamics::{Integrator, Start};
-use stickslip::fixtures::heavy;
-use stickslip::metrics::{evaluate, Evaluation};
+use stickslip::fixtures::{heavy, paper_box};
+use stickslip::metrics::{evaluate, evaluate_with, Evaluation, Settle};
 use stickslip::Design;
 
 /// A plain fixed-step integrator for comparison: classical RK4 on each mode's linear system
@@ -200,5 +200,58 @@ fn benches(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(simulation, benches);
-criterion_main!(simulation);
+/// Profiling mode, for instruction counts under callgrind (repeatable on a loaded machine):
+/// `SIMULATION_PROFILE=table4|heavy|box [SIMULATION_COUNT=n] valgrind --tool=callgrind
+/// target/release/deps/simulation-*` evaluates `n` times (the box: the first `n` of the 400
+/// seeded box designs of the accuracy test) and prints the mean settling periods.
+fn profile(which: &str) {
+    let count: usize = std::env::var("SIMULATION_COUNT")
+        .ok()
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(20);
+    let designs: Vec<Design> = match which {
+        "table4" => vec![Design::table4(); count],
+        "heavy" => vec![heavy(); count],
+        "box" => paper_box(400, 1).into_iter().take(count).collect(),
+        one if one.starts_with("box:") => {
+            vec![paper_box(400, 1)[one[4..].parse::<usize>().unwrap()]]
+        }
+        other => panic!("SIMULATION_PROFILE={other}: expected table4, heavy or box"),
+    };
+    let method = match std::env::var("SIMULATION_SETTLE").as_deref() {
+        Ok("plain") => Settle::Plain,
+        _ => Settle::Accelerated,
+    };
+    let (mut periods, mut steps) = (0u64, 0u64);
+    let mut histogram = std::collections::BTreeMap::new();
+    for (i, d) in designs.iter().enumerate() {
+        let e = evaluate_with(d, Start::SteadyGuess, method).unwrap();
+        periods += e.settle_periods;
+        steps += e.steps_per_period;
+        *histogram.entry(e.settle_periods).or_insert(0) += 1;
+        if e.settle_periods > 40 {
+            println!(
+                "slow {i} {} mu {}",
+                e.settle_periods, d.robot.friction_coefficient
+            );
+        }
+    }
+    println!("settling periods: count {histogram:?}");
+    let n = designs.len() as f64;
+    println!(
+        "{which}: {} evaluations, {:.2} settling periods and {:.1} window steps per period on average",
+        designs.len(),
+        periods as f64 / n,
+        steps as f64 / n
+    );
+}
+
+fn main() {
+    if let Ok(which) = std::env::var("SIMULATION_PROFILE") {
+        profile(&which);
+        return;
+    }
+    let mut c = Criterion::default().configure_from_args();
+    benches(&mut c);
+    c.final_summary();
+}

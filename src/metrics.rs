@@ -6,7 +6,9 @@
 //! friction events, where they are smooth.
 
 use crate::dynamics::{
-    system::idx, CancelFlag, Contact, Integrator, Observer, Segment, SimError, Start, State, System,
+    anderson::{Anderson, Point},
+    system::idx,
+    CancelFlag, Contact, Integrator, Observer, Segment, SimError, Start, State, System,
 };
 use crate::model::Design;
 use serde::Serialize;
@@ -226,26 +228,46 @@ pub const WINDOW_MIN_STEPS: u64 = 64;
 
 /// Settles the run, then measures `window_periods` whole periods.
 pub fn evaluate(design: &Design) -> Result<Evaluation, EvalError> {
-    run(design, Start::SteadyGuess, None)
+    run(design, Start::SteadyGuess, Settle::Accelerated, None)
+}
+
+/// [`evaluate`] from a chosen start and by a chosen settling method (the plain one is the
+/// baseline the accelerated one is checked and benchmarked against).
+pub fn evaluate_with(
+    design: &Design,
+    start: Start,
+    method: Settle,
+) -> Result<Evaluation, EvalError> {
+    run(design, start, method, None)
 }
 
 /// [`evaluate`] from a chosen start; the steady state, and so the result, must not depend on it.
 pub fn evaluate_from(design: &Design, start: Start) -> Result<Evaluation, EvalError> {
-    run(design, start, None)
+    run(design, start, Settle::Accelerated, None)
 }
 
 /// [`evaluate`] that stops with [`SimError::Cancelled`] soon after `cancel` is set.
 pub fn evaluate_cancellable(design: &Design, cancel: &CancelFlag) -> Result<Evaluation, EvalError> {
-    run(design, Start::SteadyGuess, Some(cancel.clone()))
+    run(
+        design,
+        Start::SteadyGuess,
+        Settle::Accelerated,
+        Some(cancel.clone()),
+    )
 }
 
-fn run(design: &Design, start: Start, cancel: Option<CancelFlag>) -> Result<Evaluation, EvalError> {
+fn run(
+    design: &Design,
+    start: Start,
+    method: Settle,
+    cancel: Option<CancelFlag>,
+) -> Result<Evaluation, EvalError> {
     let settings = &design.simulation;
     let mut integ = Integrator::new(design, start);
     if let Some(flag) = cancel {
         integ.set_cancel(flag);
     }
-    let settling = settle(&mut integ, design)?;
+    let settling = settle_by(&mut integ, design, method)?;
     if !settling.settled {
         return Err(EvalError::Unsettled {
             periods: settling.periods,
@@ -355,29 +377,56 @@ const RATIO_MEMORY: usize = 3;
 /// the accuracy tests against a reference with a 10⁴ times tighter tolerance bound in practice.
 const MAX_RATIO: f64 = 0.99;
 
+/// How settling reaches the steady state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Settle {
+    /// Period after period from the start (the method before issue 13; kept as the baseline).
+    Plain,
+    /// Plain periods with Anderson extrapolation of the once-per-period state wherever the
+    /// event sequence repeats ([`crate::dynamics::anderson`]).
+    Accelerated,
+}
+
 /// Runs whole periods until the once-per-period state (velocities, stack deflections and the
 /// step per period) repeats to within `settle_tolerance`, relative to the drive's own deflection
 /// and velocity scales, after one period or (a period-doubled orbit) after two.
 pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimError> {
+    settle_by(integ, design, Settle::Accelerated)
+}
+
+/// [`settle`] by a chosen method. The stopping rule is the same for both: a period whose
+/// change, and the transient estimated to be left after it, is below `settle_tolerance`.
+/// After an extrapolated jump the next period is compared with the state jumped to, and the
+/// transient left is estimated with the slowest contraction rate the extrapolation has seen.
+pub fn settle_by(
+    integ: &mut Integrator,
+    design: &Design,
+    method: Settle,
+) -> Result<Settling, SimError> {
     let s = &design.simulation;
     let scales = Fingerprint::new(integ.system(), design);
     // history[0] is one period back, history[1] two.
     let mut history: [Option<[f64; 6]>; 2] = [None, None];
     let mut transients = [Transient::default(); 2];
+    let mut anderson = (method == Settle::Accelerated).then(Anderson::default);
     let mut periods = 0u64;
+    let mut jumped = false;
     let max = s.max_settle_periods as u64;
     let min = s.min_settle_periods as u64;
+    integ.take_event_signature();
     while periods < max {
-        let x0 = integ.state()[idx::X];
+        let start = *integ.state();
         integ.advance_periods(1, None)?;
         periods += 1;
-        let now = scales.of(integ.state(), x0);
+        let now = scales.of(integ.state(), start[idx::X]);
         if !now.iter().all(|v| v.is_finite()) {
             return Err(SimError::NonFinite { time: integ.time() });
         }
+        let floor = anderson.as_ref().map_or(0.0, |a| a.rate);
+
         for lag in 0..2 {
             let Some(past) = history[lag] else { continue };
-            let left = transients[lag].left(distance(&now, &past));
+            let left = transients[lag].left(distance(&now, &past), floor, jumped);
             if periods >= min && left < s.settle_tolerance {
                 return Ok(Settling {
                     settled: true,
@@ -388,6 +437,21 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimEr
         }
         history[1] = history[0];
         history[0] = Some(now);
+        let signature = integ.take_event_signature();
+        let Some(acc) = anderson.as_mut() else {
+            continue;
+        };
+        let (y, gy) = (scales.point(&start), scales.point(integ.state()));
+        jumped = false;
+        if let Some(next) = acc.propose(y, gy, signature) {
+            jumped = true;
+            integ.restart_from(scales.place(integ.state(), &next));
+            // The next period is compared with the state jumped to; a lag of two periods
+            // spans the jump and means nothing until two more periods have passed.
+            history[0] = Some(Fingerprint::with_point(&now, &next));
+            history[1] = None;
+            transients[1] = Transient::default();
+        }
     }
     Ok(Settling {
         settled: false,
@@ -416,6 +480,19 @@ impl Fingerprint {
 
     /// The fingerprint of state `z`, a period after the main body stood at `x0`.
     fn of(&self, z: &State, x0: f64) -> [f64; 6] {
+        let p = self.point(z);
+        [
+            p[0],
+            p[1],
+            p[2],
+            p[3],
+            p[4],
+            (z[idx::X] - x0) / self.deflection,
+        ]
+    }
+
+    /// The once-per-period state of `z` that the dynamics depends on (x does not).
+    fn point(&self, z: &State) -> Point {
         let (d, v) = (self.deflection, self.speed);
         [
             z[idx::XD] / v,
@@ -423,8 +500,24 @@ impl Fingerprint {
             z[idx::UD] / v,
             z[idx::V] / d,
             z[idx::VD] / v,
-            (z[idx::X] - x0) / d,
         ]
+    }
+
+    /// `z` with its once-per-period state replaced by `p` (x and the drive kept).
+    fn place(&self, z: &State, p: &Point) -> State {
+        let (d, v) = (self.deflection, self.speed);
+        let mut out = *z;
+        out[idx::XD] = p[0] * v;
+        out[idx::U] = z[idx::X] + p[1] * d;
+        out[idx::UD] = p[2] * v;
+        out[idx::V] = p[3] * d;
+        out[idx::VD] = p[4] * v;
+        out
+    }
+
+    /// A fingerprint with its state part replaced by `p`, its step per period kept.
+    fn with_point(f: &[f64; 6], p: &Point) -> [f64; 6] {
+        [p[0], p[1], p[2], p[3], p[4], f[5]]
     }
 }
 
@@ -442,7 +535,9 @@ struct Transient {
     previous_change: f64,
     /// The last few contraction ratios: an oscillating transient (a complex pair of the
     /// once-per-period map) makes single ratios dip, so the largest recent one is the estimate.
+    /// Until [`RATIO_MEMORY`] have been measured the rest are 1, the cautious guess.
     ratios: [f64; RATIO_MEMORY],
+    measured: usize,
 }
 
 impl Default for Transient {
@@ -450,6 +545,7 @@ impl Default for Transient {
         Transient {
             previous_change: f64::INFINITY,
             ratios: [1.0; RATIO_MEMORY],
+            measured: 0,
         }
     }
 }
@@ -457,15 +553,26 @@ impl Default for Transient {
 impl Transient {
     /// The larger of this period's change and the transient still left after it: shrinking by
     /// a factor ρ per orbit, that is about change·ρ/(1 − ρ), more than `change` when slow.
-    fn left(&mut self, change: f64) -> f64 {
-        self.ratios.rotate_right(1);
-        self.ratios[0] = change / self.previous_change;
+    /// `floor` is the slowest contraction rate of the map known from elsewhere (the
+    /// extrapolation's secant estimate; 0 when none): once known it replaces the cautious
+    /// guess of ratios not yet measured. A period that started on a jump says nothing about
+    /// the contraction: its ratio is left out.
+    fn left(&mut self, change: f64, floor: f64, after_jump: bool) -> f64 {
+        if !after_jump {
+            self.ratios.rotate_right(1);
+            self.ratios[0] = change / self.previous_change;
+            self.measured += 1;
+        }
         self.previous_change = change;
-        let rho = self
-            .ratios
+        let known = if floor > 0.0 {
+            self.measured.min(RATIO_MEMORY)
+        } else {
+            RATIO_MEMORY
+        };
+        let rho = self.ratios[..known]
             .iter()
             .copied()
-            .fold(0.0, f64::max)
+            .fold(floor, f64::max)
             .min(MAX_RATIO);
         change.max(change * rho / (1.0 - rho))
     }

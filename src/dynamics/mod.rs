@@ -10,6 +10,7 @@
 //! on a fixed grid of whole fractions of the drive period, so measurement windows span whole
 //! periods exactly.
 
+pub mod anderson;
 pub mod system;
 
 use system::{idx, Event, EventKind, Matrix};
@@ -178,6 +179,8 @@ pub struct Integrator {
     work: u64,
     offset: f64,
     events: u64,
+    /// A hash of the modes entered since the last [`Integrator::take_event_signature`].
+    signature: u64,
     /// Work limits of the run: grid steps and friction events.
     max_steps: u64,
     max_events: u64,
@@ -215,6 +218,7 @@ impl Integrator {
             work: 0,
             offset: 0.0,
             events: 0,
+            signature: 0,
             max_steps: design.simulation.max_steps as u64,
             max_events: design.simulation.max_events as u64,
             cancel: None,
@@ -289,6 +293,22 @@ impl Integrator {
     /// Friction events so far.
     pub fn event_count(&self) -> u64 {
         self.events
+    }
+
+    /// A hash of the sequence of modes entered since the last call, and a fresh start. Two
+    /// periods with the same signature went through the same events in the same order, so the
+    /// once-per-period map is smooth between them (what settling's extrapolation relies on).
+    pub fn take_event_signature(&mut self) -> u64 {
+        std::mem::take(&mut self.signature)
+    }
+
+    /// Restarts the motion from state `z` (scaled) at the present grid point, in the mode that
+    /// `z` implies (a contact at zero velocity sticks when its load is within the limit). Time,
+    /// the grid and the work counts go on; settling uses it to jump to an extrapolated state.
+    pub fn restart_from(&mut self, z: State) {
+        debug_assert!(self.offset == 0.0);
+        self.mode = self.system.mode_of(&z);
+        self.z = z;
     }
 
     /// Taylor terms that make the series exact to rounding over `span` (scaled).
@@ -511,6 +531,8 @@ impl Integrator {
             if let Some((_, kind)) = first {
                 self.mode = self.system.switch(mode, kind, &mut self.z);
                 self.events += 1;
+                self.signature = (self.signature.rotate_left(7) ^ 0x9e37_79b9_7f4a_7c15)
+                    .wrapping_add(self.mode.index() as u64 + 1);
                 fired += 1;
                 if fired > EVENTS_PER_STEP_LIMIT {
                     return Err(SimError::Chatter {
