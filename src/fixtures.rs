@@ -97,3 +97,47 @@ pub fn heavy() -> Design {
     d.robot.damping = 50.0;
     d
 }
+
+/// Box designs where a contact sticks for more than a fifth of the period (long stick phases
+/// are where the once-per-period map is flattest and events crowd): the first `count` of a
+/// seeded draw from [`paper_box`] that qualify.
+pub fn long_stick(count: usize, seed: u64) -> Vec<Design> {
+    let sticks = |d: &Design| {
+        crate::metrics::evaluate(d).is_ok_and(|e| e.stick_share_main.max(e.stick_share_aux) > 0.2)
+    };
+    let mut out = Vec::with_capacity(count);
+    for batch in 0u64.. {
+        out.extend(
+            paper_box(200, seed.wrapping_add(batch))
+                .into_iter()
+                .filter(sticks),
+        );
+        if out.len() >= count || batch > 100 {
+            break;
+        }
+    }
+    out.truncate(count);
+    out
+}
+
+/// Box designs near lift-off: the amplitude of each seeded [`paper_box`] design is set so that
+/// the steady least normal force (closed form) is a random 1 to 20 mN, inside the box's
+/// 20–160 V (designs that cannot reach it there are skipped).
+pub fn near_lift_off(count: usize, seed: u64) -> Vec<Design> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        let mut d = paper_box(1, rng.random())[0];
+        let weight = (d.robot.main_mass + d.robot.vertical_mass) * d.robot.gravity;
+        // N_min falls linearly with the amplitude from the weight at 0 V.
+        d.drive.amplitude = 1.0;
+        let drop_per_volt = weight - crate::dynamics::steady_min_normal_force(&d);
+        let target = rng.random_range(0.001..0.02);
+        let volts = (weight - target) / drop_per_volt;
+        if (20.0..=160.0).contains(&volts) {
+            d.drive.amplitude = volts;
+            out.push(d);
+        }
+    }
+    out
+}

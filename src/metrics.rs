@@ -246,6 +246,17 @@ pub fn evaluate_from(design: &Design, start: Start) -> Result<Evaluation, EvalEr
     run(design, start, Settle::Accelerated, None)
 }
 
+/// [`evaluate`] from `start`, also returning the steady state (SI units) at the start of the
+/// window, a drive period boundary: the warm start ([`Start::From`]) of a neighbouring design.
+pub fn evaluate_keeping_state(
+    design: &Design,
+    start: Start,
+) -> Result<(Evaluation, State), EvalError> {
+    let mut steady = State::zeros();
+    let e = run_from(design, start, Settle::Accelerated, None, Some(&mut steady))?;
+    Ok((e, steady))
+}
+
 /// [`evaluate`] that stops with [`SimError::Cancelled`] soon after `cancel` is set.
 pub fn evaluate_cancellable(design: &Design, cancel: &CancelFlag) -> Result<Evaluation, EvalError> {
     run(
@@ -262,6 +273,17 @@ fn run(
     method: Settle,
     cancel: Option<CancelFlag>,
 ) -> Result<Evaluation, EvalError> {
+    run_from(design, start, method, cancel, None)
+}
+
+/// [`run`], writing the state at the start of the window (SI) to `steady` when given.
+fn run_from(
+    design: &Design,
+    start: Start,
+    method: Settle,
+    cancel: Option<CancelFlag>,
+    steady: Option<&mut State>,
+) -> Result<Evaluation, EvalError> {
     let settings = &design.simulation;
     let mut integ = Integrator::new(design, start);
     if let Some(flag) = cancel {
@@ -274,6 +296,9 @@ fn run(
         });
     }
     let window_periods = (settings.window_periods as u64).saturating_mul(settling.orbit_periods);
+    if let Some(out) = steady {
+        *out = integ.system().to_si(integ.state());
+    }
     integ.refine(WINDOW_REFINEMENT, WINDOW_MIN_STEPS);
     let e = measure(&mut integ, window_periods, settling)?;
     accept(&e, settings.energy_tolerance)

@@ -4,7 +4,7 @@
 use std::f64::consts::PI;
 use stickslip::dynamics::{steady_min_normal_force, Start};
 use stickslip::fixtures::{heavy, paper_box as box_designs};
-use stickslip::metrics::{evaluate, evaluate_from, Evaluation};
+use stickslip::metrics::{evaluate, evaluate_from, evaluate_keeping_state, Evaluation};
 use stickslip::trace::time_response;
 use stickslip::Design;
 
@@ -270,4 +270,29 @@ fn stuck_contact_does_not_creep() {
     assert_eq!(e.stick_share_main, 1.0);
     assert_eq!(e.stick_share_aux, 1.0);
     assert_eq!(e.mean_velocity, 0.0);
+}
+
+#[test]
+fn a_warm_start_from_a_neighbour_reaches_the_same_steady_state_sooner() {
+    for d in [Design::table4(), heavy()] {
+        let mut near = d;
+        near.drive.frequency *= 1.01;
+        let (_, steady) = evaluate_keeping_state(&near, Start::SteadyGuess).unwrap();
+        let cold = eval(&d);
+        let warm = evaluate_from(&d, Start::From(steady)).unwrap();
+        assert!(
+            rel(warm.mean_velocity, cold.mean_velocity) < 1e-4,
+            "{} vs {}",
+            warm.mean_velocity,
+            cold.mean_velocity
+        );
+        assert!(rel(warm.mean_power, cold.mean_power) < 1e-4);
+        assert!(rel(warm.min_normal_force, cold.min_normal_force) < 1e-6);
+        assert!(
+            warm.settle_periods < cold.settle_periods,
+            "warm {} periods, cold {}",
+            warm.settle_periods,
+            cold.settle_periods
+        );
+    }
 }

@@ -91,6 +91,9 @@ type WatchValues = nalgebra::SVector<f64, { 2 * MAX_EVENTS }>;
 
 struct ModeData {
     a: SparseSystem,
+    /// Transition over a quarter step, kept so that a grid refined twofold (the measurement
+    /// window's) finds its half and full steps already computed; `None` once used so.
+    quarter: Option<Matrix>,
     half: Matrix,
     full: Matrix,
     events: Vec<Event>,
@@ -99,6 +102,17 @@ struct ModeData {
 }
 
 impl ModeData {
+    /// The same mode on a grid of half the step, when its quarter step is known.
+    fn halved(self) -> Option<ModeData> {
+        let quarter = self.quarter?;
+        Some(ModeData {
+            quarter: None,
+            half: quarter,
+            full: self.half,
+            ..self
+        })
+    }
+
     /// Whether some event may fire in a step from `z0` to `z1` (values `v0`, `v1` of `watch`):
     /// at the end, at the midpoint, or on the Hermite cubic through both ends, which catches a
     /// crossing and return within the step.
@@ -127,13 +141,18 @@ impl ModeData {
 }
 
 /// How the run starts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Start {
     /// At rest: actuators off until t = 0, mv resting on its stack under gravity.
     Rest,
     /// On the friction-free periodic response (vertical exactly, horizontal nearly steady), so
     /// that settling is short; friction then brings the motion to its own steady state.
     SteadyGuess,
+    /// From a state in SI units at a drive period boundary (phase zero), such as the steady
+    /// state of a neighbouring design ([`crate::metrics::evaluate_keeping_state`]): a warm start
+    /// along a sweep. x is put at 0 and the drive and constant entries are set; the vertical
+    /// part is taken from the steady guess, which is exact for the new design.
+    From(State),
 }
 
 /// Most events allowed inside one step before the run is declared degenerate.
@@ -234,10 +253,14 @@ impl Integrator {
         debug_assert!(self.offset == 0.0 && self.step.is_multiple_of(self.steps_per_period));
         let periods = self.step / self.steps_per_period;
         let period_scaled = self.h * self.steps_per_period as f64;
-        self.steps_per_period = (self.steps_per_period * factor).max(min_steps);
+        let steps = (self.steps_per_period * factor).max(min_steps);
+        let halved = steps == 2 * self.steps_per_period;
+        self.steps_per_period = steps;
         self.h = period_scaled / self.steps_per_period as f64;
         self.step = periods * self.steps_per_period;
-        self.modes.iter_mut().for_each(|m| *m = None);
+        for slot in self.modes.iter_mut() {
+            *slot = slot.take().filter(|_| halved).and_then(ModeData::halved);
+        }
     }
 
     /// Makes the run stop with [`SimError::Cancelled`] soon after `flag` is set.
@@ -328,7 +351,8 @@ impl Integrator {
         let i = mode.index();
         if self.modes[i].is_none() {
             let a = self.system.matrix(mode);
-            let half = (a * (0.5 * self.h)).exp();
+            let quarter = (a * (0.25 * self.h)).exp();
+            let half = quarter * quarter;
             let full = half * half;
             let events = self.system.events(mode, &a);
             debug_assert!(events.len() <= MAX_EVENTS);
@@ -339,6 +363,7 @@ impl Integrator {
             }
             self.modes[i] = Some(ModeData {
                 a: SparseSystem::new(&a),
+                quarter: Some(quarter),
                 half,
                 full,
                 events,
@@ -728,7 +753,7 @@ fn initial_state(system: &System, design: &Design, start: Start) -> State {
     si[idx::ONE] = 1.0;
     si[idx::C] = 1.0;
     si[idx::V] = -r.vertical_mass * r.gravity / r.stiffness;
-    if start == Start::SteadyGuess {
+    if start != Start::Rest {
         let w = system.omega;
         // Vertical: mv v̈ + b v̇ + k v = kV·Vv·sin ωt − mv g, exactly periodic.
         let (amp, lag) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
@@ -747,6 +772,12 @@ fn initial_state(system: &System, design: &Design, start: Start) -> State {
         si[idx::U] = inertia / total * rel;
         si[idx::XD] = -r.horizontal_mass / total * rel_rate;
         si[idx::UD] = inertia / total * rel_rate;
+    }
+    if let Start::From(from) = start {
+        si[idx::XD] = from[idx::XD];
+        si[idx::U] = from[idx::U] - from[idx::X];
+        si[idx::UD] = from[idx::UD];
+        si[idx::X] = 0.0;
     }
     system.to_scaled(&si)
 }

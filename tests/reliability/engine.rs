@@ -6,9 +6,10 @@ use super::support::{code, run, stderr, stdout};
 use rayon::prelude::*;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
+use stickslip::dynamics::Start;
 use stickslip::dynamics::{steady_min_normal_force, SimError};
-use stickslip::fixtures::verified_region;
-use stickslip::metrics::{evaluate, evaluate_cancellable, EvalError};
+use stickslip::fixtures::{long_stick, near_lift_off, paper_box, verified_region};
+use stickslip::metrics::{evaluate, evaluate_cancellable, evaluate_with, EvalError, Settle};
 use stickslip::Design;
 
 /// The audit's values that gave NaN, infinite or absurd figures with exit 0, or hung.
@@ -283,6 +284,45 @@ fn the_verified_region_agrees_with_a_refined_reference() {
             .enumerate()
             .filter_map(|(i, d)| {
                 let (a, b) = (evaluate(d).unwrap(), evaluate(&reference(d)).unwrap());
+                let v_scale = b.mean_velocity.abs().max(1e-6);
+                let dv = (a.mean_velocity - b.mean_velocity).abs() / v_scale;
+                let dp = (a.mean_power - b.mean_power).abs() / b.mean_power;
+                let dn = (a.min_normal_force - b.min_normal_force).abs()
+                    / weight(d).max(b.min_normal_force.abs());
+                (dv > 5e-3 || dp > 5e-3 || dn > 1e-3)
+                    .then(|| format!("design {i}: v {dv:.1e}, P {dp:.1e}, N {dn:.1e}"))
+            })
+            .collect()
+    });
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The accelerated settling against a reference that settles the plain way, with 8× finer
+/// steps, 1e-10 settling and an 8-period window (period-2 orbits measured whole: 8 is even),
+/// over the 400 seeded box designs, 40 with a long stick phase and 40 near lift-off.
+#[test]
+fn accelerated_settling_agrees_with_a_plain_refined_reference_across_the_box() {
+    let sticking = long_stick(40, 21);
+    assert_eq!(sticking.len(), 40, "enough long-stick designs in the draw");
+    let lifting = near_lift_off(40, 22);
+    let designs: Vec<Design> = paper_box(400, 1)
+        .into_iter()
+        .chain(sticking)
+        .chain(lifting.iter().copied())
+        .collect();
+    for d in &lifting {
+        let n = steady_min_normal_force(d);
+        assert!(n > 0.0 && n < 0.02, "near lift-off: N_min {n}");
+    }
+    let failures: Vec<String> = own_pool(|| {
+        designs
+            .par_iter()
+            .enumerate()
+            .filter_map(|(i, d)| {
+                let mut r = reference(d);
+                r.simulation.settle_tolerance = 1e-10;
+                let a = evaluate(d).unwrap();
+                let b = evaluate_with(&r, Start::SteadyGuess, Settle::Plain).unwrap();
                 let v_scale = b.mean_velocity.abs().max(1e-6);
                 let dv = (a.mean_velocity - b.mean_velocity).abs() / v_scale;
                 let dp = (a.mean_power - b.mean_power).abs() / b.mean_power;
