@@ -2,7 +2,8 @@
 //! the exact integrator against a plain fixed-step one at the same accuracy, and `evaluate`'s
 //! parallel scaling from one thread to two.
 //!
-//! `cargo bench --bench simulation`; the comparison table is printed before criterion's rows.
+//! `cargo bench --bench simulation`; the settling table (accelerated against plain settling, the
+//! method before issue 13) and the comparison table are printed before criterion's rows.
 
 use criterion::Criterion;
 use rayon::prelude::*;
@@ -107,6 +108,39 @@ fn per_second(f: impl Fn(), seconds: f64) -> f64 {
     count as f64 / start.elapsed().as_secs_f64()
 }
 
+/// Accelerated settling against the plain one (the method before issue 13) in the same run:
+/// evaluations per second on one core for Table 4, the heavy design and the mean over the 400
+/// seeded box designs of the accuracy test, with the mean settling periods.
+fn settling_table() {
+    println!("\n| design | accelerated: evals/s (periods) | plain: evals/s (periods) | ratio |");
+    println!("|---|---|---|---|");
+    let cases = [
+        ("Table 4", vec![Design::table4()]),
+        ("heavy", vec![heavy()]),
+        ("box mean (400)", paper_box(400, 1)),
+    ];
+    for (name, designs) in cases {
+        let mut row = Vec::new();
+        for method in [Settle::Accelerated, Settle::Plain] {
+            let run = || {
+                designs
+                    .iter()
+                    .map(|d| evaluate_with(d, Start::SteadyGuess, method).unwrap())
+                    .map(|e| e.settle_periods)
+                    .sum::<u64>()
+            };
+            let periods = run() as f64 / designs.len() as f64;
+            let rate = per_second(|| drop(black_box(run())), 3.0) * designs.len() as f64;
+            row.push((rate, periods));
+        }
+        let ((a, pa), (p, pp)) = (row[0], row[1]);
+        println!(
+            "| {name} | {a:.0} ({pa:.1}) | {p:.0} ({pp:.1}) | {:.2}x |",
+            a / p
+        );
+    }
+}
+
 fn comparison_table() {
     println!("\n| design | exact: evals/s (1 core) | fixed-step RK4: steps/cycle for 0.5 %/0.1 % | RK4 evals/s | exact / RK4 |");
     println!("|---|---|---|---|---|");
@@ -191,11 +225,15 @@ fn comparison_table() {
 }
 
 fn benches(c: &mut Criterion) {
+    settling_table();
     comparison_table();
     let mut group = c.benchmark_group("evaluate");
     group.sample_size(30);
     for (name, d) in [("table4", Design::table4()), ("heavy", heavy())] {
         group.bench_function(name, |b| b.iter(|| evaluate(black_box(&d)).unwrap()));
+        group.bench_function(format!("{name}_plain"), |b| {
+            b.iter(|| evaluate_with(black_box(&d), Start::SteadyGuess, Settle::Plain).unwrap())
+        });
     }
     group.finish();
 }
@@ -224,17 +262,11 @@ fn profile(which: &str) {
     };
     let (mut periods, mut steps) = (0u64, 0u64);
     let mut histogram = std::collections::BTreeMap::new();
-    for (i, d) in designs.iter().enumerate() {
+    for d in &designs {
         let e = evaluate_with(d, Start::SteadyGuess, method).unwrap();
         periods += e.settle_periods;
         steps += e.steps_per_period;
         *histogram.entry(e.settle_periods).or_insert(0) += 1;
-        if e.settle_periods > 40 {
-            println!(
-                "slow {i} {} mu {}",
-                e.settle_periods, d.robot.friction_coefficient
-            );
-        }
     }
     println!("settling periods: count {histogram:?}");
     let n = designs.len() as f64;

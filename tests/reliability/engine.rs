@@ -337,6 +337,19 @@ fn accelerated_settling_agrees_with_a_plain_refined_reference_across_the_box() {
 }
 
 #[test]
+fn evaluations_are_bit_identical_on_one_thread_and_two() {
+    let designs = paper_box(40, 1);
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a thread pool")
+            .install(|| designs.par_iter().map(evaluate).collect::<Vec<_>>())
+    };
+    assert_eq!(on(1), on(2));
+}
+
+#[test]
 fn plans_suggested_command_runs_the_planned_robot() {
     let out = run(
         &["plan", "--velocity", "0.05mm/s", "--set", "main_mass=0.06"],
