@@ -130,7 +130,12 @@ fn settling_table() {
                     .sum::<u64>()
             };
             let periods = run() as f64 / designs.len() as f64;
-            let rate = per_second(|| drop(black_box(run())), 3.0) * designs.len() as f64;
+            let rate = per_second(
+                || {
+                    black_box(run());
+                },
+                3.0,
+            ) * designs.len() as f64;
             row.push((rate, periods));
         }
         let ((a, pa), (p, pp)) = (row[0], row[1]);

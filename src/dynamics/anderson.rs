@@ -65,7 +65,7 @@ impl Anderson {
         self.pairs.push((y, gy));
         let next = self.extrapolate(&sub(&gy, &y), &gy)?;
         let jump = norm(&sub(&next, &gy));
-        if !(jump <= MAX_JUMP * residual) {
+        if jump.is_nan() || jump > MAX_JUMP * residual {
             return None;
         }
         self.jumped = true;
@@ -88,7 +88,7 @@ impl Anderson {
             .iter()
             .map(|l| l.norm())
             .fold(0.0, f64::max);
-        if !(self.rate < 1.0) {
+        if self.rate.is_nan() || self.rate >= 1.0 {
             return None;
         }
         let svd = df.svd(true, true);
@@ -104,7 +104,7 @@ impl Anderson {
 fn pseudo_inverse(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let svd = a.clone().svd(true, true);
     let eps = CUTOFF * svd.singular_values.max();
-    if !(eps > 0.0) {
+    if eps.is_nan() || eps <= 0.0 {
         return None;
     }
     svd.pseudo_inverse(eps).ok()
