@@ -2,16 +2,17 @@
 //! the exact integrator against a plain fixed-step one at the same accuracy, and `evaluate`'s
 //! parallel scaling from one thread to two.
 //!
-//! `cargo bench --bench simulation`; the comparison table is printed before criterion's rows.
+//! `cargo bench --bench simulation`; the settling table (accelerated against plain settling, the
+//! method before issue 13) and the comparison table are printed before criterion's rows.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::Criterion;
 use rayon::prelude::*;
 use std::hint::black_box;
 use std::time::Instant;
 use stickslip::dynamics::system::{idx, Contact, Mode, State, System};
 use stickslip::dynamics::{Integrator, Start};
-use stickslip::fixtures::heavy;
-use stickslip::metrics::{evaluate, Evaluation};
+use stickslip::fixtures::{heavy, paper_box};
+use stickslip::metrics::{evaluate, evaluate_with, Evaluation, Settle};
 use stickslip::Design;
 
 /// A plain fixed-step integrator for comparison: classical RK4 on each mode's linear system
@@ -107,6 +108,44 @@ fn per_second(f: impl Fn(), seconds: f64) -> f64 {
     count as f64 / start.elapsed().as_secs_f64()
 }
 
+/// Accelerated settling against the plain one (the method before issue 13) in the same run:
+/// evaluations per second on one core for Table 4, the heavy design and the mean over the 400
+/// seeded box designs of the accuracy test, with the mean settling periods.
+fn settling_table() {
+    println!("\n| design | accelerated: evals/s (periods) | plain: evals/s (periods) | ratio |");
+    println!("|---|---|---|---|");
+    let cases = [
+        ("Table 4", vec![Design::table4()]),
+        ("heavy", vec![heavy()]),
+        ("box mean (400)", paper_box(400, 1)),
+    ];
+    for (name, designs) in cases {
+        let mut row = Vec::new();
+        for method in [Settle::Accelerated, Settle::Plain] {
+            let run = || {
+                designs
+                    .iter()
+                    .map(|d| evaluate_with(d, Start::SteadyGuess, method).unwrap())
+                    .map(|e| e.settle_periods)
+                    .sum::<u64>()
+            };
+            let periods = run() as f64 / designs.len() as f64;
+            let rate = per_second(
+                || {
+                    black_box(run());
+                },
+                3.0,
+            ) * designs.len() as f64;
+            row.push((rate, periods));
+        }
+        let ((a, pa), (p, pp)) = (row[0], row[1]);
+        println!(
+            "| {name} | {a:.0} ({pa:.1}) | {p:.0} ({pp:.1}) | {:.2}x |",
+            a / p
+        );
+    }
+}
+
 fn comparison_table() {
     println!("\n| design | exact: evals/s (1 core) | fixed-step RK4: steps/cycle for 0.5 %/0.1 % | RK4 evals/s | exact / RK4 |");
     println!("|---|---|---|---|---|");
@@ -191,14 +230,65 @@ fn comparison_table() {
 }
 
 fn benches(c: &mut Criterion) {
+    settling_table();
     comparison_table();
     let mut group = c.benchmark_group("evaluate");
     group.sample_size(30);
     for (name, d) in [("table4", Design::table4()), ("heavy", heavy())] {
         group.bench_function(name, |b| b.iter(|| evaluate(black_box(&d)).unwrap()));
+        group.bench_function(format!("{name}_plain"), |b| {
+            b.iter(|| evaluate_with(black_box(&d), Start::SteadyGuess, Settle::Plain).unwrap())
+        });
     }
     group.finish();
 }
 
-criterion_group!(simulation, benches);
-criterion_main!(simulation);
+/// Profiling mode, for instruction counts under callgrind (repeatable on a loaded machine):
+/// `SIMULATION_PROFILE=table4|heavy|box [SIMULATION_COUNT=n] valgrind --tool=callgrind
+/// target/release/deps/simulation-*` evaluates `n` times (the box: the first `n` of the 400
+/// seeded box designs of the accuracy test) and prints the mean settling periods.
+fn profile(which: &str) {
+    let count: usize = std::env::var("SIMULATION_COUNT")
+        .ok()
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(20);
+    let designs: Vec<Design> = match which {
+        "table4" => vec![Design::table4(); count],
+        "heavy" => vec![heavy(); count],
+        "box" => paper_box(400, 1).into_iter().take(count).collect(),
+        one if one.starts_with("box:") => {
+            vec![paper_box(400, 1)[one[4..].parse::<usize>().unwrap()]]
+        }
+        other => panic!("SIMULATION_PROFILE={other}: expected table4, heavy or box"),
+    };
+    let method = match std::env::var("SIMULATION_SETTLE").as_deref() {
+        Ok("plain") => Settle::Plain,
+        _ => Settle::Accelerated,
+    };
+    let (mut periods, mut steps) = (0u64, 0u64);
+    let mut histogram = std::collections::BTreeMap::new();
+    for d in &designs {
+        let e = evaluate_with(d, Start::SteadyGuess, method).unwrap();
+        periods += e.settle_periods;
+        steps += e.steps_per_period;
+        *histogram.entry(e.settle_periods).or_insert(0) += 1;
+    }
+    println!("settling periods: count {histogram:?}");
+    let n = designs.len() as f64;
+    println!(
+        "{which}: {} evaluations, {:.2} settling periods and {:.1} window steps per period on average",
+        designs.len(),
+        periods as f64 / n,
+        steps as f64 / n
+    );
+}
+
+fn main() {
+    if let Ok(which) = std::env::var("SIMULATION_PROFILE") {
+        profile(&which);
+        return;
+    }
+    let mut c = Criterion::default().configure_from_args();
+    benches(&mut c);
+    c.final_summary();
+}

@@ -10,6 +10,7 @@
 //! on a fixed grid of whole fractions of the drive period, so measurement windows span whole
 //! periods exactly.
 
+pub mod anderson;
 pub mod system;
 
 use system::{idx, Event, EventKind, Matrix};
@@ -90,6 +91,9 @@ type WatchValues = nalgebra::SVector<f64, { 2 * MAX_EVENTS }>;
 
 struct ModeData {
     a: SparseSystem,
+    /// Transition over a quarter step, kept so that a grid refined twofold (the measurement
+    /// window's) finds its half and full steps already computed; `None` once used so.
+    quarter: Option<Matrix>,
     half: Matrix,
     full: Matrix,
     events: Vec<Event>,
@@ -98,6 +102,17 @@ struct ModeData {
 }
 
 impl ModeData {
+    /// The same mode on a grid of half the step, when its quarter step is known.
+    fn halved(self) -> Option<ModeData> {
+        let quarter = self.quarter?;
+        Some(ModeData {
+            quarter: None,
+            half: quarter,
+            full: self.half,
+            ..self
+        })
+    }
+
     /// Whether some event may fire in a step from `z0` to `z1` (values `v0`, `v1` of `watch`):
     /// at the end, at the midpoint, or on the Hermite cubic through both ends, which catches a
     /// crossing and return within the step.
@@ -126,13 +141,18 @@ impl ModeData {
 }
 
 /// How the run starts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Start {
     /// At rest: actuators off until t = 0, mv resting on its stack under gravity.
     Rest,
     /// On the friction-free periodic response (vertical exactly, horizontal nearly steady), so
     /// that settling is short; friction then brings the motion to its own steady state.
     SteadyGuess,
+    /// From a state in SI units at a drive period boundary (phase zero), such as the steady
+    /// state of a neighbouring design ([`crate::metrics::evaluate_keeping_state`]): a warm start
+    /// along a sweep. x is put at 0 and the drive and constant entries are set; the vertical
+    /// part is taken from the steady guess, which is exact for the new design.
+    From(State),
 }
 
 /// Most events allowed inside one step before the run is declared degenerate.
@@ -178,6 +198,8 @@ pub struct Integrator {
     work: u64,
     offset: f64,
     events: u64,
+    /// A hash of the modes entered since the last [`Integrator::take_event_signature`].
+    signature: u64,
     /// Work limits of the run: grid steps and friction events.
     max_steps: u64,
     max_events: u64,
@@ -215,6 +237,7 @@ impl Integrator {
             work: 0,
             offset: 0.0,
             events: 0,
+            signature: 0,
             max_steps: design.simulation.max_steps as u64,
             max_events: design.simulation.max_events as u64,
             cancel: None,
@@ -230,10 +253,14 @@ impl Integrator {
         debug_assert!(self.offset == 0.0 && self.step.is_multiple_of(self.steps_per_period));
         let periods = self.step / self.steps_per_period;
         let period_scaled = self.h * self.steps_per_period as f64;
-        self.steps_per_period = (self.steps_per_period * factor).max(min_steps);
+        let steps = (self.steps_per_period * factor).max(min_steps);
+        let halved = steps == 2 * self.steps_per_period;
+        self.steps_per_period = steps;
         self.h = period_scaled / self.steps_per_period as f64;
         self.step = periods * self.steps_per_period;
-        self.modes.iter_mut().for_each(|m| *m = None);
+        for slot in self.modes.iter_mut() {
+            *slot = slot.take().filter(|_| halved).and_then(ModeData::halved);
+        }
     }
 
     /// Makes the run stop with [`SimError::Cancelled`] soon after `flag` is set.
@@ -291,6 +318,22 @@ impl Integrator {
         self.events
     }
 
+    /// A hash of the sequence of modes entered since the last call, and a fresh start. Two
+    /// periods with the same signature went through the same events in the same order, so the
+    /// once-per-period map is smooth between them (what settling's extrapolation relies on).
+    pub fn take_event_signature(&mut self) -> u64 {
+        std::mem::take(&mut self.signature)
+    }
+
+    /// Restarts the motion from state `z` (scaled) at the present grid point, in the mode that
+    /// `z` implies (a contact at zero velocity sticks when its load is within the limit). Time,
+    /// the grid and the work counts go on; settling uses it to jump to an extrapolated state.
+    pub fn restart_from(&mut self, z: State) {
+        debug_assert!(self.offset == 0.0);
+        self.mode = self.system.mode_of(&z);
+        self.z = z;
+    }
+
     /// Taylor terms that make the series exact to rounding over `span` (scaled).
     fn taylor_terms(&self, span: f64) -> usize {
         let rho = span * self.fastest_rate;
@@ -308,7 +351,8 @@ impl Integrator {
         let i = mode.index();
         if self.modes[i].is_none() {
             let a = self.system.matrix(mode);
-            let half = (a * (0.5 * self.h)).exp();
+            let quarter = (a * (0.25 * self.h)).exp();
+            let half = quarter * quarter;
             let full = half * half;
             let events = self.system.events(mode, &a);
             debug_assert!(events.len() <= MAX_EVENTS);
@@ -319,6 +363,7 @@ impl Integrator {
             }
             self.modes[i] = Some(ModeData {
                 a: SparseSystem::new(&a),
+                quarter: Some(quarter),
                 half,
                 full,
                 events,
@@ -511,6 +556,8 @@ impl Integrator {
             if let Some((_, kind)) = first {
                 self.mode = self.system.switch(mode, kind, &mut self.z);
                 self.events += 1;
+                self.signature = (self.signature.rotate_left(7) ^ 0x9e37_79b9_7f4a_7c15)
+                    .wrapping_add(self.mode.index() as u64 + 1);
                 fired += 1;
                 if fired > EVENTS_PER_STEP_LIMIT {
                     return Err(SimError::Chatter {
@@ -706,7 +753,7 @@ fn initial_state(system: &System, design: &Design, start: Start) -> State {
     si[idx::ONE] = 1.0;
     si[idx::C] = 1.0;
     si[idx::V] = -r.vertical_mass * r.gravity / r.stiffness;
-    if start == Start::SteadyGuess {
+    if start != Start::Rest {
         let w = system.omega;
         // Vertical: mv v̈ + b v̇ + k v = kV·Vv·sin ωt − mv g, exactly periodic.
         let (amp, lag) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
@@ -725,6 +772,12 @@ fn initial_state(system: &System, design: &Design, start: Start) -> State {
         si[idx::U] = inertia / total * rel;
         si[idx::XD] = -r.horizontal_mass / total * rel_rate;
         si[idx::UD] = inertia / total * rel_rate;
+    }
+    if let Start::From(from) = start {
+        si[idx::XD] = from[idx::XD];
+        si[idx::U] = from[idx::U] - from[idx::X];
+        si[idx::UD] = from[idx::UD];
+        si[idx::X] = 0.0;
     }
     system.to_scaled(&si)
 }
