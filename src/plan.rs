@@ -6,7 +6,8 @@
 //! by bisection on V, since v̄ grows with V at fixed f and φ (Figs. 13 and 20); the point counts
 //! only if that V does not separate. The best grid point is then refined on a finer local grid.
 
-use crate::metrics::{evaluate, Evaluation};
+use crate::dynamics::{Start, State};
+use crate::metrics::{evaluate, evaluate_keeping_state, Evaluation};
 use crate::model::Design;
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -18,6 +19,9 @@ pub struct Limits {
     pub max_amplitude: f64,
     /// Frequency range (Hz).
     pub frequency: (f64, f64),
+    /// Each bisection step on V starts from the previous step's steady state (scaled by the
+    /// amplitude ratio) instead of the friction-free guess; `false` is the `--cold` baseline.
+    pub warm: bool,
 }
 
 impl Default for Limits {
@@ -25,6 +29,7 @@ impl Default for Limits {
         Limits {
             max_amplitude: 160.0,
             frequency: (5e3, 20e3),
+            warm: true,
         }
     }
 }
@@ -80,9 +85,36 @@ fn run(base: &Design, v: f64, f: f64, phi: f64) -> Option<Drive> {
     })
 }
 
+/// A steady state at amplitude `amplitude`, to start a neighbouring amplitude from.
+type Warm = Option<(f64, State)>;
+
+/// [`run`] from the steady state of a neighbouring amplitude, scaled by the amplitude ratio
+/// (the horizontal motion grows about in proportion to V), and returning its own steady state.
+fn run_warm(base: &Design, v: f64, f: f64, phi: f64, warm: Warm) -> Option<(Drive, Warm)> {
+    let start = match warm {
+        Some((from, z)) if from > 0.0 => Start::From(z * (v / from)),
+        _ => Start::SteadyGuess,
+    };
+    let (e, z) = evaluate_keeping_state(&with_drive(base, v, f, phi)?, start).ok()?;
+    let drive = Drive {
+        amplitude: v,
+        frequency: f,
+        phase: phi,
+        evaluation: e,
+    };
+    Some((drive, Some((v, z))))
+}
+
 /// At (f, φ): the amplitude reaching `target` (signed, m/s) without separation, if any.
 fn solve_amplitude(base: &Design, target: f64, f: f64, phi: f64, limits: &Limits) -> Option<Drive> {
-    let top = run(base, limits.max_amplitude, f, phi)?;
+    let step = |v: f64, warm: Warm| -> Option<(Drive, Warm)> {
+        if limits.warm {
+            run_warm(base, v, f, phi, warm)
+        } else {
+            run(base, v, f, phi).map(|d| (d, None))
+        }
+    };
+    let (top, mut warm) = step(limits.max_amplitude, None)?;
     let reach = |d: &Drive| d.evaluation.mean_velocity * target.signum();
     if reach(&top) < target.abs() {
         return None;
@@ -91,7 +123,8 @@ fn solve_amplitude(base: &Design, target: f64, f: f64, phi: f64, limits: &Limits
     let mut best = top;
     for _ in 0..BISECTIONS {
         let mid = 0.5 * (lo + hi);
-        let d = run(base, mid, f, phi)?;
+        let (d, next) = step(mid, warm)?;
+        warm = next;
         if reach(&d) >= target.abs() {
             hi = mid;
             best = d;
@@ -204,6 +237,27 @@ pub fn parse_velocity(text: &str) -> Result<f64, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_warm_bisection_finds_the_cold_amplitude() {
+        let d = Design::table4();
+        let warm = Limits::default();
+        let cold = Limits {
+            warm: false,
+            ..warm
+        };
+        let phase = 0.35 * PI;
+        let a = solve_amplitude(&d, 5e-5, 9306.0, phase, &warm).unwrap();
+        let b = solve_amplitude(&d, 5e-5, 9306.0, phase, &cold).unwrap();
+        assert!(
+            (a.amplitude - b.amplitude).abs() < 1e-5 * b.amplitude,
+            "{} vs {}",
+            a.amplitude,
+            b.amplitude
+        );
+        let (va, vb) = (a.evaluation.mean_velocity, b.evaluation.mean_velocity);
+        assert!((va - vb).abs() < 1e-5 * vb && va >= 5e-5 && vb >= 5e-5);
+    }
 
     #[test]
     fn velocities_need_units() {

@@ -21,6 +21,10 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// Start every evaluation from the friction-free guess instead of the previous bisection
+    /// step's steady state (the baseline the warm start is measured against).
+    #[arg(long)]
+    cold: bool,
 }
 
 fn drive_json(d: &Drive) -> serde_json::Value {
@@ -47,6 +51,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let limits = Limits {
         max_amplitude: args.max_amplitude,
+        warm: !args.cold,
         ..Limits::default()
     };
     let started = Instant::now();
