@@ -66,8 +66,8 @@ fn simulate_text_names_units() {
         "least normal force",
         "sticking",
         "energy balance",
-        "f 7000 Hz",
-        "phi 0.5000pi",
+        "f 7 kHz",
+        "phi 0.5 pi rad",
     ] {
         assert!(s.contains(needle), "missing {needle:?} in\n{s}");
     }
@@ -442,7 +442,7 @@ fn an_option_the_subcommand_lacks_is_refused_naming_it() {
     // The explorer's own options still work without a subcommand (headless: not a terminal).
     let explorer = stickslip(&["--set", "frequency=7000", "--marker", "dot"], None);
     assert!(explorer.status.success(), "{}", text(&explorer.stderr));
-    assert!(text(&explorer.stdout).contains("f 7000 Hz"));
+    assert!(text(&explorer.stdout).contains("f 7 kHz"));
 }
 
 #[test]

@@ -260,6 +260,19 @@ impl ParamSpec {
         self.quantity.display()
     }
 
+    /// A value as people read it: in the display unit, to 6 significant digits (`14.7 g`,
+    /// `9.306 kHz`, `0.35 pi rad`).
+    pub fn show(&self, value: f64) -> String {
+        let unit = self.display();
+        let rounded: f64 = format!("{:.5e}", unit.from_si(value))
+            .parse()
+            .unwrap_or(f64::NAN);
+        match unit.symbol {
+            "" => short_number(rounded),
+            symbol => format!("{} {symbol}", short_number(rounded)),
+        }
+    }
+
     /// The allowed range in words, e.g. `[0.01, 0.2] kg`.
     pub fn range_text(&self) -> String {
         let open = if self.min_inclusive { '[' } else { '(' };

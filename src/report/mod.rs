@@ -8,23 +8,40 @@ use crate::model::{preset, Design};
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 
-/// The design in one line, in the units a user thinks in.
+/// The design in one line, in the units a user thinks in: `M 50 g, mh 14.7 g, …`.
 pub fn design_line(d: &Design) -> String {
-    let (r, dr) = (&d.robot, &d.drive);
-    let amp = match (dr.horizontal_amplitude, dr.vertical_amplitude) {
-        (None, None) => format!("V {} V", dr.amplitude),
-        _ => format!("Vh {} V, Vv {} V", dr.horizontal(), dr.vertical()),
+    let separate = d.drive.horizontal_amplitude.is_some() || d.drive.vertical_amplitude.is_some();
+    let amplitudes: &[&str] = if separate {
+        &["horizontal_amplitude", "vertical_amplitude"]
+    } else {
+        &["amplitude"]
     };
-    format!(
-        "M {} g, mh {} g, mv {} g, f {} Hz, phi {:.4}pi, {amp}, mu {}, b {} N*s/m",
-        r.main_mass * 1e3,
-        r.horizontal_mass * 1e3,
-        r.vertical_mass * 1e3,
-        dr.frequency,
-        dr.phase / std::f64::consts::PI,
-        r.friction_coefficient,
-        r.damping
-    )
+    let keys = [
+        "main_mass",
+        "horizontal_mass",
+        "vertical_mass",
+        "frequency",
+        "phase",
+    ]
+    .iter()
+    .chain(amplitudes)
+    .chain(&["friction_coefficient", "damping"]);
+    let parts: Vec<String> = keys
+        .filter_map(|&k| {
+            let s = crate::model::spec(k)?;
+            // An unset per-stack amplitude is the shared one.
+            let value = s.get(d).unwrap_or(d.drive.amplitude);
+            Some(format!("{} {}", s.label, s.show(value)))
+        })
+        .collect();
+    parts.join(", ")
+}
+
+/// A figure in its display unit at 6 decimals: `0.077622 mm/s`.
+fn shown(key: &str, e: &Evaluation) -> String {
+    let f = crate::figures::figure(key).expect("a known figure");
+    let unit = f.quantity.display();
+    format!("{:.6} {}", unit.from_si(f.of(e)), unit.symbol)
 }
 
 /// The text summary printed by `simulate` and by the explorer when there is no terminal.
@@ -33,23 +50,27 @@ pub fn summary(d: &Design, e: &Evaluation) -> String {
     let mean_mw = |joules: f64| joules / e.window_seconds * 1e3;
     let en = &e.energy;
     let _ = writeln!(s, "design              {}", design_line(d));
-    let _ = writeln!(s, "mean velocity       {:.6} mm/s", e.mean_velocity * 1e3);
+    let _ = writeln!(s, "mean velocity       {}", shown("mean_velocity", e));
     let _ = writeln!(
         s,
-        "P̄ friction          {:.6} mW (Eq. 8: heat at the contacts)",
-        e.mean_power * 1e3
+        "P̄ friction          {} (Eq. 8: heat at the contacts)",
+        shown("mean_power", e)
     );
     let _ = writeln!(
         s,
-        "P_in input power    {:.6} mW (what both stacks deliver: friction + dampers)",
-        e.input_power * 1e3
+        "P_in input power    {} (what both stacks deliver: friction + dampers)",
+        shown("input_power", e)
     );
     let sep = if e.separated {
         "SEPARATION: the body lifts off, the model's y = 0 is broken"
     } else {
         "no separation"
     };
-    let _ = writeln!(s, "least normal force  {:.6} N ({sep})", e.min_normal_force);
+    let _ = writeln!(
+        s,
+        "least normal force  {} ({sep})",
+        shown("min_normal_force", e)
+    );
     match e.ratio() {
         Some(r) => {
             let _ = writeln!(s, "v/P                 {:.4} mm/s per mW", r);
