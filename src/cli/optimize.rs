@@ -4,9 +4,11 @@
 use super::{provenance, DesignArgs, InputError};
 use crate::metrics::Evaluation;
 use crate::model::preset::write_atomic;
-use crate::optimize::{hypervolume, Individual, Nsga2, Problem, Settings};
+use crate::optimize::{
+    hypervolume, Individual, Nsga2, Observer, Problem, Report, Settings, Snapshot, Stopped,
+    Tracked, Until,
+};
 use crate::report::{described_preset, figures_text};
-use crate::study::problem::{self as microrobot, StudyProblem};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -18,7 +20,7 @@ use std::time::Instant;
 
 mod checkpoint;
 
-use checkpoint::{Built, RunFile, RunRecord};
+use checkpoint::{RunFile, RunRecord};
 
 /// Options of `optimize`.
 #[derive(clap::Args, Clone, Debug)]
@@ -88,6 +90,7 @@ impl StudyArgs {
     }
 }
 
+/// One row of history.csv: a generation's [`Snapshot`] in numbers.
 #[derive(Clone, Serialize, Deserialize)]
 struct HistoryRow {
     generation: u64,
@@ -96,6 +99,19 @@ struct HistoryRow {
     feasible: usize,
     hypervolume: f64,
     best_ratio: Option<f64>,
+}
+
+impl HistoryRow {
+    fn of(s: &Snapshot) -> Self {
+        HistoryRow {
+            generation: s.generation,
+            evaluations: s.evaluations,
+            front_size: s.front_size,
+            feasible: s.feasible,
+            hypervolume: s.hypervolume,
+            best_ratio: s.tracked,
+        }
+    }
 }
 
 /// The result files of a run, all replaced together: a new run removes the previous run's.
@@ -112,10 +128,16 @@ const RESULT_FILES: [&str; 6] = [
 struct Run {
     engine: Nsga2,
     record: RunRecord,
-    robot: Option<Arc<StudyProblem>>,
     generations: u64,
     history: Vec<HistoryRow>,
     seconds: f64,
+}
+
+impl Run {
+    /// How the problem reports its members.
+    fn report(&self) -> &dyn Report {
+        self.engine.problem().report()
+    }
 }
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
@@ -151,10 +173,10 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
 /// then clears the folder of the previous run's results.
 fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     let record = RunRecord::from_args(args)?;
-    let Built { problem, robot } = record
+    let problem = record
         .build()
         .map_err(|e| InputError(format!("--{}", e.0)))?;
-    let settings = settings_of(args, &record.base, problem.as_ref(), robot.is_some())?;
+    let settings = settings_of(args, &record.base, problem.as_ref())?;
     let generations = args
         .generations
         .unwrap_or(record.base.optimizer.generations);
@@ -172,11 +194,10 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     remove_results(&args.out)?;
-    let history = vec![history_row(&engine, robot.is_some())];
+    let history = vec![HistoryRow::of(&engine.snapshot())];
     Ok(Some(Run {
         engine,
         record,
-        robot,
         generations,
         history,
         seconds: started.elapsed().as_secs_f64(),
@@ -205,7 +226,7 @@ fn remove_results_named(dir: &Path, names: &[&str]) -> anyhow::Result<()> {
 /// Continues the run saved in `path`, refusing a damaged file or contradicting options.
 fn resume(args: &Args, path: &Path) -> anyhow::Result<Run> {
     let file: RunFile = checkpoint::load(path, args)?;
-    let Built { problem, robot } = file.run.build()?;
+    let problem = file.run.build()?;
     let generations = args.generations.unwrap_or(file.generations);
     check_generations(generations)
         .map_err(|e| InputError(format!("--generations {generations}: {e}")))?;
@@ -221,11 +242,88 @@ fn resume(args: &Args, path: &Path) -> anyhow::Result<Run> {
     Ok(Run {
         engine,
         record: file.run,
-        robot,
         generations,
         history: file.history,
         seconds: file.seconds,
     })
+}
+
+/// The observer that keeps the history and writes the checkpoint every 10 generations.
+struct Recorder<'a> {
+    path: &'a Path,
+    record: &'a RunRecord,
+    generations: u64,
+    history: &'a mut Vec<HistoryRow>,
+    /// Run time before this session, and when this session started.
+    seconds: f64,
+    started: Instant,
+}
+
+impl Recorder<'_> {
+    fn seconds(&self) -> f64 {
+        self.seconds + self.started.elapsed().as_secs_f64()
+    }
+}
+
+impl Observer for Recorder<'_> {
+    fn observe(&mut self, s: &Snapshot) -> anyhow::Result<()> {
+        self.history.push(HistoryRow::of(s));
+        if s.generation.is_multiple_of(10) {
+            let file = RunFile {
+                format: checkpoint::FORMAT,
+                run: self.record.clone(),
+                engine: s.engine().checkpoint(),
+                generations: self.generations,
+                history: self.history.clone(),
+                seconds: self.seconds(),
+            };
+            write(self.path, serde_json::to_string(&file)?.as_bytes())?;
+        }
+        Ok(())
+    }
+}
+
+/// The observer that moves the progress bar: generation, evaluations per second, front size,
+/// hypervolume and the problem's tracked figure.
+struct Progress {
+    bar: indicatif::ProgressBar,
+    tracked: Option<Tracked>,
+    /// When the last generation ended, and the evaluations by then.
+    since: (Instant, u64),
+}
+
+impl Progress {
+    fn new(generations: u64, engine: &Nsga2) -> Self {
+        let bar = indicatif::ProgressBar::new(generations);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} gen {pos}/{len} {msg}")
+                .expect("valid template"),
+        );
+        bar.set_position(engine.generation());
+        Progress {
+            bar,
+            tracked: engine.problem().report().tracked(),
+            since: (Instant::now(), engine.evaluations()),
+        }
+    }
+}
+
+impl Observer for Progress {
+    fn observe(&mut self, s: &Snapshot) -> anyhow::Result<()> {
+        let (at, before) = self.since;
+        let rate = (s.evaluations - before) as f64 / at.elapsed().as_secs_f64().max(1e-9);
+        self.since = (Instant::now(), s.evaluations);
+        let tracked = match (self.tracked, s.tracked) {
+            (Some(t), Some(v)) => format!("  {} {v:.4} {}", t.label, t.unit),
+            _ => String::new(),
+        };
+        self.bar.set_position(s.generation);
+        self.bar.set_message(format!(
+            "{rate:.0} evals/s  front {}  hv {:.5}{tracked}",
+            s.front_size, s.hypervolume
+        ));
+        Ok(())
+    }
 }
 
 /// Runs the remaining generations with a progress bar, checkpointing every 10; on Ctrl-C writes
@@ -237,68 +335,45 @@ fn advance(
     json: bool,
 ) -> anyhow::Result<ExitCode> {
     let checkpoint_path = out.join("checkpoint.json");
-    let bar = progress_bar(run.generations, run.engine.generation());
-    let started = Instant::now();
-    let base_seconds = run.seconds;
-    let mut since = (Instant::now(), run.engine.evaluations());
-    while run.engine.generation() < run.generations {
-        if interrupted.load(Ordering::SeqCst) {
-            bar.abandon();
-            run.seconds = base_seconds + started.elapsed().as_secs_f64();
-            save_checkpoint(&checkpoint_path, &run)?;
-            write_outputs(out, &run)?;
-            eprintln!(
-                "interrupted at generation {}; checkpoint written to {}; continue with --resume",
-                run.engine.generation(),
-                checkpoint_path.display()
-            );
-            return Ok(ExitCode::from(130));
-        }
-        run.engine.step();
-        let row = history_row(&run.engine, run.robot.is_some());
-        let rate =
-            (run.engine.evaluations() - since.1) as f64 / since.0.elapsed().as_secs_f64().max(1e-9);
-        since = (Instant::now(), run.engine.evaluations());
-        bar.set_position(run.engine.generation());
-        bar.set_message(progress_message(rate, &row));
-        run.history.push(row);
-        if run.engine.generation().is_multiple_of(10) {
-            run.seconds = base_seconds + started.elapsed().as_secs_f64();
-            save_checkpoint(&checkpoint_path, &run)?;
-        }
-    }
-    bar.finish();
-    run.seconds = base_seconds + started.elapsed().as_secs_f64();
+    let mut progress = Progress::new(run.generations, &run.engine);
+    let until = Until::generation(run.generations).or_flag(interrupted);
+    let Run {
+        engine,
+        record,
+        generations,
+        history,
+        seconds,
+    } = &mut run;
+    let mut recorder = Recorder {
+        path: &checkpoint_path,
+        record,
+        generations: *generations,
+        history,
+        seconds: *seconds,
+        started: Instant::now(),
+    };
+    let stopped = engine.run(until, &mut [&mut progress, &mut recorder])?;
+    *seconds = recorder.seconds();
     save_checkpoint(&checkpoint_path, &run)?;
+    if stopped == Stopped::Interrupted {
+        progress.bar.abandon();
+        write_outputs(out, &run)?;
+        eprintln!(
+            "interrupted at generation {}; checkpoint written to {}; continue with --resume",
+            run.engine.generation(),
+            checkpoint_path.display()
+        );
+        return Ok(ExitCode::from(130));
+    }
+    progress.bar.finish();
     let summary = write_outputs(out, &run)?;
     let text = if json {
         format!("{summary}\n")
     } else {
-        summary_text(&summary, out)
+        summary_text(&summary, out, &run.engine.problem().variable_names())
     };
     super::write_stdout(&text)?;
     Ok(ExitCode::SUCCESS)
-}
-
-fn progress_bar(generations: u64, at: u64) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(generations);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} gen {pos}/{len} {msg}")
-            .expect("valid template"),
-    );
-    bar.set_position(at);
-    bar
-}
-
-fn progress_message(rate: f64, row: &HistoryRow) -> String {
-    format!(
-        "{rate:.0} evals/s  front {}  hv {:.5}{}",
-        row.front_size,
-        row.hypervolume,
-        row.best_ratio
-            .map(|r| format!("  best v/P {:.4} mm/s per mW", r))
-            .unwrap_or_default()
-    )
 }
 
 /// A number against its preset range ([`crate::model::PARAMS`]), as `--KEY` text.
@@ -312,16 +387,15 @@ fn check_generations(generations: u64) -> Result<(), String> {
     check_spec("generations", generations as f64)
 }
 
+/// The preset's settings with the options in their place; population and mutation rate, when
+/// not given, are the problem's (the microrobot's from the preset, a benchmark's its own).
 fn settings_of(
     args: &Args,
     design: &crate::Design,
     problem: &dyn Problem,
-    is_robot: bool,
 ) -> Result<Settings, InputError> {
-    let o = &design.optimizer;
-    let asked = args
-        .population
-        .unwrap_or(if is_robot { o.population } else { 100 });
+    let preset = Settings::from(&design.optimizer);
+    let asked = args.population.unwrap_or(problem.default_population());
     let option = |name: &str, key: &str, v: f64| {
         check_spec(key, v).map_err(|e| InputError(format!("--{name} {v}: {e}")))
     };
@@ -336,37 +410,14 @@ fn settings_of(
         .mutation_rate
         .unwrap_or(problem.default_mutation_rate());
     option("mutation-rate", "mutation_rate", mutation_rate)?;
-    let seed = args.seed.unwrap_or(o.seed);
+    let seed = args.seed.unwrap_or(preset.seed);
     option("seed", "seed", seed as f64)?;
     Ok(Settings {
         population,
         mutation_rate,
-        crossover_rate: o.crossover_rate,
-        crossover_eta: o.crossover_eta,
-        mutation_eta: o.mutation_eta,
         seed,
+        ..preset
     })
-}
-
-fn history_row(engine: &Nsga2, is_robot: bool) -> HistoryRow {
-    let pop = engine.population();
-    HistoryRow {
-        generation: engine.generation(),
-        evaluations: engine.evaluations(),
-        front_size: pop
-            .iter()
-            .filter(|i| i.rank == 0 && !(is_robot && microrobot::is_failure(i)))
-            .count(),
-        feasible: pop.iter().filter(|i| i.feasible()).count(),
-        hypervolume: crate::optimize::front_hypervolume(engine.problem().as_ref(), pop),
-        best_ratio: is_robot
-            .then(|| {
-                microrobot::ranked_by_ratio(pop)
-                    .first()
-                    .and_then(|&i| microrobot::ratio(&pop[i]))
-            })
-            .flatten(), // m/J, numerically (mm/s)/mW
-    }
 }
 
 /// Writes one result file atomically; the error names the file (`write_atomic` does).
@@ -386,22 +437,21 @@ fn save_checkpoint(path: &Path, run: &Run) -> anyhow::Result<()> {
     write(path, serde_json::to_string(&file)?.as_bytes())
 }
 
-/// Writes front.csv, history.csv, selected.toml (or removes a stale one when no member is
-/// acceptable), provenance.json and summary.json; returns the summary.
+/// Writes front.csv, history.csv, selected.toml (or removes a stale one when the problem
+/// chooses no member), provenance.json and summary.json; returns the summary.
 fn write_outputs(dir: &Path, run: &Run) -> anyhow::Result<serde_json::Value> {
-    let pop = run.engine.population();
-    let ranked = match &run.robot {
-        Some(robot) => robot.ranked(pop),
-        None => Vec::new(),
-    };
-    write(&dir.join("front.csv"), &front_csv(run, &ranked)?)?;
+    let snapshot = run.engine.snapshot();
+    write(&dir.join("front.csv"), &front_csv(run, &snapshot.ranked)?)?;
     write(&dir.join("history.csv"), &history_csv(run)?)?;
-    let mut summary = summary_of(run);
-    match (&run.robot, ranked.first()) {
-        (Some(robot), Some(&best)) => {
-            summary["selected"] = write_selected(dir, run, robot, best, ranked.len())?;
+    let mut summary = summary_of(run, &snapshot);
+    let best = snapshot.ranked.first().map(|&i| &snapshot.population[i]);
+    let design = best.and_then(|member| run.report().design(&member.x));
+    match design {
+        Some(design) => {
+            let design = design.map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
+            summary["selected"] = write_selected(dir, run, design, snapshot.ranked.len())?;
         }
-        _ => remove_results_named(dir, &["selected.toml"])?,
+        None => remove_results_named(dir, &["selected.toml"])?,
     }
     let record = provenance_of(run);
     provenance::write(dir, &record)?;
@@ -413,24 +463,20 @@ fn write_outputs(dir: &Path, run: &Run) -> anyhow::Result<serde_json::Value> {
     Ok(summary)
 }
 
-/// Writes member `best` of the population (the largest v̄/P̄ of `acceptable` members) as
+/// Writes the chosen member's `design` (the first of `ranked` acceptable members) as
 /// selected.toml with its figures and origin; returns summary.json's `selected`.
 fn write_selected(
     dir: &Path,
     run: &Run,
-    robot: &StudyProblem,
-    best: usize,
-    acceptable: usize,
+    mut design: crate::Design,
+    ranked: usize,
 ) -> anyhow::Result<serde_json::Value> {
-    let mut design = robot
-        .design(&run.engine.population()[best].x)
-        .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
     // The run's own settings, which options may have changed from the preset's.
     design.optimizer = used_design(run).optimizer;
     let settings = run.engine.settings();
-    let chosen = selection_text(robot);
+    let chosen = run.report().selection_text();
     let origin = format!(
-        "optimize seed {}, generation {} of population {}: {chosen} of {acceptable} acceptable front members (row 1 of front.csv)",
+        "optimize seed {}, generation {} of population {}: {chosen} of {ranked} acceptable front members (row 1 of front.csv)",
         settings.seed,
         run.engine.generation(),
         settings.population,
@@ -444,7 +490,11 @@ fn write_selected(
         .figures
         .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
     write(&dir.join("selected.toml"), written.text.as_bytes())?;
-    Ok(selected_json(robot, &written.design, &figures))
+    Ok(selected_json(
+        &run.engine.problem().variable_names(),
+        &written.design,
+        &figures,
+    ))
 }
 
 /// The provenance of a run: the base design with the settings the run used.
@@ -454,10 +504,7 @@ fn provenance_of(run: &Run) -> serde_json::Value {
     let extra = [
         ("problem", json!(run.record.problem)),
         ("formulation", json!(run.record.formulation)),
-        (
-            "study",
-            json!(run.robot.as_ref().map(|r| r.study().describe())),
-        ),
+        ("study", json!(run.report().describe())),
     ];
     provenance::record(Some(s.seed), &design, &extra)
 }
@@ -479,14 +526,10 @@ fn used_design(run: &Run) -> crate::Design {
     design
 }
 
-/// Every member, best rank first (and for the robot, best ratio first within it).
+/// Every member, best rank first, and within a rank in the problem's choice order.
 fn front_csv(run: &Run, ranked: &[usize]) -> anyhow::Result<Vec<u8>> {
-    let (problem, pop, is_robot) = (
-        run.engine.problem(),
-        run.engine.population(),
-        run.robot.is_some(),
-    );
-    // Place in the ratio order by member, looked up once (a search per comparison made this
+    let (problem, pop, report) = (run.engine.problem(), run.engine.population(), run.report());
+    // Place in the choice order by member, looked up once (a search per comparison made this
     // quadratic in the population).
     let mut place = vec![usize::MAX; pop.len()];
     for (k, &i) in ranked.iter().enumerate() {
@@ -499,19 +542,17 @@ fn front_csv(run: &Run, ranked: &[usize]) -> anyhow::Result<Vec<u8>> {
     header.extend(problem.objective_names());
     header.extend(problem.extra_names());
     header.extend(["violation", "feasible", "rank"].map(String::from));
-    if is_robot {
-        header.extend(["ratio", "failed"].map(String::from));
-    }
+    header.extend(report.columns());
     w.write_record(&header)?;
     for &i in &order {
-        w.write_record(front_row(&pop[i], is_robot))?;
+        w.write_record(front_row(&pop[i], report))?;
     }
     Ok(w.into_inner()?)
 }
 
-fn front_row(ind: &Individual, is_robot: bool) -> Vec<String> {
+fn front_row(ind: &Individual, report: &dyn Report) -> Vec<String> {
     // A failed evaluation has no figures: its cells stay empty rather than show sentinels.
-    let failed = is_robot && microrobot::is_failure(ind);
+    let failed = report.is_failure(ind);
     let number = |v: &f64| {
         if failed {
             String::new()
@@ -522,27 +563,15 @@ fn front_row(ind: &Individual, is_robot: bool) -> Vec<String> {
     let mut row: Vec<String> = ind.x.iter().map(|v| format!("{v:e}")).collect();
     row.extend(ind.outcome.objectives.iter().map(number));
     row.extend(ind.outcome.extra.iter().map(number));
-    let feasible = if is_robot {
-        microrobot::acceptable(ind)
-    } else {
-        ind.feasible()
-    };
     row.push(format!("{:e}", ind.outcome.violation));
-    row.push(feasible.to_string());
+    row.push(report.acceptable(ind).to_string());
     row.push(ind.rank.to_string());
-    if is_robot {
-        row.push(
-            microrobot::ratio(ind)
-                .map(|r| format!("{r:e}"))
-                .unwrap_or_default(),
-        );
-        row.push(failed.to_string());
-    }
+    row.extend(report.cells(ind));
     row
 }
 
 fn history_csv(run: &Run) -> anyhow::Result<Vec<u8>> {
-    let is_robot = run.robot.is_some();
+    let tracked = run.report().tracked();
     let mut h = csv::Writer::from_writer(Vec::new());
     let mut cols = vec![
         "generation",
@@ -551,9 +580,7 @@ fn history_csv(run: &Run) -> anyhow::Result<Vec<u8>> {
         "feasible",
         "hypervolume",
     ];
-    if is_robot {
-        cols.push("best_ratio");
-    }
+    cols.extend(tracked.map(|t| t.column));
     h.write_record(&cols)?;
     for r in &run.history {
         let mut row = vec![
@@ -563,7 +590,7 @@ fn history_csv(run: &Run) -> anyhow::Result<Vec<u8>> {
             r.feasible.to_string(),
             format!("{:e}", r.hypervolume),
         ];
-        if is_robot {
+        if tracked.is_some() {
             row.push(r.best_ratio.map(|v| format!("{v:e}")).unwrap_or_default());
         }
         h.write_record(&row)?;
@@ -571,11 +598,10 @@ fn history_csv(run: &Run) -> anyhow::Result<Vec<u8>> {
     Ok(h.into_inner()?)
 }
 
-/// summary.json without the selected design.
-fn summary_of(run: &Run) -> serde_json::Value {
-    let (engine, problem, pop) = (&run.engine, run.engine.problem(), run.engine.population());
-    // The state itself, not the history's last row, which an edited checkpoint could contradict.
-    let last = history_row(engine, run.robot.is_some());
+/// summary.json without the selected design; the numbers are the state's own, not the
+/// history's last row, which an edited checkpoint could contradict.
+fn summary_of(run: &Run, now: &Snapshot) -> serde_json::Value {
+    let (engine, problem) = (&run.engine, run.engine.problem());
     let mut summary = json!({
         "problem": problem.name(),
         "population": engine.settings().population,
@@ -583,13 +609,12 @@ fn summary_of(run: &Run) -> serde_json::Value {
         "seed": engine.settings().seed,
         "evaluations": engine.evaluations(),
         "seconds": run.seconds,
-        "hypervolume": last.hypervolume,
-        "front_size": last.front_size,
-        "feasible": last.feasible,
+        "hypervolume": now.hypervolume,
+        "front_size": now.front_size,
+        "feasible": now.feasible,
     });
     if let Some(front) = problem.true_front() {
-        let obtained: Vec<Vec<f64>> = pop
-            .iter()
+        let obtained: Vec<Vec<f64>> = (now.population.iter())
             .filter(|i| i.rank == 0 && i.feasible())
             .map(|i| i.outcome.objectives.clone())
             .collect();
@@ -600,40 +625,22 @@ fn summary_of(run: &Run) -> serde_json::Value {
         summary["igd"] = json!(hypervolume::igd(&obtained, &front));
         summary["true_front_hypervolume"] = json!(truth_hv);
     }
-    if let Some(robot) = &run.robot {
-        summary["acceptable"] = json!(pop.iter().filter(|i| microrobot::acceptable(i)).count());
-        summary["study"] = robot.study().describe();
+    for (key, value) in run.report().summary(now.population) {
+        summary[key] = value;
     }
     summary
 }
 
-/// How the study picks its one design, in words: `the largest v̄/P̄`.
-fn selection_text(robot: &StudyProblem) -> String {
-    match &robot.study().select {
-        None => "the largest v̄/P̄".into(),
-        Some(o) => {
-            let which = match o.sense {
-                crate::study::Sense::Max => "largest",
-                crate::study::Sense::Min => "smallest",
-            };
-            format!("the {which} {}", o.figure.key)
-        }
-    }
-}
-
-/// The selected design (as written to selected.toml) and its figures, SI units.
+/// The selected design (as written to selected.toml) under its `variables`, and its figures,
+/// SI units.
 fn selected_json(
-    robot: &StudyProblem,
+    variables: &[String],
     design: &crate::Design,
     e: &Evaluation,
 ) -> serde_json::Value {
-    let mut out: serde_json::Map<String, serde_json::Value> = robot
-        .variable_names()
-        .into_iter()
-        .map(|key| {
-            let value = json!(design.get(&key));
-            (key, value)
-        })
+    let mut out: serde_json::Map<String, serde_json::Value> = variables
+        .iter()
+        .map(|key| (key.clone(), json!(design.get(key))))
         .collect();
     for (key, value) in [
         ("mean_velocity", e.mean_velocity),
@@ -646,10 +653,9 @@ fn selected_json(
     out.insert("ratio".into(), json!(e.ratio()));
     out.into()
 }
-
 /// The text summary of a finished run, from its summary.json object: what ran, the front, the
-/// selected design in g, kHz and π, its figures, and where the files went.
-fn summary_text(summary: &serde_json::Value, out: &Path) -> String {
+/// selected design's variables in the units shown to people, its figures, and where the files went.
+fn summary_text(summary: &serde_json::Value, out: &Path, variables: &[String]) -> String {
     let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
     let mut lines = vec![format!(
         "problem             {}{}, population {}, {} generations, seed {}",
@@ -682,9 +688,10 @@ fn summary_text(summary: &serde_json::Value, out: &Path) -> String {
         ));
     }
     let sel = &summary["selected"];
-    if summary["problem"] == "microrobot" {
+    // A problem that chooses a member counts its acceptable ones.
+    if summary.get("acceptable").is_some() {
         lines.push(match sel.is_object() {
-            true => selected_text(sel),
+            true => selected_text(sel, variables),
             false => "selected            none: no acceptable front member".to_string(),
         });
     }
@@ -696,8 +703,9 @@ fn summary_text(summary: &serde_json::Value, out: &Path) -> String {
     lines.join("\n") + "\n"
 }
 
-/// The selected design and its figures, two lines.
-fn selected_text(sel: &serde_json::Value) -> String {
+/// The selected design's variables in their display units (g, kHz, π rad) and its figures, two
+/// lines.
+fn selected_text(sel: &serde_json::Value, variables: &[String]) -> String {
     let get = |k: &str| sel[k].as_f64().unwrap_or(f64::NAN);
     let figures = figures_text(
         get("mean_velocity"),
@@ -709,12 +717,21 @@ fn selected_text(sel: &serde_json::Value) -> String {
         .as_f64()
         .map(|r| format!(", v̄/P̄ {r:.4} mm/s per mW"))
         .unwrap_or_default();
+    let shown: Vec<String> = (variables.iter())
+        .filter_map(|key| {
+            let spec = crate::model::spec(key)?;
+            let unit = spec.display();
+            let value = unit.from_si(get(key));
+            Some(
+                format!("{} {value:.4} {}", spec.label, unit.symbol)
+                    .trim_end()
+                    .to_string(),
+            )
+        })
+        .collect();
     format!(
-        "selected            mh {:.4} g, mv {:.4} g, f {:.4} kHz, phi {:.4}pi (selected.toml)\nits figures         {figures}{ratio}",
-        get("horizontal_mass") * 1e3,
-        get("vertical_mass") * 1e3,
-        get("frequency") * 1e-3,
-        get("phase") / std::f64::consts::PI,
+        "selected            {} (selected.toml)\nits figures         {figures}{ratio}",
+        shown.join(", ")
     )
 }
 

@@ -17,7 +17,7 @@ use crate::figures::{figure, Figure};
 use crate::metrics::{evaluate, evaluate_cancellable, Evaluation};
 use crate::model::units::Quantity;
 use crate::model::Design;
-use crate::optimize::{Individual, Outcome, Problem};
+use crate::optimize::{Individual, Outcome, Problem, Report, Tracked};
 
 /// The value minimised for `max mean_velocity` or any objective of a design that does not
 /// move forward (s/m, a sentinel beyond any real 1/v̄).
@@ -299,6 +299,69 @@ impl Problem for StudyProblem {
 
     fn default_mutation_rate(&self) -> f64 {
         self.base.optimizer.mutation_rate
+    }
+
+    fn default_population(&self) -> usize {
+        self.base.optimizer.population
+    }
+
+    fn report(&self) -> &dyn Report {
+        self
+    }
+}
+
+/// Failures have no figures, acceptable means no separation, the choice is the study's
+/// selection, and front.csv and history.csv add v̄/P̄.
+impl Report for StudyProblem {
+    fn is_failure(&self, member: &Individual) -> bool {
+        is_failure(member)
+    }
+    fn acceptable(&self, member: &Individual) -> bool {
+        acceptable(member)
+    }
+    fn ranked(&self, population: &[Individual]) -> Vec<usize> {
+        StudyProblem::ranked(self, population)
+    }
+    fn selection_text(&self) -> String {
+        let Some(o) = &self.study.select else {
+            return "the largest v̄/P̄".into();
+        };
+        let which = match o.sense {
+            Sense::Max => "largest",
+            Sense::Min => "smallest",
+        };
+        format!("the {which} {}", o.figure.key)
+    }
+    fn columns(&self) -> Vec<String> {
+        ["ratio", "failed"].map(String::from).to_vec()
+    }
+    fn cells(&self, member: &Individual) -> Vec<String> {
+        let ratio = ratio(member).map(|r| format!("{r:e}"));
+        vec![ratio.unwrap_or_default(), is_failure(member).to_string()]
+    }
+    fn tracked(&self) -> Option<Tracked> {
+        Some(Tracked {
+            column: "best_ratio",
+            label: "best v/P",
+            unit: "mm/s per mW", // m/J, numerically (mm/s)/mW
+        })
+    }
+    fn tracked_value(&self, population: &[Individual]) -> Option<f64> {
+        let best = *ranked_by_ratio(population).first()?;
+        ratio(&population[best])
+    }
+    fn describe(&self) -> Option<serde_json::Value> {
+        Some(self.study.describe())
+    }
+    fn summary(&self, population: &[Individual]) -> Vec<(&'static str, serde_json::Value)> {
+        let acceptable = population.iter().filter(|i| acceptable(i)).count();
+        vec![
+            ("acceptable", acceptable.into()),
+            ("study", self.study.describe()),
+        ]
+    }
+    fn design(&self, x: &[f64]) -> Option<Result<Design, String>> {
+        Some(StudyProblem::design(self, x))
     }
 }
 

@@ -46,12 +46,6 @@ pub struct RunRecord {
     pub base: Design,
 }
 
-/// The problem of a record, and the microrobot problem when it is one.
-pub struct Built {
-    pub problem: Arc<dyn Problem>,
-    pub robot: Option<Arc<StudyProblem>>,
-}
-
 /// Whether any of `--vary`, `--objective`, `--constraint`, `--select` is given.
 fn study_options_given(o: &Overrides) -> bool {
     !(o.vary.is_empty() && o.objectives.is_empty() && o.constraints.is_empty())
@@ -109,8 +103,9 @@ impl RunRecord {
         })
     }
 
-    /// Builds the problem; an unknown problem or a study that does not check is an input error.
-    pub fn build(&self) -> Result<Built, InputError> {
+    /// Builds the problem (the one place that knows them by name); an unknown problem or a
+    /// study that does not check is an input error.
+    pub fn build(&self) -> Result<Arc<dyn Problem>, InputError> {
         if self.problem == "microrobot" {
             let study = self
                 .study
@@ -125,11 +120,7 @@ impl RunRecord {
                     self.formulation.as_deref().unwrap_or("(none)")
                 )));
             }
-            let robot = Arc::new(StudyProblem::new(self.base, study));
-            return Ok(Built {
-                problem: robot.clone(),
-                robot: Some(robot),
-            });
+            return Ok(Arc::new(StudyProblem::new(self.base, study)));
         }
         let p = problems::by_name(&self.problem).ok_or_else(|| {
             InputError(format!(
@@ -138,10 +129,7 @@ impl RunRecord {
                 problems::NAMES.join(", ")
             ))
         })?;
-        Ok(Built {
-            problem: Arc::new(p),
-            robot: None,
-        })
+        Ok(Arc::new(p))
     }
 
     /// Checks every key of the base design against its range, as a preset would be.
