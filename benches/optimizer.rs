@@ -1,6 +1,7 @@
 //! NSGA-II figures: quality at the full budgets (medians of seeds 1–5), ZDT1's run time on
 //! one core, the engine's overhead per generation at population 400 with evaluations excluded,
-//! and the paper's microrobot run (population 400, 200 generations) on all cores.
+//! the cost of observing a run (a snapshot per generation), and the paper's microrobot run
+//! (population 400, 200 generations) on all cores.
 //!
 //! The spread over seeds 1–40 follows: the bars take the median of five seeds, and where a run
 //! either finds a region of the front or misses it (OSY's region AB), five seeds are a lottery.
@@ -10,7 +11,7 @@
 
 use std::sync::Arc;
 use std::time::Instant;
-use stickslip::optimize::{problems, Nsga2, Outcome, Problem, Settings};
+use stickslip::optimize::{problems, Nsga2, Observer, Outcome, Problem, Settings, Snapshot, Until};
 use stickslip::study::problem::{Formulation, StudyProblem};
 use stickslip::Design;
 
@@ -28,9 +29,8 @@ fn settings(p: &dyn Problem, population: usize, seed: u64) -> Settings {
 fn run(p: Arc<dyn Problem>, population: usize, generations: u64, seed: u64) -> Nsga2 {
     let s = settings(p.as_ref(), population, seed);
     let mut e = Nsga2::new(p, s);
-    for _ in 0..generations {
-        e.step();
-    }
+    e.run(Until::generation(generations), &mut [])
+        .expect("no observer to fail");
     e
 }
 
@@ -58,6 +58,10 @@ impl Problem for Timed {
     fn reference_point(&self) -> Vec<f64> {
         self.0.reference_point()
     }
+}
+
+fn zdt1_problem() -> Arc<dyn Problem> {
+    Arc::new(problems::by_name("zdt1").unwrap())
 }
 
 /// Seeds for the spread of outcomes.
@@ -125,7 +129,7 @@ fn main() {
         println!();
     }
     // ZDT1 run time on one core.
-    let p: Arc<dyn Problem> = Arc::new(problems::by_name("zdt1").unwrap());
+    let p = zdt1_problem();
     let mut times: Vec<f64> = (0..5)
         .map(|s| {
             one.install(|| {
@@ -159,6 +163,33 @@ fn main() {
     println!(
         "overhead per generation at population 400 (ZDT1, evaluations excluded): {:.3} ms",
         (total - eval) / gens * 1e3
+    );
+    // What one snapshot per generation costs an observed run (the CLI's history and progress).
+    let p = zdt1_problem();
+    let observed = |observe: bool| {
+        one.install(|| {
+            let mut e = Nsga2::new(p.clone(), settings(p.as_ref(), 400, 1));
+            let mut fronts = 0;
+            let mut watch = |s: &Snapshot| -> anyhow::Result<()> {
+                fronts += s.front_size;
+                Ok(())
+            };
+            let t = Instant::now();
+            let mut slot: [&mut dyn Observer; 1] = [&mut watch];
+            let observers = if observe {
+                &mut slot[..]
+            } else {
+                &mut slot[..0]
+            };
+            e.run(Until::generation(100), observers)
+                .expect("the observer never fails");
+            t.elapsed().as_secs_f64()
+        })
+    };
+    let (plain, watched) = (observed(false), observed(true));
+    println!(
+        "snapshot per generation at population 400 (ZDT1, one observer): {:.3} ms",
+        (watched - plain) / 100.0 * 1e3
     );
     // The paper's run.
     let robot: Arc<dyn Problem> = Arc::new(StudyProblem::formulated(

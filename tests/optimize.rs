@@ -1,9 +1,13 @@
 //! NSGA-II: quality against pymoo's medians, feasibility on constrained problems, determinism
 //! across thread counts, checkpoint/resume equality, and the microrobot problem's handling of
-//! backward designs.
+//! backward designs; the run loop (stop rules, observers, one snapshot per generation), the
+//! settings of a preset, and each problem's report.
 
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
-use stickslip::optimize::{problems, Checkpoint, Nsga2, Problem, Settings};
+use stickslip::optimize::{
+    problems, Checkpoint, Nsga2, Observer, Problem, Settings, Snapshot, Stopped, Until,
+};
 use stickslip::study::problem::{self as microrobot, Formulation, StudyProblem};
 use stickslip::Design;
 
@@ -211,4 +215,168 @@ fn a_normal_force_margin_makes_designs_below_it_infeasible() {
         "{}",
         o.violation
     );
+}
+
+/// What an observer saw of one generation.
+#[derive(Debug, PartialEq)]
+struct Seen {
+    generation: u64,
+    evaluations: u64,
+    front_size: usize,
+    hypervolume: f64,
+    first_gene: f64,
+}
+
+fn seen(s: &Snapshot) -> Seen {
+    Seen {
+        generation: s.generation,
+        evaluations: s.evaluations,
+        front_size: s.front_size,
+        hypervolume: s.hypervolume,
+        first_gene: s.population[0].x[0],
+    }
+}
+
+fn zdt1() -> Arc<dyn Problem> {
+    Arc::new(problems::by_name("zdt1").unwrap())
+}
+
+#[test]
+fn run_until_a_generation_is_the_same_as_stepping_and_shows_every_generation_once() {
+    let p = zdt1();
+    let stepped = run(p.clone(), 20, 5, 4);
+    let mut engine = Nsga2::new(p.clone(), settings(p.as_ref(), 20, 4));
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    let mut first = |s: &Snapshot| -> anyhow::Result<()> {
+        a.push(seen(s));
+        Ok(())
+    };
+    let mut second = |s: &Snapshot| -> anyhow::Result<()> {
+        b.push(s.generation);
+        Ok(())
+    };
+    let stopped = engine
+        .run(Until::generation(5), &mut [&mut first, &mut second])
+        .unwrap();
+    assert_eq!(stopped, Stopped::Reached);
+    assert_eq!(engine.population(), stepped.population());
+    assert_eq!(b, [1, 2, 3, 4, 5]);
+    assert_eq!(a.len(), 5);
+    // Each snapshot is the state after its generation: the last is the engine's own.
+    assert_eq!(a[4], seen(&stepped.snapshot()));
+    assert_eq!(a[2].evaluations, 4 * 20);
+    // A run already at its target does nothing and reports it reached.
+    let before = engine.checkpoint();
+    let again = engine.run(Until::generation(3), &mut []).unwrap();
+    assert_eq!(again, Stopped::Reached);
+    assert_eq!(engine.checkpoint().population, before.population);
+}
+
+#[test]
+fn one_more_steps_once_and_a_set_flag_stops_before_any_step() {
+    let p = zdt1();
+    let mut engine = Nsga2::new(p.clone(), settings(p.as_ref(), 12, 2));
+    let mut count = 0;
+    let mut counter = |_: &Snapshot| -> anyhow::Result<()> {
+        count += 1;
+        Ok(())
+    };
+    let until = Until::one_more(&engine);
+    assert_eq!(
+        engine.run(until, &mut [&mut counter]).unwrap(),
+        Stopped::Reached
+    );
+    assert_eq!((engine.generation(), count), (1, 1));
+    let flag = AtomicBool::new(true);
+    let until = Until::generation(50).or_flag(&flag);
+    assert_eq!(engine.run(until, &mut []).unwrap(), Stopped::Interrupted);
+    assert_eq!(engine.generation(), 1);
+    // The flag, once cleared, no longer stops it.
+    flag.store(false, std::sync::atomic::Ordering::SeqCst);
+    let until = Until::generation(3).or_flag(&flag);
+    assert_eq!(engine.run(until, &mut []).unwrap(), Stopped::Reached);
+    assert_eq!(engine.generation(), 3);
+}
+
+/// Sets a flag at a generation, as Ctrl-C would during a run.
+struct FlagAt<'a>(u64, &'a AtomicBool);
+impl Observer for FlagAt<'_> {
+    fn observe(&mut self, s: &Snapshot) -> anyhow::Result<()> {
+        if s.generation == self.0 {
+            self.1.store(true, std::sync::atomic::Ordering::SeqCst);
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn a_flag_set_during_a_generation_stops_the_run_after_it_and_an_observer_error_ends_it() {
+    let p = zdt1();
+    let mut engine = Nsga2::new(p.clone(), settings(p.as_ref(), 12, 3));
+    let flag = AtomicBool::new(false);
+    let until = Until::generation(10).or_flag(&flag);
+    let stopped = engine.run(until, &mut [&mut FlagAt(2, &flag)]).unwrap();
+    assert_eq!((stopped, engine.generation()), (Stopped::Interrupted, 2));
+    let mut failing = |s: &Snapshot| -> anyhow::Result<()> {
+        anyhow::ensure!(s.generation < 4, "disk full at generation {}", s.generation);
+        Ok(())
+    };
+    let err = engine
+        .run(Until::generation(10), &mut [&mut failing])
+        .unwrap_err();
+    assert_eq!(err.to_string(), "disk full at generation 4");
+    assert_eq!(engine.generation(), 4);
+}
+
+#[test]
+fn settings_from_a_preset_take_its_optimizer_section() {
+    let mut d = Design::table4();
+    d.optimizer.population = 64;
+    d.optimizer.mutation_rate = 0.125;
+    d.optimizer.crossover_rate = 0.75;
+    d.optimizer.crossover_eta = 15.0;
+    d.optimizer.mutation_eta = 30.0;
+    d.optimizer.seed = 99;
+    let s = Settings::from(&d.optimizer);
+    let expected = Settings {
+        population: 64,
+        mutation_rate: 0.125,
+        crossover_rate: 0.75,
+        crossover_eta: 15.0,
+        mutation_eta: 30.0,
+        seed: 99,
+    };
+    assert_eq!(s, expected);
+}
+
+#[test]
+fn a_benchmark_reports_plainly_and_the_robot_through_its_study() {
+    let bench = run(zdt1(), 12, 2, 1);
+    let report = bench.problem().report();
+    let pop = bench.population();
+    assert!(pop
+        .iter()
+        .all(|i| !report.is_failure(i) && report.acceptable(i)));
+    assert!(report.ranked(pop).is_empty() && report.columns().is_empty());
+    assert_eq!(report.tracked(), None);
+    assert!(report.design(&pop[0].x).is_none() && report.describe().is_none());
+    assert_eq!(bench.problem().default_population(), 100);
+
+    let robot = run(robot_problem(), 12, 2, 1);
+    let (report, pop) = (robot.problem().report(), robot.population());
+    let ranked = report.ranked(pop);
+    assert_eq!(ranked, microrobot::ranked_by_ratio(pop));
+    assert_eq!(report.columns(), ["ratio", "failed"]);
+    let best = &pop[ranked[0]];
+    let ratio = best.outcome.extra[0] / best.outcome.extra[1];
+    assert_eq!(report.cells(best), [format!("{ratio:e}"), "false".into()]);
+    assert_eq!(report.tracked().unwrap().column, "best_ratio");
+    assert_eq!(robot.snapshot().tracked, Some(ratio));
+    let design = report.design(&best.x).unwrap().unwrap();
+    assert_eq!(design.robot.horizontal_mass, best.x[0]);
+    assert_eq!(design.drive.phase, best.x[3]);
+    assert_eq!(robot.problem().default_population(), 400);
+    let snap = robot.snapshot();
+    let acceptable = pop.iter().filter(|i| microrobot::acceptable(i)).count();
+    assert_eq!(snap.acceptable, acceptable);
 }

@@ -109,6 +109,9 @@ impl Nsga2 {
                 return Ok(Stopped::Interrupted);
             }
             self.step();
+            if observers.is_empty() {
+                continue; // a snapshot's hypervolume and ranking cost time nobody asked for
+            }
             let snapshot = self.snapshot();
             for observer in observers.iter_mut() {
                 observer.observe(&snapshot)?;

@@ -574,6 +574,6 @@ mod tests {
         let snap = engine.snapshot();
         assert!(snap.population.iter().all(|i| is_failed(&p, &i.outcome)));
         assert_eq!((snap.feasible, snap.hypervolume), (0, 0.0));
-        assert!(ranked_by_ratio(&snap.population).is_empty());
+        assert!(ranked_by_ratio(snap.population).is_empty());
     }
 }

@@ -373,3 +373,55 @@ fn an_odd_population_is_rounded_up_and_said_so() {
     );
     assert_eq!(code(&out), Some(0), "{}", stderr(&out));
 }
+
+/// The text summary's selected line shows the study's own variables in their display units:
+/// a study of frequency and amplitude printed `mh NaN g, mv NaN g, … phi NaNpi` before.
+#[test]
+fn the_text_summary_shows_the_studys_variables_never_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = [
+        "--vary",
+        "frequency=5kHz..20kHz",
+        "--vary",
+        "amplitude=20..160",
+        "--objective",
+        "max:mean_velocity",
+        "--objective",
+        "min:input_power",
+    ];
+    let mut args = SMALL.to_vec();
+    args.extend_from_slice(&study);
+    args.extend_from_slice(&["--generations", "2"]);
+    let out = optimize(dir.path(), &args);
+    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
+    let text = super::support::stdout(&out);
+    let selected = text
+        .lines()
+        .find(|l| l.starts_with("selected "))
+        .unwrap_or_else(|| panic!("no selected line in\n{text}"));
+    let summary: Value = serde_json::from_str(&read(&dir.path().join("summary.json"))).unwrap();
+    let sel = &summary["selected"];
+    let (f, v) = (
+        sel["frequency"].as_f64().unwrap(),
+        sel["amplitude"].as_f64().unwrap(),
+    );
+    let expected = format!("f {:.4} kHz, V {v:.4} V (selected.toml)", f / 1e3);
+    assert!(selected.ends_with(&expected), "{selected} / {expected}");
+    assert!(!text.contains("NaN"), "{text}");
+
+    let dir = tempfile::tempdir().unwrap();
+    small_run(dir.path(), &[]);
+    let out = optimize(dir.path(), &["--resume", "--generations", "2"]);
+    let text = super::support::stdout(&out);
+    let summary: Value = serde_json::from_str(&read(&dir.path().join("summary.json"))).unwrap();
+    let sel = &summary["selected"];
+    let g = |k: &str| sel[k].as_f64().unwrap();
+    let expected = format!(
+        "selected            mh {:.4} g, mv {:.4} g, f {:.4} kHz, phi {:.4} pi rad (selected.toml)",
+        g("horizontal_mass") * 1e3,
+        g("vertical_mass") * 1e3,
+        g("frequency") / 1e3,
+        g("phase") / std::f64::consts::PI
+    );
+    assert!(text.contains(&expected), "{text}\n{expected}");
+}
