@@ -112,7 +112,8 @@ impl Individual {
     }
 }
 
-/// The NSGA-II engine.
+/// The NSGA-II engine. Its fields are the module's (the checkpoint part saves and restores
+/// them); callers see them through the accessors.
 pub struct Nsga2 {
     pub(super) problem: Arc<dyn Problem>,
     pub(super) settings: Settings,

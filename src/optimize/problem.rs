@@ -64,7 +64,8 @@ pub trait Problem: Send + Sync {
     }
     /// How the problem's members are reported: which failed, which may be chosen, the choice,
     /// further columns. The default ([`Plain`]) suits a problem whose feasible members are all
-    /// acceptable and which chooses none, as the benchmarks.
+    /// acceptable and which chooses none, as the benchmarks. A problem that wraps another
+    /// (to time or cancel it) forwards this and the defaults above, or it reports as a benchmark.
     fn report(&self) -> &dyn Report {
         &Plain
     }
