@@ -2,6 +2,14 @@
 //! [`Nsga2::run`] steps until a stop rule ([`Until`]) says so and hands every observer one
 //! [`Snapshot`] per generation. The command line's history, progress bar and checkpoints, and the
 //! explorer's view, are all observers of the same snapshot.
+//!
+//! A caller that steps between its own messages runs one generation at a time:
+//!
+//! ```ignore
+//! let mut send = |s: &Snapshot| -> anyhow::Result<()> { Ok(tx.send(view(s))?) };
+//! let until = Until::one_more(&engine).or_flag(&cancel);
+//! engine.run(until, &mut [&mut send])?;
+//! ```
 
 use super::{front_hypervolume, Individual, Nsga2};
 use std::sync::atomic::{AtomicBool, Ordering};
