@@ -24,6 +24,7 @@ pub mod model;
 pub mod optimize;
 pub mod plan;
 pub mod report;
+pub mod robust;
 pub mod study;
 pub mod sweep;
 pub mod trace;

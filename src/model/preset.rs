@@ -64,8 +64,9 @@ pub fn parse(text: &str, source_name: &str) -> Result<Design, PresetError> {
     let mut spans: Vec<(&str, Span)> = Vec::new();
     for (section_name, section_value) in doc.get_ref() {
         let section_name = section_name.get_ref().as_ref();
-        // `[study]` is read by `study::from_preset`; a design does not depend on it.
-        if section_name == "description" || section_name == "study" {
+        // `[study]` and `[uncertainty]` are read by `study::from_preset` and
+        // `robust::from_preset`; a design does not depend on them.
+        if matches!(section_name, "description" | "study" | "uncertainty") {
             continue;
         }
         let span = section_value.span();
@@ -105,7 +106,7 @@ fn section_table<'v, 'a>(
                 p.key, p.section, p.section
             ),
             None => format!(
-                "unknown section `{}`; allowed: [robot], [drive], [simulation], [optimizer], [study] and `description`",
+                "unknown section `{}`; allowed: [robot], [drive], [simulation], [optimizer], [study], [uncertainty] and `description`",
                 cut(name)
             ),
         });
