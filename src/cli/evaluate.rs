@@ -11,6 +11,7 @@ use crate::metrics;
 use crate::model::text::cut;
 use crate::model::{self, Design};
 use crate::report;
+use crate::robust::{self, Uncertainty};
 use anyhow::Context;
 use rayon::prelude::*;
 use serde::de::{self, Deserialize, Deserializer, MapAccess, Visitor};
@@ -31,13 +32,19 @@ const MAX_LINE_BYTES: usize = 1 << 20;
 pub struct Args {
     #[command(flatten)]
     design: DesignArgs,
+    /// Add each line's robust figures under this file's `[uncertainty]` section (default: the
+    /// preset's, if it has one).
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<std::path::PathBuf>,
 }
 
 /// One input line: its 1-based number and its bytes, or why it was not read whole.
 type Line = (usize, Result<Vec<u8>, String>);
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let base = args.design.design()?;
+    let (base, _, text) = args.design.load_with_text()?;
+    let uncertainty =
+        super::simulate::uncertainty(&args.design, &text, args.uncertainty.as_deref())?;
     let mut input = BufReader::with_capacity(1 << 16, std::io::stdin().lock());
     let (mut line_number, mut lines, mut failed) = (0, 0, 0);
     loop {
@@ -48,7 +55,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         let outputs: Vec<(bool, String)> = chunk
             .par_iter()
             .map(|(n, bytes)| {
-                let (ok, obj) = evaluate_line(&base, *n, bytes.as_deref());
+                let (ok, obj) = evaluate_line(&base, uncertainty.as_ref(), *n, bytes.as_deref());
                 (ok, Value::Object(obj).to_string())
             })
             .collect();
@@ -123,9 +130,11 @@ fn read_line(input: &mut impl BufRead, buf: &mut Vec<u8>) -> std::io::Result<Opt
     Ok(Some(false))
 }
 
-/// One line: the echoed inputs with the results, or an error object.
+/// One line: the echoed inputs with the results (and the robust figures under
+/// `uncertainty`), or an error object.
 fn evaluate_line(
     base: &Design,
+    uncertainty: Option<&Uncertainty>,
     line: usize,
     bytes: Result<&[u8], &String>,
 ) -> (bool, Map<String, Value>) {
@@ -136,11 +145,19 @@ fn evaluate_line(
         .and_then(|b| design_of_line(base, b));
     let result = design.and_then(|(design, inputs)| {
         out.extend(inputs);
-        metrics::evaluate(&design).map_err(|e| e.to_string())
+        let e = metrics::evaluate(&design).map_err(|e| e.to_string())?;
+        let r = uncertainty
+            .map(|u| robust::evaluate(&design, u))
+            .transpose()
+            .map_err(|e| format!("robust figures: {e}"))?;
+        Ok((e, r))
     });
     match result {
-        Ok(e) => {
+        Ok((e, r)) => {
             out.extend(report::evaluation_json(&e));
+            if let Some(r) = &r {
+                out.insert("robust".into(), robust::to_json(r).into());
+            }
             (true, out)
         }
         Err(message) => {

@@ -110,6 +110,12 @@ impl DesignArgs {
     /// design after `--set`, whose `normal_force_margin` the default study uses). The preset is
     /// read once, so `--preset -` works too.
     pub fn load(&self) -> Result<(Design, Option<Study>), InputError> {
+        self.load_with_text().map(|(d, study, _)| (d, study))
+    }
+
+    /// [`DesignArgs::load`], and the preset's text for the other sections it may hold
+    /// (`[uncertainty]`).
+    pub fn load_with_text(&self) -> Result<(Design, Option<Study>, String), InputError> {
         let name = self.source_name();
         let text = match self.preset.as_deref() {
             Some(path) if is_stdio(path) => stdin_text(),
@@ -125,7 +131,7 @@ impl DesignArgs {
         d.check_consistency().map_err(InputError)?;
         let study =
             crate::study::from_preset(&text, &name, &d).map_err(|e| InputError(e.to_string()))?;
-        Ok((d, study))
+        Ok((d, study, text))
     }
 
     /// Where the design comes from, as messages and the explorer name it.

@@ -5,6 +5,7 @@ use crate::dynamics::Start;
 use crate::model::preset::AtomicFile;
 use crate::model::text::short_number;
 use crate::trace::TraceError;
+use crate::robust::{self, Uncertainty};
 use crate::{metrics, report, trace};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -42,23 +43,51 @@ pub struct Args {
     /// Start the trace from the steady-state guess instead of from rest.
     #[arg(long)]
     trace_steady: bool,
+    /// Add the robust figures under this file's `[uncertainty]` section (default: the
+    /// preset's, if it has one).
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<PathBuf>,
+}
+
+/// The uncertainty of `--uncertainty FILE`, else of the preset's `[uncertainty]` section.
+pub(super) fn uncertainty(
+    design: &DesignArgs,
+    preset_text: &str,
+    file: Option<&Path>,
+) -> Result<Option<Uncertainty>, InputError> {
+    let found = match file {
+        Some(path) => robust::from_file(path).map(Some),
+        None => robust::from_preset(preset_text, &design.source_name()),
+    };
+    found.map_err(|e| InputError(e.to_string()))
 }
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let design = args.design.design()?;
+    let (design, _, text) = args.design.load_with_text()?;
+    let uncertainty = uncertainty(&args.design, &text, args.uncertainty.as_deref())?;
     if args.trace.is_some() {
         check_trace_options(args)?;
     }
     let eval = metrics::evaluate(&design).context("simulation failed")?;
+    let robust = uncertainty
+        .map(|u| robust::evaluate(&design, &u))
+        .transpose()
+        .context("robust figures failed")?;
     if let Some(path) = &args.trace {
         write_trace(args, &design, path)?;
     }
     let text = if args.json {
         let mut obj = report::evaluation_json(&eval);
         obj.insert("design".into(), report::design_json(&design).into());
+        if let Some(r) = &robust {
+            obj.insert("robust".into(), robust::to_json(r).into());
+        }
         format!("{}\n", serde_json::Value::Object(obj))
     } else {
         let mut text = report::summary(&design, &eval);
+        if let Some(r) = &robust {
+            text += &robust::to_text(r);
+        }
         if let Some(path) = &args.trace {
             let name = if is_stdio(path) {
                 "stdout".to_string()
