@@ -1,0 +1,177 @@
+//! Robust figures: agreement with brute-force Monte Carlo, common random numbers, determinism
+//! across thread counts, failed samples counted, and the command line (`--uncertainty`, the
+//! preset's `[uncertainty]`, bad input).
+
+use rand::{Rng, SeedableRng};
+use stickslip::metrics::EvalError;
+use stickslip::robust::{self, percentile, Stats};
+use stickslip::Design;
+use std::process::{Command, Output};
+
+const MU_UNIFORM: &str = "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\n";
+
+fn uncertainty(text: &str) -> robust::Uncertainty {
+    robust::from_preset(text, "test.toml").unwrap().unwrap()
+}
+
+/// The check: Table 4, μ uniform in [0.3, 0.7], 512 Latin-hypercube samples against
+/// 2,000 independent plain evaluations at uniformly random μ.
+#[test]
+fn latin_hypercube_statistics_agree_with_brute_force_monte_carlo() {
+    let u = uncertainty(&format!("{MU_UNIFORM}samples = 512\nseed = 5\n"));
+    let r = robust::evaluate(&Design::table4(), &u).unwrap();
+    assert_eq!((r.samples, r.failed), (512, 0));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(99);
+    let mut velocities: Vec<f64> = (0..2000)
+        .map(|_| {
+            let mut d = Design::table4();
+            d.robot.friction_coefficient = rng.random_range(0.3..0.7);
+            stickslip::evaluate(&d).unwrap().mean_velocity
+        })
+        .collect();
+    velocities.sort_by(f64::total_cmp);
+    let brute = Stats::of(&velocities);
+    let lhs = r.stats("mean_velocity").unwrap();
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    assert!(rel(lhs.mean, brute.mean) < 0.01, "{lhs:?} vs {brute:?}");
+    assert!(rel(lhs.p05, percentile(&velocities, 0.05)) < 0.02, "{lhs:?} vs {brute:?}");
+    assert!(rel(lhs.p95, percentile(&velocities, 0.95)) < 0.02, "{lhs:?} vs {brute:?}");
+    // Not a degenerate spread: μ over 0.3–0.7 moves v̄ by several percent (README, Fig. 17).
+    assert!(lhs.p95 / lhs.p05 > 1.05, "{lhs:?}");
+    assert_eq!(r.separation_probability, 0.0);
+}
+
+#[test]
+fn the_same_samples_for_every_design_and_thread_count() {
+    let u = uncertainty(&format!(
+        "{MU_UNIFORM}vertical_mass = {{ relative = 0.05 }}\nsamples = 24\n"
+    ));
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let d = Design::table4();
+    let a = one.install(|| robust::evaluate(&d, &u).unwrap());
+    let b = two.install(|| robust::evaluate(&d, &u).unwrap());
+    assert_eq!(a, b);
+    // Common random numbers: another design sees the same μ values, mv scaled with its own.
+    let mut heavier = d;
+    heavier.robot.vertical_mass = 0.004;
+    let (s, t) = (u.designs(&d).unwrap(), u.designs(&heavier).unwrap());
+    for (x, y) in s.iter().zip(&t) {
+        assert_eq!(x.robot.friction_coefficient, y.robot.friction_coefficient);
+        let scale = y.robot.vertical_mass / x.robot.vertical_mass;
+        assert!((scale - 0.004 / 0.0036).abs() < 1e-9, "{scale}");
+    }
+}
+
+#[test]
+fn a_failed_sample_is_counted_and_left_out_of_every_statistic() {
+    let e = |mu: f64| {
+        let mut d = Design::table4();
+        d.robot.friction_coefficient = mu;
+        stickslip::evaluate(&d)
+    };
+    let bad: Result<_, EvalError> = Err(EvalError::Unsettled { periods: 7 });
+    let with = robust::summarise(&[e(0.4), bad.clone(), e(0.6)]).unwrap();
+    let without = robust::summarise(&[e(0.4), e(0.6)]).unwrap();
+    assert_eq!((with.samples, with.failed), (3, 1));
+    assert_eq!(with.figures, without.figures);
+    assert!(with.first_error.unwrap().contains("not steady after 7"));
+    let too_few = robust::summarise(&[e(0.4), bad]).unwrap_err().to_string();
+    assert!(too_few.contains("only 1 of 2 samples"), "{too_few}");
+}
+
+#[test]
+fn the_optimum_on_the_edge_of_lift_off_separates_under_uncertainty() {
+    // The measurement: the default optimum separates in about 44 % of robots whose kV
+    // and mv vary by 5 % and μ over 0.3–0.7; Table 4 in none.
+    let u = uncertainty(&format!(
+        "{MU_UNIFORM}voltage_coefficient = {{ relative = 0.05 }}\nvertical_mass = {{ relative = 0.05 }}\nsamples = 128\n"
+    ));
+    let mut edge = Design::table4();
+    for (k, v) in [
+        ("horizontal_mass", 0.011),
+        ("vertical_mass", 0.002),
+        ("frequency", 18_500.0),
+        ("phase", 0.458 * std::f64::consts::PI),
+    ] {
+        edge.set(k, v).unwrap();
+    }
+    let p = robust::evaluate(&edge, &u).unwrap().separation_probability;
+    assert!((0.3..0.6).contains(&p), "{p}");
+    let r = robust::evaluate(&Design::table4(), &u).unwrap();
+    assert_eq!(r.separation_probability, 0.0);
+    assert_eq!(r.statistic("separation_probability"), Some(0.0));
+    assert_eq!(
+        r.statistic("mean_velocity.p05"),
+        Some(r.stats("mean_velocity").unwrap().p05)
+    );
+    assert_eq!(r.statistic("mean_velocity.median"), None);
+}
+
+fn stickslip(dir: &std::path::Path, args: &[&str], stdin: &str) -> Output {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+        .current_dir(dir)
+        .args(args)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn simulate_and_evaluate_add_the_robust_object_from_the_preset_or_the_option() {
+    let dir = tempfile::tempdir().unwrap();
+    let preset = format!("[drive]\nfrequency = 9306\n{MU_UNIFORM}samples = 16\n");
+    std::fs::write(dir.path().join("p.toml"), &preset).unwrap();
+    let out = stickslip(dir.path(), &["simulate", "--preset", "p.toml", "--json"], "");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let r = &v["robust"];
+    assert_eq!(r["samples"], 16);
+    assert_eq!(r["separation_probability"], 0.0);
+    for f in ["mean_velocity", "mean_power", "min_normal_force"] {
+        let (p05, mean, p95) = (r[f]["p05"].as_f64(), r[f]["mean"].as_f64(), r[f]["p95"].as_f64());
+        assert!(p05 < mean && mean < p95 && r[f]["sd"].as_f64() > Some(0.0), "{f}: {r}");
+    }
+    // The nominal figures are unchanged beside it.
+    let nominal = stickslip::evaluate(&Design::table4()).unwrap();
+    assert_eq!(v["mean_velocity"].as_f64(), Some(nominal.mean_velocity));
+    // `evaluate --uncertainty` on the built-in design gives the same object per line.
+    let lines = "{}\n{\"frequency\": 7000}\n";
+    let out = stickslip(dir.path(), &["evaluate", "--uncertainty", "p.toml"], lines);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let first: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    assert_eq!(first["robust"], *r);
+    // Text output has a robust block.
+    let out = stickslip(dir.path(), &["simulate", "--uncertainty", "p.toml"], "");
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("robust              16 samples (0 failed), separation probability 0.0000"), "{text}");
+}
+
+#[test]
+fn bad_uncertainty_is_exit_2_naming_file_line_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("u.toml"),
+        "[uncertainty]\ndamping = { normal = [150.0, -1] }\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("none.toml"), "[drive]\nphase = 1\n").unwrap();
+    for (file, says) in [
+        ("u.toml", "u.toml:2: [uncertainty] `damping` normal needs sd > 0, got -1"),
+        ("none.toml", "none.toml: no [uncertainty] section"),
+    ] {
+        for cmd in ["simulate", "evaluate"] {
+            let out = stickslip(dir.path(), &[cmd, "--uncertainty", file], "{}\n");
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{cmd} {file}: {err}");
+            assert!(err.contains(says), "{cmd} {file}: {err}");
+            assert!(out.stdout.is_empty());
+        }
+    }
+}
