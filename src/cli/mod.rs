@@ -3,6 +3,7 @@
 
 pub mod evaluate;
 mod explore;
+mod merge;
 mod optimize;
 mod plan;
 mod provenance;
@@ -171,6 +172,8 @@ enum Command {
     Optimize(optimize::Args),
     /// The paper's sweeps around a design: CSV and SVG plots.
     Sweep(sweep::Args),
+    /// Join the parts of a sweep run with `sweep --shard I/N` into one sweep.csv and its plots.
+    Merge(merge::Args),
     /// Plan the least-power drive (V, f, φ) that reaches a wanted velocity without separation.
     Plan(plan::Args),
     /// Print a named design of the paper as a preset TOML (table1, table4, prototype).
@@ -247,6 +250,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Evaluate(args)) => evaluate::run(&args),
         Some(Command::Optimize(args)) => optimize::run(&args),
         Some(Command::Sweep(args)) => sweep::run_sweep(&args),
+        Some(Command::Merge(args)) => merge::run(&args),
         Some(Command::Plan(args)) => plan::run(&args),
         Some(Command::Preset { name }) => print_preset(&name),
         Some(Command::Completions { shell }) => shell::completions(shell, Cli::command()),

@@ -5,7 +5,7 @@ use crate::model::preset::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
 use crate::report::plots::{line_plot, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
-use crate::sweep::{run, to_csv, Axis, Point};
+use crate::sweep::{run_shard, to_csv, Axis, Row, Shard};
 use anyhow::Context;
 use std::f64::consts::PI;
 use std::io::Write;
@@ -66,6 +66,30 @@ pub struct Args {
     /// Height of the plots in pixels (default 560).
     #[arg(long, value_parser = clap::value_parser!(u32).range(300..=10_000))]
     height: Option<u32>,
+    /// Compute only the I-th of N interleaved parts of the grid (`3/8`): sweep.csv holds its
+    /// rows and shard.json what `stickslip merge` needs to join the parts.
+    #[arg(long, value_name = "I/N", value_parser = Shard::parse)]
+    shard: Option<Shard>,
+}
+
+/// The file of a part that says which sweep it belongs to and which part it is.
+pub(super) const SHARD_FILE: &str = "shard.json";
+
+/// The plots of a whole sweep.
+pub(super) const PLOT_FILES: [&str; 3] = ["velocity.svg", "power.svg", "min_normal_force.svg"];
+
+/// What makes two parts parts of the same sweep: the axes, every setting of the base design and
+/// the plot size.
+pub(super) fn identity(axes: &[Axis], design: &crate::Design, size: (u32, u32)) -> serde_json::Value {
+    let settings: serde_json::Map<String, serde_json::Value> = crate::model::PARAMS
+        .iter()
+        .filter_map(|p| Some((p.key.to_string(), design.get(p.key)?.into())))
+        .collect();
+    let axes: Vec<serde_json::Value> = axes
+        .iter()
+        .map(|a| serde_json::json!({"key": a.key, "values": a.values}))
+        .collect();
+    serde_json::json!({"axes": axes, "settings": settings, "size": [size.0, size.1]})
 }
 
 /// A sweep's default range (`from`, `to`), when it has one.
@@ -120,35 +144,53 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     let created = !args.out.exists();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let total = axes.iter().map(|a| a.values.len()).product::<usize>() as u64;
+    let grid_size = axes.iter().map(|a| a.values.len()).product::<usize>();
+    let total = args.shard.map_or(grid_size, |s| s.len(grid_size)) as u64;
     let bar = indicatif::ProgressBar::new(total);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} designs {per_sec}")
             .expect("valid template"),
     );
     let started = Instant::now();
-    let points = run(&design, &axes, &|| bar.inc(1));
+    let points = run_shard(&design, &axes, args.shard, &|| bar.inc(1));
+    let rows: Vec<Row> = points.iter().map(Row::from).collect();
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
     let size = (
         args.width.unwrap_or(DEFAULT_SIZE.0),
         args.height.unwrap_or(DEFAULT_SIZE.1),
     );
-    let written = write_outputs(&args.out, &axes, &points, size).inspect_err(|_| {
+    let contents = match args.shard {
+        None => whole_files(&axes, &rows, size)?,
+        Some(shard) => {
+            let part = serde_json::json!({
+                "shard": shard.index, "of": shard.count, "points": grid_size,
+                "sweep": identity(&axes, &design, size),
+            });
+            let text = serde_json::to_string_pretty(&part)? + "\n";
+            vec![("sweep.csv", to_csv(&axes, &rows)?), (SHARD_FILE, text.into_bytes())]
+        }
+    };
+    let written = write_outputs(&args.out, contents).inspect_err(|_| {
         if created {
             // Only removes the folder if it is still empty: nothing new is left behind.
             let _ = std::fs::remove_dir(&args.out);
         }
     })?;
     super::provenance::write(&args.out, &super::provenance::record(None, &design, &[]))?;
-    let failed = points.iter().filter(|p| p.result.is_err()).count();
-    let separated = points
+    report(&rows, seconds, &written)
+}
+
+/// The closing line of a sweep or merge; exit 1 when a point failed.
+pub(super) fn report(rows: &[Row], seconds: f64, written: &[String]) -> anyhow::Result<ExitCode> {
+    let failed = rows.iter().filter(|p| p.result.is_err()).count();
+    let separated = rows
         .iter()
         .filter(|p| p.result.as_ref().is_ok_and(|e| e.separated))
         .count();
     write_stdout(&format!(
         "{} designs in {seconds:.2} s ({separated} separated, {failed} failed); wrote {}\n",
-        points.len(),
+        rows.len(),
         written.join(", ")
     ))?;
     Ok(if failed > 0 {
@@ -156,6 +198,17 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// sweep.csv and the plots of a whole sweep.
+pub(super) fn whole_files(
+    axes: &[Axis],
+    rows: &[Row],
+    size: (u32, u32),
+) -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
+    let mut contents = vec![("sweep.csv", to_csv(axes, rows)?)];
+    contents.extend(plots(axes, rows, size));
+    Ok(contents)
 }
 
 /// The swept axes from the options, every value checked: bad input is exit 2 before any run.
@@ -191,16 +244,14 @@ fn check_value(option: &str, key: &str, value: f64) -> Result<(), InputError> {
         .map_err(|e| InputError(format!("{option}: `{}` {e}", s.key)))
 }
 
-/// Writes sweep.csv and the plots as one set: every file goes to a temporary first, and they are
-/// renamed only when all were written, so the folder never mixes a new CSV with old plots.
-fn write_outputs(
+/// Writes the files of a sweep (or part) as one set: every file goes to a temporary first, and
+/// they are renamed only when all were written, so the folder never mixes a new CSV with old
+/// plots. The files of the other kind (a part's shard.json, a whole sweep's plots) left by an
+/// earlier run are then removed, so that the folder holds one kind.
+pub(super) fn write_outputs(
     dir: &Path,
-    axes: &[Axis],
-    points: &[Point],
-    size: (u32, u32),
+    contents: Vec<(&'static str, Vec<u8>)>,
 ) -> anyhow::Result<Vec<String>> {
-    let mut contents = vec![("sweep.csv", to_csv(axes, points)?)];
-    contents.extend(plots(axes, points, size));
     let mut files = Vec::new();
     for (name, bytes) in &contents {
         let mut file = AtomicFile::create(&dir.join(name))?;
@@ -212,15 +263,20 @@ fn write_outputs(
         .map(|f| f.path().display().to_string())
         .collect();
     commit_all(files)?;
+    for stale in PLOT_FILES.iter().chain([&SHARD_FILE]) {
+        if !contents.iter().any(|(name, _)| name == stale) {
+            let _ = std::fs::remove_file(dir.join(stale));
+        }
+    }
     Ok(written)
 }
 
 /// velocity.svg, power.svg and min_normal_force.svg of `size` pixels: against the last axis,
 /// one series per value of the first axis when there are two.
-fn plots(axes: &[Axis], points: &[Point], size: (u32, u32)) -> Vec<(&'static str, Vec<u8>)> {
+fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, Vec<u8>)> {
     let x = axes.last().expect("one axis at least");
     let (x_axis, x_scale) = display(&x.key);
-    let groups: Vec<(String, &[Point])> = if axes.len() == 2 {
+    let groups: Vec<(String, &[Row])> = if axes.len() == 2 {
         axes[0]
             .values
             .iter()
@@ -235,7 +291,7 @@ fn plots(axes: &[Axis], points: &[Point], size: (u32, u32)) -> Vec<(&'static str
         &'static str,
         &'static str,
         &'static str,
-        fn(&crate::metrics::Evaluation) -> f64,
+        fn(&crate::sweep::RowFigures) -> f64,
     );
     let figures: [Figure; 3] = [
         ("velocity.svg", "mean velocity v\u{304}", "mm/s", |e| {

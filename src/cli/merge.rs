@@ -1,0 +1,176 @@
+//! `stickslip merge DIR... --out DIR`: joins the parts of a sweep run with `sweep --shard I/N`
+//! (on one machine or many) into the sweep.csv and plots the unsharded run writes, byte for
+//! byte. A part missing, given twice or from another sweep is refused (exit 2), writing nothing.
+
+use super::sweep::{identity, report, whole_files, write_outputs, SHARD_FILE};
+use super::{check_out_folder, InputError};
+use crate::model::text::cut;
+use crate::sweep::{from_csv, grid, Axis, Row, Shard};
+use crate::Design;
+use anyhow::Context;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Options of `merge`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Args {
+    /// The folders of the parts (each written by `sweep ... --shard I/N --out DIR`).
+    #[arg(required = true, value_name = "DIR")]
+    parts: Vec<PathBuf>,
+    /// Folder for the joined sweep.csv and the SVG plots.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// One part as read from its folder.
+struct Part {
+    dir: PathBuf,
+    shard: Shard,
+    points: usize,
+    sweep: Value,
+    rows: Vec<Row>,
+}
+
+pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    check_out_folder(&args.out)?;
+    let started = Instant::now();
+    let parts = args
+        .parts
+        .iter()
+        .map(|d| read_part(d))
+        .collect::<Result<Vec<Part>, InputError>>()?;
+    let (axes, design, size) = sweep_of(&parts[0])?;
+    let rows = join(&parts, &axes)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let written = write_outputs(&args.out, whole_files(&axes, &rows, size)?)?;
+    let extra = [("merged", Value::from(args.parts.len()))];
+    super::provenance::write(&args.out, &super::provenance::record(None, &design, &extra))?;
+    report(&rows, started.elapsed().as_secs_f64(), &written)
+}
+
+/// Reads a part's shard.json and sweep.csv; the error names the file.
+fn read_part(dir: &Path) -> Result<Part, InputError> {
+    let file = dir.join(SHARD_FILE);
+    let name = cut(&file.display().to_string());
+    let bad = |m: String| InputError(format!("{name}: {m}"));
+    let text = std::fs::read_to_string(&file)
+        .map_err(|e| bad(format!("cannot read ({e}); is {} a part of `sweep --shard`?", dir.display())))?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+    let count = |k: &str| {
+        v[k].as_u64()
+            .map(|n| n as usize)
+            .ok_or_else(|| bad(format!("`{k}` must be a whole number")))
+    };
+    let shard = Shard::parse(&format!("{}/{}", count("shard")?, count("of")?)).map_err(bad)?;
+    let csv_file = dir.join("sweep.csv");
+    let bytes = std::fs::read(&csv_file)
+        .map_err(|e| InputError(format!("{}: cannot read: {e}", csv_file.display())))?;
+    let part = Part {
+        dir: dir.to_path_buf(),
+        shard,
+        points: count("points")?,
+        sweep: v["sweep"].clone(),
+        rows: Vec::new(),
+    };
+    let (axes, _, _) = sweep_of(&part)?;
+    let rows = from_csv(&axes, &bytes)
+        .map_err(|m| InputError(format!("{}:{m}", csv_file.display()).replacen(":line ", ":", 1)))?;
+    Ok(Part { rows, ..part })
+}
+
+/// The axes, base design and plot size a part records.
+fn sweep_of(part: &Part) -> Result<(Vec<Axis>, Design, (u32, u32)), InputError> {
+    let bad = || InputError(format!("{}: `sweep` is damaged", part.dir.join(SHARD_FILE).display()));
+    let axes = part.sweep["axes"]
+        .as_array()
+        .ok_or_else(bad)?
+        .iter()
+        .map(|a| {
+            let values: Option<Vec<f64>> =
+                a["values"].as_array()?.iter().map(Value::as_f64).collect();
+            Axis::list(a["key"].as_str()?, values?).ok()
+        })
+        .collect::<Option<Vec<Axis>>>()
+        .ok_or_else(bad)?;
+    let mut design = Design::table4();
+    for (key, value) in part.sweep["settings"].as_object().ok_or_else(bad)? {
+        let v = value.as_f64().ok_or_else(bad)?;
+        design.set(key, v).map_err(|_| bad())?;
+    }
+    let size = part.sweep["size"].as_array().ok_or_else(bad)?;
+    let side = |i: usize| size.get(i).and_then(Value::as_u64).and_then(|n| u32::try_from(n).ok());
+    let size = (side(0).ok_or_else(bad)?, side(1).ok_or_else(bad)?);
+    // The record must be what `sweep` writes for these, so nothing in it is ignored.
+    if identity(&axes, &design, size) != part.sweep {
+        return Err(bad());
+    }
+    Ok((axes, design, size))
+}
+
+/// The rows of the whole grid, in order, from parts that are exactly the N parts of one sweep.
+fn join(parts: &[Part], axes: &[Axis]) -> Result<Vec<Row>, InputError> {
+    let first = &parts[0];
+    let n = first.shard.count;
+    let mut by_index: Vec<Option<&Part>> = vec![None; n];
+    for p in parts {
+        let name = p.dir.display();
+        if p.sweep != first.sweep || p.shard.count != n || p.points != first.points {
+            return Err(InputError(format!(
+                "{name} is a part of another sweep than {} (axes, settings or part count differ)",
+                first.dir.display()
+            )));
+        }
+        let slot = &mut by_index[p.shard.index - 1];
+        if let Some(other) = slot {
+            return Err(InputError(format!(
+                "part {}/{n} is given twice: {} and {name}",
+                p.shard.index,
+                other.dir.display()
+            )));
+        }
+        *slot = Some(p);
+    }
+    let missing: Vec<String> = (1..=n)
+        .filter(|i| by_index[i - 1].is_none())
+        .map(|i| format!("{i}/{n}"))
+        .collect();
+    if !missing.is_empty() {
+        return Err(InputError(format!("parts missing: {}", missing.join(", "))));
+    }
+    let grid = grid(axes);
+    if grid.len() != first.points {
+        return Err(InputError(format!("{}: the grid has {} points, not {}", first.dir.display(), grid.len(), first.points)));
+    }
+    let parts: Vec<&Part> = by_index.into_iter().flatten().collect();
+    for p in &parts {
+        if p.rows.len() != p.shard.len(grid.len()) {
+            return Err(InputError(format!(
+                "{}/sweep.csv: {} rows, part {}/{n} of {} points has {}",
+                p.dir.display(),
+                p.rows.len(),
+                p.shard.index,
+                grid.len(),
+                p.shard.len(grid.len())
+            )));
+        }
+    }
+    grid.iter()
+        .enumerate()
+        .map(|(k, values)| {
+            let p = parts[k % n];
+            let row = &p.rows[k / n];
+            if row.values != *values {
+                return Err(InputError(format!(
+                    "{}/sweep.csv: row {} is not the grid's point {}",
+                    p.dir.display(),
+                    k / n + 1,
+                    k + 1
+                )));
+            }
+            Ok(row.clone())
+        })
+        .collect()
+}
