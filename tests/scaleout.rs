@@ -1,0 +1,137 @@
+//! Scale-out: `sweep --shard I/N` parts joined by `stickslip merge` give the unsharded run's
+//! files byte for byte, in process and through GNU parallel; bad sets of parts are refused.
+
+use std::path::Path;
+use std::process::{Command, Output};
+use stickslip::sweep::Shard;
+
+const BIN: &str = env!("CARGO_BIN_EXE_stickslip");
+const FILES: [&str; 4] = [
+    "sweep.csv",
+    "velocity.svg",
+    "power.svg",
+    "min_normal_force.svg",
+];
+/// A small two-axis sweep (5 × 3 points) with separated designs in it.
+const SWEEP: [&str; 6] = [
+    "sweep",
+    "frequency-amplitude",
+    "--steps",
+    "5",
+    "--amplitudes",
+    "40,100,160",
+];
+
+fn run(dir: &Path, args: &[&str]) -> Output {
+    Command::new(BIN)
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(out: Output) -> Output {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+fn sweep(dir: &Path, out: &str, shard: Option<&str>) {
+    let mut args: Vec<&str> = SWEEP.to_vec();
+    args.extend(["--out", out]);
+    if let Some(s) = shard {
+        args.extend(["--shard", s]);
+    }
+    ok(run(dir, &args));
+}
+
+fn assert_same_files(a: &Path, b: &Path) {
+    for f in FILES {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between {} and {}", a.display(), b.display());
+    }
+}
+
+#[test]
+fn shards_cover_the_grid_once_and_parse_only_i_of_n() {
+    for (count, total) in [(1, 7), (3, 7), (4, 4), (5, 3)] {
+        let mut seen = vec![0; total];
+        let mut lens = 0;
+        for index in 1..=count {
+            let s = Shard { index, count };
+            (0..total).filter(|&k| s.holds(k)).for_each(|k| seen[k] += 1);
+            assert_eq!(s.len(total), (0..total).filter(|&k| s.holds(k)).count());
+            lens += s.len(total);
+        }
+        assert!(seen.iter().all(|&n| n == 1) && lens == total);
+    }
+    assert_eq!(Shard::parse("2/4"), Ok(Shard { index: 2, count: 4 }));
+    for bad in ["0/2", "3/2", "2", "a/b", "1/0", "1/100001"] {
+        assert!(Shard::parse(bad).unwrap_err().contains("1 <= I <= N"), "{bad}");
+    }
+}
+
+#[test]
+fn merged_parts_are_the_unsharded_run_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    sweep(d, "whole", None);
+    for i in 1..=3 {
+        sweep(d, &format!("p{i}"), Some(&format!("{i}/3")));
+    }
+    // A part holds only its rows: 15 points in 3 parts of 5.
+    let part = std::fs::read_to_string(d.join("p2/sweep.csv")).unwrap();
+    assert_eq!(part.lines().count(), 1 + 5);
+    assert!(!d.join("p2/velocity.svg").exists());
+    // Parts in any order.
+    let out = ok(run(d, &["merge", "p3", "p1", "p2", "--out", "merged"]));
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("15 designs"));
+    assert_same_files(&d.join("whole"), &d.join("merged"));
+}
+
+#[test]
+fn gnu_parallel_runs_the_parts_and_the_merge_is_identical() {
+    if Command::new("parallel").arg("--version").output().is_err() {
+        eprintln!("GNU parallel is not installed (.ci/run installs it): skipped");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    sweep(d, "whole", None);
+    let mut args = vec!["-S", ":", "-j", "2", BIN];
+    args.extend(SWEEP);
+    args.extend(["--shard", "{}/2", "--out", "part{}", ":::", "1", "2"]);
+    let out = Command::new("parallel").current_dir(d).args(&args).output().unwrap();
+    ok(out);
+    ok(run(d, &["merge", "part1", "part2", "--out", "merged"]));
+    assert_same_files(&d.join("whole"), &d.join("merged"));
+}
+
+#[test]
+fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    sweep(d, "p1", Some("1/2"));
+    sweep(d, "p2", Some("2/2"));
+    ok(run(d, &["sweep", "phase", "--steps", "4", "--shard", "2/2", "--out", "other"]));
+    ok(run(d, &["sweep", "phase", "--steps", "4", "--out", "whole"]));
+    std::fs::create_dir(d.join("damaged")).unwrap();
+    std::fs::copy(d.join("p2/shard.json"), d.join("damaged/shard.json")).unwrap();
+    let csv = std::fs::read_to_string(d.join("p2/sweep.csv")).unwrap();
+    std::fs::write(d.join("damaged/sweep.csv"), csv.replacen("e3,", "x,", 1)).unwrap();
+    for (parts, says) in [
+        (vec!["p1"], "parts missing: 2/2"),
+        (vec!["p1", "p2", "p1"], "part 1/2 is given twice: p1 and p1"),
+        (vec!["p1", "other"], "other is a part of another sweep than p1"),
+        (vec!["whole"], "whole/shard.json: cannot read"),
+        (vec!["p1", "damaged"], "damaged/sweep.csv:2: `8.75x` is not a number"),
+    ] {
+        let mut args = vec!["merge"];
+        args.extend(&parts);
+        args.extend(["--out", "merged"]);
+        let out = run(d, &args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{parts:?}: {err}");
+        assert!(err.contains(says), "{parts:?}: {err}");
+        assert!(!d.join("merged").exists(), "{parts:?}");
+    }
+}
