@@ -189,12 +189,16 @@ impl From<&Point> for Row {
     fn from(p: &Point) -> Row {
         Row {
             values: p.values.clone(),
-            result: p.result.as_ref().map_err(String::clone).map(|e| RowFigures {
-                mean_velocity: e.mean_velocity,
-                mean_power: e.mean_power,
-                min_normal_force: e.min_normal_force,
-                separated: e.separated,
-            }),
+            result: p
+                .result
+                .as_ref()
+                .map_err(String::clone)
+                .map(|e| RowFigures {
+                    mean_velocity: e.mean_velocity,
+                    mean_power: e.mean_power,
+                    min_normal_force: e.min_normal_force,
+                    separated: e.separated,
+                }),
         }
     }
 }
@@ -244,7 +248,10 @@ pub fn from_csv(axes: &[Axis], bytes: &[u8]) -> Result<Vec<Row>, String> {
     expected.extend(FIGURE_COLUMNS.map(String::from));
     let header = r.headers().map_err(|e| format!("line 1: {e}"))?;
     if header.iter().ne(expected.iter().map(String::as_str)) {
-        return Err(format!("line 1: the columns are not {}", expected.join(",")));
+        return Err(format!(
+            "line 1: the columns are not {}",
+            expected.join(",")
+        ));
     }
     let n = axes.len();
     let mut rows = Vec::new();
@@ -252,12 +259,19 @@ pub fn from_csv(axes: &[Axis], bytes: &[u8]) -> Result<Vec<Row>, String> {
         let line = i + 2;
         let record = record.map_err(|e| format!("line {line}: {e}"))?;
         let number = |j: usize| -> Result<f64, String> {
-            record[j]
-                .parse()
-                .map_err(|_| format!("line {line}: `{}` is not a number", crate::model::text::cut(&record[j])))
+            record[j].parse().map_err(|_| {
+                format!(
+                    "line {line}: `{}` is not a number",
+                    crate::model::text::cut(&record[j])
+                )
+            })
         };
         if record.len() != n + FIGURE_COLUMNS.len() {
-            return Err(format!("line {line}: {} fields, expected {}", record.len(), n + 5));
+            return Err(format!(
+                "line {line}: {} fields, expected {}",
+                record.len(),
+                n + 5
+            ));
         }
         let values = (0..n).map(number).collect::<Result<Vec<f64>, String>>()?;
         let result = if record[n + 4].is_empty() {

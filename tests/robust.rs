@@ -3,10 +3,10 @@
 //! preset's `[uncertainty]`, bad input).
 
 use rand::{Rng, SeedableRng};
+use std::process::{Command, Output};
 use stickslip::metrics::EvalError;
 use stickslip::robust::{self, percentile, Stats};
 use stickslip::Design;
-use std::process::{Command, Output};
 
 const MU_UNIFORM: &str = "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\n";
 
@@ -34,8 +34,14 @@ fn latin_hypercube_statistics_agree_with_brute_force_monte_carlo() {
     let lhs = r.stats("mean_velocity").unwrap();
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();
     assert!(rel(lhs.mean, brute.mean) < 0.01, "{lhs:?} vs {brute:?}");
-    assert!(rel(lhs.p05, percentile(&velocities, 0.05)) < 0.02, "{lhs:?} vs {brute:?}");
-    assert!(rel(lhs.p95, percentile(&velocities, 0.95)) < 0.02, "{lhs:?} vs {brute:?}");
+    assert!(
+        rel(lhs.p05, percentile(&velocities, 0.05)) < 0.02,
+        "{lhs:?} vs {brute:?}"
+    );
+    assert!(
+        rel(lhs.p95, percentile(&velocities, 0.95)) < 0.02,
+        "{lhs:?} vs {brute:?}"
+    );
     // Not a degenerate spread: μ over 0.3–0.7 moves v̄ by several percent (README, Fig. 17).
     assert!(lhs.p95 / lhs.p05 > 1.05, "{lhs:?}");
     assert_eq!(r.separation_probability, 0.0);
@@ -46,8 +52,14 @@ fn the_same_samples_for_every_design_and_thread_count() {
     let u = uncertainty(&format!(
         "{MU_UNIFORM}vertical_mass = {{ relative = 0.05 }}\nsamples = 24\n"
     ));
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     let d = Design::table4();
     let a = one.install(|| robust::evaluate(&d, &u).unwrap());
     let b = two.install(|| robust::evaluate(&d, &u).unwrap());
@@ -127,15 +139,30 @@ fn simulate_and_evaluate_add_the_robust_object_from_the_preset_or_the_option() {
     let dir = tempfile::tempdir().unwrap();
     let preset = format!("[drive]\nfrequency = 9306\n{MU_UNIFORM}samples = 16\n");
     std::fs::write(dir.path().join("p.toml"), &preset).unwrap();
-    let out = stickslip(dir.path(), &["simulate", "--preset", "p.toml", "--json"], "");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = stickslip(
+        dir.path(),
+        &["simulate", "--preset", "p.toml", "--json"],
+        "",
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let r = &v["robust"];
     assert_eq!(r["samples"], 16);
     assert_eq!(r["separation_probability"], 0.0);
     for f in ["mean_velocity", "mean_power", "min_normal_force"] {
-        let (p05, mean, p95) = (r[f]["p05"].as_f64(), r[f]["mean"].as_f64(), r[f]["p95"].as_f64());
-        assert!(p05 < mean && mean < p95 && r[f]["sd"].as_f64() > Some(0.0), "{f}: {r}");
+        let (p05, mean, p95) = (
+            r[f]["p05"].as_f64(),
+            r[f]["mean"].as_f64(),
+            r[f]["p95"].as_f64(),
+        );
+        assert!(
+            p05 < mean && mean < p95 && r[f]["sd"].as_f64() > Some(0.0),
+            "{f}: {r}"
+        );
     }
     // The nominal figures are unchanged beside it.
     let nominal = stickslip::evaluate(&Design::table4()).unwrap();
@@ -143,14 +170,21 @@ fn simulate_and_evaluate_add_the_robust_object_from_the_preset_or_the_option() {
     // `evaluate --uncertainty` on the built-in design gives the same object per line.
     let lines = "{}\n{\"frequency\": 7000}\n";
     let out = stickslip(dir.path(), &["evaluate", "--uncertainty", "p.toml"], lines);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     let first: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
     assert_eq!(first["robust"], *r);
     // Text output has a robust block.
     let out = stickslip(dir.path(), &["simulate", "--uncertainty", "p.toml"], "");
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.contains("robust              16 samples (0 failed), separation probability 0.0000"), "{text}");
+    assert!(
+        text.contains("robust              16 samples (0 failed), separation probability 0.0000"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -163,7 +197,10 @@ fn bad_uncertainty_is_exit_2_naming_file_line_and_key() {
     .unwrap();
     std::fs::write(dir.path().join("none.toml"), "[drive]\nphase = 1\n").unwrap();
     for (file, says) in [
-        ("u.toml", "u.toml:2: [uncertainty] `damping` normal needs sd > 0, got -1"),
+        (
+            "u.toml",
+            "u.toml:2: [uncertainty] `damping` normal needs sd > 0, got -1",
+        ),
         ("none.toml", "none.toml: no [uncertainty] section"),
     ] {
         for cmd in ["simulate", "evaluate"] {

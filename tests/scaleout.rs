@@ -31,7 +31,11 @@ fn run(dir: &Path, args: &[&str]) -> Output {
 }
 
 fn ok(out: Output) -> Output {
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     out
 }
 
@@ -46,8 +50,16 @@ fn sweep(dir: &Path, out: &str, shard: Option<&str>) {
 
 fn assert_same_files(a: &Path, b: &Path) {
     for f in FILES {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x == y, "{f} differs between {} and {}", a.display(), b.display());
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert!(
+            x == y,
+            "{f} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
     }
 }
 
@@ -58,7 +70,9 @@ fn shards_cover_the_grid_once_and_parse_only_i_of_n() {
         let mut lens = 0;
         for index in 1..=count {
             let s = Shard { index, count };
-            (0..total).filter(|&k| s.holds(k)).for_each(|k| seen[k] += 1);
+            (0..total)
+                .filter(|&k| s.holds(k))
+                .for_each(|k| seen[k] += 1);
             assert_eq!(s.len(total), (0..total).filter(|&k| s.holds(k)).count());
             lens += s.len(total);
         }
@@ -66,7 +80,10 @@ fn shards_cover_the_grid_once_and_parse_only_i_of_n() {
     }
     assert_eq!(Shard::parse("2/4"), Ok(Shard { index: 2, count: 4 }));
     for bad in ["0/2", "3/2", "2", "a/b", "1/0", "1/100001"] {
-        assert!(Shard::parse(bad).unwrap_err().contains("1 <= I <= N"), "{bad}");
+        assert!(
+            Shard::parse(bad).unwrap_err().contains("1 <= I <= N"),
+            "{bad}"
+        );
     }
 }
 
@@ -90,7 +107,8 @@ fn merged_parts_are_the_unsharded_run_byte_for_byte() {
 
 #[test]
 fn gnu_parallel_runs_the_parts_and_the_merge_is_identical() {
-    if Command::new("parallel").arg("--version").output().is_err() {
+    let version = Command::new("parallel").arg("--version").output();
+    if !version.is_ok_and(|v| String::from_utf8_lossy(&v.stdout).contains("GNU parallel")) {
         eprintln!("GNU parallel is not installed (.ci/run installs it): skipped");
         return;
     }
@@ -100,7 +118,11 @@ fn gnu_parallel_runs_the_parts_and_the_merge_is_identical() {
     let mut args = vec!["-S", ":", "-j", "2", BIN];
     args.extend(SWEEP);
     args.extend(["--shard", "{}/2", "--out", "part{}", ":::", "1", "2"]);
-    let out = Command::new("parallel").current_dir(d).args(&args).output().unwrap();
+    let out = Command::new("parallel")
+        .current_dir(d)
+        .args(&args)
+        .output()
+        .unwrap();
     ok(out);
     ok(run(d, &["merge", "part1", "part2", "--out", "merged"]));
     assert_same_files(&d.join("whole"), &d.join("merged"));
@@ -112,8 +134,16 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
     let d = dir.path();
     sweep(d, "p1", Some("1/2"));
     sweep(d, "p2", Some("2/2"));
-    ok(run(d, &["sweep", "phase", "--steps", "4", "--shard", "2/2", "--out", "other"]));
-    ok(run(d, &["sweep", "phase", "--steps", "4", "--out", "whole"]));
+    ok(run(
+        d,
+        &[
+            "sweep", "phase", "--steps", "4", "--shard", "2/2", "--out", "other",
+        ],
+    ));
+    ok(run(
+        d,
+        &["sweep", "phase", "--steps", "4", "--out", "whole"],
+    ));
     std::fs::create_dir(d.join("damaged")).unwrap();
     std::fs::copy(d.join("p2/shard.json"), d.join("damaged/shard.json")).unwrap();
     let csv = std::fs::read_to_string(d.join("p2/sweep.csv")).unwrap();
@@ -121,9 +151,15 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
     for (parts, says) in [
         (vec!["p1"], "parts missing: 2/2"),
         (vec!["p1", "p2", "p1"], "part 1/2 is given twice: p1 and p1"),
-        (vec!["p1", "other"], "other is a part of another sweep than p1"),
+        (
+            vec!["p1", "other"],
+            "other is a part of another sweep than p1",
+        ),
         (vec!["whole"], "whole/shard.json: cannot read"),
-        (vec!["p1", "damaged"], "damaged/sweep.csv:2: `8.75x` is not a number"),
+        (
+            vec!["p1", "damaged"],
+            "damaged/sweep.csv:2: `8.75x` is not a number",
+        ),
     ] {
         let mut args = vec!["merge"];
         args.extend(&parts);

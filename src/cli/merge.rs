@@ -56,8 +56,12 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
     let file = dir.join(SHARD_FILE);
     let name = cut(&file.display().to_string());
     let bad = |m: String| InputError(format!("{name}: {m}"));
-    let text = std::fs::read_to_string(&file)
-        .map_err(|e| bad(format!("cannot read ({e}); is {} a part of `sweep --shard`?", dir.display())))?;
+    let text = std::fs::read_to_string(&file).map_err(|e| {
+        bad(format!(
+            "cannot read ({e}); is {} a part of `sweep --shard`?",
+            dir.display()
+        ))
+    })?;
     let v: Value = serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
     let count = |k: &str| {
         v[k].as_u64()
@@ -76,14 +80,23 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
         rows: Vec::new(),
     };
     let (axes, _, _) = sweep_of(&part)?;
-    let rows = from_csv(&axes, &bytes)
-        .map_err(|m| InputError(format!("{}:{m}", csv_file.display()).replacen(":line ", ":", 1)))?;
+    let rows = from_csv(&axes, &bytes).map_err(|m| {
+        InputError(format!("{}:{m}", csv_file.display()).replacen(":line ", ":", 1))
+    })?;
     Ok(Part { rows, ..part })
 }
 
+/// What a part records of its sweep: the axes, the base design and the plot size.
+type SweepOf = (Vec<Axis>, Design, (u32, u32));
+
 /// The axes, base design and plot size a part records.
-fn sweep_of(part: &Part) -> Result<(Vec<Axis>, Design, (u32, u32)), InputError> {
-    let bad = || InputError(format!("{}: `sweep` is damaged", part.dir.join(SHARD_FILE).display()));
+fn sweep_of(part: &Part) -> Result<SweepOf, InputError> {
+    let bad = || {
+        InputError(format!(
+            "{}: `sweep` is damaged",
+            part.dir.join(SHARD_FILE).display()
+        ))
+    };
     let axes = part.sweep["axes"]
         .as_array()
         .ok_or_else(bad)?
@@ -101,7 +114,11 @@ fn sweep_of(part: &Part) -> Result<(Vec<Axis>, Design, (u32, u32)), InputError> 
         design.set(key, v).map_err(|_| bad())?;
     }
     let size = part.sweep["size"].as_array().ok_or_else(bad)?;
-    let side = |i: usize| size.get(i).and_then(Value::as_u64).and_then(|n| u32::try_from(n).ok());
+    let side = |i: usize| {
+        size.get(i)
+            .and_then(Value::as_u64)
+            .and_then(|n| u32::try_from(n).ok())
+    };
     let size = (side(0).ok_or_else(bad)?, side(1).ok_or_else(bad)?);
     // The record must be what `sweep` writes for these, so nothing in it is ignored.
     if identity(&axes, &design, size) != part.sweep {
@@ -142,7 +159,12 @@ fn join(parts: &[Part], axes: &[Axis]) -> Result<Vec<Row>, InputError> {
     }
     let grid = grid(axes);
     if grid.len() != first.points {
-        return Err(InputError(format!("{}: the grid has {} points, not {}", first.dir.display(), grid.len(), first.points)));
+        return Err(InputError(format!(
+            "{}: the grid has {} points, not {}",
+            first.dir.display(),
+            grid.len(),
+            first.points
+        )));
     }
     let parts: Vec<&Part> = by_index.into_iter().flatten().collect();
     for p in &parts {

@@ -80,7 +80,11 @@ pub(super) const PLOT_FILES: [&str; 3] = ["velocity.svg", "power.svg", "min_norm
 
 /// What makes two parts parts of the same sweep: the axes, every setting of the base design and
 /// the plot size.
-pub(super) fn identity(axes: &[Axis], design: &crate::Design, size: (u32, u32)) -> serde_json::Value {
+pub(super) fn identity(
+    axes: &[Axis],
+    design: &crate::Design,
+    size: (u32, u32),
+) -> serde_json::Value {
     let settings: serde_json::Map<String, serde_json::Value> = crate::model::PARAMS
         .iter()
         .filter_map(|p| Some((p.key.to_string(), design.get(p.key)?.into())))
@@ -168,7 +172,10 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
                 "sweep": identity(&axes, &design, size),
             });
             let text = serde_json::to_string_pretty(&part)? + "\n";
-            vec![("sweep.csv", to_csv(&axes, &rows)?), (SHARD_FILE, text.into_bytes())]
+            vec![
+                ("sweep.csv", to_csv(&axes, &rows)?),
+                (SHARD_FILE, text.into_bytes()),
+            ]
         }
     };
     let written = write_outputs(&args.out, contents).inspect_err(|_| {

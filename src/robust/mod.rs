@@ -358,8 +358,14 @@ mod tests {
         let designs = u.designs(&base).unwrap();
         let masses: Vec<f64> = designs.iter().map(|d| d.robot.vertical_mass).collect();
         let s = Stats::of(&masses);
-        assert!((s.mean / base.robot.vertical_mass - 1.0).abs() < 0.005, "{s:?}");
-        assert!((s.sd / (0.05 * base.robot.vertical_mass) - 1.0).abs() < 0.05, "{s:?}");
+        assert!(
+            (s.mean / base.robot.vertical_mass - 1.0).abs() < 0.005,
+            "{s:?}"
+        );
+        assert!(
+            (s.sd / (0.05 * base.robot.vertical_mass) - 1.0).abs() < 0.05,
+            "{s:?}"
+        );
         assert!(designs
             .iter()
             .all(|d| (0.0..=1.5).contains(&d.robot.friction_coefficient)));

@@ -127,7 +127,9 @@ mod tests {
         assert_eq!(rows, latin_hypercube(64, 3, 7));
         assert_ne!(rows, latin_hypercube(64, 3, 8));
         // Keys are paired at random, not in lockstep.
-        assert!(rows.iter().any(|r| (r[0] * 64.0) as usize != (r[1] * 64.0) as usize));
+        assert!(rows
+            .iter()
+            .any(|r| (r[0] * 64.0) as usize != (r[1] * 64.0) as usize));
     }
 
     #[test]
@@ -137,7 +139,10 @@ mod tests {
         assert!((normal_quantile(0.95) - 1.644_853_63).abs() < 1e-8);
         assert!((normal_quantile(0.001) + 3.090_232_31).abs() < 1e-8);
         for p in [1e-6, 0.01, 0.3, 0.5, 0.8, 0.999] {
-            assert!((normal_cdf(normal_quantile(p)) - p).abs() < 1e-7 * p.max(1e-2), "{p}");
+            assert!(
+                (normal_cdf(normal_quantile(p)) - p).abs() < 1e-7 * p.max(1e-2),
+                "{p}"
+            );
         }
         assert_eq!(normal_quantile(0.0), f64::NEG_INFINITY);
     }

@@ -11,9 +11,7 @@
 //!
 //! Errors name the file, the line, the key and what is allowed.
 
-use super::{
-    Distribution, Uncertain, Uncertainty, DEFAULT_SAMPLES, DEFAULT_SEED, SAMPLES_RANGE,
-};
+use super::{Distribution, Uncertain, Uncertainty, DEFAULT_SAMPLES, DEFAULT_SEED, SAMPLES_RANGE};
 use crate::model::preset::{line_of, number_of, read_text, PresetError};
 use crate::model::text::{cut, short_number};
 use crate::model::{spec, ParamSpec, PARAMS};
@@ -149,7 +147,10 @@ fn pair(spec: &ParamSpec, v: &DeValue<'_>, form: &str) -> Result<[f64; 2], Strin
         .as_array()
         .filter(|a| a.len() == 2)
         .ok_or_else(|| format!("`{}` must be {form}", spec.key))?;
-    let one = |item: &toml::Spanned<DeValue<'_>>| match (number_of(item.get_ref()), item.get_ref().as_str()) {
+    let one = |item: &toml::Spanned<DeValue<'_>>| match (
+        number_of(item.get_ref()),
+        item.get_ref().as_str(),
+    ) {
         (Some(n), _) => Ok(n),
         (None, Some(text)) => spec.parse(text),
         _ => Err(format!(
@@ -172,7 +173,8 @@ fn whole(v: &DeValue<'_>, key: &str, (lo, hi): (usize, usize)) -> Result<usize, 
 /// A seed, with the range of the optimiser's.
 fn seed_of(v: &DeValue<'_>) -> Result<u64, String> {
     let s = spec("seed").expect("seed is a key");
-    let n = number_of(v).ok_or_else(|| format!("`seed` must be a number, allowed {}", s.range_text()))?;
+    let n = number_of(v)
+        .ok_or_else(|| format!("`seed` must be a number, allowed {}", s.range_text()))?;
     s.check(n).map_err(|e| format!("`seed` {e}"))?;
     Ok(n as u64)
 }
@@ -196,7 +198,9 @@ mod tests {
                 sd: 20.0
             }
         );
-        assert!(from_preset("[drive]\nphase = 1\n", "u.toml").unwrap().is_none());
+        assert!(from_preset("[drive]\nphase = 1\n", "u.toml")
+            .unwrap()
+            .is_none());
         // The design part of such a preset still reads.
         assert!(crate::model::preset::parse(text, "u.toml").is_ok());
     }
@@ -204,19 +208,58 @@ mod tests {
     #[test]
     fn bad_sections_name_the_file_line_key_and_what_is_allowed() {
         for (bad, line, says) in [
-            ("[uncertainty]\nfriction = { uniform = [0, 1] }\n", 2, "unknown key `friction`; allowed: samples, seed, main_mass"),
-            ("[uncertainty]\n\ndamping = { lognormal = [1, 2] }\n", 3, "unknown distribution `lognormal`"),
-            ("[uncertainty]\nfriction_coefficient = { uniform = [0.3, 2] }\n", 2, "`friction_coefficient` upper bound must lie in [0, 1.5]"),
-            ("[uncertainty]\ndamping = { normal = [150, 0] }\n", 2, "sd > 0"),
-            ("[uncertainty]\ndamping = { normal = [150, 1] }\nsamples = 1\n", 3, "`samples` must be a whole number in [2, 4096]"),
-            ("[uncertainty]\ndamping = { normal = [150, 1] }\nsamples = 5000\n", 3, "[2, 4096]"),
+            (
+                "[uncertainty]\nfriction = { uniform = [0, 1] }\n",
+                2,
+                "unknown key `friction`; allowed: samples, seed, main_mass",
+            ),
+            (
+                "[uncertainty]\n\ndamping = { lognormal = [1, 2] }\n",
+                3,
+                "unknown distribution `lognormal`",
+            ),
+            (
+                "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 2] }\n",
+                2,
+                "`friction_coefficient` upper bound must lie in [0, 1.5]",
+            ),
+            (
+                "[uncertainty]\ndamping = { normal = [150, 0] }\n",
+                2,
+                "sd > 0",
+            ),
+            (
+                "[uncertainty]\ndamping = { normal = [150, 1] }\nsamples = 1\n",
+                3,
+                "`samples` must be a whole number in [2, 4096]",
+            ),
+            (
+                "[uncertainty]\ndamping = { normal = [150, 1] }\nsamples = 5000\n",
+                3,
+                "[2, 4096]",
+            ),
             ("[uncertainty]\nseed = 1\n", 1, "names no uncertain key"),
-            ("[uncertainty]\nsettle_tolerance = { relative = 0.1 }\n", 2, "unknown key `settle_tolerance`"),
-            ("[uncertainty]\nvertical_mass = { relative = 0 }\n", 2, "(0, 1]"),
-            ("[uncertainty]\nfrequency = { uniform = [\"5 kg\", 6000] }\n", 2, "Hz"),
+            (
+                "[uncertainty]\nsettle_tolerance = { relative = 0.1 }\n",
+                2,
+                "unknown key `settle_tolerance`",
+            ),
+            (
+                "[uncertainty]\nvertical_mass = { relative = 0 }\n",
+                2,
+                "(0, 1]",
+            ),
+            (
+                "[uncertainty]\nfrequency = { uniform = [\"5 kg\", 6000] }\n",
+                2,
+                "Hz",
+            ),
         ] {
             let e = from_preset(bad, "u.toml").unwrap_err().to_string();
-            assert!(e.starts_with(&format!("u.toml:{line}:")) && e.contains(says), "{bad}: {e}");
+            assert!(
+                e.starts_with(&format!("u.toml:{line}:")) && e.contains(says),
+                "{bad}: {e}"
+            );
         }
     }
 }
