@@ -33,6 +33,8 @@ fn latin_hypercube_statistics_agree_with_brute_force_monte_carlo() {
     let brute = Stats::of(&velocities);
     let lhs = r.stats("mean_velocity").unwrap();
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    let (p05, p95) = (percentile(&velocities, 0.05), percentile(&velocities, 0.95));
+    println!("v̄ LHS 512: {lhs:?}; brute force 2000: mean {} p05 {p05} p95 {p95}", brute.mean);
     assert!(rel(lhs.mean, brute.mean) < 0.01, "{lhs:?} vs {brute:?}");
     assert!(
         rel(lhs.p05, percentile(&velocities, 0.05)) < 0.02,
