@@ -4,6 +4,7 @@
 
 use crate::metrics::{evaluate, Evaluation};
 use crate::model::{spec, Design};
+use crate::robust::{self, RobustFigures, Uncertainty};
 use rayon::prelude::*;
 
 /// One swept axis: a preset key and its values.
@@ -142,25 +143,108 @@ pub fn run_shard(
     shard: Option<Shard>,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<Point> {
-    let points: Vec<Vec<f64>> = grid(axes)
-        .into_iter()
-        .enumerate()
-        .filter(|(k, _)| shard.is_none_or(|s| s.holds(*k)))
-        .map(|(_, p)| p)
-        .collect();
-    points
+    shard_points(axes, shard)
         .into_par_iter()
         .map(|values| {
-            let mut d = *base;
-            let set: Result<(), String> = axes
-                .iter()
-                .zip(&values)
-                .try_for_each(|(axis, &v)| d.set(&axis.key, v));
-            let result = set.and_then(|()| evaluate(&d).map_err(|e| e.to_string()));
+            let result = point_design(base, axes, &values)
+                .and_then(|d| evaluate(&d).map_err(|e| e.to_string()));
             progress();
             Point { values, result }
         })
         .collect()
+}
+
+/// The rows of sweep.csv for one part of the grid (all of it for `None`), with the robust
+/// band of each point under `uncertainty`; a point whose robust figures fail is a failed row.
+pub fn run_rows(
+    base: &Design,
+    axes: &[Axis],
+    shard: Option<Shard>,
+    uncertainty: Option<&Uncertainty>,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<Row> {
+    shard_points(axes, shard)
+        .into_par_iter()
+        .map(|values| {
+            let result = point_design(base, axes, &values).and_then(|d| {
+                let e = evaluate(&d).map_err(|e| e.to_string())?;
+                let band = uncertainty
+                    .map(|u| robust::evaluate(&d, u).map(|r| RowBand::of(&r)))
+                    .transpose()
+                    .map_err(|e| format!("robust figures: {e}"))?;
+                Ok(RowFigures {
+                    band,
+                    ..RowFigures::of(&e)
+                })
+            });
+            progress();
+            Row { values, result }
+        })
+        .collect()
+}
+
+/// The grid's points in one part (all for `None`), in grid order.
+fn shard_points(axes: &[Axis], shard: Option<Shard>) -> Vec<Vec<f64>> {
+    grid(axes)
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| shard.is_none_or(|s| s.holds(*k)))
+        .map(|(_, p)| p)
+        .collect()
+}
+
+/// `base` with the axes' keys set to a point's values.
+fn point_design(base: &Design, axes: &[Axis], values: &[f64]) -> Result<Design, String> {
+    let mut d = *base;
+    for (axis, &v) in axes.iter().zip(values) {
+        d.set(&axis.key, v)?;
+    }
+    Ok(d)
+}
+
+/// The figures of the band around a sweep's curves.
+pub const BAND_FIGURES: [&str; 3] = ["mean_velocity", "mean_power", "min_normal_force"];
+/// The statistics of each band figure in sweep.csv, in column order.
+pub const BAND_STATS: [&str; 3] = ["mean", "p05", "p95"];
+
+/// A row's robust columns: [`BAND_STATS`] of each of [`BAND_FIGURES`], and the separation
+/// probability.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RowBand {
+    /// `stats[figure][stat]`, SI.
+    pub stats: [[f64; 3]; 3],
+    /// Share of the sampled robots that lift off.
+    pub separation_probability: f64,
+}
+
+impl RowBand {
+    fn of(r: &RobustFigures) -> RowBand {
+        let stats = BAND_FIGURES.map(|f| {
+            let s = r.stats(f).expect("band figures are robust figures");
+            BAND_STATS.map(|n| s.get(n).expect("band statistics are statistics"))
+        });
+        RowBand {
+            stats,
+            separation_probability: r.separation_probability,
+        }
+    }
+
+    /// A figure's statistic by name.
+    pub fn get(&self, figure: &str, stat: &str) -> Option<f64> {
+        let f = BAND_FIGURES.iter().position(|k| *k == figure)?;
+        let s = BAND_STATS.iter().position(|k| *k == stat)?;
+        Some(self.stats[f][s])
+    }
+}
+
+/// The robust columns of a banded sweep.csv, after `error`.
+pub fn band_columns() -> Vec<String> {
+    let mut out: Vec<String> = BAND_FIGURES
+        .iter()
+        .flat_map(|f| BAND_STATS.iter().map(move |s| format!("{f}_{s}")))
+        .collect();
+    out.push("separation_probability".into());
+    out
 }
 
 /// The figures of a sweep's row: what sweep.csv holds and the plots draw (SI units).
@@ -174,6 +258,20 @@ pub struct RowFigures {
     pub min_normal_force: f64,
     /// Whether the robot lifts off.
     pub separated: bool,
+    /// The robust columns, in a sweep under uncertainty.
+    pub band: Option<RowBand>,
+}
+
+impl RowFigures {
+    fn of(e: &Evaluation) -> RowFigures {
+        RowFigures {
+            mean_velocity: e.mean_velocity,
+            mean_power: e.mean_power,
+            min_normal_force: e.min_normal_force,
+            separated: e.separated,
+            band: None,
+        }
+    }
 }
 
 /// One row of sweep.csv: the swept values and the figures, or why the point failed.
@@ -189,16 +287,7 @@ impl From<&Point> for Row {
     fn from(p: &Point) -> Row {
         Row {
             values: p.values.clone(),
-            result: p
-                .result
-                .as_ref()
-                .map_err(String::clone)
-                .map(|e| RowFigures {
-                    mean_velocity: e.mean_velocity,
-                    mean_power: e.mean_power,
-                    min_normal_force: e.min_normal_force,
-                    separated: e.separated,
-                }),
+            result: p.result.as_ref().map_err(String::clone).map(RowFigures::of),
         }
     }
 }
@@ -215,39 +304,57 @@ pub const FIGURE_COLUMNS: [&str; 5] = [
 /// The sweep as CSV: the swept keys, then `mean_velocity`, `mean_power`, `min_normal_force`,
 /// `separated` (SI units), and `error`: empty for an evaluated point; for a failed one, why it
 /// failed, with the figures left empty (never NaN). Numbers are written in their shortest
-/// exact form, so [`from_csv`] reads back the same values.
-pub fn to_csv(axes: &[Axis], rows: &[Row]) -> Result<Vec<u8>, csv::Error> {
+/// exact form, so [`from_csv`] reads back the same values. A `banded` sweep (under
+/// uncertainty) adds [`band_columns`], empty for a failed point.
+pub fn to_csv(axes: &[Axis], rows: &[Row], banded: bool) -> Result<Vec<u8>, csv::Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let mut header: Vec<String> = axes.iter().map(|a| a.key.clone()).collect();
-    header.extend(FIGURE_COLUMNS.map(String::from));
+    let header = header(axes, banded);
     w.write_record(&header)?;
     for p in rows {
         let mut row: Vec<String> = p.values.iter().map(|v| format!("{v:e}")).collect();
         match &p.result {
-            Ok(e) => row.extend([
-                format!("{:e}", e.mean_velocity),
-                format!("{:e}", e.mean_power),
-                format!("{:e}", e.min_normal_force),
-                e.separated.to_string(),
-                String::new(),
-            ]),
+            Ok(e) => {
+                row.extend([
+                    format!("{:e}", e.mean_velocity),
+                    format!("{:e}", e.mean_power),
+                    format!("{:e}", e.min_normal_force),
+                    e.separated.to_string(),
+                    String::new(),
+                ]);
+                if let Some(b) = e.band.filter(|_| banded) {
+                    row.extend(b.stats.iter().flatten().map(|v| format!("{v:e}")));
+                    row.push(format!("{:e}", b.separation_probability));
+                }
+            }
             Err(why) => {
                 row.extend(["", "", "", ""].map(String::from));
                 row.push(why.clone());
             }
         }
+        // A failed point's band cells are empty too.
+        row.resize(header.len(), String::new());
         w.write_record(&row)?;
     }
     w.into_inner().map_err(|e| e.into_error().into())
 }
 
-/// The rows of a sweep.csv that [`to_csv`] wrote for `axes`; an error names the line.
-pub fn from_csv(axes: &[Axis], bytes: &[u8]) -> Result<Vec<Row>, String> {
+/// The columns of sweep.csv.
+fn header(axes: &[Axis], banded: bool) -> Vec<String> {
+    let mut header: Vec<String> = axes.iter().map(|a| a.key.clone()).collect();
+    header.extend(FIGURE_COLUMNS.map(String::from));
+    if banded {
+        header.extend(band_columns());
+    }
+    header
+}
+
+/// The rows of a sweep.csv that [`to_csv`] wrote for `axes` (`banded` or not); an error names
+/// the line.
+pub fn from_csv(axes: &[Axis], bytes: &[u8], banded: bool) -> Result<Vec<Row>, String> {
     let mut r = csv::Reader::from_reader(bytes);
-    let mut expected: Vec<String> = axes.iter().map(|a| a.key.clone()).collect();
-    expected.extend(FIGURE_COLUMNS.map(String::from));
-    let header = r.headers().map_err(|e| format!("line 1: {e}"))?;
-    if header.iter().ne(expected.iter().map(String::as_str)) {
+    let expected = header(axes, banded);
+    let found = r.headers().map_err(|e| format!("line 1: {e}"))?;
+    if found.iter().ne(expected.iter().map(String::as_str)) {
         return Err(format!(
             "line 1: the columns are not {}",
             expected.join(",")
@@ -266,11 +373,11 @@ pub fn from_csv(axes: &[Axis], bytes: &[u8]) -> Result<Vec<Row>, String> {
                 )
             })
         };
-        if record.len() != n + FIGURE_COLUMNS.len() {
+        if record.len() != expected.len() {
             return Err(format!(
                 "line {line}: {} fields, expected {}",
                 record.len(),
-                n + 5
+                expected.len()
             ));
         }
         let values = (0..n).map(number).collect::<Result<Vec<f64>, String>>()?;
@@ -280,6 +387,16 @@ pub fn from_csv(axes: &[Axis], bytes: &[u8]) -> Result<Vec<Row>, String> {
                 mean_power: number(n + 1)?,
                 min_normal_force: number(n + 2)?,
                 separated: record[n + 3] == *"true",
+                band: if banded {
+                    let at = |f: usize, s: usize| number(n + 5 + 3 * f + s);
+                    let row = |f| Ok::<_, String>([at(f, 0)?, at(f, 1)?, at(f, 2)?]);
+                    Some(RowBand {
+                        stats: [row(0)?, row(1)?, row(2)?],
+                        separation_probability: number(n + 14)?,
+                    })
+                } else {
+                    None
+                },
             })
         } else {
             Err(record[n + 4].to_string())

@@ -34,7 +34,10 @@ fn latin_hypercube_statistics_agree_with_brute_force_monte_carlo() {
     let lhs = r.stats("mean_velocity").unwrap();
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();
     let (p05, p95) = (percentile(&velocities, 0.05), percentile(&velocities, 0.95));
-    println!("v̄ LHS 512: {lhs:?}; brute force 2000: mean {} p05 {p05} p95 {p95}", brute.mean);
+    println!(
+        "v̄ LHS 512: {lhs:?}; brute force 2000: mean {} p05 {p05} p95 {p95}",
+        brute.mean
+    );
     assert!(rel(lhs.mean, brute.mean) < 0.01, "{lhs:?} vs {brute:?}");
     assert!(
         rel(lhs.p05, percentile(&velocities, 0.05)) < 0.02,
@@ -213,4 +216,52 @@ fn bad_uncertainty_is_exit_2_naming_file_line_and_key() {
             assert!(out.stdout.is_empty());
         }
     }
+}
+
+#[test]
+fn a_sweep_under_uncertainty_writes_the_band_columns_and_draws_the_band() {
+    let dir = tempfile::tempdir().unwrap();
+    let preset = format!("{MU_UNIFORM}samples = 8\n");
+    std::fs::write(dir.path().join("p.toml"), preset).unwrap();
+    let args = [
+        "sweep", "phase", "--steps", "5", "--preset", "p.toml", "--out", "s",
+    ];
+    let out = stickslip(dir.path(), &args, "");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.path().join("s/sweep.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let u = uncertainty(&format!("{MU_UNIFORM}samples = 8\n"));
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let num = |name: &str| cells[col(name)].parse::<f64>().unwrap();
+        // Each row's band is the robust figures of its design.
+        let mut d = Design::table4();
+        d.drive.phase = num("phase");
+        let r = robust::evaluate(&d, &u).unwrap();
+        let v = r.stats("mean_velocity").unwrap();
+        assert_eq!(
+            (
+                num("mean_velocity_mean"),
+                num("mean_velocity_p05"),
+                num("mean_velocity_p95")
+            ),
+            (v.mean, v.p05, v.p95)
+        );
+        assert_eq!(num("separation_probability"), r.separation_probability);
+        assert_eq!(
+            num("mean_velocity"),
+            stickslip::evaluate(&d).unwrap().mean_velocity
+        );
+    }
+    let svg = std::fs::read_to_string(dir.path().join("s/velocity.svg")).unwrap();
+    assert!(
+        svg.contains(">p05<") && svg.contains(">p95<"),
+        "no band in the legend"
+    );
 }

@@ -171,3 +171,37 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
         assert!(!d.join("merged").exists(), "{parts:?}");
     }
 }
+
+#[test]
+fn a_robust_sweep_merges_identically_and_a_part_under_other_uncertainty_is_foreign() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let u = "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\nsamples = 4\n";
+    std::fs::write(d.join("u.toml"), u).unwrap();
+    std::fs::write(d.join("v.toml"), u.replace("samples = 4", "samples = 5")).unwrap();
+    let part = |out: &str, shard: Option<&str>, file: &str| {
+        let mut args = vec![
+            "sweep",
+            "phase",
+            "--steps",
+            "7",
+            "--uncertainty",
+            file,
+            "--out",
+            out,
+        ];
+        if let Some(s) = shard {
+            args.extend(["--shard", s]);
+        }
+        ok(run(d, &args));
+    };
+    part("whole", None, "u.toml");
+    part("p1", Some("1/2"), "u.toml");
+    part("p2", Some("2/2"), "u.toml");
+    part("q2", Some("2/2"), "v.toml");
+    ok(run(d, &["merge", "p1", "p2", "--out", "merged"]));
+    assert_same_files(&d.join("whole"), &d.join("merged"));
+    let out = run(d, &["merge", "p1", "q2", "--out", "other"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("q2 is a part of another sweep"));
+}

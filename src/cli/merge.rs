@@ -43,9 +43,10 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         .collect::<Result<Vec<Part>, InputError>>()?;
     let (axes, design, size) = sweep_of(&parts[0])?;
     let rows = join(&parts, &axes)?;
+    let banded = !parts[0].sweep["uncertainty"].is_null();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let written = write_outputs(&args.out, whole_files(&axes, &rows, size)?)?;
+    let written = write_outputs(&args.out, whole_files(&axes, &rows, size, banded)?)?;
     let extra = [("merged", Value::from(args.parts.len()))];
     super::provenance::write(&args.out, &super::provenance::record(None, &design, &extra))?;
     report(&rows, started.elapsed().as_secs_f64(), &written)
@@ -80,7 +81,8 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
         rows: Vec::new(),
     };
     let (axes, _, _) = sweep_of(&part)?;
-    let rows = from_csv(&axes, &bytes).map_err(|m| {
+    let banded = !part.sweep["uncertainty"].is_null();
+    let rows = from_csv(&axes, &bytes, banded).map_err(|m| {
         InputError(format!("{}:{m}", csv_file.display()).replacen(":line ", ":", 1))
     })?;
     Ok(Part { rows, ..part })
@@ -121,7 +123,7 @@ fn sweep_of(part: &Part) -> Result<SweepOf, InputError> {
     };
     let size = (side(0).ok_or_else(bad)?, side(1).ok_or_else(bad)?);
     // The record must be what `sweep` writes for these, so nothing in it is ignored.
-    if identity(&axes, &design, size) != part.sweep {
+    if identity(&axes, &design, size, &part.sweep["uncertainty"]) != part.sweep {
         return Err(bad());
     }
     Ok((axes, design, size))

@@ -5,7 +5,7 @@ use crate::model::preset::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
 use crate::report::plots::{line_plot, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
-use crate::sweep::{run_shard, to_csv, Axis, Row, Shard};
+use crate::sweep::{run_rows, to_csv, Axis, Row, Shard};
 use anyhow::Context;
 use std::f64::consts::PI;
 use std::io::Write;
@@ -70,6 +70,10 @@ pub struct Args {
     /// rows and shard.json what `stickslip merge` needs to join the parts.
     #[arg(long, value_name = "I/N", value_parser = Shard::parse)]
     shard: Option<Shard>,
+    /// Add each point's robust band (mean, p05, p95, separation probability) under this file's
+    /// `[uncertainty]` section (default: the preset's, if it has one).
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<PathBuf>,
 }
 
 /// The file of a part that says which sweep it belongs to and which part it is.
@@ -84,6 +88,7 @@ pub(super) fn identity(
     axes: &[Axis],
     design: &crate::Design,
     size: (u32, u32),
+    uncertainty: &serde_json::Value,
 ) -> serde_json::Value {
     let settings: serde_json::Map<String, serde_json::Value> = crate::model::PARAMS
         .iter()
@@ -93,7 +98,9 @@ pub(super) fn identity(
         .iter()
         .map(|a| serde_json::json!({"key": a.key, "values": a.values}))
         .collect();
-    serde_json::json!({"axes": axes, "settings": settings, "size": [size.0, size.1]})
+    serde_json::json!({
+        "axes": axes, "settings": settings, "size": [size.0, size.1], "uncertainty": uncertainty,
+    })
 }
 
 /// A sweep's default range (`from`, `to`), when it has one.
@@ -142,7 +149,9 @@ fn display(key: &str) -> (AxisSpec, f64) {
 
 pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     super::check_out_folder(&args.out)?;
-    let design = args.design.design()?;
+    let (design, _, text) = args.design.load_with_text()?;
+    let uncertainty =
+        super::simulate::uncertainty(&args.design, &text, args.uncertainty.as_deref())?;
     let axes = axes(args)?;
     // The folder is made before the (possibly long) run so that a bad --out fails at once.
     let created = !args.out.exists();
@@ -156,8 +165,10 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
             .expect("valid template"),
     );
     let started = Instant::now();
-    let points = run_shard(&design, &axes, args.shard, &|| bar.inc(1));
-    let rows: Vec<Row> = points.iter().map(Row::from).collect();
+    let rows = run_rows(&design, &axes, args.shard, uncertainty.as_ref(), &|| {
+        bar.inc(1)
+    });
+    let banded = uncertainty.is_some();
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
     let size = (
@@ -165,15 +176,15 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
         args.height.unwrap_or(DEFAULT_SIZE.1),
     );
     let contents = match args.shard {
-        None => whole_files(&axes, &rows, size)?,
+        None => whole_files(&axes, &rows, size, banded)?,
         Some(shard) => {
             let part = serde_json::json!({
                 "shard": shard.index, "of": shard.count, "points": grid_size,
-                "sweep": identity(&axes, &design, size),
+                "sweep": identity(&axes, &design, size, &uncertainty.as_ref().map(crate::robust::describe).into()),
             });
             let text = serde_json::to_string_pretty(&part)? + "\n";
             vec![
-                ("sweep.csv", to_csv(&axes, &rows)?),
+                ("sweep.csv", to_csv(&axes, &rows, banded)?),
                 (SHARD_FILE, text.into_bytes()),
             ]
         }
@@ -212,8 +223,9 @@ pub(super) fn whole_files(
     axes: &[Axis],
     rows: &[Row],
     size: (u32, u32),
+    banded: bool,
 ) -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
-    let mut contents = vec![("sweep.csv", to_csv(axes, rows)?)];
+    let mut contents = vec![("sweep.csv", to_csv(axes, rows, banded)?)];
     contents.extend(plots(axes, rows, size));
     Ok(contents)
 }
@@ -279,7 +291,8 @@ pub(super) fn write_outputs(
 }
 
 /// velocity.svg, power.svg and min_normal_force.svg of `size` pixels: against the last axis,
-/// one series per value of the first axis when there are two.
+/// one series per value of the first axis when there are two; under uncertainty each curve has
+/// its p05 and p95 curves beside it (the band).
 fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, Vec<u8>)> {
     let x = axes.last().expect("one axis at least");
     let (x_axis, x_scale) = display(&x.key);
@@ -293,45 +306,61 @@ fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, 
     } else {
         vec![("simulation".to_string(), points)]
     };
-    /// File, quantity, unit, and the value plotted in that unit.
-    type Figure = (
-        &'static str,
-        &'static str,
-        &'static str,
-        fn(&crate::sweep::RowFigures) -> f64,
-    );
-    let figures: [Figure; 3] = [
-        ("velocity.svg", "mean velocity v\u{304}", "mm/s", |e| {
-            e.mean_velocity * 1e3
-        }),
-        ("power.svg", "mean friction power P\u{304}", "mW", |e| {
-            e.mean_power * 1e3
-        }),
+    let banded = points
+        .iter()
+        .any(|p| p.result.as_ref().is_ok_and(|e| e.band.is_some()));
+    // File, figure key, quantity, unit, and the factor from SI to that unit.
+    let figures = [
+        (
+            "velocity.svg",
+            "mean_velocity",
+            "mean velocity v\u{304}",
+            "mm/s",
+            1e3,
+        ),
+        (
+            "power.svg",
+            "mean_power",
+            "mean friction power P\u{304}",
+            "mW",
+            1e3,
+        ),
         (
             "min_normal_force.svg",
+            "min_normal_force",
             "least normal force Nₘᵢₙ",
             "N",
-            |e| e.min_normal_force,
+            1.0,
         ),
     ];
     let mut svgs = Vec::new();
-    for (file, quantity, unit, value) in figures {
-        let series = groups
-            .iter()
-            .map(|(label, chunk)| Series {
-                label: label.clone(),
-                points: chunk
-                    .iter()
-                    .map(|p| {
-                        let xv = p.values[p.values.len() - 1] * x_scale;
-                        match &p.result {
-                            Ok(e) => (xv, value(e), e.separated),
-                            Err(_) => (xv, f64::NAN, false),
-                        }
-                    })
-                    .collect(),
-            })
-            .collect();
+    for (file, key, quantity, unit, factor) in figures {
+        let curve = |label: String, chunk: &[Row], stat: Option<&str>| Series {
+            label,
+            points: chunk
+                .iter()
+                .map(|p| {
+                    let xv = p.values[p.values.len() - 1] * x_scale;
+                    let y = p.result.as_ref().ok().and_then(|e| match stat {
+                        None => Some((row_value(e, key), e.separated)),
+                        Some(s) => Some((e.band?.get(key, s)?, false)),
+                    });
+                    y.map_or((xv, f64::NAN, false), |(y, sep)| (xv, y * factor, sep))
+                })
+                .collect(),
+        };
+        let mut series = Vec::new();
+        for (label, chunk) in &groups {
+            series.push(curve(label.clone(), chunk, None));
+            if banded {
+                let name = |s: &str| match axes.len() {
+                    2 => format!("{label} {s}"),
+                    _ => s.to_string(),
+                };
+                series.push(curve(name("p05"), chunk, Some("p05")));
+                series.push(curve(name("p95"), chunk, Some("p95")));
+            }
+        }
         let plot = Plot {
             title: format!("{quantity} against {}", x_axis.name),
             x: x_axis.clone(),
@@ -346,4 +375,13 @@ fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, 
         svgs.push((file, line_plot(&plot).into_bytes()));
     }
     svgs
+}
+
+/// A nominal figure of a row by key (SI).
+fn row_value(e: &crate::sweep::RowFigures, key: &str) -> f64 {
+    match key {
+        "mean_velocity" => e.mean_velocity,
+        "mean_power" => e.mean_power,
+        _ => e.min_normal_force,
+    }
 }

@@ -301,6 +301,21 @@ pub fn to_json(r: &RobustFigures) -> Map<String, Value> {
     m
 }
 
+/// The uncertainty as JSON: each key with its distribution (SI), the samples and the seed; what
+/// a record of a run (a sweep part's shard.json) says it was.
+pub fn describe(u: &Uncertainty) -> Value {
+    let keys: Vec<Value> = u
+        .keys
+        .iter()
+        .map(|k| match k.distribution {
+            Distribution::Uniform { lo, hi } => json!({"key": k.spec.key, "uniform": [lo, hi]}),
+            Distribution::Normal { mean, sd } => json!({"key": k.spec.key, "normal": [mean, sd]}),
+            Distribution::Relative { share } => json!({"key": k.spec.key, "relative": share}),
+        })
+        .collect();
+    json!({"keys": keys, "samples": u.samples, "seed": u.seed})
+}
+
 /// Text lines for `simulate`: each figure's mean ± sd and p05–p95 in its display unit.
 pub fn to_text(r: &RobustFigures) -> String {
     let mut text = format!(
