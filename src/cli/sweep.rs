@@ -5,7 +5,7 @@ use crate::model::preset::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
 use crate::report::plots::{line_plot, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
-use crate::sweep::{run_rows, to_csv, Axis, Row, Shard};
+use crate::sweep::{run_rows, to_csv, Axis, Row, Shard, BAND_FIGURES};
 use anyhow::Context;
 use std::f64::consts::PI;
 use std::io::Write;
@@ -309,32 +309,16 @@ fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, 
     let banded = points
         .iter()
         .any(|p| p.result.as_ref().is_ok_and(|e| e.band.is_some()));
-    // File, figure key, quantity, unit, and the factor from SI to that unit.
-    let figures = [
-        (
-            "velocity.svg",
-            "mean_velocity",
-            "mean velocity v\u{304}",
-            "mm/s",
-            1e3,
-        ),
-        (
-            "power.svg",
-            "mean_power",
-            "mean friction power P\u{304}",
-            "mW",
-            1e3,
-        ),
-        (
-            "min_normal_force.svg",
-            "min_normal_force",
-            "least normal force Nₘᵢₙ",
-            "N",
-            1.0,
-        ),
+    // Quantity, unit, and the factor from SI to that unit, of each of BAND_FIGURES (the
+    // figures of PLOT_FILES, in order).
+    let looks = [
+        ("mean velocity v\u{304}", "mm/s", 1e3),
+        ("mean friction power P\u{304}", "mW", 1e3),
+        ("least normal force Nₘᵢₙ", "N", 1.0),
     ];
     let mut svgs = Vec::new();
-    for (file, key, quantity, unit, factor) in figures {
+    let figures = PLOT_FILES.into_iter().zip(BAND_FIGURES).zip(looks);
+    for ((file, key), (quantity, unit, factor)) in figures {
         let curve = |label: String, chunk: &[Row], stat: Option<&str>| Series {
             label,
             points: chunk

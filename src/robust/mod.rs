@@ -325,8 +325,14 @@ pub fn to_text(r: &RobustFigures) -> String {
     for (f, s) in &r.figures {
         let unit = f.quantity.display();
         let v = |x: f64| unit.from_si(x);
+        // A combining mark (the bar of v̄) takes no column: pad by what shows.
+        let marks = f
+            .label
+            .chars()
+            .filter(|c| ('\u{300}'..='\u{36f}').contains(c));
+        let width = 17 + marks.count();
         text += &format!(
-            "  {:<17} mean {:.6} sd {:.6} p05 {:.6} p95 {:.6} {}\n",
+            "  {:<width$} mean {:.6} sd {:.6} p05 {:.6} p95 {:.6} {}\n",
             f.label,
             v(s.mean),
             v(s.sd),
