@@ -3,6 +3,7 @@
 
 pub mod evaluate;
 mod explore;
+mod merge;
 mod optimize;
 mod plan;
 mod provenance;
@@ -110,6 +111,12 @@ impl DesignArgs {
     /// design after `--set`, whose `normal_force_margin` the default study uses). The preset is
     /// read once, so `--preset -` works too.
     pub fn load(&self) -> Result<(Design, Option<Study>), InputError> {
+        self.load_with_text().map(|(d, study, _)| (d, study))
+    }
+
+    /// [`DesignArgs::load`], and the preset's text for the other sections it may hold
+    /// (`[uncertainty]`).
+    pub fn load_with_text(&self) -> Result<(Design, Option<Study>, String), InputError> {
         let name = self.source_name();
         let text = match self.preset.as_deref() {
             Some(path) if is_stdio(path) => stdin_text(),
@@ -125,7 +132,7 @@ impl DesignArgs {
         d.check_consistency().map_err(InputError)?;
         let study =
             crate::study::from_preset(&text, &name, &d).map_err(|e| InputError(e.to_string()))?;
-        Ok((d, study))
+        Ok((d, study, text))
     }
 
     /// Where the design comes from, as messages and the explorer name it.
@@ -165,6 +172,8 @@ enum Command {
     Optimize(optimize::Args),
     /// The paper's sweeps around a design: CSV and SVG plots.
     Sweep(sweep::Args),
+    /// Join the parts of a sweep run with `sweep --shard I/N` into one sweep.csv and its plots.
+    Merge(merge::Args),
     /// Plan the least-power drive (V, f, φ) that reaches a wanted velocity without separation.
     Plan(plan::Args),
     /// Print a named design of the paper as a preset TOML (table1, table4, prototype).
@@ -241,6 +250,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Evaluate(args)) => evaluate::run(&args),
         Some(Command::Optimize(args)) => optimize::run(&args),
         Some(Command::Sweep(args)) => sweep::run_sweep(&args),
+        Some(Command::Merge(args)) => merge::run(&args),
         Some(Command::Plan(args)) => plan::run(&args),
         Some(Command::Preset { name }) => print_preset(&name),
         Some(Command::Completions { shell }) => shell::completions(shell, Cli::command()),

@@ -5,7 +5,7 @@ use crate::model::preset::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
 use crate::report::plots::{line_plot, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
-use crate::sweep::{run, to_csv, Axis, Point};
+use crate::sweep::{run_rows, to_csv, Axis, Row, Shard, BAND_FIGURES};
 use anyhow::Context;
 use std::f64::consts::PI;
 use std::io::Write;
@@ -66,6 +66,41 @@ pub struct Args {
     /// Height of the plots in pixels (default 560).
     #[arg(long, value_parser = clap::value_parser!(u32).range(300..=10_000))]
     height: Option<u32>,
+    /// Compute only the I-th of N interleaved parts of the grid (`3/8`): sweep.csv holds its
+    /// rows and shard.json what `stickslip merge` needs to join the parts.
+    #[arg(long, value_name = "I/N", value_parser = Shard::parse)]
+    shard: Option<Shard>,
+    /// Add each point's robust band (mean, p05, p95, separation probability) under this file's
+    /// `[uncertainty]` section (default: the preset's, if it has one).
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<PathBuf>,
+}
+
+/// The file of a part that says which sweep it belongs to and which part it is.
+pub(super) const SHARD_FILE: &str = "shard.json";
+
+/// The plots of a whole sweep.
+pub(super) const PLOT_FILES: [&str; 3] = ["velocity.svg", "power.svg", "min_normal_force.svg"];
+
+/// What makes two parts parts of the same sweep: the axes, every setting of the base design and
+/// the plot size.
+pub(super) fn identity(
+    axes: &[Axis],
+    design: &crate::Design,
+    size: (u32, u32),
+    uncertainty: &serde_json::Value,
+) -> serde_json::Value {
+    let settings: serde_json::Map<String, serde_json::Value> = crate::model::PARAMS
+        .iter()
+        .filter_map(|p| Some((p.key.to_string(), design.get(p.key)?.into())))
+        .collect();
+    let axes: Vec<serde_json::Value> = axes
+        .iter()
+        .map(|a| serde_json::json!({"key": a.key, "values": a.values}))
+        .collect();
+    serde_json::json!({
+        "axes": axes, "settings": settings, "size": [size.0, size.1], "uncertainty": uncertainty,
+    })
 }
 
 /// A sweep's default range (`from`, `to`), when it has one.
@@ -114,41 +149,66 @@ fn display(key: &str) -> (AxisSpec, f64) {
 
 pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     super::check_out_folder(&args.out)?;
-    let design = args.design.design()?;
+    let (design, _, text) = args.design.load_with_text()?;
+    let uncertainty =
+        super::simulate::uncertainty(&args.design, &text, args.uncertainty.as_deref())?;
     let axes = axes(args)?;
     // The folder is made before the (possibly long) run so that a bad --out fails at once.
     let created = !args.out.exists();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let total = axes.iter().map(|a| a.values.len()).product::<usize>() as u64;
+    let grid_size = axes.iter().map(|a| a.values.len()).product::<usize>();
+    let total = args.shard.map_or(grid_size, |s| s.len(grid_size)) as u64;
     let bar = indicatif::ProgressBar::new(total);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} designs {per_sec}")
             .expect("valid template"),
     );
     let started = Instant::now();
-    let points = run(&design, &axes, &|| bar.inc(1));
+    let rows = run_rows(&design, &axes, args.shard, uncertainty.as_ref(), &|| {
+        bar.inc(1)
+    });
+    let banded = uncertainty.is_some();
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
     let size = (
         args.width.unwrap_or(DEFAULT_SIZE.0),
         args.height.unwrap_or(DEFAULT_SIZE.1),
     );
-    let written = write_outputs(&args.out, &axes, &points, size).inspect_err(|_| {
+    let contents = match args.shard {
+        None => whole_files(&axes, &rows, size, banded)?,
+        Some(shard) => {
+            let part = serde_json::json!({
+                "shard": shard.index, "of": shard.count, "points": grid_size,
+                "sweep": identity(&axes, &design, size, &uncertainty.as_ref().map(crate::robust::describe).into()),
+            });
+            let text = serde_json::to_string_pretty(&part)? + "\n";
+            vec![
+                ("sweep.csv", to_csv(&axes, &rows, banded)?),
+                (SHARD_FILE, text.into_bytes()),
+            ]
+        }
+    };
+    let written = write_outputs(&args.out, contents).inspect_err(|_| {
         if created {
             // Only removes the folder if it is still empty: nothing new is left behind.
             let _ = std::fs::remove_dir(&args.out);
         }
     })?;
     super::provenance::write(&args.out, &super::provenance::record(None, &design, &[]))?;
-    let failed = points.iter().filter(|p| p.result.is_err()).count();
-    let separated = points
+    report(&rows, seconds, &written)
+}
+
+/// The closing line of a sweep or merge; exit 1 when a point failed.
+pub(super) fn report(rows: &[Row], seconds: f64, written: &[String]) -> anyhow::Result<ExitCode> {
+    let failed = rows.iter().filter(|p| p.result.is_err()).count();
+    let separated = rows
         .iter()
         .filter(|p| p.result.as_ref().is_ok_and(|e| e.separated))
         .count();
     write_stdout(&format!(
         "{} designs in {seconds:.2} s ({separated} separated, {failed} failed); wrote {}\n",
-        points.len(),
+        rows.len(),
         written.join(", ")
     ))?;
     Ok(if failed > 0 {
@@ -156,6 +216,18 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// sweep.csv and the plots of a whole sweep.
+pub(super) fn whole_files(
+    axes: &[Axis],
+    rows: &[Row],
+    size: (u32, u32),
+    banded: bool,
+) -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
+    let mut contents = vec![("sweep.csv", to_csv(axes, rows, banded)?)];
+    contents.extend(plots(axes, rows, size));
+    Ok(contents)
 }
 
 /// The swept axes from the options, every value checked: bad input is exit 2 before any run.
@@ -191,16 +263,14 @@ fn check_value(option: &str, key: &str, value: f64) -> Result<(), InputError> {
         .map_err(|e| InputError(format!("{option}: `{}` {e}", s.key)))
 }
 
-/// Writes sweep.csv and the plots as one set: every file goes to a temporary first, and they are
-/// renamed only when all were written, so the folder never mixes a new CSV with old plots.
-fn write_outputs(
+/// Writes the files of a sweep (or part) as one set: every file goes to a temporary first, and
+/// they are renamed only when all were written, so the folder never mixes a new CSV with old
+/// plots. The files of the other kind (a part's shard.json, a whole sweep's plots) left by an
+/// earlier run are then removed, so that the folder holds one kind.
+pub(super) fn write_outputs(
     dir: &Path,
-    axes: &[Axis],
-    points: &[Point],
-    size: (u32, u32),
+    contents: Vec<(&'static str, Vec<u8>)>,
 ) -> anyhow::Result<Vec<String>> {
-    let mut contents = vec![("sweep.csv", to_csv(axes, points)?)];
-    contents.extend(plots(axes, points, size));
     let mut files = Vec::new();
     for (name, bytes) in &contents {
         let mut file = AtomicFile::create(&dir.join(name))?;
@@ -212,15 +282,21 @@ fn write_outputs(
         .map(|f| f.path().display().to_string())
         .collect();
     commit_all(files)?;
+    for stale in PLOT_FILES.iter().chain([&SHARD_FILE]) {
+        if !contents.iter().any(|(name, _)| name == stale) {
+            let _ = std::fs::remove_file(dir.join(stale));
+        }
+    }
     Ok(written)
 }
 
 /// velocity.svg, power.svg and min_normal_force.svg of `size` pixels: against the last axis,
-/// one series per value of the first axis when there are two.
-fn plots(axes: &[Axis], points: &[Point], size: (u32, u32)) -> Vec<(&'static str, Vec<u8>)> {
+/// one series per value of the first axis when there are two; under uncertainty each curve has
+/// its p05 and p95 curves beside it (the band).
+fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, Vec<u8>)> {
     let x = axes.last().expect("one axis at least");
     let (x_axis, x_scale) = display(&x.key);
-    let groups: Vec<(String, &[Point])> = if axes.len() == 2 {
+    let groups: Vec<(String, &[Row])> = if axes.len() == 2 {
         axes[0]
             .values
             .iter()
@@ -230,45 +306,45 @@ fn plots(axes: &[Axis], points: &[Point], size: (u32, u32)) -> Vec<(&'static str
     } else {
         vec![("simulation".to_string(), points)]
     };
-    /// File, quantity, unit, and the value plotted in that unit.
-    type Figure = (
-        &'static str,
-        &'static str,
-        &'static str,
-        fn(&crate::metrics::Evaluation) -> f64,
-    );
-    let figures: [Figure; 3] = [
-        ("velocity.svg", "mean velocity v\u{304}", "mm/s", |e| {
-            e.mean_velocity * 1e3
-        }),
-        ("power.svg", "mean friction power P\u{304}", "mW", |e| {
-            e.mean_power * 1e3
-        }),
-        (
-            "min_normal_force.svg",
-            "least normal force Nₘᵢₙ",
-            "N",
-            |e| e.min_normal_force,
-        ),
+    let banded = points
+        .iter()
+        .any(|p| p.result.as_ref().is_ok_and(|e| e.band.is_some()));
+    // Quantity, unit, and the factor from SI to that unit, of each of BAND_FIGURES (the
+    // figures of PLOT_FILES, in order).
+    let looks = [
+        ("mean velocity v\u{304}", "mm/s", 1e3),
+        ("mean friction power P\u{304}", "mW", 1e3),
+        ("least normal force Nₘᵢₙ", "N", 1.0),
     ];
     let mut svgs = Vec::new();
-    for (file, quantity, unit, value) in figures {
-        let series = groups
-            .iter()
-            .map(|(label, chunk)| Series {
-                label: label.clone(),
-                points: chunk
-                    .iter()
-                    .map(|p| {
-                        let xv = p.values[p.values.len() - 1] * x_scale;
-                        match &p.result {
-                            Ok(e) => (xv, value(e), e.separated),
-                            Err(_) => (xv, f64::NAN, false),
-                        }
-                    })
-                    .collect(),
-            })
-            .collect();
+    let figures = PLOT_FILES.into_iter().zip(BAND_FIGURES).zip(looks);
+    for ((file, key), (quantity, unit, factor)) in figures {
+        let curve = |label: String, chunk: &[Row], stat: Option<&str>| Series {
+            label,
+            points: chunk
+                .iter()
+                .map(|p| {
+                    let xv = p.values[p.values.len() - 1] * x_scale;
+                    let y = p.result.as_ref().ok().and_then(|e| match stat {
+                        None => Some((row_value(e, key), e.separated)),
+                        Some(s) => Some((e.band?.get(key, s)?, false)),
+                    });
+                    y.map_or((xv, f64::NAN, false), |(y, sep)| (xv, y * factor, sep))
+                })
+                .collect(),
+        };
+        let mut series = Vec::new();
+        for (label, chunk) in &groups {
+            series.push(curve(label.clone(), chunk, None));
+            if banded {
+                let name = |s: &str| match axes.len() {
+                    2 => format!("{label} {s}"),
+                    _ => s.to_string(),
+                };
+                series.push(curve(name("p05"), chunk, Some("p05")));
+                series.push(curve(name("p95"), chunk, Some("p95")));
+            }
+        }
         let plot = Plot {
             title: format!("{quantity} against {}", x_axis.name),
             x: x_axis.clone(),
@@ -283,4 +359,13 @@ fn plots(axes: &[Axis], points: &[Point], size: (u32, u32)) -> Vec<(&'static str
         svgs.push((file, line_plot(&plot).into_bytes()));
     }
     svgs
+}
+
+/// A nominal figure of a row by key (SI).
+fn row_value(e: &crate::sweep::RowFigures, key: &str) -> f64 {
+    match key {
+        "mean_velocity" => e.mean_velocity,
+        "mean_power" => e.mean_power,
+        _ => e.min_normal_force,
+    }
 }

@@ -90,6 +90,8 @@ pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()>
         restore_terminal();
         default_hook(info);
     }));
+    // Before the terminal changes: a signal from then on must restore it.
+    install_signal_quit();
     let guard = TerminalGuard::enter()?;
     let backend = CrosstermBackend::new(BufWriter::with_capacity(1 << 16, std::io::stdout()));
     let mut term = Terminal::new(backend)?;
@@ -117,7 +119,7 @@ pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()>
                 }
             }
         })?;
-    on_signal_quit(workers.sender());
+    quit_on_signal_to(workers.sender());
     let result = run_loop(&mut term, app, &workers, &from_workers, &options.theme);
     drop(term);
     drop(guard);
@@ -130,17 +132,38 @@ pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()>
 /// itself: a safety net, since a handled SIGTERM no longer kills the process.
 const SIGNAL_GRACE: Duration = Duration::from_secs(2);
 
+/// Where a signal asks the loop to quit, once the loop exists; and whether one came before.
+static QUIT_TO: std::sync::Mutex<Option<std::sync::mpsc::Sender<Msg>>> =
+    std::sync::Mutex::new(None);
+static QUIT_ASKED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// SIGINT from outside the terminal (kill -INT), SIGTERM and SIGHUP (the SSH connection
 /// dropped) quit as Ctrl-C does, so the terminal is restored: raw mode off, the main screen
-/// back, the cursor shown.
-fn on_signal_quit(to_app: std::sync::mpsc::Sender<Msg>) {
+/// back, the cursor shown. Installed before the terminal is touched, so that a signal during
+/// start-up is not the default kill; one that comes before the loop exists is passed on by
+/// [`quit_on_signal_to`].
+fn install_signal_quit() {
     let _ = ctrlc::set_handler(move || {
-        let _ = to_app.send(Msg::Key(Key::Interrupt));
+        QUIT_ASKED.store(true, std::sync::atomic::Ordering::SeqCst);
+        let to_app = QUIT_TO.lock().ok().and_then(|t| t.clone());
+        if let Some(tx) = to_app {
+            let _ = tx.send(Msg::Key(Key::Interrupt));
+        }
         // Normally the process has ended long before this sleep is over.
         std::thread::sleep(SIGNAL_GRACE);
         restore_terminal();
         std::process::exit(1);
     });
+}
+
+/// Signals from now on go to the loop through `to_app`; a signal that came earlier is sent now.
+fn quit_on_signal_to(to_app: std::sync::mpsc::Sender<Msg>) {
+    if let Ok(mut slot) = QUIT_TO.lock() {
+        *slot = Some(to_app.clone());
+    }
+    if QUIT_ASKED.load(std::sync::atomic::Ordering::SeqCst) {
+        let _ = to_app.send(Msg::Key(Key::Interrupt));
+    }
 }
 
 /// What a run of the loop did, for benchmarks.
