@@ -18,6 +18,7 @@ pub mod app;
 pub mod cli;
 pub mod dynamics;
 pub mod figures;
+pub mod fit;
 pub mod fixtures;
 pub mod metrics;
 pub mod model;

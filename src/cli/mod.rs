@@ -3,6 +3,7 @@
 
 pub mod evaluate;
 mod explore;
+mod fit;
 mod optimize;
 mod plan;
 mod provenance;
@@ -165,6 +166,8 @@ enum Command {
     Optimize(optimize::Args),
     /// The paper's sweeps around a design: CSV and SVG plots.
     Sweep(sweep::Args),
+    /// Fit model parameters (friction, damping, ...) to measured velocities, with uncertainties.
+    Fit(fit::Args),
     /// Plan the least-power drive (V, f, φ) that reaches a wanted velocity without separation.
     Plan(plan::Args),
     /// Print a named design of the paper as a preset TOML (table1, table4, prototype).
@@ -242,6 +245,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Optimize(args)) => optimize::run(&args),
         Some(Command::Sweep(args)) => sweep::run_sweep(&args),
         Some(Command::Plan(args)) => plan::run(&args),
+        Some(Command::Fit(args)) => fit::run(&args),
         Some(Command::Preset { name }) => print_preset(&name),
         Some(Command::Completions { shell }) => shell::completions(shell, Cli::command()),
         Some(Command::Man { subcommand }) => shell::man(subcommand.as_deref(), Cli::command()),

@@ -1,0 +1,316 @@
+//! `stickslip fit --data measured.csv --free friction_coefficient,damping`: the model
+//! parameters that explain measured figures, with standard errors (docs/fit.md).
+
+use super::{is_stdio, write_stdout, DesignArgs, InputError, STDIN_NAME};
+use crate::fit::data::{self, Dataset};
+use crate::fit::{self, output, svg, Fit, Free, Settings};
+use crate::model::preset::{commit_all, round_significant, AtomicFile};
+use crate::model::text::cut;
+use crate::model::{spec, unknown_key_message, Design};
+use anyhow::Context;
+use serde_json::{json, Map, Value};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Options of `fit`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Args {
+    /// Measured data: CSV with a header of preset keys and measured figures, `-` for stdin.
+    #[arg(long, value_name = "FILE")]
+    data: PathBuf,
+    /// The preset keys to fit, comma-separated (e.g. friction_coefficient,damping).
+    #[arg(long, value_delimiter = ',', required = true, value_name = "KEY,...")]
+    free: Vec<String>,
+    /// Bounds of a free key, e.g. `--bounds damping=50..500` (units allowed); default its range.
+    #[arg(long = "bounds", value_name = "KEY=LO..HI")]
+    bounds: Vec<String>,
+    #[command(flatten)]
+    design: DesignArgs,
+    /// Folder for fitted.toml, residuals.csv and fit.svg.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Seed of the starts' Latin hypercube.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print the report as one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The free keys with their bounds, checked: known, fittable, not a data column, bounds within
+/// the key's range.
+fn free_parameters(args: &Args, data: &Dataset) -> Result<Vec<Free>, InputError> {
+    let mut free: Vec<Free> = Vec::new();
+    for key in &args.free {
+        let bad = |m: String| InputError(format!("--free {}: {m}", cut(key)));
+        let p = spec(key.trim()).ok_or_else(|| bad(unknown_key_message(key.trim())))?;
+        data::fittable(p).map_err(bad)?;
+        if data.inputs.contains(&p) {
+            return Err(bad(format!(
+                "`{}` is a column of the data, set per row",
+                p.key
+            )));
+        }
+        if free.iter().any(|f| f.spec == p) {
+            return Err(bad(format!("`{}` is given twice", p.key)));
+        }
+        free.push(Free {
+            spec: p,
+            lo: p.min,
+            hi: p.max,
+        });
+    }
+    for b in &args.bounds {
+        apply_bounds(b, &mut free).map_err(|m| InputError(format!("--bounds {}: {m}", cut(b))))?;
+    }
+    Ok(free)
+}
+
+/// Applies `KEY=LO..HI` to its free parameter.
+fn apply_bounds(text: &str, free: &mut [Free]) -> Result<(), String> {
+    let (key, range) = text.split_once('=').ok_or("expected KEY=LO..HI")?;
+    let (lo, hi) = range.split_once("..").ok_or("expected KEY=LO..HI")?;
+    let f = free
+        .iter_mut()
+        .find(|f| spec(key.trim()) == Some(f.spec))
+        .ok_or_else(|| format!("`{}` is not a free parameter (--free)", cut(key.trim())))?;
+    let (lo, hi) = (f.spec.parse(lo)?, f.spec.parse(hi)?);
+    f.spec
+        .check(lo)
+        .and(f.spec.check(hi))
+        .map_err(|e| format!("`{}` {e}", f.spec.key))?;
+    if lo >= hi {
+        return Err("the lower bound must be below the upper".into());
+    }
+    (f.lo, f.hi) = (lo, hi);
+    Ok(())
+}
+
+/// The data's text and the name messages give it.
+fn data_text(path: &Path) -> Result<(String, String), InputError> {
+    let (name, bytes) = if is_stdio(path) {
+        let mut bytes = Vec::new();
+        std::io::stdin()
+            .lock()
+            .read_to_end(&mut bytes)
+            .map_err(|e| InputError(format!("{STDIN_NAME}: cannot read: {e}")))?;
+        (STDIN_NAME.to_string(), bytes)
+    } else {
+        let name = path.display().to_string();
+        let bytes = std::fs::read(path)
+            .map_err(|e| InputError(format!("{}: cannot read: {e}", cut(&name))))?;
+        (name, bytes)
+    };
+    let text = String::from_utf8(bytes)
+        .map_err(|_| InputError(format!("{}: not UTF-8 text", cut(&name))))?;
+    Ok((text, name))
+}
+
+/// Refuses data too few for the free parameters.
+fn check_counts(data: &Dataset, free: &[Free]) -> Result<(), InputError> {
+    let (rows, p) = (data.rows.len(), free.len());
+    if rows < p {
+        return Err(InputError(format!(
+            "{}: {rows} rows cannot determine {p} free parameters; give at least {p}",
+            data.source_name
+        )));
+    }
+    if rows * data.measured.len() <= p && !data.has_sd() {
+        return Err(InputError(format!(
+            "{}: without `{}` columns the scatter is estimated from the residuals, which needs \
+             more measured values than free parameters ({p})",
+            data.source_name,
+            data::SD_SUFFIX
+        )));
+    }
+    Ok(())
+}
+
+pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    if is_stdio(&args.data) && args.design.preset.as_deref().is_some_and(is_stdio) {
+        return Err(
+            InputError("--data - and --preset -: only one can come from stdin".into()).into(),
+        );
+    }
+    if let Some(out) = &args.out {
+        super::check_out_folder(out)?;
+    }
+    let base = args.design.design()?;
+    let (text, name) = data_text(&args.data)?;
+    let data = data::read(&text, &name, &base).map_err(InputError)?;
+    let free = free_parameters(args, &data)?;
+    check_counts(&data, &free)?;
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {pos} evaluations {per_sec}")
+            .expect("valid template"),
+    );
+    let started = Instant::now();
+    let settings = Settings::for_parameters(free.len(), args.seed);
+    let result = fit::fit(&base, &data, &free, &settings, &|n| bar.inc(n));
+    bar.finish_and_clear();
+    let fit = result.map_err(|e| anyhow::anyhow!("fit failed: {e}"))?;
+    let seconds = started.elapsed().as_secs_f64();
+    let written = match &args.out {
+        Some(dir) => write_outputs(dir, &base, &data, &free, &fit)?,
+        None => Vec::new(),
+    };
+    let report = if args.json {
+        let mut o = report_json(&data, &fit);
+        o.insert("seconds".into(), json!(seconds));
+        format!("{}\n", Value::Object(o))
+    } else {
+        report_text(&base, &data, &free, &fit, seconds, &written)
+    };
+    write_stdout(&report)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes the three files as one set (all or none).
+fn write_outputs(
+    dir: &Path,
+    base: &Design,
+    data: &Dataset,
+    free: &[Free],
+    fit: &Fit,
+) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let contents = [
+        ("fitted.toml", output::fitted_toml(base, data, free, fit)),
+        ("residuals.csv", output::residuals_csv(data, fit)),
+        (
+            "fit.svg",
+            svg::fit_svg(&output::plot(data, base, free, fit)),
+        ),
+    ];
+    let mut files = Vec::new();
+    for (file, text) in &contents {
+        let mut f = AtomicFile::create(&dir.join(file))?;
+        f.write_all(text.as_bytes()).map_err(|e| f.error(e))?;
+        files.push(f);
+    }
+    let paths = files.iter().map(|f| f.path().to_path_buf()).collect();
+    commit_all(files)?;
+    Ok(paths)
+}
+
+/// The report as the issue's JSON object (SI values).
+pub fn report_json(data: &Dataset, fit: &Fit) -> Map<String, Value> {
+    let s = &fit.statistics;
+    let parameters: Map<String, Value> = s
+        .parameters
+        .iter()
+        .map(|p| (p.key.to_string(), json!({"value": p.value, "standard_error": p.standard_error, "at_bound": p.at_bound})))
+        .collect();
+    let correlation: Map<String, Value> = s
+        .parameters
+        .iter()
+        .zip(&s.correlation)
+        .map(|(p, row)| {
+            let inner: Map<String, Value> = s
+                .parameters
+                .iter()
+                .zip(row)
+                .map(|(q, c)| (q.key.to_string(), json!(c)))
+                .collect();
+            (p.key.to_string(), Value::Object(inner))
+        })
+        .collect();
+    let mut o = Map::new();
+    o.insert("parameters".into(), Value::Object(parameters));
+    o.insert("correlation".into(), Value::Object(correlation));
+    o.insert("chi2".into(), json!(s.chi2));
+    o.insert("reduced_chi2".into(), json!(s.reduced_chi2));
+    o.insert("rms".into(), json!(s.rms));
+    o.insert("r2".into(), json!(s.r2));
+    o.insert("rows".into(), json!(data.rows.len()));
+    o.insert("evaluations".into(), json!(fit.solution.evaluations));
+    o.insert("warnings".into(), json!(s.warnings));
+    o
+}
+
+/// A value in the key's display unit, at 6 significant digits.
+fn shown(p: &crate::model::ParamSpec, v: f64) -> String {
+    let u = p.display();
+    let unit = if u.symbol.is_empty() {
+        String::new()
+    } else {
+        format!(" {}", u.symbol)
+    };
+    format!("{}{unit}", round_significant(u.from_si(v), 6))
+}
+
+fn report_text(
+    base: &Design,
+    data: &Dataset,
+    free: &[Free],
+    fit: &Fit,
+    seconds: f64,
+    written: &[PathBuf],
+) -> String {
+    let s = &fit.statistics;
+    let measured: Vec<&str> = data.measured.iter().map(|m| m.figure.key).collect();
+    let weights = if s.sd_given {
+        "weighted by their sd"
+    } else {
+        "equal weights, scatter from the residuals"
+    };
+    let mut out = vec![format!(
+        "fit to {} rows of {} ({}; {weights}): {} evaluations in {seconds:.2} s",
+        data.rows.len(),
+        cut(&data.source_name),
+        measured.join(", "),
+        fit.solution.evaluations
+    )];
+    out.push(format!(
+        "{:<22} {:<20} {:<20} {}",
+        "parameter", "value", "standard error", "prior"
+    ));
+    for (p, f) in s.parameters.iter().zip(free) {
+        let se = p
+            .standard_error
+            .map_or("undetermined".into(), |e| shown(f.spec, e));
+        let prior = f
+            .spec
+            .get(base)
+            .map_or("unset".into(), |v| shown(f.spec, v));
+        let bound = if p.at_bound { "  (on a bound)" } else { "" };
+        out.push(format!(
+            "{:<22} {:<20} {:<20} {prior}{bound}",
+            p.key,
+            shown(f.spec, p.value),
+            se
+        ));
+    }
+    for i in 0..free.len() {
+        for j in i + 1..free.len() {
+            let c = s.correlation[i][j].map_or("undefined".into(), |c| format!("{c:.3}"));
+            out.push(format!(
+                "correlation {} / {}: {c}",
+                free[i].spec.key, free[j].spec.key
+            ));
+        }
+    }
+    let opt = |v: Option<f64>, d: usize| v.map_or("undefined".into(), |v| format!("{v:.d$}"));
+    let rms = if s.sd_given {
+        format!("{:.4} sd", s.rms)
+    } else {
+        format!("{:.4e} (SI)", s.rms)
+    };
+    out.push(format!(
+        "chi2 {:.4}, reduced chi2 {} ({} degrees of freedom), rms residual {rms}, R2 {}",
+        s.chi2,
+        opt(s.reduced_chi2, 4),
+        s.residual_count.saturating_sub(free.len()),
+        opt(s.r2, 6)
+    ));
+    out.extend(s.warnings.iter().map(|w| format!("warning: {w}")));
+    if !written.is_empty() {
+        let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+        out.push(format!("wrote {}", names.join(", ")));
+    }
+    out.push(String::new());
+    out.join("\n")
+}

@@ -1,0 +1,251 @@
+//! What `fit --out` writes: `fitted.toml`, `residuals.csv` and the curves of `fit.svg`.
+
+use super::data::Dataset;
+use super::svg::{Axis, FitPlot};
+use super::{fitted_design, Fit, Free};
+use crate::metrics::evaluate;
+use crate::model::preset;
+use crate::model::units::Quantity;
+use crate::model::Design;
+use crate::report::plots::ticks::Scale;
+use rayon::prelude::*;
+use std::fmt::Write as _;
+
+/// Points along the figure's curves.
+pub const CURVE_POINTS: usize = 41;
+
+/// The statistics as comment lines (for `fitted.toml`).
+pub fn summary_lines(data: &Dataset, free: &[Free], fit: &Fit) -> Vec<String> {
+    let s = &fit.statistics;
+    let mut out = vec![format!(
+        "fitted by stickslip fit to {} ({} rows, {}); stickslip {}",
+        data.source_name,
+        data.rows.len(),
+        data.measured
+            .iter()
+            .map(|m| m.figure.key)
+            .collect::<Vec<_>>()
+            .join(", "),
+        env!("CARGO_PKG_VERSION")
+    )];
+    for (p, f) in s.parameters.iter().zip(free) {
+        let se = p
+            .standard_error
+            .map_or("undetermined".into(), |e| format!("{e:e}"));
+        let unit = if f.spec.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", f.spec.unit)
+        };
+        out.push(format!(
+            "{} = {:e} ± {se}{unit}{}",
+            p.key,
+            p.value,
+            if p.at_bound { " (on a bound)" } else { "" }
+        ));
+    }
+    let opt = |v: Option<f64>| v.map_or("undefined".into(), |v| format!("{v:.6e}"));
+    out.push(format!(
+        "chi2 {:.6e}, reduced chi2 {}, rms {:.6e}, R2 {}, {} evaluations",
+        s.chi2,
+        opt(s.reduced_chi2),
+        s.rms,
+        opt(s.r2),
+        fit.solution.evaluations
+    ));
+    out.extend(s.warnings.iter().map(|w| format!("warning: {w}")));
+    out
+}
+
+/// `fitted.toml`: the base preset with the fitted values, the statistics as its first comments.
+pub fn fitted_toml(base: &Design, data: &Dataset, free: &[Free], fit: &Fit) -> String {
+    let design = fitted_design(base, free, &fit.solution.values);
+    preset::to_toml_with(
+        &design,
+        "fitted to measured data by stickslip fit",
+        &summary_lines(data, free, fit),
+    )
+}
+
+/// `residuals.csv`: per row its inputs, then per measured figure the measured value, the model,
+/// the residual (model − measured) and the normalised residual (over sd, or over the RMS
+/// residual without sds). SI, `{:e}`.
+pub fn residuals_csv(data: &Dataset, fit: &Fit) -> String {
+    let mut out = String::from("row");
+    for p in &data.inputs {
+        let _ = write!(out, ",{}", p.key);
+    }
+    for m in &data.measured {
+        let k = m.figure.key;
+        let _ = write!(out, ",{k}_measured,{k}_model,{k}_residual,{k}_normalised");
+    }
+    out.push('\n');
+    let n = data.measured.len();
+    let rms = fit.statistics.rms;
+    for (i, inputs) in data.rows.iter().enumerate() {
+        let _ = write!(out, "{}", i + 1);
+        for v in inputs {
+            let _ = write!(out, ",{v:e}");
+        }
+        for (s, m) in data.measured.iter().enumerate() {
+            let (y, model) = (m.values[i], fit.solution.model[i * n + s]);
+            let sigma = m.sd.as_ref().map_or(rms, |sd| sd[i]);
+            let _ = write!(
+                out,
+                ",{y:e},{model:e},{:e},{:e}",
+                model - y,
+                (model - y) / sigma
+            );
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// The input column the figure runs along: the one with the most distinct values.
+fn varying_column(data: &Dataset) -> Option<usize> {
+    let distinct = |c: usize| {
+        let mut v: Vec<f64> = data.rows.iter().map(|r| r[c]).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v.len()
+    };
+    (0..data.inputs.len())
+        .map(|c| (distinct(c), c))
+        .filter(|&(n, _)| n > 1)
+        .max_by(|a, b| a.0.cmp(&b.0).then(b.1.cmp(&a.1)))
+        .map(|(_, c)| c)
+}
+
+/// The rows of the largest group that share every input but column `c` (first group on a tie).
+fn group_along(data: &Dataset, c: usize) -> Vec<usize> {
+    let others = |i: usize| -> Vec<u64> {
+        data.rows[i]
+            .iter()
+            .enumerate()
+            .filter(|&(k, _)| k != c)
+            .map(|(_, v)| v.to_bits())
+            .collect()
+    };
+    let mut best: Vec<usize> = Vec::new();
+    for i in 0..data.rows.len() {
+        let key = others(i);
+        let group: Vec<usize> = (0..data.rows.len()).filter(|&j| others(j) == key).collect();
+        if group.len() > best.len() {
+            best = group;
+        }
+    }
+    best
+}
+
+/// The model's first measured figure along column `c` from `row`, at the given free values.
+fn curve(
+    data: &Dataset,
+    base: &Design,
+    free: &[Free],
+    values: &[f64],
+    row: usize,
+    c: usize,
+    xs: &[f64],
+) -> Vec<f64> {
+    let figure = data.measured[0].figure;
+    xs.par_iter()
+        .map(|&x| {
+            let mut d = fitted_design(&data.design(base, row), free, values);
+            if data.inputs[c].set(&mut d, x).is_err() {
+                return f64::NAN;
+            }
+            evaluate(&d).map_or(f64::NAN, |e| figure.of(&e))
+        })
+        .collect()
+}
+
+/// The figure: the first measured figure of the rows along the most varying column, with the
+/// fitted and the prior (preset) model's curves. Without a varying column it runs along the
+/// row number and has no curves.
+pub fn plot(data: &Dataset, base: &Design, free: &[Free], fit: &Fit) -> FitPlot {
+    let m = &data.measured[0];
+    let y_unit = m.figure.quantity.display();
+    let y = |v: f64| y_unit.from_si(v);
+    let scatter = fit.statistics.rms;
+    let err = |i: usize| m.sd.as_ref().map_or(scatter, |sd| sd[i]);
+    let n = data.measured.len();
+    let y_axis = Axis {
+        label: format!("{} ({})", m.figure.label, y_unit.symbol),
+        scale: Scale::Linear,
+    };
+    let title = |along: &str| format!("{}: measured and model{along}", m.figure.label);
+    let Some(c) = varying_column(data) else {
+        let points = (0..data.rows.len())
+            .map(|i| ((i + 1) as f64, y(m.values[i]), y(err(i))))
+            .collect();
+        let fitted = (0..data.rows.len())
+            .map(|i| ((i + 1) as f64, y(fit.solution.model[i * n])))
+            .collect();
+        return FitPlot {
+            title: title(" per row"),
+            x: Axis {
+                label: "row".into(),
+                scale: Scale::Linear,
+            },
+            y: y_axis,
+            points,
+            fitted,
+            prior: Vec::new(),
+        };
+    };
+    let p = data.inputs[c];
+    let (x_unit, scale) = match p.quantity {
+        Quantity::Angle => (p.quantity.units()[0], Scale::Pi),
+        q => (q.display(), Scale::Linear),
+    };
+    let group = group_along(data, c);
+    let xs_of = |i: usize| data.rows[i][c];
+    let lo = group
+        .iter()
+        .map(|&i| xs_of(i))
+        .fold(f64::INFINITY, f64::min);
+    let hi = group
+        .iter()
+        .map(|&i| xs_of(i))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let xs: Vec<f64> = (0..CURVE_POINTS)
+        .map(|k| lo + (hi - lo) * k as f64 / (CURVE_POINTS - 1) as f64)
+        .collect();
+    let prior: Vec<f64> = free
+        .iter()
+        .map(|f| f.spec.get(base).unwrap_or(f.lo))
+        .collect();
+    let along = |values: &[f64]| -> Vec<(f64, f64)> {
+        let ys = curve(data, base, free, values, group[0], c, &xs);
+        xs.iter()
+            .zip(ys)
+            .map(|(&x, v)| (x_unit.from_si(x), y(v)))
+            .collect()
+    };
+    let points = group
+        .iter()
+        .map(|&i| (x_unit.from_si(xs_of(i)), y(m.values[i]), y(err(i))))
+        .collect();
+    let unit = if x_unit.symbol.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", x_unit.symbol)
+    };
+    FitPlot {
+        title: format!(
+            "{} ({} of {} rows)",
+            title(&format!(" along {}", p.key)),
+            group.len(),
+            data.rows.len()
+        ),
+        x: Axis {
+            label: format!("{} {}{unit}", p.key, p.label),
+            scale,
+        },
+        y: y_axis,
+        fitted: along(&fit.solution.values),
+        prior: along(&prior),
+        points,
+    }
+}
