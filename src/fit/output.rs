@@ -232,9 +232,28 @@ pub fn plot(data: &Dataset, base: &Design, free: &[Free], fit: &Fit) -> FitPlot 
     } else {
         format!(" ({})", x_unit.symbol)
     };
+    let fixed: Vec<String> = (0..data.inputs.len())
+        .filter(|&k| k != c)
+        .map(|k| {
+            let q = data.inputs[k];
+            let u = q.display();
+            let v = crate::model::preset::round_significant(u.from_si(data.rows[group[0]][k]), 4);
+            format!(
+                "{} {v}{}{}",
+                q.key,
+                if u.symbol.is_empty() { "" } else { " " },
+                u.symbol
+            )
+        })
+        .collect();
+    let at = if fixed.is_empty() {
+        String::new()
+    } else {
+        format!(", {}", fixed.join(", "))
+    };
     FitPlot {
         title: format!(
-            "{} ({} of {} rows)",
+            "{} ({} of {} rows{at})",
             title(&format!(" along {}", p.key)),
             group.len(),
             data.rows.len()
