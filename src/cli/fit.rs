@@ -264,10 +264,24 @@ fn report_text(
         measured.join(", "),
         fit.solution.evaluations
     )];
-    out.push(format!(
-        "{:<22} {:<20} {:<20} {}",
-        "parameter", "value", "standard error", "prior"
-    ));
+    out.extend(parameter_lines(base, free, fit));
+    out.push(figures_line(s, free.len()));
+    out.extend(s.warnings.iter().map(|w| format!("warning: {w}")));
+    if !written.is_empty() {
+        let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+        out.push(format!("wrote {}", names.join(", ")));
+    }
+    out.push(String::new());
+    out.join("\n")
+}
+
+/// The table of fitted values and the correlations of each pair.
+fn parameter_lines(base: &Design, free: &[Free], fit: &Fit) -> Vec<String> {
+    let s = &fit.statistics;
+    let mut out = vec![format!(
+        "{:<22} {:<20} {:<20} prior",
+        "parameter", "value", "standard error"
+    )];
     for (p, f) in s.parameters.iter().zip(free) {
         let se = p
             .standard_error
@@ -277,40 +291,32 @@ fn report_text(
             .get(base)
             .map_or("unset".into(), |v| shown(f.spec, v));
         let bound = if p.at_bound { "  (on a bound)" } else { "" };
-        out.push(format!(
-            "{:<22} {:<20} {:<20} {prior}{bound}",
-            p.key,
-            shown(f.spec, p.value),
-            se
-        ));
+        let value = shown(f.spec, p.value);
+        out.push(format!("{:<22} {value:<20} {se:<20} {prior}{bound}", p.key));
     }
     for i in 0..free.len() {
         for j in i + 1..free.len() {
             let c = s.correlation[i][j].map_or("undefined".into(), |c| format!("{c:.3}"));
-            out.push(format!(
-                "correlation {} / {}: {c}",
-                free[i].spec.key, free[j].spec.key
-            ));
+            let (a, b) = (free[i].spec.key, free[j].spec.key);
+            out.push(format!("correlation {a} / {b}: {c}"));
         }
     }
+    out
+}
+
+/// χ², reduced χ², rms and R² in one line.
+fn figures_line(s: &crate::fit::Statistics, p: usize) -> String {
     let opt = |v: Option<f64>, d: usize| v.map_or("undefined".into(), |v| format!("{v:.d$}"));
     let rms = if s.sd_given {
         format!("{:.4} sd", s.rms)
     } else {
         format!("{:.4e} (SI)", s.rms)
     };
-    out.push(format!(
+    format!(
         "chi2 {:.4}, reduced chi2 {} ({} degrees of freedom), rms residual {rms}, R2 {}",
         s.chi2,
         opt(s.reduced_chi2, 4),
-        s.residual_count.saturating_sub(free.len()),
+        s.residual_count.saturating_sub(p),
         opt(s.r2, 6)
-    ));
-    out.extend(s.warnings.iter().map(|w| format!("warning: {w}")));
-    if !written.is_empty() {
-        let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
-        out.push(format!("wrote {}", names.join(", ")));
-    }
-    out.push(String::new());
-    out.join("\n")
+    )
 }

@@ -245,6 +245,11 @@ fn check_columns(columns: &[Column]) -> Result<(), String> {
             ));
         }
     }
+    check_measured(columns)
+}
+
+/// Refuses no measured column, an sd without its figure, and several figures without sds.
+fn check_measured(columns: &[Column]) -> Result<(), String> {
     let measured: Vec<&Figure> = columns
         .iter()
         .filter_map(|c| match c.role {

@@ -160,37 +160,63 @@ fn curve(
         .collect()
 }
 
+/// The first measured figure's values in its display unit, with their error bars.
+struct Measured<'a> {
+    data: &'a Dataset,
+    fit: &'a Fit,
+    unit: crate::model::units::Unit,
+}
+
+impl Measured<'_> {
+    fn y(&self, v: f64) -> f64 {
+        self.unit.from_si(v)
+    }
+    /// Row `i`'s value and error bar: its sd, or the rms residual (SI) without sds.
+    fn point(&self, i: usize) -> (f64, f64) {
+        let m = &self.data.measured[0];
+        let err = m.sd.as_ref().map_or(self.fit.statistics.rms, |sd| sd[i]);
+        (self.y(m.values[i]), self.y(err))
+    }
+    fn axis(&self) -> Axis {
+        let label = self.data.measured[0].figure.label;
+        Axis {
+            label: format!("{label} ({})", self.unit.symbol),
+            scale: Scale::Linear,
+        }
+    }
+    fn title(&self, along: &str) -> String {
+        format!(
+            "{}: measured and model{along}",
+            self.data.measured[0].figure.label
+        )
+    }
+}
+
 /// The figure: the first measured figure of the rows along the most varying column, with the
 /// fitted and the prior (preset) model's curves. Without a varying column it runs along the
-/// row number and has no curves.
+/// row number, the fitted model's values joined by a line.
 pub fn plot(data: &Dataset, base: &Design, free: &[Free], fit: &Fit) -> FitPlot {
-    let m = &data.measured[0];
-    let y_unit = m.figure.quantity.display();
-    let y = |v: f64| y_unit.from_si(v);
-    let scatter = fit.statistics.rms;
-    let err = |i: usize| m.sd.as_ref().map_or(scatter, |sd| sd[i]);
-    let n = data.measured.len();
-    let y_axis = Axis {
-        label: format!("{} ({})", m.figure.label, y_unit.symbol),
-        scale: Scale::Linear,
+    let m = Measured {
+        data,
+        fit,
+        unit: data.measured[0].figure.quantity.display(),
     };
-    let title = |along: &str| format!("{}: measured and model{along}", m.figure.label);
     let Some(c) = varying_column(data) else {
-        let points = (0..data.rows.len())
-            .map(|i| ((i + 1) as f64, y(m.values[i]), y(err(i))))
-            .collect();
-        let fitted = (0..data.rows.len())
-            .map(|i| ((i + 1) as f64, y(fit.solution.model[i * n])))
-            .collect();
+        let n = data.measured.len();
+        let row = |i: usize| (i + 1) as f64;
         return FitPlot {
-            title: title(" per row"),
+            title: m.title(" per row"),
             x: Axis {
                 label: "row".into(),
                 scale: Scale::Linear,
             },
-            y: y_axis,
-            points,
-            fitted,
+            y: m.axis(),
+            points: (0..data.rows.len())
+                .map(|i| (row(i), m.point(i).0, m.point(i).1))
+                .collect(),
+            fitted: (0..data.rows.len())
+                .map(|i| (row(i), m.y(fit.solution.model[i * n])))
+                .collect(),
             prior: Vec::new(),
         };
     };
@@ -200,18 +226,7 @@ pub fn plot(data: &Dataset, base: &Design, free: &[Free], fit: &Fit) -> FitPlot 
         q => (q.display(), Scale::Linear),
     };
     let group = group_along(data, c);
-    let xs_of = |i: usize| data.rows[i][c];
-    let lo = group
-        .iter()
-        .map(|&i| xs_of(i))
-        .fold(f64::INFINITY, f64::min);
-    let hi = group
-        .iter()
-        .map(|&i| xs_of(i))
-        .fold(f64::NEG_INFINITY, f64::max);
-    let xs: Vec<f64> = (0..CURVE_POINTS)
-        .map(|k| lo + (hi - lo) * k as f64 / (CURVE_POINTS - 1) as f64)
-        .collect();
+    let xs = grid(group.iter().map(|&i| data.rows[i][c]));
     let prior: Vec<f64> = free
         .iter()
         .map(|f| f.spec.get(base).unwrap_or(f.lo))
@@ -220,51 +235,53 @@ pub fn plot(data: &Dataset, base: &Design, free: &[Free], fit: &Fit) -> FitPlot 
         let ys = curve(data, base, free, values, group[0], c, &xs);
         xs.iter()
             .zip(ys)
-            .map(|(&x, v)| (x_unit.from_si(x), y(v)))
+            .map(|(&x, v)| (x_unit.from_si(x), m.y(v)))
             .collect()
     };
-    let points = group
-        .iter()
-        .map(|&i| (x_unit.from_si(xs_of(i)), y(m.values[i]), y(err(i))))
-        .collect();
     let unit = if x_unit.symbol.is_empty() {
         String::new()
     } else {
         format!(" ({})", x_unit.symbol)
     };
-    let fixed: Vec<String> = (0..data.inputs.len())
-        .filter(|&k| k != c)
-        .map(|k| {
-            let q = data.inputs[k];
-            let u = q.display();
-            let v = crate::model::preset::round_significant(u.from_si(data.rows[group[0]][k]), 4);
-            format!(
-                "{} {v}{}{}",
-                q.key,
-                if u.symbol.is_empty() { "" } else { " " },
-                u.symbol
-            )
-        })
-        .collect();
-    let at = if fixed.is_empty() {
-        String::new()
-    } else {
-        format!(", {}", fixed.join(", "))
-    };
+    let shown = format!(
+        "{} of {} rows{}",
+        group.len(),
+        data.rows.len(),
+        held_fixed(data, c, group[0])
+    );
     FitPlot {
-        title: format!(
-            "{} ({} of {} rows{at})",
-            title(&format!(" along {}", p.key)),
-            group.len(),
-            data.rows.len()
-        ),
+        title: format!("{} ({shown})", m.title(&format!(" along {}", p.key))),
         x: Axis {
             label: format!("{} {}{unit}", p.key, p.label),
             scale,
         },
-        y: y_axis,
+        y: m.axis(),
         fitted: along(&fit.solution.values),
         prior: along(&prior),
-        points,
+        points: group
+            .iter()
+            .map(|&i| (x_unit.from_si(data.rows[i][c]), m.point(i).0, m.point(i).1))
+            .collect(),
     }
+}
+
+/// [`CURVE_POINTS`] evenly spaced values from the least to the largest of `values`.
+fn grid(values: impl Iterator<Item = f64> + Clone) -> Vec<f64> {
+    let lo = values.clone().fold(f64::INFINITY, f64::min);
+    let hi = values.fold(f64::NEG_INFINITY, f64::max);
+    (0..CURVE_POINTS)
+        .map(|k| lo + (hi - lo) * k as f64 / (CURVE_POINTS - 1) as f64)
+        .collect()
+}
+
+/// The inputs other than column `c` as row `row` has them, for the title (`, amplitude 100 V`).
+fn held_fixed(data: &Dataset, c: usize, row: usize) -> String {
+    let mut out = String::new();
+    for (k, q) in data.inputs.iter().enumerate().filter(|&(k, _)| k != c) {
+        let u = q.display();
+        let v = preset::round_significant(u.from_si(data.rows[row][k]), 4);
+        let sep = if u.symbol.is_empty() { "" } else { " " };
+        let _ = write!(out, ", {} {v}{sep}{}", q.key, u.symbol);
+    }
+    out
 }

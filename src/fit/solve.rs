@@ -204,15 +204,23 @@ impl<'a> Problem<'a> {
         }
         ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
+        let mut failure = None;
         for (_, k, model) in ranked.into_iter().take(settings.refine.max(1)) {
-            let (t, model) = self.levenberg_marquardt(starts[k].clone(), model, settings)?;
-            let c = cost(&self.residuals(&model));
-            if best.as_ref().is_none_or(|b| c < b.0) {
-                best = Some((c, t, model));
+            // A start whose Jacobian cannot be evaluated is given up; the others go on.
+            match self.levenberg_marquardt(starts[k].clone(), model, settings) {
+                Ok((t, model)) => {
+                    let c = cost(&self.residuals(&model));
+                    if best.as_ref().is_none_or(|b| c < b.0) {
+                        best = Some((c, t, model));
+                    }
+                }
+                Err(e) => failure = Some(e),
             }
         }
-        let (_, t, model) = best.expect("at least one start is refined");
-        self.solution(&t, model)
+        match best {
+            Some((_, t, model)) => self.solution(&t, model),
+            None => Err(failure.unwrap_or_default()),
+        }
     }
 
     /// The prior design's values (clamped into the bounds), then a seeded Latin hypercube.

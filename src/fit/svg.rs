@@ -46,126 +46,151 @@ fn extent(text: &str, size: f64) -> f64 {
     0.6 * size * text.chars().count() as f64
 }
 
-/// The figure as an SVG document.
-pub fn fit_svg(plot: &FitPlot) -> String {
-    let (w, h) = (DEFAULT_SIZE.0 as f64, DEFAULT_SIZE.1 as f64);
-    let (l, t, r, b) = (MARGIN.0, MARGIN.1, w - MARGIN.2, h - MARGIN.3);
-    let all = || plot.fitted.iter().chain(&plot.prior).map(|p| (p.0, p.1));
-    let xr = data_range(
-        plot.points.iter().map(|p| p.0).chain(all().map(|p| p.0)),
-        0.03,
-        1e-6,
-    );
-    let yr = data_range(
-        plot.points
-            .iter()
-            .flat_map(|p| [p.1 - p.2, p.1 + p.2])
-            .chain(all().map(|p| p.1)),
-        0.05,
-        1e-6,
-    );
-    let px = |x: f64| l + (x - xr.0) / (xr.1 - xr.0) * (r - l);
-    let py = |y: f64| b - (y - yr.0) / (yr.1 - yr.0) * (b - t);
-    let mut frame = vec![Mark::Rect {
-        xywh: [l, t, r - l, b - t],
-        fill: None,
-        stroke: Some((BLACK, 1.0)),
-    }];
-    let text = |at, text: String, size, anchor, vertical| Mark::Text {
+/// The plot area in pixels and the data ranges it shows.
+struct Frame {
+    left: f64,
+    top: f64,
+    right: f64,
+    bottom: f64,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Frame {
+    /// The frame that shows every point, error bar and curve of `plot`.
+    fn of(plot: &FitPlot) -> Frame {
+        let (w, h) = (DEFAULT_SIZE.0 as f64, DEFAULT_SIZE.1 as f64);
+        let curves = || plot.fitted.iter().chain(&plot.prior);
+        let xs = plot.points.iter().map(|p| p.0).chain(curves().map(|p| p.0));
+        let ys = plot.points.iter().flat_map(|p| [p.1 - p.2, p.1 + p.2]);
+        Frame {
+            left: MARGIN.0,
+            top: MARGIN.1,
+            right: w - MARGIN.2,
+            bottom: h - MARGIN.3,
+            x: data_range(xs, 0.03, 1e-6),
+            y: data_range(ys.chain(curves().map(|p| p.1)), 0.05, 1e-6),
+        }
+    }
+    fn px(&self, x: f64) -> f64 {
+        self.left + (x - self.x.0) / (self.x.1 - self.x.0) * (self.right - self.left)
+    }
+    fn py(&self, y: f64) -> f64 {
+        self.bottom - (y - self.y.0) / (self.y.1 - self.y.0) * (self.bottom - self.top)
+    }
+    /// A curve in pixels; a non-finite value stays non-finite, to break the line.
+    fn curve(&self, c: &[(f64, f64)]) -> Vec<(f64, f64)> {
+        c.iter()
+            .map(|&(x, y)| {
+                (
+                    self.px(x),
+                    if y.is_finite() { self.py(y) } else { f64::NAN },
+                )
+            })
+            .collect()
+    }
+}
+
+fn text(at: (f64, f64), text: &str, size: f64, anchor: Anchor, vertical: bool) -> Mark {
+    Mark::Text {
         at,
-        text,
+        text: text.into(),
         size,
         anchor,
         vertical,
-    };
-    let xt = ticks(xr, plot.x.scale, r - l, 70.0, &|s| extent(s, TICK));
-    for (v, label) in xt.values.iter().zip(&xt.labels) {
-        frame.push(line(vec![(px(*v), b), (px(*v), b + 6.0)], BLACK, 1.0));
-        frame.push(text(
-            (px(*v), b + 22.0),
-            label.clone(),
-            TICK,
-            Anchor::Middle,
-            false,
-        ));
     }
-    let yt = ticks(yr, Scale::Linear, b - t, 40.0, &|_| TICK);
-    for (v, label) in yt.values.iter().zip(&yt.labels) {
-        frame.push(line(vec![(l - 6.0, py(*v)), (l, py(*v))], BLACK, 1.0));
-        frame.push(text(
-            (l - 9.0, py(*v) + 5.0),
-            label.clone(),
-            TICK,
-            Anchor::End,
-            false,
-        ));
-    }
-    frame.push(text(
-        (0.5 * (l + r), h - 18.0),
-        axis_label(&plot.x.label, xt.exponent),
-        LABEL,
-        Anchor::Middle,
-        false,
-    ));
-    frame.push(text(
-        (22.0, 0.5 * (t + b)),
-        axis_label(&plot.y.label, yt.exponent),
-        LABEL,
-        Anchor::Middle,
-        true,
-    ));
-    frame.push(text(
-        (0.5 * w, 26.0),
-        plot.title.clone(),
-        TITLE,
-        Anchor::Middle,
-        false,
-    ));
-    let mut data = Vec::new();
-    let to_px = |c: &[(f64, f64)]| {
-        c.iter()
-            .map(|&(x, y)| (px(x), if y.is_finite() { py(y) } else { f64::NAN }))
-            .collect::<Vec<_>>()
-    };
-    data.extend(dashed(&to_px(&plot.prior), PRIOR));
-    data.extend(
-        pieces(&to_px(&plot.fitted))
-            .into_iter()
-            .map(|p| line(p, FITTED, 2.0)),
-    );
-    for &(x, y, e) in &plot.points {
-        data.push(line(
-            vec![(px(x), py(y - e)), (px(x), py(y + e))],
-            MEASURED,
-            1.5,
-        ));
-        for yy in [y - e, y + e] {
-            data.push(line(
-                vec![(px(x) - 4.0, py(yy)), (px(x) + 4.0, py(yy))],
-                MEASURED,
-                1.5,
-            ));
-        }
-        data.push(Mark::Dot {
-            at: (px(x), py(y)),
-            r: 3.5,
-            color: MEASURED,
-        });
-    }
-    let legend = legend_marks(l, 54.0, &text);
+}
+
+/// The figure as an SVG document.
+pub fn fit_svg(plot: &FitPlot) -> String {
+    let f = Frame::of(plot);
     Scene {
         size: DEFAULT_SIZE,
-        groups: vec![("frame", frame), ("data", data), ("legend", legend)],
+        groups: vec![
+            ("frame", axes(plot, &f)),
+            ("data", data(plot, &f)),
+            ("legend", legend(f.left, 54.0)),
+        ],
     }
     .to_svg()
 }
 
+/// Frame, ticks, axis labels and title.
+fn axes(plot: &FitPlot, f: &Frame) -> Vec<Mark> {
+    let (w, h) = (DEFAULT_SIZE.0 as f64, DEFAULT_SIZE.1 as f64);
+    let (l, b) = (f.left, f.bottom);
+    let mut out = vec![Mark::Rect {
+        xywh: [l, f.top, f.right - l, b - f.top],
+        fill: None,
+        stroke: Some((BLACK, 1.0)),
+    }];
+    let xt = ticks(f.x, plot.x.scale, f.right - l, 70.0, &|s| extent(s, TICK));
+    for (v, label) in xt.values.iter().zip(&xt.labels) {
+        let x = f.px(*v);
+        out.push(line(vec![(x, b), (x, b + 6.0)], BLACK, 1.0));
+        out.push(text((x, b + 22.0), label, TICK, Anchor::Middle, false));
+    }
+    let yt = ticks(f.y, Scale::Linear, b - f.top, 40.0, &|_| TICK);
+    for (v, label) in yt.values.iter().zip(&yt.labels) {
+        let y = f.py(*v);
+        out.push(line(vec![(l - 6.0, y), (l, y)], BLACK, 1.0));
+        out.push(text((l - 9.0, y + 5.0), label, TICK, Anchor::End, false));
+    }
+    let x_label = axis_label(&plot.x.label, xt.exponent);
+    let y_label = axis_label(&plot.y.label, yt.exponent);
+    out.push(text(
+        (0.5 * (l + f.right), h - 18.0),
+        &x_label,
+        LABEL,
+        Anchor::Middle,
+        false,
+    ));
+    out.push(text(
+        (22.0, 0.5 * (f.top + b)),
+        &y_label,
+        LABEL,
+        Anchor::Middle,
+        true,
+    ));
+    out.push(text(
+        (0.5 * w, 26.0),
+        &plot.title,
+        TITLE,
+        Anchor::Middle,
+        false,
+    ));
+    out
+}
+
+/// The prior's dashed curve, the fitted curve, then the points with their error bars on top.
+fn data(plot: &FitPlot, f: &Frame) -> Vec<Mark> {
+    let mut out = dashed(&f.curve(&plot.prior), PRIOR);
+    out.extend(
+        pieces(&f.curve(&plot.fitted))
+            .into_iter()
+            .map(|p| line(p, FITTED, 2.0)),
+    );
+    for &(x, y, e) in &plot.points {
+        let x = f.px(x);
+        out.push(line(
+            vec![(x, f.py(y - e)), (x, f.py(y + e))],
+            MEASURED,
+            1.5,
+        ));
+        for end in [f.py(y - e), f.py(y + e)] {
+            out.push(line(vec![(x - 4.0, end), (x + 4.0, end)], MEASURED, 1.5));
+        }
+        out.push(Mark::Dot {
+            at: (x, f.py(y)),
+            r: 3.5,
+            color: MEASURED,
+        });
+    }
+    out
+}
+
 /// The legend as one row above the plot, so it never covers data.
-fn legend_marks(
-    left: f64,
-    y: f64,
-    text: &dyn Fn((f64, f64), String, f64, Anchor, bool) -> Mark,
-) -> Vec<Mark> {
+fn legend(left: f64, y: f64) -> Vec<Mark> {
     let mut out = Vec::new();
     let mut x = left;
     out.push(line(
@@ -180,7 +205,7 @@ fn legend_marks(
     });
     out.push(text(
         (x + 24.0, y),
-        "measured ± sd".into(),
+        "measured ± sd",
         TICK,
         Anchor::Start,
         false,
@@ -189,7 +214,7 @@ fn legend_marks(
     out.push(line(vec![(x, y - 5.0), (x + 28.0, y - 5.0)], FITTED, 2.0));
     out.push(text(
         (x + 36.0, y),
-        "fitted model".into(),
+        "fitted model",
         TICK,
         Anchor::Start,
         false,
@@ -198,7 +223,7 @@ fn legend_marks(
     out.extend(dashed(&[(x, y - 5.0), (x + 28.0, y - 5.0)], PRIOR));
     out.push(text(
         (x + 36.0, y),
-        "prior model (preset)".into(),
+        "prior model (preset)",
         TICK,
         Anchor::Start,
         false,
