@@ -341,3 +341,68 @@ fn bad_data_are_refused_naming_row_and_column() {
         );
     }
 }
+
+#[test]
+fn without_sds_the_errors_are_scaled_by_the_residuals() {
+    // The same measurements once with one sd for every row and once with none: the same fit,
+    // and the errors without sds are those with them times sqrt(reduced chi2).
+    let rows: Vec<(f64, f64)> = fig20_and_21().into_iter().step_by(3).collect();
+    let with_sd = synthetic(&rows, 0.03, 4);
+    let sd = 2e-6;
+    let mut lines: Vec<String> = with_sd.lines().map(str::to_string).collect();
+    let same_sd: Vec<String> = lines[1..]
+        .iter()
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            format!("{},{},{},{sd:e}", c[0], c[1], c[2])
+        })
+        .collect();
+    let no_sd: Vec<String> = same_sd
+        .iter()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+        .collect();
+    lines.truncate(1);
+    let same_sd = format!("{}\n{}\n", lines[0], same_sd.join("\n"));
+    // A spreadsheet's byte-order mark before the header is ignored.
+    let no_sd = format!(
+        "\u{feff}amplitude,phase,mean_velocity\n{}\n",
+        no_sd.join("\n")
+    );
+    let base = prototype();
+    let run = |csv: &str| {
+        let data = data::read(csv, "t", &base).unwrap();
+        fit(
+            &base,
+            &data,
+            &free_mu_b(),
+            &Settings::for_parameters(2, 1),
+            &|_| {},
+        )
+        .unwrap()
+    };
+    let (a, b) = (run(&same_sd), run(&no_sd));
+    assert!(a.statistics.sd_given && !b.statistics.sd_given);
+    let scale = a.statistics.reduced_chi2.unwrap().sqrt();
+    for (pa, pb) in a.statistics.parameters.iter().zip(&b.statistics.parameters) {
+        let (ea, eb) = (pa.standard_error.unwrap(), pb.standard_error.unwrap());
+        // The same optimum up to rounding (LM's path differs only in the residuals' scale).
+        let moved = (pa.value - pb.value).abs();
+        assert!(
+            moved < 1e-4 * ea,
+            "{}: {} vs {}",
+            pa.key,
+            pa.value,
+            pb.value
+        );
+        let ratio = eb / (ea * scale);
+        assert!(
+            (ratio - 1.0).abs() < 1e-3,
+            "{}: {eb} vs {ea} × {scale}",
+            pa.key
+        );
+    }
+    assert!(
+        (b.statistics.reduced_chi2.unwrap() / (sd * sd) - scale * scale).abs()
+            < 1e-6 * scale * scale
+    );
+}

@@ -307,15 +307,23 @@ fn parameter_lines(base: &Design, free: &[Free], fit: &Fit) -> Vec<String> {
 /// χ², reduced χ², rms and R² in one line.
 fn figures_line(s: &crate::fit::Statistics, p: usize) -> String {
     let opt = |v: Option<f64>, d: usize| v.map_or("undefined".into(), |v| format!("{v:.d$}"));
-    let rms = if s.sd_given {
-        format!("{:.4} sd", s.rms)
+    // Without sds χ² is in the figure's SI unit squared (1e-10 for v̄), so it is shown in e form.
+    let (chi2, reduced, rms) = if s.sd_given {
+        (
+            format!("{:.4}", s.chi2),
+            opt(s.reduced_chi2, 4),
+            format!("{:.4} sd", s.rms),
+        )
     } else {
-        format!("{:.4e} (SI)", s.rms)
+        let e = |v: Option<f64>| v.map_or("undefined".into(), |v| format!("{v:.4e}"));
+        (
+            e(Some(s.chi2)),
+            e(s.reduced_chi2),
+            format!("{:.4e} (SI)", s.rms),
+        )
     };
     format!(
-        "chi2 {:.4}, reduced chi2 {} ({} degrees of freedom), rms residual {rms}, R2 {}",
-        s.chi2,
-        opt(s.reduced_chi2, 4),
+        "chi2 {chi2}, reduced chi2 {reduced} ({} degrees of freedom), rms residual {rms}, R2 {}",
         s.residual_count.saturating_sub(p),
         opt(s.r2, 6)
     )

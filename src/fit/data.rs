@@ -158,7 +158,8 @@ pub fn read(text: &str, source_name: &str, base: &Design) -> Result<Dataset, Str
     let named = |m: String| format!("{source_name}: {m}");
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
+        // A spreadsheet's byte-order mark is not part of the first column's name.
+        .from_reader(text.trim_start_matches('\u{feff}').as_bytes());
     let headers = reader
         .headers()
         .map_err(|e| named(format!("cannot read the header: {e}")))?

@@ -38,7 +38,10 @@ pub fn fit(
 ) -> Result<Fit, String> {
     let problem = solve::Problem::new(*base, data, free.to_vec(), progress);
     let solution = problem.solve(settings)?;
-    let statistics = stats::statistics(data, free, &solution);
+    let mut statistics = stats::statistics(data, free, &solution);
+    statistics
+        .warnings
+        .extend(separation_warning(base, data, free, &solution.values));
     Ok(Fit {
         solution,
         statistics,
@@ -52,4 +55,33 @@ pub fn fitted_design(base: &Design, free: &[Free], values: &[f64]) -> Design {
         let _ = f.spec.set(&mut d, v);
     }
     d
+}
+
+/// A warning naming the rows where the fitted model lifts the body off (N_min ≤ 0): there the
+/// model's `y = 0` no longer holds, so its figures, and a fit to them, are not to be trusted.
+fn separation_warning(
+    base: &Design,
+    data: &Dataset,
+    free: &[Free],
+    values: &[f64],
+) -> Option<String> {
+    use rayon::prelude::*;
+    let rows: Vec<String> = (0..data.rows.len())
+        .into_par_iter()
+        .map(|i| {
+            let d = fitted_design(&data.design(base, i), free, values);
+            crate::metrics::evaluate(&d)
+                .is_ok_and(|e| e.separated)
+                .then(|| (i + 1).to_string())
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
+        .collect();
+    (!rows.is_empty()).then(|| {
+        format!(
+            "the fitted model lifts the body off (N_min <= 0) at row {}: its figures there lie outside the model's validity",
+            rows.join(", ")
+        )
+    })
 }

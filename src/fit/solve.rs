@@ -22,6 +22,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// times that noise, while the central difference's own error stays of order 1e-6.
 pub const FD_STEP: f64 = 1e-3;
 
+/// How near a bound (as a share of the range) a fitted value counts as on it: far below the
+/// finite-difference step, so a value there could not be told from the bound itself.
+pub const AT_BOUND: f64 = 1e-6;
+
 /// A free parameter and its bounds (SI).
 #[derive(Clone, Copy, Debug)]
 pub struct Free {
@@ -247,8 +251,8 @@ impl<'a> Problem<'a> {
         let at_bound = t
             .iter()
             .map(|&t| match t {
-                t if t <= 1e-9 => -1,
-                t if t >= 1.0 - 1e-9 => 1,
+                t if t <= AT_BOUND => -1,
+                t if t >= 1.0 - AT_BOUND => 1,
                 _ => 0,
             })
             .collect();
