@@ -3,6 +3,7 @@
 
 pub mod evaluate;
 mod explore;
+mod fit;
 mod merge;
 mod optimize;
 mod plan;
@@ -174,6 +175,8 @@ enum Command {
     Sweep(sweep::Args),
     /// Join the parts of a sweep run with `sweep --shard I/N` into one sweep.csv and its plots.
     Merge(merge::Args),
+    /// Fit model parameters (friction, damping, ...) to measured velocities, with uncertainties.
+    Fit(fit::Args),
     /// Plan the least-power drive (V, f, φ) that reaches a wanted velocity without separation.
     Plan(plan::Args),
     /// Print a named design of the paper as a preset TOML (table1, table4, prototype).
@@ -252,6 +255,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Sweep(args)) => sweep::run_sweep(&args),
         Some(Command::Merge(args)) => merge::run(&args),
         Some(Command::Plan(args)) => plan::run(&args),
+        Some(Command::Fit(args)) => fit::run(&args),
         Some(Command::Preset { name }) => print_preset(&name),
         Some(Command::Completions { shell }) => shell::completions(shell, Cli::command()),
         Some(Command::Man { subcommand }) => shell::man(subcommand.as_deref(), Cli::command()),
