@@ -307,6 +307,42 @@ fn keys<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
 
 mod optimize;
 
+/// Fits the `free` keys of `base` to measured data (`stickslip fit`): `data` is the CSV text or a
+/// path to it; `bounds` maps keys to (lo, hi). Returns the report as JSON text (the module's
+/// `fit` parses it into a dict); bad data raise ValueError naming row and column.
+#[pyfunction]
+#[pyo3(signature = (data, free, bounds=None, base=None, seed=1))]
+fn fit_json(
+    py: Python<'_>,
+    data: &str,
+    free: Vec<String>,
+    bounds: Option<std::collections::BTreeMap<String, (f64, f64)>>,
+    base: Option<&Bound<'_, PyDict>>,
+    seed: u64,
+) -> PyResult<String> {
+    use stickslip::fit;
+    let base = base_of(base)?;
+    let (text, name) = if data.contains('\n') {
+        (data.to_string(), "<data>".to_string())
+    } else {
+        let text =
+            std::fs::read_to_string(data).map_err(|e| value_error(format!("{data}: {e}")))?;
+        (text, data.to_string())
+    };
+    let dataset = fit::data::read(&text, &name, &base).map_err(value_error)?;
+    let bounds: Vec<String> = bounds
+        .unwrap_or_default()
+        .into_iter()
+        .map(|(k, (lo, hi))| format!("{k}={lo:?}..{hi:?}"))
+        .collect();
+    let free = fit::free_parameters(&free, &bounds, &dataset).map_err(value_error)?;
+    fit::check_counts(&dataset, &free).map_err(value_error)?;
+    let settings = fit::Settings::for_parameters(free.len(), seed);
+    let result = py.detach(|| fit::fit(&base, &dataset, &free, &settings, &|_| {}));
+    let found = result.map_err(|e| PyRuntimeError::new_err(format!("fit failed: {e}")))?;
+    Ok(serde_json::Value::Object(fit::output::report_json(&dataset, &found)).to_string())
+}
+
 #[pymodule]
 fn _stickslip(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
@@ -316,6 +352,7 @@ fn _stickslip(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load_preset, m)?)?;
     m.add_function(wrap_pyfunction!(keys, m)?)?;
     m.add_function(wrap_pyfunction!(optimize::optimize, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_json, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

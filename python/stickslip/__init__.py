@@ -11,9 +11,12 @@ absent keep the Table 4 values. Results are dicts of NumPy arrays.
 (61,)
 """
 
+import json as _json
+
 from ._stickslip import (  # noqa: F401
     __version__,
     evaluate as _evaluate,
+    fit_json as _fit_json,
     keys,
     load_preset,
     optimize,
@@ -22,7 +25,7 @@ from ._stickslip import (  # noqa: F401
     trace,
 )
 
-__all__ = ["evaluate", "simulate", "trace", "sweep", "optimize", "preset", "load_preset", "keys"]
+__all__ = ["evaluate", "simulate", "trace", "sweep", "optimize", "fit", "preset", "load_preset", "keys"]
 
 
 def _columns(designs):
@@ -48,3 +51,15 @@ def evaluate(designs, base=None):
 def sweep(key, values, base=None):
     """Evaluate ``base`` with ``key`` set to each of ``values``: ``evaluate({key: values}, base)``."""
     return evaluate({key: values}, base)
+
+
+def fit(data, free, bounds=None, base=None, seed=1):
+    """Calibrate: the ``free`` keys of ``base`` that best explain measured figures.
+
+    ``data`` is the CSV text (a header of preset keys and measured figures, optionally with
+    units such as ``amplitude_V``, ``mean_velocity_mm_per_s``; see docs/fit.md) or a path to
+    it; ``bounds`` maps free keys to (lo, hi) in SI. Returns the report of ``stickslip fit
+    --json`` as a dict: ``parameters`` (value, standard_error, at_bound, SI), ``correlation``,
+    ``chi2``, ``reduced_chi2``, ``rms``, ``r2``, ``rows``, ``evaluations``, ``warnings``.
+    """
+    return _json.loads(_fit_json(str(data), list(free), bounds, base, seed))

@@ -29,3 +29,10 @@ def optimize(
     base: Optional[Design] = None,
     callback: Optional[Callable[[int, dict[str, Any]], None]] = None,
 ) -> dict[str, Any]: ...
+def fit(
+    data: str,
+    free: Sequence[str],
+    bounds: Optional[Mapping[str, tuple[float, float]]] = None,
+    base: Optional[Design] = None,
+    seed: int = 1,
+) -> dict[str, Any]: ...

@@ -112,3 +112,17 @@ def test_ctrl_c_during_optimize_returns_control():
     out, _ = p.communicate(timeout=60)
     assert p.returncode == 3 and "interrupted" in out
     assert time.monotonic() - started < 30
+
+
+def test_fit_gives_the_command_lines_report():
+    data = ROOT / "docs" / "fit-example.csv"
+    preset = ROOT / "presets" / "prototype.toml"
+    theirs = json.loads(cli(["fit", "--preset", str(preset), "--data", str(data),
+                             "--free", "friction_coefficient,damping", "--json"]))
+    ours = stickslip.fit(data, ["friction_coefficient", "damping"],
+                         base=stickslip.load_preset(str(preset)))
+    for key in ["friction_coefficient", "damping"]:
+        assert ours["parameters"][key]["value"] == theirs["parameters"][key]["value"]
+    assert ours["chi2"] == theirs["chi2"]
+    with pytest.raises(ValueError, match="unknown key"):
+        stickslip.fit(data, ["frictio"])

@@ -6,9 +6,9 @@ use crate::fit::data::{self, Dataset};
 use crate::fit::{self, output, svg, Fit, Free, Settings};
 use crate::model::preset::{commit_all, round_significant, AtomicFile};
 use crate::model::text::cut;
-use crate::model::{spec, unknown_key_message, Design};
+use crate::model::Design;
 use anyhow::Context;
-use serde_json::{json, Map, Value};
+use serde_json::{json, Value};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -39,55 +39,6 @@ pub struct Args {
     json: bool,
 }
 
-/// The free keys with their bounds, checked: known, fittable, not a data column, bounds within
-/// the key's range.
-fn free_parameters(args: &Args, data: &Dataset) -> Result<Vec<Free>, InputError> {
-    let mut free: Vec<Free> = Vec::new();
-    for key in &args.free {
-        let bad = |m: String| InputError(format!("--free {}: {m}", cut(key)));
-        let p = spec(key.trim()).ok_or_else(|| bad(unknown_key_message(key.trim())))?;
-        data::fittable(p).map_err(bad)?;
-        if data.inputs.contains(&p) {
-            return Err(bad(format!(
-                "`{}` is a column of the data, set per row",
-                p.key
-            )));
-        }
-        if free.iter().any(|f| f.spec == p) {
-            return Err(bad(format!("`{}` is given twice", p.key)));
-        }
-        free.push(Free {
-            spec: p,
-            lo: p.min,
-            hi: p.max,
-        });
-    }
-    for b in &args.bounds {
-        apply_bounds(b, &mut free).map_err(|m| InputError(format!("--bounds {}: {m}", cut(b))))?;
-    }
-    Ok(free)
-}
-
-/// Applies `KEY=LO..HI` to its free parameter.
-fn apply_bounds(text: &str, free: &mut [Free]) -> Result<(), String> {
-    let (key, range) = text.split_once('=').ok_or("expected KEY=LO..HI")?;
-    let (lo, hi) = range.split_once("..").ok_or("expected KEY=LO..HI")?;
-    let f = free
-        .iter_mut()
-        .find(|f| spec(key.trim()) == Some(f.spec))
-        .ok_or_else(|| format!("`{}` is not a free parameter (--free)", cut(key.trim())))?;
-    let (lo, hi) = (f.spec.parse(lo)?, f.spec.parse(hi)?);
-    f.spec
-        .check(lo)
-        .and(f.spec.check(hi))
-        .map_err(|e| format!("`{}` {e}", f.spec.key))?;
-    if lo >= hi {
-        return Err("the lower bound must be below the upper".into());
-    }
-    (f.lo, f.hi) = (lo, hi);
-    Ok(())
-}
-
 /// The data's text and the name messages give it.
 fn data_text(path: &Path) -> Result<(String, String), InputError> {
     let (name, bytes) = if is_stdio(path) {
@@ -108,26 +59,6 @@ fn data_text(path: &Path) -> Result<(String, String), InputError> {
     Ok((text, name))
 }
 
-/// Refuses data too few for the free parameters.
-fn check_counts(data: &Dataset, free: &[Free]) -> Result<(), InputError> {
-    let (rows, p) = (data.rows.len(), free.len());
-    if rows < p {
-        return Err(InputError(format!(
-            "{}: {rows} rows cannot determine {p} free parameters; give at least {p}",
-            data.source_name
-        )));
-    }
-    if rows * data.measured.len() <= p && !data.has_sd() {
-        return Err(InputError(format!(
-            "{}: without `{}` columns the scatter is estimated from the residuals, which needs \
-             more measured values than free parameters ({p})",
-            data.source_name,
-            data::SD_SUFFIX
-        )));
-    }
-    Ok(())
-}
-
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if is_stdio(&args.data) && args.design.preset.as_deref().is_some_and(is_stdio) {
         return Err(
@@ -140,8 +71,8 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let base = args.design.design()?;
     let (text, name) = data_text(&args.data)?;
     let data = data::read(&text, &name, &base).map_err(InputError)?;
-    let free = free_parameters(args, &data)?;
-    check_counts(&data, &free)?;
+    let free = fit::free_parameters(&args.free, &args.bounds, &data).map_err(InputError)?;
+    fit::check_counts(&data, &free).map_err(InputError)?;
     let bar = indicatif::ProgressBar::new_spinner();
     bar.set_style(
         indicatif::ProgressStyle::with_template("{spinner} {pos} evaluations {per_sec}")
@@ -158,7 +89,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         None => Vec::new(),
     };
     let report = if args.json {
-        let mut o = report_json(&data, &fit);
+        let mut o = crate::fit::output::report_json(&data, &fit);
         o.insert("seconds".into(), json!(seconds));
         format!("{}\n", Value::Object(o))
     } else {
@@ -194,41 +125,6 @@ fn write_outputs(
     let paths = files.iter().map(|f| f.path().to_path_buf()).collect();
     commit_all(files)?;
     Ok(paths)
-}
-
-/// The report as the issue's JSON object (SI values).
-pub fn report_json(data: &Dataset, fit: &Fit) -> Map<String, Value> {
-    let s = &fit.statistics;
-    let parameters: Map<String, Value> = s
-        .parameters
-        .iter()
-        .map(|p| (p.key.to_string(), json!({"value": p.value, "standard_error": p.standard_error, "at_bound": p.at_bound})))
-        .collect();
-    let correlation: Map<String, Value> = s
-        .parameters
-        .iter()
-        .zip(&s.correlation)
-        .map(|(p, row)| {
-            let inner: Map<String, Value> = s
-                .parameters
-                .iter()
-                .zip(row)
-                .map(|(q, c)| (q.key.to_string(), json!(c)))
-                .collect();
-            (p.key.to_string(), Value::Object(inner))
-        })
-        .collect();
-    let mut o = Map::new();
-    o.insert("parameters".into(), Value::Object(parameters));
-    o.insert("correlation".into(), Value::Object(correlation));
-    o.insert("chi2".into(), json!(s.chi2));
-    o.insert("reduced_chi2".into(), json!(s.reduced_chi2));
-    o.insert("rms".into(), json!(s.rms));
-    o.insert("r2".into(), json!(s.r2));
-    o.insert("rows".into(), json!(data.rows.len()));
-    o.insert("evaluations".into(), json!(fit.solution.evaluations));
-    o.insert("warnings".into(), json!(s.warnings));
-    o
 }
 
 /// A value in the key's display unit, at 6 significant digits.

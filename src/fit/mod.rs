@@ -13,7 +13,8 @@ pub mod solve;
 pub mod stats;
 pub mod svg;
 
-use crate::model::Design;
+use crate::model::text::cut;
+use crate::model::{spec, unknown_key_message, Design};
 pub use data::Dataset;
 pub use solve::{Free, Settings, Solution};
 pub use stats::Statistics;
@@ -84,4 +85,77 @@ fn separation_warning(
             rows.join(", ")
         )
     })
+}
+
+/// The free keys with their bounds, checked: known, fittable, not a data column, bounds within
+/// the key's range.
+pub fn free_parameters(
+    keys: &[String],
+    bounds: &[String],
+    data: &Dataset,
+) -> Result<Vec<Free>, String> {
+    let mut free: Vec<Free> = Vec::new();
+    for key in keys {
+        let bad = |m: String| format!("--free {}: {m}", cut(key));
+        let p = spec(key.trim()).ok_or_else(|| bad(unknown_key_message(key.trim())))?;
+        data::fittable(p).map_err(bad)?;
+        if data.inputs.contains(&p) {
+            return Err(bad(format!(
+                "`{}` is a column of the data, set per row",
+                p.key
+            )));
+        }
+        if free.iter().any(|f| f.spec == p) {
+            return Err(bad(format!("`{}` is given twice", p.key)));
+        }
+        free.push(Free {
+            spec: p,
+            lo: p.min,
+            hi: p.max,
+        });
+    }
+    for b in bounds {
+        apply_bounds(b, &mut free).map_err(|m| format!("--bounds {}: {m}", cut(b)))?;
+    }
+    Ok(free)
+}
+
+/// Applies `KEY=LO..HI` to its free parameter.
+fn apply_bounds(text: &str, free: &mut [Free]) -> Result<(), String> {
+    let (key, range) = text.split_once('=').ok_or("expected KEY=LO..HI")?;
+    let (lo, hi) = range.split_once("..").ok_or("expected KEY=LO..HI")?;
+    let f = free
+        .iter_mut()
+        .find(|f| spec(key.trim()) == Some(f.spec))
+        .ok_or_else(|| format!("`{}` is not a free parameter (--free)", cut(key.trim())))?;
+    let (lo, hi) = (f.spec.parse(lo)?, f.spec.parse(hi)?);
+    f.spec
+        .check(lo)
+        .and(f.spec.check(hi))
+        .map_err(|e| format!("`{}` {e}", f.spec.key))?;
+    if lo >= hi {
+        return Err("the lower bound must be below the upper".into());
+    }
+    (f.lo, f.hi) = (lo, hi);
+    Ok(())
+}
+
+/// Refuses data too few for the free parameters.
+pub fn check_counts(data: &Dataset, free: &[Free]) -> Result<(), String> {
+    let (rows, p) = (data.rows.len(), free.len());
+    if rows < p {
+        return Err(format!(
+            "{}: {rows} rows cannot determine {p} free parameters; give at least {p}",
+            data.source_name
+        ));
+    }
+    if rows * data.measured.len() <= p && !data.has_sd() {
+        return Err(format!(
+            "{}: without `{}` columns the scatter is estimated from the residuals, which needs \
+             more measured values than free parameters ({p})",
+            data.source_name,
+            data::SD_SUFFIX
+        ));
+    }
+    Ok(())
 }

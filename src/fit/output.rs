@@ -285,3 +285,39 @@ fn held_fixed(data: &Dataset, c: usize, row: usize) -> String {
     }
     out
 }
+
+/// The report as the JSON object (SI values).
+pub fn report_json(data: &Dataset, fit: &Fit) -> serde_json::Map<String, serde_json::Value> {
+    use serde_json::{json, Map, Value};
+    let s = &fit.statistics;
+    let parameters: Map<String, Value> = s
+        .parameters
+        .iter()
+        .map(|p| (p.key.to_string(), json!({"value": p.value, "standard_error": p.standard_error, "at_bound": p.at_bound})))
+        .collect();
+    let correlation: Map<String, Value> = s
+        .parameters
+        .iter()
+        .zip(&s.correlation)
+        .map(|(p, row)| {
+            let inner: Map<String, Value> = s
+                .parameters
+                .iter()
+                .zip(row)
+                .map(|(q, c)| (q.key.to_string(), json!(c)))
+                .collect();
+            (p.key.to_string(), Value::Object(inner))
+        })
+        .collect();
+    let mut o = Map::new();
+    o.insert("parameters".into(), Value::Object(parameters));
+    o.insert("correlation".into(), Value::Object(correlation));
+    o.insert("chi2".into(), json!(s.chi2));
+    o.insert("reduced_chi2".into(), json!(s.reduced_chi2));
+    o.insert("rms".into(), json!(s.rms));
+    o.insert("r2".into(), json!(s.r2));
+    o.insert("rows".into(), json!(data.rows.len()));
+    o.insert("evaluations".into(), json!(fit.solution.evaluations));
+    o.insert("warnings".into(), json!(s.warnings));
+    o
+}
