@@ -171,3 +171,52 @@ fn the_command_line_takes_units_in_set() {
     ]);
     assert_eq!(si, with_units);
 }
+
+#[test]
+fn sweep_ranges_take_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = |from: &str, to: &str, name: &str| {
+        let out_dir = dir.path().join(name);
+        let out = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+            .args([
+                "sweep",
+                "key",
+                "--key",
+                "frequency",
+                "--from",
+                from,
+                "--to",
+                to,
+            ])
+            .args(["--steps", "2", "--out", out_dir.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(out_dir.join("sweep.csv")).unwrap()
+    };
+    assert_eq!(csv("5kHz", "6 kHz", "units"), csv("5000", "6000", "si"));
+    let out = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+        .args([
+            "sweep",
+            "key",
+            "--key",
+            "frequency",
+            "--from",
+            "5kg",
+            "--to",
+            "6kHz",
+        ])
+        .args(["--out", dir.path().join("bad").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--from: `frequency`: `5kg`") && err.contains("Hz, kHz, MHz"),
+        "{err}"
+    );
+}

@@ -39,13 +39,14 @@ pub struct Args {
     /// The key to sweep (with `key`).
     #[arg(long)]
     key: Option<String>,
-    /// Start of the swept range, SI units (defaults: the paper's ranges).
+    /// Start of the swept range: SI, or with a unit of the key (`5kHz`, `0.25pi`); defaults:
+    /// the paper's ranges.
     // Hyphen values so that `-inf` reaches our check instead of clap's "unexpected argument".
     #[arg(long, allow_hyphen_values = true)]
-    from: Option<f64>,
-    /// End of the swept range, SI units.
+    from: Option<String>,
+    /// End of the swept range: SI, or with a unit of the key.
     #[arg(long, allow_hyphen_values = true)]
-    to: Option<f64>,
+    to: Option<String>,
     /// Points in the swept range, ends included.
     #[arg(long)]
     steps: Option<usize>,
@@ -233,7 +234,17 @@ pub(super) fn whole_files(
 /// The swept axes from the options, every value checked: bad input is exit 2 before any run.
 fn axes(args: &Args) -> Result<Vec<Axis>, InputError> {
     let (key, range, steps) = defaults(args.kind, args.key.as_deref())?;
-    let (from, to) = match (args.from, args.to, range) {
+    let read = |option: &str, text: &Option<String>| -> Result<Option<f64>, InputError> {
+        let s = spec(&key).ok_or_else(|| InputError(crate::model::unknown_key_message(&key)))?;
+        text.as_deref()
+            .map(|t| {
+                s.parse(t)
+                    .map_err(|e| InputError(format!("--{option}: {e}")))
+            })
+            .transpose()
+    };
+    let (from, to) = (read("from", &args.from)?, read("to", &args.to)?);
+    let (from, to) = match (from, to, range) {
         (Some(from), Some(to), _) => (from, to),
         (from, to, Some((f, t))) => (from.unwrap_or(f), to.unwrap_or(t)),
         _ => {
