@@ -11,11 +11,8 @@ use ratatui::{Terminal, TerminalOptions, Viewport};
 use std::io::Write;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use stickslip::app::workers::{view_of, OptimizerOptions, Workers};
-use stickslip::app::{App, Key, Msg, SAMPLES_PER_SPAN};
-use stickslip::dynamics::Start;
-use stickslip::optimize::{Nsga2, Settings};
-use stickslip::study::problem::{Formulation, StudyProblem};
+use stickslip::app::workers::{OptimizerOptions, Workers};
+use stickslip::app::{fixtures, App, Key, Msg};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::tui::run_loop;
 use stickslip::Design;
@@ -58,39 +55,10 @@ impl Write for TapWriter {
     }
 }
 
+/// Table 4 with its figures and steady orbit, and a synthetic front of 400 members (the
+/// test-support module the snapshot tests use).
 fn full_front_app() -> App {
-    let design = Design::table4();
-    let (mut app, _) = App::new(design, "bench");
-    app.update(Msg::Figures {
-        version: 0,
-        result: Ok(stickslip::evaluate(&design).unwrap()),
-    });
-    let samples = stickslip::trace::time_response(
-        &design,
-        Start::SteadyGuess,
-        app.span(),
-        SAMPLES_PER_SPAN as f64 / app.span(),
-    )
-    .unwrap();
-    app.update(Msg::Samples {
-        version: 0,
-        samples,
-    });
-    let problem = Arc::new(StudyProblem::formulated(design, Formulation::Constrained));
-    let s = Settings {
-        population: 400,
-        mutation_rate: 0.02,
-        crossover_rate: 0.9,
-        crossover_eta: 20.0,
-        mutation_eta: 20.0,
-        seed: 1,
-    };
-    let mut e = Nsga2::new(problem, s);
-    for _ in 0..5 {
-        e.step();
-    }
-    app.update(Msg::Optimizer(view_of(&e, 200, 0.0, true)));
-    app
+    fixtures::fed_app(Design::table4(), "bench", 400)
 }
 
 fn main() {

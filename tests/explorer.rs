@@ -4,14 +4,11 @@
 use ratatui::backend::TestBackend;
 use ratatui::symbols::Marker;
 use ratatui::Terminal;
-use std::sync::Arc;
 use std::time::Duration;
-use stickslip::app::workers::{view_of, Headless, OptimizerOptions};
-use stickslip::app::{App, Key, Msg, OptimizerView, SAMPLES_PER_SPAN};
-use stickslip::dynamics::Start;
-use stickslip::optimize::{Nsga2, Settings};
-use stickslip::study::problem::{Formulation, StudyProblem};
-use stickslip::tui::render::{draw, Theme};
+use stickslip::app::fields::FIELDS;
+use stickslip::app::workers::{Headless, OptimizerOptions};
+use stickslip::app::{fixtures, App, Effect, Key, Msg};
+use stickslip::tui::render::{draw, key_bar, Theme};
 use stickslip::Design;
 
 const THEME: Theme = Theme {
@@ -19,48 +16,10 @@ const THEME: Theme = Theme {
     color: true,
 };
 
-/// An explorer fed with deterministic results: figures, a span of samples and a small
-/// optimizer run, as the workers would send them.
+/// An explorer fed with deterministic results: the Table 4 design's figures and steady orbit,
+/// and a synthetic optimizer view of 24 members.
 fn fed_app() -> App {
-    let design = Design::table4();
-    let (mut app, _) = App::new(design, "built-in Table 4");
-    let eval = stickslip::evaluate(&design).unwrap();
-    app.update(Msg::Figures {
-        version: 0,
-        result: Ok(eval),
-    });
-    let samples = stickslip::trace::time_response(
-        &design,
-        Start::Rest,
-        app.span(),
-        SAMPLES_PER_SPAN as f64 / app.span(),
-    )
-    .unwrap();
-    app.update(Msg::Samples {
-        version: 0,
-        samples,
-    });
-    app.update(Msg::Optimizer(small_run_view(&design)));
-    app
-}
-
-fn small_run_view(design: &Design) -> OptimizerView {
-    let problem = Arc::new(StudyProblem::formulated(*design, Formulation::Constrained));
-    let settings = Settings {
-        population: 24,
-        mutation_rate: 0.02,
-        crossover_rate: 0.9,
-        crossover_eta: 20.0,
-        mutation_eta: 20.0,
-        seed: 1,
-    };
-    let mut e = Nsga2::new(problem, settings);
-    for _ in 0..3 {
-        e.step();
-    }
-    let mut view = view_of(&e, 200, 5000.0, true);
-    view.hypervolume = 0.5;
-    view
+    fixtures::fed_app(Design::table4(), "built-in Table 4", 24)
 }
 
 fn render(app: &App, w: u16, h: u16) -> Terminal<TestBackend> {
@@ -305,4 +264,329 @@ fn saving_writes_a_preset_that_reads_back() {
         .0
         .contains(path.to_str().unwrap()));
     h.stop();
+}
+
+/// The number after `label ` in `text`.
+fn number_after(text: &str, label: &str) -> f64 {
+    let at = text
+        .find(label)
+        .unwrap_or_else(|| panic!("{label:?} missing:\n{text}"))
+        + label.len();
+    let word: String = text[at..]
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.' || *c == '-')
+        .collect();
+    word.parse()
+        .unwrap_or_else(|_| panic!("no number after {label:?}: {text}"))
+}
+
+#[test]
+fn step_right_then_left_returns_the_same_value_for_every_field() {
+    for (i, f) in FIELDS.iter().enumerate() {
+        for large in [false, true] {
+            let mut app = fed_app();
+            app.field = i;
+            let before = app.design.get(f.key).unwrap();
+            app.update(Msg::Key(Key::Right { large }));
+            let stepped = app.design.get(f.key).unwrap();
+            assert_ne!(stepped, before, "{} did not step", f.key);
+            app.update(Msg::Key(Key::Left { large }));
+            let back = app.design.get(f.key).unwrap();
+            assert!(
+                (back - before).abs() <= 4.0 * f64::EPSILON * before.abs(),
+                "{} large={large}: {before} -> {stepped} -> {back}",
+                f.key
+            );
+            assert_eq!(f.show(back), f.show(before), "{}", f.key);
+        }
+    }
+}
+
+#[test]
+fn trace_titles_give_the_min_and_max_of_the_samples_shown() {
+    for from_rest in [false, true] {
+        let (mut app, _) = App::new(Design::table4(), "built-in Table 4");
+        app.from_rest = from_rest;
+        fixtures::feed_design(&mut app);
+        let text = screen_text(&render(&app, 120, 40));
+        let n: Vec<f64> = app.samples.iter().map(|s| s.normal_force).collect();
+        let lo = n.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = n.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(
+            format!("{:.4}", number_after(&text, "| min ")),
+            format!("{lo:.4}")
+        );
+        assert_eq!(
+            format!("{:.4}", number_after(&text, " max ")),
+            format!("{hi:.4}")
+        );
+        let x0 = app.samples[0].x;
+        let x: Vec<f64> = app.samples.iter().map(|s| (s.x - x0) * 1e9).collect();
+        let xlo = x.iter().copied().fold(f64::INFINITY, f64::min);
+        let xhi = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            text.contains(&format!("| x {xlo:.1}..{xhi:.1} u")),
+            "{text}"
+        );
+        let kind = if from_rest {
+            "transient from rest"
+        } else {
+            "steady orbit"
+        };
+        assert!(text.contains(kind), "{kind} missing:\n{text}");
+        // The steady orbit of Table 4 never separates; its N_min (0.2956 N) lies below every
+        // sample's N and close to the smallest.
+        if !from_rest {
+            let e = app.figures.clone().unwrap().unwrap();
+            assert!(
+                e.min_normal_force <= lo + 1e-9 && lo - e.min_normal_force < 0.02,
+                "{lo}"
+            );
+        }
+    }
+}
+
+#[test]
+fn lift_off_only_when_the_steady_state_separates() {
+    let mut app = fed_app();
+    let text = screen_text(&render(&app, 120, 40));
+    assert!(
+        !text.contains("LIFT-OFF") && !text.contains("transient dip"),
+        "{text}"
+    );
+    // A transient that dips below zero while the steady state stays in contact.
+    let version = app.version;
+    let mut dipping: Vec<_> = app.samples.iter().copied().collect();
+    dipping[5].normal_force = -0.01;
+    app.samples.clear();
+    app.update(Msg::Samples {
+        version,
+        samples: dipping,
+    });
+    let text = screen_text(&render(&app, 120, 40));
+    assert!(
+        text.contains("N(t) transient dip") && !text.contains("LIFT-OFF"),
+        "{text}"
+    );
+    // A steady state that separates: LIFT-OFF, in bold red.
+    let mut e = app.figures.clone().unwrap().unwrap();
+    e.separated = true;
+    app.update(Msg::Figures {
+        version,
+        result: Ok(e),
+    });
+    let term = render(&app, 120, 40);
+    let text = screen_text(&term);
+    let row = text
+        .lines()
+        .position(|l| l.contains("LIFT-OFF"))
+        .expect("LIFT-OFF shown");
+    let buffer = term.backend().buffer();
+    let bar = (1..119)
+        .map(|x| &buffer[(x, row as u16 + 1)])
+        .find(|c| c.symbol() != " " && c.symbol() != "│")
+        .expect("a bar under the title");
+    assert_eq!(bar.fg, ratatui::style::Color::Red);
+}
+
+#[test]
+fn the_design_panel_says_where_the_design_came_from_and_undo_and_reset_go_back() {
+    let mut app = fed_app();
+    let preset = app.design;
+    let shown = |app: &App| screen_text(&render(app, 120, 40));
+    assert!(
+        shown(&app).contains(" built-in Table 4 "),
+        "{}",
+        shown(&app)
+    );
+    app.update(Msg::Key(Key::Right { large: true }));
+    assert!(shown(&app).contains("built-in Table 4, edited"));
+    // Apply the best v/P member from the Front panel.
+    for k in [Key::Char('b'), Key::Char('a')] {
+        app.update(Msg::Key(k));
+    }
+    assert!(
+        shown(&app).contains("front #1 by v/P, gen 3"),
+        "{}",
+        shown(&app)
+    );
+    assert!(!shown(&app).contains("edited"));
+    let best = app.optimizer.points[app.optimizer.ranked[0]];
+    assert_eq!(app.design.robot.horizontal_mass, best.x[0]);
+    // u: back to the edited preset; again: the preset; R from an edit: the preset.
+    app.update(Msg::Key(Key::Char('u')));
+    assert!(shown(&app).contains("built-in Table 4, edited"));
+    let effects = app.update(Msg::Key(Key::Char('u')));
+    assert_eq!(app.design, preset);
+    assert!(matches!(effects.as_slice(), [Effect::Simulate { .. }]));
+    app.update(Msg::Key(Key::Char('u')));
+    assert_eq!(
+        app.message.clone().unwrap(),
+        ("nothing to undo".into(), true)
+    );
+    app.update(Msg::Key(Key::Tab));
+    app.update(Msg::Key(Key::Char('L')));
+    app.update(Msg::Key(Key::Char('R')));
+    assert_eq!(app.design, preset);
+    assert!(!shown(&app).contains("edited"));
+}
+
+#[test]
+fn without_the_optimizer_the_screen_says_optimizer_off() {
+    let (app, _) = App::new(Design::table4(), "built-in Table 4");
+    let mut app = app.without_optimizer();
+    fixtures::feed_design(&mut app);
+    for (w, h) in [(80, 24), (120, 40)] {
+        let text = screen_text(&render(&app, w, h));
+        assert!(text.contains("optimizer off"), "{w}x{h}:\n{text}");
+        assert!(!text.contains("running"), "{w}x{h}:\n{text}");
+    }
+    for k in ['r', ' '] {
+        let effects = app.update(Msg::Key(Key::Char(k)));
+        assert!(effects.is_empty());
+        assert!(app.message.clone().unwrap().0.contains("optimizer off"));
+    }
+}
+
+#[test]
+fn the_key_bar_keeps_the_essentials_at_80_and_all_of_it_at_120() {
+    let all = stickslip::app::keymap::bar_entries();
+    let bar120 = key_bar(120);
+    assert!(all.iter().all(|e| bar120.contains(e.as_str())), "{bar120}");
+    let text = screen_text(&render(&fed_app(), 80, 24));
+    let last = text.lines().last().unwrap();
+    for e in [
+        "q quit",
+        "? help",
+        "Tab panel",
+        "a apply",
+        "b best",
+        "s save",
+    ] {
+        assert!(last.contains(e), "{e:?} missing at 80x24: {last}");
+    }
+    // The help overlay lists every binding, at 80x24 too.
+    let mut app = fed_app();
+    app.update(Msg::Key(Key::Char('?')));
+    let text = screen_text(&render(&app, 80, 24));
+    for b in stickslip::app::keymap::KEYMAP {
+        assert!(
+            text.contains(b.help),
+            "{:?} missing from the help:\n{text}",
+            b.help
+        );
+    }
+}
+
+#[test]
+fn the_front_list_orders_and_pages() {
+    let mut app = fed_app();
+    app.update(Msg::Key(Key::Tab));
+    let n = app.ordered.len();
+    assert!(n > 12, "{n}");
+    let first = |app: &App| *app.selected().unwrap();
+    let ratio = |p: &stickslip::app::FrontPoint| p.velocity / p.power;
+    assert!(app
+        .ordered
+        .iter()
+        .all(|&i| ratio(&app.optimizer.points[i]) <= ratio(&first(&app))));
+    app.update(Msg::Key(Key::Char('o')));
+    assert!(screen_text(&render(&app, 120, 40)).contains("Front by v:"));
+    app.update(Msg::Key(Key::Home));
+    let fastest = app
+        .optimizer
+        .points
+        .iter()
+        .filter(|p| p.acceptable && p.first_front);
+    let top = fastest.map(|p| p.velocity).fold(0.0, f64::max);
+    assert_eq!(first(&app).velocity, top);
+    app.update(Msg::Key(Key::PageDown));
+    assert_eq!(app.cursor, stickslip::app::PAGE);
+    app.update(Msg::Key(Key::End));
+    assert_eq!(app.cursor, n - 1);
+    app.update(Msg::Key(Key::PageDown));
+    assert_eq!(app.cursor, n - 1);
+    for (name, title) in [
+        ("P", "Front by P:"),
+        ("Nmin", "Front by Nmin:"),
+        ("v/P", "Front by v/P:"),
+    ] {
+        app.update(Msg::Key(Key::Char('o')));
+        assert_eq!(app.order.name(), name);
+        assert!(screen_text(&render(&app, 120, 40)).contains(title));
+    }
+    // The selected member shows all its figures at 120x40.
+    let text = screen_text(&render(&app, 120, 40));
+    let p = first(&app);
+    for needle in [
+        format!("v {:.5} mm/s", p.velocity * 1e3),
+        format!("P {:.5} mW", p.power * 1e3),
+        format!("Nmin {:.4} N", p.min_normal_force),
+    ] {
+        assert!(text.contains(&needle), "{needle} missing:\n{text}");
+    }
+}
+
+#[test]
+fn at_80x24_the_selected_member_shows_when_the_front_has_the_focus() {
+    let mut app = fed_app();
+    app.update(Msg::Key(Key::Char('b')));
+    let p = *app.selected().unwrap();
+    let text = screen_text(&render(&app, 80, 24));
+    for needle in [
+        "#1 of 14 by v/P".to_string(),
+        format!("v {:.5} mm/s", p.velocity * 1e3),
+        format!("P {:.5} mW", p.power * 1e3),
+        format!("Nmin {:.4} N", p.min_normal_force),
+    ] {
+        assert!(text.contains(&needle), "{needle} missing:\n{text}");
+    }
+}
+
+/// Without colour, every scatter layer and both traces have their own glyph, in the legends.
+#[test]
+fn snapshot_no_color_120x40() {
+    let theme = Theme {
+        marker: Marker::Braille,
+        color: false,
+    };
+    let mut app = fed_app();
+    app.update(Msg::Key(Key::Tab));
+    let mut term = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    term.draw(|f| draw(f, &app, &theme)).unwrap();
+    let text = screen_text(&term);
+    for legend in [
+        "x *",
+        "u .",
+        "infeasible x",
+        "feasible .",
+        "front o",
+        "selected @",
+        "best v/P #",
+        "design +",
+        "preset %",
+    ] {
+        assert!(text.contains(legend), "{legend:?} missing:\n{text}");
+    }
+    insta::assert_snapshot!(term.backend());
+}
+
+/// The focused panel's border is bold cyan, the selected field reversed.
+#[test]
+fn the_focus_shows_in_the_cell_styles() {
+    use ratatui::style::{Color, Modifier};
+    let mut app = fed_app();
+    let term = render(&app, 80, 24);
+    let b = term.backend().buffer();
+    assert_eq!(b[(0, 0)].fg, Color::Cyan);
+    assert!(b[(0, 0)].modifier.contains(Modifier::BOLD));
+    assert!(
+        b[(1, 1)].modifier.contains(Modifier::REVERSED),
+        "the M field"
+    );
+    app.update(Msg::Key(Key::Tab));
+    let term = render(&app, 80, 24);
+    let b = term.backend().buffer();
+    assert_eq!(b[(0, 0)].fg, Color::Reset);
+    assert_eq!(b[(27, 12)].fg, Color::Cyan, "the Front panel's corner");
 }

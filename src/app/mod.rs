@@ -4,12 +4,15 @@
 //! The terminal face (`tui`) and the headless driver ([`workers::Headless`]) run the same core.
 
 pub mod fields;
+pub mod fixtures;
+pub mod keymap;
 pub mod workers;
 
 use crate::metrics::Evaluation;
 use crate::model::Design;
 use crate::trace::Sample;
 use fields::FIELDS;
+use keymap::Action;
 use std::collections::VecDeque;
 
 /// A key press, independent of the terminal library.
@@ -43,6 +46,14 @@ pub enum Key {
     Backspace,
     /// Ctrl-C.
     Interrupt,
+    /// Page up.
+    PageUp,
+    /// Page down.
+    PageDown,
+    /// Home.
+    Home,
+    /// End.
+    End,
 }
 
 /// Which panel keys act on.
@@ -65,6 +76,8 @@ pub struct FrontPoint {
     pub acceptable: bool,
     /// On the first front.
     pub first_front: bool,
+    /// N_min (N).
+    pub min_normal_force: f64,
     /// The variables: mh, mv, f, φ.
     pub x: [f64; 4],
 }
@@ -117,6 +130,8 @@ pub enum Effect {
         span: f64,
         /// Tag of this design.
         version: u64,
+        /// Stream the transient from rest rather than the steady-state orbit.
+        from_rest: bool,
     },
     /// Command the optimizer.
     Optimizer(OptimizerCommand),
@@ -157,13 +172,79 @@ pub enum Msg {
 pub const SPANS: [f64; 5] = [0.5e-3, 1e-3, 2e-3, 3e-3, 5e-3];
 /// Samples kept per span.
 pub const SAMPLES_PER_SPAN: usize = 240;
+/// Changes `u` can undo.
+pub const UNDO_DEPTH: usize = 200;
+/// Members a page key moves through the front list.
+pub const PAGE: usize = 10;
+
+/// How the front list is ordered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Order {
+    /// Largest v̄/P̄ first (the paper's choice first).
+    Ratio,
+    /// Fastest first.
+    Velocity,
+    /// Least power first.
+    Power,
+    /// Largest N_min first.
+    NormalForce,
+}
+
+impl Order {
+    /// The next order `o` gives.
+    pub fn next(self) -> Order {
+        match self {
+            Order::Ratio => Order::Velocity,
+            Order::Velocity => Order::Power,
+            Order::Power => Order::NormalForce,
+            Order::NormalForce => Order::Ratio,
+        }
+    }
+
+    /// As the front's title shows it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Order::Ratio => "v/P",
+            Order::Velocity => "v",
+            Order::Power => "P",
+            Order::NormalForce => "Nmin",
+        }
+    }
+
+    /// The sort key, larger first.
+    fn key(self, p: &FrontPoint) -> f64 {
+        match self {
+            Order::Ratio => p.velocity / p.power,
+            Order::Velocity => p.velocity,
+            Order::Power => -p.power,
+            Order::NormalForce => p.min_normal_force,
+        }
+    }
+}
+
+/// A design on screen and where it came from, as undo keeps it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Origin {
+    /// The design.
+    pub design: Design,
+    /// Where it came from: the preset's name or the front member applied.
+    pub source: String,
+    /// Whether it was edited since.
+    pub edited: bool,
+}
 
 /// The explorer's state.
 pub struct App {
     /// The design simulated and shown.
     pub design: Design,
-    /// Where it came from.
+    /// Where the current design came from and whether it was edited since.
     pub source: String,
+    /// Whether the design was edited since it came from `source`.
+    pub edited: bool,
+    /// The preset's design and name, for `R`.
+    pub preset: (Design, String),
+    /// Earlier designs, newest last, for `u`.
+    pub history: Vec<Origin>,
     /// Focused panel.
     pub focus: Focus,
     /// Selected design field (index into [`FIELDS`]).
@@ -178,9 +259,19 @@ pub struct App {
     pub samples: VecDeque<Sample>,
     /// Index into [`SPANS`].
     pub span_index: usize,
+    /// Traces show the transient from rest instead of the steady-state orbit.
+    pub from_rest: bool,
+    /// The preset design's (P̄ mW, v̄ mm/s) once its figures came, for the front's scatter.
+    pub preset_point: Option<(f64, f64)>,
     /// The latest optimizer report.
     pub optimizer: OptimizerView,
-    /// Position in `optimizer.ranked`.
+    /// Whether there is an optimizer at all (`--no-optimizer`).
+    pub optimizer_enabled: bool,
+    /// The front list's order.
+    pub order: Order,
+    /// The ranked members (indices into `optimizer.points`) in `order`.
+    pub ordered: Vec<usize>,
+    /// Position in `ordered`.
     pub cursor: usize,
     /// Whether the user wants the optimizer running (its reports say whether it is).
     pub optimizer_wanted: bool,
@@ -202,6 +293,9 @@ impl App {
         let app = App {
             design,
             source: source.to_string(),
+            edited: false,
+            preset: (design, source.to_string()),
+            history: Vec::new(),
             focus: Focus::Design,
             field: 0,
             editing: None,
@@ -209,11 +303,16 @@ impl App {
             figures: None,
             samples: VecDeque::new(),
             span_index: 1,
+            from_rest: false,
+            preset_point: None,
             optimizer: OptimizerView {
                 running: true,
                 generations: design.optimizer.generations,
                 ..OptimizerView::default()
             },
+            optimizer_enabled: true,
+            order: Order::Ratio,
+            ordered: Vec::new(),
             cursor: 0,
             optimizer_wanted: true,
             frozen: false,
@@ -226,6 +325,14 @@ impl App {
         (app, effects)
     }
 
+    /// The same explorer without an optimizer (`--no-optimizer`): its panels say so.
+    pub fn without_optimizer(mut self) -> Self {
+        self.optimizer_enabled = false;
+        self.optimizer.running = false;
+        self.optimizer_wanted = false;
+        self
+    }
+
     /// The sparklines' span (s).
     pub fn span(&self) -> f64 {
         SPANS[self.span_index]
@@ -236,13 +343,38 @@ impl App {
             design: Box::new(self.design),
             span: self.span(),
             version: self.version,
+            from_rest: self.from_rest,
         }
     }
 
     /// The front point under the cursor.
     pub fn selected(&self) -> Option<&FrontPoint> {
-        let i = *self.optimizer.ranked.get(self.cursor)?;
+        let i = *self.ordered.get(self.cursor)?;
         self.optimizer.points.get(i)
+    }
+
+    /// The position of the best v̄/P̄ member in the list.
+    fn best_position(&self) -> usize {
+        let best = self.optimizer.ranked.first();
+        self.ordered
+            .iter()
+            .position(|i| Some(i) == best)
+            .unwrap_or(0)
+    }
+
+    /// Sorts the ranked members into `order`, keeping the cursor on the same member.
+    fn reorder(&mut self) {
+        let current = self.ordered.get(self.cursor).copied();
+        let points = &self.optimizer.points;
+        let order = self.order;
+        let mut ordered = self.optimizer.ranked.clone();
+        // Stable: ties keep their v̄/P̄ rank.
+        ordered.sort_by(|&a, &b| order.key(&points[b]).total_cmp(&order.key(&points[a])));
+        self.ordered = ordered;
+        let found = current.and_then(|c| self.ordered.iter().position(|&i| i == c));
+        self.cursor = found
+            .unwrap_or(self.cursor)
+            .min(self.ordered.len().saturating_sub(1));
     }
 
     fn say(&mut self, text: impl Into<String>, error: bool) {
@@ -255,6 +387,27 @@ impl App {
         self.figures = None;
         self.samples.clear();
         vec![self.simulate_effect()]
+    }
+
+    /// Replaces the design, keeping the old one for undo.
+    fn set_design(&mut self, design: Design, source: Option<String>) -> Vec<Effect> {
+        if self.history.len() >= UNDO_DEPTH {
+            self.history.remove(0);
+        }
+        self.history.push(Origin {
+            design: self.design,
+            source: self.source.clone(),
+            edited: self.edited,
+        });
+        self.design = design;
+        match source {
+            Some(s) => {
+                self.source = s;
+                self.edited = false;
+            }
+            None => self.edited = true,
+        }
+        self.design_changed()
     }
 
     /// Applies a message; returns what must happen outside.
@@ -270,36 +423,28 @@ impl App {
         }
         self.revision += 1;
         match msg {
-            Msg::Key(key) => self.key(key),
+            Msg::Key(key) => return self.key(key),
             Msg::Figures { result, .. } => {
+                if let (Ok(e), true) = (&result, self.design == self.preset.0) {
+                    self.preset_point = Some((e.mean_power * 1e3, e.mean_velocity * 1e3));
+                }
                 self.figures = Some(result);
-                Vec::new()
             }
             Msg::Samples { samples, .. } => {
                 self.samples.extend(samples);
                 while self.samples.len() > SAMPLES_PER_SPAN {
                     self.samples.pop_front();
                 }
-                Vec::new()
             }
             Msg::Optimizer(view) => {
-                // Keep the cursor on the same rank position, within bounds.
                 self.optimizer = view;
-                self.cursor = self
-                    .cursor
-                    .min(self.optimizer.ranked.len().saturating_sub(1));
-                Vec::new()
+                self.reorder();
             }
-            Msg::Saved(Ok(path)) => {
-                self.say(format!("saved the design to {path}"), false);
-                Vec::new()
-            }
-            Msg::Saved(Err(e)) => {
-                self.say(format!("could not save: {e}"), true);
-                Vec::new()
-            }
-            Msg::Resize => Vec::new(),
+            Msg::Saved(Ok(path)) => self.say(format!("saved the design to {path}"), false),
+            Msg::Saved(Err(e)) => self.say(format!("could not save: {e}"), true),
+            Msg::Resize => {}
         }
+        Vec::new()
     }
 
     fn key(&mut self, key: Key) -> Vec<Effect> {
@@ -307,24 +452,8 @@ impl App {
             self.quitting = true;
             return vec![Effect::Quit];
         }
-        if let Some(text) = self.editing.as_mut() {
-            match key {
-                // Any character: what cannot be read as a number is refused on Enter, quoted.
-                Key::Char(c) => text.push(c),
-                Key::Backspace => {
-                    text.pop();
-                }
-                Key::Esc => {
-                    self.editing = None;
-                    self.say("edit cancelled", false);
-                }
-                Key::Enter => {
-                    let text = self.editing.take().unwrap_or_default();
-                    return self.apply_typed(&text);
-                }
-                _ => {}
-            }
-            return Vec::new();
+        if self.editing.is_some() {
+            return self.typing(key);
         }
         if self.show_help {
             self.show_help = false;
@@ -332,136 +461,188 @@ impl App {
                 return Vec::new();
             }
         }
+        match keymap::action(key, self.focus) {
+            Some(action) => self.act(action),
+            None => Vec::new(),
+        }
+    }
+
+    /// A key while a value is typed.
+    fn typing(&mut self, key: Key) -> Vec<Effect> {
+        let Some(text) = self.editing.as_mut() else {
+            return Vec::new();
+        };
         match key {
-            Key::Char('q') => {
+            // Any character: what cannot be read as a number is refused on Enter, quoted.
+            Key::Char(c) => text.push(c),
+            Key::Backspace => {
+                text.pop();
+            }
+            Key::Esc => {
+                self.editing = None;
+                self.say("edit cancelled", false);
+            }
+            Key::Enter => {
+                let text = self.editing.take().unwrap_or_default();
+                return self.apply_typed(&text);
+            }
+            _ => {}
+        }
+        Vec::new()
+    }
+
+    fn act(&mut self, action: Action) -> Vec<Effect> {
+        match action {
+            Action::Quit => {
                 self.quitting = true;
-                vec![Effect::Quit]
+                return vec![Effect::Quit];
             }
-            Key::Char('?') => {
-                self.show_help = true;
-                Vec::new()
-            }
-            Key::Tab | Key::BackTab => {
+            Action::Help => self.show_help = true,
+            Action::SwitchPanel => {
                 self.focus = match self.focus {
                     Focus::Design => Focus::Front,
                     Focus::Front => Focus::Design,
-                };
-                Vec::new()
+                }
             }
-            Key::Up | Key::Char('k') => {
-                self.move_cursor(-1);
-                Vec::new()
-            }
-            Key::Down | Key::Char('j') => {
-                self.move_cursor(1);
-                Vec::new()
-            }
-            Key::Left { large } => self.step_field(-1.0, large),
-            Key::Right { large } => self.step_field(1.0, large),
-            Key::Char('h') => self.step_field(-1.0, false),
-            Key::Char('l') => self.step_field(1.0, false),
-            Key::Char('H') => self.step_field(-1.0, true),
-            Key::Char('L') => self.step_field(1.0, true),
-            Key::Enter if self.focus == Focus::Design => {
-                self.editing = Some(String::new());
-                let f = &FIELDS[self.field];
-                self.say(
-                    format!(
-                        "type {} in {} (or with a unit), Enter to apply, Esc to cancel",
-                        f.label(),
-                        f.unit()
-                    ),
-                    false,
-                );
-                Vec::new()
-            }
-            Key::Enter | Key::Char('a') => self.apply_selected(),
-            Key::Char('b') => {
-                self.cursor = 0;
+            Action::Up => self.move_cursor(-1),
+            Action::Down => self.move_cursor(1),
+            Action::PageUp => self.move_cursor(-(PAGE as isize)),
+            Action::PageDown => self.move_cursor(PAGE as isize),
+            Action::First => self.move_cursor(isize::MIN / 2),
+            Action::Last => self.move_cursor(isize::MAX / 2),
+            Action::StepDown => return self.step_field(-1.0, false),
+            Action::StepUp => return self.step_field(1.0, false),
+            Action::BigStepDown => return self.step_field(-1.0, true),
+            Action::BigStepUp => return self.step_field(1.0, true),
+            Action::Type => self.start_typing(),
+            Action::Apply => return self.apply_selected(),
+            Action::Best => {
+                self.cursor = self.best_position();
                 self.focus = Focus::Front;
-                if self.optimizer.ranked.is_empty() {
+                if self.ordered.is_empty() {
                     self.say("no acceptable front member yet", true);
                 }
-                Vec::new()
             }
-            Key::Char(' ') | Key::Char('p') => {
-                self.optimizer_wanted = !self.optimizer_wanted;
-                let cmd = if self.optimizer_wanted {
-                    self.say("optimizer resumed", false);
-                    OptimizerCommand::Resume
-                } else {
-                    self.say("optimizer paused", false);
-                    OptimizerCommand::Pause
-                };
-                vec![Effect::Optimizer(cmd)]
+            Action::Order => {
+                self.order = self.order.next();
+                self.reorder();
+                self.say(format!("front ordered by {}", self.order.name()), false);
             }
-            Key::Char('r') => {
+            Action::Undo => return self.undo(),
+            Action::Reset => return self.reset(),
+            Action::Pause | Action::Restart if !self.optimizer_enabled => {
+                self.say("optimizer off (--no-optimizer)", true);
+            }
+            Action::Pause => return self.pause(),
+            Action::Restart => {
                 self.optimizer_wanted = true;
                 self.cursor = 0;
                 self.say("optimizer restarted around the current design", false);
-                vec![Effect::Optimizer(OptimizerCommand::Restart(Box::new(
-                    self.design,
-                )))]
+                let design = Box::new(self.design);
+                return vec![Effect::Optimizer(OptimizerCommand::Restart(design))];
             }
-            Key::Char('s') => vec![Effect::Save(Box::new(self.design))],
-            Key::Char('f') => {
+            Action::Save => return vec![Effect::Save(Box::new(self.design))],
+            Action::Freeze => {
                 self.frozen = !self.frozen;
-                self.say(
-                    if self.frozen {
-                        "sparklines frozen (f to go on)"
-                    } else {
-                        "sparklines live"
-                    },
-                    false,
-                );
-                Vec::new()
-            }
-            Key::Char('t') | Key::Char('T') => {
-                let n = SPANS.len();
-                self.span_index = if key == Key::Char('t') {
-                    (self.span_index + 1) % n
+                let text = if self.frozen {
+                    "traces frozen (f to go on)"
                 } else {
-                    (self.span_index + n - 1) % n
+                    "traces live"
                 };
-                self.say(
-                    format!("sparklines span {:.1} ms", self.span() * 1e3),
-                    false,
-                );
-                self.samples.clear();
-                self.version += 1;
-                self.figures = None;
-                vec![self.simulate_effect()]
+                self.say(text, false);
             }
-            _ => Vec::new(),
+            Action::Transient => {
+                self.from_rest = !self.from_rest;
+                let text = if self.from_rest {
+                    "traces: the transient from rest (x for the steady orbit)"
+                } else {
+                    "traces: the steady-state orbit (x for the transient from rest)"
+                };
+                self.say(text, false);
+                return self.design_changed();
+            }
+            Action::SpanLonger | Action::SpanShorter => {
+                let n = SPANS.len();
+                let up = if action == Action::SpanLonger {
+                    1
+                } else {
+                    n - 1
+                };
+                self.span_index = (self.span_index + up) % n;
+                self.say(format!("trace span {:.1} ms", self.span() * 1e3), false);
+                return self.design_changed();
+            }
         }
+        Vec::new()
+    }
+
+    fn pause(&mut self) -> Vec<Effect> {
+        self.optimizer_wanted = !self.optimizer_wanted;
+        let cmd = if self.optimizer_wanted {
+            self.say("optimizer resumed", false);
+            OptimizerCommand::Resume
+        } else {
+            self.say("optimizer paused", false);
+            OptimizerCommand::Pause
+        };
+        vec![Effect::Optimizer(cmd)]
+    }
+
+    fn start_typing(&mut self) {
+        self.editing = Some(String::new());
+        let f = &FIELDS[self.field];
+        let text = format!(
+            "type {} in {} (or with a unit), Enter to apply, Esc to cancel",
+            f.label(),
+            f.unit()
+        );
+        self.say(text, false);
+    }
+
+    fn undo(&mut self) -> Vec<Effect> {
+        let Some(last) = self.history.pop() else {
+            self.say("nothing to undo", true);
+            return Vec::new();
+        };
+        self.design = last.design;
+        self.source = last.source;
+        self.edited = last.edited;
+        self.say("undone: the design before the last change", false);
+        self.design_changed()
+    }
+
+    fn reset(&mut self) -> Vec<Effect> {
+        let (design, source) = self.preset.clone();
+        self.say(format!("reset to {source}"), false);
+        self.set_design(design, Some(source))
     }
 
     fn move_cursor(&mut self, delta: isize) {
         match self.focus {
             Focus::Design => {
                 let n = FIELDS.len() as isize;
-                self.field = ((self.field as isize + delta).rem_euclid(n)) as usize;
+                let step = delta.clamp(-1, 1);
+                self.field = ((self.field as isize + step).rem_euclid(n)) as usize;
             }
             Focus::Front => {
-                let n = self.optimizer.ranked.len();
+                let n = self.ordered.len();
                 if n > 0 {
-                    self.cursor = (self.cursor as isize + delta).clamp(0, n as isize - 1) as usize;
+                    let to = (self.cursor as isize).saturating_add(delta);
+                    self.cursor = to.clamp(0, n as isize - 1) as usize;
                 }
             }
         }
     }
 
     fn step_field(&mut self, direction: f64, large: bool) -> Vec<Effect> {
-        if self.focus != Focus::Design {
-            return Vec::new();
-        }
         let f = &FIELDS[self.field];
         let current = self.design.get(f.key).unwrap_or(0.0);
         let next = f.step(current, direction, large);
-        match self.design.set(f.key, next) {
+        let mut design = self.design;
+        match design.set(f.key, next) {
             Ok(()) => {
                 self.message = None;
-                self.design_changed()
+                self.set_design(design, None)
             }
             Err(e) => {
                 self.say(e, true);
@@ -478,9 +659,8 @@ impl App {
         });
         match checked {
             Ok((candidate, value)) => {
-                self.design = candidate;
                 self.say(format!("{} set to {}", f.label(), f.show(value)), false);
-                self.design_changed()
+                self.set_design(candidate, None)
             }
             Err(e) => {
                 self.say(format!("refused: {e}; {} unchanged", f.label()), true);
@@ -504,14 +684,12 @@ impl App {
             self.say(format!("cannot apply that member: {e}"), true);
             return Vec::new();
         }
-        self.design = design;
+        let rank = format!("#{} by {}", self.cursor + 1, self.order.name());
+        let source = format!("front {rank}, gen {}", self.optimizer.generation);
         self.say(
-            format!(
-                "applied front member #{} by v/P to the simulation",
-                self.cursor + 1
-            ),
+            format!("applied front member {rank} to the simulation"),
             false,
         );
-        self.design_changed()
+        self.set_design(design, Some(source))
     }
 }

@@ -15,7 +15,7 @@
 
 use super::{App, Effect, FrontPoint, Msg, OptimizerCommand, OptimizerView, SAMPLES_PER_SPAN};
 use crate::dynamics::{CancelFlag, SimError, Start};
-use crate::metrics::{evaluate_cancellable, EvalError};
+use crate::metrics::{evaluate_cancellable, EvalError, Evaluation};
 use crate::model::preset::write_atomic;
 use crate::model::Design;
 use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
@@ -33,6 +33,7 @@ pub struct SimulationJob {
     design: Design,
     span: f64,
     version: u64,
+    from_rest: bool,
     cancel: CancelFlag,
 }
 
@@ -85,23 +86,70 @@ fn run_job(
         Err(EvalError::Sim(SimError::Cancelled)) => return rx.recv().ok(),
         r => r.map_err(|e| e.to_string()),
     };
+    // The steady orbit starts where the evaluation found the motion settled; a design without
+    // one shows no trace unless the transient from rest is asked for.
+    let settled_at = match (&result, job.from_rest) {
+        (_, true) => None,
+        (Ok(e), false) => Some(settled_at(&job.design, e)),
+        (Err(_), false) => {
+            let figures = Msg::Figures {
+                version: job.version,
+                result,
+            };
+            to_app.send(figures).ok()?;
+            return rx.recv().ok();
+        }
+    };
     let figures = Msg::Figures {
         version: job.version,
         result,
     };
     to_app.send(figures).ok()?;
-    stream(job, rx, to_app)
+    stream(job, settled_at, rx, to_app)
 }
 
-/// Streams the response from rest: a span at once, then a tick's worth per tick.
+/// When the evaluation found the motion of `design` settled (s from its start): where the
+/// steady orbit the explorer shows begins.
+pub fn settled_at(design: &Design, e: &Evaluation) -> f64 {
+    e.settle_periods as f64 / design.drive.frequency
+}
+
+/// A tracer sampling a span in [`SAMPLES_PER_SPAN`] samples: from rest, or on the steady orbit
+/// from `settled_at` (s) of the evaluation's own start; `None` when the run failed or was
+/// cancelled on the way there.
+pub fn tracer(
+    design: &Design,
+    span: f64,
+    settled_at: Option<f64>,
+    cancel: Option<CancelFlag>,
+) -> Option<Tracer> {
+    let interval = span / SAMPLES_PER_SPAN as f64;
+    let start = if settled_at.is_some() {
+        Start::SteadyGuess
+    } else {
+        Start::Rest
+    };
+    let mut tracer = Tracer::new(design, start, interval);
+    if let Some(flag) = cancel {
+        tracer.set_cancel(flag);
+    }
+    if let Some(t) = settled_at {
+        while tracer.next_sample().ok()?.t + interval < t {}
+    }
+    Some(tracer)
+}
+
+/// Streams the response: a span at once, then a tick's worth per tick.
 fn stream(
     job: &SimulationJob,
+    settled_at: Option<f64>,
     rx: &Receiver<SimulationJob>,
     to_app: &Sender<Msg>,
 ) -> Option<SimulationJob> {
-    let interval = job.span / SAMPLES_PER_SPAN as f64;
-    let mut tracer = Tracer::new(&job.design, Start::Rest, interval);
-    tracer.set_cancel(job.cancel.clone());
+    let cancel = Some(job.cancel.clone());
+    let Some(mut tracer) = tracer(&job.design, job.span, settled_at, cancel) else {
+        return rx.recv().ok();
+    };
     let per_tick =
         ((SAMPLES_PER_SPAN as f64 * TICK.as_secs_f64() / PLAYBACK_SECONDS).ceil() as usize).max(1);
     let mut batch = SAMPLES_PER_SPAN;
@@ -317,6 +365,7 @@ pub fn view_of(engine: &Nsga2, generations: u64, rate: f64, running: bool) -> Op
             power: i.outcome.extra[microrobot::extra::MEAN_POWER],
             acceptable: microrobot::acceptable(i),
             first_front: i.rank == 0,
+            min_normal_force: i.outcome.extra[microrobot::extra::MIN_NORMAL_FORCE],
             x: [i.x[0], i.x[1], i.x[2], i.x[3]],
         })
         .collect();
@@ -448,7 +497,8 @@ impl Workers {
                 design,
                 span,
                 version,
-            } => self.simulate(*design, span, version),
+                from_rest,
+            } => self.simulate(*design, span, version, from_rest),
             Effect::Optimizer(cmd) => self.command(cmd),
             Effect::Save(design) => {
                 let result = save_preset(&self.save_dir, &design);
@@ -460,13 +510,14 @@ impl Workers {
 
     /// A new job replaces the running one: the old job's flag is set, so its figures and
     /// samples (stale anyway) never hold up the new design's.
-    fn simulate(&self, design: Design, span: f64, version: u64) {
+    fn simulate(&self, design: Design, span: f64, version: u64, from_rest: bool) {
         let Some(s) = &self.simulation else { return };
         let cancel = replace_flag(&self.simulation_cancel);
         let _ = s.send(SimulationJob {
             design,
             span,
             version,
+            from_rest,
             cancel,
         });
     }
@@ -552,6 +603,11 @@ impl Headless {
     /// Starts the explorer on `design` with its workers.
     pub fn new(design: Design, options: OptimizerOptions, save_dir: &Path) -> Self {
         let (app, effects) = App::new(design, "test");
+        let app = if options.enabled {
+            app
+        } else {
+            app.without_optimizer()
+        };
         let (workers, from_workers) = Workers::start(&design, options, save_dir);
         for e in effects {
             workers.perform(e);

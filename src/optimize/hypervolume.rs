@@ -14,7 +14,10 @@ pub fn hypervolume(points: &[Vec<f64>], reference: &[f64]) -> f64 {
         .map(|p| p.as_slice())
         .collect();
     match reference.len() {
-        1 => inside.iter().map(|p| reference[0] - p[0]).fold(0.0, f64::max),
+        1 => inside
+            .iter()
+            .map(|p| reference[0] - p[0])
+            .fold(0.0, f64::max),
         2 => hv2(&inside, reference),
         3 => hv3(&inside, reference),
         // A study has 1 to 3 objectives and a benchmark 2 or 3; the checks refuse any other.

@@ -72,8 +72,10 @@ pub fn map_key(k: KeyEvent) -> Option<Key> {
         KeyCode::Down => Key::Down,
         KeyCode::Left => Key::Left { large: shift },
         KeyCode::Right => Key::Right { large: shift },
-        KeyCode::PageUp => Key::Right { large: true },
-        KeyCode::PageDown => Key::Left { large: true },
+        KeyCode::PageUp => Key::PageUp,
+        KeyCode::PageDown => Key::PageDown,
+        KeyCode::Home => Key::Home,
+        KeyCode::End => Key::End,
         KeyCode::Enter => Key::Enter,
         KeyCode::Esc => Key::Esc,
         KeyCode::Tab => Key::Tab,
@@ -96,6 +98,11 @@ pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()>
     term.clear()?;
     let save_dir = std::env::current_dir()?;
     let (app, effects) = App::new(design, source);
+    let app = if options.optimizer.enabled {
+        app
+    } else {
+        app.without_optimizer()
+    };
     let (workers, from_workers) = Workers::start(&design, options.optimizer, &save_dir);
     for e in effects {
         workers.perform(e);

@@ -2,7 +2,8 @@
 //! so the terminal and the headless tests draw exactly the same frames.
 
 use crate::app::fields::FIELDS;
-use crate::app::{App, Focus};
+use crate::app::keymap::{bar_entries, keys_text, KEYMAP, KEYS_WIDTH};
+use crate::app::{App, Focus, FrontPoint};
 use crate::report::plots::padded_range as bounds;
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
@@ -25,7 +26,63 @@ pub struct Theme {
     pub color: bool,
 }
 
+/// The layers of the plots, each with its own glyph when there is no colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layer {
+    /// x(t).
+    X,
+    /// u(t).
+    U,
+    /// Members that separate or break a constraint.
+    Infeasible,
+    /// Acceptable members behind the first front.
+    Feasible,
+    /// Acceptable first-front members.
+    Front,
+    /// The selected member.
+    Selected,
+    /// The best v̄/P̄ member.
+    Best,
+    /// The design on screen.
+    Current,
+    /// The preset's design.
+    Preset,
+}
+
 impl Theme {
+    /// The glyph of a layer without colour; with colour, the marker (a dot of braille for the
+    /// dense layers, a block for the single points).
+    pub fn glyph(&self, layer: Layer) -> char {
+        match self.layer_marker(layer) {
+            Marker::Custom(c) => c,
+            Marker::Block => '█',
+            Marker::Dot => '•',
+            _ => '⣿',
+        }
+    }
+
+    /// The marker of a layer: distinct glyphs with NO_COLOR, where colour cannot tell them apart.
+    pub fn layer_marker(&self, layer: Layer) -> Marker {
+        if self.color {
+            return match layer {
+                Layer::Infeasible => Marker::Dot,
+                Layer::Selected | Layer::Best | Layer::Current | Layer::Preset => Marker::Block,
+                _ => self.marker,
+            };
+        }
+        Marker::Custom(match layer {
+            Layer::X => '*',
+            Layer::U => '.',
+            Layer::Infeasible => 'x',
+            Layer::Feasible => '.',
+            Layer::Front => 'o',
+            Layer::Selected => '@',
+            Layer::Best => '#',
+            Layer::Current => '+',
+            Layer::Preset => '%',
+        })
+    }
+
     fn fg(&self, c: Color) -> Style {
         if self.color {
             Style::default().fg(c)
@@ -144,8 +201,9 @@ fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             style,
         )));
     }
+    let edited = if app.edited { ", edited" } else { "" };
     lines.push(Line::from(Span::styled(
-        format!(" {}", app.source),
+        format!(" {}{edited}", app.source),
         theme.dim(),
     )));
     let block = Block::default()
@@ -159,12 +217,98 @@ fn span_text(app: &App) -> String {
     format!("{:.1} ms", app.span() * 1e3)
 }
 
+/// What the traces show: the steady orbit or the transient from rest.
+fn trace_kind(app: &App) -> &'static str {
+    if app.from_rest {
+        "transient from rest"
+    } else {
+        "steady orbit"
+    }
+}
+
+/// The first title that fits a panel `width` wide (the last, shortest, otherwise).
+fn fitting(width: u16, titles: [String; 2]) -> String {
+    let room = width.saturating_sub(2) as usize;
+    let [long, short] = titles;
+    if long.chars().count() <= room {
+        long
+    } else {
+        short
+    }
+}
+
+/// The trace kind in a word, for narrow titles.
+fn short_kind(app: &App) -> &'static str {
+    if app.from_rest {
+        "from rest"
+    } else {
+        "steady"
+    }
+}
+
+/// The end labels alone when the axis has too few rows for all of them to stay apart.
+fn fewer_labels(labels: Vec<String>, rows: u16) -> Vec<String> {
+    if labels.len() <= 2 || rows as usize >= 2 * labels.len() - 1 {
+        return labels;
+    }
+    let last = labels.last().cloned().unwrap_or_default();
+    vec![labels[0].clone(), last]
+}
+
+/// The smallest and largest of the values (the data's own, for titles).
+fn extremes(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        })
+}
+
+/// An axis over `range` padded out to round ticks, 3 to 5 of them when the span allows:
+/// its bounds and labels (ratatui spaces labels evenly, so the bounds are the end ticks).
+pub fn round_axis(range: (f64, f64)) -> ([f64; 2], Vec<String>) {
+    let (lo, hi) = bounds([range.0, range.1].into_iter());
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return ([lo, hi], vec![format!("{lo}"), format!("{hi}")]);
+    }
+    let base = 10f64.powf((span / 4.0).log10().floor());
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0, 20.0]
+        .into_iter()
+        .map(|m| m * base)
+        .find(|&st| (hi / st).ceil() - (lo / st).floor() <= 4.0)
+        .unwrap_or(20.0 * base);
+    let (first, last) = ((lo / step).floor(), (hi / step).ceil());
+    let decimals = (-(step.log10().floor()) as i64
+        + i64::from((step / 10f64.powf(step.log10().floor()) - 2.5).abs() < 1e-9))
+    .clamp(0, 12) as usize;
+    let labels = (first as i64..=last as i64)
+        .map(|k| {
+            let text = format!("{:.decimals$}", k as f64 * step);
+            if text.starts_with('-') && text.trim_start_matches(['-', '0', '.']).is_empty() {
+                text[1..].to_string()
+            } else {
+                text
+            }
+        })
+        .collect();
+    ([first * step, last * step], labels)
+}
+
+fn labels(texts: Vec<String>) -> Vec<Span<'static>> {
+    texts.into_iter().map(Span::raw).collect()
+}
+
 fn position_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let Some(first) = app.samples.front() else {
         let block = Block::default()
             .borders(Borders::ALL)
             .title(" Position x(t), u(t) ");
-        frame.render_widget(Paragraph::new("simulating...").block(block), area);
+        let text = match &app.figures {
+            Some(Err(_)) if !app.from_rest => "no steady orbit: x for the transient from rest",
+            _ => "simulating...",
+        };
+        frame.render_widget(Paragraph::new(text).block(block), area);
         return;
     };
     let (x0, t0) = (first.x, first.t);
@@ -178,67 +322,95 @@ fn position_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         .iter()
         .map(|s| ((s.t - t0) * 1e3, (s.u - x0) * 1e9))
         .collect();
-    let (lo, hi) = bounds(x.iter().chain(&u).map(|p| p.1));
-    let (xlo, xhi) = bounds(x.iter().map(|p| p.1));
-    let title = format!(
-        " x, u (nm) over {} from {:.2} ms | x {:.0}..{:.0} nm ",
-        span_text(app),
-        t0 * 1e3,
-        xlo,
-        xhi
+    let (ylo, yhi) = extremes(x.iter().chain(&u).map(|p| p.1));
+    let (xlo, xhi) = extremes(x.iter().map(|p| p.1));
+    let (ulo, uhi) = extremes(u.iter().map(|p| p.1));
+    let ranges = format!("x {xlo:.1}..{xhi:.1} u {ulo:.1}..{uhi:.1} nm");
+    let title = fitting(
+        area.width,
+        [
+            format!(
+                " x, u (nm), {} from {:.2} ms | {ranges} ",
+                trace_kind(app),
+                t0 * 1e3
+            ),
+            format!(" x,u {} | {ranges} ", short_kind(app)),
+        ],
     );
     let datasets = vec![
         Dataset::default()
-            .name("x")
-            .marker(theme.marker)
+            .name(format!("x {}", theme.glyph(Layer::X)))
+            .marker(theme.layer_marker(Layer::X))
             .graph_type(GraphType::Line)
             .style(theme.accent())
             .data(&x),
         Dataset::default()
-            .name("u")
-            .marker(theme.marker)
+            .name(format!("u {}", theme.glyph(Layer::U)))
+            .marker(theme.layer_marker(Layer::U))
             .graph_type(GraphType::Line)
-            .style(theme.dim())
+            .style(theme.fg(Color::Yellow))
             .data(&u),
     ];
     let t_end = x.last().map_or(1.0, |p| p.0.max(1e-9));
+    let (y_bounds, y_labels) = round_axis((ylo, yhi));
+    let y_labels = fewer_labels(y_labels, area.height.saturating_sub(3));
     let chart = Chart::new(datasets)
         .block(Block::default().borders(Borders::ALL).title(title))
-        .x_axis(
-            Axis::default()
-                .bounds([0.0, t_end])
-                .labels(vec![Span::raw("0"), Span::raw(format!("{t_end:.2} ms"))]),
-        )
-        .y_axis(Axis::default().bounds([lo, hi]).labels(vec![
-            Span::raw(format!("{lo:.0}")),
-            Span::raw(format!("{hi:.0}")),
+        .x_axis(Axis::default().bounds([0.0, t_end]).labels(vec![
+            Span::raw("0"),
+            Span::raw(format!("{} ms", span_text(app).trim_end_matches(" ms"))),
         ]))
-        .legend_position(Some(ratatui::widgets::LegendPosition::TopLeft));
+        .y_axis(Axis::default().bounds(y_bounds).labels(labels(y_labels)))
+        .legend_position(Some(ratatui::widgets::LegendPosition::TopLeft))
+        .hidden_legend_constraints((Constraint::Ratio(1, 2), Constraint::Ratio(1, 1)));
     frame.render_widget(chart, area);
+}
+
+/// The N(t) panel's warning: LIFT-OFF when the steady state separates (the figures say so),
+/// "transient dip" when only the samples shown dip to zero or below.
+fn lift_off(app: &App, values: &[f64]) -> Option<&'static str> {
+    if matches!(&app.figures, Some(Ok(e)) if e.separated) {
+        Some("LIFT-OFF")
+    } else if values.iter().any(|&n| n <= 0.0) {
+        Some("transient dip")
+    } else {
+        None
+    }
 }
 
 fn normal_force_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let values: Vec<f64> = app.samples.iter().map(|s| s.normal_force).collect();
-    let (lo, hi) = bounds(values.iter().copied());
-    let below_zero = values.iter().any(|&n| n <= 0.0);
-    let title = format!(
-        " N(t){} over {} | min {:.4} max {:.4} N ",
-        if below_zero { " LIFT-OFF" } else { "" },
-        span_text(app),
-        lo,
-        hi,
-    );
+    let (lo, hi) = extremes(values.iter().copied());
+    let warning = lift_off(app, &values);
+    let warn = warning.map(|w| format!(" {w}")).unwrap_or_default();
+    let title = if values.is_empty() {
+        format!(" N(t), {} ", trace_kind(app))
+    } else {
+        let extremes = format!("min {lo:.4} max {hi:.4} N");
+        fitting(
+            area.width,
+            [
+                format!(
+                    " N(t){warn}, {} over {} | {extremes} ",
+                    trace_kind(app),
+                    span_text(app)
+                ),
+                format!(" N(t){warn} {} | {extremes} ", short_kind(app)),
+            ],
+        )
+    };
     // One bar per column: the newest samples fill the panel's width.
     let width = area.width.saturating_sub(2) as usize;
     let start = values.len().saturating_sub(width);
+    let (blo, bhi) = bounds([lo, hi].into_iter());
     let data: Vec<u64> = values[start..]
         .iter()
-        .map(|&n| (((n - lo) / (hi - lo).max(1e-300)) * 100.0).round() as u64 + 1)
+        .map(|&n| (((n - blo) / (bhi - blo).max(1e-300)) * 100.0).round() as u64 + 1)
         .collect();
-    let style = if below_zero {
-        theme.bad()
-    } else {
-        theme.good()
+    let style = match warning {
+        Some("LIFT-OFF") => theme.bad(),
+        Some(_) => theme.best(),
+        None => theme.good(),
     };
     let spark = Sparkline::default()
         .block(Block::default().borders(Borders::ALL).title(title))
@@ -248,7 +420,32 @@ fn normal_force_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     frame.render_widget(spark, area);
 }
 
+/// On a narrow terminal, with the Front focused, the selected member in place of the figures
+/// (there is no Optimizer panel to show it).
+fn selected_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
+    let title = format!(
+        " #{} of {} by {} ",
+        app.cursor + 1,
+        app.ordered.len(),
+        app.order.name()
+    );
+    let block = Block::default()
+        .borders(Borders::ALL)
+        .title(Span::styled(title, theme.selected()));
+    let lines: Vec<Line> = match app.selected() {
+        Some(p) => member_lines(p).into_iter().map(Line::from).collect(),
+        None => vec![Line::from(Span::styled(
+            "no acceptable member yet",
+            theme.dim(),
+        ))],
+    };
+    frame.render_widget(Paragraph::new(lines).block(block), area);
+}
+
 fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_optimizer: bool) {
+    if with_optimizer && app.focus == Focus::Front {
+        return selected_panel(frame, area, app, theme);
+    }
     let block = Block::default().borders(Borders::ALL).title(" Figures ");
     let lines: Vec<Line> = match &app.figures {
         None => vec![Line::from("computing...")],
@@ -307,8 +504,11 @@ fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_o
 }
 
 /// `finished`, `running` or `paused`.
-fn optimizer_state(o: &crate::app::OptimizerView) -> &'static str {
-    if o.generation >= o.generations && o.generations > 0 {
+fn optimizer_state(app: &App) -> &'static str {
+    let o = &app.optimizer;
+    if !app.optimizer_enabled {
+        "off"
+    } else if o.generation >= o.generations && o.generations > 0 {
         "finished"
     } else if o.running {
         "running"
@@ -320,18 +520,21 @@ fn optimizer_state(o: &crate::app::OptimizerView) -> &'static str {
 /// The optimizer's status for narrow terminals, in the front panel's title.
 fn optimizer_status(app: &App) -> String {
     let o = &app.optimizer;
+    if !app.optimizer_enabled {
+        return "optimizer off".to_string();
+    }
     format!(
-        "gen {}/{} {} | hv {:.4} | ok {}",
+        "gen {}/{} {} | ok {} | hv {:.4}",
         o.generation,
         o.generations,
-        optimizer_state(o),
-        o.hypervolume,
-        o.acceptable
+        optimizer_state(app),
+        o.acceptable,
+        o.hypervolume
     )
 }
 
 /// One layer of the front's scatter plot.
-fn scatter<'a>(name: &'a str, marker: Marker, style: Style, data: &'a [(f64, f64)]) -> Dataset<'a> {
+fn scatter(name: String, marker: Marker, style: Style, data: &[(f64, f64)]) -> Dataset<'_> {
     Dataset::default()
         .name(name)
         .marker(marker)
@@ -340,86 +543,145 @@ fn scatter<'a>(name: &'a str, marker: Marker, style: Style, data: &'a [(f64, f64
         .data(data)
 }
 
+/// The scatter's point of a member: (P̄ in mW, v̄ in mm/s).
+fn point(p: &FrontPoint) -> (f64, f64) {
+    (p.power * 1e3, p.velocity * 1e3)
+}
+
+fn front_title(app: &App, with_status: bool) -> String {
+    let order = app.order.name();
+    if with_status {
+        format!(" Front by {order} | {} ", optimizer_status(app))
+    } else {
+        format!(" Front by {order}: v (mm/s) against P (mW) ")
+    }
+}
+
 fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_status: bool) {
     let focused = app.focus == Focus::Front;
     let o = &app.optimizer;
-    let pt = |p: &crate::app::FrontPoint| (p.power * 1e3, p.velocity * 1e3);
-    let finite = |p: &&crate::app::FrontPoint| p.velocity.is_finite() && p.power.is_finite();
-    let infeasible: Vec<(f64, f64)> = o
-        .points
-        .iter()
-        .filter(finite)
-        .filter(|p| !p.acceptable)
-        .map(pt)
-        .collect();
-    let feasible: Vec<(f64, f64)> = o
-        .points
-        .iter()
-        .filter(finite)
-        .filter(|p| p.acceptable && !p.first_front)
-        .map(pt)
-        .collect();
-    let front: Vec<(f64, f64)> = o
-        .points
-        .iter()
-        .filter(finite)
-        .filter(|p| p.acceptable && p.first_front)
-        .map(pt)
-        .collect();
-    let best: Vec<(f64, f64)> = o
-        .ranked
-        .first()
-        .map(|&i| pt(&o.points[i]))
-        .into_iter()
-        .collect();
-    let selected: Vec<(f64, f64)> = app.selected().map(pt).into_iter().collect();
+    let finite = |p: &&FrontPoint| p.velocity.is_finite() && p.power.is_finite();
+    let layer = |keep: &dyn Fn(&FrontPoint) -> bool| -> Vec<(f64, f64)> {
+        o.points
+            .iter()
+            .filter(finite)
+            .filter(|p| keep(p))
+            .map(point)
+            .collect()
+    };
+    let infeasible = layer(&|p| !p.acceptable);
+    let feasible = layer(&|p| p.acceptable && !p.first_front);
+    let front = layer(&|p| p.acceptable && p.first_front);
+    let best_point = o.ranked.first().map(|&i| point(&o.points[i]));
+    let best: Vec<(f64, f64)> = best_point.into_iter().collect();
+    let selected: Vec<(f64, f64)> = app.selected().map(point).into_iter().collect();
+    let current: Vec<(f64, f64)> = match &app.figures {
+        Some(Ok(e)) => vec![(e.mean_power * 1e3, e.mean_velocity * 1e3)],
+        _ => Vec::new(),
+    };
+    let preset: Vec<(f64, f64)> = app.preset_point.into_iter().collect();
     let shown: Vec<&(f64, f64)> = if front.is_empty() && feasible.is_empty() {
         infeasible.iter().collect()
     } else {
         front.iter().chain(&feasible).collect()
     };
-    let (xlo, xhi) = bounds(shown.iter().map(|p| p.0));
-    let (ylo, yhi) = bounds(shown.iter().map(|p| p.1));
-    let mut title = " Pareto front: v (mm/s) against P (mW) ".to_string();
-    if with_status {
-        title = format!(" Front | {} ", optimizer_status(app));
-    }
-    let datasets = vec![
-        scatter("separating", Marker::Dot, theme.dim(), &infeasible),
-        scatter("feasible", theme.marker, Style::default(), &feasible),
-        scatter("front", theme.marker, theme.accent(), &front),
-        scatter("selected", Marker::Block, theme.selected(), &selected),
-        scatter("best v/P", Marker::Block, theme.best(), &best),
+    let (xs, x_labels) = round_axis(extremes(shown.iter().map(|p| p.0)));
+    let (ys, y_labels) = round_axis(extremes(shown.iter().map(|p| p.1)));
+    // The paper's Fig. 10 selection line: constant v̄/P̄ through the best member.
+    let line: Vec<(f64, f64)> = best_point
+        .filter(|b| b.0 > 0.0)
+        .map(|(bp, bv)| vec![(xs[0], bv / bp * xs[0]), (xs[1], bv / bp * xs[1])])
+        .unwrap_or_default();
+    let named = |name: &str, l: Layer| format!("{name} {}", theme.glyph(l));
+    let mut datasets = vec![
+        Dataset::default()
+            .name("v/P line •")
+            .data(&line)
+            .graph_type(GraphType::Line)
+            .marker(Marker::Dot)
+            .style(theme.dim()),
+        scatter(
+            named("infeasible", Layer::Infeasible),
+            theme.layer_marker(Layer::Infeasible),
+            theme.dim(),
+            &infeasible,
+        ),
+        scatter(
+            named("feasible", Layer::Feasible),
+            theme.layer_marker(Layer::Feasible),
+            Style::default(),
+            &feasible,
+        ),
+        scatter(
+            named("front", Layer::Front),
+            theme.layer_marker(Layer::Front),
+            theme.accent(),
+            &front,
+        ),
+        scatter(
+            named("preset", Layer::Preset),
+            theme.layer_marker(Layer::Preset),
+            theme.dim(),
+            &preset,
+        ),
+        scatter(
+            named("design", Layer::Current),
+            theme.layer_marker(Layer::Current),
+            theme.good(),
+            &current,
+        ),
+        scatter(
+            named("selected", Layer::Selected),
+            theme.layer_marker(Layer::Selected),
+            theme.selected(),
+            &selected,
+        ),
+        scatter(
+            named("best v/P", Layer::Best),
+            theme.layer_marker(Layer::Best),
+            theme.best(),
+            &best,
+        ),
     ];
-    let axis_labels =
-        |lo: f64, hi: f64| vec![Span::raw(format!("{lo:.3}")), Span::raw(format!("{hi:.3}"))];
+    if line.is_empty() {
+        datasets.remove(0);
+    }
     let chart = Chart::new(datasets)
         .block(
             Block::default()
                 .borders(Borders::ALL)
                 .border_style(theme.focus_border(focused))
-                .title(title),
+                .title(front_title(app, with_status)),
         )
         .x_axis(
             Axis::default()
                 .title("P mW")
-                .bounds([xlo, xhi])
-                .labels(axis_labels(xlo, xhi)),
+                .bounds(xs)
+                .labels(labels(x_labels)),
         )
         .y_axis(
             Axis::default()
                 .title("v mm/s")
-                .bounds([ylo, yhi])
-                .labels(axis_labels(ylo, yhi)),
+                .bounds(ys)
+                .labels(labels(fewer_labels(
+                    y_labels,
+                    area.height.saturating_sub(3),
+                ))),
         )
         .legend_position(Some(ratatui::widgets::LegendPosition::BottomRight))
-        .hidden_legend_constraints((Constraint::Ratio(1, 3), Constraint::Ratio(1, 2)));
+        .hidden_legend_constraints((Constraint::Ratio(1, 2), Constraint::Ratio(3, 4)));
     frame.render_widget(chart, area);
 }
 
 fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
+    let block = Block::default().borders(Borders::ALL).title(" Optimizer ");
+    if !app.optimizer_enabled {
+        let text = Span::styled("optimizer off (--no-optimizer)", theme.dim());
+        frame.render_widget(Paragraph::new(Line::from(text)).block(block), area);
+        return;
+    }
     let o = &app.optimizer;
-    let state = match optimizer_state(o) {
+    let state = match optimizer_state(app) {
         "finished" => Span::styled("finished", theme.good()),
         "running" => Span::styled("running", theme.accent()),
         other => Span::styled(other, theme.best()),
@@ -439,33 +701,53 @@ fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     match app.selected() {
         Some(p) => {
             lines.push(Line::from(Span::styled(
-                format!("v/P #{} of {}", app.cursor + 1, o.ranked.len()),
+                format!(
+                    "#{} of {} by {}",
+                    app.cursor + 1,
+                    app.ordered.len(),
+                    app.order.name()
+                ),
                 theme.selected(),
             )));
-            lines.push(Line::from(format!(" v {:.4} mm/s", p.velocity * 1e3)));
-            lines.push(Line::from(format!(" P {:.4} mW", p.power * 1e3)));
-            lines.push(Line::from(format!(" v/P {:.3}", p.velocity / p.power)));
-            lines.push(Line::from(format!(
-                " mh {:.2} g mv {:.2} g",
-                p.x[0] * 1e3,
-                p.x[1] * 1e3
-            )));
-            lines.push(Line::from(format!(
-                " f {:.3} kHz phi {:.3}pi",
-                p.x[2] * 1e-3,
-                p.x[3] / std::f64::consts::PI
-            )));
+            lines.extend(member_lines(p).into_iter().map(Line::from));
         }
         None => lines.push(Line::from(Span::styled(
             "no acceptable member yet",
             theme.dim(),
         ))),
     }
-    let block = Block::default().borders(Borders::ALL).title(" Optimizer ");
     frame.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-const KEYS: &str = "? help  q quit  Tab panel  arrows move/step  Enter type  space pause  r restart  b best  a apply  s save  t span  f freeze";
+/// The selected member's figures and variables.
+fn member_lines(p: &FrontPoint) -> Vec<String> {
+    vec![
+        format!(" v {:.5} mm/s", p.velocity * 1e3),
+        format!(" P {:.5} mW", p.power * 1e3),
+        format!(" Nmin {:.4} N", p.min_normal_force),
+        format!(" v/P {:.4} (mm/s)/mW", p.velocity / p.power),
+        format!(" mh {:.2} g mv {:.2} g", p.x[0] * 1e3, p.x[1] * 1e3),
+        format!(
+            " f {:.3} kHz phi {:.3}pi",
+            p.x[2] * 1e-3,
+            p.x[3] / std::f64::consts::PI
+        ),
+    ]
+}
+
+/// As many key bar entries as fit in `width`, in the keymap's order.
+pub fn key_bar(width: usize) -> String {
+    let mut bar = String::new();
+    for entry in bar_entries() {
+        let sep = if bar.is_empty() { "" } else { "  " };
+        if bar.chars().count() + sep.len() + entry.chars().count() > width {
+            break;
+        }
+        bar.push_str(sep);
+        bar.push_str(&entry);
+    }
+    bar
+}
 
 fn status_line(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let line = match &app.message {
@@ -473,32 +755,33 @@ fn status_line(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             text.clone(),
             if *error { theme.bad() } else { theme.accent() },
         )),
-        None => Line::from(Span::styled(KEYS, theme.dim())),
+        None => Line::from(Span::styled(key_bar(area.width as usize), theme.dim())),
     };
     frame.render_widget(Paragraph::new(line), area);
 }
 
+/// The help: one line per binding of the keymap, in two columns when one does not fit.
 fn help_overlay(frame: &mut Frame, area: Rect, theme: &Theme) {
-    let text = vec![
-        Line::from(Span::styled("stickslip explorer keys", theme.accent())),
-        Line::from(""),
-        Line::from("Tab / Shift-Tab   switch between Design and Front"),
-        Line::from("Up / Down, k / j  move through fields, or the front in v/P order"),
-        Line::from("Left / Right, h/l change the field by a small step"),
-        Line::from("Shift+arrows, H/L change it by a large step"),
-        Line::from("Enter             type a value (Design) or apply the member (Front)"),
-        Line::from("a                 apply the selected front member to the simulation"),
-        Line::from("b                 jump to the best v/P member"),
-        Line::from("space / p         pause or resume the optimizer"),
-        Line::from("r                 restart the optimizer around the current design"),
-        Line::from("s                 save the design as a preset TOML"),
-        Line::from("t / T             longer / shorter sparkline span"),
-        Line::from("f                 freeze / unfreeze the sparklines"),
-        Line::from("q, Ctrl-C         quit"),
-        Line::from(""),
-        Line::from(Span::styled("any key closes this help", theme.dim())),
-    ];
-    let w = 72.min(area.width);
+    let entries: Vec<String> = KEYMAP
+        .iter()
+        .map(|b| format!("{:<KEYS_WIDTH$} {}", keys_text(b), b.help))
+        .collect();
+    let rows_free = area.height.saturating_sub(4) as usize;
+    let columns = if entries.len() > rows_free { 2 } else { 1 };
+    let per_column = entries.len().div_ceil(columns);
+    let col_width = entries.iter().map(|e| e.chars().count()).max().unwrap_or(0) + 2;
+    let mut text = vec![Line::from(Span::styled(
+        "stickslip explorer keys (any key closes)",
+        theme.accent(),
+    ))];
+    for row in 0..per_column {
+        let line: String = (0..columns)
+            .filter_map(|c| entries.get(c * per_column + row))
+            .map(|e| format!("{e:<col_width$}"))
+            .collect();
+        text.push(Line::from(line.trim_end().to_string()));
+    }
+    let w = ((col_width * columns) as u16 + 2).min(area.width);
     let h = (text.len() as u16 + 2).min(area.height);
     let rect = Rect::new(
         area.x + (area.width - w) / 2,

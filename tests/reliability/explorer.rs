@@ -100,6 +100,7 @@ fn a_new_design_is_not_stuck_behind_a_slow_old_one() {
         design: Box::new(design),
         span: 1e-3,
         version,
+        from_rest: false,
     };
     workers.perform(simulate(slow_design(), 0));
     std::thread::sleep(Duration::from_millis(300));
