@@ -188,7 +188,7 @@ fn applying_the_best_ratio_design_shows_its_figures() {
     let mut h = headless(16);
     assert!(h.wait_until(Duration::from_secs(60), |a| !a.optimizer.ranked.is_empty()));
     h.key(Key::Char('b'));
-    let best = *h.app.selected().unwrap();
+    let best = h.app.selected().unwrap().clone();
     h.key(Key::Char('a'));
     let version = h.app.version;
     assert!(
@@ -382,7 +382,9 @@ fn lift_off_only_when_the_steady_state_separates() {
         .position(|l| l.contains("LIFT-OFF"))
         .expect("LIFT-OFF shown");
     let buffer = term.backend().buffer();
-    let bar = (1..119)
+    let line = text.lines().nth(row).unwrap();
+    let left = line[..line.find("N(t)").unwrap()].chars().count() as u16;
+    let bar = (left..119)
         .map(|x| &buffer[(x, row as u16 + 1)])
         .find(|c| c.symbol() != " " && c.symbol() != "│")
         .expect("a bar under the title");
@@ -411,7 +413,7 @@ fn the_design_panel_says_where_the_design_came_from_and_undo_and_reset_go_back()
         shown(&app)
     );
     assert!(!shown(&app).contains("edited"));
-    let best = app.optimizer.points[app.optimizer.ranked[0]];
+    let best = app.optimizer.points[app.optimizer.ranked[0]].clone();
     assert_eq!(app.design.robot.horizontal_mass, best.x[0]);
     // u: back to the edited preset; again: the preset; R from an edit: the preset.
     app.update(Msg::Key(Key::Char('u')));
@@ -484,7 +486,7 @@ fn the_front_list_orders_and_pages() {
     app.update(Msg::Key(Key::Tab));
     let n = app.ordered.len();
     assert!(n > 12, "{n}");
-    let first = |app: &App| *app.selected().unwrap();
+    let first = |app: &App| app.selected().unwrap().clone();
     let ratio = |p: &stickslip::app::FrontPoint| p.velocity / p.power;
     assert!(app
         .ordered
@@ -531,7 +533,7 @@ fn the_front_list_orders_and_pages() {
 fn at_80x24_the_selected_member_shows_when_the_front_has_the_focus() {
     let mut app = fed_app();
     app.update(Msg::Key(Key::Char('b')));
-    let p = *app.selected().unwrap();
+    let p = app.selected().unwrap().clone();
     let text = screen_text(&render(&app, 80, 24));
     for needle in [
         "#1 of 14 by v/P".to_string(),
@@ -589,4 +591,78 @@ fn the_focus_shows_in_the_cell_styles() {
     let b = term.backend().buffer();
     assert_eq!(b[(0, 0)].fg, Color::Reset);
     assert_eq!(b[(27, 12)].fg, Color::Cyan, "the Front panel's corner");
+}
+
+/// Types `text` into the selected field and applies it.
+fn type_value(app: &mut App, text: &str) {
+    app.update(Msg::Key(Key::Enter));
+    for c in text.chars() {
+        app.update(Msg::Key(Key::Char(c)));
+    }
+    app.update(Msg::Key(Key::Enter));
+}
+
+/// The README's task: faster than Table 4 for at most 20 % more power, N_min above 0.1 N,
+/// saved. The three bounds are set in the Study group; then four keys on the Front panel.
+#[test]
+fn the_task_from_the_front_panel_in_four_keys_after_the_constraints() {
+    let mut app = fed_app();
+    let table4 = app.figures.clone().unwrap().unwrap();
+    // From M, Up wraps to the Study group's last field, v>=.
+    app.update(Msg::Key(Key::Up));
+    type_value(&mut app, &format!("{}mm/s", table4.mean_velocity * 1e3));
+    app.update(Msg::Key(Key::Up));
+    type_value(&mut app, &format!("{}uW", 1.2 * table4.mean_power * 1e6));
+    app.update(Msg::Key(Key::Up));
+    type_value(&mut app, "0.1N");
+    let text = screen_text(&render(&app, 120, 40));
+    for needle in ["Nmin>= 0.1000 N", "P<=    0.0877 mW", "v>=    0.0776 mm/s"] {
+        assert!(text.contains(needle), "{needle} missing:\n{text}");
+    }
+    // The front is re-marked at once: every member listed meets the bounds, and some that the
+    // optimizer had accepted are now drawn infeasible.
+    assert!(app.ordered.len() < app.optimizer.ranked.len());
+    let mut effects = Vec::new();
+    for k in [Key::Tab, Key::Char('b'), Key::Char('a'), Key::Char('s')] {
+        effects.extend(app.update(Msg::Key(k)));
+    }
+    let Some(Effect::Save(saved)) = effects.last() else {
+        panic!("no save: {effects:?}")
+    };
+    let chosen = app.best().unwrap().clone();
+    assert!(chosen.velocity > table4.mean_velocity);
+    assert!(chosen.power <= 1.2 * table4.mean_power);
+    assert!(chosen.min_normal_force >= 0.1);
+    let keys = ["horizontal_mass", "vertical_mass", "frequency", "phase"];
+    for (k, x) in keys.iter().zip(&chosen.x) {
+        assert_eq!(saved.get(k).unwrap(), *x, "{k}");
+    }
+    // A bad bound is refused with the text typed; `off` removes it.
+    app.update(Msg::Key(Key::Tab));
+    type_value(&mut app, "abc");
+    let (text, error) = app.message.clone().unwrap();
+    assert!(
+        error && text.contains("abc") && text.contains("Nmin>= unchanged"),
+        "{text}"
+    );
+    type_value(&mut app, "off");
+    assert!(stickslip::app::study::LIMITS[0].bound(&app.study).is_none());
+}
+
+#[test]
+fn restart_sends_the_study_with_its_bounds() {
+    let mut app = fed_app();
+    app.field = FIELDS.len() + 1;
+    type_value(&mut app, "0.1mW");
+    let effects = app.update(Msg::Key(Key::Char('r')));
+    let [Effect::Optimizer(stickslip::app::OptimizerCommand::Restart(_, study))] =
+        effects.as_slice()
+    else {
+        panic!("{effects:?}")
+    };
+    let texts: Vec<String> = study.constraints.iter().map(|c| c.text()).collect();
+    assert!(
+        texts.contains(&"mean_power <= 0.0001".to_string()),
+        "{texts:?}"
+    );
 }

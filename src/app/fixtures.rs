@@ -29,7 +29,7 @@ pub fn synthetic_view(n: usize) -> OptimizerView {
                 } else {
                     0.05 + 0.3 * (1.0 - s)
                 },
-                x: [
+                x: vec![
                     0.0147 * (0.8 + 0.4 * s),
                     0.0036,
                     9306.0 * (0.9 + 0.2 * s),

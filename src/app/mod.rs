@@ -6,14 +6,17 @@
 pub mod fields;
 pub mod fixtures;
 pub mod keymap;
+pub mod study;
 pub mod workers;
 
 use crate::metrics::Evaluation;
 use crate::model::Design;
+use crate::study::Study;
 use crate::trace::Sample;
 use fields::FIELDS;
 use keymap::Action;
 use std::collections::VecDeque;
+use study::{meets, LIMITS};
 
 /// A key press, independent of the terminal library.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -66,7 +69,7 @@ pub enum Focus {
 }
 
 /// A front member as the explorer shows it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct FrontPoint {
     /// v̄ (m/s).
     pub velocity: f64,
@@ -78,8 +81,8 @@ pub struct FrontPoint {
     pub first_front: bool,
     /// N_min (N).
     pub min_normal_force: f64,
-    /// The variables: mh, mv, f, φ.
-    pub x: [f64; 4],
+    /// The study's variables, in its order (SI).
+    pub x: Vec<f64>,
 }
 
 /// What the optimizer thread reports after each generation.
@@ -114,8 +117,8 @@ pub enum OptimizerCommand {
     Pause,
     /// Continue stepping.
     Resume,
-    /// Start again from a new random population around this design.
-    Restart(Box<Design>),
+    /// Start again from a new random population around this design, on this study.
+    Restart(Box<Design>, Box<Study>),
 }
 
 /// What `update` asks the outside world to do.
@@ -241,13 +244,15 @@ pub struct App {
     pub source: String,
     /// Whether the design was edited since it came from `source`.
     pub edited: bool,
+    /// The study the optimizer runs (its Study group is edited in the Design panel).
+    pub study: Study,
     /// The preset's design and name, for `R`.
     pub preset: (Design, String),
     /// Earlier designs, newest last, for `u`.
     pub history: Vec<Origin>,
     /// Focused panel.
     pub focus: Focus,
-    /// Selected design field (index into [`FIELDS`]).
+    /// Selected field: an index into [`FIELDS`], then into [`LIMITS`] (the Study group).
     pub field: usize,
     /// Text being typed into the selected field.
     pub editing: Option<String>,
@@ -294,6 +299,7 @@ impl App {
             design,
             source: source.to_string(),
             edited: false,
+            study: Study::constrained(&design),
             preset: (design, source.to_string()),
             history: Vec::new(),
             focus: Focus::Design,
@@ -325,6 +331,19 @@ impl App {
         (app, effects)
     }
 
+    /// The same explorer on `study` (the preset's `[study]` and `--vary`, `--objective`,
+    /// `--constraint`).
+    pub fn with_study(mut self, study: Study) -> Self {
+        self.study = study;
+        self
+    }
+
+    /// Whether a member is acceptable under the study as it is now: as the optimizer judged
+    /// it, and within the Study group's bounds (tightened since, perhaps).
+    pub fn acceptable(&self, p: &FrontPoint) -> bool {
+        p.acceptable && meets(&self.study, p)
+    }
+
     /// The same explorer without an optimizer (`--no-optimizer`): its panels say so.
     pub fn without_optimizer(mut self) -> Self {
         self.optimizer_enabled = false;
@@ -353,12 +372,22 @@ impl App {
         self.optimizer.points.get(i)
     }
 
+    /// The best v̄/P̄ member within the study's bounds as they are now.
+    pub fn best(&self) -> Option<&FrontPoint> {
+        let i = *self.ordered.get(self.best_position())?;
+        self.optimizer.points.get(i)
+    }
+
     /// The position of the best v̄/P̄ member in the list.
     fn best_position(&self) -> usize {
-        let best = self.optimizer.ranked.first();
-        self.ordered
-            .iter()
-            .position(|i| Some(i) == best)
+        let points = &self.optimizer.points;
+        let ratio = |i: usize| points[i].velocity / points[i].power;
+        (0..self.ordered.len())
+            .max_by(|&a, &b| {
+                ratio(self.ordered[a])
+                    .total_cmp(&ratio(self.ordered[b]))
+                    .then(b.cmp(&a))
+            })
             .unwrap_or(0)
     }
 
@@ -367,7 +396,14 @@ impl App {
         let current = self.ordered.get(self.cursor).copied();
         let points = &self.optimizer.points;
         let order = self.order;
-        let mut ordered = self.optimizer.ranked.clone();
+        let study = &self.study;
+        let mut ordered: Vec<usize> = self
+            .optimizer
+            .ranked
+            .iter()
+            .copied()
+            .filter(|&i| meets(study, &points[i]))
+            .collect();
         // Stable: ties keep their v̄/P̄ rank.
         ordered.sort_by(|&a, &b| order.key(&points[b]).total_cmp(&order.key(&points[a])));
         self.ordered = ordered;
@@ -538,8 +574,8 @@ impl App {
                 self.optimizer_wanted = true;
                 self.cursor = 0;
                 self.say("optimizer restarted around the current design", false);
-                let design = Box::new(self.design);
-                return vec![Effect::Optimizer(OptimizerCommand::Restart(design))];
+                let (design, study) = (Box::new(self.design), Box::new(self.study.clone()));
+                return vec![Effect::Optimizer(OptimizerCommand::Restart(design, study))];
             }
             Action::Save => return vec![Effect::Save(Box::new(self.design))],
             Action::Freeze => {
@@ -590,12 +626,21 @@ impl App {
 
     fn start_typing(&mut self) {
         self.editing = Some(String::new());
-        let f = &FIELDS[self.field];
-        let text = format!(
-            "type {} in {} (or with a unit), Enter to apply, Esc to cancel",
-            f.label(),
-            f.unit()
-        );
+        let text = match self.limit() {
+            Some(l) => format!(
+                "type the bound {} in {} (or with a unit, or off), Enter to apply",
+                l.label(),
+                l.unit()
+            ),
+            None => {
+                let f = &FIELDS[self.field];
+                format!(
+                    "type {} in {} (or with a unit), Enter to apply, Esc to cancel",
+                    f.label(),
+                    f.unit()
+                )
+            }
+        };
         self.say(text, false);
     }
 
@@ -620,7 +665,7 @@ impl App {
     fn move_cursor(&mut self, delta: isize) {
         match self.focus {
             Focus::Design => {
-                let n = FIELDS.len() as isize;
+                let n = (FIELDS.len() + LIMITS.len()) as isize;
                 let step = delta.clamp(-1, 1);
                 self.field = ((self.field as isize + step).rem_euclid(n)) as usize;
             }
@@ -634,7 +679,39 @@ impl App {
         }
     }
 
+    /// The Study group's field selected, if the cursor is on one.
+    pub fn limit(&self) -> Option<&'static study::Limit> {
+        LIMITS.get(self.field.checked_sub(FIELDS.len())?)
+    }
+
+    /// A new bound of the Study group: the front is re-marked at once; `r` restarts with it.
+    fn set_limit(&mut self, l: &study::Limit, bound: Option<f64>) {
+        let mut candidate = self.study.clone();
+        l.set(&mut candidate, bound);
+        if let Err(e) = candidate.check() {
+            self.say(format!("refused: {e}"), true);
+            return;
+        }
+        self.study = candidate;
+        self.reorder();
+        self.say(
+            format!(
+                "{} {}: front re-marked, r restarts the optimizer with it",
+                l.label(),
+                l.show(bound)
+            ),
+            false,
+        );
+    }
+
     fn step_field(&mut self, direction: f64, large: bool) -> Vec<Effect> {
+        if let Some(l) = self.limit() {
+            match l.step(l.bound(&self.study), direction, large) {
+                Some(b) => self.set_limit(l, Some(b)),
+                None => self.say(format!("{} is off: Enter to type a bound", l.label()), true),
+            }
+            return Vec::new();
+        }
         let f = &FIELDS[self.field];
         let current = self.design.get(f.key).unwrap_or(0.0);
         let next = f.step(current, direction, large);
@@ -652,6 +729,13 @@ impl App {
     }
 
     fn apply_typed(&mut self, text: &str) -> Vec<Effect> {
+        if let Some(l) = self.limit() {
+            match l.parse(text) {
+                Ok(bound) => self.set_limit(l, bound),
+                Err(e) => self.say(format!("refused: {e}; {} unchanged", l.label()), true),
+            }
+            return Vec::new();
+        }
         let f = &FIELDS[self.field];
         let checked = f.parse_text(text).and_then(|value| {
             let mut candidate = self.design;
@@ -670,16 +754,14 @@ impl App {
     }
 
     fn apply_selected(&mut self) -> Vec<Effect> {
-        let Some(p) = self.selected().copied() else {
+        let Some(p) = self.selected().cloned() else {
             self.say("no front member to apply yet", true);
             return Vec::new();
         };
         // The optimiser's variables, in its order; a member outside a key's range (it cannot be:
         // the bounds lie inside, a unit test checks) is refused rather than applied in part.
         let mut design = self.design;
-        let keys = crate::study::paper_variables()
-            .into_iter()
-            .map(|v| v.spec.key);
+        let keys = self.study.variables.iter().map(|v| v.spec.key);
         if let Err(e) = keys.zip(p.x).try_for_each(|(key, v)| design.set(key, v)) {
             self.say(format!("cannot apply that member: {e}"), true);
             return Vec::new();

@@ -19,7 +19,8 @@ use crate::metrics::{evaluate_cancellable, EvalError, Evaluation};
 use crate::model::preset::write_atomic;
 use crate::model::Design;
 use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
-use crate::study::problem::{self as microrobot, Formulation, StudyProblem};
+use crate::study::problem::{self as microrobot, StudyProblem};
+use crate::study::Study;
 use crate::trace::Tracer;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -174,7 +175,7 @@ fn stream(
 }
 
 /// Settings of the explorer's optimizer.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct OptimizerOptions {
     /// Whether to run one at all (tests of other parts switch it off).
     pub enabled: bool,
@@ -182,6 +183,8 @@ pub struct OptimizerOptions {
     pub population: Option<usize>,
     /// Generations (default: the preset's).
     pub generations: Option<u64>,
+    /// The study it runs first (default: [`Study::constrained`] around the design).
+    pub study: Option<Study>,
 }
 
 impl Default for OptimizerOptions {
@@ -190,6 +193,7 @@ impl Default for OptimizerOptions {
             enabled: true,
             population: None,
             generations: None,
+            study: None,
         }
     }
 }
@@ -276,7 +280,7 @@ impl Problem for Cancellable {
 enum Command {
     Pause,
     Resume,
-    Restart(Box<Design>, CancelFlag),
+    Restart(Box<Design>, Box<Study>, CancelFlag),
 }
 
 fn spawn_optimizer(
@@ -304,7 +308,12 @@ struct Run {
 
 impl Run {
     /// A new run around `design`; `None` when it was cancelled before its population was ready.
-    fn start(design: &Design, options: &OptimizerOptions, cancel: CancelFlag) -> Option<Run> {
+    fn start(
+        design: &Design,
+        study: &Study,
+        options: &OptimizerOptions,
+        cancel: CancelFlag,
+    ) -> Option<Run> {
         let o = &design.optimizer;
         let settings = Settings {
             population: options.population.unwrap_or(o.population),
@@ -314,8 +323,7 @@ impl Run {
             mutation_eta: o.mutation_eta,
             seed: o.seed,
         };
-        let inner =
-            StudyProblem::formulated(*design, Formulation::Constrained).with_cancel(cancel.clone());
+        let inner = StudyProblem::new(*design, study.clone()).with_cancel(cancel.clone());
         let problem = Cancellable::new(inner, cancel.clone());
         let started = Instant::now();
         let engine = Nsga2::new(Arc::new(problem), settings);
@@ -366,7 +374,7 @@ pub fn view_of(engine: &Nsga2, generations: u64, rate: f64, running: bool) -> Op
             acceptable: microrobot::acceptable(i),
             first_front: i.rank == 0,
             min_normal_force: i.outcome.extra[microrobot::extra::MIN_NORMAL_FORCE],
-            x: [i.x[0], i.x[1], i.x[2], i.x[3]],
+            x: i.x.clone(),
         })
         .collect();
     OptimizerView {
@@ -407,7 +415,8 @@ fn optimizer_loop(
     rx: Receiver<Command>,
     to_app: Sender<Msg>,
 ) {
-    let mut run = Run::start(&design, &options, cancel);
+    let study = (options.study.clone()).unwrap_or_else(|| Study::constrained(&design));
+    let mut run = Run::start(&design, &study, &options, cancel);
     let mut running = true;
     let mut report = run.is_some();
     loop {
@@ -424,8 +433,8 @@ fn optimizer_loop(
         match command {
             Some(Command::Pause) => running = false,
             Some(Command::Resume) => running = true,
-            Some(Command::Restart(d, flag)) => {
-                run = Run::start(&d, &options, flag);
+            Some(Command::Restart(d, study, flag)) => {
+                run = Run::start(&d, &study, &options, flag);
                 running = true;
             }
             None => {
@@ -469,7 +478,8 @@ impl Workers {
         let mut handles = vec![h1];
         let run_flag = new_flag();
         let optimizer = options.enabled.then(|| {
-            let (opt, h2) = spawn_optimizer(*design, options, run_flag.clone(), to_app.clone());
+            let (opt, h2) =
+                spawn_optimizer(*design, options.clone(), run_flag.clone(), to_app.clone());
             handles.push(h2);
             opt
         });
@@ -529,8 +539,8 @@ impl Workers {
         let command = match cmd {
             OptimizerCommand::Pause => Command::Pause,
             OptimizerCommand::Resume => Command::Resume,
-            OptimizerCommand::Restart(d) => {
-                Command::Restart(d, replace_flag(&self.optimizer_cancel))
+            OptimizerCommand::Restart(d, study) => {
+                Command::Restart(d, study, replace_flag(&self.optimizer_cancel))
             }
         };
         let _ = o.send(command);
@@ -603,6 +613,10 @@ impl Headless {
     /// Starts the explorer on `design` with its workers.
     pub fn new(design: Design, options: OptimizerOptions, save_dir: &Path) -> Self {
         let (app, effects) = App::new(design, "test");
+        let app = match &options.study {
+            Some(study) => app.with_study(study.clone()),
+            None => app,
+        };
         let app = if options.enabled {
             app
         } else {

@@ -1,8 +1,9 @@
 //! `stickslip` / `stickslip tui`: the explorer, or its headless summary when stdout is not a
 //! terminal.
 
-use super::{check_option, DesignArgs};
+use super::{check_option, DesignArgs, InputError};
 use crate::app::workers::OptimizerOptions;
+use crate::study::Study;
 use crate::tui::render::Theme;
 use crate::{metrics, report, tui};
 use anyhow::Context;
@@ -15,6 +16,10 @@ use std::process::ExitCode;
 pub struct Args {
     #[command(flatten)]
     design: DesignArgs,
+    /// The study the explorer's optimizer runs: `--vary`, `--objective`, `--constraint` as on
+    /// `optimize`, over the preset's `[study]`.
+    #[command(flatten)]
+    study: super::optimize::StudyArgs,
     /// Plot marker: braille (finest), halfblock, dot or block (for fonts or tmux without braille).
     #[arg(long, value_enum, default_value_t = MarkerArg::Braille)]
     marker: MarkerArg,
@@ -43,8 +48,24 @@ pub enum MarkerArg {
     Block,
 }
 
+/// The design and the study: the preset's `[study]` (or the default around the design) with
+/// the command line's lists in place of its own.
+fn design_and_study(args: &Args) -> Result<(crate::Design, Study), InputError> {
+    let (design, preset_study) = args.design.load()?;
+    let overrides = args.study.overrides();
+    if overrides.select.is_some() {
+        return Err(InputError(
+            "--select is optimize's: the explorer's front lists members by v/P, v, P or Nmin (o)"
+                .into(),
+        ));
+    }
+    let study = preset_study.unwrap_or_else(|| Study::constrained(&design));
+    let study = overrides.apply(study).map_err(InputError)?;
+    Ok((design, study))
+}
+
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let design = args.design.design()?;
+    let (design, study) = design_and_study(args)?;
     check_option(
         "population",
         "population",
@@ -77,6 +98,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
             enabled: !args.no_optimizer,
             population: args.population,
             generations: args.generations,
+            study: Some(study),
         },
     };
     tui::run(design, &source, options)?;

@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 pub const FRAME_INTERVAL: Duration = Duration::from_millis(33);
 
 /// Options of the explorer.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Options {
     /// Colours and plot marker.
     pub theme: Theme,
@@ -103,7 +103,11 @@ pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()>
     } else {
         app.without_optimizer()
     };
-    let (workers, from_workers) = Workers::start(&design, options.optimizer, &save_dir);
+    let app = match &options.optimizer.study {
+        Some(study) => app.with_study(study.clone()),
+        None => app,
+    };
+    let (workers, from_workers) = Workers::start(&design, options.optimizer.clone(), &save_dir);
     for e in effects {
         workers.perform(e);
     }

@@ -3,6 +3,7 @@
 
 use crate::app::fields::FIELDS;
 use crate::app::keymap::{bar_entries, keys_text, KEYMAP, KEYS_WIDTH};
+use crate::app::study::LIMITS;
 use crate::app::{App, Focus, FrontPoint};
 use crate::report::plots::padded_range as bounds;
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
@@ -179,38 +180,63 @@ pub fn draw(frame: &mut Frame, app: &App, theme: &Theme) {
     }
 }
 
+/// A Design panel line: the cursor mark, and reversed when selected in the focused panel.
+fn field_line(text: String, chosen: bool, focused: bool) -> Line<'static> {
+    let style = if chosen && focused {
+        Style::default().add_modifier(Modifier::REVERSED)
+    } else if chosen {
+        Style::default().add_modifier(Modifier::BOLD)
+    } else {
+        Style::default()
+    };
+    Line::from(Span::styled(
+        format!("{}{text}", if chosen { ">" } else { " " }),
+        style,
+    ))
+}
+
 fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let focused = app.focus == Focus::Design;
+    let typing = |i: usize| app.editing.as_ref().filter(|_| i == app.field);
     let mut lines: Vec<Line> = Vec::new();
     for (i, f) in FIELDS.iter().enumerate() {
         let value = app.design.get(f.key).unwrap_or(f64::NAN);
-        let chosen = i == app.field;
-        let text = match (&app.editing, chosen) {
-            (Some(typed), true) => format!("{:<4}[{}] {typed}_", f.label(), f.unit()),
-            _ => format!("{:<4}{}", f.label(), f.show(value)),
+        let text = match typing(i) {
+            Some(typed) => format!("{:<4}[{}] {typed}_", f.label(), f.unit()),
+            None => format!("{:<4}{}", f.label(), f.show(value)),
         };
-        let style = if chosen && focused {
-            Style::default().add_modifier(Modifier::REVERSED)
-        } else if chosen {
-            Style::default().add_modifier(Modifier::BOLD)
-        } else {
-            Style::default()
-        };
-        lines.push(Line::from(Span::styled(
-            format!("{}{text}", if chosen { ">" } else { " " }),
-            style,
-        )));
+        lines.push(field_line(text, i == app.field, focused));
     }
     let edited = if app.edited { ", edited" } else { "" };
     lines.push(Line::from(Span::styled(
         format!(" {}{edited}", app.source),
         theme.dim(),
     )));
+    lines.push(Line::from(Span::styled(
+        " Study (r restarts)",
+        theme.accent(),
+    )));
+    for (j, l) in LIMITS.iter().enumerate() {
+        let i = FIELDS.len() + j;
+        let text = match typing(i) {
+            Some(typed) => format!("{:<7}[{}] {typed}_", l.label(), l.unit()),
+            None => format!("{:<7}{}", l.label(), l.show(l.bound(&app.study))),
+        };
+        lines.push(field_line(text, i == app.field, focused));
+    }
+    // The selected line stays in view when the panel is short (80x24).
+    let selected_line = if app.field < FIELDS.len() {
+        app.field
+    } else {
+        app.field + 2
+    };
+    let inner = area.height.saturating_sub(2) as usize;
+    let scroll = (selected_line + 1).saturating_sub(inner) as u16;
     let block = Block::default()
         .borders(Borders::ALL)
         .border_style(theme.focus_border(focused))
         .title(" Design ");
-    frame.render_widget(Paragraph::new(lines).block(block), area);
+    frame.render_widget(Paragraph::new(lines).block(block).scroll((scroll, 0)), area);
 }
 
 fn span_text(app: &App) -> String {
@@ -433,7 +459,7 @@ fn selected_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         .borders(Borders::ALL)
         .title(Span::styled(title, theme.selected()));
     let lines: Vec<Line> = match app.selected() {
-        Some(p) => member_lines(p).into_iter().map(Line::from).collect(),
+        Some(p) => member_lines(app, p).into_iter().map(Line::from).collect(),
         None => vec![Line::from(Span::styled(
             "no acceptable member yet",
             theme.dim(),
@@ -569,10 +595,10 @@ fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_sta
             .map(point)
             .collect()
     };
-    let infeasible = layer(&|p| !p.acceptable);
-    let feasible = layer(&|p| p.acceptable && !p.first_front);
-    let front = layer(&|p| p.acceptable && p.first_front);
-    let best_point = o.ranked.first().map(|&i| point(&o.points[i]));
+    let infeasible = layer(&|p| !app.acceptable(p));
+    let feasible = layer(&|p| app.acceptable(p) && !p.first_front);
+    let front = layer(&|p| app.acceptable(p) && p.first_front);
+    let best_point = app.best().map(point);
     let best: Vec<(f64, f64)> = best_point.into_iter().collect();
     let selected: Vec<(f64, f64)> = app.selected().map(point).into_iter().collect();
     let current: Vec<(f64, f64)> = match &app.figures {
@@ -599,7 +625,7 @@ fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_sta
             .data(&line)
             .graph_type(GraphType::Line)
             .marker(Marker::Dot)
-            .style(theme.dim()),
+            .style(theme.fg(Color::Yellow)),
         scatter(
             named("infeasible", Layer::Infeasible),
             theme.layer_marker(Layer::Infeasible),
@@ -709,7 +735,7 @@ fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
                 ),
                 theme.selected(),
             )));
-            lines.extend(member_lines(p).into_iter().map(Line::from));
+            lines.extend(member_lines(app, p).into_iter().map(Line::from));
         }
         None => lines.push(Line::from(Span::styled(
             "no acceptable member yet",
@@ -719,20 +745,26 @@ fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     frame.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-/// The selected member's figures and variables.
-fn member_lines(p: &FrontPoint) -> Vec<String> {
-    vec![
+/// The selected member's figures and its variables, two to a line.
+fn member_lines(app: &App, p: &FrontPoint) -> Vec<String> {
+    let mut lines = vec![
         format!(" v {:.5} mm/s", p.velocity * 1e3),
         format!(" P {:.5} mW", p.power * 1e3),
         format!(" Nmin {:.4} N", p.min_normal_force),
         format!(" v/P {:.4} (mm/s)/mW", p.velocity / p.power),
-        format!(" mh {:.2} g mv {:.2} g", p.x[0] * 1e3, p.x[1] * 1e3),
-        format!(
-            " f {:.3} kHz phi {:.3}pi",
-            p.x[2] * 1e-3,
-            p.x[3] / std::f64::consts::PI
-        ),
-    ]
+    ];
+    let shown: Vec<String> = app
+        .study
+        .variables
+        .iter()
+        .zip(&p.x)
+        .map(|(v, &x)| {
+            let unit = v.spec.display();
+            format!("{} {:.4} {}", v.spec.label, unit.from_si(x), unit.symbol)
+        })
+        .collect();
+    lines.extend(shown.chunks(2).map(|pair| format!(" {}", pair.join(" "))));
+    lines
 }
 
 /// As many key bar entries as fit in `width`, in the keymap's order.

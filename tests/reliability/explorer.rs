@@ -124,7 +124,8 @@ fn a_restart_is_not_stuck_behind_a_slow_old_run() {
     };
     let (workers, rx) = Workers::start(&slow_design(), options, dir.path());
     std::thread::sleep(Duration::from_millis(300));
-    let restart = OptimizerCommand::Restart(Box::new(Design::table4()));
+    let study = stickslip::study::Study::constrained(&Design::table4());
+    let restart = OptimizerCommand::Restart(Box::new(Design::table4()), Box::new(study));
     workers.perform(Effect::Optimizer(restart));
     let view = std::iter::from_fn(|| rx.recv_timeout(HANG).ok()).find_map(|m| match m {
         Msg::Optimizer(v) => Some(v),
