@@ -666,3 +666,37 @@ fn restart_sends_the_study_with_its_bounds() {
         "{texts:?}"
     );
 }
+
+/// The explorer takes the study options of `optimize`; a bad one is refused before any
+/// terminal work, exit 2, naming the option and its text.
+#[test]
+fn the_explorer_refuses_a_bad_study_option_with_exit_2() {
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_stickslip"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["tui", "--constraint", "min_normal_force > 0.1"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--constraint min_normal_force > 0.1"), "{err}");
+    let out = run(&["tui", "--select", "max:mean_velocity"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--select is optimize's"));
+    // A good study: without a terminal, the headless summary.
+    let out = run(&[
+        "tui",
+        "--vary",
+        "frequency=5kHz..20kHz",
+        "--constraint",
+        "mean_power<=88uW",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("mm/s"));
+}

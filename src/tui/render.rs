@@ -511,13 +511,15 @@ fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_o
     let mut lines = lines;
     if with_optimizer {
         let o = &app.optimizer;
-        lines.push(Line::from(Span::styled(
+        let text = if app.optimizer_enabled {
             format!(
                 "{:.0} ev/s | front {}",
                 o.evaluations_per_second, o.front_size
-            ),
-            theme.accent(),
-        )));
+            )
+        } else {
+            "optimizer off".to_string()
+        };
+        lines.push(Line::from(Span::styled(text, theme.accent())));
     }
     let paragraph = Paragraph::new(lines).block(block);
     // A failure's reason is long: wrapped, so that all of it shows.

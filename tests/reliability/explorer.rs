@@ -297,9 +297,9 @@ fn a_failed_evaluation_shows_why_not_numbers() {
         text.contains("failed:") && text.contains("max_steps"),
         "{text}"
     );
-    // No figure lines: not v/P, not Nmin, and no NaN anywhere.
+    // No figure lines: not v/P, not Nmin (the Study group's `Nmin>=` is a bound), and no NaN.
     assert!(
-        !text.contains("NaN") && !text.contains("Nmin") && !text.contains("v/P "),
+        !text.contains("NaN") && !text.contains("Nmin ") && !text.contains("v/P  "),
         "{text}"
     );
     assert!(h.stop_within(HANG));
