@@ -391,9 +391,11 @@ impl App {
             .unwrap_or(0)
     }
 
-    /// Sorts the ranked members into `order`, keeping the cursor on the same member.
-    fn reorder(&mut self) {
-        let current = self.ordered.get(self.cursor).copied();
+    /// Sorts the ranked members into `order`. With `follow` (the same population, sorted
+    /// anew) the cursor stays on its member; a new generation's indices name other members,
+    /// so the cursor keeps its place in the list.
+    fn reorder(&mut self, follow: bool) {
+        let current = self.ordered.get(self.cursor).copied().filter(|_| follow);
         let points = &self.optimizer.points;
         let order = self.order;
         let study = &self.study;
@@ -474,7 +476,7 @@ impl App {
             }
             Msg::Optimizer(view) => {
                 self.optimizer = view;
-                self.reorder();
+                self.reorder(false);
             }
             Msg::Saved(Ok(path)) => self.say(format!("saved the design to {path}"), false),
             Msg::Saved(Err(e)) => self.say(format!("could not save: {e}"), true),
@@ -561,7 +563,7 @@ impl App {
             }
             Action::Order => {
                 self.order = self.order.next();
-                self.reorder();
+                self.reorder(true);
                 self.say(format!("front ordered by {}", self.order.name()), false);
             }
             Action::Undo => return self.undo(),
@@ -693,7 +695,7 @@ impl App {
             return;
         }
         self.study = candidate;
-        self.reorder();
+        self.reorder(true);
         self.say(
             format!(
                 "{} {}: front re-marked, r restarts the optimizer with it",

@@ -293,7 +293,12 @@ fn extremes(values: impl Iterator<Item = f64>) -> (f64, f64) {
 /// An axis over `range` padded out to round ticks, 3 to 5 of them when the span allows:
 /// its bounds and labels (ratatui spaces labels evenly, so the bounds are the end ticks).
 pub fn round_axis(range: (f64, f64)) -> ([f64; 2], Vec<String>) {
-    let (lo, hi) = bounds([range.0, range.1].into_iter());
+    // Round ticks pad the data already; a flat or empty range gets the plots' padding.
+    let (lo, hi) = if range.1 > range.0 {
+        range
+    } else {
+        bounds([range.0, range.1].into_iter())
+    };
     let span = hi - lo;
     if !(span.is_finite() && span > 0.0) {
         return ([lo, hi], vec![format!("{lo}"), format!("{hi}")]);
