@@ -464,7 +464,10 @@ fn selected_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         .borders(Borders::ALL)
         .title(Span::styled(title, theme.selected()));
     let lines: Vec<Line> = match app.selected() {
-        Some(p) => member_lines(app, p).into_iter().map(Line::from).collect(),
+        Some(p) => member_lines(app, p, 1)
+            .into_iter()
+            .map(Line::from)
+            .collect(),
         None => vec![Line::from(Span::styled(
             "no acceptable member yet",
             theme.dim(),
@@ -742,7 +745,7 @@ fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
                 ),
                 theme.selected(),
             )));
-            lines.extend(member_lines(app, p).into_iter().map(Line::from));
+            lines.extend(member_lines(app, p, 2).into_iter().map(Line::from));
         }
         None => lines.push(Line::from(Span::styled(
             "no acceptable member yet",
@@ -752,8 +755,8 @@ fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     frame.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-/// The selected member's figures and its variables, two to a line.
-fn member_lines(app: &App, p: &FrontPoint) -> Vec<String> {
+/// The selected member's figures and its variables, `per_line` to a line.
+fn member_lines(app: &App, p: &FrontPoint, per_line: usize) -> Vec<String> {
     let mut lines = vec![
         format!(" v {:.5} mm/s", p.velocity * 1e3),
         format!(" P {:.5} mW", p.power * 1e3),
@@ -770,7 +773,11 @@ fn member_lines(app: &App, p: &FrontPoint) -> Vec<String> {
             format!("{} {:.4} {}", v.spec.label, unit.from_si(x), unit.symbol)
         })
         .collect();
-    lines.extend(shown.chunks(2).map(|pair| format!(" {}", pair.join(" "))));
+    lines.extend(
+        shown
+            .chunks(per_line)
+            .map(|pair| format!(" {}", pair.join(" "))),
+    );
     lines
 }
 
