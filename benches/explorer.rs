@@ -75,6 +75,17 @@ fn main() {
         app.optimizer.points.len(),
         t.elapsed().as_secs_f64() * 1e3 / n as f64
     );
+    let mut swept = full_front_app();
+    fixtures::open_sweep(&mut swept, 3);
+    let t = Instant::now();
+    for _ in 0..n {
+        term.draw(|f| draw(f, &swept, &THEME)).unwrap();
+    }
+    println!(
+        "render 120x40 with {} front points and the sweep panel open: {:.3} ms per frame",
+        swept.optimizer.points.len(),
+        t.elapsed().as_secs_f64() * 1e3 / n as f64
+    );
 
     // 2 and 3. The real loop on a crossterm backend writing into a tap.
     let tap = TapWriter::default();

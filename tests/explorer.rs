@@ -700,3 +700,73 @@ fn the_explorer_refuses_a_bad_study_option_with_exit_2() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("mm/s"));
 }
+
+/// `w` on f: 41 points along f's whole range from their own thread, each equal to what
+/// `evaluate` gives; `.` moves the selection, Enter sets f to it; stepping f only moves the
+/// mark, stepping another field sweeps again.
+#[test]
+fn the_sweep_panel_streams_the_fields_range_and_enter_sets_the_field() {
+    let mut h = Headless::new(
+        Design::table4(),
+        OptimizerOptions {
+            enabled: false,
+            ..OptimizerOptions::default()
+        },
+        &std::env::temp_dir(),
+    );
+    for _ in 0..3 {
+        h.key(Key::Down);
+    }
+    h.key(Key::Char('w'));
+    let done = |a: &App| {
+        a.sweep
+            .as_ref()
+            .is_some_and(|s| s.results.iter().all(|r| r.is_some()))
+    };
+    assert!(h.wait_until(Duration::from_secs(120), done));
+    let sweep = h.app.sweep.clone().unwrap();
+    assert_eq!(sweep.values.len(), stickslip::app::sweep::SWEEP_POINTS);
+    assert!(sweep.values.len() >= 41);
+    let spec = FIELDS[3].spec();
+    assert_eq!(
+        (sweep.values[0], *sweep.values.last().unwrap()),
+        (spec.min, spec.max)
+    );
+    let text = screen_text(&render(&h.app, 120, 40));
+    assert!(text.contains("sweep f 41/41"), "{text}");
+    for _ in 0..3 {
+        h.key(Key::Char('.'));
+    }
+    let chosen = sweep.selected + 3;
+    let value = sweep.values[chosen];
+    let mut expected = Design::table4();
+    expected.drive.frequency = value;
+    let e = stickslip::evaluate(&expected).unwrap();
+    let Some(Ok(p)) = &h.app.sweep.as_ref().unwrap().results[chosen] else {
+        panic!("no point")
+    };
+    assert_eq!((p.velocity, p.power), (e.mean_velocity, e.mean_power));
+    let text = screen_text(&render(&h.app, 120, 40));
+    assert!(
+        text.contains(&format!("{:.4}", e.mean_velocity * 1e3)),
+        "{text}"
+    );
+    h.key(Key::Enter);
+    assert_eq!(h.app.design.drive.frequency, value);
+    let version = h.app.sweep.as_ref().unwrap().version;
+    h.key(Key::Right { large: false });
+    assert_eq!(
+        h.app.sweep.as_ref().unwrap().version,
+        version,
+        "f moves the mark only"
+    );
+    h.key(Key::Up);
+    h.key(Key::Right { large: false });
+    assert!(
+        h.app.sweep.as_ref().unwrap().version > version,
+        "mv sweeps again"
+    );
+    h.key(Key::Char('w'));
+    assert!(h.app.sweep.is_none());
+    assert!(h.stop());
+}

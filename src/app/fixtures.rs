@@ -95,3 +95,25 @@ pub fn fed_app(design: Design, source: &str, members: usize) -> App {
     app.update(Msg::Optimizer(synthetic_view(members)));
     app
 }
+
+/// Opens the sweep panel of `field` on `app` with every point evaluated, as the sweep thread
+/// would send them.
+pub fn open_sweep(app: &mut App, field: usize) {
+    let mut s = super::sweep::Sweep::new(field, app.design, 1);
+    let key = super::FIELDS[field].key;
+    for (r, &v) in s.results.iter_mut().zip(&s.values) {
+        let mut d = app.design;
+        *r = Some(
+            d.set(key, v)
+                .map_err(|e| e.to_string())
+                .and_then(|()| crate::metrics::evaluate(&d).map_err(|e| e.to_string()))
+                .map(|e| super::sweep::SweepPoint {
+                    velocity: e.mean_velocity,
+                    power: e.mean_power,
+                    min_normal_force: e.min_normal_force,
+                    separated: e.separated,
+                }),
+        );
+    }
+    app.sweep = Some(s);
+}

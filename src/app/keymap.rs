@@ -61,6 +61,14 @@ pub enum Action {
     SpanShorter,
     /// Freeze the traces.
     Freeze,
+    /// Open or close the sweep panel of the field.
+    Sweep,
+    /// The sweep's previous point.
+    SweepLeft,
+    /// The sweep's next point.
+    SweepRight,
+    /// Set the field to the sweep's point.
+    SweepSet,
 }
 
 /// Where a binding acts.
@@ -72,12 +80,15 @@ pub enum Mode {
     Design,
     /// Only with the Front panel focused.
     Front,
+    /// Only while the sweep panel is open (before the panels' own bindings).
+    Sweep,
 }
 
 impl Mode {
-    fn admits(self, focus: Focus) -> bool {
+    fn admits(self, focus: Focus, sweeping: bool) -> bool {
         match self {
             Mode::Any => true,
+            Mode::Sweep => sweeping,
             Mode::Design => focus == Focus::Design,
             Mode::Front => focus == Focus::Front,
         }
@@ -164,6 +175,34 @@ pub const KEYMAP: &[Binding] = &[
         Action::Save,
         "save the design as a preset",
         Some("save"),
+    ),
+    bind(
+        &[Key::Char('w')],
+        Mode::Design,
+        Action::Sweep,
+        "sweep the field / close it",
+        Some("sweep"),
+    ),
+    bind(
+        &[Key::Char(',')],
+        Mode::Sweep,
+        Action::SweepLeft,
+        "the sweep's previous point",
+        None,
+    ),
+    bind(
+        &[Key::Char('.')],
+        Mode::Sweep,
+        Action::SweepRight,
+        "the sweep's next point",
+        None,
+    ),
+    bind(
+        &[Key::Enter],
+        Mode::Sweep,
+        Action::SweepSet,
+        "set the field to the point",
+        None,
     ),
     bind(
         &[Key::Char('u')],
@@ -304,7 +343,7 @@ pub const KEYMAP: &[Binding] = &[
         Mode::Any,
         Action::Freeze,
         "freeze / unfreeze traces",
-        Some("freeze"),
+        None,
     ),
 ];
 
@@ -314,10 +353,10 @@ pub const KEYS_WIDTH: usize = 9;
 pub const HELP_WIDTH: usize = 27;
 
 /// The action of `key` with `focus`: the first binding that has the key and admits the panel.
-pub fn action(key: Key, focus: Focus) -> Option<Action> {
+pub fn action(key: Key, focus: Focus, sweeping: bool) -> Option<Action> {
     KEYMAP
         .iter()
-        .find(|b| b.mode.admits(focus) && b.keys.contains(&key))
+        .find(|b| b.mode.admits(focus, sweeping) && b.keys.contains(&key))
         .map(|b| b.action)
 }
 
@@ -371,7 +410,9 @@ mod tests {
         for focus in [Focus::Design, Focus::Front] {
             for (i, a) in KEYMAP.iter().enumerate() {
                 for b in &KEYMAP[i + 1..] {
-                    let both = a.mode.admits(focus) && b.mode.admits(focus);
+                    // The sweep's bindings come first on purpose: they win while it is open.
+                    let sweep = a.mode == Mode::Sweep || b.mode == Mode::Sweep;
+                    let both = !sweep && a.mode.admits(focus, false) && b.mode.admits(focus, false);
                     let shared = a.keys.iter().any(|k| b.keys.contains(k));
                     assert!(!(both && shared), "{:?} and {:?}", a.action, b.action);
                 }
@@ -392,5 +433,6 @@ mod tests {
         let bar = bar_entries();
         let first: Vec<&str> = bar.iter().take(6).map(|e| &e[..1]).collect();
         assert_eq!(first, ["q", "?", "T", "a", "b", "s"]);
+        assert_eq!(&bar[6][..1], "w");
     }
 }

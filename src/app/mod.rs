@@ -7,6 +7,7 @@ pub mod fields;
 pub mod fixtures;
 pub mod keymap;
 pub mod study;
+pub mod sweep;
 pub mod workers;
 
 use crate::metrics::Evaluation;
@@ -140,6 +141,18 @@ pub enum Effect {
     Optimizer(OptimizerCommand),
     /// Write the design as a preset.
     Save(Box<Design>),
+    /// Sweep `key` over `values` around `design`, streaming [`Msg::SweepPoint`]s tagged
+    /// `version`.
+    Sweep {
+        /// The design.
+        design: Box<Design>,
+        /// The key swept.
+        key: &'static str,
+        /// Its values (SI).
+        values: Vec<f64>,
+        /// Tag of this sweep.
+        version: u64,
+    },
     /// Leave.
     Quit,
 }
@@ -169,6 +182,15 @@ pub enum Msg {
     Saved(Result<String, String>),
     /// The terminal changed size: nothing changes but the next frame.
     Resize,
+    /// One point of a sweep.
+    SweepPoint {
+        /// Tag of the sweep.
+        version: u64,
+        /// Which point.
+        index: usize,
+        /// Its figures, or why the evaluation failed.
+        result: Result<sweep::SweepPoint, String>,
+    },
 }
 
 /// Span choices of the sparklines (s).
@@ -282,6 +304,10 @@ pub struct App {
     pub optimizer_wanted: bool,
     /// Sparklines frozen: new samples are dropped so the traces can be read.
     pub frozen: bool,
+    /// The sweep panel, when open.
+    pub sweep: Option<sweep::Sweep>,
+    /// Tags sweeps.
+    pub sweep_version: u64,
     /// Help shown.
     pub show_help: bool,
     /// Leaving.
@@ -322,6 +348,8 @@ impl App {
             cursor: 0,
             optimizer_wanted: true,
             frozen: false,
+            sweep: None,
+            sweep_version: 0,
             show_help: false,
             quitting: false,
             version: 0,
@@ -419,12 +447,80 @@ impl App {
         self.message = Some((text.into(), error));
     }
 
-    /// A new design: restart the simulation with a new tag.
+    /// A new design: restart the simulation with a new tag, and the sweep when the design left
+    /// it (a change of the swept field itself only moves its mark).
     fn design_changed(&mut self) -> Vec<Effect> {
         self.version += 1;
         self.figures = None;
         self.samples.clear();
-        vec![self.simulate_effect()]
+        let mut effects = vec![self.simulate_effect()];
+        if let Some(s) = &self.sweep {
+            if !s.covers(&self.design) {
+                effects.push(self.open_sweep(s.field));
+            }
+        }
+        effects
+    }
+
+    /// Opens (or restarts) the sweep of a design field around the design.
+    fn open_sweep(&mut self, field: usize) -> Effect {
+        self.sweep_version += 1;
+        let s = sweep::Sweep::new(field, self.design, self.sweep_version);
+        let effect = Effect::Sweep {
+            design: Box::new(self.design),
+            key: FIELDS[field].key,
+            values: s.values.clone(),
+            version: s.version,
+        };
+        self.sweep = Some(s);
+        effect
+    }
+
+    fn toggle_sweep(&mut self) -> Vec<Effect> {
+        if self.sweep.take().is_some() {
+            self.say("sweep closed", false);
+            return Vec::new();
+        }
+        if self.field >= FIELDS.len() {
+            self.say("w sweeps a design field, not a study bound", true);
+            return Vec::new();
+        }
+        self.say(
+            ", . move along the sweep, Enter sets the field, w closes",
+            false,
+        );
+        vec![self.open_sweep(self.field)]
+    }
+
+    /// Moves the sweep's selected point.
+    fn sweep_move(&mut self, delta: isize) {
+        if let Some(s) = self.sweep.as_mut() {
+            let last = s.values.len() as isize - 1;
+            s.selected = (s.selected as isize + delta).clamp(0, last) as usize;
+        }
+    }
+
+    /// Sets the swept field to the selected point.
+    fn sweep_apply(&mut self) -> Vec<Effect> {
+        let Some(s) = &self.sweep else {
+            return Vec::new();
+        };
+        let (f, value) = (&FIELDS[s.field], s.values[s.selected]);
+        self.field = s.field;
+        let mut design = self.design;
+        match design.set(f.key, value) {
+            Ok(()) => {
+                self.say(
+                    format!("{} set to {} from the sweep", f.label(), f.show(value)),
+                    false,
+                );
+                self.set_design(design, None)
+            }
+            Err(e) => {
+                self.say(e, true);
+                Vec::new()
+            }
+        }
     }
 
     /// Replaces the design, keeping the old one for undo.
@@ -481,6 +577,16 @@ impl App {
             Msg::Saved(Ok(path)) => self.say(format!("saved the design to {path}"), false),
             Msg::Saved(Err(e)) => self.say(format!("could not save: {e}"), true),
             Msg::Resize => {}
+            Msg::SweepPoint {
+                version,
+                index,
+                result,
+            } => {
+                let slot = self.sweep.as_mut().filter(|s| s.version == version);
+                if let Some(r) = slot.and_then(|s| s.results.get_mut(index)) {
+                    *r = Some(result);
+                }
+            }
         }
         Vec::new()
     }
@@ -499,7 +605,7 @@ impl App {
                 return Vec::new();
             }
         }
-        match keymap::action(key, self.focus) {
+        match keymap::action(key, self.focus, self.sweep.is_some()) {
             Some(action) => self.act(action),
             None => Vec::new(),
         }
@@ -567,6 +673,10 @@ impl App {
                 self.say(format!("front ordered by {}", self.order.name()), false);
             }
             Action::Undo => return self.undo(),
+            Action::Sweep => return self.toggle_sweep(),
+            Action::SweepLeft => self.sweep_move(-1),
+            Action::SweepRight => self.sweep_move(1),
+            Action::SweepSet => return self.sweep_apply(),
             Action::Reset => return self.reset(),
             Action::Pause | Action::Restart if !self.optimizer_enabled => {
                 self.say("optimizer off (--no-optimizer)", true);

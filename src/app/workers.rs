@@ -453,6 +453,8 @@ pub struct Workers {
     /// Flags of the current simulation job and optimizer run (replaced with each new one).
     simulation_cancel: Mutex<CancelFlag>,
     optimizer_cancel: Mutex<CancelFlag>,
+    /// Flag of the current sweep (its thread ends soon after it is set).
+    sweep_cancel: Mutex<CancelFlag>,
     to_app: Sender<Msg>,
     save_dir: PathBuf,
     handles: Vec<JoinHandle<()>>,
@@ -488,6 +490,7 @@ impl Workers {
             optimizer,
             simulation_cancel: Mutex::new(new_flag()),
             optimizer_cancel: Mutex::new(run_flag),
+            sweep_cancel: Mutex::new(new_flag()),
             to_app,
             save_dir: save_dir.to_path_buf(),
             handles,
@@ -513,6 +516,17 @@ impl Workers {
             Effect::Save(design) => {
                 let result = save_preset(&self.save_dir, &design);
                 let _ = self.to_app.send(Msg::Saved(result));
+            }
+            Effect::Sweep {
+                design,
+                key,
+                values,
+                version,
+            } => {
+                let cancel = replace_flag(&self.sweep_cancel);
+                let to_app = self.to_app.clone();
+                let job = move || sweep(*design, key, values, version, cancel, to_app);
+                let _ = std::thread::Builder::new().name("sweep".into()).spawn(job);
             }
             Effect::Quit => {}
         }
@@ -558,7 +572,11 @@ impl Workers {
         // Closed channels first: a cancelled worker then finds nothing more to do.
         self.simulation.take();
         self.optimizer.take();
-        for slot in [&self.simulation_cancel, &self.optimizer_cancel] {
+        for slot in [
+            &self.simulation_cancel,
+            &self.optimizer_cancel,
+            &self.sweep_cancel,
+        ] {
             cancel(&slot.lock().unwrap_or_else(|e| e.into_inner()));
         }
         let deadline = Instant::now() + grace;
@@ -575,6 +593,48 @@ impl Workers {
         }
         all
     }
+}
+
+/// Evaluates `design` with `key` at each of `values`, in parallel, and sends each point as it
+/// completes; stops soon after `cancel` is set (a newer sweep, or quitting).
+fn sweep(
+    design: Design,
+    key: &'static str,
+    values: Vec<f64>,
+    version: u64,
+    cancel: CancelFlag,
+    to_app: Sender<Msg>,
+) {
+    use rayon::prelude::*;
+    values
+        .into_par_iter()
+        .enumerate()
+        .for_each_with(to_app, |tx, (index, value)| {
+            if cancel.load(Ordering::Relaxed) {
+                return;
+            }
+            let mut d = design;
+            let result = d.set(key, value).map_err(|e| e.to_string()).and_then(|()| {
+                match evaluate_cancellable(&d, &cancel) {
+                    Err(EvalError::Sim(SimError::Cancelled)) => Err(String::new()),
+                    r => r.map_err(|e| e.to_string()),
+                }
+            });
+            if cancel.load(Ordering::Relaxed) {
+                return;
+            }
+            let result = result.map(|e| super::sweep::SweepPoint {
+                velocity: e.mean_velocity,
+                power: e.mean_power,
+                min_normal_force: e.min_normal_force,
+                separated: e.separated,
+            });
+            let _ = tx.send(Msg::SweepPoint {
+                version,
+                index,
+                result,
+            });
+        });
 }
 
 /// Writes the design to the first free `stickslip-design[-N].toml` in `dir`.

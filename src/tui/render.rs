@@ -4,6 +4,7 @@
 use crate::app::fields::FIELDS;
 use crate::app::keymap::{bar_entries, keys_text, KEYMAP, KEYS_WIDTH};
 use crate::app::study::LIMITS;
+use crate::app::sweep::{Sweep, SweepPoint};
 use crate::app::{App, Focus, FrontPoint};
 use crate::report::plots::padded_range as bounds;
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
@@ -167,8 +168,13 @@ pub fn draw(frame: &mut Frame, app: &App, theme: &Theme) {
         })
         .split(rows[1]);
     design_panel(frame, top[0], app, theme);
-    position_panel(frame, traces[0], app, theme);
-    normal_force_panel(frame, traces[1], app, theme);
+    match &app.sweep {
+        Some(sweep) => sweep_panel(frame, top[1], app, sweep, theme),
+        None => {
+            position_panel(frame, traces[0], app, theme);
+            normal_force_panel(frame, traces[1], app, theme);
+        }
+    }
     figures_panel(frame, bottom[0], app, theme, !wide);
     front_panel(frame, bottom[1], app, theme, !wide);
     if wide {
@@ -395,6 +401,109 @@ fn position_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         .legend_position(Some(ratatui::widgets::LegendPosition::TopLeft))
         .hidden_legend_constraints((Constraint::Ratio(1, 2), Constraint::Ratio(1, 1)));
     frame.render_widget(chart, area);
+}
+
+/// One figure of the sweep: its label, unit factor from SI, and reading.
+type SweepFigure = (&'static str, f64, fn(&SweepPoint) -> f64);
+
+const SWEEP_FIGURES: [SweepFigure; 3] = [
+    ("v mm/s", 1e3, |p| p.velocity),
+    ("P mW", 1e3, |p| p.power),
+    ("Nmin N", 1.0, |p| p.min_normal_force),
+];
+
+/// The sweep panel: v̄, P̄ and N_min along the field, stacked; the selected point (`,` `.`)
+/// as a block, separating designs as `x`, the current value as a vertical line.
+fn sweep_panel(frame: &mut Frame, area: Rect, app: &App, sweep: &Sweep, theme: &Theme) {
+    let f = &FIELDS[sweep.field];
+    let unit = f.spec().display();
+    let xs: Vec<f64> = sweep.values.iter().map(|&v| unit.from_si(v)).collect();
+    let done = sweep.results.iter().filter(|r| r.is_some()).count();
+    let current = unit.from_si(app.design.get(f.key).unwrap_or(f64::NAN));
+    let rows = Layout::default()
+        .direction(Direction::Vertical)
+        .constraints([Constraint::Ratio(1, 3); 3])
+        .split(area);
+    for (k, (name, scale, read)) in SWEEP_FIGURES.iter().enumerate() {
+        let at = |keep: &dyn Fn(&SweepPoint) -> bool| -> Vec<(f64, f64)> {
+            sweep
+                .results
+                .iter()
+                .zip(&xs)
+                .filter_map(|(r, &x)| match r {
+                    Some(Ok(p)) if keep(p) => Some((x, read(p) * scale)),
+                    _ => None,
+                })
+                .collect()
+        };
+        let curve = at(&|_| true);
+        let separating = at(&|p| p.separated);
+        let (lo, hi) = extremes(curve.iter().map(|p| p.1));
+        let (ys, y_labels) = round_axis((lo, hi));
+        let mark = vec![(current, ys[0]), (current, ys[1])];
+        let selected: Vec<(f64, f64)> = match &sweep.results[sweep.selected] {
+            Some(Ok(p)) => vec![(xs[sweep.selected], read(p) * scale)],
+            _ => Vec::new(),
+        };
+        let value = selected
+            .first()
+            .map_or("-".to_string(), |p| format!("{:.4}", p.1));
+        let title = if k == 0 {
+            format!(
+                " sweep {} {}/{} | {name} at {}: {value} ",
+                f.label(),
+                done,
+                xs.len(),
+                f.show(sweep.values[sweep.selected])
+            )
+        } else {
+            format!(
+                " {name} at {}: {value} ",
+                f.show(sweep.values[sweep.selected])
+            )
+        };
+        let datasets = vec![
+            Dataset::default()
+                .data(&mark)
+                .graph_type(GraphType::Line)
+                .marker(Marker::Dot)
+                .style(theme.good()),
+            Dataset::default()
+                .data(&curve)
+                .graph_type(GraphType::Line)
+                .marker(theme.marker)
+                .style(theme.accent()),
+            Dataset::default()
+                .data(&separating)
+                .graph_type(GraphType::Scatter)
+                .marker(Marker::Custom('x'))
+                .style(theme.bad()),
+            Dataset::default()
+                .data(&selected)
+                .graph_type(GraphType::Scatter)
+                .marker(Marker::Block)
+                .style(theme.selected()),
+        ];
+        let x_axis = Axis::default().bounds([xs[0], xs[xs.len() - 1]]);
+        let x_axis = if k == 2 {
+            x_axis.labels(vec![
+                Span::raw(f.show(sweep.values[0])),
+                Span::raw(f.show(sweep.values[xs.len() - 1])),
+            ])
+        } else {
+            x_axis
+        };
+        let rows_k = rows[k].height.saturating_sub(3);
+        let chart = Chart::new(datasets)
+            .block(Block::default().borders(Borders::ALL).title(title))
+            .x_axis(x_axis)
+            .y_axis(
+                Axis::default()
+                    .bounds(ys)
+                    .labels(labels(fewer_labels(y_labels, rows_k))),
+            );
+        frame.render_widget(chart, rows[k]);
+    }
 }
 
 /// The N(t) panel's warning: LIFT-OFF when the steady state separates (the figures say so),
