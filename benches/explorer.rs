@@ -129,6 +129,9 @@ fn main() {
             t.seen = None;
             t.recent.clear();
         }
+        // A new sweep (of M) starts with each press, so one runs beside the optimizer.
+        input.send(Msg::Key(Key::Char('w'))).unwrap();
+        input.send(Msg::Key(Key::Char('w'))).unwrap();
         input.send(Msg::Key(Key::Char('?'))).unwrap();
         let deadline = Instant::now() + Duration::from_secs(2);
         while tap.0.lock().unwrap().seen.is_none() && Instant::now() < deadline {
@@ -140,7 +143,7 @@ fn main() {
     }
     latencies.sort();
     println!(
-        "key to frame with the optimizer on both cores: median {:.1} ms, max {:.1} ms (of {})",
+        "key to frame with the optimizer on both cores and a sweep running: median {:.1} ms, max {:.1} ms (of {})",
         latencies[latencies.len() / 2].as_secs_f64() * 1e3,
         latencies.last().unwrap().as_secs_f64() * 1e3,
         latencies.len()
