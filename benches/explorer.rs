@@ -11,11 +11,8 @@ use ratatui::{Terminal, TerminalOptions, Viewport};
 use std::io::Write;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use stickslip::app::workers::{view_of, OptimizerOptions, Workers};
-use stickslip::app::{App, Key, Msg, SAMPLES_PER_SPAN};
-use stickslip::dynamics::Start;
-use stickslip::optimize::{Nsga2, Settings};
-use stickslip::study::problem::{Formulation, StudyProblem};
+use stickslip::app::workers::{OptimizerOptions, Workers};
+use stickslip::app::{fixtures, App, Key, Msg};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::tui::run_loop;
 use stickslip::Design;
@@ -58,39 +55,10 @@ impl Write for TapWriter {
     }
 }
 
+/// Table 4 with its figures and steady orbit, and a synthetic front of 400 members (the
+/// test-support module the snapshot tests use).
 fn full_front_app() -> App {
-    let design = Design::table4();
-    let (mut app, _) = App::new(design, "bench");
-    app.update(Msg::Figures {
-        version: 0,
-        result: Ok(stickslip::evaluate(&design).unwrap()),
-    });
-    let samples = stickslip::trace::time_response(
-        &design,
-        Start::SteadyGuess,
-        app.span(),
-        SAMPLES_PER_SPAN as f64 / app.span(),
-    )
-    .unwrap();
-    app.update(Msg::Samples {
-        version: 0,
-        samples,
-    });
-    let problem = Arc::new(StudyProblem::formulated(design, Formulation::Constrained));
-    let s = Settings {
-        population: 400,
-        mutation_rate: 0.02,
-        crossover_rate: 0.9,
-        crossover_eta: 20.0,
-        mutation_eta: 20.0,
-        seed: 1,
-    };
-    let mut e = Nsga2::new(problem, s);
-    for _ in 0..5 {
-        e.step();
-    }
-    app.update(Msg::Optimizer(view_of(&e, 200, 0.0, true)));
-    app
+    fixtures::fed_app(Design::table4(), "bench", 400)
 }
 
 fn main() {
@@ -105,6 +73,17 @@ fn main() {
     println!(
         "render 120x40 with {} front points: {:.3} ms per frame",
         app.optimizer.points.len(),
+        t.elapsed().as_secs_f64() * 1e3 / n as f64
+    );
+    let mut swept = full_front_app();
+    fixtures::open_sweep(&mut swept, 3);
+    let t = Instant::now();
+    for _ in 0..n {
+        term.draw(|f| draw(f, &swept, &THEME)).unwrap();
+    }
+    println!(
+        "render 120x40 with {} front points and the sweep panel open: {:.3} ms per frame",
+        swept.optimizer.points.len(),
         t.elapsed().as_secs_f64() * 1e3 / n as f64
     );
 
@@ -150,6 +129,9 @@ fn main() {
             t.seen = None;
             t.recent.clear();
         }
+        // A new sweep (of M) starts with each press, so one runs beside the optimizer.
+        input.send(Msg::Key(Key::Char('w'))).unwrap();
+        input.send(Msg::Key(Key::Char('w'))).unwrap();
         input.send(Msg::Key(Key::Char('?'))).unwrap();
         let deadline = Instant::now() + Duration::from_secs(2);
         while tap.0.lock().unwrap().seen.is_none() && Instant::now() < deadline {
@@ -161,7 +143,7 @@ fn main() {
     }
     latencies.sort();
     println!(
-        "key to frame with the optimizer on both cores: median {:.1} ms, max {:.1} ms (of {})",
+        "key to frame with the optimizer on both cores and a sweep running: median {:.1} ms, max {:.1} ms (of {})",
         latencies[latencies.len() / 2].as_secs_f64() * 1e3,
         latencies.last().unwrap().as_secs_f64() * 1e3,
         latencies.len()

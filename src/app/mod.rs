@@ -4,13 +4,20 @@
 //! The terminal face (`tui`) and the headless driver ([`workers::Headless`]) run the same core.
 
 pub mod fields;
+pub mod fixtures;
+pub mod keymap;
+pub mod study;
+pub mod sweep;
 pub mod workers;
 
 use crate::metrics::Evaluation;
 use crate::model::Design;
+use crate::study::Study;
 use crate::trace::Sample;
 use fields::FIELDS;
+use keymap::Action;
 use std::collections::VecDeque;
+use study::{meets, LIMITS};
 
 /// A key press, independent of the terminal library.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,6 +50,14 @@ pub enum Key {
     Backspace,
     /// Ctrl-C.
     Interrupt,
+    /// Page up.
+    PageUp,
+    /// Page down.
+    PageDown,
+    /// Home.
+    Home,
+    /// End.
+    End,
 }
 
 /// Which panel keys act on.
@@ -55,7 +70,7 @@ pub enum Focus {
 }
 
 /// A front member as the explorer shows it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct FrontPoint {
     /// v̄ (m/s).
     pub velocity: f64,
@@ -65,8 +80,10 @@ pub struct FrontPoint {
     pub acceptable: bool,
     /// On the first front.
     pub first_front: bool,
-    /// The variables: mh, mv, f, φ.
-    pub x: [f64; 4],
+    /// N_min (N).
+    pub min_normal_force: f64,
+    /// The study's variables, in its order (SI).
+    pub x: Vec<f64>,
 }
 
 /// What the optimizer thread reports after each generation.
@@ -101,8 +118,8 @@ pub enum OptimizerCommand {
     Pause,
     /// Continue stepping.
     Resume,
-    /// Start again from a new random population around this design.
-    Restart(Box<Design>),
+    /// Start again from a new random population around this design, on this study.
+    Restart(Box<Design>, Box<Study>),
 }
 
 /// What `update` asks the outside world to do.
@@ -117,11 +134,25 @@ pub enum Effect {
         span: f64,
         /// Tag of this design.
         version: u64,
+        /// Stream the transient from rest rather than the steady-state orbit.
+        from_rest: bool,
     },
     /// Command the optimizer.
     Optimizer(OptimizerCommand),
     /// Write the design as a preset.
     Save(Box<Design>),
+    /// Sweep `key` over `values` around `design`, streaming [`Msg::SweepPoint`]s tagged
+    /// `version`.
+    Sweep {
+        /// The design.
+        design: Box<Design>,
+        /// The key swept.
+        key: &'static str,
+        /// Its values (SI).
+        values: Vec<f64>,
+        /// Tag of this sweep.
+        version: u64,
+    },
     /// Leave.
     Quit,
 }
@@ -151,22 +182,99 @@ pub enum Msg {
     Saved(Result<String, String>),
     /// The terminal changed size: nothing changes but the next frame.
     Resize,
+    /// One point of a sweep.
+    SweepPoint {
+        /// Tag of the sweep.
+        version: u64,
+        /// Which point.
+        index: usize,
+        /// Its figures, or why the evaluation failed.
+        result: Result<sweep::SweepPoint, String>,
+    },
 }
 
 /// Span choices of the sparklines (s).
 pub const SPANS: [f64; 5] = [0.5e-3, 1e-3, 2e-3, 3e-3, 5e-3];
 /// Samples kept per span.
 pub const SAMPLES_PER_SPAN: usize = 240;
+/// Changes `u` can undo.
+pub const UNDO_DEPTH: usize = 200;
+/// Members a page key moves through the front list.
+pub const PAGE: usize = 10;
+
+/// How the front list is ordered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Order {
+    /// Largest v̄/P̄ first (the paper's choice first).
+    Ratio,
+    /// Fastest first.
+    Velocity,
+    /// Least power first.
+    Power,
+    /// Largest N_min first.
+    NormalForce,
+}
+
+impl Order {
+    /// The next order `o` gives.
+    pub fn next(self) -> Order {
+        match self {
+            Order::Ratio => Order::Velocity,
+            Order::Velocity => Order::Power,
+            Order::Power => Order::NormalForce,
+            Order::NormalForce => Order::Ratio,
+        }
+    }
+
+    /// As the front's title shows it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Order::Ratio => "v/P",
+            Order::Velocity => "v",
+            Order::Power => "P",
+            Order::NormalForce => "Nmin",
+        }
+    }
+
+    /// The sort key, larger first.
+    fn key(self, p: &FrontPoint) -> f64 {
+        match self {
+            Order::Ratio => p.velocity / p.power,
+            Order::Velocity => p.velocity,
+            Order::Power => -p.power,
+            Order::NormalForce => p.min_normal_force,
+        }
+    }
+}
+
+/// A design on screen and where it came from, as undo keeps it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Origin {
+    /// The design.
+    pub design: Design,
+    /// Where it came from: the preset's name or the front member applied.
+    pub source: String,
+    /// Whether it was edited since.
+    pub edited: bool,
+}
 
 /// The explorer's state.
 pub struct App {
     /// The design simulated and shown.
     pub design: Design,
-    /// Where it came from.
+    /// Where the current design came from and whether it was edited since.
     pub source: String,
+    /// Whether the design was edited since it came from `source`.
+    pub edited: bool,
+    /// The study the optimizer runs (its Study group is edited in the Design panel).
+    pub study: Study,
+    /// The preset's design and name, for `R`.
+    pub preset: (Design, String),
+    /// Earlier designs, newest last, for `u`.
+    pub history: Vec<Origin>,
     /// Focused panel.
     pub focus: Focus,
-    /// Selected design field (index into [`FIELDS`]).
+    /// Selected field: an index into [`FIELDS`], then into [`LIMITS`] (the Study group).
     pub field: usize,
     /// Text being typed into the selected field.
     pub editing: Option<String>,
@@ -178,14 +286,28 @@ pub struct App {
     pub samples: VecDeque<Sample>,
     /// Index into [`SPANS`].
     pub span_index: usize,
+    /// Traces show the transient from rest instead of the steady-state orbit.
+    pub from_rest: bool,
+    /// The preset design's (P̄ mW, v̄ mm/s) once its figures came, for the front's scatter.
+    pub preset_point: Option<(f64, f64)>,
     /// The latest optimizer report.
     pub optimizer: OptimizerView,
-    /// Position in `optimizer.ranked`.
+    /// Whether there is an optimizer at all (`--no-optimizer`).
+    pub optimizer_enabled: bool,
+    /// The front list's order.
+    pub order: Order,
+    /// The ranked members (indices into `optimizer.points`) in `order`.
+    pub ordered: Vec<usize>,
+    /// Position in `ordered`.
     pub cursor: usize,
     /// Whether the user wants the optimizer running (its reports say whether it is).
     pub optimizer_wanted: bool,
     /// Sparklines frozen: new samples are dropped so the traces can be read.
     pub frozen: bool,
+    /// The sweep panel, when open.
+    pub sweep: Option<sweep::Sweep>,
+    /// Tags sweeps.
+    pub sweep_version: u64,
     /// Help shown.
     pub show_help: bool,
     /// Leaving.
@@ -202,6 +324,10 @@ impl App {
         let app = App {
             design,
             source: source.to_string(),
+            edited: false,
+            study: Study::constrained(&design),
+            preset: (design, source.to_string()),
+            history: Vec::new(),
             focus: Focus::Design,
             field: 0,
             editing: None,
@@ -209,14 +335,21 @@ impl App {
             figures: None,
             samples: VecDeque::new(),
             span_index: 1,
+            from_rest: false,
+            preset_point: None,
             optimizer: OptimizerView {
                 running: true,
                 generations: design.optimizer.generations,
                 ..OptimizerView::default()
             },
+            optimizer_enabled: true,
+            order: Order::Ratio,
+            ordered: Vec::new(),
             cursor: 0,
             optimizer_wanted: true,
             frozen: false,
+            sweep: None,
+            sweep_version: 0,
             show_help: false,
             quitting: false,
             version: 0,
@@ -224,6 +357,27 @@ impl App {
         };
         let effects = vec![app.simulate_effect()];
         (app, effects)
+    }
+
+    /// The same explorer on `study` (the preset's `[study]` and `--vary`, `--objective`,
+    /// `--constraint`).
+    pub fn with_study(mut self, study: Study) -> Self {
+        self.study = study;
+        self
+    }
+
+    /// Whether a member is acceptable under the study as it is now: as the optimizer judged
+    /// it, and within the Study group's bounds (tightened since, perhaps).
+    pub fn acceptable(&self, p: &FrontPoint) -> bool {
+        p.acceptable && meets(&self.study, p)
+    }
+
+    /// The same explorer without an optimizer (`--no-optimizer`): its panels say so.
+    pub fn without_optimizer(mut self) -> Self {
+        self.optimizer_enabled = false;
+        self.optimizer.running = false;
+        self.optimizer_wanted = false;
+        self
     }
 
     /// The sparklines' span (s).
@@ -236,25 +390,158 @@ impl App {
             design: Box::new(self.design),
             span: self.span(),
             version: self.version,
+            from_rest: self.from_rest,
         }
     }
 
     /// The front point under the cursor.
     pub fn selected(&self) -> Option<&FrontPoint> {
-        let i = *self.optimizer.ranked.get(self.cursor)?;
+        let i = *self.ordered.get(self.cursor)?;
         self.optimizer.points.get(i)
+    }
+
+    /// The best v̄/P̄ member within the study's bounds as they are now.
+    pub fn best(&self) -> Option<&FrontPoint> {
+        let i = *self.ordered.get(self.best_position())?;
+        self.optimizer.points.get(i)
+    }
+
+    /// The position of the best v̄/P̄ member in the list.
+    fn best_position(&self) -> usize {
+        let points = &self.optimizer.points;
+        let ratio = |i: usize| points[i].velocity / points[i].power;
+        (0..self.ordered.len())
+            .max_by(|&a, &b| {
+                ratio(self.ordered[a])
+                    .total_cmp(&ratio(self.ordered[b]))
+                    .then(b.cmp(&a))
+            })
+            .unwrap_or(0)
+    }
+
+    /// Sorts the ranked members into `order`. With `follow` (the same population, sorted
+    /// anew) the cursor stays on its member; a new generation's indices name other members,
+    /// so the cursor keeps its place in the list.
+    fn reorder(&mut self, follow: bool) {
+        let current = self.ordered.get(self.cursor).copied().filter(|_| follow);
+        let points = &self.optimizer.points;
+        let order = self.order;
+        let study = &self.study;
+        let mut ordered: Vec<usize> = self
+            .optimizer
+            .ranked
+            .iter()
+            .copied()
+            .filter(|&i| meets(study, &points[i]))
+            .collect();
+        // Stable: ties keep their v̄/P̄ rank.
+        ordered.sort_by(|&a, &b| order.key(&points[b]).total_cmp(&order.key(&points[a])));
+        self.ordered = ordered;
+        let found = current.and_then(|c| self.ordered.iter().position(|&i| i == c));
+        self.cursor = found
+            .unwrap_or(self.cursor)
+            .min(self.ordered.len().saturating_sub(1));
     }
 
     fn say(&mut self, text: impl Into<String>, error: bool) {
         self.message = Some((text.into(), error));
     }
 
-    /// A new design: restart the simulation with a new tag.
+    /// A new design: restart the simulation with a new tag, and the sweep when the design left
+    /// it (a change of the swept field itself only moves its mark).
     fn design_changed(&mut self) -> Vec<Effect> {
         self.version += 1;
         self.figures = None;
         self.samples.clear();
-        vec![self.simulate_effect()]
+        let mut effects = vec![self.simulate_effect()];
+        if let Some(s) = &self.sweep {
+            if !s.covers(&self.design) {
+                effects.push(self.open_sweep(s.field));
+            }
+        }
+        effects
+    }
+
+    /// Opens (or restarts) the sweep of a design field around the design.
+    fn open_sweep(&mut self, field: usize) -> Effect {
+        self.sweep_version += 1;
+        let s = sweep::Sweep::new(field, self.design, self.sweep_version);
+        let effect = Effect::Sweep {
+            design: Box::new(self.design),
+            key: FIELDS[field].key,
+            values: s.values.clone(),
+            version: s.version,
+        };
+        self.sweep = Some(s);
+        effect
+    }
+
+    fn toggle_sweep(&mut self) -> Vec<Effect> {
+        if self.sweep.take().is_some() {
+            self.say("sweep closed", false);
+            return Vec::new();
+        }
+        if self.field >= FIELDS.len() {
+            self.say("w sweeps a design field, not a study bound", true);
+            return Vec::new();
+        }
+        self.say(
+            ", . move along the sweep, Enter sets the field, w closes",
+            false,
+        );
+        vec![self.open_sweep(self.field)]
+    }
+
+    /// Moves the sweep's selected point.
+    fn sweep_move(&mut self, delta: isize) {
+        if let Some(s) = self.sweep.as_mut() {
+            let last = s.values.len() as isize - 1;
+            s.selected = (s.selected as isize + delta).clamp(0, last) as usize;
+        }
+    }
+
+    /// Sets the swept field to the selected point.
+    fn sweep_apply(&mut self) -> Vec<Effect> {
+        let Some(s) = &self.sweep else {
+            return Vec::new();
+        };
+        let (f, value) = (&FIELDS[s.field], s.values[s.selected]);
+        self.field = s.field;
+        let mut design = self.design;
+        match design.set(f.key, value) {
+            Ok(()) => {
+                self.say(
+                    format!("{} set to {} from the sweep", f.label(), f.show(value)),
+                    false,
+                );
+                self.set_design(design, None)
+            }
+            Err(e) => {
+                self.say(e, true);
+                Vec::new()
+            }
+        }
+    }
+
+    /// Replaces the design, keeping the old one for undo.
+    fn set_design(&mut self, design: Design, source: Option<String>) -> Vec<Effect> {
+        if self.history.len() >= UNDO_DEPTH {
+            self.history.remove(0);
+        }
+        self.history.push(Origin {
+            design: self.design,
+            source: self.source.clone(),
+            edited: self.edited,
+        });
+        self.design = design;
+        match source {
+            Some(s) => {
+                self.source = s;
+                self.edited = false;
+            }
+            None => self.edited = true,
+        }
+        self.design_changed()
     }
 
     /// Applies a message; returns what must happen outside.
@@ -270,36 +557,38 @@ impl App {
         }
         self.revision += 1;
         match msg {
-            Msg::Key(key) => self.key(key),
+            Msg::Key(key) => return self.key(key),
             Msg::Figures { result, .. } => {
+                if let (Ok(e), true) = (&result, self.design == self.preset.0) {
+                    self.preset_point = Some((e.mean_power * 1e3, e.mean_velocity * 1e3));
+                }
                 self.figures = Some(result);
-                Vec::new()
             }
             Msg::Samples { samples, .. } => {
                 self.samples.extend(samples);
                 while self.samples.len() > SAMPLES_PER_SPAN {
                     self.samples.pop_front();
                 }
-                Vec::new()
             }
             Msg::Optimizer(view) => {
-                // Keep the cursor on the same rank position, within bounds.
                 self.optimizer = view;
-                self.cursor = self
-                    .cursor
-                    .min(self.optimizer.ranked.len().saturating_sub(1));
-                Vec::new()
+                self.reorder(false);
             }
-            Msg::Saved(Ok(path)) => {
-                self.say(format!("saved the design to {path}"), false);
-                Vec::new()
+            Msg::Saved(Ok(path)) => self.say(format!("saved the design to {path}"), false),
+            Msg::Saved(Err(e)) => self.say(format!("could not save: {e}"), true),
+            Msg::Resize => {}
+            Msg::SweepPoint {
+                version,
+                index,
+                result,
+            } => {
+                let slot = self.sweep.as_mut().filter(|s| s.version == version);
+                if let Some(r) = slot.and_then(|s| s.results.get_mut(index)) {
+                    *r = Some(result);
+                }
             }
-            Msg::Saved(Err(e)) => {
-                self.say(format!("could not save: {e}"), true);
-                Vec::new()
-            }
-            Msg::Resize => Vec::new(),
         }
+        Vec::new()
     }
 
     fn key(&mut self, key: Key) -> Vec<Effect> {
@@ -307,24 +596,8 @@ impl App {
             self.quitting = true;
             return vec![Effect::Quit];
         }
-        if let Some(text) = self.editing.as_mut() {
-            match key {
-                // Any character: what cannot be read as a number is refused on Enter, quoted.
-                Key::Char(c) => text.push(c),
-                Key::Backspace => {
-                    text.pop();
-                }
-                Key::Esc => {
-                    self.editing = None;
-                    self.say("edit cancelled", false);
-                }
-                Key::Enter => {
-                    let text = self.editing.take().unwrap_or_default();
-                    return self.apply_typed(&text);
-                }
-                _ => {}
-            }
-            return Vec::new();
+        if self.editing.is_some() {
+            return self.typing(key);
         }
         if self.show_help {
             self.show_help = false;
@@ -332,136 +605,233 @@ impl App {
                 return Vec::new();
             }
         }
+        match keymap::action(key, self.focus, self.sweep.is_some()) {
+            Some(action) => self.act(action),
+            None => Vec::new(),
+        }
+    }
+
+    /// A key while a value is typed.
+    fn typing(&mut self, key: Key) -> Vec<Effect> {
+        let Some(text) = self.editing.as_mut() else {
+            return Vec::new();
+        };
         match key {
-            Key::Char('q') => {
+            // Any character: what cannot be read as a number is refused on Enter, quoted.
+            Key::Char(c) => text.push(c),
+            Key::Backspace => {
+                text.pop();
+            }
+            Key::Esc => {
+                self.editing = None;
+                self.say("edit cancelled", false);
+            }
+            Key::Enter => {
+                let text = self.editing.take().unwrap_or_default();
+                return self.apply_typed(&text);
+            }
+            _ => {}
+        }
+        Vec::new()
+    }
+
+    fn act(&mut self, action: Action) -> Vec<Effect> {
+        match action {
+            Action::Quit => {
                 self.quitting = true;
-                vec![Effect::Quit]
+                return vec![Effect::Quit];
             }
-            Key::Char('?') => {
-                self.show_help = true;
-                Vec::new()
-            }
-            Key::Tab | Key::BackTab => {
+            Action::Help => self.show_help = true,
+            Action::SwitchPanel => {
                 self.focus = match self.focus {
                     Focus::Design => Focus::Front,
                     Focus::Front => Focus::Design,
-                };
-                Vec::new()
+                }
             }
-            Key::Up | Key::Char('k') => {
-                self.move_cursor(-1);
-                Vec::new()
-            }
-            Key::Down | Key::Char('j') => {
-                self.move_cursor(1);
-                Vec::new()
-            }
-            Key::Left { large } => self.step_field(-1.0, large),
-            Key::Right { large } => self.step_field(1.0, large),
-            Key::Char('h') => self.step_field(-1.0, false),
-            Key::Char('l') => self.step_field(1.0, false),
-            Key::Char('H') => self.step_field(-1.0, true),
-            Key::Char('L') => self.step_field(1.0, true),
-            Key::Enter if self.focus == Focus::Design => {
-                self.editing = Some(String::new());
-                let f = &FIELDS[self.field];
-                self.say(
-                    format!(
-                        "type {} in {} (or with a unit), Enter to apply, Esc to cancel",
-                        f.label(),
-                        f.unit()
-                    ),
-                    false,
-                );
-                Vec::new()
-            }
-            Key::Enter | Key::Char('a') => self.apply_selected(),
-            Key::Char('b') => {
-                self.cursor = 0;
+            Action::Up => self.move_cursor(-1),
+            Action::Down => self.move_cursor(1),
+            Action::PageUp => self.move_cursor(-(PAGE as isize)),
+            Action::PageDown => self.move_cursor(PAGE as isize),
+            Action::First => self.move_cursor(isize::MIN / 2),
+            Action::Last => self.move_cursor(isize::MAX / 2),
+            Action::StepDown => return self.step_field(-1.0, false),
+            Action::StepUp => return self.step_field(1.0, false),
+            Action::BigStepDown => return self.step_field(-1.0, true),
+            Action::BigStepUp => return self.step_field(1.0, true),
+            Action::Type => self.start_typing(),
+            Action::Apply => return self.apply_selected(),
+            Action::Best => {
+                self.cursor = self.best_position();
                 self.focus = Focus::Front;
-                if self.optimizer.ranked.is_empty() {
+                if self.ordered.is_empty() {
                     self.say("no acceptable front member yet", true);
                 }
-                Vec::new()
             }
-            Key::Char(' ') | Key::Char('p') => {
-                self.optimizer_wanted = !self.optimizer_wanted;
-                let cmd = if self.optimizer_wanted {
-                    self.say("optimizer resumed", false);
-                    OptimizerCommand::Resume
-                } else {
-                    self.say("optimizer paused", false);
-                    OptimizerCommand::Pause
-                };
-                vec![Effect::Optimizer(cmd)]
+            Action::Order => {
+                self.order = self.order.next();
+                self.reorder(true);
+                self.say(format!("front ordered by {}", self.order.name()), false);
             }
-            Key::Char('r') => {
+            Action::Undo => return self.undo(),
+            Action::Sweep => return self.toggle_sweep(),
+            Action::SweepLeft => self.sweep_move(-1),
+            Action::SweepRight => self.sweep_move(1),
+            Action::SweepSet => return self.sweep_apply(),
+            Action::Reset => return self.reset(),
+            Action::Pause | Action::Restart if !self.optimizer_enabled => {
+                self.say("optimizer off (--no-optimizer)", true);
+            }
+            Action::Pause => return self.pause(),
+            Action::Restart => {
                 self.optimizer_wanted = true;
                 self.cursor = 0;
                 self.say("optimizer restarted around the current design", false);
-                vec![Effect::Optimizer(OptimizerCommand::Restart(Box::new(
-                    self.design,
-                )))]
+                let (design, study) = (Box::new(self.design), Box::new(self.study.clone()));
+                return vec![Effect::Optimizer(OptimizerCommand::Restart(design, study))];
             }
-            Key::Char('s') => vec![Effect::Save(Box::new(self.design))],
-            Key::Char('f') => {
+            Action::Save => return vec![Effect::Save(Box::new(self.design))],
+            Action::Freeze => {
                 self.frozen = !self.frozen;
-                self.say(
-                    if self.frozen {
-                        "sparklines frozen (f to go on)"
-                    } else {
-                        "sparklines live"
-                    },
-                    false,
-                );
-                Vec::new()
-            }
-            Key::Char('t') | Key::Char('T') => {
-                let n = SPANS.len();
-                self.span_index = if key == Key::Char('t') {
-                    (self.span_index + 1) % n
+                let text = if self.frozen {
+                    "traces frozen (f to go on)"
                 } else {
-                    (self.span_index + n - 1) % n
+                    "traces live"
                 };
-                self.say(
-                    format!("sparklines span {:.1} ms", self.span() * 1e3),
-                    false,
-                );
-                self.samples.clear();
-                self.version += 1;
-                self.figures = None;
-                vec![self.simulate_effect()]
+                self.say(text, false);
             }
-            _ => Vec::new(),
+            Action::Transient => {
+                self.from_rest = !self.from_rest;
+                let text = if self.from_rest {
+                    "traces: the transient from rest (x for the steady orbit)"
+                } else {
+                    "traces: the steady-state orbit (x for the transient from rest)"
+                };
+                self.say(text, false);
+                return self.design_changed();
+            }
+            Action::SpanLonger | Action::SpanShorter => {
+                let n = SPANS.len();
+                let up = if action == Action::SpanLonger {
+                    1
+                } else {
+                    n - 1
+                };
+                self.span_index = (self.span_index + up) % n;
+                self.say(format!("trace span {:.1} ms", self.span() * 1e3), false);
+                return self.design_changed();
+            }
         }
+        Vec::new()
+    }
+
+    fn pause(&mut self) -> Vec<Effect> {
+        self.optimizer_wanted = !self.optimizer_wanted;
+        let cmd = if self.optimizer_wanted {
+            self.say("optimizer resumed", false);
+            OptimizerCommand::Resume
+        } else {
+            self.say("optimizer paused", false);
+            OptimizerCommand::Pause
+        };
+        vec![Effect::Optimizer(cmd)]
+    }
+
+    fn start_typing(&mut self) {
+        self.editing = Some(String::new());
+        let text = match self.limit() {
+            Some(l) => format!(
+                "type the bound {} in {} (or with a unit, or off), Enter to apply",
+                l.label(),
+                l.unit()
+            ),
+            None => {
+                let f = &FIELDS[self.field];
+                format!(
+                    "type {} in {} (or with a unit), Enter to apply, Esc to cancel",
+                    f.label(),
+                    f.unit()
+                )
+            }
+        };
+        self.say(text, false);
+    }
+
+    fn undo(&mut self) -> Vec<Effect> {
+        let Some(last) = self.history.pop() else {
+            self.say("nothing to undo", true);
+            return Vec::new();
+        };
+        self.design = last.design;
+        self.source = last.source;
+        self.edited = last.edited;
+        self.say("undone: the design before the last change", false);
+        self.design_changed()
+    }
+
+    fn reset(&mut self) -> Vec<Effect> {
+        let (design, source) = self.preset.clone();
+        self.say(format!("reset to {source}"), false);
+        self.set_design(design, Some(source))
     }
 
     fn move_cursor(&mut self, delta: isize) {
         match self.focus {
             Focus::Design => {
-                let n = FIELDS.len() as isize;
-                self.field = ((self.field as isize + delta).rem_euclid(n)) as usize;
+                let n = (FIELDS.len() + LIMITS.len()) as isize;
+                let step = delta.clamp(-1, 1);
+                self.field = ((self.field as isize + step).rem_euclid(n)) as usize;
             }
             Focus::Front => {
-                let n = self.optimizer.ranked.len();
+                let n = self.ordered.len();
                 if n > 0 {
-                    self.cursor = (self.cursor as isize + delta).clamp(0, n as isize - 1) as usize;
+                    let to = (self.cursor as isize).saturating_add(delta);
+                    self.cursor = to.clamp(0, n as isize - 1) as usize;
                 }
             }
         }
     }
 
+    /// The Study group's field selected, if the cursor is on one.
+    pub fn limit(&self) -> Option<&'static study::Limit> {
+        LIMITS.get(self.field.checked_sub(FIELDS.len())?)
+    }
+
+    /// A new bound of the Study group: the front is re-marked at once; `r` restarts with it.
+    fn set_limit(&mut self, l: &study::Limit, bound: Option<f64>) {
+        let mut candidate = self.study.clone();
+        l.set(&mut candidate, bound);
+        if let Err(e) = candidate.check() {
+            self.say(format!("refused: {e}"), true);
+            return;
+        }
+        self.study = candidate;
+        self.reorder(true);
+        self.say(
+            format!(
+                "{} {}: front re-marked, r restarts the optimizer with it",
+                l.label(),
+                l.show(bound)
+            ),
+            false,
+        );
+    }
+
     fn step_field(&mut self, direction: f64, large: bool) -> Vec<Effect> {
-        if self.focus != Focus::Design {
+        if let Some(l) = self.limit() {
+            match l.step(l.bound(&self.study), direction, large) {
+                Some(b) => self.set_limit(l, Some(b)),
+                None => self.say(format!("{} is off: Enter to type a bound", l.label()), true),
+            }
             return Vec::new();
         }
         let f = &FIELDS[self.field];
         let current = self.design.get(f.key).unwrap_or(0.0);
         let next = f.step(current, direction, large);
-        match self.design.set(f.key, next) {
+        let mut design = self.design;
+        match design.set(f.key, next) {
             Ok(()) => {
                 self.message = None;
-                self.design_changed()
+                self.set_design(design, None)
             }
             Err(e) => {
                 self.say(e, true);
@@ -471,6 +841,13 @@ impl App {
     }
 
     fn apply_typed(&mut self, text: &str) -> Vec<Effect> {
+        if let Some(l) = self.limit() {
+            match l.parse(text) {
+                Ok(bound) => self.set_limit(l, bound),
+                Err(e) => self.say(format!("refused: {e}; {} unchanged", l.label()), true),
+            }
+            return Vec::new();
+        }
         let f = &FIELDS[self.field];
         let checked = f.parse_text(text).and_then(|value| {
             let mut candidate = self.design;
@@ -478,9 +855,8 @@ impl App {
         });
         match checked {
             Ok((candidate, value)) => {
-                self.design = candidate;
                 self.say(format!("{} set to {}", f.label(), f.show(value)), false);
-                self.design_changed()
+                self.set_design(candidate, None)
             }
             Err(e) => {
                 self.say(format!("refused: {e}; {} unchanged", f.label()), true);
@@ -490,28 +866,24 @@ impl App {
     }
 
     fn apply_selected(&mut self) -> Vec<Effect> {
-        let Some(p) = self.selected().copied() else {
+        let Some(p) = self.selected().cloned() else {
             self.say("no front member to apply yet", true);
             return Vec::new();
         };
         // The optimiser's variables, in its order; a member outside a key's range (it cannot be:
         // the bounds lie inside, a unit test checks) is refused rather than applied in part.
         let mut design = self.design;
-        let keys = crate::study::paper_variables()
-            .into_iter()
-            .map(|v| v.spec.key);
+        let keys = self.study.variables.iter().map(|v| v.spec.key);
         if let Err(e) = keys.zip(p.x).try_for_each(|(key, v)| design.set(key, v)) {
             self.say(format!("cannot apply that member: {e}"), true);
             return Vec::new();
         }
-        self.design = design;
+        let rank = format!("#{} by {}", self.cursor + 1, self.order.name());
+        let source = format!("front {rank}, gen {}", self.optimizer.generation);
         self.say(
-            format!(
-                "applied front member #{} by v/P to the simulation",
-                self.cursor + 1
-            ),
+            format!("applied front member {rank} to the simulation"),
             false,
         );
-        self.design_changed()
+        self.set_design(design, Some(source))
     }
 }

@@ -15,11 +15,12 @@
 
 use super::{App, Effect, FrontPoint, Msg, OptimizerCommand, OptimizerView, SAMPLES_PER_SPAN};
 use crate::dynamics::{CancelFlag, SimError, Start};
-use crate::metrics::{evaluate_cancellable, EvalError};
+use crate::metrics::{evaluate_cancellable, EvalError, Evaluation};
 use crate::model::preset::write_atomic;
 use crate::model::Design;
 use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
-use crate::study::problem::{self as microrobot, Formulation, StudyProblem};
+use crate::study::problem::{self as microrobot, StudyProblem};
+use crate::study::Study;
 use crate::trace::Tracer;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -33,6 +34,7 @@ pub struct SimulationJob {
     design: Design,
     span: f64,
     version: u64,
+    from_rest: bool,
     cancel: CancelFlag,
 }
 
@@ -85,23 +87,70 @@ fn run_job(
         Err(EvalError::Sim(SimError::Cancelled)) => return rx.recv().ok(),
         r => r.map_err(|e| e.to_string()),
     };
+    // The steady orbit starts where the evaluation found the motion settled; a design without
+    // one shows no trace unless the transient from rest is asked for.
+    let settled_at = match (&result, job.from_rest) {
+        (_, true) => None,
+        (Ok(e), false) => Some(settled_at(&job.design, e)),
+        (Err(_), false) => {
+            let figures = Msg::Figures {
+                version: job.version,
+                result,
+            };
+            to_app.send(figures).ok()?;
+            return rx.recv().ok();
+        }
+    };
     let figures = Msg::Figures {
         version: job.version,
         result,
     };
     to_app.send(figures).ok()?;
-    stream(job, rx, to_app)
+    stream(job, settled_at, rx, to_app)
 }
 
-/// Streams the response from rest: a span at once, then a tick's worth per tick.
+/// When the evaluation found the motion of `design` settled (s from its start): where the
+/// steady orbit the explorer shows begins.
+pub fn settled_at(design: &Design, e: &Evaluation) -> f64 {
+    e.settle_periods as f64 / design.drive.frequency
+}
+
+/// A tracer sampling a span in [`SAMPLES_PER_SPAN`] samples: from rest, or on the steady orbit
+/// from `settled_at` (s) of the evaluation's own start; `None` when the run failed or was
+/// cancelled on the way there.
+pub fn tracer(
+    design: &Design,
+    span: f64,
+    settled_at: Option<f64>,
+    cancel: Option<CancelFlag>,
+) -> Option<Tracer> {
+    let interval = span / SAMPLES_PER_SPAN as f64;
+    let start = if settled_at.is_some() {
+        Start::SteadyGuess
+    } else {
+        Start::Rest
+    };
+    let mut tracer = Tracer::new(design, start, interval);
+    if let Some(flag) = cancel {
+        tracer.set_cancel(flag);
+    }
+    if let Some(t) = settled_at {
+        while tracer.next_sample().ok()?.t + interval < t {}
+    }
+    Some(tracer)
+}
+
+/// Streams the response: a span at once, then a tick's worth per tick.
 fn stream(
     job: &SimulationJob,
+    settled_at: Option<f64>,
     rx: &Receiver<SimulationJob>,
     to_app: &Sender<Msg>,
 ) -> Option<SimulationJob> {
-    let interval = job.span / SAMPLES_PER_SPAN as f64;
-    let mut tracer = Tracer::new(&job.design, Start::Rest, interval);
-    tracer.set_cancel(job.cancel.clone());
+    let cancel = Some(job.cancel.clone());
+    let Some(mut tracer) = tracer(&job.design, job.span, settled_at, cancel) else {
+        return rx.recv().ok();
+    };
     let per_tick =
         ((SAMPLES_PER_SPAN as f64 * TICK.as_secs_f64() / PLAYBACK_SECONDS).ceil() as usize).max(1);
     let mut batch = SAMPLES_PER_SPAN;
@@ -126,7 +175,7 @@ fn stream(
 }
 
 /// Settings of the explorer's optimizer.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct OptimizerOptions {
     /// Whether to run one at all (tests of other parts switch it off).
     pub enabled: bool,
@@ -134,6 +183,8 @@ pub struct OptimizerOptions {
     pub population: Option<usize>,
     /// Generations (default: the preset's).
     pub generations: Option<u64>,
+    /// The study it runs first (default: [`Study::constrained`] around the design).
+    pub study: Option<Study>,
 }
 
 impl Default for OptimizerOptions {
@@ -142,6 +193,7 @@ impl Default for OptimizerOptions {
             enabled: true,
             population: None,
             generations: None,
+            study: None,
         }
     }
 }
@@ -228,7 +280,7 @@ impl Problem for Cancellable {
 enum Command {
     Pause,
     Resume,
-    Restart(Box<Design>, CancelFlag),
+    Restart(Box<Design>, Box<Study>, CancelFlag),
 }
 
 fn spawn_optimizer(
@@ -256,7 +308,12 @@ struct Run {
 
 impl Run {
     /// A new run around `design`; `None` when it was cancelled before its population was ready.
-    fn start(design: &Design, options: &OptimizerOptions, cancel: CancelFlag) -> Option<Run> {
+    fn start(
+        design: &Design,
+        study: &Study,
+        options: &OptimizerOptions,
+        cancel: CancelFlag,
+    ) -> Option<Run> {
         let o = &design.optimizer;
         let settings = Settings {
             population: options.population.unwrap_or(o.population),
@@ -266,8 +323,7 @@ impl Run {
             mutation_eta: o.mutation_eta,
             seed: o.seed,
         };
-        let inner =
-            StudyProblem::formulated(*design, Formulation::Constrained).with_cancel(cancel.clone());
+        let inner = StudyProblem::new(*design, study.clone()).with_cancel(cancel.clone());
         let problem = Cancellable::new(inner, cancel.clone());
         let started = Instant::now();
         let engine = Nsga2::new(Arc::new(problem), settings);
@@ -317,7 +373,8 @@ pub fn view_of(engine: &Nsga2, generations: u64, rate: f64, running: bool) -> Op
             power: i.outcome.extra[microrobot::extra::MEAN_POWER],
             acceptable: microrobot::acceptable(i),
             first_front: i.rank == 0,
-            x: [i.x[0], i.x[1], i.x[2], i.x[3]],
+            min_normal_force: i.outcome.extra[microrobot::extra::MIN_NORMAL_FORCE],
+            x: i.x.clone(),
         })
         .collect();
     OptimizerView {
@@ -358,7 +415,8 @@ fn optimizer_loop(
     rx: Receiver<Command>,
     to_app: Sender<Msg>,
 ) {
-    let mut run = Run::start(&design, &options, cancel);
+    let study = (options.study.clone()).unwrap_or_else(|| Study::constrained(&design));
+    let mut run = Run::start(&design, &study, &options, cancel);
     let mut running = true;
     let mut report = run.is_some();
     loop {
@@ -375,8 +433,8 @@ fn optimizer_loop(
         match command {
             Some(Command::Pause) => running = false,
             Some(Command::Resume) => running = true,
-            Some(Command::Restart(d, flag)) => {
-                run = Run::start(&d, &options, flag);
+            Some(Command::Restart(d, study, flag)) => {
+                run = Run::start(&d, &study, &options, flag);
                 running = true;
             }
             None => {
@@ -395,6 +453,8 @@ pub struct Workers {
     /// Flags of the current simulation job and optimizer run (replaced with each new one).
     simulation_cancel: Mutex<CancelFlag>,
     optimizer_cancel: Mutex<CancelFlag>,
+    /// Flag of the current sweep (its thread ends soon after it is set).
+    sweep_cancel: Mutex<CancelFlag>,
     to_app: Sender<Msg>,
     save_dir: PathBuf,
     handles: Vec<JoinHandle<()>>,
@@ -420,7 +480,8 @@ impl Workers {
         let mut handles = vec![h1];
         let run_flag = new_flag();
         let optimizer = options.enabled.then(|| {
-            let (opt, h2) = spawn_optimizer(*design, options, run_flag.clone(), to_app.clone());
+            let (opt, h2) =
+                spawn_optimizer(*design, options.clone(), run_flag.clone(), to_app.clone());
             handles.push(h2);
             opt
         });
@@ -429,6 +490,7 @@ impl Workers {
             optimizer,
             simulation_cancel: Mutex::new(new_flag()),
             optimizer_cancel: Mutex::new(run_flag),
+            sweep_cancel: Mutex::new(new_flag()),
             to_app,
             save_dir: save_dir.to_path_buf(),
             handles,
@@ -448,11 +510,23 @@ impl Workers {
                 design,
                 span,
                 version,
-            } => self.simulate(*design, span, version),
+                from_rest,
+            } => self.simulate(*design, span, version, from_rest),
             Effect::Optimizer(cmd) => self.command(cmd),
             Effect::Save(design) => {
                 let result = save_preset(&self.save_dir, &design);
                 let _ = self.to_app.send(Msg::Saved(result));
+            }
+            Effect::Sweep {
+                design,
+                key,
+                values,
+                version,
+            } => {
+                let cancel = replace_flag(&self.sweep_cancel);
+                let to_app = self.to_app.clone();
+                let job = move || sweep(*design, key, values, version, cancel, to_app);
+                let _ = std::thread::Builder::new().name("sweep".into()).spawn(job);
             }
             Effect::Quit => {}
         }
@@ -460,13 +534,14 @@ impl Workers {
 
     /// A new job replaces the running one: the old job's flag is set, so its figures and
     /// samples (stale anyway) never hold up the new design's.
-    fn simulate(&self, design: Design, span: f64, version: u64) {
+    fn simulate(&self, design: Design, span: f64, version: u64, from_rest: bool) {
         let Some(s) = &self.simulation else { return };
         let cancel = replace_flag(&self.simulation_cancel);
         let _ = s.send(SimulationJob {
             design,
             span,
             version,
+            from_rest,
             cancel,
         });
     }
@@ -478,8 +553,8 @@ impl Workers {
         let command = match cmd {
             OptimizerCommand::Pause => Command::Pause,
             OptimizerCommand::Resume => Command::Resume,
-            OptimizerCommand::Restart(d) => {
-                Command::Restart(d, replace_flag(&self.optimizer_cancel))
+            OptimizerCommand::Restart(d, study) => {
+                Command::Restart(d, study, replace_flag(&self.optimizer_cancel))
             }
         };
         let _ = o.send(command);
@@ -497,7 +572,11 @@ impl Workers {
         // Closed channels first: a cancelled worker then finds nothing more to do.
         self.simulation.take();
         self.optimizer.take();
-        for slot in [&self.simulation_cancel, &self.optimizer_cancel] {
+        for slot in [
+            &self.simulation_cancel,
+            &self.optimizer_cancel,
+            &self.sweep_cancel,
+        ] {
             cancel(&slot.lock().unwrap_or_else(|e| e.into_inner()));
         }
         let deadline = Instant::now() + grace;
@@ -514,6 +593,48 @@ impl Workers {
         }
         all
     }
+}
+
+/// Evaluates `design` with `key` at each of `values`, in parallel, and sends each point as it
+/// completes; stops soon after `cancel` is set (a newer sweep, or quitting).
+fn sweep(
+    design: Design,
+    key: &'static str,
+    values: Vec<f64>,
+    version: u64,
+    cancel: CancelFlag,
+    to_app: Sender<Msg>,
+) {
+    use rayon::prelude::*;
+    values
+        .into_par_iter()
+        .enumerate()
+        .for_each_with(to_app, |tx, (index, value)| {
+            if cancel.load(Ordering::Relaxed) {
+                return;
+            }
+            let mut d = design;
+            let result = d.set(key, value).map_err(|e| e.to_string()).and_then(|()| {
+                match evaluate_cancellable(&d, &cancel) {
+                    Err(EvalError::Sim(SimError::Cancelled)) => Err(String::new()),
+                    r => r.map_err(|e| e.to_string()),
+                }
+            });
+            if cancel.load(Ordering::Relaxed) {
+                return;
+            }
+            let result = result.map(|e| super::sweep::SweepPoint {
+                velocity: e.mean_velocity,
+                power: e.mean_power,
+                min_normal_force: e.min_normal_force,
+                separated: e.separated,
+            });
+            let _ = tx.send(Msg::SweepPoint {
+                version,
+                index,
+                result,
+            });
+        });
 }
 
 /// Writes the design to the first free `stickslip-design[-N].toml` in `dir`.
@@ -552,6 +673,15 @@ impl Headless {
     /// Starts the explorer on `design` with its workers.
     pub fn new(design: Design, options: OptimizerOptions, save_dir: &Path) -> Self {
         let (app, effects) = App::new(design, "test");
+        let app = match &options.study {
+            Some(study) => app.with_study(study.clone()),
+            None => app,
+        };
+        let app = if options.enabled {
+            app
+        } else {
+            app.without_optimizer()
+        };
         let (workers, from_workers) = Workers::start(&design, options, save_dir);
         for e in effects {
             workers.perform(e);

@@ -100,6 +100,7 @@ fn a_new_design_is_not_stuck_behind_a_slow_old_one() {
         design: Box::new(design),
         span: 1e-3,
         version,
+        from_rest: false,
     };
     workers.perform(simulate(slow_design(), 0));
     std::thread::sleep(Duration::from_millis(300));
@@ -123,7 +124,8 @@ fn a_restart_is_not_stuck_behind_a_slow_old_run() {
     };
     let (workers, rx) = Workers::start(&slow_design(), options, dir.path());
     std::thread::sleep(Duration::from_millis(300));
-    let restart = OptimizerCommand::Restart(Box::new(Design::table4()));
+    let study = stickslip::study::Study::constrained(&Design::table4());
+    let restart = OptimizerCommand::Restart(Box::new(Design::table4()), Box::new(study));
     workers.perform(Effect::Optimizer(restart));
     let view = std::iter::from_fn(|| rx.recv_timeout(HANG).ok()).find_map(|m| match m {
         Msg::Optimizer(v) => Some(v),
@@ -295,9 +297,9 @@ fn a_failed_evaluation_shows_why_not_numbers() {
         text.contains("failed:") && text.contains("max_steps"),
         "{text}"
     );
-    // No figure lines: not v/P, not Nmin, and no NaN anywhere.
+    // No figure lines: not v/P, not Nmin (the Study group's `Nmin>=` is a bound), and no NaN.
     assert!(
-        !text.contains("NaN") && !text.contains("Nmin") && !text.contains("v/P "),
+        !text.contains("NaN") && !text.contains("Nmin ") && !text.contains("v/P  "),
         "{text}"
     );
     assert!(h.stop_within(HANG));
