@@ -381,10 +381,13 @@ fn sweep_refuses_non_finite_ranges_by_name() {
         let args = ["sweep", "frequency-amplitude", option, value, "--out", "o"];
         let err = refused(dir.path(), &args, None);
         let shown = value.rsplit(',').next().unwrap();
+        // --from and --to are read with the key's units, where `inf` is not a number.
+        let named = err
+            .to_lowercase()
+            .contains(&format!("{option} {shown}: `").to_lowercase())
+            || err.contains(&format!("{option}: `frequency`: `{shown}` is not a number"));
         assert!(
-            err.to_lowercase()
-                .contains(&format!("{option} {shown}: `").to_lowercase())
-                && err.contains("must be a finite number"),
+            named && (err.contains("must be a finite number") || err.contains("is not a number")),
             "{args:?}: {err}"
         );
     }
@@ -393,7 +396,7 @@ fn sweep_refuses_non_finite_ranges_by_name() {
     ];
     let err = refused(dir.path(), &args, None);
     assert!(
-        err.contains("--from NaN") && !err.contains("needs --from"),
+        err.contains("--from: `phase`: `nan` is not a number") && !err.contains("needs --from"),
         "{err}"
     );
 }
