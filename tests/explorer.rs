@@ -770,3 +770,30 @@ fn the_sweep_panel_streams_the_fields_range_and_enter_sets_the_field() {
     assert!(h.app.sweep.is_none());
     assert!(h.stop());
 }
+
+#[test]
+fn each_field_shows_which_way_v_and_p_move_for_a_one_percent_step() {
+    let mut app = fed_app();
+    let design = app.design;
+    let e = stickslip::evaluate(&design).unwrap();
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let changes = stickslip::app::workers::sensitivity(&design, &e, &flag).unwrap();
+    // Each change is what `evaluate` gives for the stepped design.
+    let amplitude = FIELDS.iter().position(|f| f.key == "amplitude").unwrap();
+    let mut up = design;
+    up.drive.amplitude = FIELDS[amplitude].step(design.drive.amplitude, 1.0, false);
+    let s = stickslip::evaluate(&up).unwrap();
+    let (dv, dp) = changes[amplitude].unwrap();
+    assert_eq!(dv, (s.mean_velocity - e.mean_velocity) / e.mean_velocity);
+    assert_eq!(dp, (s.mean_power - e.mean_power) / e.mean_power);
+    // More voltage: faster and more friction power.
+    assert!(dv > 0.0 && dp > 0.0, "{dv} {dp}");
+    let version = app.version;
+    app.update(Msg::Sensitivity { version, changes });
+    let screen = screen_text(&render(&app, 120, 40));
+    let line = screen.lines().find(|l| l.contains("V   100.0 V")).unwrap();
+    assert!(line.contains("v+P+"), "{line}");
+    // A change of design drops the signs until they are computed again.
+    app.update(Msg::Key(Key::Right { large: false }));
+    assert!(app.sensitivity.is_none());
+}

@@ -182,6 +182,14 @@ pub enum Msg {
     Saved(Result<String, String>),
     /// The terminal changed size: nothing changes but the next frame.
     Resize,
+    /// Which way v̄ and P̄ move for a +1 % step of each design field.
+    Sensitivity {
+        /// Tag of the design.
+        version: u64,
+        /// Per field of [`FIELDS`]: the relative change of (v̄, P̄), `None` where the stepped
+        /// design failed or the field is at its upper bound.
+        changes: Vec<Option<(f64, f64)>>,
+    },
     /// One point of a sweep.
     SweepPoint {
         /// Tag of the sweep.
@@ -282,6 +290,8 @@ pub struct App {
     pub message: Option<(String, bool)>,
     /// Figures of the current design (None while they are computed).
     pub figures: Option<Result<Evaluation, String>>,
+    /// Per design field, how v̄ and P̄ move for a +1 % step (relative), once computed.
+    pub sensitivity: Option<Vec<Option<(f64, f64)>>>,
     /// Recent samples, oldest first.
     pub samples: VecDeque<Sample>,
     /// Index into [`SPANS`].
@@ -333,6 +343,7 @@ impl App {
             editing: None,
             message: None,
             figures: None,
+            sensitivity: None,
             samples: VecDeque::new(),
             span_index: 1,
             from_rest: false,
@@ -452,6 +463,7 @@ impl App {
     fn design_changed(&mut self) -> Vec<Effect> {
         self.version += 1;
         self.figures = None;
+        self.sensitivity = None;
         self.samples.clear();
         let mut effects = vec![self.simulate_effect()];
         if let Some(s) = &self.sweep {
@@ -548,7 +560,9 @@ impl App {
     pub fn update(&mut self, msg: Msg) -> Vec<Effect> {
         // Results of an older design, and samples while frozen, change nothing on screen.
         let ignored = match &msg {
-            Msg::Figures { version, .. } => *version != self.version,
+            Msg::Figures { version, .. } | Msg::Sensitivity { version, .. } => {
+                *version != self.version
+            }
             Msg::Samples { version, .. } => *version != self.version || self.frozen,
             _ => false,
         };
@@ -577,6 +591,7 @@ impl App {
             Msg::Saved(Ok(path)) => self.say(format!("saved the design to {path}"), false),
             Msg::Saved(Err(e)) => self.say(format!("could not save: {e}"), true),
             Msg::Resize => {}
+            Msg::Sensitivity { changes, .. } => self.sensitivity = Some(changes),
             Msg::SweepPoint {
                 version,
                 index,

@@ -13,6 +13,7 @@
 //! replaced (the new job or run follows on the channel) or the channel is closed, so a
 //! cancelled worker simply waits for its next instruction and no flag is ever cleared.
 
+use super::fields::FIELDS;
 use super::{App, Effect, FrontPoint, Msg, OptimizerCommand, OptimizerView, SAMPLES_PER_SPAN};
 use crate::dynamics::{CancelFlag, SimError, Start};
 use crate::metrics::{evaluate_cancellable, EvalError, Evaluation};
@@ -101,12 +102,50 @@ fn run_job(
             return rx.recv().ok();
         }
     };
+    let nominal = result.as_ref().ok().copied();
     let figures = Msg::Figures {
         version: job.version,
         result,
     };
     to_app.send(figures).ok()?;
+    if let Some(e) = nominal {
+        match sensitivity(&job.design, &e, &job.cancel) {
+            Some(changes) => to_app
+                .send(Msg::Sensitivity {
+                    version: job.version,
+                    changes,
+                })
+                .ok()?,
+            None => return rx.recv().ok(),
+        }
+    }
     stream(job, settled_at, rx, to_app)
+}
+
+/// For each design field, the relative change of (v̄, P̄) after one small step up from `e`'s
+/// design, one after the other on this thread (rayon's pool may be busy with a generation);
+/// `None` when the job was cancelled on the way.
+pub fn sensitivity(
+    design: &Design,
+    e: &Evaluation,
+    cancel: &CancelFlag,
+) -> Option<Vec<Option<(f64, f64)>>> {
+    let changes: Vec<Option<(f64, f64)>> = FIELDS
+        .iter()
+        .map(|f| {
+            let value = design.get(f.key)?;
+            let stepped = f.step(value, 1.0, false);
+            let mut d = *design;
+            d.set(f.key, stepped).ok().filter(|_| stepped != value)?;
+            let s = evaluate_cancellable(&d, cancel).ok()?;
+            let relative = |new: f64, old: f64| (new - old) / old.abs().max(f64::MIN_POSITIVE);
+            Some((
+                relative(s.mean_velocity, e.mean_velocity),
+                relative(s.mean_power, e.mean_power),
+            ))
+        })
+        .collect();
+    (!cancel.load(Ordering::Relaxed)).then_some(changes)
 }
 
 /// When the evaluation found the motion of `design` settled (s from its start): where the

@@ -201,6 +201,24 @@ fn field_line(text: String, chosen: bool, focused: bool) -> Line<'static> {
     ))
 }
 
+/// Which way v̄ and P̄ move for a +1 % step of field `i`: `v+P-` (up, down), `=` for a change
+/// under 0.01 %; nothing until computed.
+fn sensitivity_signs(app: &App, i: usize) -> String {
+    let sign = |x: f64| match x {
+        x if x > 1e-4 => '+',
+        x if x < -1e-4 => '-',
+        _ => '=',
+    };
+    match app
+        .sensitivity
+        .as_ref()
+        .and_then(|s| s.get(i).copied().flatten())
+    {
+        Some((dv, dp)) => format!("v{}P{}", sign(dv), sign(dp)),
+        None => String::new(),
+    }
+}
+
 fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let focused = app.focus == Focus::Design;
     let typing = |i: usize| app.editing.as_ref().filter(|_| i == app.field);
@@ -209,7 +227,12 @@ fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         let value = app.design.get(f.key).unwrap_or(f64::NAN);
         let text = match typing(i) {
             Some(typed) => format!("{:<4}[{}] {typed}_", f.label(), f.unit()),
-            None => format!("{:<4}{}", f.label(), f.show(value)),
+            None => format!(
+                "{:<4}{:<13}{}",
+                f.label(),
+                f.show(value),
+                sensitivity_signs(app, i)
+            ),
         };
         lines.push(field_line(text, i == app.field, focused));
     }
