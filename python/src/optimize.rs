@@ -138,11 +138,8 @@ pub fn optimize<'py>(
     let o = &base.optimizer;
     let settings = Settings {
         population: population.unwrap_or(o.population).next_multiple_of(2),
-        mutation_rate: o.mutation_rate,
-        crossover_rate: o.crossover_rate,
-        crossover_eta: o.crossover_eta,
-        mutation_eta: o.mutation_eta,
         seed: seed.unwrap_or(o.seed),
+        ..Settings::from(o)
     };
     settings.check().map_err(value_error)?;
     let generations = generations.unwrap_or(o.generations);

@@ -356,11 +356,7 @@ impl Run {
         let o = &design.optimizer;
         let settings = Settings {
             population: options.population.unwrap_or(o.population),
-            mutation_rate: o.mutation_rate,
-            crossover_rate: o.crossover_rate,
-            crossover_eta: o.crossover_eta,
-            mutation_eta: o.mutation_eta,
-            seed: o.seed,
+            ..Settings::from(o)
         };
         let inner = StudyProblem::new(*design, study.clone()).with_cancel(cancel.clone());
         let problem = Cancellable::new(inner, cancel.clone());
