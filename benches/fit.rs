@@ -4,46 +4,25 @@
 //!
 //! `cargo bench --bench fit` (about 15 s).
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::time::Instant;
 use stickslip::fit::{data, fit, Free, Settings};
+use stickslip::fixtures::synthetic_velocities;
 use stickslip::model::{spec, Design, Named};
 
 /// The 30 rows as CSV: V = 20…160 V in 10 V steps at φ = π/2, φ over [0.1π, 0.8π] at 100 V.
 fn data_csv() -> String {
     let mut rows: Vec<(f64, f64)> = (2..=16).map(|k| (10.0 * k as f64, 0.5 * PI)).collect();
     rows.extend((0..15).map(|k| (100.0, (0.1 + 0.05 * k as f64) * PI)));
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let mut csv = String::from("amplitude,phase,mean_velocity,mean_velocity_sd\n");
-    for (v, phi) in rows {
-        let mut d = Design::named(Named::Prototype);
-        (d.drive.amplitude, d.drive.phase) = (v, phi);
-        (d.robot.friction_coefficient, d.robot.damping) = (0.35, 300.0);
-        let truth = stickslip::evaluate(&d).unwrap().mean_velocity;
-        let (u, w): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-        let noise = (-2.0 * u.ln()).sqrt() * (2.0 * PI * w).cos();
-        let sd = 0.03 * truth.abs();
-        csv.push_str(&format!("{v},{phi},{:e},{sd:e}\n", truth + sd * noise));
-    }
-    csv
+    synthetic_velocities(&rows, 0.35, 300.0, 0.03, 1)
 }
 
 fn main() {
     let base = Design::named(Named::Prototype);
     let data = data::read(&data_csv(), "bench", &base).unwrap();
     let free: Vec<Free> = ["friction_coefficient", "damping"]
-        .iter()
-        .map(|k| {
-            let p = spec(k).unwrap();
-            Free {
-                spec: p,
-                lo: p.min,
-                hi: p.max,
-            }
-        })
-        .collect();
+        .map(|k| Free::over_range(spec(k).unwrap()))
+        .to_vec();
     println!("| threads | rows | free | evaluations | seconds (median of 3) |");
     println!("|---|---|---|---|---|");
     for threads in [1, 2] {

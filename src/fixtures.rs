@@ -142,3 +142,24 @@ pub fn near_lift_off(count: usize, seed: u64) -> Vec<Design> {
     }
     out
 }
+
+/// Measured-looking v̄ data for `fit`'s tests and bench: for each (amplitude V, phase rad) of
+/// `rows`, the prototype with μ and b set is simulated and its v̄ given seeded Gaussian noise of
+/// relative sd `noise` (Box–Muller, so no distribution crate), as CSV with that sd column.
+pub fn synthetic_velocities(rows: &[(f64, f64)], mu: f64, b: f64, noise: f64, seed: u64) -> String {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut csv = String::from("amplitude,phase,mean_velocity,mean_velocity_sd\n");
+    for &(v, phi) in rows {
+        let mut d = Design::named(crate::model::Named::Prototype);
+        (d.drive.amplitude, d.drive.phase) = (v, phi);
+        (d.robot.friction_coefficient, d.robot.damping) = (mu, b);
+        let truth = crate::metrics::evaluate(&d)
+            .expect("the prototype evaluates")
+            .mean_velocity;
+        let (u, w): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+        let gauss = (-2.0 * u.ln()).sqrt() * (2.0 * PI * w).cos();
+        let sd = noise * truth.abs();
+        csv.push_str(&format!("{v},{phi},{:e},{sd:e}\n", truth + sd * gauss));
+    }
+    csv
+}

@@ -3,8 +3,6 @@
 //! are flagged; headers with units read as SI; bad data are refused naming row and column, with
 //! nothing written; the result does not depend on the thread count.
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::io::Write;
 use std::path::Path;
@@ -31,44 +29,15 @@ fn fig20_and_21() -> Vec<(f64, f64)> {
     rows
 }
 
-/// One standard normal number (Box–Muller), so the noise needs no distribution crate.
-fn gauss(rng: &mut ChaCha8Rng) -> f64 {
-    let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-    (-2.0 * u.ln()).sqrt() * (2.0 * PI * v).cos()
-}
-
 /// CSV of v̄ simulated at the true μ and b, with seeded relative noise `noise` and that sd.
 fn synthetic(rows: &[(f64, f64)], noise: f64, seed: u64) -> String {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut csv = String::from("amplitude,phase,mean_velocity,mean_velocity_sd\n");
-    for &(v, phi) in rows {
-        let mut d = prototype();
-        d.drive.amplitude = v;
-        d.drive.phase = phi;
-        d.robot.friction_coefficient = TRUE_MU;
-        d.robot.damping = TRUE_B;
-        let truth = stickslip::evaluate(&d).unwrap().mean_velocity;
-        let sd = noise * truth.abs();
-        csv.push_str(&format!(
-            "{v},{phi},{:e},{sd:e}\n",
-            truth + sd * gauss(&mut rng)
-        ));
-    }
-    csv
+    stickslip::fixtures::synthetic_velocities(rows, TRUE_MU, TRUE_B, noise, seed)
 }
 
 fn free_mu_b() -> Vec<Free> {
     ["friction_coefficient", "damping"]
-        .iter()
-        .map(|k| {
-            let p = spec(k).unwrap();
-            Free {
-                spec: p,
-                lo: p.min,
-                hi: p.max,
-            }
-        })
-        .collect()
+        .map(|k| Free::over_range(spec(k).unwrap()))
+        .to_vec()
 }
 
 /// (value, standard error) of μ and b fitted to `csv`.

@@ -108,11 +108,7 @@ pub fn free_parameters(
         if free.iter().any(|f| f.spec == p) {
             return Err(bad(format!("`{}` is given twice", p.key)));
         }
-        free.push(Free {
-            spec: p,
-            lo: p.min,
-            hi: p.max,
-        });
+        free.push(Free::over_range(p));
     }
     for b in bounds {
         apply_bounds(b, &mut free).map_err(|m| format!("--bounds {}: {m}", cut(b)))?;

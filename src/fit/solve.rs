@@ -38,6 +38,15 @@ pub struct Free {
 }
 
 impl Free {
+    /// A free key bounded by its whole allowed range (`--bounds` narrows it).
+    pub fn over_range(spec: &'static ParamSpec) -> Free {
+        Free {
+            spec,
+            lo: spec.min,
+            hi: spec.max,
+        }
+    }
+
     fn value(&self, t: f64) -> f64 {
         self.lo + t * (self.hi - self.lo)
     }

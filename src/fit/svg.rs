@@ -2,7 +2,7 @@
 //! curve dashed. Drawn with the report's scene and ticks (report/plots), whose line plot has no
 //! error bars or dashes: here error bars are short lines and a dash is a segment of the curve.
 
-use crate::report::plots::scene::{Anchor, Mark, Rgb, Scene, BLACK};
+use crate::report::plots::scene::{text_width, Anchor, Mark, Rgb, Scene, BLACK};
 use crate::report::plots::ticks::{data_range, ticks, Scale};
 use crate::report::plots::DEFAULT_SIZE;
 
@@ -40,11 +40,6 @@ const LABEL: f64 = 16.0;
 const TITLE: f64 = 18.0;
 /// Plot area: left, top, right and bottom margins in pixels.
 const MARGIN: (f64, f64, f64, f64) = (96.0, 78.0, 24.0, 64.0);
-
-/// Width of a text in pixels, as the report's layout assumes (DejaVu Sans, about 0.6 em).
-fn extent(text: &str, size: f64) -> f64 {
-    0.6 * size * text.chars().count() as f64
-}
 
 /// The plot area in pixels and the data ranges it shows.
 struct Frame {
@@ -124,7 +119,7 @@ fn axes(plot: &FitPlot, f: &Frame) -> Vec<Mark> {
         fill: None,
         stroke: Some((BLACK, 1.0)),
     }];
-    let xt = ticks(f.x, plot.x.scale, f.right - l, 70.0, &|s| extent(s, TICK));
+    let xt = ticks(f.x, plot.x.scale, f.right - l, 70.0, &|s| text_width(s, TICK));
     for (v, label) in xt.values.iter().zip(&xt.labels) {
         let x = f.px(*v);
         out.push(line(vec![(x, b), (x, b + 6.0)], BLACK, 1.0));
@@ -210,7 +205,7 @@ fn legend(left: f64, y: f64) -> Vec<Mark> {
         Anchor::Start,
         false,
     ));
-    x += 24.0 + extent("measured ± sd", TICK) + 24.0;
+    x += 24.0 + text_width("measured ± sd", TICK) + 24.0;
     out.push(line(vec![(x, y - 5.0), (x + 28.0, y - 5.0)], FITTED, 2.0));
     out.push(text(
         (x + 36.0, y),
@@ -219,7 +214,7 @@ fn legend(left: f64, y: f64) -> Vec<Mark> {
         Anchor::Start,
         false,
     ));
-    x += 36.0 + extent("fitted model", TICK) + 24.0;
+    x += 36.0 + text_width("fitted model", TICK) + 24.0;
     out.extend(dashed(&[(x, y - 5.0), (x + 28.0, y - 5.0)], PRIOR));
     out.push(text(
         (x + 36.0, y),
