@@ -119,7 +119,9 @@ fn axes(plot: &FitPlot, f: &Frame) -> Vec<Mark> {
         fill: None,
         stroke: Some((BLACK, 1.0)),
     }];
-    let xt = ticks(f.x, plot.x.scale, f.right - l, 70.0, &|s| text_width(s, TICK));
+    let xt = ticks(f.x, plot.x.scale, f.right - l, 70.0, &|s| {
+        text_width(s, TICK)
+    });
     for (v, label) in xt.values.iter().zip(&xt.labels) {
         let x = f.px(*v);
         out.push(line(vec![(x, b), (x, b + 6.0)], BLACK, 1.0));
