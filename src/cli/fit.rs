@@ -4,7 +4,7 @@
 use super::{is_stdio, write_stdout, DesignArgs, InputError, STDIN_NAME};
 use crate::fit::data::{self, Dataset};
 use crate::fit::{self, output, svg, Fit, Free, Settings};
-use crate::model::preset::{commit_all, round_significant, AtomicFile};
+use crate::model::preset::{commit_all, AtomicFile};
 use crate::model::text::cut;
 use crate::model::Design;
 use anyhow::Context;
@@ -127,17 +127,6 @@ fn write_outputs(
     Ok(paths)
 }
 
-/// A value in the key's display unit, at 6 significant digits.
-fn shown(p: &crate::model::ParamSpec, v: f64) -> String {
-    let u = p.display();
-    let unit = if u.symbol.is_empty() {
-        String::new()
-    } else {
-        format!(" {}", u.symbol)
-    };
-    format!("{}{unit}", round_significant(u.from_si(v), 6))
-}
-
 fn report_text(
     base: &Design,
     data: &Dataset,
@@ -181,13 +170,10 @@ fn parameter_lines(base: &Design, free: &[Free], fit: &Fit) -> Vec<String> {
     for (p, f) in s.parameters.iter().zip(free) {
         let se = p
             .standard_error
-            .map_or("undetermined".into(), |e| shown(f.spec, e));
-        let prior = f
-            .spec
-            .get(base)
-            .map_or("unset".into(), |v| shown(f.spec, v));
+            .map_or("undetermined".into(), |e| f.spec.show(e));
+        let prior = f.spec.get(base).map_or("unset".into(), |v| f.spec.show(v));
         let bound = if p.at_bound { "  (on a bound)" } else { "" };
-        let value = shown(f.spec, p.value);
+        let value = f.spec.show(p.value);
         out.push(format!("{:<22} {value:<20} {se:<20} {prior}{bound}", p.key));
     }
     for i in 0..free.len() {

@@ -264,9 +264,7 @@ impl ParamSpec {
     /// `9.306 kHz`, `0.35 pi rad`).
     pub fn show(&self, value: f64) -> String {
         let unit = self.display();
-        let rounded: f64 = format!("{:.5e}", unit.from_si(value))
-            .parse()
-            .unwrap_or(f64::NAN);
+        let rounded = super::preset::round_significant(unit.from_si(value), 6);
         match unit.symbol {
             "" => short_number(rounded),
             symbol => format!("{} {symbol}", short_number(rounded)),
