@@ -163,13 +163,17 @@ impl RunRecord {
         let asks_study = args.formulation.is_some()
             || study_options_given(&args.study.overrides())
             || args.design.preset.is_some();
-        if let (true, Some(made)) = (asks_study, &self.study) {
-            let (base, preset) = args.design.load()?;
-            let asked = StudyText::from(&asked_study(args, &base, preset)?);
+        let design_given = args.design.preset.is_some() || !args.design.set.is_empty();
+        // Read once: a preset on stdin (`--preset -`) cannot be read twice.
+        let loaded = match asks_study || design_given {
+            true => Some(args.design.load()?),
+            false => None,
+        };
+        if let (true, Some(made), Some((base, preset))) = (asks_study, &self.study, &loaded) {
+            let asked = StudyText::from(&asked_study(args, base, preset.clone())?);
             found.extend(study_differences(made, &asked));
         }
-        if args.design.preset.is_some() || !args.design.set.is_empty() {
-            let asked = args.design.design()?;
+        if let (true, Some((asked, _))) = (design_given, &loaded) {
             let text = |v: Option<f64>| v.map_or("unset".to_string(), |v| v.to_string());
             for p in PARAMS.iter().filter(|p| p.key != "generations") {
                 let (made, now) = (self.base.get(p.key), asked.get(p.key));
