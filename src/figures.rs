@@ -83,6 +83,13 @@ pub const FIGURES: &[Figure] = &[
         read: |e| (-e.min_normal_force).max(0.0),
     },
     Figure {
+        key: "separated",
+        label: "lift-off",
+        quantity: Quantity::Number,
+        doc: "1 when the body lifts off (N_min <= 0), else 0; its mean over samples is separation_probability",
+        read: |e| if e.separated { 1.0 } else { 0.0 },
+    },
+    Figure {
         key: "stick_share_main",
         label: "stick M",
         quantity: Quantity::Number,

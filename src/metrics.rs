@@ -15,7 +15,7 @@ use serde::Serialize;
 
 /// Energy bookkeeping over the window, in J per window (divide by
 /// [`Evaluation::window_seconds`] for mean powers in W), and the balance residual.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct EnergyBalance {
     /// Work of the horizontal stack's drive force.
     pub input_horizontal: f64,
@@ -36,7 +36,7 @@ pub struct EnergyBalance {
 }
 
 /// Everything measured in one run.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Evaluation {
     /// v̄ (m/s).
     pub mean_velocity: f64,

@@ -5,7 +5,7 @@
 
 use super::FrontPoint;
 use crate::figures::{figure, Figure};
-use crate::study::{Constraint, Relation, Study};
+use crate::study::{Constraint, Measure, Relation, Study};
 
 /// One editable constraint bound: a figure and the side it must stay on.
 #[derive(Clone, Copy, Debug)]
@@ -58,7 +58,7 @@ impl Limit {
     }
 
     fn is(&self, c: &Constraint) -> bool {
-        c.figure.key == self.key && c.relation == self.relation
+        c.measure == Measure::nominal(self.figure()) && c.relation == self.relation
     }
 
     /// The study's bound (SI), if it has this constraint.
@@ -75,7 +75,7 @@ impl Limit {
         study.constraints.retain(|c| !self.is(c));
         if let Some(bound) = bound {
             study.constraints.push(Constraint {
-                figure: self.figure(),
+                measure: Measure::nominal(self.figure()),
                 relation: self.relation,
                 bound,
             });
@@ -136,7 +136,7 @@ pub fn meets(study: &Study, p: &FrontPoint) -> bool {
     LIMITS.iter().all(|l| match l.bound(study) {
         Some(b) => {
             let c = Constraint {
-                figure: l.figure(),
+                measure: Measure::nominal(l.figure()),
                 relation: l.relation,
                 bound: b,
             };

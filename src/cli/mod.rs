@@ -2,6 +2,7 @@
 //! calls [`main`].
 
 pub mod evaluate;
+mod evaluator;
 mod explore;
 mod fit;
 mod merge;

@@ -5,8 +5,8 @@ use super::{provenance, DesignArgs, InputError};
 use crate::metrics::Evaluation;
 use crate::model::preset::write_atomic;
 use crate::optimize::{
-    hypervolume, Individual, Nsga2, Observer, Problem, Report, Settings, Snapshot, Stopped,
-    Tracked, Until,
+    hypervolume, EvaluatorFailed, Individual, Nsga2, Observer, Problem, Report, Settings, Snapshot,
+    Stopped, Tracked, Until,
 };
 use crate::report::{described_preset, figures_text};
 use anyhow::Context;
@@ -42,12 +42,26 @@ pub struct Args {
     /// Mutation probability per variable (microrobot default: the preset's 0.02; benchmarks 1/n).
     #[arg(long)]
     mutation_rate: Option<f64>,
-    /// Microrobot: `constrained` (the default: 1/v̄ and P̄, no separation allowed) or `paper`
-    /// (the paper's three objectives: 1/v̄, P̄ and the separation penalty).
+    /// Microrobot: `constrained` (the default: 1/v̄ and P̄, no separation allowed), `paper`
+    /// (the paper's three objectives: 1/v̄, P̄ and the separation penalty) or `robust` (see
+    /// `--robust`).
     #[arg(long)]
     formulation: Option<String>,
     #[command(flatten)]
     study: StudyArgs,
+    /// The robust study (shorthand for `--formulation robust`): maximise p05 of v̄, minimise
+    /// mean P̄, separation probability at most 1 %; it needs an uncertainty.
+    #[arg(long, conflicts_with = "formulation")]
+    robust: bool,
+    /// Take a robust study's statistics over this file's `[uncertainty]` section (default: the
+    /// preset's, if it has one).
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<PathBuf>,
+    /// Evaluate each generation with this command instead of in process: the designs go to its
+    /// stdin as `evaluate` lines and the results come back in order on its stdout, e.g.
+    /// `--evaluator "parallel --pipe -k -N 64 -S host1,host2 stickslip evaluate"`.
+    #[arg(long, value_name = "CMD")]
+    evaluator: Option<String>,
     /// Folder for front.csv, history.csv, summary.json, selected.toml and checkpoint.json.
     #[arg(long, default_value = "optimize-out")]
     out: PathBuf,
@@ -174,7 +188,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
 fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     let record = RunRecord::from_args(args)?;
     let problem = record
-        .build()
+        .build(evaluator(args)?)
         .map_err(|e| InputError(format!("--{}", e.0)))?;
     let settings = settings_of(args, &record.base, problem.as_ref())?;
     let generations = args
@@ -188,7 +202,10 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     );
     let started = Instant::now();
     let stop = || interrupted.load(Ordering::SeqCst);
-    let Some(engine) = Nsga2::new_unless(problem, settings, &stop) else {
+    let engine = Nsga2::try_new_unless(problem, settings, &stop).map_err(|e| {
+        anyhow::anyhow!(EvaluatorFailed(e)).context("the initial population: nothing written")
+    })?;
+    let Some(engine) = engine else {
         return Ok(None);
     };
     std::fs::create_dir_all(&args.out)
@@ -202,6 +219,18 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
         history,
         seconds: started.elapsed().as_secs_f64(),
     }))
+}
+
+/// The `--evaluator` command, if given (the run's record does not hold it: results are the
+/// same whoever evaluates, so a resume may use another).
+fn evaluator(
+    args: &Args,
+) -> Result<Option<Arc<dyn crate::study::evaluator::Evaluator>>, InputError> {
+    let Some(command) = &args.evaluator else {
+        return Ok(None);
+    };
+    let external = super::evaluator::External::new(command).map_err(InputError)?;
+    Ok(Some(Arc::new(external)))
 }
 
 /// Removes the result files of a previous run, so that none is left beside the new run's.
@@ -226,7 +255,7 @@ fn remove_results_named(dir: &Path, names: &[&str]) -> anyhow::Result<()> {
 /// Continues the run saved in `path`, refusing a damaged file or contradicting options.
 fn resume(args: &Args, path: &Path) -> anyhow::Result<Run> {
     let file: RunFile = checkpoint::load(path, args)?;
-    let problem = file.run.build()?;
+    let problem = file.run.build(evaluator(args)?)?;
     let generations = args.generations.unwrap_or(file.generations);
     check_generations(generations)
         .map_err(|e| InputError(format!("--generations {generations}: {e}")))?;
@@ -352,9 +381,28 @@ fn advance(
         seconds: *seconds,
         started: Instant::now(),
     };
-    let stopped = engine.run(until, &mut [&mut progress, &mut recorder])?;
+    let stopped = engine.run(until, &mut [&mut progress, &mut recorder]);
     *seconds = recorder.seconds();
+    if let Err(e) = stopped.as_ref() {
+        if e.downcast_ref::<EvaluatorFailed>().is_none() {
+            return Err(stopped.unwrap_err());
+        }
+    }
     save_checkpoint(&checkpoint_path, &run)?;
+    let stopped = match stopped {
+        Ok(stopped) => stopped,
+        Err(e) => {
+            progress.bar.abandon();
+            write_outputs(out, &run)?;
+            let at = run.engine.generation();
+            eprintln!("error: generation {}: {e:#}", at + 1);
+            eprintln!(
+                "stopped at generation {at}; checkpoint written to {}; continue with --resume",
+                checkpoint_path.display()
+            );
+            return Ok(ExitCode::FAILURE);
+        }
+    };
     if stopped == Stopped::Interrupted {
         progress.bar.abandon();
         write_outputs(out, &run)?;

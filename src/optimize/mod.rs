@@ -26,4 +26,4 @@ pub mod sorting;
 pub use checkpoint::{Checkpoint, ResumeError};
 pub use nsga2::{front_hypervolume, Individual, Nsga2, Settings};
 pub use problem::{Outcome, Plain, Problem, Report, Tracked};
-pub use run::{Observer, Snapshot, Stopped, Until};
+pub use run::{EvaluatorFailed, Observer, Snapshot, Stopped, Until};

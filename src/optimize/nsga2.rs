@@ -135,9 +135,35 @@ impl Nsga2 {
     /// every candidate is drawn before any is evaluated.
     pub fn new_unless(
         problem: Arc<dyn Problem>,
-        mut settings: Settings,
+        settings: Settings,
         stop: &dyn Fn() -> bool,
     ) -> Option<Self> {
+        let evaluator =
+            |chunk: &[Vec<f64>]| Ok::<_, std::convert::Infallible>(problem.evaluate_batch(chunk));
+        match Self::start(problem.clone(), settings, stop, &evaluator) {
+            Ok(engine) => engine,
+            Err(never) => match never {},
+        }
+    }
+
+    /// [`Nsga2::new_unless`], stopping with the reason when the problem's evaluation fails as a
+    /// whole ([`Problem::try_evaluate_batch`]).
+    pub fn try_new_unless(
+        problem: Arc<dyn Problem>,
+        settings: Settings,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Option<Self>, String> {
+        let evaluator = |chunk: &[Vec<f64>]| problem.try_evaluate_batch(chunk);
+        Self::start(problem.clone(), settings, stop, &evaluator)
+    }
+
+    /// The initial population drawn, evaluated chunk by chunk by `evaluate`, and ranked.
+    fn start<E>(
+        problem: Arc<dyn Problem>,
+        mut settings: Settings,
+        stop: &dyn Fn() -> bool,
+        evaluate: &dyn Fn(&[Vec<f64>]) -> Result<Vec<Outcome>, E>,
+    ) -> Result<Option<Self>, E> {
         settings.population = settings.population.max(4).next_multiple_of(2);
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
         let bounds = problem.bounds();
@@ -152,9 +178,9 @@ impl Nsga2 {
         let mut outcomes = Vec::with_capacity(xs.len());
         for chunk in xs.chunks(INITIAL_CHUNK) {
             if stop() {
-                return None;
+                return Ok(None);
             }
-            outcomes.extend(problem.evaluate_batch(chunk));
+            outcomes.extend(evaluate(chunk)?);
         }
         let candidates: Vec<Individual> = xs
             .into_iter()
@@ -172,7 +198,7 @@ impl Nsga2 {
             bounds,
         };
         engine.population = engine.survive(candidates);
-        Some(engine)
+        Ok(Some(engine))
     }
 
     /// The problem being solved.
@@ -198,6 +224,29 @@ impl Nsga2 {
 
     /// Advances one generation: selection, variation, evaluation, survival.
     pub fn step(&mut self) {
+        let problem = self.problem.clone();
+        let evaluate =
+            |xs: &[Vec<f64>]| Ok::<_, std::convert::Infallible>(problem.evaluate_batch(xs));
+        match self.advance(&evaluate) {
+            Ok(()) => {}
+            Err(never) => match never {},
+        }
+    }
+
+    /// [`Nsga2::step`] through [`Problem::try_evaluate_batch`]. When the evaluation fails as
+    /// a whole the engine is left as it was, random state included, so the generation can be
+    /// run again (after a resume) and gives what it would have.
+    pub fn try_step(&mut self) -> Result<(), String> {
+        let problem = self.problem.clone();
+        let evaluate = |xs: &[Vec<f64>]| problem.try_evaluate_batch(xs);
+        let rng = self.rng.clone();
+        self.advance(&evaluate).inspect_err(|_| self.rng = rng)
+    }
+
+    fn advance<E>(
+        &mut self,
+        evaluate: &dyn Fn(&[Vec<f64>]) -> Result<Vec<Outcome>, E>,
+    ) -> Result<(), E> {
         let n = self.settings.population;
         let mut children: Vec<Vec<f64>> = Vec::with_capacity(n);
         // Children that copy a member or an earlier child are bred again (as pymoo does): a copy
@@ -246,7 +295,7 @@ impl Nsga2 {
             }
         }
         children.truncate(n);
-        let outcomes = self.problem.evaluate_batch(&children);
+        let outcomes = evaluate(&children)?;
         self.evaluations += n as u64;
         let mut candidates = std::mem::take(&mut self.population);
         candidates.extend(
@@ -257,6 +306,7 @@ impl Nsga2 {
         );
         self.population = self.survive(candidates);
         self.generation += 1;
+        Ok(())
     }
 
     /// Parents for a round of mating: binary tournaments between the members of two random

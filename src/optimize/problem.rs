@@ -44,6 +44,12 @@ pub trait Problem: Send + Sync {
     fn evaluate_batch(&self, xs: &[Vec<f64>]) -> Vec<Outcome> {
         xs.par_iter().map(|x| self.evaluate(x)).collect()
     }
+    /// [`Problem::evaluate_batch`], or why the evaluation failed as a whole (an external
+    /// evaluator that exited or answered wrong): the run then stops instead of going on with
+    /// outcomes nobody computed. In-process problems never fail so.
+    fn try_evaluate_batch(&self, xs: &[Vec<f64>]) -> Result<Vec<Outcome>, String> {
+        Ok(self.evaluate_batch(xs))
+    }
     /// Maps objectives into the space where the hypervolume is measured.
     fn normalize(&self, objectives: &[f64]) -> Vec<f64> {
         objectives.to_vec()

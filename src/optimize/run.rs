@@ -92,6 +92,12 @@ impl<'a> Until<'a> {
     }
 }
 
+/// The evaluation of a generation failed as a whole ([`crate::optimize::Problem::try_evaluate_batch`]):
+/// the run stopped after the last generation it completed.
+#[derive(Debug, thiserror::Error)]
+#[error("evaluation failed: {0}")]
+pub struct EvaluatorFailed(pub String);
+
 /// Why [`Nsga2::run`] returned.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stopped {
@@ -116,7 +122,8 @@ impl Nsga2 {
             if until.flagged() {
                 return Ok(Stopped::Interrupted);
             }
-            self.step();
+            self.try_step()
+                .map_err(|e| anyhow::anyhow!(EvaluatorFailed(e)))?;
             if observers.is_empty() {
                 continue; // a snapshot's hypervolume and ranking cost time nobody asked for
             }

@@ -19,7 +19,7 @@ use crate::model::{Design, ParamSpec};
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 
-pub use section::{from_file, from_preset};
+pub use section::{from_file, from_preset, to_toml};
 
 /// Default number of samples per design.
 pub const DEFAULT_SAMPLES: usize = 32;

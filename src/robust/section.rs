@@ -73,6 +73,21 @@ pub fn from_file(path: &Path) -> Result<Uncertainty, PresetError> {
     })
 }
 
+/// The section as preset text that [`from_preset`] reads back to the same uncertainty (values
+/// SI, written to round-trip): what a checkpoint records.
+pub fn to_toml(u: &Uncertainty) -> String {
+    let mut text = format!("[{SECTION}]\nsamples = {}\nseed = {}\n", u.samples, u.seed);
+    for k in &u.keys {
+        let d = match k.distribution {
+            Distribution::Uniform { lo, hi } => format!("uniform = [{lo:?}, {hi:?}]"),
+            Distribution::Normal { mean, sd } => format!("normal = [{mean:?}, {sd:?}]"),
+            Distribution::Relative { share } => format!("relative = {share:?}"),
+        };
+        text.push_str(&format!("{} = {{ {d} }}\n", k.spec.key));
+    }
+    text
+}
+
 /// A key that may be uncertain: a [robot] or [drive] key.
 fn uncertain_spec(name: &str) -> Result<&'static ParamSpec, String> {
     spec(name).filter(|s| s.section.is_design()).ok_or_else(|| {
@@ -182,6 +197,17 @@ fn seed_of(v: &DeValue<'_>) -> Result<u64, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_written_section_reads_back_the_same() {
+        let text = "[uncertainty]\nsamples = 7\nseed = 12\n\
+            friction_coefficient = { uniform = [0.3, 0.7] }\n\
+            damping = { normal = [\"150 N*s/m\", 20.1] }\nvertical_mass = { relative = 0.05 }\n";
+        let u = from_preset(text, "t").unwrap().unwrap();
+        let again = from_preset(&to_toml(&u), "t").unwrap().unwrap();
+        assert_eq!(super::super::describe(&again), super::super::describe(&u));
+        assert_eq!(to_toml(&again), to_toml(&u));
+    }
 
     #[test]
     fn the_section_reads_with_units_and_defaults() {

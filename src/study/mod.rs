@@ -3,10 +3,11 @@
 //! variables, v̄ up and P̄ down, no separation) is the default; a preset's `[study]` section or
 //! `--vary`, `--objective` and `--constraint` state another.
 
+pub mod evaluator;
 pub mod problem;
 mod toml_section;
 
-use crate::figures::{figure_or_error, Figure};
+use crate::figures::{figure, figure_or_error, Figure};
 use crate::model::text::{cut, short_number};
 use crate::model::{spec, unknown_key_message, Design, ParamSpec};
 use std::f64::consts::PI;
@@ -78,13 +79,80 @@ pub enum Sense {
     Min,
 }
 
+/// The statistics a robust study may name, as in [`crate::robust::Stats::get`].
+pub const STATISTICS: [&str; 4] = ["mean", "sd", "p05", "p95"];
+
+/// The name of the probability of lifting off over the samples: the mean of the `separated`
+/// figure (1 when N_min ≤ 0).
+pub const SEPARATION_PROBABILITY: &str = "separation_probability";
+
+/// What an objective or constraint reads: a figure of the design itself (`mean_velocity`), or
+/// a statistic of it over the uncertainty's samples (`mean_velocity.p05`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measure {
+    /// The figure.
+    pub figure: &'static Figure,
+    /// `None` for the design's own value, else one of [`STATISTICS`].
+    pub statistic: Option<&'static str>,
+}
+
+impl Measure {
+    /// The design's own value of a figure.
+    pub fn nominal(figure: &'static Figure) -> Self {
+        Measure {
+            figure,
+            statistic: None,
+        }
+    }
+
+    /// Reads `FIGURE`, `FIGURE.STATISTIC` or `separation_probability`.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let t = text.trim();
+        if t == SEPARATION_PROBABILITY {
+            return Ok(Measure {
+                figure: figure("separated").expect("a known figure"),
+                statistic: Some("mean"),
+            });
+        }
+        let Some((name, stat)) = t.split_once('.') else {
+            return Ok(Measure::nominal(figure_or_error(t)?));
+        };
+        let statistic = STATISTICS.into_iter().find(|s| *s == stat).ok_or_else(|| {
+            format!(
+                "`{}`: unknown statistic `{}`; allowed: {}",
+                cut(t),
+                cut(stat),
+                STATISTICS.join(", ")
+            )
+        })?;
+        Ok(Measure {
+            figure: figure_or_error(name)?,
+            statistic: Some(statistic),
+        })
+    }
+
+    /// The name [`Measure::parse`] reads back: `mean_velocity.p05`, `separation_probability`.
+    pub fn key(&self) -> String {
+        match self.statistic {
+            None => self.figure.key.to_string(),
+            Some("mean") if self.figure.key == "separated" => SEPARATION_PROBABILITY.into(),
+            Some(s) => format!("{}.{s}", self.figure.key),
+        }
+    }
+
+    /// Whether it needs the uncertainty's samples.
+    pub fn is_robust(&self) -> bool {
+        self.statistic.is_some()
+    }
+}
+
 /// A figure to maximise or minimise.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Objective {
     /// Which way.
     pub sense: Sense,
     /// What.
-    pub figure: &'static Figure,
+    pub measure: Measure,
 }
 
 impl Objective {
@@ -107,7 +175,7 @@ impl Objective {
         };
         Ok(Objective {
             sense,
-            figure: figure_or_error(name.trim())?,
+            measure: Measure::parse(name)?,
         })
     }
 
@@ -117,7 +185,7 @@ impl Objective {
             Sense::Max => "max",
             Sense::Min => "min",
         };
-        format!("{sense} {}", self.figure.key)
+        format!("{sense} {}", self.measure.key())
     }
 }
 
@@ -134,7 +202,7 @@ pub enum Relation {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Constraint {
     /// What.
-    pub figure: &'static Figure,
+    pub measure: Measure,
     /// Which side.
     pub relation: Relation,
     /// The bound (SI).
@@ -156,16 +224,15 @@ impl Constraint {
                 cut(t)
             ));
         };
-        let figure = figure_or_error(name.trim())?;
-        let bound = figure
-            .quantity
+        let measure = Measure::parse(name)?;
+        let bound = (measure.figure.quantity)
             .parse(bound, crate::model::units::Quantity::Number.display())
             .map_err(|e| format!("constraint `{}`: {e}", cut(t)))?;
         if !bound.is_finite() {
             return Err(format!("constraint `{}`: the bound must be finite", cut(t)));
         }
         Ok(Constraint {
-            figure,
+            measure,
             relation,
             bound,
         })
@@ -190,7 +257,7 @@ impl Constraint {
             Relation::AtLeast => ">=",
             Relation::AtMost => "<=",
         };
-        format!("{} {op} {}", self.figure.key, short_number(self.bound))
+        format!("{} {op} {}", self.measure.key(), short_number(self.bound))
     }
 }
 
@@ -265,16 +332,43 @@ impl Study {
         }
     }
 
-    /// A named study: `constrained` (the default) or `paper`.
+    /// The default study made robust (it needs an uncertainty): the largest p05 of v̄, the
+    /// smallest mean P̄, separation in at most 1 % of the samples, and the design itself on the
+    /// ground with the base's margin, as in [`Study::constrained`].
+    pub fn robust(base: &Design) -> Self {
+        let mut study = Study::constrained(base);
+        study.objectives = objectives(&["max mean_velocity.p05", "min mean_power.mean"]);
+        let bound = Constraint::parse("separation_probability <= 0.01");
+        study
+            .constraints
+            .push(bound.expect("a built-in constraint parses"));
+        study
+    }
+
+    /// A named study: `constrained` (the default), `paper` or `robust`.
     pub fn named(name: &str, base: &Design) -> Result<Self, String> {
         match name {
             "constrained" => Ok(Study::constrained(base)),
             "paper" => Ok(Study::paper()),
+            "robust" => Ok(Study::robust(base)),
             other => Err(format!(
-                "unknown formulation `{}`; allowed: constrained, paper",
+                "unknown formulation `{}`; allowed: constrained, paper, robust",
                 cut(other)
             )),
         }
+    }
+
+    /// Every objective, constraint and selection measure, in that order.
+    pub fn measures(&self) -> impl Iterator<Item = Measure> + '_ {
+        let objectives = self.objectives.iter().chain(&self.select);
+        objectives
+            .map(|o| o.measure)
+            .chain(self.constraints.iter().map(|c| c.measure))
+    }
+
+    /// Whether it names a statistic over samples, and so needs an uncertainty.
+    pub fn is_robust(&self) -> bool {
+        self.measures().any(|m| m.is_robust())
     }
 
     /// Checks the counts and that no key or objective figure repeats.
@@ -300,8 +394,8 @@ impl Study {
             }
         }
         for (i, o) in self.objectives.iter().enumerate() {
-            if self.objectives[..i].iter().any(|p| p.figure == o.figure) {
-                return Err(format!("objective `{}` is given twice", o.figure.key));
+            if self.objectives[..i].iter().any(|p| p.measure == o.measure) {
+                return Err(format!("objective `{}` is given twice", o.measure.key()));
             }
         }
         Ok(())
@@ -447,7 +541,10 @@ mod tests {
             0.1
         );
         let o = Objective::parse("max:mean_velocity").unwrap();
-        assert_eq!((o.sense, o.figure.key), (Sense::Max, "mean_velocity"));
+        assert_eq!(
+            (o.sense, o.measure.key()),
+            (Sense::Max, "mean_velocity".into())
+        );
         for (bad, says) in [
             ("frequency=5..60kHz", "[1000, 50000] Hz"),
             ("frequency=20kHz..5kHz", "must be below"),

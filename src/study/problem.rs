@@ -11,13 +11,16 @@
 //! - A failed evaluation (an engine error, an unsettled run, a non-finite figure) is infeasible
 //!   beyond any real design, never a number on the front.
 
-use super::{Sense, Study};
+use super::evaluator::{Evaluated, Evaluator, InProcess};
+use super::{Measure, Sense, Study};
 use crate::dynamics::CancelFlag;
-use crate::figures::{figure, Figure};
-use crate::metrics::{evaluate, evaluate_cancellable, Evaluation};
+use crate::figures::figure;
+use crate::metrics::Evaluation;
 use crate::model::units::Quantity;
 use crate::model::Design;
 use crate::optimize::{Individual, Outcome, Problem, Report, Tracked};
+use crate::robust::{Stats, Uncertainty};
+use std::sync::Arc;
 
 /// The value minimised for `max mean_velocity` or any objective of a design that does not
 /// move forward (s/m, a sentinel beyond any real 1/v̄).
@@ -51,9 +54,11 @@ const ALWAYS: [&str; 4] = [
 pub struct StudyProblem {
     base: Design,
     study: Study,
-    /// The figures reported per member: [`ALWAYS`], then those the study names.
-    figures: Vec<&'static Figure>,
-    cancel: Option<CancelFlag>,
+    /// The measures reported per member: [`ALWAYS`]'s figures, then those the study names.
+    columns: Vec<Measure>,
+    /// The samples a robust study's statistics are taken over.
+    uncertainty: Option<Uncertainty>,
+    evaluator: Arc<dyn Evaluator>,
 }
 
 /// The two named formulations of the paper's study.
@@ -82,27 +87,24 @@ pub fn is_failure(ind: &Individual) -> bool {
 }
 
 impl StudyProblem {
-    /// The study around `base` (the keys it does not vary, and the measurement settings).
+    /// The study around `base` (the keys it does not vary, and the measurement settings),
+    /// evaluated in process, without an uncertainty (see [`StudyProblem::with_uncertainty`]).
     pub fn new(base: Design, study: Study) -> Self {
-        let mut figures: Vec<&'static Figure> = ALWAYS
+        let mut columns: Vec<Measure> = ALWAYS
             .iter()
-            .map(|k| figure(k).expect("a known figure"))
+            .map(|k| Measure::nominal(figure(k).expect("a known figure")))
             .collect();
-        let named = study
-            .objectives
-            .iter()
-            .chain(&study.select)
-            .map(|o| o.figure);
-        for f in named.chain(study.constraints.iter().map(|c| c.figure)) {
-            if !figures.contains(&f) {
-                figures.push(f);
+        for m in study.measures() {
+            if !columns.contains(&m) {
+                columns.push(m);
             }
         }
         StudyProblem {
             base,
             study,
-            figures,
-            cancel: None,
+            columns,
+            uncertainty: None,
+            evaluator: Arc::new(InProcess::default()),
         }
     }
 
@@ -111,10 +113,31 @@ impl StudyProblem {
         StudyProblem::new(base, formulation.study(&base))
     }
 
+    /// Takes a robust study's statistics over `uncertainty`'s samples (shared by every design).
+    /// A study that names a statistic needs one; a study that names none ignores it, so its
+    /// run costs one evaluation a design.
+    pub fn with_uncertainty(mut self, uncertainty: Option<Uncertainty>) -> Result<Self, String> {
+        if self.study.is_robust() && uncertainty.is_none() {
+            let m = self.study.measures().find(|m| m.is_robust());
+            return Err(format!(
+                "the study names `{}`, a statistic over samples, but there is no uncertainty: add an [uncertainty] section to the preset or give --uncertainty FILE",
+                m.map(|m| m.key()).unwrap_or_default()
+            ));
+        }
+        self.uncertainty = uncertainty.filter(|_| self.study.is_robust());
+        Ok(self)
+    }
+
     /// Stops each evaluation soon after `flag` is set; it then counts as a failed run. The
     /// explorer cancels the run it replaces or quits, even inside a slow evaluation.
     pub fn with_cancel(mut self, flag: CancelFlag) -> Self {
-        self.cancel = Some(flag);
+        self.evaluator = Arc::new(InProcess { cancel: Some(flag) });
+        self
+    }
+
+    /// Hands the designs to `evaluator` instead of evaluating them in process.
+    pub fn with_evaluator(mut self, evaluator: Arc<dyn Evaluator>) -> Self {
+        self.evaluator = evaluator;
         self
     }
 
@@ -128,9 +151,14 @@ impl StudyProblem {
         &self.base
     }
 
-    /// The figures reported per member, in [`Outcome::extra`]'s order.
-    pub fn figures(&self) -> &[&'static Figure] {
-        &self.figures
+    /// The uncertainty of a robust study.
+    pub fn uncertainty(&self) -> Option<&Uncertainty> {
+        self.uncertainty.as_ref()
+    }
+
+    /// The measures reported per member, in [`Outcome::extra`]'s order.
+    pub fn columns(&self) -> &[Measure] {
+        &self.columns
     }
 
     /// The full design of a variable vector; an error names a variable outside its preset range
@@ -143,38 +171,78 @@ impl StudyProblem {
         Ok(d)
     }
 
+    /// What is evaluated for a variable vector: its design, then each sample of it under a
+    /// robust study.
+    fn runs(&self, x: &[f64]) -> Result<Vec<Design>, String> {
+        let design = self.design(x)?;
+        let mut runs = vec![design];
+        if let Some(u) = &self.uncertainty {
+            runs.extend(u.designs(&design)?);
+        }
+        Ok(runs)
+    }
+
+    /// Evaluations per design: 1, plus the samples of a robust study.
+    fn runs_per_design(&self) -> usize {
+        1 + self.uncertainty.as_ref().map_or(0, |u| u.samples)
+    }
+
+    /// The outcomes of a batch, its designs (and samples) evaluated by the evaluator in one
+    /// call; `Err` when the evaluator failed as a whole.
+    pub fn outcomes(&self, xs: &[Vec<f64>]) -> Result<Vec<Outcome>, String> {
+        let per = self.runs_per_design();
+        let planned: Vec<Option<Vec<Design>>> = xs.iter().map(|x| self.runs(x).ok()).collect();
+        let designs: Vec<Design> = planned.iter().flatten().flatten().copied().collect();
+        let results = self.evaluator.evaluate(&designs)?;
+        if results.len() != designs.len() {
+            return Err(format!(
+                "the evaluator gave {} results for {} designs",
+                results.len(),
+                designs.len()
+            ));
+        }
+        let mut results = results.chunks(per);
+        let outcome = |runs: &Option<Vec<Design>>| match runs {
+            Some(runs) => self.outcome(&runs[0], results.next().expect("counted above")),
+            None => self.failed(),
+        };
+        Ok(planned.iter().map(outcome).collect())
+    }
+
     /// The outcome of a failed evaluation: infeasible beyond any real design, objectives a
     /// finite sentinel, figures NaN (so it is never acceptable and has no ratio).
     pub fn failed(&self) -> Outcome {
         Outcome {
             objectives: vec![NOT_MOVING; self.study.objectives.len()],
             violation: FAILED_VIOLATION,
-            extra: vec![f64::NAN; self.figures.len()],
+            extra: vec![f64::NAN; self.columns.len()],
         }
     }
 
-    /// Maps an evaluation to objectives and violation. Every error, an unsettled run and a
-    /// non-finite figure are failures: a number from such a run is not a measurement.
-    fn outcome<E>(&self, design: &Design, result: Result<Evaluation, E>) -> Outcome {
-        let e = match result {
-            Ok(e) if e.settled && figures_finite(&e) => e,
-            _ => return self.failed(),
-        };
-        let objectives = self
-            .study
-            .objectives
+    /// Maps a design's evaluation, and its samples', to objectives and violation. Every error,
+    /// an unsettled run and a non-finite figure are failures, in the design or any sample: a
+    /// statistic over the samples that ran would hide the ones that did not.
+    fn outcome(&self, design: &Design, results: &[Evaluated]) -> Outcome {
+        let runs: Option<Vec<&Evaluation>> = results
             .iter()
-            .map(|o| minimised(o.sense, o.figure, &e))
+            .map(|r| r.as_ref().ok().filter(|e| e.settled && figures_finite(e)))
+            .collect();
+        let Some((nominal, samples)) = runs.as_deref().and_then(<[_]>::split_first) else {
+            return self.failed();
+        };
+        let value = |m: &Measure| measured(m, nominal, samples);
+        let objectives = (self.study.objectives.iter())
+            .map(|o| minimised(o.sense, &o.measure, value(&o.measure)))
             .collect();
         Outcome {
             objectives,
-            violation: self.violation(design, &e),
-            extra: self.figures.iter().map(|f| f.of(&e)).collect(),
+            violation: self.violation(design, nominal, &value),
+            extra: self.columns.iter().map(value).collect(),
         }
     }
 
-    /// Backward motion plus, per constrained figure, its largest shortfall in its scale.
-    fn violation(&self, design: &Design, e: &Evaluation) -> f64 {
+    /// Backward motion plus, per constrained measure, its largest shortfall in its scale.
+    fn violation(&self, design: &Design, e: &Evaluation, value: &dyn Fn(&Measure) -> f64) -> f64 {
         let v = e.mean_velocity;
         let backward = if v > 0.0 {
             0.0
@@ -182,31 +250,42 @@ impl StudyProblem {
             (1e-9 - v) / VELOCITY_SCALE
         };
         let weight = (design.robot.main_mass + design.robot.vertical_mass) * design.robot.gravity;
-        let separation = figure("min_normal_force").expect("a known figure");
-        let mut groups: Vec<(&Figure, f64)> = Vec::new();
-        let mut add =
-            |f: &'static Figure, shortfall: f64| match groups.iter_mut().find(|(g, _)| *g == f) {
-                Some((_, worst)) => *worst = worst.max(shortfall),
-                None => groups.push((f, shortfall)),
-            };
+        let separation = Measure::nominal(figure("min_normal_force").expect("a known figure"));
+        let mut groups: Vec<(Measure, f64)> = Vec::new();
+        let mut add = |m: Measure, shortfall: f64| match groups.iter_mut().find(|(g, _)| *g == m) {
+            Some((_, worst)) => *worst = worst.max(shortfall),
+            None => groups.push((m, shortfall)),
+        };
         for c in &self.study.constraints {
-            add(c.figure, c.shortfall(c.figure.of(e)));
+            add(c.measure, c.shortfall(value(&c.measure)));
         }
         if !self.study.allow_separation {
             add(separation, (-e.min_normal_force).max(0.0));
         }
-        groups.iter().fold(backward, |total, (f, worst)| {
-            total + worst / violation_scale(f.quantity, weight)
+        groups.iter().fold(backward, |total, (m, worst)| {
+            total + worst / violation_scale(m.figure.quantity, weight)
         })
     }
 }
 
-/// The value NSGA-II minimises for an objective.
-fn minimised(sense: Sense, f: &Figure, e: &Evaluation) -> f64 {
-    let value = f.of(e);
+/// A measure's value: the figure of the design itself, or its statistic over the samples (NaN
+/// without samples).
+fn measured(m: &Measure, nominal: &Evaluation, samples: &[&Evaluation]) -> f64 {
+    match m.statistic {
+        None => m.figure.of(nominal),
+        Some(_) if samples.len() < 2 => f64::NAN,
+        Some(s) => {
+            let values: Vec<f64> = samples.iter().map(|e| m.figure.of(e)).collect();
+            Stats::of(&values).get(s).unwrap_or(f64::NAN)
+        }
+    }
+}
+
+/// The value NSGA-II minimises for an objective (any statistic of v̄ is maximised as 1/v̄).
+fn minimised(sense: Sense, m: &Measure, value: f64) -> f64 {
     match sense {
         // The cap keeps 1/v̄ finite for a v̄ so small it is standing still anyway.
-        Sense::Max if f.key == "mean_velocity" => {
+        Sense::Max if m.figure.key == "mean_velocity" => {
             if value > 0.0 {
                 (1.0 / value).min(NOT_MOVING)
             } else {
@@ -253,27 +332,37 @@ impl Problem for StudyProblem {
     }
 
     fn objective_names(&self) -> Vec<String> {
-        let name = |o: &super::Objective| match o.sense {
-            Sense::Max if o.figure.key == "mean_velocity" => "inverse_velocity".to_string(),
-            Sense::Max => format!("negative_{}", o.figure.key),
-            Sense::Min => format!("min_{}", o.figure.key),
+        let name = |o: &super::Objective| {
+            let m = &o.measure;
+            match (o.sense, m.statistic) {
+                (Sense::Max, None) if m.figure.key == "mean_velocity" => "inverse_velocity".into(),
+                (Sense::Max, Some(s)) if m.figure.key == "mean_velocity" => {
+                    format!("inverse_velocity.{s}")
+                }
+                (Sense::Max, _) => format!("negative_{}", m.key()),
+                (Sense::Min, _) => format!("min_{}", m.key()),
+            }
         };
         self.study.objectives.iter().map(name).collect()
     }
 
     fn extra_names(&self) -> Vec<String> {
-        self.figures.iter().map(|f| f.key.to_string()).collect()
+        self.columns.iter().map(Measure::key).collect()
     }
 
     fn evaluate(&self, x: &[f64]) -> Outcome {
-        let Ok(design) = self.design(x) else {
-            return self.failed();
-        };
-        let result = match &self.cancel {
-            Some(flag) => evaluate_cancellable(&design, flag),
-            None => evaluate(&design),
-        };
-        self.outcome(&design, result)
+        self.evaluate_batch(&[x.to_vec()]).remove(0)
+    }
+
+    /// [`StudyProblem::outcomes`]; an evaluator that fails as a whole (only an external one
+    /// can) makes every member failed here: a run stops on it through `try_evaluate_batch`.
+    fn evaluate_batch(&self, xs: &[Vec<f64>]) -> Vec<Outcome> {
+        self.outcomes(xs)
+            .unwrap_or_else(|_| xs.iter().map(|_| self.failed()).collect())
+    }
+
+    fn try_evaluate_batch(&self, xs: &[Vec<f64>]) -> Result<Vec<Outcome>, String> {
+        self.outcomes(xs)
     }
 
     /// 1/v̄ in 1/(0.01 mm/s); a minimised figure in its [`reference_scale`]; a maximised one
@@ -282,8 +371,8 @@ impl Problem for StudyProblem {
         let objectives = self.study.objectives.iter().zip(f);
         objectives
             .map(|(o, &value)| match o.sense {
-                Sense::Max if o.figure.key == "mean_velocity" => value * 1e-5,
-                _ => value / reference_scale(o.figure.quantity),
+                Sense::Max if o.measure.figure.key == "mean_velocity" => value * 1e-5,
+                _ => value / reference_scale(o.measure.figure.quantity),
             })
             .collect()
     }
@@ -291,7 +380,7 @@ impl Problem for StudyProblem {
     /// 1 for 1/v̄ (0.01 mm/s) and a minimised figure (1 mW, 1 N); 0 for a maximised one.
     fn reference_point(&self) -> Vec<f64> {
         let reference = |o: &super::Objective| match o.sense {
-            Sense::Max if o.figure.key != "mean_velocity" => 0.0,
+            Sense::Max if o.measure.figure.key != "mean_velocity" => 0.0,
             _ => 1.0,
         };
         self.study.objectives.iter().map(reference).collect()
@@ -330,7 +419,7 @@ impl Report for StudyProblem {
             Sense::Max => "largest",
             Sense::Min => "smallest",
         };
-        format!("the {which} {}", o.figure.key)
+        format!("the {which} {}", o.measure.key())
     }
     fn columns(&self) -> Vec<String> {
         ["ratio", "failed"].map(String::from).to_vec()
@@ -372,11 +461,9 @@ impl StudyProblem {
         let Some(select) = &self.study.select else {
             return ranked_by_ratio(population);
         };
-        let at = self
-            .figures
-            .iter()
-            .position(|f| *f == select.figure)
-            .expect("the selection's figure is reported");
+        let at = (self.columns.iter())
+            .position(|m| *m == select.measure)
+            .expect("the selection's measure is reported");
         let value = |i: usize| population[i].outcome.extra[at];
         let mut idx: Vec<usize> = (0..population.len())
             .filter(|&i| {
@@ -436,9 +523,9 @@ pub fn ranked_by_ratio(population: &[Individual]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::metrics::evaluate;
     use crate::optimize::{Nsga2, Settings};
     use std::f64::consts::PI;
-    use std::sync::Arc;
 
     const TABLE4: [f64; 4] = [0.0147, 0.0036, 9306.0, 0.35 * PI];
 
@@ -475,8 +562,8 @@ mod tests {
         for formulation in [Formulation::Constrained, Formulation::PaperThreeObjectives] {
             let p = StudyProblem::formulated(Design::table4(), formulation);
             let design = p.design(&TABLE4).unwrap();
-            let err: Result<Evaluation, &str> = Err("any failure of the engine");
-            assert_failed(&p, &p.outcome(&design, err));
+            let err: Evaluated = Err("any failure of the engine".into());
+            assert_failed(&p, &p.outcome(&design, &[err]));
             assert!(
                 p.failed().violation > p.evaluate(&[0.0147, 0.0036, 9306.0, 0.95 * PI]).violation
             );

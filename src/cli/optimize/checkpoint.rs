@@ -6,14 +6,16 @@ use super::{Args, HistoryRow};
 use crate::cli::InputError;
 use crate::model::{Design, PARAMS};
 use crate::optimize::{problems, Checkpoint, Problem, Settings};
+use crate::study::evaluator::Evaluator;
 use crate::study::{Overrides, Study, StudyProblem, StudyText};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
 
 /// The format this version writes and reads; older files lack `format` altogether. Format 3:
-/// a microrobot member's figures include its input power.
-pub const FORMAT: u32 = 4;
+/// a microrobot member's figures include its input power; format 5 records the uncertainty of
+/// a robust study.
+pub const FORMAT: u32 = 5;
 
 /// What the checkpoint file holds.
 #[derive(Serialize, Deserialize)]
@@ -44,6 +46,8 @@ pub struct RunRecord {
     pub study: Option<StudyText>,
     /// The design from the preset and `--set`, before the command-line options.
     pub base: Design,
+    /// A robust study's `[uncertainty]` section as preset text ([`crate::robust::to_toml`]).
+    pub uncertainty: Option<String>,
 }
 
 /// Whether any of `--vary`, `--objective`, `--constraint`, `--select` is given.
@@ -55,7 +59,7 @@ fn study_options_given(o: &Overrides) -> bool {
 /// The study the options ask for around `base`: the named formulation if given, else the
 /// preset's `[study]`, else the default; then the command line's lists in place of its own.
 fn asked_study(args: &Args, base: &Design, preset: Option<Study>) -> Result<Study, InputError> {
-    let study = match args.formulation.as_deref() {
+    let study = match formulation_asked(args) {
         Some(name) => {
             Study::named(name, base).map_err(|e| InputError(format!("--formulation: {e}")))?
         }
@@ -64,12 +68,45 @@ fn asked_study(args: &Args, base: &Design, preset: Option<Study>) -> Result<Stud
     args.study.overrides().apply(study).map_err(InputError)
 }
 
+/// `--formulation NAME`, or `robust` for `--robust`.
+fn formulation_asked(args: &Args) -> Option<&str> {
+    args.formulation
+        .as_deref()
+        .or(args.robust.then_some("robust"))
+}
+
+/// The uncertainty a robust study takes its statistics over, as preset text: `--uncertainty
+/// FILE`, else the preset's section. A study without statistics records none, whatever the
+/// preset says, since it does not use it; a robust study without one is refused.
+fn asked_uncertainty(
+    args: &Args,
+    preset_text: &str,
+    study: &Study,
+) -> Result<Option<String>, InputError> {
+    let found =
+        crate::cli::simulate::uncertainty(&args.design, preset_text, args.uncertainty.as_deref())?;
+    let uncertainty = found.filter(|_| study.is_robust());
+    let text = uncertainty.as_ref().map(crate::robust::to_toml);
+    StudyProblem::new(Design::table4(), study.clone())
+        .with_uncertainty(uncertainty)
+        .map_err(InputError)?;
+    Ok(text)
+}
+
+/// Preset text on one line, for a message.
+fn one_line(text: &str) -> String {
+    let lines: Vec<&str> = text.lines().skip(1).collect();
+    crate::model::text::cut(&lines.join("; "))
+}
+
 /// The name of a study: one of the named formulations, or `custom`.
 fn formulation_of(study: &Study, base: &Design) -> &'static str {
     if *study == Study::constrained(base) {
         "constrained"
     } else if *study == Study::paper() {
         "paper"
+    } else if *study == Study::robust(base) {
+        "robust"
     } else {
         "custom"
     }
@@ -79,11 +116,15 @@ impl RunRecord {
     /// The record of a new run from its options.
     pub fn from_args(args: &Args) -> Result<Self, InputError> {
         let problem = args.problem.as_deref().unwrap_or("microrobot").to_string();
-        let (base, preset_study) = args.design.load()?;
+        let (base, preset_study, text) = args.design.load_with_text()?;
         if problem != "microrobot" {
-            if args.formulation.is_some() || study_options_given(&args.study.overrides()) {
+            if formulation_asked(args).is_some()
+                || study_options_given(&args.study.overrides())
+                || args.uncertainty.is_some()
+                || args.evaluator.is_some()
+            {
                 return Err(InputError(format!(
-                    "--formulation, --vary, --objective, --constraint and --select apply to the microrobot only, not to --problem {}",
+                    "--formulation, --robust, --vary, --objective, --constraint, --select, --uncertainty and --evaluator apply to the microrobot only, not to --problem {}",
                     crate::model::text::cut(&problem)
                 )));
             }
@@ -92,20 +133,26 @@ impl RunRecord {
                 formulation: None,
                 study: None,
                 base,
+                uncertainty: None,
             });
         }
         let study = asked_study(args, &base, preset_study)?;
+        let uncertainty = asked_uncertainty(args, &text, &study)?;
         Ok(RunRecord {
             problem,
             formulation: Some(formulation_of(&study, &base).to_string()),
             study: Some(StudyText::from(&study)),
             base,
+            uncertainty,
         })
     }
 
     /// Builds the problem (the one place that knows them by name); an unknown problem or a
     /// study that does not check is an input error.
-    pub fn build(&self) -> Result<Arc<dyn Problem>, InputError> {
+    pub fn build(
+        &self,
+        evaluator: Option<Arc<dyn Evaluator>>,
+    ) -> Result<Arc<dyn Problem>, InputError> {
         if self.problem == "microrobot" {
             let study = self
                 .study
@@ -120,7 +167,18 @@ impl RunRecord {
                     self.formulation.as_deref().unwrap_or("(none)")
                 )));
             }
-            return Ok(Arc::new(StudyProblem::new(self.base, study)));
+            let uncertainty = (self.uncertainty.as_deref())
+                .map(|t| crate::robust::from_preset(t, "the recorded uncertainty"))
+                .transpose()
+                .map_err(|e| InputError(e.to_string()))?
+                .flatten();
+            let mut problem = StudyProblem::new(self.base, study)
+                .with_uncertainty(uncertainty)
+                .map_err(InputError)?;
+            if let Some(e) = evaluator {
+                problem = problem.with_evaluator(e);
+            }
+            return Ok(Arc::new(problem));
         }
         let p = problems::by_name(&self.problem).ok_or_else(|| {
             InputError(format!(
@@ -151,7 +209,7 @@ impl RunRecord {
         if let Some(p) = args.problem.as_deref().filter(|&p| p != self.problem) {
             found.push(format!("problem {}, not {p}", self.problem));
         }
-        match (&args.formulation, &self.formulation) {
+        match (formulation_asked(args), &self.formulation) {
             (Some(asked), Some(made)) if asked != made => {
                 found.push(format!("formulation {made}, not {asked}"));
             }
@@ -160,20 +218,35 @@ impl RunRecord {
             }
             _ => {}
         }
-        let asks_study = args.formulation.is_some()
+        let asks_study = formulation_asked(args).is_some()
             || study_options_given(&args.study.overrides())
             || args.design.preset.is_some();
         let design_given = args.design.preset.is_some() || !args.design.set.is_empty();
         // Read once: a preset on stdin (`--preset -`) cannot be read twice.
-        let loaded = match asks_study || design_given {
-            true => Some(args.design.load()?),
+        let loaded = match asks_study || design_given || args.uncertainty.is_some() {
+            true => Some(args.design.load_with_text()?),
             false => None,
         };
-        if let (true, Some(made), Some((base, preset))) = (asks_study, &self.study, &loaded) {
-            let asked = StudyText::from(&asked_study(args, base, preset.clone())?);
-            found.extend(study_differences(made, &asked));
+        if let (true, Some(made), Some((base, preset, _))) = (asks_study, &self.study, &loaded) {
+            let asked = asked_study(args, base, preset.clone())?;
+            found.extend(study_differences(made, &StudyText::from(&asked)));
         }
-        if let (true, Some((asked, _))) = (design_given, &loaded) {
+        if let (Some(made), Some((base, preset, text))) = (&self.study, &loaded) {
+            let study = match asks_study {
+                true => asked_study(args, base, preset.clone())?,
+                false => made.study().map_err(InputError)?,
+            };
+            let asked = asked_uncertainty(args, text, &study)?;
+            if asked != self.uncertainty && (asks_study || args.uncertainty.is_some()) {
+                let show = |u: &Option<String>| u.as_deref().map_or("none".into(), one_line);
+                found.push(format!(
+                    "uncertainty {}, not {}",
+                    show(&self.uncertainty),
+                    show(&asked)
+                ));
+            }
+        }
+        if let (true, Some((asked, _, _))) = (design_given, &loaded) {
             let text = |v: Option<f64>| v.map_or("unset".to_string(), |v| v.to_string());
             for p in PARAMS.iter().filter(|p| p.key != "generations") {
                 let (made, now) = (self.base.get(p.key), asked.get(p.key));
@@ -253,7 +326,7 @@ pub fn load(path: &Path, args: &Args) -> Result<RunFile, InputError> {
     check_format(&value).map_err(damaged)?;
     let file: RunFile = serde_json::from_value(value).map_err(|e| damaged(e.to_string()))?;
     file.run.check_base().map_err(damaged)?;
-    file.run.build().map_err(|e| damaged(e.0))?;
+    file.run.build(None).map_err(|e| damaged(e.0))?;
     let mut found = file.run.contradictions(args)?;
     found.extend(
         file.engine
