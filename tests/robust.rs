@@ -265,3 +265,172 @@ fn a_sweep_under_uncertainty_writes_the_band_columns_and_draws_the_band() {
         "no band in the legend"
     );
 }
+
+/// A small robust run in `dir`: 8 designs × `generations`, 4 samples each.
+fn robust_run(dir: &std::path::Path, out: &str, generations: &str) -> Output {
+    std::fs::write(
+        dir.join("u.toml"),
+        "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\n\
+         vertical_mass = { relative = 0.05 }\nsamples = 4\n",
+    )
+    .unwrap();
+    let args = [
+        "optimize",
+        "--robust",
+        "--uncertainty",
+        "u.toml",
+        "--population",
+        "8",
+        "--generations",
+        generations,
+        "--out",
+        out,
+    ];
+    stickslip(dir, &args, "")
+}
+
+/// The rows of a CSV file as maps from column to text.
+fn csv_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines.map(|l| header.iter().cloned().zip(l.split(',').map(String::from)));
+    rows.map(|r| r.collect()).collect()
+}
+
+#[test]
+fn a_robust_study_writes_its_statistics_and_simulate_gives_the_same_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = robust_run(dir.path(), "r", "2");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("(120 simulations: each design and its 4 samples)"),
+        "{text}"
+    );
+    assert!(text.contains("robust, p05–p95     4 samples: v̄ "), "{text}");
+    let rows = csv_rows(&dir.path().join("r/front.csv"));
+    let feasible: Vec<_> = rows.iter().filter(|r| r["feasible"] == "true").collect();
+    assert!(!feasible.is_empty(), "no feasible member");
+    for row in &feasible {
+        let p: f64 = row["separation_probability"].parse().unwrap();
+        assert!(
+            p <= 0.01,
+            "a feasible member separates in {p} of the samples"
+        );
+    }
+    // The first row's statistics, recomputed by `simulate` for its design, are the same f64s.
+    let row = &rows[0];
+    let sets: Vec<String> = ["horizontal_mass", "vertical_mass", "frequency", "phase"]
+        .iter()
+        .flat_map(|k| ["--set".to_string(), format!("{k}={}", row[*k])])
+        .collect();
+    let mut args = vec!["simulate", "--uncertainty", "u.toml", "--json"];
+    args.extend(sets.iter().map(String::as_str));
+    let sim = stickslip(dir.path(), &args, "");
+    let v: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
+    let number = |text: &str| text.parse::<f64>().unwrap();
+    let r = &v["robust"];
+    assert_eq!(
+        r["mean_velocity"]["p05"].as_f64(),
+        Some(number(&row["mean_velocity.p05"]))
+    );
+    assert_eq!(
+        r["mean_power"]["mean"].as_f64(),
+        Some(number(&row["mean_power.mean"]))
+    );
+    let p05 = number(&row["mean_velocity.p05"]);
+    assert_eq!(number(&row["inverse_velocity.p05"]), 1.0 / p05);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("r/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["runs_per_evaluation"], 5);
+    assert_eq!(summary["uncertainty"]["samples"], 4);
+}
+
+#[test]
+fn robust_runs_refuse_what_they_cannot_do_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["optimize", "--robust", "--out", "a"],
+            "a statistic over samples, but there is no uncertainty",
+        ),
+        (
+            &[
+                "optimize",
+                "--objective",
+                "max:mean_velocity.p50",
+                "--out",
+                "a",
+            ],
+            "unknown statistic `p50`; allowed: mean, sd, p05, p95",
+        ),
+        (
+            &[
+                "optimize",
+                "--problem",
+                "zdt1",
+                "--uncertainty",
+                "u.toml",
+                "--out",
+                "a",
+            ],
+            "apply to the microrobot only",
+        ),
+        (
+            &[
+                "optimize",
+                "--robust",
+                "--formulation",
+                "paper",
+                "--out",
+                "a",
+            ],
+            "cannot be used with",
+        ),
+    ];
+    std::fs::write(
+        d.join("u.toml"),
+        "[uncertainty]\nsamples = 4\ndamping = { relative = 0.1 }\n",
+    )
+    .unwrap();
+    for (args, says) in cases {
+        let out = stickslip(d, args, "");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(!d.join("a").exists(), "{args:?} wrote a folder");
+    }
+}
+
+#[test]
+fn a_resume_under_another_uncertainty_is_refused_and_the_same_one_continues() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(robust_run(d, "r", "2").status.success());
+    std::fs::write(
+        d.join("v.toml"),
+        "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.6] }\n\
+         vertical_mass = { relative = 0.05 }\nsamples = 4\n",
+    )
+    .unwrap();
+    let args = ["optimize", "--resume", "--out", "r", "--generations", "3"];
+    let other = [&args[..], &["--uncertainty", "v.toml"]].concat();
+    let out = stickslip(d, &other, "");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("uncertainty"), "{stderr}");
+    let out = stickslip(d, &args, "");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Three generations in one go give the same front as two and a resumed third.
+    assert!(robust_run(d, "s", "3").status.success());
+    let front = |f: &str| std::fs::read_to_string(d.join(f).join("front.csv")).unwrap();
+    assert_eq!(front("r"), front("s"));
+}

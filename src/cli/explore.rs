@@ -61,6 +61,12 @@ fn design_and_study(args: &Args) -> Result<(crate::Design, Study), InputError> {
     }
     let study = preset_study.unwrap_or_else(|| Study::constrained(&design));
     let study = overrides.apply(study).map_err(InputError)?;
+    if let Some(m) = study.measures().find(|m| m.is_robust()) {
+        return Err(InputError(format!(
+            "the explorer's optimizer runs nominal studies; `{}` is a statistic over samples: run the robust study with `stickslip optimize` and open its selected.toml here",
+            m.key()
+        )));
+    }
     Ok((design, study))
 }
 

@@ -80,10 +80,13 @@ pub struct StudyArgs {
     /// (repeat for each variable; default: the paper's mh, mv, f, phi).
     #[arg(long, value_name = "KEY=LO..HI", allow_hyphen_values = true)]
     vary: Vec<String>,
-    /// An objective: `max:mean_velocity`, `min:input_power` (1 to 3; default: max v̄, min P̄).
+    /// An objective: `max:mean_velocity`, `min:input_power`, or a statistic over the
+    /// uncertainty's samples, `max:mean_velocity.p05` (mean, sd, p05, p95) (1 to 3; default:
+    /// max v̄, min P̄).
     #[arg(long, value_name = "max|min:FIGURE")]
     objective: Vec<String>,
-    /// A constraint: `'min_normal_force>=0.1N'`, `'mean_power<=88uW'` (repeatable).
+    /// A constraint: `'min_normal_force>=0.1N'`, `'mean_power<=88uW'`,
+    /// `'separation_probability<=0.01'` (repeatable).
     #[arg(long, value_name = "FIGURE>=NUMBER", allow_hyphen_values = true)]
     constraint: Vec<String>,
     /// How the one design is chosen from the front: `max:FIGURE` or `min:FIGURE` (default:
@@ -538,11 +541,17 @@ fn write_selected(
         .figures
         .map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
     write(&dir.join("selected.toml"), written.text.as_bytes())?;
-    Ok(selected_json(
+    let mut selected = selected_json(
         &run.engine.problem().variable_names(),
         &written.design,
         &figures,
-    ))
+    );
+    if let Some(u) = run.report().uncertainty() {
+        let robust = crate::robust::evaluate(&written.design, u)
+            .map_err(|e| anyhow::anyhow!("the selected design's robust figures: {e}"))?;
+        selected["robust"] = crate::robust::to_json(&robust).into();
+    }
+    Ok(selected)
 }
 
 /// The provenance of a run: the base design with the settings the run used.
@@ -716,8 +725,16 @@ fn summary_text(summary: &serde_json::Value, out: &Path, variables: &[String]) -
         summary["generations"],
         summary["seed"]
     )];
+    let runs = match summary["runs_per_evaluation"].as_u64() {
+        Some(n) => format!(
+            " ({} simulations: each design and its {} samples)",
+            n * summary["evaluations"].as_u64().unwrap_or(0),
+            n - 1
+        ),
+        None => String::new(),
+    };
     lines.push(format!(
-        "evaluations         {} in {:.1} s",
+        "evaluations         {}{runs} in {:.1} s",
         summary["evaluations"],
         number(&summary["seconds"])
     ));
@@ -777,9 +794,39 @@ fn selected_text(sel: &serde_json::Value, variables: &[String]) -> String {
             )
         })
         .collect();
+    let robust = robust_text(&sel["robust"]);
     format!(
-        "selected            {} (selected.toml)\nits figures         {figures}{ratio}",
+        "selected            {} (selected.toml)\nits figures         {figures}{ratio}{robust}",
         shown.join(", ")
+    )
+}
+
+/// The selected design's robust figures (summary.json's `selected.robust`) as a line: each
+/// figure's p05–p95 and mean in its display unit, and the separation probability.
+fn robust_text(r: &serde_json::Value) -> String {
+    let Some(samples) = r["samples"].as_u64() else {
+        return String::new();
+    };
+    let shown: Vec<String> = crate::robust::ROBUST_FIGURES
+        .iter()
+        .filter_map(|key| {
+            let f = crate::figures::figure(key)?;
+            let unit = f.quantity.display();
+            let v = |stat: &str| unit.from_si(r[key][stat].as_f64().unwrap_or(f64::NAN));
+            Some(format!(
+                "{} {:.4}–{:.4} {} (mean {:.4})",
+                f.label,
+                v("p05"),
+                v("p95"),
+                unit.symbol,
+                v("mean")
+            ))
+        })
+        .collect();
+    format!(
+        "\nrobust, p05–p95     {samples} samples: {}, separation probability {:.4}",
+        shown.join(", "),
+        r["separation_probability"].as_f64().unwrap_or(f64::NAN)
     )
 }
 

@@ -124,6 +124,10 @@ pub struct Nsga2 {
     pub(super) bounds: Vec<(f64, f64)>,
 }
 
+/// How a generation's candidates are evaluated: `evaluate_batch`, which cannot fail, or
+/// `try_evaluate_batch`.
+type BatchEvaluation<'a, E> = dyn Fn(&[Vec<f64>]) -> Result<Vec<Outcome>, E> + 'a;
+
 impl Nsga2 {
     /// A new run: a random initial population, evaluated and ranked.
     pub fn new(problem: Arc<dyn Problem>, settings: Settings) -> Self {
@@ -162,7 +166,7 @@ impl Nsga2 {
         problem: Arc<dyn Problem>,
         mut settings: Settings,
         stop: &dyn Fn() -> bool,
-        evaluate: &dyn Fn(&[Vec<f64>]) -> Result<Vec<Outcome>, E>,
+        evaluate: &BatchEvaluation<'_, E>,
     ) -> Result<Option<Self>, E> {
         settings.population = settings.population.max(4).next_multiple_of(2);
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
@@ -243,10 +247,7 @@ impl Nsga2 {
         self.advance(&evaluate).inspect_err(|_| self.rng = rng)
     }
 
-    fn advance<E>(
-        &mut self,
-        evaluate: &dyn Fn(&[Vec<f64>]) -> Result<Vec<Outcome>, E>,
-    ) -> Result<(), E> {
+    fn advance<E>(&mut self, evaluate: &BatchEvaluation<'_, E>) -> Result<(), E> {
         let n = self.settings.population;
         let mut children: Vec<Vec<f64>> = Vec::with_capacity(n);
         // Children that copy a member or an earlier child are bred again (as pymoo does): a copy

@@ -127,6 +127,12 @@ pub trait Report {
     fn design(&self, _x: &[f64]) -> Option<Result<Design, String>> {
         None
     }
+
+    /// The uncertainty a robust problem's statistics are taken over, for the chosen design's
+    /// robust figures.
+    fn uncertainty(&self) -> Option<&crate::robust::Uncertainty> {
+        None
+    }
 }
 
 /// A figure followed over the generations: its history.csv column and how progress shows it.

@@ -444,10 +444,18 @@ impl Report for StudyProblem {
     }
     fn summary(&self, population: &[Individual]) -> Vec<(&'static str, serde_json::Value)> {
         let acceptable = population.iter().filter(|i| acceptable(i)).count();
-        vec![
+        let mut summary = vec![
             ("acceptable", acceptable.into()),
             ("study", self.study.describe()),
-        ]
+        ];
+        if let Some(u) = &self.uncertainty {
+            summary.push(("uncertainty", crate::robust::describe(u)));
+            summary.push(("runs_per_evaluation", self.runs_per_design().into()));
+        }
+        summary
+    }
+    fn uncertainty(&self) -> Option<&Uncertainty> {
+        self.uncertainty.as_ref()
     }
     fn design(&self, x: &[f64]) -> Option<Result<Design, String>> {
         Some(StudyProblem::design(self, x))
@@ -662,5 +670,168 @@ mod tests {
         assert!(snap.population.iter().all(|i| is_failed(&p, &i.outcome)));
         assert_eq!((snap.feasible, snap.hypervolume), (0, 0.0));
         assert!(ranked_by_ratio(snap.population).is_empty());
+    }
+
+    /// μ uniform over [0.3, 0.7] and mv 5 % around the design's own value, 8 samples.
+    fn uncertainty() -> Uncertainty {
+        let text = "[uncertainty]\nsamples = 8\nseed = 3\n\
+            friction_coefficient = { uniform = [0.3, 0.7] }\nvertical_mass = { relative = 0.05 }\n";
+        crate::robust::from_preset(text, "test").unwrap().unwrap()
+    }
+
+    /// The edge-of-lift-off optimum of the default study (mh 11 g, mv 2 g, 18.5 kHz, 0.458π).
+    const ON_THE_EDGE: [f64; 4] = [0.011, 0.002, 18500.0, 0.458 * PI];
+
+    #[test]
+    fn robust_measures_are_the_statistics_of_the_shared_samples() {
+        let base = Design::table4();
+        let u = uncertainty();
+        let p = StudyProblem::new(base, Study::robust(&base))
+            .with_uncertainty(Some(u.clone()))
+            .unwrap();
+        assert_eq!(
+            p.objective_names(),
+            ["inverse_velocity.p05", "min_mean_power.mean"]
+        );
+        for x in [TABLE4, ON_THE_EDGE] {
+            let design = p.design(&x).unwrap();
+            let r = crate::robust::evaluate(&design, &u).unwrap();
+            let o = p.evaluate(&x);
+            let column = |key: &str| {
+                let at = p.extra_names().iter().position(|k| k == key).unwrap();
+                o.extra[at]
+            };
+            for key in [
+                "mean_velocity.p05",
+                "mean_power.mean",
+                "separation_probability",
+            ] {
+                assert_eq!(column(key), r.statistic(key).unwrap(), "{key}");
+            }
+            let p05 = r.statistic("mean_velocity.p05").unwrap();
+            assert_eq!(
+                o.objectives,
+                [1.0 / p05, r.statistic("mean_power.mean").unwrap()]
+            );
+            // Separation in more than 1 % of the samples is the violation, in probability.
+            let e = evaluate(&design).unwrap();
+            let separated = r.separation_probability;
+            assert!(
+                e.min_normal_force > 0.0,
+                "the design itself stays on the ground"
+            );
+            let expected = (separated - 0.01).max(0.0);
+            assert!(
+                (o.violation - expected).abs() < 1e-15,
+                "{o:?} vs {expected}"
+            );
+        }
+        assert!(
+            p.evaluate(&ON_THE_EDGE).violation > 0.1,
+            "the edge separates under μ spread"
+        );
+    }
+
+    #[test]
+    fn a_robust_study_needs_an_uncertainty_and_a_nominal_one_ignores_it() {
+        let base = Design::table4();
+        let e = StudyProblem::new(base, Study::robust(&base))
+            .with_uncertainty(None)
+            .err()
+            .unwrap();
+        assert!(
+            e.contains("mean_velocity.p05") && e.contains("--uncertainty"),
+            "{e}"
+        );
+        let nominal = StudyProblem::new(base, Study::constrained(&base))
+            .with_uncertainty(Some(uncertainty()))
+            .unwrap();
+        assert!(nominal.uncertainty().is_none());
+        assert_eq!(nominal.runs_per_design(), 1);
+    }
+
+    /// Fails the whole batch on the calls listed, else fails the designs whose index is listed,
+    /// else evaluates in process.
+    struct Scripted {
+        calls: std::sync::atomic::AtomicUsize,
+        fail_calls: Vec<usize>,
+        fail_designs: Vec<usize>,
+    }
+
+    impl Evaluator for Scripted {
+        fn evaluate(&self, designs: &[Design]) -> Result<Vec<Evaluated>, String> {
+            let call = (self.calls).fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            if self.fail_calls.contains(&call) {
+                return Err(format!("call {call} fails"));
+            }
+            let mut out = InProcess::default().evaluate(designs)?;
+            for &i in &self.fail_designs {
+                out[i] = Err("scripted failure".into());
+            }
+            Ok(out)
+        }
+    }
+
+    fn scripted(fail_calls: Vec<usize>, fail_designs: Vec<usize>) -> Arc<Scripted> {
+        Arc::new(Scripted {
+            calls: 0.into(),
+            fail_calls,
+            fail_designs,
+        })
+    }
+
+    #[test]
+    fn one_failed_sample_fails_the_design_and_a_failed_batch_is_an_error() {
+        let base = Design::table4();
+        let robust = || {
+            StudyProblem::new(base, Study::robust(&base))
+                .with_uncertainty(Some(uncertainty()))
+                .unwrap()
+        };
+        // Two designs of 1 + 8 runs: the third sample of the second design fails.
+        let p = robust().with_evaluator(scripted(vec![], vec![9 + 3]));
+        let o = p.outcomes(&[TABLE4.to_vec(), TABLE4.to_vec()]).unwrap();
+        assert!(!is_failed(&p, &o[0]));
+        assert_failed(&p, &o[1]);
+        let p = robust().with_evaluator(scripted(vec![0, 1], vec![]));
+        assert_eq!(
+            p.try_evaluate_batch(&[TABLE4.to_vec()]).unwrap_err(),
+            "call 0 fails"
+        );
+        assert_failed(&p, &p.evaluate(&TABLE4));
+    }
+
+    #[test]
+    fn a_generation_whose_evaluation_fails_can_be_run_again_to_the_same_result() {
+        let base = Design::table4();
+        let settings = Settings {
+            population: 8,
+            mutation_rate: 0.25,
+            crossover_rate: 0.9,
+            crossover_eta: 20.0,
+            mutation_eta: 20.0,
+            seed: 4,
+        };
+        let study = || StudyProblem::new(base, Study::constrained(&base));
+        let mut steady = Nsga2::new(Arc::new(study()), settings);
+        // Calls: 0 the initial population, 1 generation 1, 2 generation 2 fails, 3 its retry.
+        let flaky = Arc::new(study().with_evaluator(scripted(vec![2], vec![])));
+        let mut engine = Nsga2::try_new_unless(flaky, settings, &|| false)
+            .unwrap()
+            .unwrap();
+        engine.try_step().unwrap();
+        assert!(engine.try_step().is_err());
+        assert_eq!(engine.generation(), 1);
+        engine.try_step().unwrap();
+        steady.step();
+        steady.step();
+        let genes = |e: &Nsga2| {
+            e.population()
+                .iter()
+                .map(|i| i.x.clone())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(genes(&engine), genes(&steady));
+        assert_eq!(engine.evaluations(), steady.evaluations());
     }
 }

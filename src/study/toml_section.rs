@@ -139,7 +139,7 @@ mod tests {
         let s = from_preset(text, "s.toml", &base).unwrap().unwrap();
         assert_eq!(s.variables[0].spec.key, "frequency");
         assert_eq!((s.variables[1].lo, s.variables[1].hi), (20.0, 160.0));
-        assert_eq!(s.objectives[1].figure.key, "input_power");
+        assert_eq!(s.objectives[1].measure.figure.key, "input_power");
         assert_eq!(s.constraints[0].bound, 0.1);
         assert!(from_preset("[drive]\nphase = 1\n", "s.toml", &base)
             .unwrap()
