@@ -472,21 +472,8 @@ impl StudyProblem {
         let at = (self.columns.iter())
             .position(|m| *m == select.measure)
             .expect("the selection's measure is reported");
-        let value = |i: usize| population[i].outcome.extra[at];
-        let mut idx: Vec<usize> = (0..population.len())
-            .filter(|&i| {
-                population[i].rank == 0 && acceptable(&population[i]) && !value(i).is_nan()
-            })
-            .collect();
-        idx.sort_by(|&a, &b| {
-            let order = value(a).total_cmp(&value(b));
-            match select.sense {
-                Sense::Max => order.reverse(),
-                Sense::Min => order,
-            }
-            .then(a.cmp(&b))
-        });
-        idx
+        let value = |ind: &Individual| Some(ind.outcome.extra[at]).filter(|v| !v.is_nan());
+        ranked_by(population, value, select.sense)
     }
 }
 
@@ -514,18 +501,28 @@ pub fn ratio(ind: &Individual) -> Option<f64> {
 
 /// Acceptable first-front members, largest v̄/P̄ first (the paper's Section 4.1 choice first).
 pub fn ranked_by_ratio(population: &[Individual]) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..population.len())
-        .filter(|&i| {
-            population[i].rank == 0 && acceptable(&population[i]) && ratio(&population[i]).is_some()
-        })
+    ranked_by(population, ratio, Sense::Max)
+}
+
+/// Acceptable first-front members that have a `value`, best first by `sense`, ties by index.
+fn ranked_by(
+    population: &[Individual],
+    value: impl Fn(&Individual) -> Option<f64>,
+    sense: Sense,
+) -> Vec<usize> {
+    let mut idx: Vec<(usize, f64)> = (population.iter().enumerate())
+        .filter(|(_, ind)| ind.rank == 0 && acceptable(ind))
+        .filter_map(|(i, ind)| Some((i, value(ind)?)))
         .collect();
-    idx.sort_by(|&a, &b| {
-        ratio(&population[b])
-            .unwrap()
-            .total_cmp(&ratio(&population[a]).unwrap())
-            .then(a.cmp(&b))
+    idx.sort_by(|(a, va), (b, vb)| {
+        let order = va.total_cmp(vb);
+        match sense {
+            Sense::Max => order.reverse(),
+            Sense::Min => order,
+        }
+        .then(a.cmp(b))
     });
-    idx
+    idx.into_iter().map(|(i, _)| i).collect()
 }
 
 #[cfg(test)]
