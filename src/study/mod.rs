@@ -371,6 +371,17 @@ impl Study {
         self.measures().any(|m| m.is_robust())
     }
 
+    /// Refuses a robust study without an uncertainty, naming the statistic that needs one.
+    pub fn check_uncertainty(&self, has_uncertainty: bool) -> Result<(), String> {
+        match self.measures().find(|m| m.is_robust()) {
+            Some(m) if !has_uncertainty => Err(format!(
+                "the study names `{}`, a statistic over samples, but there is no uncertainty: add an [uncertainty] section to the preset or give --uncertainty FILE",
+                m.key()
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// Checks the counts and that no key or objective figure repeats.
     pub fn check(&self) -> Result<(), String> {
         let count = |what: &str, n: usize, max: usize| {

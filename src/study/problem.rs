@@ -117,13 +117,7 @@ impl StudyProblem {
     /// A study that names a statistic needs one; a study that names none ignores it, so its
     /// run costs one evaluation a design.
     pub fn with_uncertainty(mut self, uncertainty: Option<Uncertainty>) -> Result<Self, String> {
-        if self.study.is_robust() && uncertainty.is_none() {
-            let m = self.study.measures().find(|m| m.is_robust());
-            return Err(format!(
-                "the study names `{}`, a statistic over samples, but there is no uncertainty: add an [uncertainty] section to the preset or give --uncertainty FILE",
-                m.map(|m| m.key()).unwrap_or_default()
-            ));
-        }
+        self.study.check_uncertainty(uncertainty.is_some())?;
         self.uncertainty = uncertainty.filter(|_| self.study.is_robust());
         Ok(self)
     }

@@ -85,12 +85,11 @@ fn asked_uncertainty(
 ) -> Result<Option<String>, InputError> {
     let found =
         crate::cli::simulate::uncertainty(&args.design, preset_text, args.uncertainty.as_deref())?;
-    let uncertainty = found.filter(|_| study.is_robust());
-    let text = uncertainty.as_ref().map(crate::robust::to_toml);
-    StudyProblem::new(Design::table4(), study.clone())
-        .with_uncertainty(uncertainty)
+    study
+        .check_uncertainty(found.is_some())
         .map_err(InputError)?;
-    Ok(text)
+    let uncertainty = found.filter(|_| study.is_robust());
+    Ok(uncertainty.as_ref().map(crate::robust::to_toml))
 }
 
 /// Preset text on one line, for a message.
