@@ -1,11 +1,15 @@
 //! The paper's sweeps (Sections 5 and 6): vary one or two keys around a fixed design and
-//! evaluate every point in parallel, in order. Results are deterministic whatever the thread
-//! count, since each point is an independent simulation.
+//! evaluate every point, in order. Points run in chains of [`CHAIN`] neighbours along the last
+//! axis, each starting from the steady state of the one before; the chains run in parallel.
+//! Results are deterministic whatever the thread count or the sharding, since the chains are
+//! fixed by the grid alone.
 
-use crate::metrics::{evaluate, Evaluation};
+use crate::dynamics::{Start, State};
+use crate::metrics::{evaluate_keeping_state, EvalError, Evaluation};
 use crate::model::{spec, Design};
-use crate::robust::{self, RobustFigures, Uncertainty};
+use crate::robust::{self, RobustError, RobustFigures, Uncertainty};
 use rayon::prelude::*;
+use std::ops::Range;
 
 /// One swept axis: a preset key and its values.
 #[derive(Clone, Debug, PartialEq)]
@@ -89,8 +93,51 @@ pub fn grid(axes: &[Axis]) -> Vec<Vec<f64>> {
     grid
 }
 
-/// The `index`-th (1-based) of `count` interleaved parts of a grid: the points whose position
-/// `k` has `k % count == index - 1`, so every part gets a share of slow and fast designs.
+/// Points of a warm-start chain: a run of consecutive points along the last axis, each
+/// starting from the steady state of the one before (the first from the friction-free guess).
+/// A fixed length, so that the chains, and with them every result, are the same whatever the
+/// thread count or the parts a sweep is split into; 8 keeps 7 points in 8 warm and gives even a
+/// one-axis sweep of 31 points 4 chains to run in parallel.
+pub const CHAIN: usize = 8;
+
+/// How the points of a sweep start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Starts {
+    /// In chains of [`CHAIN`] points, each from its neighbour's steady state.
+    Warm,
+    /// Every point from the friction-free guess (`--cold`, the baseline): chains of one point.
+    Cold,
+}
+
+impl Starts {
+    /// Points per chain.
+    pub fn chain(self) -> usize {
+        match self {
+            Starts::Warm => CHAIN,
+            Starts::Cold => 1,
+        }
+    }
+}
+
+/// The chains of the grid of `axes` as ranges of grid positions, in grid order: runs of at
+/// most `chain` consecutive points along the last axis, never across a line of it.
+pub fn chains(axes: &[Axis], chain: usize) -> Vec<Range<usize>> {
+    let line = axes.last().map_or(1, |a| a.values.len()).max(1);
+    let total: usize = axes.iter().map(|a| a.values.len()).product();
+    let chain = chain.max(1);
+    (0..total)
+        .step_by(line)
+        .flat_map(|start| {
+            (start..start + line)
+                .step_by(chain)
+                .map(move |s| s..(s + chain).min(start + line))
+        })
+        .collect()
+}
+
+/// The `index`-th (1-based) of `count` interleaved parts of a grid: the chains whose number
+/// `c` has `c % count == index - 1`, so every part gets a share of slow and fast designs and
+/// every chain is computed whole, as in the unsharded run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
     /// Which part, 1 to `count`.
@@ -119,78 +166,145 @@ impl Shard {
         }
     }
 
-    /// Whether the grid's `k`-th point (0-based) is in this part.
-    pub fn holds(&self, k: usize) -> bool {
-        k % self.count == self.index - 1
-    }
-
-    /// How many of `total` points this part holds.
-    pub fn len(&self, total: usize) -> usize {
-        (total + self.count - self.index) / self.count
+    /// Whether the `c`-th chain (0-based) is in this part.
+    pub fn holds(&self, c: usize) -> bool {
+        c % self.count == self.index - 1
     }
 }
 
-/// Evaluates the grid of `axes` (the last axis varies fastest) around `base`, or only the
-/// points of `shard`; `progress` is called once per finished point, from any thread.
+/// The chains of one part of the grid (all of them for `None`), in grid order.
+pub fn part_chains(axes: &[Axis], chain: usize, shard: Option<Shard>) -> Vec<Range<usize>> {
+    chains(axes, chain)
+        .into_iter()
+        .enumerate()
+        .filter(|(c, _)| shard.is_none_or(|s| s.holds(*c)))
+        .map(|(_, r)| r)
+        .collect()
+}
+
+/// The grid positions of one part's points (all for `None`), in the order of its rows.
+pub fn part_positions(axes: &[Axis], chain: usize, shard: Option<Shard>) -> Vec<usize> {
+    part_chains(axes, chain, shard)
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
+/// Evaluates the grid of `axes` (the last axis varies fastest) around `base` with warm
+/// starts; `progress` is called once per finished point, from any thread.
 pub fn run(base: &Design, axes: &[Axis], progress: &(dyn Fn() + Sync)) -> Vec<Point> {
-    run_shard(base, axes, None, progress)
-}
-
-/// [`run`] on one part of the grid (all of it for `None`), in grid order.
-pub fn run_shard(
-    base: &Design,
-    axes: &[Axis],
-    shard: Option<Shard>,
-    progress: &(dyn Fn() + Sync),
-) -> Vec<Point> {
-    shard_points(axes, shard)
-        .into_par_iter()
-        .map(|values| {
-            let result = point_design(base, axes, &values)
-                .and_then(|d| evaluate(&d).map_err(|e| e.to_string()));
-            progress();
-            Point { values, result }
+    let options = Options {
+        shard: None,
+        uncertainty: None,
+        starts: Starts::Warm,
+    };
+    run_points(base, axes, &options, progress)
+        .into_iter()
+        .map(|(values, result)| Point {
+            values,
+            result: result.map(|(e, _)| e),
         })
         .collect()
 }
 
-/// The rows of sweep.csv for one part of the grid (all of it for `None`), with the robust
-/// band of each point under `uncertainty`; a point whose robust figures fail is a failed row.
+/// What a sweep run computes besides its grid.
+#[derive(Clone, Copy, Debug)]
+pub struct Options<'a> {
+    /// One part of the grid, or all of it.
+    pub shard: Option<Shard>,
+    /// The robust band of each point under this uncertainty.
+    pub uncertainty: Option<&'a Uncertainty>,
+    /// Warm chains or cold points.
+    pub starts: Starts,
+}
+
+/// The rows of sweep.csv for one part of the grid, with the robust band of each point under
+/// the options' uncertainty; a point whose robust figures fail is a failed row.
 pub fn run_rows(
     base: &Design,
     axes: &[Axis],
-    shard: Option<Shard>,
-    uncertainty: Option<&Uncertainty>,
+    options: &Options,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<Row> {
-    shard_points(axes, shard)
-        .into_par_iter()
-        .map(|values| {
-            let result = point_design(base, axes, &values).and_then(|d| {
-                let e = evaluate(&d).map_err(|e| e.to_string())?;
-                let band = uncertainty
-                    .map(|u| robust::evaluate(&d, u).map(|r| RowBand::of(&r)))
-                    .transpose()
-                    .map_err(|e| format!("robust figures: {e}"))?;
-                Ok(RowFigures {
-                    band,
-                    ..RowFigures::of(&e)
-                })
-            });
-            progress();
-            Row { values, result }
+    run_points(base, axes, options, progress)
+        .into_iter()
+        .map(|(values, result)| Row {
+            values,
+            result: result.map(|(e, band)| RowFigures {
+                band,
+                ..RowFigures::of(&e)
+            }),
         })
         .collect()
 }
 
-/// The grid's points in one part (all for `None`), in grid order.
-fn shard_points(axes: &[Axis], shard: Option<Shard>) -> Vec<Vec<f64>> {
-    grid(axes)
-        .into_iter()
-        .enumerate()
-        .filter(|(k, _)| shard.is_none_or(|s| s.holds(*k)))
-        .map(|(_, p)| p)
-        .collect()
+/// A point's evaluation and robust band, or why it failed.
+type PointResult = Result<(Evaluation, Option<RowBand>), String>;
+
+/// The part's points in grid order: its chains run in parallel, each chain's points in turn.
+fn run_points(
+    base: &Design,
+    axes: &[Axis],
+    options: &Options,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<(Vec<f64>, PointResult)> {
+    let grid = grid(axes);
+    let chains = part_chains(axes, options.starts.chain(), options.shard);
+    let done: Vec<Vec<(Vec<f64>, PointResult)>> = chains
+        .into_par_iter()
+        .map(|range| {
+            let mut warm = Warm::default();
+            grid[range]
+                .iter()
+                .map(|values| {
+                    let result = point_design(base, axes, values)
+                        .and_then(|d| warm.evaluate(&d, options.uncertainty));
+                    progress();
+                    (values.clone(), result)
+                })
+                .collect()
+        })
+        .collect();
+    done.into_iter().flatten().collect()
+}
+
+/// The steady states a chain's next point starts from: the nominal design's, and each robust
+/// sample's (the same sample at the previous point; `None` where it failed or at the start).
+#[derive(Default)]
+struct Warm {
+    nominal: Option<State>,
+    samples: Vec<Option<State>>,
+}
+
+impl Warm {
+    /// Evaluates `design` (and its band under `uncertainty`) from the kept states, keeping the
+    /// new ones.
+    fn evaluate(&mut self, design: &Design, uncertainty: Option<&Uncertainty>) -> PointResult {
+        let e = evaluate_warm(design, &mut self.nominal).map_err(|e| e.to_string())?;
+        let Some(u) = uncertainty else {
+            return Ok((e, None));
+        };
+        let designs = u
+            .designs(design)
+            .map_err(|e| format!("robust figures: {}", RobustError::Samples(e)))?;
+        self.samples.resize(designs.len(), None);
+        let results: Vec<Result<Evaluation, EvalError>> = designs
+            .par_iter()
+            .zip(self.samples.par_iter_mut())
+            .map(|(d, state)| evaluate_warm(d, state))
+            .collect();
+        let band = robust::summarise(&results).map_err(|e| format!("robust figures: {e}"))?;
+        Ok((e, Some(RowBand::of(&band))))
+    }
+}
+
+/// Evaluates `design` from `state` (the friction-free guess for `None`), replacing `state` by
+/// the new steady state, or by `None` when the evaluation fails.
+fn evaluate_warm(design: &Design, state: &mut Option<State>) -> Result<Evaluation, EvalError> {
+    let start = state.map_or(Start::SteadyGuess, Start::From);
+    let result = evaluate_keeping_state(design, start);
+    *state = result.as_ref().ok().map(|(_, z)| *z);
+    result.map(|(e, _)| e)
 }
 
 /// `base` with the axes' keys set to a point's values.
@@ -258,6 +372,8 @@ pub struct RowFigures {
     pub min_normal_force: f64,
     /// Whether the robot lifts off.
     pub separated: bool,
+    /// Drive periods the nominal design took to settle: fewer from a warm start.
+    pub settle_periods: u64,
     /// The robust columns, in a sweep under uncertainty.
     pub band: Option<RowBand>,
 }
@@ -269,6 +385,7 @@ impl RowFigures {
             mean_power: e.mean_power,
             min_normal_force: e.min_normal_force,
             separated: e.separated,
+            settle_periods: e.settle_periods,
             band: None,
         }
     }
@@ -293,16 +410,18 @@ impl From<&Point> for Row {
 }
 
 /// The figure columns of sweep.csv, after the swept keys.
-pub const FIGURE_COLUMNS: [&str; 5] = [
+pub const FIGURE_COLUMNS: [&str; 6] = [
     "mean_velocity",
     "mean_power",
     "min_normal_force",
     "separated",
+    "settle_periods",
     "error",
 ];
 
 /// The sweep as CSV: the swept keys, then `mean_velocity`, `mean_power`, `min_normal_force`,
-/// `separated` (SI units), and `error`: empty for an evaluated point; for a failed one, why it
+/// `separated` (SI units), `settle_periods` (drive periods the point took to settle), and
+/// `error`: empty for an evaluated point; for a failed one, why it
 /// failed, with the figures left empty (never NaN). Numbers are written in their shortest
 /// exact form, so [`from_csv`] reads back the same values. A `banded` sweep (under
 /// uncertainty) adds [`band_columns`], empty for a failed point.
@@ -319,6 +438,7 @@ pub fn to_csv(axes: &[Axis], rows: &[Row], banded: bool) -> Result<Vec<u8>, csv:
                     format!("{:e}", e.mean_power),
                     format!("{:e}", e.min_normal_force),
                     e.separated.to_string(),
+                    e.settle_periods.to_string(),
                     String::new(),
                 ]);
                 if let Some(b) = e.band.filter(|_| banded) {
@@ -327,7 +447,7 @@ pub fn to_csv(axes: &[Axis], rows: &[Row], banded: bool) -> Result<Vec<u8>, csv:
                 }
             }
             Err(why) => {
-                row.extend(["", "", "", ""].map(String::from));
+                row.extend(["", "", "", "", ""].map(String::from));
                 row.push(why.clone());
             }
         }
@@ -381,25 +501,31 @@ pub fn from_csv(axes: &[Axis], bytes: &[u8], banded: bool) -> Result<Vec<Row>, S
             ));
         }
         let values = (0..n).map(number).collect::<Result<Vec<f64>, String>>()?;
-        let result = if record[n + 4].is_empty() {
+        let result = if record[n + 5].is_empty() {
             Ok(RowFigures {
                 mean_velocity: number(n)?,
                 mean_power: number(n + 1)?,
                 min_normal_force: number(n + 2)?,
                 separated: record[n + 3] == *"true",
+                settle_periods: record[n + 4].parse().map_err(|_| {
+                    format!(
+                        "line {line}: `{}` is not a number of periods",
+                        crate::model::text::cut(&record[n + 4])
+                    )
+                })?,
                 band: if banded {
-                    let at = |f: usize, s: usize| number(n + 5 + 3 * f + s);
+                    let at = |f: usize, s: usize| number(n + 6 + 3 * f + s);
                     let row = |f| Ok::<_, String>([at(f, 0)?, at(f, 1)?, at(f, 2)?]);
                     Some(RowBand {
                         stats: [row(0)?, row(1)?, row(2)?],
-                        separation_probability: number(n + 14)?,
+                        separation_probability: number(n + 15)?,
                     })
                 } else {
                     None
                 },
             })
         } else {
-            Err(record[n + 4].to_string())
+            Err(record[n + 5].to_string())
         };
         rows.push(Row { values, result });
     }

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 use std::process::{Command, Output};
-use stickslip::sweep::Shard;
+use stickslip::sweep::{chains, part_chains, part_positions, Axis, Shard, CHAIN};
 
 const BIN: &str = env!("CARGO_BIN_EXE_stickslip");
 const FILES: [&str; 4] = [
@@ -64,19 +64,41 @@ fn assert_same_files(a: &Path, b: &Path) {
 }
 
 #[test]
-fn shards_cover_the_grid_once_and_parse_only_i_of_n() {
-    for (count, total) in [(1, 7), (3, 7), (4, 4), (5, 3)] {
-        let mut seen = vec![0; total];
-        let mut lens = 0;
-        for index in 1..=count {
-            let s = Shard { index, count };
-            (0..total)
-                .filter(|&k| s.holds(k))
-                .for_each(|k| seen[k] += 1);
-            assert_eq!(s.len(total), (0..total).filter(|&k| s.holds(k)).count());
-            lens += s.len(total);
+fn parts_hold_whole_chains_that_cover_the_grid_once_and_shards_parse_only_i_of_n() {
+    let shapes: [(usize, usize, usize); 5] =
+        [(7, 1, 1), (7, 1, 3), (20, 2, 4), (3, 1, 5), (61, 8, 7)];
+    for (steps, lines, count) in shapes {
+        let mut axes = vec![Axis::linear("frequency", 5e3, 20e3, steps).unwrap()];
+        if lines > 1 {
+            let amplitudes = (1..=lines).map(|i| 20.0 * i as f64).collect();
+            axes.insert(0, Axis::list("amplitude", amplitudes).unwrap());
         }
-        assert!(seen.iter().all(|&n| n == 1) && lens == total);
+        let total = steps * lines;
+        for chain in [1, CHAIN] {
+            let all = chains(&axes, chain);
+            // In grid order, consecutive, at most `chain` long, never across a line.
+            assert_eq!(
+                all.iter().cloned().flatten().collect::<Vec<_>>(),
+                (0..total).collect::<Vec<_>>()
+            );
+            for r in &all {
+                assert!(
+                    r.len() <= chain && r.start / steps == (r.end - 1) / steps,
+                    "{r:?}"
+                );
+            }
+            assert_eq!(all.len(), lines * steps.div_ceil(chain));
+            let mut seen = vec![0; total];
+            for index in 1..=count {
+                let shard = Some(Shard { index, count });
+                let held = part_chains(&axes, chain, shard);
+                assert!(held.iter().all(|r| all.contains(r)));
+                part_positions(&axes, chain, shard)
+                    .into_iter()
+                    .for_each(|k| seen[k] += 1);
+            }
+            assert!(seen.iter().all(|&n| n == 1), "{steps}x{lines}/{count}");
+        }
     }
     assert_eq!(Shard::parse("2/4"), Ok(Shard { index: 2, count: 4 }));
     for bad in ["0/2", "3/2", "2", "a/b", "1/0", "1/100001"] {
@@ -85,6 +107,63 @@ fn shards_cover_the_grid_once_and_parse_only_i_of_n() {
             "{bad}"
         );
     }
+}
+
+#[test]
+fn parts_that_split_the_chains_unevenly_merge_to_the_unsharded_run_warm_or_cold() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Two lines of 10 points: chains of 8 and 2 on each, 4 chains over 4 parts.
+    let base = [
+        "sweep",
+        "frequency-amplitude",
+        "--steps",
+        "10",
+        "--amplitudes",
+        "40,160",
+    ];
+    let sweep = |out: &str, extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend(["--out", out]);
+        args.extend(extra);
+        ok(run(d, &args));
+    };
+    for (tag, cold) in [("w", &[][..]), ("c", &["--cold"][..])] {
+        sweep(&format!("{tag}whole"), cold);
+        let mut merge = vec!["merge".to_string()];
+        for i in 1..=4 {
+            let (out, shard) = (format!("{tag}{i}"), format!("{i}/4"));
+            sweep(&out, &[cold, &["--shard", &shard][..]].concat());
+            merge.push(out);
+        }
+        let rows = |i: usize| {
+            std::fs::read_to_string(d.join(format!("{tag}{i}/sweep.csv")))
+                .unwrap()
+                .lines()
+                .count()
+                - 1
+        };
+        let expected = if cold.is_empty() {
+            [8, 2, 8, 2]
+        } else {
+            [5, 5, 5, 5]
+        };
+        assert_eq!([rows(1), rows(2), rows(3), rows(4)], expected, "{tag}");
+        merge.extend(["--out".into(), format!("{tag}merged")]);
+        ok(run(
+            d,
+            &merge.iter().map(String::as_str).collect::<Vec<_>>(),
+        ));
+        assert_same_files(
+            &d.join(format!("{tag}whole")),
+            &d.join(format!("{tag}merged")),
+        );
+    }
+    // A warm part and a cold part are parts of different sweeps.
+    let out = run(d, &["merge", "w1", "c2", "w3", "w4", "--out", "mixed"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("c2 is a part of another sweep"));
+    assert!(!d.join("mixed").exists());
 }
 
 #[test]
@@ -158,7 +237,7 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
         (vec!["whole"], "whole/shard.json: cannot read"),
         (
             vec!["p1", "damaged"],
-            "damaged/sweep.csv:2: `8.75x` is not a number",
+            "damaged/sweep.csv:2: `5x` is not a number",
         ),
     ] {
         let mut args = vec!["merge"];
@@ -184,7 +263,7 @@ fn a_robust_sweep_merges_identically_and_a_part_under_other_uncertainty_is_forei
             "sweep",
             "phase",
             "--steps",
-            "7",
+            "12",
             "--uncertainty",
             file,
             "--out",

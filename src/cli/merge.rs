@@ -5,7 +5,7 @@
 use super::sweep::{identity, report, whole_files, write_outputs, SHARD_FILE};
 use super::{check_out_folder, InputError};
 use crate::model::text::cut;
-use crate::sweep::{from_csv, grid, Axis, Row, Shard};
+use crate::sweep::{from_csv, grid, part_positions, Axis, Row, Shard};
 use crate::Design;
 use anyhow::Context;
 use serde_json::Value;
@@ -41,8 +41,8 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         .iter()
         .map(|d| read_part(d))
         .collect::<Result<Vec<Part>, InputError>>()?;
-    let (axes, design, size) = sweep_of(&parts[0])?;
-    let rows = join(&parts, &axes)?;
+    let (axes, design, size, chain) = sweep_of(&parts[0])?;
+    let rows = join(&parts, &axes, chain)?;
     let banded = !parts[0].sweep["uncertainty"].is_null();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
@@ -80,7 +80,7 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
         sweep: v["sweep"].clone(),
         rows: Vec::new(),
     };
-    let (axes, _, _) = sweep_of(&part)?;
+    let (axes, ..) = sweep_of(&part)?;
     let banded = !part.sweep["uncertainty"].is_null();
     let rows = from_csv(&axes, &bytes, banded).map_err(|m| {
         InputError(format!("{}:{m}", csv_file.display()).replacen(":line ", ":", 1))
@@ -88,10 +88,11 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
     Ok(Part { rows, ..part })
 }
 
-/// What a part records of its sweep: the axes, the base design and the plot size.
-type SweepOf = (Vec<Axis>, Design, (u32, u32));
+/// What a part records of its sweep: the axes, the base design, the plot size and the points
+/// per warm-start chain.
+type SweepOf = (Vec<Axis>, Design, (u32, u32), usize);
 
-/// The axes, base design and plot size a part records.
+/// The axes, base design, plot size and chain length a part records.
 fn sweep_of(part: &Part) -> Result<SweepOf, InputError> {
     let bad = || {
         InputError(format!(
@@ -122,15 +123,20 @@ fn sweep_of(part: &Part) -> Result<SweepOf, InputError> {
             .and_then(|n| u32::try_from(n).ok())
     };
     let size = (side(0).ok_or_else(bad)?, side(1).ok_or_else(bad)?);
+    let chain = part.sweep["chain"]
+        .as_u64()
+        .and_then(|n| usize::try_from(n).ok())
+        .filter(|&n| n >= 1)
+        .ok_or_else(bad)?;
     // The record must be what `sweep` writes for these, so nothing in it is ignored.
-    if identity(&axes, &design, size, &part.sweep["uncertainty"]) != part.sweep {
+    if identity(&axes, &design, size, &part.sweep["uncertainty"], chain) != part.sweep {
         return Err(bad());
     }
-    Ok((axes, design, size))
+    Ok((axes, design, size, chain))
 }
 
 /// The rows of the whole grid, in order, from parts that are exactly the N parts of one sweep.
-fn join(parts: &[Part], axes: &[Axis]) -> Result<Vec<Row>, InputError> {
+fn join(parts: &[Part], axes: &[Axis], chain: usize) -> Result<Vec<Row>, InputError> {
     let first = &parts[0];
     let n = first.shard.count;
     let mut by_index: Vec<Option<&Part>> = vec![None; n];
@@ -168,29 +174,34 @@ fn join(parts: &[Part], axes: &[Axis]) -> Result<Vec<Row>, InputError> {
             first.points
         )));
     }
-    let parts: Vec<&Part> = by_index.into_iter().flatten().collect();
-    for p in &parts {
-        if p.rows.len() != p.shard.len(grid.len()) {
+    // Each part's rows are its chains' points in order: place them at their grid positions.
+    let mut rows: Vec<Option<(&Part, usize, &Row)>> = vec![None; grid.len()];
+    for p in by_index.into_iter().flatten() {
+        let positions = part_positions(axes, chain, Some(p.shard));
+        if p.rows.len() != positions.len() {
             return Err(InputError(format!(
                 "{}/sweep.csv: {} rows, part {}/{n} of {} points has {}",
                 p.dir.display(),
                 p.rows.len(),
                 p.shard.index,
                 grid.len(),
-                p.shard.len(grid.len())
+                positions.len()
             )));
+        }
+        for (j, (k, row)) in positions.into_iter().zip(&p.rows).enumerate() {
+            rows[k] = Some((p, j, row));
         }
     }
     grid.iter()
+        .zip(rows)
         .enumerate()
-        .map(|(k, values)| {
-            let p = parts[k % n];
-            let row = &p.rows[k / n];
+        .map(|(k, (values, slot))| {
+            let (p, j, row) = slot.expect("the parts' positions cover the grid");
             if row.values != *values {
                 return Err(InputError(format!(
                     "{}/sweep.csv: row {} is not the grid's point {}",
                     p.dir.display(),
-                    k / n + 1,
+                    j + 1,
                     k + 1
                 )));
             }

@@ -5,7 +5,9 @@ use crate::model::preset::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
 use crate::report::plots::{line_plot, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
-use crate::sweep::{run_rows, to_csv, Axis, Row, Shard, BAND_FIGURES};
+use crate::sweep::{
+    part_positions, run_rows, to_csv, Axis, Options, Row, Shard, Starts, BAND_FIGURES,
+};
 use anyhow::Context;
 use std::f64::consts::PI;
 use std::io::Write;
@@ -75,6 +77,11 @@ pub struct Args {
     /// `[uncertainty]` section (default: the preset's, if it has one).
     #[arg(long, value_name = "FILE")]
     uncertainty: Option<PathBuf>,
+    /// Start every point from the friction-free guess instead of its neighbour's steady state
+    /// (the baseline the warm chains are measured against; figures agree within the accuracy
+    /// test's tolerances, not to the bit).
+    #[arg(long)]
+    cold: bool,
 }
 
 /// The file of a part that says which sweep it belongs to and which part it is.
@@ -83,13 +90,14 @@ pub(super) const SHARD_FILE: &str = "shard.json";
 /// The plots of a whole sweep.
 pub(super) const PLOT_FILES: [&str; 3] = ["velocity.svg", "power.svg", "min_normal_force.svg"];
 
-/// What makes two parts parts of the same sweep: the axes, every setting of the base design and
-/// the plot size.
+/// What makes two parts parts of the same sweep: the axes, every setting of the base design,
+/// the plot size, the uncertainty and the points per warm-start chain (1 for `--cold`).
 pub(super) fn identity(
     axes: &[Axis],
     design: &crate::Design,
     size: (u32, u32),
     uncertainty: &serde_json::Value,
+    chain: usize,
 ) -> serde_json::Value {
     let settings: serde_json::Map<String, serde_json::Value> = crate::model::PARAMS
         .iter()
@@ -101,6 +109,7 @@ pub(super) fn identity(
         .collect();
     serde_json::json!({
         "axes": axes, "settings": settings, "size": [size.0, size.1], "uncertainty": uncertainty,
+        "chain": chain,
     })
 }
 
@@ -159,16 +168,24 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let grid_size = axes.iter().map(|a| a.values.len()).product::<usize>();
-    let total = args.shard.map_or(grid_size, |s| s.len(grid_size)) as u64;
+    let starts = if args.cold {
+        Starts::Cold
+    } else {
+        Starts::Warm
+    };
+    let total = part_positions(&axes, starts.chain(), args.shard).len() as u64;
     let bar = indicatif::ProgressBar::new(total);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} designs {per_sec}")
             .expect("valid template"),
     );
     let started = Instant::now();
-    let rows = run_rows(&design, &axes, args.shard, uncertainty.as_ref(), &|| {
-        bar.inc(1)
-    });
+    let options = Options {
+        shard: args.shard,
+        uncertainty: uncertainty.as_ref(),
+        starts,
+    };
+    let rows = run_rows(&design, &axes, &options, &|| bar.inc(1));
     let banded = uncertainty.is_some();
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
@@ -181,7 +198,7 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
         Some(shard) => {
             let part = serde_json::json!({
                 "shard": shard.index, "of": shard.count, "points": grid_size,
-                "sweep": identity(&axes, &design, size, &uncertainty.as_ref().map(crate::robust::describe).into()),
+                "sweep": identity(&axes, &design, size, &uncertainty.as_ref().map(crate::robust::describe).into(), starts.chain()),
             });
             let text = serde_json::to_string_pretty(&part)? + "\n";
             vec![
