@@ -223,8 +223,10 @@ fn a_sweep_under_uncertainty_writes_the_band_columns_and_draws_the_band() {
     let dir = tempfile::tempdir().unwrap();
     let preset = format!("{MU_UNIFORM}samples = 8\n");
     std::fs::write(dir.path().join("p.toml"), preset).unwrap();
+    // Cold starts, so that each row is bit for bit its design's own evaluation (warm chains
+    // agree within the accuracy tolerances: tests/sweep.rs).
     let args = [
-        "sweep", "phase", "--steps", "5", "--preset", "p.toml", "--out", "s",
+        "sweep", "phase", "--steps", "5", "--cold", "--preset", "p.toml", "--out", "s",
     ];
     let out = stickslip(dir.path(), &args, "");
     assert!(

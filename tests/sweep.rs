@@ -5,7 +5,7 @@ use std::f64::consts::PI;
 use std::process::Command;
 use stickslip::dynamics::steady_min_normal_force;
 use stickslip::plan::{plan, Limits, Plan};
-use stickslip::sweep::{run, Axis};
+use stickslip::sweep::{chains, run, run_rows, Axis, Options, Row, RowFigures, Starts, CHAIN};
 use stickslip::Design;
 
 fn figures(points: &[stickslip::sweep::Point]) -> Vec<stickslip::Evaluation> {
@@ -95,7 +95,7 @@ fn frequency_amplitude_sweep_writes_csv_and_valid_svg_with_a_series_per_amplitud
     let csv = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
     assert_eq!(
         csv.lines().next().unwrap(),
-        "amplitude,frequency,mean_velocity,mean_power,min_normal_force,separated,error"
+        "amplitude,frequency,mean_velocity,mean_power,min_normal_force,separated,settle_periods,error"
     );
     assert_eq!(csv.lines().count(), 1 + 8 * 13);
     for file in ["velocity.svg", "power.svg", "min_normal_force.svg"] {
@@ -202,4 +202,92 @@ fn an_unreachable_velocity_is_reported_with_the_fastest_reachable() {
     let r = stickslip(&["plan", "--velocity", "0.05"]);
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("unit"));
+}
+
+/// The paper's frequency × amplitude grid (61 × 8) around Table 4.
+fn frequency_amplitude() -> [Axis; 2] {
+    let amplitudes = (1..=8).map(|i| 20.0 * i as f64).collect();
+    [
+        Axis::list("amplitude", amplitudes).unwrap(),
+        Axis::linear("frequency", 5e3, 20e3, 61).unwrap(),
+    ]
+}
+
+fn rows(axes: &[Axis], starts: Starts, u: Option<&stickslip::robust::Uncertainty>) -> Vec<Row> {
+    let options = Options {
+        shard: None,
+        uncertainty: u,
+        starts,
+    };
+    run_rows(&Design::table4(), axes, &options, &|| {})
+}
+
+fn ok(r: &Row) -> &RowFigures {
+    r.result.as_ref().expect("every point evaluates")
+}
+
+/// Whether a warm figure agrees with the cold one within the box accuracy test's tolerances:
+/// 0.5 % v̄ (of at least a thousandth of Table 4's), 0.5 % P̄, 0.1 % N_min.
+fn agree(warm: [f64; 3], cold: [f64; 3]) -> bool {
+    let v_scale = cold[0].abs().max(1e-3 * 0.0776e-3);
+    (warm[0] - cold[0]).abs() < 5e-3 * v_scale
+        && (warm[1] - cold[1]).abs() < 5e-3 * cold[1].abs()
+        && (warm[2] - cold[2]).abs() < 1e-3 * cold[2].abs()
+}
+
+#[test]
+fn a_warm_sweep_agrees_with_the_cold_one_and_settles_in_fewer_periods() {
+    let axes = frequency_amplitude();
+    let (warm, cold) = (
+        rows(&axes, Starts::Warm, None),
+        rows(&axes, Starts::Cold, None),
+    );
+    assert_eq!(warm.len(), 61 * 8);
+    for (w, c) in warm.iter().zip(&cold) {
+        assert_eq!(w.values, c.values);
+        let (w, c) = (ok(w), ok(c));
+        let figures = |e: &RowFigures| [e.mean_velocity, e.mean_power, e.min_normal_force];
+        assert!(agree(figures(w), figures(c)), "{w:?} vs {c:?}");
+        assert_eq!(w.separated, c.separated);
+    }
+    // Each chain's first point starts cold, so it is the cold point bit for bit.
+    for r in chains(&axes, CHAIN) {
+        assert_eq!(warm[r.start], cold[r.start]);
+        assert!(r.len() <= CHAIN);
+    }
+    let periods = |rows: &[Row]| rows.iter().map(|r| ok(r).settle_periods).sum::<u64>();
+    let (pw, pc) = (periods(&warm), periods(&cold));
+    assert!(pw * 10 < pc * 9, "warm {pw} settle periods, cold {pc}");
+}
+
+#[test]
+fn a_warm_sweep_is_the_same_on_one_thread_and_two() {
+    let axes = [Axis::linear("phase", 0.0, 2.0 * PI, 19).unwrap()];
+    let u = stickslip::robust::from_preset(
+        "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\nsamples = 4\n",
+        "u.toml",
+    )
+    .unwrap()
+    .unwrap();
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| rows(&axes, Starts::Warm, Some(&u)))
+    };
+    let one = on(1);
+    assert_eq!(one, on(2));
+    // The band's samples start warm too, and agree with cold starts.
+    let cold = rows(&axes, Starts::Cold, Some(&u));
+    for (w, c) in one.iter().zip(&cold) {
+        let (wb, cb) = (ok(w).band.unwrap(), ok(c).band.unwrap());
+        for stat in ["mean", "p05", "p95"] {
+            let of = |b: &stickslip::sweep::RowBand| {
+                ["mean_velocity", "mean_power", "min_normal_force"].map(|f| b.get(f, stat).unwrap())
+            };
+            assert!(agree(of(&wb), of(&cb)), "{stat}: {wb:?} vs {cb:?}");
+        }
+        assert_eq!(wb.separation_probability, cb.separation_probability);
+    }
 }
