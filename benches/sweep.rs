@@ -7,8 +7,11 @@
 //! pair, so that a machine whose speed drifts (other work on it) moves both alike; the table
 //! quotes medians.
 
+use rayon::prelude::*;
 use std::hint::black_box;
 use std::time::Instant;
+use stickslip::dynamics::{Start, State};
+use stickslip::metrics::{evaluate, evaluate_keeping_state};
 use stickslip::plan::{plan, Limits};
 use stickslip::sweep::{run_rows, Axis, Options, Row, Starts};
 use stickslip::Design;
@@ -67,6 +70,47 @@ fn pairs(default: usize) -> usize {
         .unwrap_or(default)
 }
 
+/// The floor of any warm start: every point of the grid from its own steady state (computed
+/// beforehand, untimed) against the cold start, in parallel over the points.
+fn exact_start_row(axes: &[Axis]) {
+    let designs: Vec<Design> = stickslip::sweep::grid(axes)
+        .iter()
+        .map(|p| {
+            let mut d = Design::table4();
+            d.set("amplitude", p[0]).unwrap();
+            d.set("frequency", p[1]).unwrap();
+            d
+        })
+        .collect();
+    let steady: Vec<State> = designs
+        .par_iter()
+        .map(|d| evaluate_keeping_state(d, Start::SteadyGuess).unwrap().1)
+        .collect();
+    let from_steady = || -> Vec<u64> {
+        designs
+            .par_iter()
+            .zip(&steady)
+            .map(|(d, z)| {
+                evaluate_keeping_state(d, Start::From(*z))
+                    .unwrap()
+                    .0
+                    .settle_periods
+            })
+            .collect()
+    };
+    let periods = from_steady().iter().sum::<u64>() as f64 / designs.len() as f64;
+    let (w, c, r) = paired(
+        pairs(7),
+        &mut || drop(black_box(from_steady())),
+        &mut || {
+            drop(black_box(
+                designs.par_iter().map(evaluate).collect::<Vec<_>>(),
+            ))
+        },
+    );
+    println!("| the same, each point from its own steady state (the floor) | {w:.3} ({periods:.2} a point) | {c:.3} | {r:.2}x |");
+}
+
 fn main() {
     let threads = rayon::current_num_threads();
     println!("\n{threads} threads; medians of paired runs (warm, then cold)\n");
@@ -92,6 +136,7 @@ fn main() {
     println!(
         "| sweep frequency-amplitude (61 × 8) | {w:.3} ({pw:.2} a point) | {c:.3} ({pc:.2} a point) | {r:.2}x |"
     );
+    exact_start_row(&axes);
     let base = Design::table4();
     let warm = Limits::default();
     let cold = Limits {
