@@ -145,8 +145,12 @@ fn main() {
     };
     let (w, c, r) = paired(
         pairs(3),
-        &mut || drop(black_box(plan(&base, 0.05e-3, &warm))),
-        &mut || drop(black_box(plan(&base, 0.05e-3, &cold))),
+        &mut || {
+            black_box(plan(&base, 0.05e-3, &warm));
+        },
+        &mut || {
+            black_box(plan(&base, 0.05e-3, &cold));
+        },
     );
     println!("| plan --velocity 0.05mm/s | {w:.3} | {c:.3} | {r:.2}x |");
 }

@@ -4,7 +4,7 @@
 //! Results are deterministic whatever the thread count or the sharding, since the chains are
 //! fixed by the grid alone.
 
-use crate::dynamics::{Start, State};
+use crate::dynamics::{Integrator, Start, State};
 use crate::metrics::{evaluate_keeping_state, EvalError, Evaluation};
 use crate::model::{spec, Design};
 use crate::robust::{self, RobustError, RobustFigures, Uncertainty};
@@ -298,12 +298,19 @@ impl Warm {
     }
 }
 
-/// Evaluates `design` from `state` (the friction-free guess for `None`), replacing `state` by
-/// the new steady state, or by `None` when the evaluation fails.
-fn evaluate_warm(design: &Design, state: &mut Option<State>) -> Result<Evaluation, EvalError> {
-    let start = state.map_or(Start::SteadyGuess, Start::From);
+/// Evaluates `design` from the friction-free guess plus `deviation`, what friction made of the
+/// previous point's guess (the guess alone for `None`), and replaces `deviation` by this
+/// point's, or by `None` when the evaluation fails. Carrying the deviation rather than the state
+/// lets the friction-free part follow the design: a phase step turns the whole orbit, which
+/// the neighbour's state does not, and the guess does exactly.
+fn evaluate_warm(design: &Design, deviation: &mut Option<State>) -> Result<Evaluation, EvalError> {
+    let guess = {
+        let integ = Integrator::new(design, Start::SteadyGuess);
+        integ.system().to_si(integ.state())
+    };
+    let start = deviation.map_or(Start::SteadyGuess, |dz| Start::From(guess + dz));
     let result = evaluate_keeping_state(design, start);
-    *state = result.as_ref().ok().map(|(_, z)| *z);
+    *deviation = result.as_ref().ok().map(|(_, z)| z - guess);
     result.map(|(e, _)| e)
 }
 
