@@ -1,6 +1,7 @@
 //! The paper's sweeps (Sections 5 and 6): vary one or two keys around a fixed design and
 //! evaluate every point, in order. Points run in chains of [`CHAIN`] neighbours along the last
-//! axis, each starting from the steady state of the one before; the chains run in parallel.
+//! axis, each starting from its own friction-free guess plus what friction made of the one
+//! before's (its steady state less its guess); the chains run in parallel.
 //! Results are deterministic whatever the thread count or the sharding, since the chains are
 //! fixed by the grid alone.
 
@@ -94,7 +95,8 @@ pub fn grid(axes: &[Axis]) -> Vec<Vec<f64>> {
 }
 
 /// Points of a warm-start chain: a run of consecutive points along the last axis, each
-/// starting from the steady state of the one before (the first from the friction-free guess).
+/// starting from the one before's steady state, carried as its deviation from the friction-free
+/// guess ([`evaluate_warm`]); the first starts from the guess alone.
 /// A fixed length, so that the chains, and with them every result, are the same whatever the
 /// thread count or the parts a sweep is split into; 8 keeps 7 points in 8 warm and gives even a
 /// one-axis sweep of 31 points 4 chains to run in parallel.
@@ -103,7 +105,8 @@ pub const CHAIN: usize = 8;
 /// How the points of a sweep start.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Starts {
-    /// In chains of [`CHAIN`] points, each from its neighbour's steady state.
+    /// In chains of [`CHAIN`] points, each from its neighbour's steady state (as a deviation
+    /// from the friction-free guess).
     Warm,
     /// Every point from the friction-free guess (`--cold`, the baseline): chains of one point.
     Cold,
