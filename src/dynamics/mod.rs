@@ -85,7 +85,9 @@ const CHECK_EVERY: u64 = 256;
 
 /// Most event functionals of one mode (both contacts stuck: two each, and lift-off).
 const MAX_EVENTS: usize = 5;
-/// Rows of [`ModeData::watch`]: the functionals, then their time derivatives.
+/// Rows of [`ModeData::watch`]: the functionals, then their time derivatives, each block
+/// [`MAX_EVENTS`] rows long and padded with zeros (a zero row never fires, so the step's quiet
+/// test runs over a fixed length, unrolled).
 type Watch = nalgebra::SMatrix<f64, { 2 * MAX_EVENTS }, { system::DIM }>;
 type WatchValues = nalgebra::SVector<f64, { 2 * MAX_EVENTS }>;
 
@@ -93,11 +95,11 @@ struct ModeData {
     a: SparseSystem,
     /// Transition over a quarter step, kept so that a grid refined twofold (the measurement
     /// window's) finds its half and full steps already computed; `None` once used so.
-    quarter: Option<Matrix>,
-    half: Matrix,
-    full: Matrix,
+    quarter: Option<Transition>,
+    half: Transition,
+    full: Transition,
     events: Vec<Event>,
-    /// Event functionals stacked: rows `0..n` are `w`, rows `n..2n` are `w·A`.
+    /// Event functionals stacked: row `j` is event `j`'s `w`, row `MAX_EVENTS + j` its `w·A`.
     watch: Watch,
 }
 
@@ -117,22 +119,22 @@ impl ModeData {
     /// at the end, at the midpoint, or on the Hermite cubic through both ends, which catches a
     /// crossing and return within the step.
     fn may_fire(&self, v0: &WatchValues, mid: Option<&State>, v1: &WatchValues, h: f64) -> bool {
-        let n = self.events.len();
-        let (g0, g1) = (&v0.as_slice()[..n], &v1.as_slice()[..n]);
-        let (d0, d1) = (&v0.as_slice()[n..2 * n], &v1.as_slice()[n..2 * n]);
+        let (g0, d0) = v0.as_slice().split_at(MAX_EVENTS);
+        let (g1, d1) = v1.as_slice().split_at(MAX_EVENTS);
         let third = h / 3.0;
         // The Bézier hull of the cubic: if no control point is positive, nothing can fire.
-        let quiet = (0..n).all(|j| {
-            g0[j]
+        let mut quiet = true;
+        for j in 0..MAX_EVENTS {
+            let hull = g0[j]
                 .max(g1[j])
                 .max(g0[j] + d0[j] * third)
-                .max(g1[j] - d1[j] * third)
-                <= 0.0
-        });
+                .max(g1[j] - d1[j] * third);
+            quiet &= hull <= 0.0;
+        }
         if quiet && mid.is_none() {
             return false;
         }
-        (0..n).any(|j| {
+        (0..self.events.len()).any(|j| {
             g1[j] > 0.0
                 || mid.is_some_and(|m| self.events[j].w.dot(m) > 0.0)
                 || hermite_positive(g0[j], d0[j] * h, g1[j], d1[j] * h)
@@ -351,18 +353,24 @@ impl Integrator {
         let i = mode.index();
         if self.modes[i].is_none() {
             let a = self.system.matrix(mode);
-            let quarter = (a * (0.25 * self.h)).exp();
+            let sparse = SparseSystem::new(&a);
+            let quarter = sparse.propagator(0.25 * self.h, self.taylor_terms(0.25 * self.h));
             let half = quarter * quarter;
             let full = half * half;
+            let (quarter, half, full) = (
+                Transition::new(quarter),
+                Transition::new(half),
+                Transition::new(full),
+            );
             let events = self.system.events(mode, &a);
             debug_assert!(events.len() <= MAX_EVENTS);
             let mut watch = Watch::zeros();
             for (j, e) in events.iter().enumerate() {
                 watch.set_row(j, &e.w.transpose());
-                watch.set_row(events.len() + j, &e.wa.transpose());
+                watch.set_row(MAX_EVENTS + j, &e.wa.transpose());
             }
             self.modes[i] = Some(ModeData {
-                a: SparseSystem::new(&a),
+                a: sparse,
                 quarter: Some(quarter),
                 half,
                 full,
@@ -401,13 +409,13 @@ impl Integrator {
             let observing = observer.is_some();
             let md = self.mode_data(mode);
             let (mid, end) = if observing {
-                let mid = md.half * z0;
-                (Some(mid), md.half * mid)
+                let mid = md.half.apply(&z0);
+                (Some(mid), md.half.apply(&mid))
             } else {
-                (None, md.full * z0)
+                (None, md.full.apply(&z0))
             };
-            let v0 = start_values.unwrap_or_else(|| md.watch * z0);
-            let v1 = md.watch * end;
+            let v0 = start_values.unwrap_or_else(|| product(&md.watch, &z0));
+            let v1 = product(&md.watch, &end);
             if md.may_fire(&v0, mid.as_ref(), &v1, h) {
                 if observing {
                     self.advance_within_step(h, observer)?;
@@ -445,9 +453,9 @@ impl Integrator {
         for _ in 0..2 {
             let (z0, mode) = (self.z, self.mode);
             let md = self.mode_data(mode);
-            let end = md.half * z0;
-            let start = v0.take().unwrap_or_else(|| md.watch * z0);
-            let v1 = md.watch * end;
+            let end = md.half.apply(&z0);
+            let start = v0.take().unwrap_or_else(|| product(&md.watch, &z0));
+            let v1 = product(&md.watch, &end);
             if md.may_fire(&start, None, &v1, half) {
                 self.advance_within_step(half, &mut None)?;
             } else {
@@ -502,6 +510,7 @@ impl Integrator {
         duration: f64,
         observer: &mut Option<&mut dyn Observer>,
     ) -> Result<(), SimError> {
+        if observer.is_some() {}
         let mut remaining = duration;
         let mut fired = 0;
         while remaining > 0.0 {
@@ -513,11 +522,13 @@ impl Integrator {
             let md = &self.modes[mode.index()].as_ref().expect("filled above");
             let series = TaylorSeries::new(&md.a, &z0, terms, buffer);
             let full_end = series.at(remaining);
-            let (v0, v1) = (md.watch * z0, md.watch * full_end);
-            let n = md.events.len();
+            let (v0, v1) = (product(&md.watch, &z0), product(&md.watch, &full_end));
             let mut first: Option<(f64, EventKind)> = None;
             for (j, e) in md.events.iter().enumerate() {
-                let (d0, d1) = (v0[n + j] * remaining, v1[n + j] * remaining);
+                let (d0, d1) = (
+                    v0[MAX_EVENTS + j] * remaining,
+                    v1[MAX_EVENTS + j] * remaining,
+                );
                 if v1[j] <= 0.0 && !hermite_positive(v0[j], d0, v1[j], d1) {
                     continue;
                 }
@@ -529,6 +540,7 @@ impl Integrator {
                     && v0[j] <= v0[j] + d0 / 3.0
                     && v0[j] + d0 / 3.0 <= v1[j] - d1 / 3.0
                     && v1[j] - d1 / 3.0 <= v1[j];
+                if single {}
                 if let Some(t) = series.first_root(&e.w, limit, single) {
                     first = Some((t, e.kind));
                 }
@@ -635,6 +647,23 @@ impl SparseSystem {
         }
     }
 
+    /// `exp(A·span)` by its Taylor series, `terms` terms, each a sparse product per column:
+    /// about a fifth of the work of a Padé approximant of the dense matrix. `span` is a quarter
+    /// step, where the series converges fast (see [`Integrator::taylor_terms`]).
+    fn propagator(&self, span: f64, terms: usize) -> Matrix {
+        let identity = Matrix::identity();
+        let mut columns: [State; system::DIM] = std::array::from_fn(|j| identity.column(j).into());
+        let mut sum = columns;
+        for k in 1..=terms {
+            let scale = span / k as f64;
+            for (term, total) in columns.iter_mut().zip(sum.iter_mut()) {
+                *term = self.apply(term) * scale;
+                *total += *term;
+            }
+        }
+        Matrix::from_columns(&sum)
+    }
+
     #[inline]
     fn apply(&self, z: &State) -> State {
         let mut out = State::zeros();
@@ -647,6 +676,99 @@ impl SparseSystem {
         out[idx::UD] = self.accelerations[1].dot(z);
         out[idx::VD] = self.accelerations[2].dot(z);
         out
+    }
+}
+
+/// `m·z`, column by column (`out += m[.., j]·z[j]` for j in order: the order of nalgebra's
+/// product, so the numbers are the same), on fixed-size arrays that the compiler unrolls.
+#[inline(always)]
+fn product<const R: usize>(
+    m: &nalgebra::SMatrix<f64, R, { system::DIM }>,
+    z: &State,
+) -> nalgebra::SVector<f64, R> {
+    let (m, z) = (m.as_slice(), z.as_slice());
+    let mut out: [f64; R] = std::array::from_fn(|i| m[i] * z[0]);
+    for j in 1..system::DIM {
+        for i in 0..R {
+            out[i] += m[j * R + i] * z[j];
+        }
+    }
+    nalgebra::SVector::from(out)
+}
+
+/// A transition matrix `exp(A·τ)` stored by its structure. The vertical part (v, v̇) does not
+/// see the horizontal one, the drive oscillator (c, s) only turns, and the constant stays 1, so
+/// of the 81 entries only the horizontal rows' 36, the vertical rows' 10 and the drive's 4 are
+/// not exactly zero (the series and the squarings that build the matrix keep those zeros exact).
+/// Applying it skips the zeros and sums the rest in the order of the dense product, so it gives
+/// the dense product's numbers at well under half its work: the grid steps are most of a run.
+#[derive(Clone, Copy, Debug)]
+struct Transition {
+    /// The dense matrix, kept for squaring and for the tests.
+    dense: Matrix,
+    /// Rows x, ẋ, u, u̇ over all columns, column by column.
+    horizontal: [[f64; 4]; system::DIM],
+    /// Rows v, v̇ over the columns v, v̇, c, s, 1.
+    vertical: [[f64; 2]; 5],
+    /// Rows c, s over the columns c, s.
+    drive: [[f64; 2]; 2],
+}
+
+impl Transition {
+    fn new(dense: Matrix) -> Self {
+        debug_assert!(Self::structured(&dense), "{dense}");
+        Transition {
+            dense,
+            horizontal: std::array::from_fn(|j| std::array::from_fn(|i| dense[(i, j)])),
+            vertical: std::array::from_fn(|j| {
+                std::array::from_fn(|i| dense[(idx::V + i, idx::V + j)])
+            }),
+            drive: std::array::from_fn(|j| {
+                std::array::from_fn(|i| dense[(idx::C + i, idx::C + j)])
+            }),
+        }
+    }
+
+    /// Whether every entry outside the stored blocks is exactly zero, and the constant's is 1.
+    fn structured(m: &Matrix) -> bool {
+        let stored = |i: usize, j: usize| {
+            i < idx::V
+                || (i < idx::C && j >= idx::V)
+                || (i < idx::ONE && (idx::C..idx::ONE).contains(&j))
+        };
+        (0..system::DIM).all(|i| {
+            (0..system::DIM).all(|j| stored(i, j) || m[(i, j)] == if i == j { 1.0 } else { 0.0 })
+        })
+    }
+
+    #[inline(always)]
+    fn apply(&self, z: &State) -> State {
+        let z = z.as_slice();
+        let mut h = self.horizontal[0].map(|c| c * z[0]);
+        for j in 1..system::DIM {
+            for i in 0..4 {
+                h[i] += self.horizontal[j][i] * z[j];
+            }
+        }
+        let mut v = self.vertical[0].map(|c| c * z[idx::V]);
+        for j in 1..5 {
+            for i in 0..2 {
+                v[i] += self.vertical[j][i] * z[idx::V + j];
+            }
+        }
+        let (c, s) = (z[idx::C], z[idx::S]);
+        let d = &self.drive;
+        State::from([
+            h[0],
+            h[1],
+            h[2],
+            h[3],
+            v[0],
+            v[1],
+            d[0][0] * c + d[1][0] * s,
+            d[0][1] * c + d[1][1] * s,
+            z[idx::ONE],
+        ])
     }
 }
 
@@ -731,6 +853,11 @@ impl TaylorSeries {
                 lo = t;
             }
             let newton = t - v / d;
+            // Converged: checked before the bracket, since a value of exactly zero puts the
+            // Newton point on the bracket's end, and bisecting from there took 50 more steps.
+            if d != 0.0 && (newton - t).abs() <= 4.0 * f64::EPSILON * t {
+                return Some(newton);
+            }
             let next = if d != 0.0 && newton > lo && newton < hi {
                 newton
             } else {
@@ -819,9 +946,57 @@ mod tests {
         let terms = integ.taylor_terms(h);
         let mode = integ.mode();
         let md = integ.mode_data(mode);
-        let exact = md.full * z0;
+        let exact = md.full.apply(&z0);
         let series = TaylorSeries::new(&md.a, &z0, terms, Vec::new()).at(h);
         let err = (exact - series).norm() / exact.norm();
         assert!(err < 1e-13, "relative difference {err}");
+    }
+
+    #[test]
+    fn series_propagator_matches_pade_exponential_in_every_mode() {
+        use crate::fixtures::{heavy, paper_box};
+        let mut designs = vec![Design::table4(), heavy()];
+        designs.extend(paper_box(30, 3));
+        let contacts = [Contact::Stuck, Contact::Forward, Contact::Backward];
+        for design in &designs {
+            let integ = Integrator::new(design, Start::SteadyGuess);
+            let span = 0.25 * integ.h;
+            for main in contacts.iter().chain([&Contact::Lifted]) {
+                for aux in contacts {
+                    let a = integ.system.matrix(Mode { main: *main, aux });
+                    let pade = (a * span).exp();
+                    let series = SparseSystem::new(&a).propagator(span, integ.taylor_terms(span));
+                    for j in 0..system::DIM {
+                        let (p, s) = (pade.column(j), series.column(j));
+                        let err = (p - s).norm() / p.norm();
+                        assert!(err < 1e-13, "{main:?}/{aux:?} column {j}: {err:e}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The structured and array products give nalgebra's dense product to the bit, in every
+    /// mode of the box designs, on states with every entry nonzero.
+    #[test]
+    fn structured_products_are_the_dense_ones_to_the_bit() {
+        use crate::fixtures::{heavy, paper_box};
+        let mut designs = vec![Design::table4(), heavy()];
+        designs.extend(paper_box(20, 5));
+        let contacts = [Contact::Stuck, Contact::Forward, Contact::Backward];
+        for design in &designs {
+            let mut integ = Integrator::new(design, Start::SteadyGuess);
+            let z = State::from_fn(|i, _| (i as f64 + 0.5).sin() * 10f64.powi(i as i32 - 4));
+            for main in contacts.iter().chain([&Contact::Lifted]) {
+                for aux in contacts {
+                    let md = integ.mode_data(Mode { main: *main, aux });
+                    for t in [&md.half, &md.full, md.quarter.as_ref().unwrap()] {
+                        assert!(Transition::structured(&t.dense));
+                        assert_eq!(t.apply(&z), t.dense * z);
+                    }
+                    assert_eq!(product(&md.watch, &z), md.watch * z);
+                }
+            }
+        }
     }
 }
