@@ -647,21 +647,45 @@ impl SparseSystem {
         }
     }
 
-    /// `exp(A·span)` by its Taylor series, `terms` terms, each a sparse product per column:
-    /// about a fifth of the work of a Padé approximant of the dense matrix. `span` is a quarter
-    /// step, where the series converges fast (see [`Integrator::taylor_terms`]).
+    /// `exp(A·span)` by its Taylor series, `terms` terms. Each term is the last one times
+    /// `A·span/k`, done row by row on row-major arrays: the kinematic rows are copies, the three
+    /// acceleration rows combinations of rows, all contiguous (a few times cheaper than a Padé
+    /// approximant of the dense matrix, or than the same series column by column). `span` is
+    /// a quarter step, where the series converges fast (see [`Integrator::taylor_terms`]).
     fn propagator(&self, span: f64, terms: usize) -> Matrix {
-        let identity = Matrix::identity();
-        let mut columns: [State; system::DIM] = std::array::from_fn(|j| identity.column(j).into());
-        let mut sum = columns;
+        type Rows = [[f64; system::DIM]; system::DIM];
+        let mut term: Rows = std::array::from_fn(|i| std::array::from_fn(|j| f64::from(i == j)));
+        let mut sum = term;
+        let copies = [
+            (idx::X, idx::XD, 1.0),
+            (idx::U, idx::UD, 1.0),
+            (idx::V, idx::VD, 1.0),
+        ];
+        let turns = [(idx::C, idx::S, -self.omega), (idx::S, idx::C, self.omega)];
+        let rows = [idx::XD, idx::UD, idx::VD];
         for k in 1..=terms {
             let scale = span / k as f64;
-            for (term, total) in columns.iter_mut().zip(sum.iter_mut()) {
-                *term = self.apply(term) * scale;
-                *total += *term;
+            let mut next: Rows = [[0.0; system::DIM]; system::DIM];
+            for (to, from, factor) in copies.into_iter().chain(turns) {
+                next[to] = term[from].map(|t| t * (factor * scale));
             }
+            for (row, acc) in rows.iter().zip(&self.accelerations) {
+                let mut out = [0.0; system::DIM];
+                for (a, t) in acc.iter().zip(&term) {
+                    for j in 0..system::DIM {
+                        out[j] += a * t[j];
+                    }
+                }
+                next[*row] = out.map(|o| o * scale);
+            }
+            for (total, t) in sum.iter_mut().zip(&next) {
+                for j in 0..system::DIM {
+                    total[j] += t[j];
+                }
+            }
+            term = next;
         }
-        Matrix::from_columns(&sum)
+        Matrix::from_fn(|i, j| sum[i][j])
     }
 
     #[inline]
@@ -704,8 +728,6 @@ fn product<const R: usize>(
 /// the dense product's numbers at well under half its work: the grid steps are most of a run.
 #[derive(Clone, Copy, Debug)]
 struct Transition {
-    /// The dense matrix, kept for squaring and for the tests.
-    dense: Matrix,
     /// Rows x, ẋ, u, u̇ over all columns, column by column.
     horizontal: [[f64; 4]; system::DIM],
     /// Rows v, v̇ over the columns v, v̇, c, s, 1.
@@ -718,7 +740,6 @@ impl Transition {
     fn new(dense: Matrix) -> Self {
         debug_assert!(Self::structured(&dense), "{dense}");
         Transition {
-            dense,
             horizontal: std::array::from_fn(|j| std::array::from_fn(|i| dense[(i, j)])),
             vertical: std::array::from_fn(|j| {
                 std::array::from_fn(|i| dense[(idx::V + i, idx::V + j)])
@@ -987,13 +1008,18 @@ mod tests {
         for design in &designs {
             let mut integ = Integrator::new(design, Start::SteadyGuess);
             let z = State::from_fn(|i, _| (i as f64 + 0.5).sin() * 10f64.powi(i as i32 - 4));
+            let span = 0.25 * integ.h;
             for main in contacts.iter().chain([&Contact::Lifted]) {
                 for aux in contacts {
-                    let md = integ.mode_data(Mode { main: *main, aux });
-                    for t in [&md.half, &md.full, md.quarter.as_ref().unwrap()] {
-                        assert!(Transition::structured(&t.dense));
-                        assert_eq!(t.apply(&z), t.dense * z);
+                    let mode = Mode { main: *main, aux };
+                    let a = integ.system.matrix(mode);
+                    let quarter = SparseSystem::new(&a).propagator(span, integ.taylor_terms(span));
+                    let half = quarter * quarter;
+                    for m in [quarter, half, half * half] {
+                        assert!(Transition::structured(&m), "{mode:?}: {m}");
+                        assert_eq!(Transition::new(m).apply(&z), m * z, "{mode:?}");
                     }
+                    let md = integ.mode_data(mode);
                     assert_eq!(product(&md.watch, &z), md.watch * z);
                 }
             }
