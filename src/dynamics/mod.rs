@@ -510,7 +510,6 @@ impl Integrator {
         duration: f64,
         observer: &mut Option<&mut dyn Observer>,
     ) -> Result<(), SimError> {
-        if observer.is_some() {}
         let mut remaining = duration;
         let mut fired = 0;
         while remaining > 0.0 {
@@ -540,7 +539,6 @@ impl Integrator {
                     && v0[j] <= v0[j] + d0 / 3.0
                     && v0[j] + d0 / 3.0 <= v1[j] - d1 / 3.0
                     && v1[j] - d1 / 3.0 <= v1[j];
-                if single {}
                 if let Some(t) = series.first_root(&e.w, limit, single) {
                     first = Some((t, e.kind));
                 }
@@ -762,6 +760,9 @@ impl Transition {
         })
     }
 
+    // Index loops with constant bounds: the iterator form (`zip(..).skip(1)`) was not inlined
+    // and cost three times the instructions.
+    #[allow(clippy::needless_range_loop)]
     #[inline(always)]
     fn apply(&self, z: &State) -> State {
         let z = z.as_slice();
