@@ -1,11 +1,14 @@
 //! The explorer's costs: render time per frame at 120×40 with a 400-point front; the time from a
-//! key press to the bytes that show it while the optimizer keeps both cores busy; and the bytes
-//! written to the terminal per second when nothing changes and while the front updates.
+//! key press to the bytes that show it while the optimizer keeps both cores busy; the bytes
+//! written to the terminal per second when nothing changes and while the front updates; and the
+//! time from a key that changes the design to the frame that shows its new figures while the
+//! optimizer and a sweep run.
 //!
 //! `cargo bench --bench explorer` (prints a table; takes about half a minute).
 
-use ratatui::backend::{CrosstermBackend, TestBackend};
-use ratatui::layout::Rect;
+use ratatui::backend::{Backend, ClearType, CrosstermBackend, TestBackend, WindowSize};
+use ratatui::buffer::Cell;
+use ratatui::layout::{Position, Rect, Size};
 use ratatui::symbols::Marker;
 use ratatui::{Terminal, TerminalOptions, Viewport};
 use std::io::Write;
@@ -15,7 +18,7 @@ use stickslip::app::workers::{OptimizerOptions, Workers};
 use stickslip::app::{fixtures, App, Key, Msg};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::tui::run_loop;
-use stickslip::Design;
+use stickslip::{fixtures::buffer_text, Design};
 
 const THEME: Theme = Theme {
     marker: Marker::Braille,
@@ -61,7 +64,127 @@ fn full_front_app() -> App {
     fixtures::fed_app(Design::table4(), "bench", 400)
 }
 
+/// A test backend that, on each flush, looks for a watched text on the whole screen and notes
+/// when it first showed (a terminal's bytes carry only the changed cells, so a number whose
+/// leading digits stay put never shows whole in them).
+struct Watch {
+    inner: TestBackend,
+    watch: Arc<Mutex<(Option<(String, Instant)>, Option<Duration>)>>,
+}
+
+impl Backend for Watch {
+    type Error = <TestBackend as Backend>::Error;
+    fn draw<'a, I: Iterator<Item = (u16, u16, &'a Cell)>>(
+        &mut self,
+        c: I,
+    ) -> Result<(), Self::Error> {
+        self.inner.draw(c)
+    }
+    fn hide_cursor(&mut self) -> Result<(), Self::Error> {
+        self.inner.hide_cursor()
+    }
+    fn show_cursor(&mut self) -> Result<(), Self::Error> {
+        self.inner.show_cursor()
+    }
+    fn get_cursor_position(&mut self) -> Result<Position, Self::Error> {
+        self.inner.get_cursor_position()
+    }
+    fn set_cursor_position<P: Into<Position>>(&mut self, p: P) -> Result<(), Self::Error> {
+        self.inner.set_cursor_position(p)
+    }
+    fn clear(&mut self) -> Result<(), Self::Error> {
+        self.inner.clear()
+    }
+    fn clear_region(&mut self, t: ClearType) -> Result<(), Self::Error> {
+        self.inner.clear_region(t)
+    }
+    fn size(&self) -> Result<Size, Self::Error> {
+        self.inner.size()
+    }
+    fn window_size(&mut self) -> Result<WindowSize, Self::Error> {
+        self.inner.window_size()
+    }
+    fn flush(&mut self) -> Result<(), Self::Error> {
+        let mut w = self.watch.lock().unwrap();
+        if let (Some((text, since)), None) = (&w.0, w.1) {
+            if buffer_text(self.inner.buffer()).contains(text.as_str()) {
+                w.1 = Some(since.elapsed());
+            }
+        }
+        self.inner.flush()
+    }
+}
+
+/// Key → the new design's nominal figures on screen, with the optimizer running and a sweep
+/// restarted by every key (the sweep is of mh and the key steps mv, so the design leaves it).
+fn key_to_figures() {
+    let watch = Arc::new(Mutex::new((None, None)));
+    let backend = Watch {
+        inner: TestBackend::new(120, 40),
+        watch: watch.clone(),
+    };
+    let mut term = Terminal::new(backend).unwrap();
+    let design = Design::table4();
+    let (app, effects) = App::new(design, "bench");
+    let (workers, rx) = Workers::start(&design, OptimizerOptions::default(), &std::env::temp_dir());
+    for e in effects {
+        workers.perform(e);
+    }
+    let input = workers.sender();
+    let handle = std::thread::spawn(move || {
+        run_loop(&mut term, app, &workers, &rx, &THEME).unwrap();
+        workers.stop();
+    });
+    // The same keys on a copy of the state give the design each key makes.
+    let (mut shadow, _) = App::new(design, "bench");
+    let press = |k: Key, shadow: &mut App| {
+        shadow.update(Msg::Key(k));
+        input.send(Msg::Key(k)).unwrap();
+    };
+    std::thread::sleep(Duration::from_secs(3));
+    press(Key::Char('w'), &mut shadow);
+    press(Key::Down, &mut shadow);
+    let mut latencies = Vec::new();
+    for i in 0..30 {
+        let key = if i % 2 == 0 {
+            Key::Right { large: false }
+        } else {
+            Key::Left { large: false }
+        };
+        let mut next = shadow.design;
+        let f = &stickslip::app::fields::FIELDS[1];
+        let direction = if i % 2 == 0 { 1.0 } else { -1.0 };
+        next.set(f.key, f.step(next.get(f.key).unwrap(), direction, false))
+            .unwrap();
+        let v = stickslip::evaluate(&next).unwrap().mean_velocity;
+        *watch.lock().unwrap() = (
+            Some((format!("v    {:.5} mm/s", v * 1e3), Instant::now())),
+            None,
+        );
+        press(key, &mut shadow);
+        assert_eq!(shadow.design, next, "the bench steps mv");
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while watch.lock().unwrap().1.is_none() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        latencies.push(watch.lock().unwrap().1.unwrap_or(Duration::from_secs(2)));
+        std::thread::sleep(Duration::from_millis(250));
+    }
+    latencies.sort();
+    println!(
+        "key to the new design's figures with the optimizer running and a sweep restarted by the key: median {:.1} ms, max {:.1} ms (of {})",
+        latencies[latencies.len() / 2].as_secs_f64() * 1e3,
+        latencies.last().unwrap().as_secs_f64() * 1e3,
+        latencies.len()
+    );
+    input.send(Msg::Key(Key::Char('q'))).unwrap();
+    handle.join().unwrap();
+}
+
 fn main() {
+    if std::env::args().any(|a| a == "figures") {
+        return key_to_figures();
+    }
     // 1. Render time.
     let app = full_front_app();
     let mut term = Terminal::new(TestBackend::new(120, 40)).unwrap();
@@ -168,4 +291,6 @@ fn main() {
         "loop: {} frames for {} messages",
         stats.frames, stats.messages
     );
+    // 4. Key to figures.
+    key_to_figures();
 }
