@@ -213,6 +213,51 @@ fn applying_the_best_ratio_design_shows_its_figures() {
     h.stop();
 }
 
+/// The explorer's optimizer runs on its own pool of one thread fewer than the cores; its
+/// population after N generations is that of `Nsga2` run directly (on the global pool, with
+/// all cores) with the same settings and study.
+#[test]
+fn the_explorers_front_is_nsga2s_whatever_its_pool() {
+    use stickslip::optimize::{Nsga2, Settings};
+    use stickslip::study::{problem::StudyProblem, Study};
+    let (population, generations) = (12, 3);
+    let dir = std::env::temp_dir();
+    let mut h = Headless::new(
+        Design::table4(),
+        OptimizerOptions {
+            enabled: true,
+            population: Some(population),
+            generations: Some(generations),
+            ..OptimizerOptions::default()
+        },
+        &dir,
+    );
+    assert!(
+        h.wait_until(Duration::from_secs(120), |a| a.optimizer.generation
+            == generations)
+    );
+    let design = Design::table4();
+    let settings = Settings {
+        population,
+        ..Settings::from(&design.optimizer)
+    };
+    let problem = StudyProblem::new(design, Study::constrained(&design));
+    let mut engine = Nsga2::new(std::sync::Arc::new(problem), settings);
+    while engine.generation() < generations {
+        engine.step();
+    }
+    let shown = h.app.optimizer.clone();
+    let direct = stickslip::app::workers::view_of(
+        &engine,
+        generations,
+        shown.evaluations_per_second,
+        shown.running,
+    );
+    assert_eq!(shown.points.len(), population);
+    assert_eq!(shown, direct);
+    h.stop();
+}
+
 #[test]
 fn pausing_stops_the_generation_count_and_resuming_continues_it() {
     let mut h = headless(8);

@@ -4,7 +4,9 @@
 //! - The simulation worker evaluates the current design (figures) and streams its time response
 //!   from rest, a span's worth at once and then a few samples every tick, so the sparklines move.
 //! - The optimizer worker owns an [`Nsga2`] on the microrobot problem, steps it one generation at
-//!   a time (evaluations in parallel on rayon) and reports a view after each one.
+//!   a time (evaluations in parallel on its own rayon pool of one thread fewer than the cores)
+//!   and reports a view after each one. On its own pool a generation never holds up the sweep's
+//!   and the robust worker's evaluations, which run on rayon's global pool.
 //!
 //! Both talk to the UI only through channels; the UI never waits on them. Every job and every
 //! optimizer run carries its own [`CancelFlag`]: a new design cancels the old simulation, a
@@ -441,8 +443,33 @@ fn next_command(rx: &Receiver<Command>, idle: bool) -> Result<Option<Command>, (
     }
 }
 
+/// Threads of the optimizer's own pool: one fewer than the cores, at least one, so that a core
+/// is left for the simulation, sweep and robust workers.
+pub fn optimizer_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores.saturating_sub(1).max(1)
+}
+
+/// The optimizer's own rayon pool; `None` (the global pool then) if the system refuses threads.
+fn optimizer_pool() -> Option<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(optimizer_threads())
+        .thread_name(|i| format!("optimizer-{i}"))
+        .build()
+        .ok()
+}
+
+/// Runs `work` on `pool`, or here (and so on the global pool) without one.
+fn in_pool<T: Send>(pool: &Option<rayon::ThreadPool>, work: impl FnOnce() -> T + Send) -> T {
+    match pool {
+        Some(p) => p.install(work),
+        None => work(),
+    }
+}
+
 /// Steps the run and obeys commands until the command sender is dropped. A cancelled run is
-/// dropped unseen; its replacement (or the closed channel) is already waiting.
+/// dropped unseen; its replacement (or the closed channel) is already waiting. Populations are
+/// evaluated on the optimizer's own pool; NSGA-II's results do not depend on its size.
 fn optimizer_loop(
     design: Design,
     options: OptimizerOptions,
@@ -450,8 +477,9 @@ fn optimizer_loop(
     rx: Receiver<Command>,
     to_app: Sender<Msg>,
 ) {
+    let pool = optimizer_pool();
     let study = (options.study.clone()).unwrap_or_else(|| Study::constrained(&design));
-    let mut run = Run::start(&design, &study, &options, cancel);
+    let mut run = in_pool(&pool, || Run::start(&design, &study, &options, cancel));
     let mut running = true;
     let mut report = run.is_some();
     loop {
@@ -469,11 +497,11 @@ fn optimizer_loop(
             Some(Command::Pause) => running = false,
             Some(Command::Resume) => running = true,
             Some(Command::Restart(d, study, flag)) => {
-                run = Run::start(&d, &study, &options, flag);
+                run = in_pool(&pool, || Run::start(&d, &study, &options, flag));
                 running = true;
             }
             None => {
-                if !run.as_mut().is_some_and(Run::step) {
+                if !in_pool(&pool, || run.as_mut().is_some_and(Run::step)) {
                     run = None;
                 }
             }
