@@ -12,6 +12,7 @@ pub mod workers;
 
 use crate::metrics::Evaluation;
 use crate::model::Design;
+use crate::robust::RobustFigures;
 use crate::study::Study;
 use crate::trace::Sample;
 use fields::FIELDS;
@@ -153,6 +154,14 @@ pub enum Effect {
         /// Tag of this sweep.
         version: u64,
     },
+    /// Compute the robust figures of `design` under the explorer's uncertainty (after its
+    /// nominal figures came), streaming [`Msg::Robust`] tagged `version`.
+    Robust {
+        /// The design.
+        design: Box<Design>,
+        /// Tag of the design.
+        version: u64,
+    },
     /// Leave.
     Quit,
 }
@@ -189,6 +198,13 @@ pub enum Msg {
         /// Per field of [`FIELDS`]: the relative change of (v̄, P̄), `None` where the stepped
         /// design failed or the field is at its upper bound.
         changes: Vec<Option<(f64, f64)>>,
+    },
+    /// The robust figures of a design, or why there are none.
+    Robust {
+        /// Tag of the design.
+        version: u64,
+        /// The figures, or the reason they failed.
+        result: Result<RobustFigures, String>,
     },
     /// One point of a sweep.
     SweepPoint {
@@ -266,6 +282,15 @@ pub struct Origin {
     pub edited: bool,
 }
 
+/// The robust figures of the design on screen, when the explorer has an uncertainty.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobustPanel {
+    /// Samples per design.
+    pub samples: usize,
+    /// The current design's robust figures; `None` while they are computed.
+    pub result: Option<Result<RobustFigures, String>>,
+}
+
 /// The explorer's state.
 pub struct App {
     /// The design simulated and shown.
@@ -290,6 +315,8 @@ pub struct App {
     pub message: Option<(String, bool)>,
     /// Figures of the current design (None while they are computed).
     pub figures: Option<Result<Evaluation, String>>,
+    /// The robust figures (`None` without an uncertainty: nothing robust shows).
+    pub robust: Option<RobustPanel>,
     /// Per design field, how v̄ and P̄ move for a +1 % step (relative), once computed.
     pub sensitivity: Option<Vec<Option<(f64, f64)>>>,
     /// Recent samples, oldest first.
@@ -343,6 +370,7 @@ impl App {
             editing: None,
             message: None,
             figures: None,
+            robust: None,
             sensitivity: None,
             samples: VecDeque::new(),
             span_index: 1,
@@ -374,6 +402,16 @@ impl App {
     /// `--constraint`).
     pub fn with_study(mut self, study: Study) -> Self {
         self.study = study;
+        self
+    }
+
+    /// The same explorer with robust figures over `samples` samples per design (the preset's
+    /// `[uncertainty]` or `--uncertainty FILE`; the workers hold the uncertainty itself).
+    pub fn with_robust(mut self, samples: usize) -> Self {
+        self.robust = Some(RobustPanel {
+            samples,
+            result: None,
+        });
         self
     }
 
@@ -463,6 +501,9 @@ impl App {
     fn design_changed(&mut self) -> Vec<Effect> {
         self.version += 1;
         self.figures = None;
+        if let Some(r) = self.robust.as_mut() {
+            r.result = None;
+        }
         self.sensitivity = None;
         self.samples.clear();
         let mut effects = vec![self.simulate_effect()];
@@ -560,9 +601,9 @@ impl App {
     pub fn update(&mut self, msg: Msg) -> Vec<Effect> {
         // Results of an older design, and samples while frozen, change nothing on screen.
         let ignored = match &msg {
-            Msg::Figures { version, .. } | Msg::Sensitivity { version, .. } => {
-                *version != self.version
-            }
+            Msg::Figures { version, .. }
+            | Msg::Sensitivity { version, .. }
+            | Msg::Robust { version, .. } => *version != self.version,
             Msg::Samples { version, .. } => *version != self.version || self.frozen,
             _ => false,
         };
@@ -572,11 +613,14 @@ impl App {
         self.revision += 1;
         match msg {
             Msg::Key(key) => return self.key(key),
-            Msg::Figures { result, .. } => {
-                if let (Ok(e), true) = (&result, self.design == self.preset.0) {
-                    self.preset_point = Some((e.mean_power * 1e3, e.mean_velocity * 1e3));
+            Msg::Figures { result, .. } => return self.figures_came(result),
+            Msg::Robust { result, .. } => {
+                if let Err(e) = &result {
+                    self.say(format!("robust figures failed: {e}"), true);
                 }
-                self.figures = Some(result);
+                if let Some(r) = self.robust.as_mut() {
+                    r.result = Some(result);
+                }
             }
             Msg::Samples { samples, .. } => {
                 self.samples.extend(samples);
@@ -604,6 +648,20 @@ impl App {
             }
         }
         Vec::new()
+    }
+
+    /// The nominal figures of the current design; then its robust figures are asked for, if
+    /// there is an uncertainty and the design evaluated.
+    fn figures_came(&mut self, result: Result<Evaluation, String>) -> Vec<Effect> {
+        if let (Ok(e), true) = (&result, self.design == self.preset.0) {
+            self.preset_point = Some((e.mean_power * 1e3, e.mean_velocity * 1e3));
+        }
+        let robust = (self.robust.is_some() && result.is_ok()).then(|| Effect::Robust {
+            design: Box::new(self.design),
+            version: self.version,
+        });
+        self.figures = Some(result);
+        robust.into_iter().collect()
     }
 
     fn key(&mut self, key: Key) -> Vec<Effect> {

@@ -7,6 +7,8 @@
 //!   a time (evaluations in parallel on its own rayon pool of one thread fewer than the cores)
 //!   and reports a view after each one. On its own pool a generation never holds up the sweep's
 //!   and the robust worker's evaluations, which run on rayon's global pool.
+//! - The robust worker (when there is an uncertainty) evaluates the samples of a design after
+//!   its nominal figures came, on rayon's global pool, and reports the statistics.
 //!
 //! Both talk to the UI only through channels; the UI never waits on them. Every job and every
 //! optimizer run carries its own [`CancelFlag`]: a new design cancels the old simulation, a
@@ -22,6 +24,7 @@ use crate::metrics::{evaluate_cancellable, EvalError, Evaluation};
 use crate::model::preset::write_atomic;
 use crate::model::Design;
 use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
+use crate::robust::{RobustError, RobustFigures, Uncertainty};
 use crate::study::problem::{self as microrobot, StudyProblem};
 use crate::study::Study;
 use crate::trace::Tracer;
@@ -213,6 +216,65 @@ fn stream(
             Err(RecvTimeoutError::Disconnected) => return None,
         }
     }
+}
+
+/// A job for the robust worker.
+struct RobustJob {
+    design: Design,
+    version: u64,
+    cancel: CancelFlag,
+}
+
+fn spawn_robust(
+    uncertainty: Uncertainty,
+    to_app: Sender<Msg>,
+) -> (Sender<RobustJob>, JoinHandle<()>) {
+    let (tx, rx) = channel::<RobustJob>();
+    let handle = std::thread::Builder::new()
+        .name("robust".into())
+        .spawn(move || robust_loop(&uncertainty, &rx, &to_app))
+        .expect("thread starts");
+    (tx, handle)
+}
+
+/// Runs the newest job until the job sender is dropped; a cancelled job sends nothing.
+fn robust_loop(uncertainty: &Uncertainty, rx: &Receiver<RobustJob>, to_app: &Sender<Msg>) {
+    while let Ok(mut job) = rx.recv() {
+        while let Ok(newer) = rx.try_recv() {
+            job = newer;
+        }
+        if let Some(result) = robust_figures(&job.design, uncertainty, &job.cancel) {
+            let msg = Msg::Robust {
+                version: job.version,
+                result,
+            };
+            if to_app.send(msg).is_err() {
+                return;
+            }
+        }
+    }
+}
+
+/// [`crate::robust::evaluate`] that gives up soon after `cancel` is set (`None`): the same
+/// samples evaluated in parallel and summarised in sample order, so the same figures.
+pub fn robust_figures(
+    design: &Design,
+    uncertainty: &Uncertainty,
+    cancel: &CancelFlag,
+) -> Option<Result<RobustFigures, String>> {
+    use rayon::prelude::*;
+    let designs = match uncertainty.designs(design) {
+        Ok(d) => d,
+        Err(e) => return Some(Err(RobustError::Samples(e).to_string())),
+    };
+    let results: Vec<_> = designs
+        .par_iter()
+        .map(|d| evaluate_cancellable(d, cancel))
+        .collect();
+    if cancel.load(Ordering::Relaxed) {
+        return None;
+    }
+    Some(crate::robust::summarise(&results).map_err(|e| e.to_string()))
 }
 
 /// Settings of the explorer's optimizer.
@@ -513,11 +575,14 @@ fn optimizer_loop(
 pub struct Workers {
     simulation: Option<Sender<SimulationJob>>,
     optimizer: Option<Sender<Command>>,
+    robust: Option<Sender<RobustJob>>,
     /// Flags of the current simulation job and optimizer run (replaced with each new one).
     simulation_cancel: Mutex<CancelFlag>,
     optimizer_cancel: Mutex<CancelFlag>,
     /// Flag of the current sweep (its thread ends soon after it is set).
     sweep_cancel: Mutex<CancelFlag>,
+    /// Flag of the current robust job (set as soon as the design changes).
+    robust_cancel: Mutex<CancelFlag>,
     to_app: Sender<Msg>,
     save_dir: PathBuf,
     handles: Vec<JoinHandle<()>>,
@@ -551,14 +616,25 @@ impl Workers {
         let workers = Workers {
             simulation: Some(sim),
             optimizer,
+            robust: None,
             simulation_cancel: Mutex::new(new_flag()),
             optimizer_cancel: Mutex::new(run_flag),
             sweep_cancel: Mutex::new(new_flag()),
+            robust_cancel: Mutex::new(new_flag()),
             to_app,
             save_dir: save_dir.to_path_buf(),
             handles,
         };
         (workers, from_workers)
+    }
+
+    /// The same workers with a robust worker on `uncertainty`, which carries out
+    /// [`Effect::Robust`].
+    pub fn with_uncertainty(mut self, uncertainty: Uncertainty) -> Self {
+        let (tx, handle) = spawn_robust(uncertainty, self.to_app.clone());
+        self.robust = Some(tx);
+        self.handles.push(handle);
+        self
     }
 
     /// A sender for messages into the UI (the terminal's input thread uses it too).
@@ -591,14 +667,25 @@ impl Workers {
                 let job = move || sweep(*design, key, values, version, cancel, to_app);
                 let _ = std::thread::Builder::new().name("sweep".into()).spawn(job);
             }
+            Effect::Robust { design, version } => {
+                let Some(r) = &self.robust else { return };
+                let cancel = replace_flag(&self.robust_cancel);
+                let _ = r.send(RobustJob {
+                    design: *design,
+                    version,
+                    cancel,
+                });
+            }
             Effect::Quit => {}
         }
     }
 
     /// A new job replaces the running one: the old job's flag is set, so its figures and
-    /// samples (stale anyway) never hold up the new design's.
+    /// samples (stale anyway) never hold up the new design's; so is the robust job's, whose
+    /// figures would be stale too.
     fn simulate(&self, design: Design, span: f64, version: u64, from_rest: bool) {
         let Some(s) = &self.simulation else { return };
+        replace_flag(&self.robust_cancel);
         let cancel = replace_flag(&self.simulation_cancel);
         let _ = s.send(SimulationJob {
             design,
@@ -635,10 +722,12 @@ impl Workers {
         // Closed channels first: a cancelled worker then finds nothing more to do.
         self.simulation.take();
         self.optimizer.take();
+        self.robust.take();
         for slot in [
             &self.simulation_cancel,
             &self.optimizer_cancel,
             &self.sweep_cancel,
+            &self.robust_cancel,
         ] {
             cancel(&slot.lock().unwrap_or_else(|e| e.into_inner()));
         }
@@ -735,7 +824,22 @@ pub struct Headless {
 impl Headless {
     /// Starts the explorer on `design` with its workers.
     pub fn new(design: Design, options: OptimizerOptions, save_dir: &Path) -> Self {
+        Self::start(design, options, None, save_dir)
+    }
+
+    /// Starts the explorer on `design` with its workers and, with an uncertainty, the robust
+    /// figures.
+    pub fn start(
+        design: Design,
+        options: OptimizerOptions,
+        uncertainty: Option<Uncertainty>,
+        save_dir: &Path,
+    ) -> Self {
         let (app, effects) = App::new(design, "test");
+        let app = match &uncertainty {
+            Some(u) => app.with_robust(u.samples),
+            None => app,
+        };
         let app = match &options.study {
             Some(study) => app.with_study(study.clone()),
             None => app,
@@ -746,6 +850,10 @@ impl Headless {
             app.without_optimizer()
         };
         let (workers, from_workers) = Workers::start(&design, options, save_dir);
+        let workers = match uncertainty {
+            Some(u) => workers.with_uncertainty(u),
+            None => workers,
+        };
         for e in effects {
             workers.perform(e);
         }

@@ -3,6 +3,7 @@
 
 use super::{check_option, DesignArgs, InputError};
 use crate::app::workers::OptimizerOptions;
+use crate::robust::{self, Uncertainty};
 use crate::study::Study;
 use crate::tui::render::Theme;
 use crate::{metrics, report, tui};
@@ -32,6 +33,10 @@ pub struct Args {
     /// Do not run the optimizer.
     #[arg(long)]
     no_optimizer: bool,
+    /// Show the robust figures under this file's `[uncertainty]` section (default: the
+    /// preset's, if it has one).
+    #[arg(long, value_name = "FILE")]
+    uncertainty: Option<std::path::PathBuf>,
 }
 
 /// Plot markers.
@@ -48,10 +53,14 @@ pub enum MarkerArg {
     Block,
 }
 
-/// The design and the study: the preset's `[study]` (or the default around the design) with
-/// the command line's lists in place of its own.
-fn design_and_study(args: &Args) -> Result<(crate::Design, Study), InputError> {
-    let (design, preset_study) = args.design.load()?;
+/// The design, the study (the preset's `[study]`, or the default around the design, with the
+/// command line's lists in place of its own) and the uncertainty, as `simulate` takes it.
+fn design_and_study(
+    args: &Args,
+) -> Result<(crate::Design, Study, Option<Uncertainty>), InputError> {
+    let (design, preset_study, text) = args.design.load_with_text()?;
+    let uncertainty =
+        super::simulate::uncertainty(&args.design, &text, args.uncertainty.as_deref())?;
     let overrides = args.study.overrides();
     if overrides.select.is_some() {
         return Err(InputError(
@@ -61,11 +70,11 @@ fn design_and_study(args: &Args) -> Result<(crate::Design, Study), InputError> {
     }
     let study = preset_study.unwrap_or_else(|| Study::constrained(&design));
     let study = overrides.apply(study).map_err(InputError)?;
-    Ok((design, study))
+    Ok((design, study, uncertainty))
 }
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let (design, study) = design_and_study(args)?;
+    let (design, study, uncertainty) = design_and_study(args)?;
     check_option(
         "population",
         "population",
@@ -82,7 +91,12 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "stdout is not a terminal: printing the headless summary instead of the explorer"
         );
         let e = metrics::evaluate(&design).context("simulation failed")?;
-        super::write_stdout(&report::summary(&design, &e))?;
+        let mut text = report::summary(&design, &e);
+        if let Some(u) = &uncertainty {
+            let r = robust::evaluate(&design, u).context("robust figures failed")?;
+            text += &robust::to_text(&r);
+        }
+        super::write_stdout(&text)?;
         return Ok(ExitCode::SUCCESS);
     }
     let marker = match args.marker {
@@ -100,6 +114,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
             generations: args.generations,
             study: Some(study),
         },
+        uncertainty,
     };
     tui::run(design, &source, options)?;
     Ok(ExitCode::SUCCESS)

@@ -7,6 +7,7 @@ pub mod render;
 use crate::app::workers::{OptimizerOptions, Workers};
 use crate::app::{App, Key, Msg};
 use crate::model::Design;
+use crate::robust::Uncertainty;
 use ratatui::backend::{Backend, CrosstermBackend};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use ratatui::crossterm::{cursor, execute, terminal};
@@ -26,6 +27,8 @@ pub struct Options {
     pub theme: Theme,
     /// The optimizer thread's settings.
     pub optimizer: OptimizerOptions,
+    /// What is not known about the robot: with it the Figures panel adds the robust figures.
+    pub uncertainty: Option<Uncertainty>,
 }
 
 /// Restores the terminal when dropped: on return, on error and while unwinding.
@@ -110,6 +113,10 @@ pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()>
         None => app,
     };
     let (workers, from_workers) = Workers::start(&design, options.optimizer.clone(), &save_dir);
+    let (app, workers) = match options.uncertainty.clone() {
+        Some(u) => (app.with_robust(u.samples), workers.with_uncertainty(u)),
+        None => (app, workers),
+    };
     for e in effects {
         workers.perform(e);
     }

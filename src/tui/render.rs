@@ -155,16 +155,17 @@ pub fn draw(frame: &mut Frame, app: &App, theme: &Theme) {
         .constraints([Constraint::Percentage(55), Constraint::Percentage(45)])
         .split(top[1]);
     let wide = area.width >= 110;
+    let figures = figures_width(app, theme, side);
     let bottom = Layout::default()
         .direction(Direction::Horizontal)
         .constraints(if wide {
             vec![
-                Constraint::Length(side),
+                Constraint::Length(figures),
                 Constraint::Min(30),
                 Constraint::Length(34),
             ]
         } else {
-            vec![Constraint::Length(side), Constraint::Min(20)]
+            vec![Constraint::Length(figures), Constraint::Min(20)]
         })
         .split(rows[1]);
     design_panel(frame, top[0], app, theme);
@@ -608,47 +609,134 @@ fn selected_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     frame.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_optimizer: bool) {
-    if with_optimizer && app.focus == Focus::Front {
-        return selected_panel(frame, area, app, theme);
+/// The Figures panel's figure lines: the figure's key in [`crate::figures::FIGURES`] (which
+/// gives its unit), its label on screen, and the decimals of its value and of its p05…p95 range.
+pub const FIGURE_LINES: [(&str, &str, usize); 4] = [
+    ("mean_velocity", "v   ", 5),
+    ("mean_power", "P friction", 5),
+    ("input_power", "P input   ", 5),
+    ("min_normal_force", "Nmin", 4),
+];
+
+/// Width of the Figures panel with robust figures, enough for `P friction 0.07310 mW` and a
+/// range such as `0.07010…0.08012` beside it; wider when the figures need it.
+const ROBUST_PANEL: u16 = 39;
+
+/// A figure's SI value in its display unit, `decimals` after the point.
+fn shown(key: &str, si: f64, decimals: usize) -> String {
+    let unit = crate::figures::figure(key).map(|f| f.quantity.display());
+    let value = unit.map_or(si, |u| u.from_si(si));
+    format!("{value:.decimals$}")
+}
+
+/// A figure line of the panel: label, value and unit.
+fn figure_text(
+    e: &crate::metrics::Evaluation,
+    (key, label, decimals): (&str, &str, usize),
+) -> String {
+    let f = crate::figures::figure(key).expect("the panel's figures are figures");
+    let unit = f.quantity.display().symbol;
+    format!("{label} {} {unit}", shown(key, f.of(e), decimals))
+}
+
+/// What the robust column says beside figure line `i` (the separation line is `i == 4`).
+fn robust_cell(app: &App, i: usize, theme: &Theme) -> Option<Span<'static>> {
+    let panel = app.robust.as_ref()?;
+    let r = match &panel.result {
+        None => return (i == 0).then(|| Span::styled("computing…", theme.dim())),
+        Some(Err(_)) => return (i == 0).then(|| Span::styled("failed (below)", theme.bad())),
+        Some(Ok(r)) => r,
+    };
+    let Some(&(key, _, decimals)) = FIGURE_LINES.get(i) else {
+        let p = r.separation_probability;
+        let style = if p > 0.0 { theme.bad() } else { theme.good() };
+        return Some(Span::styled(format!("P(sep) {:.1}%", p * 100.0), style));
+    };
+    let text = match r.stats(key) {
+        Some(s) => format!(
+            "{}…{}",
+            shown(key, s.p05, decimals),
+            shown(key, s.p95, decimals)
+        ),
+        None => "-".to_string(),
+    };
+    Some(Span::raw(text))
+}
+
+/// The panel's title: with robust figures, what their column is and how many samples it has.
+fn figures_title(app: &App) -> String {
+    match app.robust.as_ref().map(|p| &p.result) {
+        None => " Figures ".to_string(),
+        Some(None) => " Figures | robust: computing… ".to_string(),
+        Some(Some(Err(_))) => " Figures | robust: failed ".to_string(),
+        Some(Some(Ok(r))) if r.failed > 0 => format!(
+            " Figures | p05…p95, {} of {} samples ",
+            r.samples - r.failed,
+            r.samples
+        ),
+        Some(Some(Ok(r))) => format!(" Figures | p05…p95, {} samples ", r.samples),
     }
-    let block = Block::default().borders(Borders::ALL).title(" Figures ");
-    let lines: Vec<Line> = match &app.figures {
+}
+
+/// The figures of an evaluation, with the robust column beside the first five lines when the
+/// explorer has an uncertainty.
+fn evaluation_lines(
+    app: &App,
+    e: &crate::metrics::Evaluation,
+    theme: &Theme,
+) -> Vec<Line<'static>> {
+    let sep = if e.separated {
+        Span::styled("SEPARATION", theme.bad())
+    } else {
+        Span::styled("no separation", theme.good())
+    };
+    let mut heads: Vec<Vec<Span<'static>>> = FIGURE_LINES
+        .iter()
+        .map(|&l| vec![Span::raw(figure_text(e, l))])
+        .collect();
+    heads.push(vec![Span::raw("     "), sep]);
+    if app.robust.is_some() {
+        let column = heads.iter().map(|h| spans_width(h)).max().unwrap_or(0) + 1;
+        for (i, head) in heads.iter_mut().enumerate() {
+            if let Some(cell) = robust_cell(app, i, theme) {
+                head.push(Span::raw(" ".repeat(column - spans_width(head))));
+                head.push(cell);
+            }
+        }
+    }
+    let mut lines: Vec<Line<'static>> = heads.into_iter().map(Line::from).collect();
+    lines.extend([
+        Line::from(match e.ratio() {
+            Some(r) => format!("v/P  {r:.4} (mm/s)/mW"),
+            None => "v/P  - (needs v > 0)".to_string(),
+        }),
+        Line::from(format!(
+            "stick M {:.0}% mh {:.0}%",
+            e.stick_share_main * 100.0,
+            e.stick_share_aux * 100.0
+        )),
+        Line::from(Span::styled(
+            format!("steady after {} periods", e.settle_periods),
+            theme.dim(),
+        )),
+    ]);
+    lines
+}
+
+fn spans_width(spans: &[Span]) -> usize {
+    spans.iter().map(Span::width).sum()
+}
+
+/// The Figures panel's lines (the optimizer's rate and front size last on narrow terminals).
+fn figures_lines(app: &App, theme: &Theme, with_optimizer: bool) -> Vec<Line<'static>> {
+    let mut lines: Vec<Line> = match &app.figures {
         None => vec![Line::from("computing...")],
         Some(Err(e)) => vec![Line::from(Span::styled(
             format!("failed: {e}"),
             theme.bad(),
         ))],
-        Some(Ok(e)) => {
-            let sep = if e.separated {
-                Span::styled("SEPARATION", theme.bad())
-            } else {
-                Span::styled("no separation", theme.good())
-            };
-            vec![
-                Line::from(format!("v    {:.5} mm/s", e.mean_velocity * 1e3)),
-                // P̄ is the friction power of Eq. 8; the stacks deliver the input power.
-                Line::from(format!("P friction {:.5} mW", e.mean_power * 1e3)),
-                Line::from(format!("P input    {:.5} mW", e.input_power * 1e3)),
-                Line::from(format!("Nmin {:.4} N", e.min_normal_force)),
-                Line::from(vec![Span::raw("     "), sep]),
-                Line::from(match e.ratio() {
-                    Some(r) => format!("v/P  {r:.4} (mm/s)/mW"),
-                    None => "v/P  - (needs v > 0)".to_string(),
-                }),
-                Line::from(format!(
-                    "stick M {:.0}% mh {:.0}%",
-                    e.stick_share_main * 100.0,
-                    e.stick_share_aux * 100.0
-                )),
-                Line::from(Span::styled(
-                    format!("steady after {} periods", e.settle_periods),
-                    theme.dim(),
-                )),
-            ]
-        }
+        Some(Ok(e)) => evaluation_lines(app, e, theme),
     };
-    let mut lines = lines;
     if with_optimizer {
         let o = &app.optimizer;
         let text = if app.optimizer_enabled {
@@ -661,7 +749,32 @@ fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_o
         };
         lines.push(Line::from(Span::styled(text, theme.accent())));
     }
-    let paragraph = Paragraph::new(lines).block(block);
+    lines
+}
+
+/// The Figures panel's width: the side column's, or with robust figures wide enough for the
+/// figure lines and a range beside each (at least [`ROBUST_PANEL`], so that it keeps its
+/// width from design to design).
+fn figures_width(app: &App, theme: &Theme, side: u16) -> u16 {
+    match (&app.robust, &app.figures) {
+        (None, _) => side,
+        (Some(_), Some(Ok(_))) => {
+            let lines = figures_lines(app, theme, false);
+            let widest = lines.iter().map(Line::width).max().unwrap_or(0) + 2;
+            (widest as u16).max(ROBUST_PANEL).max(side)
+        }
+        (Some(_), _) => ROBUST_PANEL.max(side),
+    }
+}
+
+fn figures_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_optimizer: bool) {
+    if with_optimizer && app.focus == Focus::Front {
+        return selected_panel(frame, area, app, theme);
+    }
+    let block = Block::default()
+        .borders(Borders::ALL)
+        .title(figures_title(app));
+    let paragraph = Paragraph::new(figures_lines(app, theme, with_optimizer)).block(block);
     // A failure's reason is long: wrapped, so that all of it shows.
     let paragraph = if matches!(app.figures, Some(Err(_))) {
         paragraph.wrap(ratatui::widgets::Wrap { trim: true })
@@ -685,20 +798,23 @@ fn optimizer_state(app: &App) -> &'static str {
     }
 }
 
-/// The optimizer's status for narrow terminals, in the front panel's title.
-fn optimizer_status(app: &App) -> String {
+/// The optimizer's status for narrow terminals, in the front panel's title: its parts, most
+/// important first, so that a narrow title drops the last ones whole rather than cut a number.
+fn optimizer_status(app: &App) -> Vec<String> {
     let o = &app.optimizer;
     if !app.optimizer_enabled {
-        return "optimizer off".to_string();
+        return vec!["optimizer off".to_string()];
     }
-    format!(
-        "gen {}/{} {} | ok {} | hv {:.4}",
-        o.generation,
-        o.generations,
-        optimizer_state(app),
-        o.acceptable,
-        o.hypervolume
-    )
+    vec![
+        format!(
+            "gen {}/{} {}",
+            o.generation,
+            o.generations,
+            optimizer_state(app)
+        ),
+        format!("ok {}", o.acceptable),
+        format!("hv {:.4}", o.hypervolume),
+    ]
 }
 
 /// One layer of the front's scatter plot.
@@ -716,13 +832,19 @@ fn point(p: &FrontPoint) -> (f64, f64) {
     (p.power * 1e3, p.velocity * 1e3)
 }
 
-fn front_title(app: &App, with_status: bool) -> String {
+/// The front's title in a panel `width` wide: with the status, as many of its parts as fit.
+fn front_title(app: &App, with_status: bool, width: u16) -> String {
     let order = app.order.name();
-    if with_status {
-        format!(" Front by {order} | {} ", optimizer_status(app))
-    } else {
-        format!(" Front by {order}: v (mm/s) against P (mW) ")
+    if !with_status {
+        return format!(" Front by {order}: v (mm/s) against P (mW) ");
     }
+    let parts = optimizer_status(app);
+    let room = width.saturating_sub(2) as usize;
+    (1..=parts.len())
+        .rev()
+        .map(|n| format!(" Front by {order} | {} ", parts[..n].join(" | ")))
+        .find(|t| t.chars().count() <= room)
+        .unwrap_or_else(|| format!(" Front by {order} "))
 }
 
 fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_status: bool) {
@@ -819,7 +941,7 @@ fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_sta
             Block::default()
                 .borders(Borders::ALL)
                 .border_style(theme.focus_border(focused))
-                .title(front_title(app, with_status)),
+                .title(front_title(app, with_status, area.width)),
         )
         .x_axis(
             Axis::default()
