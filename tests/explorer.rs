@@ -842,3 +842,219 @@ fn each_field_shows_which_way_v_and_p_move_for_a_one_percent_step() {
     app.update(Msg::Key(Key::Right { large: false }));
     assert!(app.sensitivity.is_none());
 }
+
+/// μ uniform over 0.3–0.7 and mv 5 % about its value, 16 samples (the panel's robust figures).
+fn uncertainty() -> stickslip::robust::Uncertainty {
+    let text = "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\n\
+                vertical_mass = { relative = 0.05 }\nsamples = 16\nseed = 3\n";
+    stickslip::robust::from_preset(text, "test")
+        .unwrap()
+        .unwrap()
+}
+
+/// The line of `text` that holds `needle`.
+fn line_with<'a>(text: &'a str, needle: &str) -> &'a str {
+    let found = text.lines().find(|l| l.contains(needle));
+    found.unwrap_or_else(|| panic!("{needle:?} missing:\n{text}"))
+}
+
+/// The p05…p95 range of each figure, as the panel rounds it (the nominal figure's decimals in
+/// its display unit), and the separation probability in %, one decimal.
+fn robust_texts(r: &stickslip::robust::RobustFigures) -> Vec<(&'static str, String)> {
+    let range = |key: &str, scale: f64, decimals: usize| {
+        let s = r.stats(key).unwrap();
+        let (lo, hi) = (s.p05 * scale, s.p95 * scale);
+        format!("{lo:.decimals$}…{hi:.decimals$}")
+    };
+    vec![
+        ("v    ", range("mean_velocity", 1e3, 5)),
+        ("P friction ", range("mean_power", 1e3, 5)),
+        ("P input ", range("input_power", 1e3, 5)),
+        ("Nmin ", range("min_normal_force", 1.0, 4)),
+        (
+            "separation",
+            format!("P(sep) {:.1}%", r.separation_probability * 100.0),
+        ),
+    ]
+}
+
+/// The robust worker's figures are `robust::evaluate`'s for the design, and the panel shows
+/// each p05…p95 range on its figure's line, at 120×40 and 80×24, with and without colour.
+#[test]
+fn the_figures_panel_shows_robust_evaluate_beside_each_figure() {
+    let design = Design::table4();
+    let u = uncertainty();
+    let options = OptimizerOptions {
+        enabled: false,
+        ..OptimizerOptions::default()
+    };
+    let mut h = Headless::start(design, options, Some(u.clone()), &std::env::temp_dir());
+    assert!(h.wait_until(Duration::from_secs(60), |a| a
+        .robust
+        .as_ref()
+        .is_some_and(|r| r.result.is_some())));
+    let expected = stickslip::robust::evaluate(&design, &u).unwrap();
+    let shown = h.app.robust.clone().unwrap().result.unwrap().unwrap();
+    assert_eq!(shown, expected);
+    assert_eq!(expected.samples, 16);
+    for (w, h_) in [(120, 40), (80, 24)] {
+        for color in [true, false] {
+            let theme = Theme { color, ..THEME };
+            let mut term = Terminal::new(TestBackend::new(w, h_)).unwrap();
+            term.draw(|f| draw(f, &h.app, &theme)).unwrap();
+            let text = screen_text(&term);
+            assert!(text.contains("Figures | p05…p95, 16 samples"), "{text}");
+            for (label, range) in robust_texts(&expected) {
+                let line = line_with(&text, label);
+                assert!(
+                    line.contains(&range),
+                    "{w}x{h_}: {range} not beside {label}:\n{text}"
+                );
+            }
+        }
+    }
+    h.stop();
+}
+
+/// Quick changes of the design: the first robust figures that show are the last design's; the
+/// cancelled worker sends nothing; and a result tagged with an older design is dropped.
+#[test]
+fn a_stale_or_cancelled_robust_result_is_never_shown() {
+    let u = uncertainty();
+    let options = OptimizerOptions {
+        enabled: false,
+        ..OptimizerOptions::default()
+    };
+    let mut h = Headless::start(
+        Design::table4(),
+        options,
+        Some(u.clone()),
+        &std::env::temp_dir(),
+    );
+    for _ in 0..3 {
+        h.key(Key::Right { large: true });
+    }
+    assert!(h.wait_until(Duration::from_secs(60), |a| a
+        .robust
+        .as_ref()
+        .is_some_and(|r| r.result.is_some())));
+    let last = stickslip::robust::evaluate(&h.app.design, &u).unwrap();
+    assert_eq!(h.app.robust.clone().unwrap().result.unwrap().unwrap(), last);
+    h.stop();
+    // A set flag: no figures at all.
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let cancelled = stickslip::app::workers::robust_figures(&Design::table4(), &u, &flag);
+    assert!(cancelled.is_none());
+    // An older design's result arriving late.
+    let (app, _) = App::new(Design::table4(), "test");
+    let mut app = app.with_robust(u.samples);
+    let old = stickslip::robust::evaluate(&app.design, &u).unwrap();
+    let e = stickslip::evaluate(&app.design).unwrap();
+    let effects = app.update(Msg::Figures {
+        version: 0,
+        result: Ok(e),
+    });
+    let asked = Effect::Robust {
+        design: Box::new(app.design),
+        version: 0,
+    };
+    assert_eq!(
+        effects,
+        vec![asked],
+        "nominal figures first, then the robust ones"
+    );
+    app.update(Msg::Key(Key::Right { large: true }));
+    app.update(Msg::Robust {
+        version: 0,
+        result: Ok(old.clone()),
+    });
+    assert_eq!(app.robust.as_ref().unwrap().result, None);
+    let e = stickslip::evaluate(&app.design).unwrap();
+    app.update(Msg::Figures {
+        version: 1,
+        result: Ok(e),
+    });
+    let text = screen_text(&render(&app, 120, 40));
+    assert!(text.contains("robust: computing…"), "{text}");
+    for (_, range) in robust_texts(&old) {
+        assert!(!text.contains(&range), "stale {range}:\n{text}");
+    }
+}
+
+/// A robust failure shows as one, with its reason in the status line, and no range or
+/// probability.
+#[test]
+fn a_robust_failure_is_shown_as_such_never_as_numbers() {
+    let (app, _) = App::new(Design::table4(), "test");
+    let mut app = app.with_robust(16);
+    stickslip::app::fixtures::feed_design(&mut app);
+    let reason = "only 1 of 16 samples evaluated (first failure: too many steps)";
+    app.update(Msg::Robust {
+        version: 0,
+        result: Err(reason.to_string()),
+    });
+    for (w, h) in [(120, 40), (80, 24)] {
+        let text = screen_text(&render(&app, w, h));
+        assert!(text.contains("Figures | robust: failed"), "{text}");
+        assert!(
+            line_with(&text, "v    ").contains("failed (below)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("robust figures failed: only 1 of 16"),
+            "{text}"
+        );
+        assert!(!text.contains('…') && !text.contains("P(sep)"), "{text}");
+    }
+}
+
+/// The robust figures at 80×24: the Figures panel widens to hold the ranges.
+#[test]
+fn snapshot_robust_80x24() {
+    let mut app = fed_app().with_robust(16);
+    let r = stickslip::robust::evaluate(&app.design, &uncertainty()).unwrap();
+    app.update(Msg::Robust {
+        version: 0,
+        result: Ok(r),
+    });
+    insta::assert_snapshot!(render(&app, 80, 24).backend());
+}
+
+/// `--uncertainty FILE` as `simulate` takes it: a bad file is exit 2 naming it, its line and
+/// key; without a terminal the headless summary is `simulate --uncertainty`'s text.
+#[test]
+fn the_explorer_takes_uncertainty_as_simulate_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_stickslip"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[uncertainty]\ndamping = { normal = [150.0, -1.0] }\n",
+    )
+    .unwrap();
+    let out = run(&["tui", "--uncertainty", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("bad.toml:2") && err.contains("damping"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+    let good = dir.path().join("u.toml");
+    std::fs::write(
+        &good,
+        "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\nsamples = 8\n",
+    )
+    .unwrap();
+    let tui = run(&["tui", "--uncertainty", good.to_str().unwrap()]);
+    let simulate = run(&["simulate", "--uncertainty", good.to_str().unwrap()]);
+    assert_eq!(tui.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&tui.stdout);
+    assert!(text.contains("robust              8 samples"), "{text}");
+    assert_eq!(text, String::from_utf8_lossy(&simulate.stdout));
+}
