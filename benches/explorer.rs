@@ -64,12 +64,15 @@ fn full_front_app() -> App {
     fixtures::fed_app(Design::table4(), "bench", 400)
 }
 
+/// The text watched for and since when, and how long it took to show.
+type Watched = Arc<Mutex<(Option<(String, Instant)>, Option<Duration>)>>;
+
 /// A test backend that, on each flush, looks for a watched text on the whole screen and notes
 /// when it first showed (a terminal's bytes carry only the changed cells, so a number whose
 /// leading digits stay put never shows whole in them).
 struct Watch {
     inner: TestBackend,
-    watch: Arc<Mutex<(Option<(String, Instant)>, Option<Duration>)>>,
+    watch: Watched,
 }
 
 impl Backend for Watch {
@@ -118,7 +121,7 @@ impl Backend for Watch {
 /// Key → the new design's nominal figures on screen, with the optimizer running and a sweep
 /// restarted by every key (the sweep is of mh and the key steps mv, so the design leaves it).
 fn key_to_figures() {
-    let watch = Arc::new(Mutex::new((None, None)));
+    let watch: Watched = Arc::new(Mutex::new((None, None)));
     let backend = Watch {
         inner: TestBackend::new(120, 40),
         watch: watch.clone(),
