@@ -195,7 +195,9 @@ pub struct LoopStats {
 
 /// The event loop, generic over the backend so that tests and benchmarks run the real code:
 /// wait for a message (key, worker result) with a timeout, update, and draw when something
-/// changed and the last frame is at least [`FRAME_INTERVAL`] old.
+/// changed and the last frame is at least [`FRAME_INTERVAL`] old; at once after a key or the
+/// figures of a new design, which a user waits for (they come at the pace of keys, so the
+/// frames they add are few).
 pub fn run_loop<B: Backend>(
     term: &mut Terminal<B>,
     mut app: App,
@@ -207,13 +209,13 @@ where
     B::Error: Send + Sync + 'static,
 {
     let mut stats = LoopStats::default();
-    let mut dirty = true;
+    let (mut dirty, mut urgent) = (true, false);
     let mut last_draw = Instant::now() - FRAME_INTERVAL;
     loop {
-        if dirty && last_draw.elapsed() >= FRAME_INTERVAL {
+        if dirty && (urgent || last_draw.elapsed() >= FRAME_INTERVAL) {
             term.draw(|f| render::draw(f, &app, theme))?;
             stats.frames += 1;
-            dirty = false;
+            (dirty, urgent) = (false, false);
             last_draw = Instant::now();
         }
         let wait = if dirty {
@@ -227,9 +229,12 @@ where
                 let mut next = Some(first);
                 while let Some(msg) = next {
                     stats.messages += 1;
+                    let waiting = app.figures.is_none();
+                    urgent |= matches!(msg, Msg::Key(_));
                     for e in app.update(msg) {
                         workers.perform(e);
                     }
+                    urgent |= waiting && app.figures.is_some();
                     next = messages.try_recv().ok();
                 }
                 dirty |= app.revision != revision;
