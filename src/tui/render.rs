@@ -242,10 +242,16 @@ fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         format!(" {}{edited}", app.source),
         theme.dim(),
     )));
-    lines.push(Line::from(Span::styled(
-        " Study (r restarts)",
-        theme.accent(),
-    )));
+    // On a short panel (80x24) the Study group's bounds fall below the fold until the cursor
+    // goes there: the header says how to reach them.
+    let inner = area.height.saturating_sub(2) as usize;
+    let hidden = lines.len() + 1 + LIMITS.len() > inner && app.field < FIELDS.len();
+    let header = if hidden {
+        " Study below: ↑ from M"
+    } else {
+        " Study (r restarts)"
+    };
+    lines.push(Line::from(Span::styled(header, theme.accent())));
     for (j, l) in LIMITS.iter().enumerate() {
         let i = FIELDS.len() + j;
         let text = match typing(i) {
@@ -260,7 +266,6 @@ fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     } else {
         app.field + 2
     };
-    let inner = area.height.saturating_sub(2) as usize;
     let scroll = (selected_line + 1).saturating_sub(inner) as u16;
     let block = Block::default()
         .borders(Borders::ALL)
