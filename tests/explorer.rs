@@ -1058,3 +1058,38 @@ fn the_explorer_takes_uncertainty_as_simulate_does() {
     assert!(text.contains("robust              8 samples"), "{text}");
     assert_eq!(text, String::from_utf8_lossy(&simulate.stdout));
 }
+
+/// The preset's `[study] select` orders the front list when the list can order by it, and is
+/// named as not followed when it cannot.
+#[test]
+fn the_front_list_follows_the_studys_select() {
+    use stickslip::study::{Objective, Study};
+    let design = Design::table4();
+    let with_select = |text: &str| {
+        let mut study = Study::constrained(&design);
+        study.select = Some(Objective::parse(text).unwrap());
+        let (app, _) = App::new(design, "test");
+        let mut app = app.with_study(study);
+        app.update(Msg::Optimizer(fixtures::synthetic_view(24)));
+        app
+    };
+    let app = with_select("max:mean_velocity");
+    let v: Vec<f64> = app
+        .ordered
+        .iter()
+        .map(|&i| app.optimizer.points[i].velocity)
+        .collect();
+    assert!(v.len() > 3 && v.windows(2).all(|w| w[0] >= w[1]), "{v:?}");
+    assert!(screen_text(&render(&app, 120, 40)).contains("Front by v:"));
+    let app = with_select("min:mean_power");
+    let p: Vec<f64> = app
+        .ordered
+        .iter()
+        .map(|&i| app.optimizer.points[i].power)
+        .collect();
+    assert!(p.windows(2).all(|w| w[0] <= w[1]), "{p:?}");
+    let app = with_select("min:input_power");
+    assert_eq!(app.order, stickslip::app::Order::Ratio);
+    let (text, _) = app.message.clone().unwrap();
+    assert!(text.contains("selects min input_power"), "{text}");
+}

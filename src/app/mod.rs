@@ -260,6 +260,19 @@ impl Order {
         }
     }
 
+    /// The order a study's `select` asks for, if the list can order by it (v̄/P̄ and v̄ up, P̄
+    /// down, N_min up).
+    pub fn of_select(select: &crate::study::Objective) -> Option<Order> {
+        use crate::study::Sense::{Max, Min};
+        match (select.sense, select.figure.key) {
+            (Max, "ratio") => Some(Order::Ratio),
+            (Max, "mean_velocity") => Some(Order::Velocity),
+            (Min, "mean_power") => Some(Order::Power),
+            (Max, "min_normal_force") => Some(Order::NormalForce),
+            _ => None,
+        }
+    }
+
     /// The sort key, larger first.
     fn key(self, p: &FrontPoint) -> f64 {
         match self {
@@ -399,8 +412,21 @@ impl App {
     }
 
     /// The same explorer on `study` (the preset's `[study]` and `--vary`, `--objective`,
-    /// `--constraint`).
+    /// `--constraint`); its `select` orders the front list where the list can order by it, and
+    /// is named as not followed otherwise.
     pub fn with_study(mut self, study: Study) -> Self {
+        if let Some(select) = &study.select {
+            match Order::of_select(select) {
+                Some(order) => self.order = order,
+                None => self.say(
+                    format!(
+                        "the study selects {}: the front list orders by v/P, v, P or Nmin (o)",
+                        select.text()
+                    ),
+                    false,
+                ),
+            }
+        }
         self.study = study;
         self
     }
