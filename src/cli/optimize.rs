@@ -386,35 +386,25 @@ fn advance(
     };
     let stopped = engine.run(until, &mut [&mut progress, &mut recorder]);
     *seconds = recorder.seconds();
-    if let Err(e) = stopped.as_ref() {
-        if e.downcast_ref::<EvaluatorFailed>().is_none() {
-            return Err(stopped.unwrap_err());
-        }
-    }
-    save_checkpoint(&checkpoint_path, &run)?;
-    let stopped = match stopped {
-        Ok(stopped) => stopped,
-        Err(e) => {
-            progress.bar.abandon();
-            write_outputs(out, &run)?;
-            let at = run.engine.generation();
-            eprintln!("error: generation {}: {e:#}", at + 1);
-            eprintln!(
-                "stopped at generation {at}; checkpoint written to {}; continue with --resume",
-                checkpoint_path.display()
-            );
-            return Ok(ExitCode::FAILURE);
-        }
+    // Only an evaluator's failure leaves a generation to save; other errors are the files'.
+    let stopped = match stopped.map_err(|e| e.downcast::<EvaluatorFailed>()) {
+        Ok(stopped) => Ok(stopped),
+        Err(Ok(failed)) => Err(failed),
+        Err(Err(other)) => return Err(other),
     };
-    if stopped == Stopped::Interrupted {
-        progress.bar.abandon();
-        write_outputs(out, &run)?;
-        eprintln!(
-            "interrupted at generation {}; checkpoint written to {}; continue with --resume",
-            run.engine.generation(),
-            checkpoint_path.display()
-        );
-        return Ok(ExitCode::from(130));
+    save_checkpoint(&checkpoint_path, &run)?;
+    let at = run.engine.generation();
+    match stopped {
+        Ok(Stopped::Reached) => {}
+        Ok(Stopped::Interrupted) => {
+            let said = format!("interrupted at generation {at}");
+            return stop_early(&run, out, progress, &said, ExitCode::from(130));
+        }
+        Err(failed) => {
+            eprintln!("error: generation {}: {failed}", at + 1);
+            let said = format!("stopped at generation {at}");
+            return stop_early(&run, out, progress, &said, ExitCode::FAILURE);
+        }
     }
     progress.bar.finish();
     let summary = write_outputs(out, &run)?;
@@ -425,6 +415,25 @@ fn advance(
     };
     super::write_stdout(&text)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Ends a run before its last generation: the results so far are written beside the checkpoint,
+/// and stderr says where the run stopped and how to continue.
+fn stop_early(
+    run: &Run,
+    out: &Path,
+    progress: Progress,
+    said: &str,
+    code: ExitCode,
+) -> anyhow::Result<ExitCode> {
+    progress.bar.abandon();
+    write_outputs(out, run)?;
+    let checkpoint = out.join("checkpoint.json");
+    eprintln!(
+        "{said}; checkpoint written to {}; continue with --resume",
+        checkpoint.display()
+    );
+    Ok(code)
 }
 
 /// A number against its preset range ([`crate::model::PARAMS`]), as `--KEY` text.
