@@ -1,10 +1,25 @@
 //! `optimize --evaluator CMD`: a generation's designs go to an external command as JSON lines
 //! (the `evaluate` format) and its results come back in order, so an existing engine (GNU
-//! parallel over hosts, a Slurm step) spreads the work. Owned by the scale-out work: see
-//! docs/robust.md.
+//! parallel over hosts, a Slurm step) spreads the work. See docs/robust.md.
+//!
+//! Each design is sent whole (every `[robot]`, `[drive]` and `[simulation]` key, SI numbers that
+//! serde_json writes and reads back exactly), so the remote's own preset changes nothing and the
+//! results are bit-identical to the in-process ones. The command's answers are checked line by
+//! line, and anything that does not add up (an exit by signal, a missing, extra, malformed or
+//! misplaced line, a command that stopped reading) fails the batch as a whole: the run stops
+//! with a checkpoint rather than go on with made-up outcomes.
 
-use crate::model::Design;
+use crate::metrics::Evaluation;
+use crate::model::text::cut;
+use crate::model::{Design, Section, PARAMS};
 use crate::study::evaluator::{Evaluated, Evaluator};
+use serde_json::{Map, Value};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::process::{Command, ExitStatus, Stdio};
+
+/// Longest result line read, in bytes. `evaluate`'s lines are about 1 KB (2 KB with robust
+/// figures), so a longer one is not a result, and an endless one cannot exhaust memory.
+const MAX_LINE_BYTES: usize = 1 << 16;
 
 /// An external command that reads design lines on stdin and writes `evaluate`'s result lines
 /// on stdout, one per design, in order.
@@ -26,7 +41,240 @@ impl External {
 }
 
 impl Evaluator for External {
-    fn evaluate(&self, _designs: &[Design]) -> Result<Vec<Evaluated>, String> {
-        Err(format!("`{}`: not written yet", self.command))
+    fn evaluate(&self, designs: &[Design]) -> Result<Vec<Evaluated>, String> {
+        if designs.is_empty() {
+            return Ok(Vec::new());
+        }
+        let sent: Vec<Map<String, Value>> = designs.iter().map(design_line).collect();
+        self.run(&sent)
+            .map_err(|e| format!("--evaluator `{}`: {e}", cut(&self.command)))
+    }
+}
+
+/// What the command answered, line by line, before its exit was looked at.
+struct Answers {
+    results: Vec<Evaluated>,
+    /// Lines that reported an `error` (the design failed, not the command).
+    failed: usize,
+}
+
+impl External {
+    /// Runs the command on the lines `sent`: a thread writes them while this one reads the
+    /// answers, so neither side waits on a full pipe however large the batch.
+    fn run(&self, sent: &[Map<String, Value>]) -> Result<Vec<Evaluated>, String> {
+        let mut input = String::new();
+        for line in sent {
+            input.push_str(&Value::Object(line.clone()).to_string());
+            input.push('\n');
+        }
+        let mut child = Command::new("sh")
+            .arg("-c")
+            .arg(&self.command)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map_err(|e| format!("cannot start `sh -c`: {e}"))?;
+        let mut stdin = child.stdin.take().expect("stdin is piped");
+        // Rust ignores SIGPIPE, so a command that exits early makes this write fail with EPIPE
+        // instead of killing the process; dropping `stdin` at the end is the end of the input.
+        let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
+        let stdout = child.stdout.take().expect("stdout is piped");
+        let answers = match read_answers(BufReader::new(stdout), sent) {
+            Ok(answers) => answers,
+            Err(problem) => {
+                // Its output is closed now, so a command still writing stops on EPIPE; the
+                // writer thread is left to end with the pipe, not waited for.
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(problem);
+            }
+        };
+        let status = child
+            .wait()
+            .map_err(|e| format!("cannot wait for it: {e}"))?;
+        check_exit(status, &answers, sent.len())?;
+        let written = writer
+            .join()
+            .unwrap_or_else(|_| Err(std::io::Error::other("the writing thread panicked")));
+        written.map_err(|e| format!("it did not read all {} designs: {e}", sent.len()))?;
+        Ok(answers.results)
+    }
+}
+
+/// Every key that decides a design's evaluation (`[robot]`, `[drive]`, `[simulation]`) with its
+/// SI value. An amplitude left to follow `amplitude` is sent as the value it follows, which is
+/// what the simulation uses, so that a remote preset setting it cannot change the design.
+fn design_line(design: &Design) -> Map<String, Value> {
+    let mut d = *design;
+    d.drive.horizontal_amplitude = Some(d.drive.horizontal());
+    d.drive.vertical_amplitude = Some(d.drive.vertical());
+    PARAMS
+        .iter()
+        .filter(|p| p.section != Section::Optimizer)
+        .filter_map(|p| Some((p.key.to_string(), Value::from(p.get(&d)?))))
+        .collect()
+}
+
+/// Reads one answer per line sent, up to the end of the output; the first line that does not
+/// fit (not an answer, answers another design, one too many) is the error.
+fn read_answers<R: Read>(
+    mut output: BufReader<R>,
+    sent: &[Map<String, Value>],
+) -> Result<Answers, String> {
+    let n = sent.len();
+    let mut answers = Answers {
+        results: Vec::with_capacity(n),
+        failed: 0,
+    };
+    let (mut buf, mut previous_line) = (Vec::new(), 0);
+    loop {
+        buf.clear();
+        let limit = MAX_LINE_BYTES as u64 + 1;
+        let read = Read::take(&mut output, limit)
+            .read_until(b'\n', &mut buf)
+            .map_err(|e| format!("cannot read its output: {e}"))?;
+        if read == 0 {
+            return Ok(answers);
+        }
+        let number = answers.results.len() + 1;
+        let Some(design) = sent.get(number - 1) else {
+            let text = String::from_utf8_lossy(&buf);
+            return Err(format!(
+                "it printed more lines than the {n} designs sent; line {number}: `{}`",
+                cut(text.trim_end())
+            ));
+        };
+        if buf.len() > MAX_LINE_BYTES {
+            return Err(format!(
+                "result line {number} of {n} is longer than {MAX_LINE_BYTES} bytes"
+            ));
+        }
+        let result = answer(&buf, design, &mut previous_line)
+            .map_err(|e| format!("result line {number} of {n}: {e}"))?;
+        answers.failed += usize::from(result.is_err());
+        answers.results.push(result);
+    }
+}
+
+/// One answer: `evaluate`'s object for the design `sent`, either an `error` (that design failed)
+/// or its evaluation (extra keys, such as the echoed inputs, `ratio` or `robust`, are ignored).
+fn answer(
+    bytes: &[u8],
+    sent: &Map<String, Value>,
+    previous_line: &mut u64,
+) -> Result<Evaluated, String> {
+    let text = std::str::from_utf8(bytes).map_err(|_| "not UTF-8 text".to_string())?;
+    let text = text.trim_end_matches(['\n', '\r']);
+    let object: Map<String, Value> = serde_json::from_str(text)
+        .map_err(|e| format!("not a JSON object ({e}): `{}`", cut(text)))?;
+    check_line_field(&object, previous_line)?;
+    check_echo(&object, sent)?;
+    if let Some(error) = object.get("error") {
+        let message = error
+            .as_str()
+            .map_or_else(|| error.to_string(), str::to_string);
+        return Ok(Err(message));
+    }
+    let evaluation: Evaluation = serde_json::from_value(Value::Object(object))
+        .map_err(|e| format!("not an evaluation: {e}: `{}`", cut(text)))?;
+    Ok(Ok(evaluation))
+}
+
+/// `evaluate` numbers its answers from 1 by input line; an engine that splits the input (GNU
+/// parallel's `--pipe -N`) starts each part at 1 again. Any other step is a line out of place.
+fn check_line_field(object: &Map<String, Value>, previous: &mut u64) -> Result<(), String> {
+    let Some(field) = object.get("line") else {
+        return Ok(());
+    };
+    let line = field
+        .as_u64()
+        .ok_or_else(|| format!("`line` is {}, not a line number", cut(&field.to_string())))?;
+    if line != 1 && line != *previous + 1 {
+        return Err(format!(
+            "`line` {line} follows line {previous}: the answers are out of order"
+        ));
+    }
+    *previous = line;
+    Ok(())
+}
+
+/// `evaluate` echoes each line's keys: an echoed `[robot]` or `[drive]` value other than the one
+/// sent is the answer for another design (an engine that does not keep the order: GNU parallel
+/// needs `-k`). `[simulation]` keys are the same for every design of a run, so they tell none
+/// apart, and `window_periods` is also a field of the evaluation, which overwrites the echo.
+fn check_echo(object: &Map<String, Value>, sent: &Map<String, Value>) -> Result<(), String> {
+    let design_keys = PARAMS.iter().filter(|p| p.section.is_design());
+    for key in design_keys.map(|p| p.key) {
+        let (Some(echo), Some(value)) = (object.get(key), sent.get(key)) else {
+            continue;
+        };
+        if echo.as_f64() != value.as_f64() {
+            return Err(format!(
+                "it answers another design: `{key}` is {}, the design sent has {value} \
+                 (answers must come in the order sent; GNU parallel needs -k)",
+                cut(&echo.to_string())
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Death by a signal fails the batch, and so does a non-zero exit, unless every line came back
+/// and some reported a failed design: that is how `evaluate` exits (1) when a design fails, and
+/// GNU parallel (the number of parts with one), and those designs are infeasible, not lost.
+/// Then, fewer answers than designs fail it.
+fn check_exit(status: ExitStatus, answers: &Answers, n: usize) -> Result<(), String> {
+    let got = answers.results.len();
+    let complete = got == n;
+    match status.code() {
+        None => Err(format!(
+            "it was killed by {} after {got} of {n} result lines",
+            signal_of(status)
+        )),
+        Some(0) => Ok(()),
+        Some(_) if complete && answers.failed > 0 => Ok(()),
+        Some(code) => Err(format!(
+            "it exited with status {code} after {got} of {n} result lines"
+        )),
+    }?;
+    if !complete {
+        return Err(format!("it gave {got} result lines for {n} designs"));
+    }
+    Ok(())
+}
+
+/// The signal that ended a process, as people name it ("signal 9").
+fn signal_of(status: ExitStatus) -> String {
+    #[cfg(unix)]
+    if let Some(signal) = std::os::unix::process::ExitStatusExt::signal(&status) {
+        return format!("signal {signal}");
+    }
+    status.to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::evaluate::design_of_line;
+
+    /// A line read by `evaluate` on a remote whose preset differs in every key gives back the
+    /// design sent, bit for bit: nothing is left to the remote's preset.
+    #[test]
+    fn a_design_line_sets_every_key_the_evaluation_reads() {
+        let mut design = Design::table4();
+        design.drive.vertical_amplitude = Some(37.5);
+        design.robot.vertical_mass = 0.1 + 0.2 - 0.29; // a value with a long decimal expansion
+        design.simulation.window_periods = 3.0;
+        let mut remote = Design::table4();
+        for p in PARAMS.iter().filter(|p| p.section != Section::Optimizer) {
+            p.set(&mut remote, p.max).unwrap();
+        }
+        let line = Value::Object(design_line(&design)).to_string();
+        let (read, _) = design_of_line(&remote, line.as_bytes()).unwrap();
+        let mut expected = design;
+        expected.drive.horizontal_amplitude = Some(design.drive.amplitude);
+        assert_eq!(read, expected);
+        assert_eq!(read.drive.horizontal(), design.drive.horizontal());
     }
 }
