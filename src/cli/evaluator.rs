@@ -45,7 +45,7 @@ impl Evaluator for External {
         if designs.is_empty() {
             return Ok(Vec::new());
         }
-        let sent: Vec<Map<String, Value>> = designs.iter().map(design_line).collect();
+        let sent: Vec<Value> = designs.iter().map(design_line).collect();
         self.run(&sent)
             .map_err(|e| format!("--evaluator `{}`: {e}", cut(&self.command)))
     }
@@ -61,10 +61,10 @@ struct Answers {
 impl External {
     /// Runs the command on the lines `sent`: a thread writes them while this one reads the
     /// answers, so neither side waits on a full pipe however large the batch.
-    fn run(&self, sent: &[Map<String, Value>]) -> Result<Vec<Evaluated>, String> {
+    fn run(&self, sent: &[Value]) -> Result<Vec<Evaluated>, String> {
         let mut input = String::new();
         for line in sent {
-            input.push_str(&Value::Object(line.clone()).to_string());
+            input.push_str(&line.to_string());
             input.push('\n');
         }
         let mut child = Command::new("sh")
@@ -105,7 +105,7 @@ impl External {
 /// Every key that decides a design's evaluation (`[robot]`, `[drive]`, `[simulation]`) with its
 /// SI value. An amplitude left to follow `amplitude` is sent as the value it follows, which is
 /// what the simulation uses, so that a remote preset setting it cannot change the design.
-fn design_line(design: &Design) -> Map<String, Value> {
+fn design_line(design: &Design) -> Value {
     let mut d = *design;
     d.drive.horizontal_amplitude = Some(d.drive.horizontal());
     d.drive.vertical_amplitude = Some(d.drive.vertical());
@@ -113,15 +113,13 @@ fn design_line(design: &Design) -> Map<String, Value> {
         .iter()
         .filter(|p| p.section != Section::Optimizer)
         .filter_map(|p| Some((p.key.to_string(), Value::from(p.get(&d)?))))
-        .collect()
+        .collect::<Map<String, Value>>()
+        .into()
 }
 
 /// Reads one answer per line sent, up to the end of the output; the first line that does not
 /// fit (not an answer, answers another design, one too many) is the error.
-fn read_answers<R: Read>(
-    mut output: BufReader<R>,
-    sent: &[Map<String, Value>],
-) -> Result<Answers, String> {
+fn read_answers<R: Read>(mut output: BufReader<R>, sent: &[Value]) -> Result<Answers, String> {
     let n = sent.len();
     let mut answers = Answers {
         results: Vec::with_capacity(n),
@@ -159,11 +157,7 @@ fn read_answers<R: Read>(
 
 /// One answer: `evaluate`'s object for the design `sent`, either an `error` (that design failed)
 /// or its evaluation (extra keys, such as the echoed inputs, `ratio` or `robust`, are ignored).
-fn answer(
-    bytes: &[u8],
-    sent: &Map<String, Value>,
-    previous_line: &mut u64,
-) -> Result<Evaluated, String> {
+fn answer(bytes: &[u8], sent: &Value, previous_line: &mut u64) -> Result<Evaluated, String> {
     let text = std::str::from_utf8(bytes).map_err(|_| "not UTF-8 text".to_string())?;
     let text = text.trim_end_matches(['\n', '\r']);
     let object: Map<String, Value> = serde_json::from_str(text)
@@ -203,7 +197,7 @@ fn check_line_field(object: &Map<String, Value>, previous: &mut u64) -> Result<(
 /// sent is the answer for another design (an engine that does not keep the order: GNU parallel
 /// needs `-k`). `[simulation]` keys are the same for every design of a run, so they tell none
 /// apart, and `window_periods` is also a field of the evaluation, which overwrites the echo.
-fn check_echo(object: &Map<String, Value>, sent: &Map<String, Value>) -> Result<(), String> {
+fn check_echo(object: &Map<String, Value>, sent: &Value) -> Result<(), String> {
     let design_keys = PARAMS.iter().filter(|p| p.section.is_design());
     for key in design_keys.map(|p| p.key) {
         let (Some(echo), Some(value)) = (object.get(key), sent.get(key)) else {
@@ -270,7 +264,7 @@ mod tests {
         for p in PARAMS.iter().filter(|p| p.section != Section::Optimizer) {
             p.set(&mut remote, p.max).unwrap();
         }
-        let line = Value::Object(design_line(&design)).to_string();
+        let line = design_line(&design).to_string();
         let (read, _) = design_of_line(&remote, line.as_bytes()).unwrap();
         let mut expected = design;
         expected.drive.horizontal_amplitude = Some(design.drive.amplitude);
