@@ -197,6 +197,10 @@ fn a_failing_evaluator_stops_the_initial_population_and_writes_nothing() {
             "result line 1 of 16: it answers another design: `horizontal_mass` is",
         ),
         (
+            format!("sed s/main_mass/main_mess/ | {e}"),
+            "result line 1 of 16: it could not read the design sent: line 1: unknown key `main_mess`",
+        ),
+        (
             "kill -9 $$".into(),
             "it was killed by signal 9 after 0 of 16 result lines",
         ),

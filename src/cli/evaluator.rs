@@ -163,11 +163,19 @@ fn answer(bytes: &[u8], sent: &Value, previous_line: &mut u64) -> Result<Evaluat
     let object: Map<String, Value> = serde_json::from_str(text)
         .map_err(|e| format!("not a JSON object ({e}): `{}`", cut(text)))?;
     check_line_field(&object, previous_line)?;
-    check_echo(&object, sent)?;
+    let echoed = check_echo(&object, sent)?;
     if let Some(error) = object.get("error") {
         let message = error
             .as_str()
             .map_or_else(|| error.to_string(), str::to_string);
+        // `evaluate` echoes a line it could read: without the echo, the design itself was
+        // refused (another version of stickslip, a damaged line), which no design here causes.
+        if !echoed {
+            return Err(format!(
+                "it could not read the design sent: {}",
+                cut(&message)
+            ));
+        }
         return Ok(Err(message));
     }
     let evaluation: Evaluation = serde_json::from_value(Value::Object(object))
@@ -197,10 +205,13 @@ fn check_line_field(object: &Map<String, Value>, previous: &mut u64) -> Result<(
 /// sent is the answer for another design (an engine that does not keep the order: GNU parallel
 /// needs `-k`). `[simulation]` keys are the same for every design of a run, so they tell none
 /// apart, and `window_periods` is also a field of the evaluation, which overwrites the echo.
-fn check_echo(object: &Map<String, Value>, sent: &Value) -> Result<(), String> {
+/// `Ok(true)` when every one of those keys was echoed.
+fn check_echo(object: &Map<String, Value>, sent: &Value) -> Result<bool, String> {
     let design_keys = PARAMS.iter().filter(|p| p.section.is_design());
+    let mut complete = true;
     for key in design_keys.map(|p| p.key) {
         let (Some(echo), Some(value)) = (object.get(key), sent.get(key)) else {
+            complete = false;
             continue;
         };
         if echo.as_f64() != value.as_f64() {
@@ -211,7 +222,7 @@ fn check_echo(object: &Map<String, Value>, sent: &Value) -> Result<(), String> {
             ));
         }
     }
-    Ok(())
+    Ok(complete)
 }
 
 /// Death by a signal fails the batch, and so does a non-zero exit, unless every line came back
