@@ -394,13 +394,14 @@ fn advance(
     };
     save_checkpoint(&checkpoint_path, &run)?;
     let at = run.engine.generation();
-    match stopped {
-        Ok(Stopped::Reached) => {}
-        Ok(Stopped::Interrupted) => {
+    // Ctrl-C reaches an evaluator command too (one process group), which then fails.
+    match (stopped, interrupted.load(Ordering::SeqCst)) {
+        (Ok(Stopped::Reached), _) => {}
+        (Ok(Stopped::Interrupted), _) | (Err(_), true) => {
             let said = format!("interrupted at generation {at}");
             return stop_early(&run, out, progress, &said, ExitCode::from(130));
         }
-        Err(failed) => {
+        (Err(failed), false) => {
             eprintln!("error: generation {}: {failed}", at + 1);
             let said = format!("stopped at generation {at}");
             return stop_early(&run, out, progress, &said, ExitCode::FAILURE);
