@@ -300,6 +300,7 @@ fn a_legend_that_fits_in_no_corner_goes_beside_the_plot() {
             points: (0..=40)
                 .map(|k| (f64::from(k), f64::from(i), false))
                 .collect(),
+            band: Vec::new(),
         })
         .collect();
     let plot = Plot {
@@ -318,4 +319,55 @@ fn a_legend_that_fits_in_no_corner_goes_beside_the_plot() {
         "{legend:?} {frame:?}"
     );
     assert_eq!(texts_of(&doc, "legend").len(), 12);
+}
+
+#[test]
+fn a_band_is_shaded_around_its_curve_in_its_colour() {
+    use stickslip::report::plots::{line_plot, AxisSpec, Plot, Scale, Series};
+    let axis = |name: &str| AxisSpec {
+        name: name.into(),
+        unit: "m".into(),
+        scale: Scale::Linear,
+    };
+    let xs = (0..=10).map(f64::from);
+    let plot = Plot {
+        title: "band".into(),
+        x: axis("x"),
+        y: axis("y"),
+        series: vec![Series {
+            label: "curve".into(),
+            points: xs.clone().map(|x| (x, x, false)).collect(),
+            band: xs.map(|x| (x, x - 1.0, x + 1.0 + 0.1 * x)).collect(),
+        }],
+        size: (900, 560),
+    };
+    let svg = line_plot(&plot);
+    let data = svg.split("<g class=\"data\">").nth(1).unwrap();
+    let data = data.split("</g>").next().unwrap();
+    let attr = |element: &str, name: &str| -> String {
+        let tail = data.split(element).nth(1).unwrap();
+        let value = tail.split(&format!("{name}=\"")).nth(1).unwrap();
+        value.split('"').next().unwrap().to_string()
+    };
+    let pairs = |text: String| -> Vec<(f64, f64)> {
+        let pair = |p: &str| {
+            let (x, y) = p.split_once(',').unwrap();
+            (x.parse().unwrap(), y.parse().unwrap())
+        };
+        text.split(' ').map(pair).collect()
+    };
+    // The band is drawn before (under) the curve, in the curve's colour, translucent.
+    assert!(data.find("<polygon").unwrap() < data.find("<polyline").unwrap());
+    assert_eq!(attr("<polygon", "fill"), attr("<polyline", "stroke"));
+    assert_eq!(attr("<polygon", "fill-opacity"), "0.2");
+    let curve = pairs(attr("<polyline", "points"));
+    let band = pairs(attr("<polygon", "points"));
+    assert_eq!(band.len(), 2 * curve.len());
+    for (i, &(x, y)) in curve.iter().enumerate() {
+        let (low, high) = (band[i], band[band.len() - 1 - i]);
+        assert_eq!((low.0, high.0), (x, x));
+        // Pixels grow downwards: the low end is below the curve, the high end above.
+        assert!(low.1 > y && high.1 < y, "{x}: {low:?} {y} {high:?}");
+    }
+    assert!(svg.contains(">p05–p95 band<"));
 }

@@ -262,10 +262,20 @@ fn a_sweep_under_uncertainty_writes_the_band_columns_and_draws_the_band() {
         );
     }
     let svg = std::fs::read_to_string(dir.path().join("s/velocity.svg")).unwrap();
-    assert!(
-        svg.contains(">p05<") && svg.contains(">p95<"),
-        "no band in the legend"
-    );
+    assert!(svg.contains(">p05–p95 band<"), "no band in the legend");
+    // One shaded polygon under the one curve: 5 points along p05 and back along p95.
+    let data = svg.split("<g class=\"data\">").nth(1).unwrap();
+    let data = data.split("</g>").next().unwrap();
+    let polygons: Vec<&str> = data.matches("<polygon").collect();
+    assert_eq!(polygons.len(), 1, "{data}");
+    let points = data
+        .split("points=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap();
+    assert_eq!(points.split(' ').count(), 10, "{points}");
 }
 
 /// A small robust run in `dir`: 8 designs × `generations`, 4 samples each.

@@ -320,7 +320,7 @@ pub(super) fn write_outputs(
 
 /// velocity.svg, power.svg and min_normal_force.svg of `size` pixels: against the last axis,
 /// one series per value of the first axis when there are two; under uncertainty each curve has
-/// its p05 and p95 curves beside it (the band).
+/// its p05–p95 band shaded in its colour.
 fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, Vec<u8>)> {
     let x = axes.last().expect("one axis at least");
     let (x_axis, x_scale) = display(&x.key);
@@ -347,32 +347,25 @@ fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, 
     let mut svgs = Vec::new();
     let figures = PLOT_FILES.into_iter().zip(BAND_FIGURES).zip(looks);
     for ((file, key), (quantity, unit, factor)) in figures {
-        let curve = |label: String, chunk: &[Row], stat: Option<&str>| Series {
-            label,
+        let x_of = |p: &Row| p.values[p.values.len() - 1] * x_scale;
+        let curve = |label: &String, chunk: &[Row]| Series {
+            label: label.clone(),
             points: chunk
                 .iter()
-                .map(|p| {
-                    let xv = p.values[p.values.len() - 1] * x_scale;
-                    let y = p.result.as_ref().ok().and_then(|e| match stat {
-                        None => Some((row_value(e, key), e.separated)),
-                        Some(s) => Some((e.band?.get(key, s)?, false)),
-                    });
-                    y.map_or((xv, f64::NAN, false), |(y, sep)| (xv, y * factor, sep))
+                .map(|p| match p.result.as_ref() {
+                    Ok(e) => (x_of(p), row_value(e, key) * factor, e.separated),
+                    Err(_) => (x_of(p), f64::NAN, false),
                 })
                 .collect(),
+            band: match banded {
+                true => chunk
+                    .iter()
+                    .map(|p| band_at(p, key, factor, x_of(p)))
+                    .collect(),
+                false => Vec::new(),
+            },
         };
-        let mut series = Vec::new();
-        for (label, chunk) in &groups {
-            series.push(curve(label.clone(), chunk, None));
-            if banded {
-                let name = |s: &str| match axes.len() {
-                    2 => format!("{label} {s}"),
-                    _ => s.to_string(),
-                };
-                series.push(curve(name("p05"), chunk, Some("p05")));
-                series.push(curve(name("p95"), chunk, Some("p95")));
-            }
-        }
+        let series = groups.iter().map(|(l, chunk)| curve(l, chunk)).collect();
         let plot = Plot {
             title: format!("{quantity} against {}", x_axis.name),
             x: x_axis.clone(),
@@ -387,6 +380,16 @@ fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, 
         svgs.push((file, line_plot(&plot).into_bytes()));
     }
     svgs
+}
+
+/// A row's (x, p05, p95) of a figure in plot units; NaN ends where it has no band.
+fn band_at(p: &Row, key: &str, factor: f64, x: f64) -> (f64, f64, f64) {
+    let band = p.result.as_ref().ok().and_then(|e| e.band);
+    let at = |s: &str| {
+        band.and_then(|b| b.get(key, s))
+            .map_or(f64::NAN, |v| v * factor)
+    };
+    (x, at("p05"), at("p95"))
 }
 
 /// A nominal figure of a row by key (SI).

@@ -11,13 +11,16 @@ use scene::{Anchor, Mark, Rgb, Scene, BLACK};
 pub use ticks::Scale;
 use ticks::{data_range, ticks, Ticks};
 
-/// One curve: its label and (x, y, separated) points.
+/// One curve: its label, (x, y, separated) points, and the band around it.
 #[derive(Clone, Debug)]
 pub struct Series {
     /// Legend label (e.g. `100 V`).
     pub label: String,
     /// Points in plot units; a non-finite y (a failed design) breaks the line.
     pub points: Vec<(f64, f64, bool)>,
+    /// (x, low, high) in plot units: a shaded band in the curve's colour (a sweep's p05–p95
+    /// under uncertainty), empty for none; a non-finite end breaks it.
+    pub band: Vec<(f64, f64, f64)>,
 }
 
 /// What an axis shows: a quantity and its unit, e.g. `mean velocity` in `mm/s`.
@@ -71,6 +74,8 @@ const PALETTE: [Rgb; 8] = [
 ];
 /// Colour of separated designs' crosses.
 const SEPARATED: Rgb = Rgb(214, 39, 40);
+/// Fill opacity of a band.
+const BAND_OPACITY: f64 = 0.2;
 
 /// Lower and upper bounds of the finite values, padded by 5 % (never empty, never zero-width),
 /// for the explorer's plot axes.
@@ -125,7 +130,9 @@ fn layout(plot: &Plot) -> Scene {
     let points = || plot.series.iter().flat_map(|s| s.points.iter());
     let top = PAD + TITLE * 1.4;
     let bottom = h - (PAD + LABEL * 1.3 + GAP + TICK * 1.2 + TICK_LEN + GAP);
-    let yr = data_range(points().map(|p| p.1), 0.05, 0.05);
+    let bands = || plot.series.iter().flat_map(|s| s.band.iter());
+    let band_ends = bands().flat_map(|b| [b.1, b.2]);
+    let yr = data_range(points().map(|p| p.1).chain(band_ends), 0.05, 0.05);
     let yt = ticks(yr, plot.y.scale, bottom - top, 55.0, &|_| TICK);
     let widest = yt.labels.iter().map(|l| scene::text_width(l, TICK));
     let frame = Frame {
@@ -295,7 +302,7 @@ fn superscript(n: i32) -> String {
 
 /// Every series's lines (broken at failed designs), dots and crosses, in pixels.
 fn data_marks(plot: &Plot, f: &Frame) -> Vec<Mark> {
-    let mut marks = Vec::new();
+    let mut marks = band_marks(plot, f);
     for (i, s) in plot.series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
         let finite = |p: &&(f64, f64, bool)| p.0.is_finite() && p.1.is_finite();
@@ -319,6 +326,25 @@ fn data_marks(plot: &Plot, f: &Frame) -> Vec<Mark> {
                 }
             } else {
                 Mark::Dot { at, r: 3.0, color }
+            });
+        }
+    }
+    marks
+}
+
+/// The bands, under every curve: one polygon per unbroken run, the low ends forward and the
+/// high ends back, in the curve's colour, light enough that curves show through.
+fn band_marks(plot: &Plot, f: &Frame) -> Vec<Mark> {
+    let mut marks = Vec::new();
+    for (i, s) in plot.series.iter().enumerate() {
+        let whole = |b: &(f64, f64, f64)| b.0.is_finite() && b.1.is_finite() && b.2.is_finite();
+        for run in s.band.split(|b| !whole(b)).filter(|r| r.len() > 1) {
+            let low = run.iter().map(|b| f.px((b.0, b.1)));
+            let high = run.iter().rev().map(|b| f.px((b.0, b.2)));
+            marks.push(Mark::Area {
+                points: low.chain(high).collect(),
+                color: PALETTE[i % PALETTE.len()],
+                opacity: BAND_OPACITY,
             });
         }
     }

@@ -17,6 +17,8 @@ enum Sample {
     Series(Rgb),
     /// Separated designs: a cross.
     Separated(Rgb),
+    /// Bands: a shaded box (in grey: each band takes its curve's colour).
+    Band,
 }
 
 /// Legend text size, row height, inner padding and sample width, in pixels.
@@ -38,6 +40,12 @@ pub(super) fn entries(plot: &Plot, palette: &[Rgb], separated: Rgb) -> Vec<Entry
                 label: s.label.clone(),
             });
         }
+    }
+    if plot.series.iter().any(|s| !s.band.is_empty()) {
+        out.push(Entry {
+            sample: Sample::Band,
+            label: "p05–p95 band".into(),
+        });
     }
     let any_separated = plot
         .series
@@ -109,8 +117,35 @@ pub(super) fn distance(m: &Mark, rect: &[f64; 4]) -> f64 {
                 .fold(f64::INFINITY, f64::min);
             d - 0.5 * width
         }
+        Mark::Area { points, .. } => {
+            let centre = (0.5 * (rect[0] + rect[2]), 0.5 * (rect[1] + rect[3]));
+            if inside(centre, points) {
+                return 0.0;
+            }
+            let mut outline = points.clone();
+            outline.extend(points.first().copied());
+            let edge = Mark::Line {
+                points: outline,
+                color: Rgb(0, 0, 0),
+                width: 0.0,
+            };
+            distance(&edge, rect)
+        }
         _ => f64::INFINITY,
     }
+}
+
+/// Whether a point lies inside a polygon (even–odd rule).
+fn inside(p: (f64, f64), polygon: &[(f64, f64)]) -> bool {
+    let mut result = false;
+    let n = polygon.len();
+    for i in 0..n {
+        let (a, b) = (polygon[i], polygon[(i + n - 1) % n]);
+        if (a.1 > p.1) != (b.1 > p.1) && p.0 < a.0 + (p.1 - a.1) * (b.0 - a.0) / (b.1 - a.1) {
+            result = !result;
+        }
+    }
+    result
 }
 
 /// Points every pixel along a segment, its start included.
@@ -157,6 +192,16 @@ pub(super) fn marks(entries: &[Entry], at: (f64, f64), (w, h): (f64, f64)) -> Ve
                 at: centre,
                 r: 5.0,
                 color,
+            }),
+            Sample::Band => out.push(Mark::Area {
+                points: vec![
+                    (x, mid - 0.4 * SIZE),
+                    (x + SAMPLE, mid - 0.4 * SIZE),
+                    (x + SAMPLE, mid + 0.4 * SIZE),
+                    (x, mid + 0.4 * SIZE),
+                ],
+                color: Rgb(90, 90, 90),
+                opacity: 0.35,
             }),
         }
         out.push(Mark::Text {

@@ -49,6 +49,15 @@ pub enum Mark {
         /// Stroke width.
         width: f64,
     },
+    /// A closed, filled polygon without outline (a band between two curves).
+    Area {
+        /// Vertices, in order around it.
+        points: Vec<(f64, f64)>,
+        /// Fill colour.
+        color: Rgb,
+        /// Fill opacity, 0 to 1.
+        opacity: f64,
+    },
     /// A filled disc (a data point).
     Dot {
         /// Centre.
@@ -143,6 +152,21 @@ fn svg_mark(m: &Mark) -> String {
             format!(
                 "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{width}\" \
                  stroke-linejoin=\"round\"/>",
+                pts.join(" "),
+                color.hex()
+            )
+        }
+        Mark::Area {
+            points,
+            color,
+            opacity,
+        } => {
+            let pts: Vec<String> = points
+                .iter()
+                .map(|(x, y)| format!("{x:.1},{y:.1}"))
+                .collect();
+            format!(
+                "<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"{opacity}\" stroke=\"none\"/>",
                 pts.join(" "),
                 color.hex()
             )
