@@ -434,8 +434,12 @@ fn a_resume_under_another_uncertainty_is_refused_and_the_same_one_continues() {
     let out = stickslip(d, &other, "");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("uncertainty"), "{stderr}");
-    let out = stickslip(d, &args, "");
+    let says = "uncertainty friction_coefficient = { uniform = [0.3, 0.7] }, \
+        not friction_coefficient = { uniform = [0.3, 0.6] }";
+    assert!(stderr.contains(says), "{stderr}");
+    // Naming the robust study again takes the recorded uncertainty.
+    let again = [&args[..], &["--robust"]].concat();
+    let out = stickslip(d, &again, "");
     assert!(
         out.status.success(),
         "{}",

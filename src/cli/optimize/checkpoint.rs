@@ -92,10 +92,30 @@ fn asked_uncertainty(
     Ok(uncertainty.as_ref().map(crate::robust::to_toml))
 }
 
-/// Preset text on one line, for a message.
-fn one_line(text: &str) -> String {
-    let lines: Vec<&str> = text.lines().skip(1).collect();
-    crate::model::text::cut(&lines.join("; "))
+/// How two recorded uncertainties differ, line by line of their preset text: `uncertainty
+/// `vertical_mass = { relative = 0.05 }`, not `vertical_mass = { relative = 0.06 }``.
+fn uncertainty_difference(made: &Option<String>, asked: &Option<String>) -> String {
+    let lines = |u: &Option<String>| -> Vec<String> {
+        let text = u.as_deref().unwrap_or("");
+        text.lines().skip(1).map(String::from).collect()
+    };
+    let (made, asked) = (lines(made), lines(asked));
+    let only = |a: &[String], b: &[String]| {
+        let own: Vec<&str> = a
+            .iter()
+            .filter(|l| !b.contains(l))
+            .map(|l| l.as_str())
+            .collect();
+        match own.is_empty() {
+            true => "none".to_string(),
+            false => crate::model::text::cut(&own.join("; ")),
+        }
+    };
+    format!(
+        "uncertainty {}, not {}",
+        only(&made, &asked),
+        only(&asked, &made)
+    )
 }
 
 /// The name of a study: one of the named formulations, or `custom`.
@@ -230,19 +250,18 @@ impl RunRecord {
             let asked = asked_study(args, base, preset.clone())?;
             found.extend(study_differences(made, &StudyText::from(&asked)));
         }
-        if let (Some(made), Some((base, preset, text))) = (&self.study, &loaded) {
+        // Without `--uncertainty` or `--preset` the recorded uncertainty is the one asked for.
+        let uncertainty_given = args.uncertainty.is_some() || args.design.preset.is_some();
+        if let (true, Some(made), Some((base, preset, text))) =
+            (uncertainty_given, &self.study, &loaded)
+        {
             let study = match asks_study {
                 true => asked_study(args, base, preset.clone())?,
                 false => made.study().map_err(InputError)?,
             };
             let asked = asked_uncertainty(args, text, &study)?;
-            if asked != self.uncertainty && (asks_study || args.uncertainty.is_some()) {
-                let show = |u: &Option<String>| u.as_deref().map_or("none".into(), one_line);
-                found.push(format!(
-                    "uncertainty {}, not {}",
-                    show(&self.uncertainty),
-                    show(&asked)
-                ));
+            if asked != self.uncertainty {
+                found.push(uncertainty_difference(&self.uncertainty, &asked));
             }
         }
         if let (true, Some((asked, _, _))) = (design_given, &loaded) {
