@@ -365,6 +365,25 @@ fn optimize_rejects_bad_options() {
     assert!(text(&out.stderr).contains("--resume: cannot read"));
 }
 
+#[test]
+fn out_dash_is_refused_where_out_is_a_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    for command in [
+        &["sweep", "phase"][..],
+        &["optimize"],
+        &["fit", "--data", "d.csv", "--free", "damping"],
+    ] {
+        let args = [command, &["--out", "-"]].concat();
+        let out = stickslip_in(dir.path(), &args, Some(b""));
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(
+            text(&out.stderr).contains("--out takes a folder"),
+            "{args:?}"
+        );
+        assert!(!dir.path().join("-").exists(), "{args:?} made a folder `-`");
+    }
+}
+
 /// The JSON figures of `simulate --json` with these extra options.
 fn simulate_json(args: &[&str], stdin: Option<&str>) -> serde_json::Value {
     let out = stickslip(args, stdin);

@@ -57,6 +57,12 @@ pub(crate) fn check_option(option: &str, key: &str, value: Option<f64>) -> Resul
 
 /// Refuses an `--out` that exists and is not a folder, before any work (bad input, exit 2).
 pub(crate) fn check_out_folder(path: &std::path::Path) -> Result<(), InputError> {
+    // `-` is stdin or stdout everywhere else; a folder of that name is surely not what is meant.
+    if is_stdio(path) {
+        return Err(InputError(
+            "--out -: --out takes a folder (its files cannot go to stdout)".into(),
+        ));
+    }
     if path.exists() && !path.is_dir() {
         return Err(InputError(format!(
             "--out {}: exists and is not a folder",
