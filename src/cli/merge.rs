@@ -196,7 +196,14 @@ fn join(parts: &[Part], axes: &[Axis], chain: usize) -> Result<Vec<Row>, InputEr
         .zip(rows)
         .enumerate()
         .map(|(k, (values, slot))| {
-            let (p, j, row) = slot.expect("the parts' positions cover the grid");
+            // The parts' positions partition the grid (tests/scaleout.rs); a gap is still an
+            // error, never a panic.
+            let Some((p, j, row)) = slot else {
+                return Err(InputError(format!(
+                    "no part holds the grid's point {}",
+                    k + 1
+                )));
+            };
             if row.values != *values {
                 return Err(InputError(format!(
                     "{}/sweep.csv: row {} is not the grid's point {}",
