@@ -16,14 +16,7 @@ use stickslip::study::problem::{Formulation, StudyProblem};
 use stickslip::Design;
 
 fn settings(p: &dyn Problem, population: usize, seed: u64) -> Settings {
-    Settings {
-        population,
-        mutation_rate: p.default_mutation_rate(),
-        crossover_rate: 0.9,
-        crossover_eta: 20.0,
-        mutation_eta: 20.0,
-        seed,
-    }
+    stickslip::fixtures::settings(population, p.default_mutation_rate(), seed)
 }
 
 fn run(p: Arc<dyn Problem>, population: usize, generations: u64, seed: u64) -> Nsga2 {

@@ -1,7 +1,8 @@
 //! Designs shared by the tests and the benchmarks, so that both draw from one definition:
 //! the paper's box, the verified region of every key, and the heavy corner.
 
-use crate::model::{spec, Design};
+use crate::model::{spec, Design, OptimizerSettings};
+use crate::optimize::Settings;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
@@ -162,4 +163,15 @@ pub fn synthetic_velocities(rows: &[(f64, f64)], mu: f64, b: f64, noise: f64, se
         csv.push_str(&format!("{v},{phi},{:e},{sd:e}\n", truth + sd * gauss));
     }
     csv
+}
+
+/// NSGA-II settings for short runs: the preset's default operators (crossover 0.9, η 20) with
+/// this population, mutation rate and seed.
+pub fn settings(population: usize, mutation_rate: f64, seed: u64) -> Settings {
+    Settings {
+        population,
+        mutation_rate,
+        seed,
+        ..Settings::from(&OptimizerSettings::default())
+    }
 }

@@ -12,14 +12,7 @@ use stickslip::study::problem::{self as microrobot, Formulation, StudyProblem};
 use stickslip::Design;
 
 fn settings(problem: &dyn Problem, population: usize, seed: u64) -> Settings {
-    Settings {
-        population,
-        mutation_rate: problem.default_mutation_rate(),
-        crossover_rate: 0.9,
-        crossover_eta: 20.0,
-        mutation_eta: 20.0,
-        seed,
-    }
+    stickslip::fixtures::settings(population, problem.default_mutation_rate(), seed)
 }
 
 fn run(problem: Arc<dyn Problem>, population: usize, generations: u64, seed: u64) -> Nsga2 {

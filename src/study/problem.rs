@@ -523,7 +523,7 @@ fn ranked_by(
 mod tests {
     use super::*;
     use crate::metrics::evaluate;
-    use crate::optimize::{Nsga2, Settings};
+    use crate::optimize::Nsga2;
     use std::f64::consts::PI;
 
     const TABLE4: [f64; 4] = [0.0147, 0.0036, 9306.0, 0.35 * PI];
@@ -647,14 +647,7 @@ mod tests {
             unsettled_base(),
             Formulation::Constrained,
         ));
-        let settings = Settings {
-            population: 8,
-            mutation_rate: 0.25,
-            crossover_rate: 0.9,
-            crossover_eta: 20.0,
-            mutation_eta: 20.0,
-            seed: 1,
-        };
+        let settings = crate::fixtures::settings(8, 0.25, 1);
         let mut engine = Nsga2::new(p.clone(), settings);
         engine.step();
         let snap = engine.snapshot();
@@ -795,14 +788,7 @@ mod tests {
     #[test]
     fn a_generation_whose_evaluation_fails_can_be_run_again_to_the_same_result() {
         let base = Design::table4();
-        let settings = Settings {
-            population: 8,
-            mutation_rate: 0.25,
-            crossover_rate: 0.9,
-            crossover_eta: 20.0,
-            mutation_eta: 20.0,
-            seed: 4,
-        };
+        let settings = crate::fixtures::settings(8, 0.25, 4);
         let study = || StudyProblem::new(base, Study::constrained(&base));
         let mut steady = Nsga2::new(Arc::new(study()), settings);
         // Calls: 0 the initial population, 1 generation 1, 2 generation 2 fails, 3 its retry.

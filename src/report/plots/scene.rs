@@ -127,6 +127,15 @@ impl Scene {
 }
 
 /// One mark as an SVG element.
+/// A `points` attribute: `x,y` pairs to a tenth of a pixel.
+fn points_text(points: &[(f64, f64)]) -> String {
+    let pairs: Vec<String> = points
+        .iter()
+        .map(|(x, y)| format!("{x:.1},{y:.1}"))
+        .collect();
+    pairs.join(" ")
+}
+
 fn svg_mark(m: &Mark) -> String {
     match m {
         Mark::Rect { xywh, fill, stroke } => {
@@ -145,14 +154,10 @@ fn svg_mark(m: &Mark) -> String {
             color,
             width,
         } => {
-            let pts: Vec<String> = points
-                .iter()
-                .map(|(x, y)| format!("{x:.1},{y:.1}"))
-                .collect();
             format!(
                 "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{width}\" \
                  stroke-linejoin=\"round\"/>",
-                pts.join(" "),
+                points_text(points),
                 color.hex()
             )
         }
@@ -161,13 +166,9 @@ fn svg_mark(m: &Mark) -> String {
             color,
             opacity,
         } => {
-            let pts: Vec<String> = points
-                .iter()
-                .map(|(x, y)| format!("{x:.1},{y:.1}"))
-                .collect();
             format!(
                 "<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"{opacity}\" stroke=\"none\"/>",
-                pts.join(" "),
+                points_text(points),
                 color.hex()
             )
         }
