@@ -246,24 +246,15 @@ impl RunRecord {
             true => Some(args.design.load_with_text()?),
             false => None,
         };
-        if let (true, Some(made), Some((base, preset, _))) = (asks_study, &self.study, &loaded) {
-            let asked = asked_study(args, base, preset.clone())?;
-            found.extend(study_differences(made, &StudyText::from(&asked)));
+        let asked = match (asks_study, &loaded) {
+            (true, Some((base, preset, _))) => Some(asked_study(args, base, preset.clone())?),
+            _ => None,
+        };
+        if let (Some(made), Some(asked)) = (&self.study, &asked) {
+            found.extend(study_differences(made, &StudyText::from(asked)));
         }
-        // Without `--uncertainty` or `--preset` the recorded uncertainty is the one asked for.
-        let uncertainty_given = args.uncertainty.is_some() || args.design.preset.is_some();
-        if let (true, Some(made), Some((base, preset, text))) =
-            (uncertainty_given, &self.study, &loaded)
-        {
-            let study = match asks_study {
-                true => asked_study(args, base, preset.clone())?,
-                false => made.study().map_err(InputError)?,
-            };
-            let asked = asked_uncertainty(args, text, &study)?;
-            if asked != self.uncertainty {
-                found.push(uncertainty_difference(&self.uncertainty, &asked));
-            }
-        }
+        let text = loaded.as_ref().map(|(_, _, text)| text.as_str());
+        found.extend(self.uncertainty_contradiction(args, text, asked.as_ref())?);
         if let (true, Some((asked, _, _))) = (design_given, &loaded) {
             let text = |v: Option<f64>| v.map_or("unset".to_string(), |v| v.to_string());
             for p in PARAMS.iter().filter(|p| p.key != "generations") {
@@ -274,6 +265,31 @@ impl RunRecord {
             }
         }
         Ok(found)
+    }
+}
+
+impl RunRecord {
+    /// How the uncertainty asked for differs from the recorded one. Without `--uncertainty` or
+    /// `--preset` the recorded one is the one asked for; `asked` is the study the options ask
+    /// for, if they ask for one.
+    fn uncertainty_contradiction(
+        &self,
+        args: &Args,
+        preset_text: Option<&str>,
+        asked: Option<&Study>,
+    ) -> Result<Option<String>, InputError> {
+        let (Some(made), Some(text)) = (&self.study, preset_text) else {
+            return Ok(None);
+        };
+        if args.uncertainty.is_none() && args.design.preset.is_none() {
+            return Ok(None);
+        }
+        let study = match asked {
+            Some(s) => s.clone(),
+            None => made.study().map_err(InputError)?,
+        };
+        let now = asked_uncertainty(args, text, &study)?;
+        Ok((now != self.uncertainty).then(|| uncertainty_difference(&self.uncertainty, &now)))
     }
 }
 
