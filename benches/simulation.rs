@@ -263,7 +263,8 @@ fn profile(which: &str) {
     };
     let method = match std::env::var("SIMULATION_SETTLE").as_deref() {
         Ok("plain") => Settle::Plain,
-        _ => Settle::Accelerated,
+        Ok("anderson") => Settle::Accelerated,
+        _ => Settle::Newton,
     };
     let (mut periods, mut steps) = (0u64, 0u64);
     let mut histogram = std::collections::BTreeMap::new();

@@ -2,15 +2,17 @@
 //! normal force N_min, the share of time each contact sticks, and the energy balance.
 //!
 //! [`evaluate`] settles the motion (until the once-per-period state stops changing), then
-//! measures whole periods. Powers are integrated with Simpson's rule on every segment between
-//! friction events, where they are smooth.
+//! measures whole periods. Powers are integrated on every segment between friction events, where
+//! they are smooth, by a rule of degree 5 (see [`WindowAccumulator`]).
 
 use crate::dynamics::{
     anderson::{Anderson, Point},
+    newton::Newton,
     system::idx,
-    CancelFlag, Contact, Integrator, Observer, Segment, SimError, Start, State, System,
+    CancelFlag, Contact, Integrator, Observer, Segment, SimError, Start, State, System, Tangent,
 };
 use crate::model::Design;
+use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
 /// Energy bookkeeping over the window, in J per window (divide by
@@ -67,7 +69,8 @@ pub struct Evaluation {
     pub window_seconds: f64,
     /// Friction events per drive period in the window.
     pub events_per_period: f64,
-    /// Integration steps per drive period in the window (the settling grid has half as many).
+    /// Integration steps per drive period in the window (the settling grid's, or
+    /// [`WINDOW_MIN_STEPS`] where that has fewer).
     pub steps_per_period: u64,
     /// Energy over the window.
     pub energy: EnergyBalance,
@@ -91,8 +94,9 @@ pub struct WindowAccumulator {
     min_normal: f64,
     /// Reads ẋ, u̇, v̇, N, kV·Vh and kV·Vv off a scaled state.
     probe: nalgebra::SMatrix<f64, 6, 9>,
-    /// The end of the last segment and its powers, which the next segment starts from.
-    last_end: Option<(State, crate::dynamics::Mode, Powers)>,
+    /// The end of the last segment, its powers and their rates, which the next segment
+    /// starts from.
+    last_end: Option<(State, crate::dynamics::Mode, [Powers; 2])>,
 }
 
 impl WindowAccumulator {
@@ -120,19 +124,41 @@ impl WindowAccumulator {
         }
     }
 
-    /// The instantaneous powers at a state.
-    fn powers(&self, sys: &System, mode: crate::dynamics::Mode, z: &State) -> Powers {
-        let q = self.probe * z;
+    /// The instantaneous powers at a state `z` and their rates of change, from `rate` = ż.
+    fn powers(
+        &self,
+        sys: &System,
+        mode: crate::dynamics::Mode,
+        z: &State,
+        rate: &State,
+    ) -> [Powers; 2] {
+        let (q, dq) = (self.probe * z, self.probe * rate);
         let (xd, ud, vd, normal, drive_h, drive_v) = (q[0], q[1], q[2], q[3], q[4], q[5]);
-        let rel = ud - xd;
+        let (dxd, dud, dvd, dnormal, ddrive_h, ddrive_v) =
+            (dq[0], dq[1], dq[2], dq[3], dq[4], dq[5]);
+        let (rel, drel) = (ud - xd, dud - dxd);
+        let (main, aux) = (
+            mode.main.sign() * sys.mu,
+            mode.aux.sign() * sys.aux_friction_limit,
+        );
         [
-            drive_h * rel,
-            drive_v * vd,
-            // |Ff·ẋ| with Ff = μN·sgn(ẋ) while sliding, zero while stuck or lifted.
-            mode.main.sign() * sys.mu * normal * xd,
-            mode.aux.sign() * sys.aux_friction_limit * ud,
-            sys.damping * (rel * rel + vd * vd),
-            normal,
+            [
+                drive_h * rel,
+                drive_v * vd,
+                // |Ff·ẋ| with Ff = μN·sgn(ẋ) while sliding, zero while stuck or lifted.
+                main * normal * xd,
+                aux * ud,
+                sys.damping * (rel * rel + vd * vd),
+                normal,
+            ],
+            [
+                ddrive_h * rel + drive_h * drel,
+                ddrive_v * vd + drive_v * dvd,
+                main * (dnormal * xd + normal * dxd),
+                aux * dud,
+                2.0 * sys.damping * (rel * drel + vd * dvd),
+                dnormal,
+            ],
         ]
     }
 }
@@ -158,16 +184,23 @@ pub fn stored_energy(sys: &System, z: &State) -> f64 {
 }
 
 impl Observer for WindowAccumulator {
+    /// Integrates each power over the segment with the ends' values and rates and the
+    /// midpoint's value, `h·(7f₀ + 16f½ + 7f₁)/30 + h²·(f′₀ − f′₁)/60`: exact for polynomials
+    /// of degree 5, so its error per step falls as h⁷ (Simpson's rule on the same points falls
+    /// as h⁵ and needed a grid twice as fine to close the energy balance as well).
     fn segment(&mut self, sys: &System, seg: &Segment) {
-        let start = match self.last_end {
+        let [start, start_rate] = match self.last_end {
             Some((z, mode, p)) if z == seg.start && mode == seg.mode => p,
-            _ => self.powers(sys, seg.mode, &seg.start),
+            _ => self.powers(sys, seg.mode, &seg.start, &seg.rates[0]),
         };
-        let mid = self.powers(sys, seg.mode, &seg.mid);
-        let end = self.powers(sys, seg.mode, &seg.end);
-        let w = seg.duration / 6.0;
+        let mid = self.powers(sys, seg.mode, &seg.mid, &State::zeros())[0];
+        let [end, end_rate] = self.powers(sys, seg.mode, &seg.end, &seg.rates[1]);
+        let h = seg.duration;
+        // The rates are per scaled time unit.
+        let slope = h * h / sys.time_unit / 60.0;
         for i in 0..6 {
-            self.integrals[i] += w * (start[i] + 4.0 * mid[i] + end[i]);
+            self.integrals[i] += h * (7.0 * (start[i] + end[i]) + 16.0 * mid[i]) / 30.0
+                + slope * (start_rate[i] - end_rate[i]);
         }
         if seg.mode.main == Contact::Stuck {
             self.stuck[0] += seg.duration;
@@ -178,7 +211,7 @@ impl Observer for WindowAccumulator {
         let n_min = parabola_min(start[NORMAL], mid[NORMAL], end[NORMAL]);
         self.min_normal = self.min_normal.min(n_min);
         self.duration += seg.duration;
-        self.last_end = Some((seg.end, seg.mode, end));
+        self.last_end = Some((seg.end, seg.mode, [end, end_rate]));
     }
 }
 
@@ -224,16 +257,14 @@ pub enum EvalError {
     },
 }
 
-/// The measurement window's steps: this many times the settling grid's, and at least
-/// [`WINDOW_MIN_STEPS`] per period. Chosen so that across the verified region the energy balance
-/// closes to well under `energy_tolerance` (README, "Verified region").
-pub const WINDOW_REFINEMENT: u64 = 2;
-/// Least steps per drive period in the measurement window.
+/// Least steps per drive period in the measurement window; otherwise it runs on the settling
+/// grid. With the window's rule of degree 5 the energy balance closes across the verified region
+/// to well under `energy_tolerance` (README, "Verified region").
 pub const WINDOW_MIN_STEPS: u64 = 64;
 
 /// Settles the run, then measures `window_periods` whole periods.
 pub fn evaluate(design: &Design) -> Result<Evaluation, EvalError> {
-    run(design, Start::SteadyGuess, Settle::Accelerated, None)
+    run(design, Start::SteadyGuess, Settle::Newton, None)
 }
 
 /// [`evaluate`] from a chosen start and by a chosen settling method (the plain one is the
@@ -248,7 +279,7 @@ pub fn evaluate_with(
 
 /// [`evaluate`] from a chosen start; the steady state, and so the result, must not depend on it.
 pub fn evaluate_from(design: &Design, start: Start) -> Result<Evaluation, EvalError> {
-    run(design, start, Settle::Accelerated, None)
+    run(design, start, Settle::Newton, None)
 }
 
 /// [`evaluate`] from `start`, also returning the steady state (SI units) at the start of the
@@ -258,7 +289,7 @@ pub fn evaluate_keeping_state(
     start: Start,
 ) -> Result<(Evaluation, State), EvalError> {
     let mut steady = State::zeros();
-    let e = run_from(design, start, Settle::Accelerated, None, Some(&mut steady))?;
+    let e = run_from(design, start, Settle::Newton, None, Some(&mut steady))?;
     Ok((e, steady))
 }
 
@@ -267,7 +298,7 @@ pub fn evaluate_cancellable(design: &Design, cancel: &CancelFlag) -> Result<Eval
     run(
         design,
         Start::SteadyGuess,
-        Settle::Accelerated,
+        Settle::Newton,
         Some(cancel.clone()),
     )
 }
@@ -304,7 +335,7 @@ fn run_from(
     if let Some(out) = steady {
         *out = integ.system().to_si(integ.state());
     }
-    integ.refine(WINDOW_REFINEMENT, WINDOW_MIN_STEPS);
+    integ.refine(WINDOW_MIN_STEPS);
     let e = measure(&mut integ, window_periods, settling)?;
     accept(&e, settings.energy_tolerance)
 }
@@ -417,13 +448,17 @@ pub enum Settle {
     /// Plain periods with Anderson extrapolation of the once-per-period state wherever the
     /// event sequence repeats ([`crate::dynamics::anderson`]).
     Accelerated,
+    /// Periods with Newton steps on the once-per-period map, its Jacobian carried exactly
+    /// through the period ([`crate::dynamics::newton`]); plain periods where a step is not
+    /// trusted.
+    Newton,
 }
 
 /// Runs whole periods until the once-per-period state (velocities, stack deflections and the
 /// step per period) repeats to within `settle_tolerance`, relative to the drive's own deflection
 /// and velocity scales, after one period or (a period-doubled orbit) after two.
 pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimError> {
-    settle_by(integ, design, Settle::Accelerated)
+    settle_by(integ, design, Settle::Newton)
 }
 
 /// [`settle`] by a chosen method. The stopping rule is the same for both: a period whose
@@ -440,7 +475,8 @@ pub fn settle_by(
     // history[0] is one period back, history[1] two.
     let mut history: [Option<[f64; 6]>; 2] = [None, None];
     let mut transients = [Transient::default(); 2];
-    let mut anderson = (method == Settle::Accelerated).then(Anderson::default);
+    let mut anderson = (method != Settle::Plain).then(Anderson::default);
+    let mut newton = (method == Settle::Newton).then(Newton::default);
     let mut periods = 0u64;
     let mut jumped = false;
     let max = s.max_settle_periods as u64;
@@ -448,14 +484,38 @@ pub fn settle_by(
     integ.take_event_signature();
     while periods < max {
         let start = *integ.state();
+        if newton.as_ref().is_some_and(Newton::active) {
+            integ.start_tangent();
+        }
         integ.advance_periods(1, None)?;
         periods += 1;
         let now = scales.of(integ.state(), start[idx::X]);
         if !now.iter().all(|v| v.is_finite()) {
             return Err(SimError::NonFinite { time: integ.time() });
         }
-        let floor = anderson.as_ref().map_or(0.0, |a| a.rate);
-
+        let newton_step = match (newton.as_mut(), integ.take_tangent()) {
+            (Some(n), Some(t)) => {
+                let (y, gy) = (scales.point(&start), scales.point(integ.state()));
+                let (jacobian, advance) = scales.jacobian(&t);
+                n.propose(&y, &gy, &jacobian, &advance)
+            }
+            _ => None,
+        };
+        if let Some(step) = newton_step.filter(|_| periods >= min) {
+            if step.left < s.settle_tolerance {
+                return Ok(Settling {
+                    settled: true,
+                    periods,
+                    orbit_periods: 1,
+                });
+            }
+        }
+        let floor = newton
+            .as_ref()
+            .filter(|n| n.active())
+            .map(|n| n.rate)
+            .or(anderson.as_ref().map(|a| a.rate))
+            .unwrap_or(0.0);
         for lag in 0..2 {
             let Some(past) = history[lag] else { continue };
             let left = transients[lag].left(distance(&now, &past), floor, jumped);
@@ -470,12 +530,16 @@ pub fn settle_by(
         history[1] = history[0];
         history[0] = Some(now);
         let signature = integ.take_event_signature();
-        let Some(acc) = anderson.as_mut() else {
-            continue;
-        };
         let (y, gy) = (scales.point(&start), scales.point(integ.state()));
+        // Anderson extrapolates where Newton has no step (as after a failed one).
+        let proposal = match newton_step {
+            Some(step) => Some(step.next),
+            None => anderson
+                .as_mut()
+                .and_then(|acc| acc.propose(y, gy, signature)),
+        };
         jumped = false;
-        if let Some(next) = acc.propose(y, gy, signature) {
+        if let Some(next) = proposal {
             jumped = true;
             integ.restart_from(scales.place(integ.state(), &next));
             // The next period is compared with the state jumped to; a lag of two periods
@@ -545,6 +609,21 @@ impl Fingerprint {
         out[idx::V] = p[3] * d;
         out[idx::VD] = p[4] * v;
         out
+    }
+
+    /// The period map's Jacobian over the points' horizontal entries (ẋ, u − x, u̇), from the
+    /// tangent carried through the period.
+    /// Also the gradient of the step per period (the fingerprint's last entry).
+    fn jacobian(&self, t: &Tangent) -> (Matrix3<f64>, Vector3<f64>) {
+        let (d, v) = (self.deflection, self.speed);
+        let unit = [v, d, v];
+        let jacobian = Matrix3::from_fn(|r, c| {
+            let col = &t.columns[c];
+            let state = [col[idx::XD], col[idx::U] - col[idx::X], col[idx::UD]][r];
+            state * unit[c] / unit[r]
+        });
+        let advance = Vector3::from_fn(|c, _| t.columns[c][idx::X] * unit[c] / d);
+        (jacobian, advance)
     }
 
     /// A fingerprint with its state part replaced by `p`, its step per period kept.

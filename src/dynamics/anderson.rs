@@ -83,12 +83,8 @@ impl Anderson {
         let dg = DMatrix::from_fn(DIM, m, |i, k| column(k, |p| &p.1)[i]);
         let df = &dg - &dy;
         let secant = pseudo_inverse(&dy)? * &dg;
-        self.rate = secant
-            .complex_eigenvalues()
-            .iter()
-            .map(|l| l.norm())
-            .fold(0.0, f64::max);
-        if self.rate.is_nan() || self.rate >= 1.0 {
+        self.rate = spectral_radius(secant).unwrap_or(f64::INFINITY);
+        if self.rate >= 1.0 {
             return None;
         }
         let svd = df.svd(true, true);
@@ -98,6 +94,24 @@ impl Anderson {
         let next: Point = std::array::from_fn(|i| gy[i] - step[i]);
         next.iter().all(|v| v.is_finite()).then_some(next)
     }
+}
+
+/// Iterations of the Schur decomposition allowed: a 5×5 matrix takes a few dozen.
+pub const SCHUR_ITERATIONS: usize = 500;
+
+/// The largest magnitude of `m`'s eigenvalues; `None` when `m` is not finite or the Schur
+/// iteration does not converge (nalgebra's `complex_eigenvalues` would loop for ever on a NaN).
+pub fn spectral_radius(m: DMatrix<f64>) -> Option<f64> {
+    if !m.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let schur = nalgebra::Schur::try_new(m, f64::EPSILON, SCHUR_ITERATIONS)?;
+    let rate = schur
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.norm())
+        .fold(0.0, f64::max);
+    rate.is_finite().then_some(rate)
 }
 
 /// The pseudo-inverse, singular values below [`CUTOFF`] of the largest dropped.
@@ -160,6 +174,14 @@ mod tests {
             assert_eq!(acc.propose(y, gy, 1), None);
             y = gy;
         }
+    }
+
+    #[test]
+    fn a_spectral_radius_is_none_for_a_nan_and_right_otherwise() {
+        let rotation = DMatrix::from_row_slice(2, 2, &[0.0, -0.9, 0.9, 0.0]);
+        assert!((spectral_radius(rotation).unwrap() - 0.9).abs() < 1e-12);
+        let nan = DMatrix::from_row_slice(2, 2, &[f64::NAN, 1.0, 0.0, 0.5]);
+        assert_eq!(spectral_radius(nan), None);
     }
 
     #[test]

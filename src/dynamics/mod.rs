@@ -11,9 +11,10 @@
 //! periods exactly.
 
 pub mod anderson;
+pub mod newton;
 pub mod system;
 
-use system::{idx, Event, EventKind, Matrix};
+use system::{idx, Event, Matrix};
 pub use system::{Contact, Mode, State, System};
 
 use crate::model::Design;
@@ -31,6 +32,8 @@ pub struct Segment {
     pub mid: State,
     /// State at the end (scaled).
     pub end: State,
+    /// Rates `ż` at the start and at the end, in the segment's mode (scaled).
+    pub rates: [State; 2],
 }
 
 /// Something that watches the trajectory segment by segment (metrics, traces).
@@ -93,9 +96,6 @@ type WatchValues = nalgebra::SVector<f64, { 2 * MAX_EVENTS }>;
 
 struct ModeData {
     a: SparseSystem,
-    /// Transition over a quarter step, kept so that a grid refined twofold (the measurement
-    /// window's) finds its half and full steps already computed; `None` once used so.
-    quarter: Option<Transition>,
     half: Transition,
     full: Transition,
     events: Vec<Event>,
@@ -104,17 +104,6 @@ struct ModeData {
 }
 
 impl ModeData {
-    /// The same mode on a grid of half the step, when its quarter step is known.
-    fn halved(self) -> Option<ModeData> {
-        let quarter = self.quarter?;
-        Some(ModeData {
-            quarter: None,
-            half: quarter,
-            full: self.half,
-            ..self
-        })
-    }
-
     /// Whether some event may fire in a step from `z0` to `z1` (values `v0`, `v1` of `watch`):
     /// at the end, at the midpoint, or on the Hermite cubic through both ends, which catches a
     /// crossing and return within the step.
@@ -206,6 +195,9 @@ pub struct Integrator {
     max_steps: u64,
     max_events: u64,
     cancel: Option<CancelFlag>,
+    /// The derivative of the horizontal state with respect to the period's start, while
+    /// settling asks for it ([`Integrator::start_tangent`]).
+    tangent: Option<Tangent>,
 }
 
 impl Integrator {
@@ -243,26 +235,24 @@ impl Integrator {
             max_steps: design.simulation.max_steps as u64,
             max_events: design.simulation.max_events as u64,
             cancel: None,
+            tangent: None,
         }
     }
 
-    /// Refines the grid to `factor` times as many steps per period, and at least `min_steps`,
-    /// at a period boundary. Settling only has to find the events, but a measurement window
-    /// integrates powers with Simpson's rule per step, whose error grows as h⁴ with the internal
-    /// mode's ringing after each event: refining the window alone keeps the energy balance closed
-    /// at a fraction of the cost of refining the whole run.
-    pub fn refine(&mut self, factor: u64, min_steps: u64) {
+    /// Refines the grid to at least `min_steps` per period, at a period boundary: a drive near
+    /// the fastest natural frequency settles on few steps per period, which are enough to find
+    /// the events but too few to sample N_min and the powers of a measurement window.
+    pub fn refine(&mut self, min_steps: u64) {
         debug_assert!(self.offset == 0.0 && self.step.is_multiple_of(self.steps_per_period));
+        if self.steps_per_period >= min_steps {
+            return;
+        }
         let periods = self.step / self.steps_per_period;
         let period_scaled = self.h * self.steps_per_period as f64;
-        let steps = (self.steps_per_period * factor).max(min_steps);
-        let halved = steps == 2 * self.steps_per_period;
-        self.steps_per_period = steps;
+        self.steps_per_period = min_steps;
         self.h = period_scaled / self.steps_per_period as f64;
         self.step = periods * self.steps_per_period;
-        for slot in self.modes.iter_mut() {
-            *slot = slot.take().filter(|_| halved).and_then(ModeData::halved);
-        }
+        self.modes.iter_mut().for_each(|slot| *slot = None);
     }
 
     /// Makes the run stop with [`SimError::Cancelled`] soon after `flag` is set.
@@ -336,6 +326,27 @@ impl Integrator {
         self.z = z;
     }
 
+    /// Starts carrying the derivative of the horizontal state with respect to the present
+    /// state's ẋ, u and u̇ (x held), through every step and event until
+    /// [`Integrator::take_tangent`]. A contact stuck now is held at rest: its velocity has no
+    /// derivative to carry.
+    pub fn start_tangent(&mut self) {
+        self.tangent = Some(Tangent::start(self.mode));
+    }
+
+    /// The derivative carried since [`Integrator::start_tangent`], and an end to carrying it.
+    pub fn take_tangent(&mut self) -> Option<Tangent> {
+        self.tangent.take()
+    }
+
+    /// Carries the tangent, if any, through a step without events, of transition `t`.
+    #[inline(always)]
+    fn carry(tangent: &mut Option<Tangent>, t: &Transition) {
+        if let Some(d) = tangent.as_mut() {
+            d.step(t);
+        }
+    }
+
     /// Taylor terms that make the series exact to rounding over `span` (scaled).
     fn taylor_terms(&self, span: f64) -> usize {
         let rho = span * self.fastest_rate;
@@ -357,11 +368,7 @@ impl Integrator {
             let quarter = sparse.propagator(0.25 * self.h, self.taylor_terms(0.25 * self.h));
             let half = quarter * quarter;
             let full = half * half;
-            let (quarter, half, full) = (
-                Transition::new(quarter),
-                Transition::new(half),
-                Transition::new(full),
-            );
+            let (half, full) = (Transition::new(half), Transition::new(full));
             let events = self.system.events(mode, &a);
             debug_assert!(events.len() <= MAX_EVENTS);
             let mut watch = Watch::zeros();
@@ -371,7 +378,6 @@ impl Integrator {
             }
             self.modes[i] = Some(ModeData {
                 a: sparse,
-                quarter: Some(quarter),
                 half,
                 full,
                 events,
@@ -414,8 +420,8 @@ impl Integrator {
             } else {
                 (None, md.full.apply(&z0))
             };
-            let v0 = start_values.unwrap_or_else(|| product(&md.watch, &z0));
-            let v1 = product(&md.watch, &end);
+            let v0 = start_values.unwrap_or_else(|| md.watch * z0);
+            let v1 = md.watch * end;
             if md.may_fire(&v0, mid.as_ref(), &v1, h) {
                 if observing {
                     self.advance_within_step(h, observer)?;
@@ -426,14 +432,23 @@ impl Integrator {
             } else {
                 if let Some(obs) = observer.as_deref_mut() {
                     let mid = mid.expect("computed when observing");
+                    let a = &self.modes[mode.index()].as_ref().expect("filled above").a;
                     let seg = Segment {
                         mode,
                         duration: h * self.system.time_unit,
                         start: z0,
                         mid,
                         end,
+                        rates: [a.apply(&z0), a.apply(&end)],
                     };
                     obs.segment(&self.system, &seg);
+                }
+                let md = self.modes[mode.index()].as_ref().expect("filled above");
+                if observing {
+                    Self::carry(&mut self.tangent, &md.half);
+                    Self::carry(&mut self.tangent, &md.half);
+                } else {
+                    Self::carry(&mut self.tangent, &md.full);
                 }
                 self.z = end;
                 self.step += 1;
@@ -454,11 +469,13 @@ impl Integrator {
             let (z0, mode) = (self.z, self.mode);
             let md = self.mode_data(mode);
             let end = md.half.apply(&z0);
-            let start = v0.take().unwrap_or_else(|| product(&md.watch, &z0));
-            let v1 = product(&md.watch, &end);
+            let start = v0.take().unwrap_or_else(|| md.watch * z0);
+            let v1 = md.watch * end;
             if md.may_fire(&start, None, &v1, half) {
                 self.advance_within_step(half, &mut None)?;
             } else {
+                let md = self.modes[mode.index()].as_ref().expect("filled above");
+                Self::carry(&mut self.tangent, &md.half);
                 self.z = end;
                 self.offset += half;
                 if self.offset >= self.h * (1.0 - 1e-12) {
@@ -521,8 +538,8 @@ impl Integrator {
             let md = &self.modes[mode.index()].as_ref().expect("filled above");
             let series = TaylorSeries::new(&md.a, &z0, terms, buffer);
             let full_end = series.at(remaining);
-            let (v0, v1) = (product(&md.watch, &z0), product(&md.watch, &full_end));
-            let mut first: Option<(f64, EventKind)> = None;
+            let (v0, v1) = (md.watch * z0, md.watch * full_end);
+            let mut first: Option<(f64, Event)> = None;
             for (j, e) in md.events.iter().enumerate() {
                 let (d0, d1) = (
                     v0[MAX_EVENTS + j] * remaining,
@@ -540,7 +557,7 @@ impl Integrator {
                     && v0[j] + d0 / 3.0 <= v1[j] - d1 / 3.0
                     && v1[j] - d1 / 3.0 <= v1[j];
                 if let Some(t) = series.first_root(&e.w, limit, single) {
-                    first = Some((t, e.kind));
+                    first = Some((t, *e));
                 }
             }
             let span = first.map_or(remaining, |(t, _)| t);
@@ -556,15 +573,26 @@ impl Integrator {
                     start: z0,
                     mid: series.at(0.5 * span),
                     end,
+                    rates: [md.a.apply(&z0), md.a.apply(&end)],
                 };
                 obs.segment(&self.system, &seg);
             }
             self.series_buffer = series.buffer;
+            let before = self.tangent.as_mut().map(|d| {
+                d.flow(&md.a, span, terms);
+                md.a.apply(&end)
+            });
             self.z = end;
             remaining -= span;
             self.offset += span;
-            if let Some((_, kind)) = first {
-                self.mode = self.system.switch(mode, kind, &mut self.z);
+            if let Some((_, event)) = first {
+                self.mode = self.system.switch(mode, event.kind, &mut self.z);
+                if let Some(rate_before) = before {
+                    let z = self.z;
+                    let rate_after = self.mode_data(self.mode).a.apply(&z);
+                    let d = self.tangent.as_mut().expect("carried");
+                    d.cross(&event, &end, &rate_before, &rate_after);
+                }
                 self.events += 1;
                 self.signature = (self.signature.rotate_left(7) ^ 0x9e37_79b9_7f4a_7c15)
                     .wrapping_add(self.mode.index() as u64 + 1);
@@ -583,6 +611,70 @@ impl Integrator {
             self.offset = 0.0;
         }
         Ok(())
+    }
+}
+
+/// The derivative of the horizontal state `(x, ẋ, u, u̇)` with respect to the start's `ẋ`,
+/// `u` and `u̇` (x and the vertical held: the vertical motion starts exactly periodic, and
+/// nothing depends on x). Within a mode it moves with the horizontal block of the transition;
+/// at an event it crosses with the saltation matrix `I − (f⁻ − f⁺)·wᵀ/(w·f⁻)`, `f∓` the state's
+/// rates before and after and `w` the event's functional, which accounts for the event time
+/// moving with the start (Leine & Nijmeijer 2004, ch. 7). Settling's Newton step is built on it.
+#[derive(Clone, Copy, Debug)]
+pub struct Tangent {
+    /// Columns: ∂(x, ẋ, u, u̇)/∂ẋ₀, /∂u₀, /∂u̇₀.
+    pub columns: [[f64; 4]; 3],
+}
+
+impl Tangent {
+    fn start(mode: Mode) -> Self {
+        let free = |c: Contact| f64::from(c != Contact::Stuck);
+        let mut columns = [[0.0; 4]; 3];
+        columns[0][idx::XD] = free(mode.main);
+        columns[1][idx::U] = 1.0;
+        columns[2][idx::UD] = free(mode.aux);
+        Tangent { columns }
+    }
+
+    /// Through a step of transition `t`, in the order of the state's own product.
+    #[inline(always)]
+    fn step(&mut self, t: &Transition) {
+        for d in self.columns.iter_mut() {
+            let mut out = t.horizontal[0].map(|c| c * d[0]);
+            for (j, dj) in d.iter().enumerate().skip(1) {
+                for (o, c) in out.iter_mut().zip(&t.horizontal[j]) {
+                    *o += c * dj;
+                }
+            }
+            *d = out;
+        }
+    }
+
+    /// Through `span` (scaled) of mode `a`, on its Taylor series of `terms` terms.
+    fn flow(&mut self, a: &SparseSystem, span: f64, terms: usize) {
+        let rows = [&a.accelerations[0], &a.accelerations[1]];
+        for d in self.columns.iter_mut() {
+            let mut term = *d;
+            for k in 1..=terms {
+                let scale = span / k as f64;
+                let rate = rows.map(|r| (0..4).map(|j| r[j] * term[j]).sum::<f64>());
+                term = [term[1], rate[0], term[3], rate[1]].map(|t| t * scale);
+                for (s, t) in d.iter_mut().zip(&term) {
+                    *s += t;
+                }
+            }
+        }
+    }
+
+    /// Across `event` at state `z` (before the switch), with the rates before and after.
+    fn cross(&mut self, event: &Event, z: &State, before: &State, after: &State) {
+        let rate = event.wa.dot(z);
+        for d in self.columns.iter_mut() {
+            let moved = (0..4).map(|i| event.w[i] * d[i]).sum::<f64>() / rate;
+            for (i, v) in d.iter_mut().enumerate() {
+                *v -= (before[i] - after[i]) * moved;
+            }
+        }
     }
 }
 
@@ -699,23 +791,6 @@ impl SparseSystem {
         out[idx::VD] = self.accelerations[2].dot(z);
         out
     }
-}
-
-/// `m·z`, column by column (`out += m[.., j]·z[j]` for j in order: the order of nalgebra's
-/// product, so the numbers are the same), on fixed-size arrays that the compiler unrolls.
-#[inline(always)]
-fn product<const R: usize>(
-    m: &nalgebra::SMatrix<f64, R, { system::DIM }>,
-    z: &State,
-) -> nalgebra::SVector<f64, R> {
-    let (m, z) = (m.as_slice(), z.as_slice());
-    let mut out: [f64; R] = std::array::from_fn(|i| m[i] * z[0]);
-    for j in 1..system::DIM {
-        for i in 0..R {
-            out[i] += m[j * R + i] * z[j];
-        }
-    }
-    nalgebra::SVector::from(out)
 }
 
 /// A transition matrix `exp(A·τ)` stored by its structure. The vertical part (v, v̇) does not
@@ -959,6 +1034,61 @@ mod tests {
         assert!(hermite_max(-1.0, -1.0, -1.0, 1.0) < 0.0);
     }
 
+    /// The end of one period from `z0`, with the tangent carried.
+    fn period_with_tangent(design: &Design, z0: State) -> (State, Tangent) {
+        let mut integ = Integrator::new(design, Start::SteadyGuess);
+        integ.restart_from(z0);
+        integ.start_tangent();
+        integ.advance_periods(1, None).unwrap();
+        (*integ.state(), integ.take_tangent().unwrap())
+    }
+
+    #[test]
+    fn tangent_matches_finite_differences_across_events() {
+        use crate::fixtures::{long_stick, paper_box};
+        let mut designs = vec![Design::table4(), crate::fixtures::heavy()];
+        designs.extend(paper_box(12, 5));
+        designs.extend(long_stick(6, 5));
+        let mut compared = 0;
+        for design in &designs {
+            // From a state a few periods in, with the events of the steady motion.
+            let mut integ = Integrator::new(design, Start::SteadyGuess);
+            integ.advance_periods(6, None).unwrap();
+            let z0 = *integ.state();
+            let (_, tangent) = period_with_tangent(design, z0);
+            let mode = integ.mode();
+            for (c, &i) in [idx::XD, idx::U, idx::UD].iter().enumerate() {
+                let stuck = (i == idx::XD && mode.main == Contact::Stuck)
+                    || (i == idx::UD && mode.aux == Contact::Stuck);
+                if stuck {
+                    assert!(tangent.columns[c].iter().all(|v| *v == 0.0));
+                    continue;
+                }
+                let eps = 1e-6 * (z0[idx::XD].abs() + z0[idx::UD].abs() + z0[idx::U].abs());
+                let shifted = |sign: f64| {
+                    let mut z = z0;
+                    z[i] += sign * eps;
+                    period_with_tangent(design, z).0
+                };
+                let (plus, minus) = (shifted(1.0), shifted(-1.0));
+                let scale = (0..4)
+                    .map(|r| tangent.columns[c][r].abs())
+                    .fold(1.0, f64::max);
+                for r in 0..4 {
+                    let fd = (plus[r] - minus[r]) / (2.0 * eps);
+                    let err = (fd - tangent.columns[c][r]).abs() / scale;
+                    assert!(
+                        err < 1e-4,
+                        "{design:?}: d z[{r}]/d z[{i}]: {fd} vs {}",
+                        tangent.columns[c][r]
+                    );
+                }
+                compared += 1;
+            }
+        }
+        assert!(compared > 40, "{compared}");
+    }
+
     #[test]
     fn taylor_series_matches_matrix_exponential() {
         let design = Design::table4();
@@ -998,7 +1128,7 @@ mod tests {
         }
     }
 
-    /// The structured and array products give nalgebra's dense product to the bit, in every
+    /// The structured product gives nalgebra's dense product to the bit, in every
     /// mode of the box designs, on states with every entry nonzero.
     #[test]
     fn structured_products_are_the_dense_ones_to_the_bit() {
@@ -1020,8 +1150,6 @@ mod tests {
                         assert!(Transition::structured(&m), "{mode:?}: {m}");
                         assert_eq!(Transition::new(m).apply(&z), m * z, "{mode:?}");
                     }
-                    let md = integ.mode_data(mode);
-                    assert_eq!(product(&md.watch, &z), md.watch * z);
                 }
             }
         }

@@ -1,0 +1,188 @@
+//! Newton's method on the once-per-period map: the settling that needs fewest periods.
+//!
+//! The period map `y ← P(y)` is smooth while the sequence of friction events within a period
+//! stays the same, and its Jacobian comes exactly from the period itself: the integrator carries
+//! the derivative of the horizontal state through every step and across every event
+//! ([`super::Tangent`]). The vertical motion starts exactly periodic and the dynamics do not
+//! depend on x, so the unknowns are three: ẋ, u − x and u̇. A Newton step `y − (J − I)⁻¹(P(y) − y)`
+//! from a state near the steady one lands within rounding of it, where plain iteration
+//! contracts only by the map's slowest rate per period.
+//!
+//! A step is not taken when the map has no attracting fixed point (an eigenvalue of J outside
+//! the unit circle, as before a period doubling: plain iteration decides where the motion goes),
+//! when the vertical motion is not yet steady, or when it would jump far beyond the last change;
+//! after [`MAX_FAILURES`] steps that failed to reduce the residual, none is taken for the run.
+
+use super::anderson::{Point, SCHUR_ITERATIONS};
+use nalgebra::{Matrix3, Vector3};
+
+/// Steps that failed to reduce the residual before Newton is given up for the run.
+const MAX_FAILURES: u32 = 1;
+/// The largest step, relative to the last plain change, believed.
+const MAX_JUMP: f64 = 100.0;
+/// The largest change of the vertical part (v, v̇) over a period, in the point's units, for the
+/// vertical motion to count as periodic (it starts exactly so, and then changes by rounding).
+const VERTICAL_STEADY: f64 = 1e-12;
+
+/// A Newton step and what it says of the period just run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// The state to start the next period from.
+    pub next: Point,
+    /// The distance left to the steady state, linearised: the largest of the period's change,
+    /// the error of its end state `J·(J − I)⁻¹·r` and that error's effect on the step per
+    /// period, in the points' units.
+    pub left: f64,
+}
+
+/// The state of Newton's method over one settling run.
+#[derive(Clone, Debug, Default)]
+pub struct Newton {
+    last_residual: f64,
+    jumped: bool,
+    failures: u32,
+    /// Spectral radius of the last period's Jacobian: the contraction per period of the map's
+    /// slowest mode (0 until known).
+    pub rate: f64,
+}
+
+impl Newton {
+    /// Whether steps are still taken (none has failed to reduce the residual).
+    pub fn active(&self) -> bool {
+        self.failures < MAX_FAILURES
+    }
+}
+
+impl Newton {
+    /// Records a period that started at `y` and ended at `gy`, the map's Jacobian there being
+    /// `jacobian` (over the horizontal entries ẋ, u − x, u̇ of the points) and the gradient of
+    /// the step per period `advance`, and proposes the state to start the next period from, or
+    /// `None` to go on from `gy`.
+    pub fn propose(
+        &mut self,
+        y: &Point,
+        gy: &Point,
+        jacobian: &Matrix3<f64>,
+        advance: &Vector3<f64>,
+    ) -> Option<Step> {
+        let residual = Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2]);
+        let size = residual.norm();
+        if self.jumped && !(size < self.last_residual) {
+            self.failures += 1;
+        }
+        self.last_residual = size;
+        self.jumped = false;
+        // A grazing event (w·f⁻ = 0) makes the tangent infinite: no rate, no step.
+        self.rate = spectral_radius(jacobian).unwrap_or(f64::INFINITY);
+        let vertical = (gy[3] - y[3]).abs().max((gy[4] - y[4]).abs());
+        let usable = self.failures < MAX_FAILURES && self.rate < 1.0 && vertical <= VERTICAL_STEADY;
+        if !usable {
+            return None;
+        }
+        let step = (jacobian - Matrix3::identity()).lu().solve(&residual)?;
+        // y − (J − I)⁻¹·r, measured from the period's end gy = y + r.
+        let next: Point = [y[0] - step[0], y[1] - step[1], y[2] - step[2], gy[3], gy[4]];
+        let jump = (0..3)
+            .map(|i| (next[i] - gy[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if !jump.is_finite() || jump > MAX_JUMP * size {
+            return None;
+        }
+        self.jumped = true;
+        let end_error = jacobian * step;
+        let left = residual
+            .amax()
+            .max(end_error.amax())
+            .max(advance.dot(&end_error).abs());
+        Some(Step { next, left })
+    }
+}
+
+/// The largest magnitude of the eigenvalues of `m`, `None` when it is not finite (the static
+/// twin of [`super::anderson::spectral_radius`], without its allocations).
+fn spectral_radius(m: &Matrix3<f64>) -> Option<f64> {
+    if !m.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let schur = nalgebra::Schur::try_new(*m, f64::EPSILON, SCHUR_ITERATIONS)?;
+    let rate = schur
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.norm())
+        .fold(0.0, f64::max);
+    rate.is_finite().then_some(rate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A smooth nonlinear contraction with fixed point (1, 2, −1) and slow modes.
+    fn map(y: &Point) -> (Point, Matrix3<f64>) {
+        let e = Vector3::new(y[0] - 1.0, y[1] - 2.0, y[2] + 1.0);
+        let linear = Matrix3::new(0.9, -0.3, 0.0, 0.3, 0.9, 0.0, 0.0, 0.1, 0.97);
+        let next = linear * e + Vector3::new(0.5 * e[0] * e[0], 0.0, 0.2 * e[0] * e[1]);
+        let mut jacobian = linear;
+        jacobian[(0, 0)] += e[0];
+        jacobian[(2, 0)] += 0.2 * e[1];
+        jacobian[(2, 1)] += 0.2 * e[0];
+        let point = [next[0] + 1.0, next[1] + 2.0, next[2] - 1.0, 0.25, 0.5];
+        (point, jacobian)
+    }
+
+    #[test]
+    fn a_smooth_map_settles_in_a_few_steps() {
+        let mut newton = Newton::default();
+        let mut y = [1.1, 1.9, -0.9, 0.25, 0.5];
+        let mut periods = 0;
+        loop {
+            let (gy, jacobian) = map(&y);
+            let change = (0..3).map(|i| (gy[i] - y[i]).abs()).fold(0.0, f64::max);
+            if change < 1e-13 {
+                break;
+            }
+            let step = newton.propose(&y, &gy, &jacobian, &Vector3::zeros());
+            if let Some(s) = step {
+                assert!(s.left >= change, "{s:?}");
+            }
+            y = step.map_or(gy, |s| s.next);
+            periods += 1;
+            assert!(periods <= 6, "plain iteration would take hundreds: {y:?}");
+        }
+        assert!((y[0] - 1.0).abs() + (y[1] - 2.0).abs() + (y[2] + 1.0).abs() < 1e-12);
+        assert!(
+            (newton.rate - 0.97).abs() < 0.02,
+            "slowest rate {}",
+            newton.rate
+        );
+    }
+
+    #[test]
+    fn an_unstable_map_or_an_unsteady_vertical_is_never_stepped() {
+        let mut newton = Newton::default();
+        let y = [1e-3, 0.0, 0.0, 0.0, 0.0];
+        let unstable = Matrix3::from_diagonal(&Vector3::new(-1.2, 0.5, 0.1));
+        let gy = [-1.2e-3, 0.0, 0.0, 0.0, 0.0];
+        let none = Vector3::zeros();
+        assert_eq!(newton.propose(&y, &gy, &unstable, &none), None);
+        assert!(newton.rate > 1.19);
+        let stable = Matrix3::from_diagonal(&Vector3::new(0.5, 0.5, 0.1));
+        let infinite = Matrix3::from_diagonal(&Vector3::new(f64::INFINITY, 0.5, 0.1));
+        assert_eq!(newton.propose(&y, &gy, &infinite, &none), None);
+        let vertical_moving = [0.5e-3, 0.0, 0.0, 1e-6, 0.0];
+        assert_eq!(newton.propose(&y, &vertical_moving, &stable, &none), None);
+        let steady = [0.5e-3, 0.0, 0.0, 0.0, 0.0];
+        let advance = Vector3::new(2.0, 0.0, 0.0);
+        let step = newton
+            .propose(&y, &steady, &stable, &advance)
+            .expect("a contraction");
+        assert!(
+            step.next[0].abs() < 1e-18,
+            "the fixed point of a linear map: {step:?}"
+        );
+        // y is 1e-3 from the fixed point, its end 0.5e-3, and the step per period moves by
+        // twice that.
+        assert!((step.left - 1e-3).abs() < 1e-15, "{step:?}");
+    }
+}
