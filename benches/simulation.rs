@@ -108,12 +108,13 @@ fn per_second(f: impl Fn(), seconds: f64) -> f64 {
     count as f64 / start.elapsed().as_secs_f64()
 }
 
-/// Accelerated settling against the plain one (the method before issue 13) in the same run:
-/// evaluations per second on one core for Table 4, the heavy design and the mean over the 400
-/// seeded box designs of the accuracy test, with the mean settling periods.
+/// Newton settling (the default) against Anderson's (the one before it) and the plain one (the
+/// method before issue 13) in the same run: evaluations per second on one core for Table 4, the
+/// heavy design and the mean over the 400 seeded box designs of the accuracy test, with the mean
+/// settling periods.
 fn settling_table() {
-    println!("\n| design | accelerated: evals/s (periods) | plain: evals/s (periods) | ratio |");
-    println!("|---|---|---|---|");
+    println!("\n| design | Newton: evals/s (periods) | Anderson | plain | Newton / Anderson | Newton / plain |");
+    println!("|---|---|---|---|---|---|");
     let cases = [
         ("Table 4", vec![Design::table4()]),
         ("heavy", vec![heavy()]),
@@ -121,7 +122,7 @@ fn settling_table() {
     ];
     for (name, designs) in cases {
         let mut row = Vec::new();
-        for method in [Settle::Accelerated, Settle::Plain] {
+        for method in [Settle::Newton, Settle::Anderson, Settle::Plain] {
             let run = || {
                 designs
                     .iter()
@@ -138,10 +139,11 @@ fn settling_table() {
             ) * designs.len() as f64;
             row.push((rate, periods));
         }
-        let ((a, pa), (p, pp)) = (row[0], row[1]);
+        let ((n, pn), (a, pa), (p, pp)) = (row[0], row[1], row[2]);
         println!(
-            "| {name} | {a:.0} ({pa:.1}) | {p:.0} ({pp:.1}) | {:.2}x |",
-            a / p
+            "| {name} | {n:.0} ({pn:.1}) | {a:.0} ({pa:.1}) | {p:.0} ({pp:.1}) | {:.2}x | {:.2}x |",
+            n / a,
+            n / p
         );
     }
 }
@@ -263,7 +265,7 @@ fn profile(which: &str) {
     };
     let method = match std::env::var("SIMULATION_SETTLE").as_deref() {
         Ok("plain") => Settle::Plain,
-        Ok("anderson") => Settle::Accelerated,
+        Ok("anderson") => Settle::Anderson,
         _ => Settle::Newton,
     };
     let (mut periods, mut steps) = (0u64, 0u64);

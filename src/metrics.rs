@@ -7,7 +7,7 @@
 
 use crate::dynamics::{
     anderson::{Anderson, Point},
-    newton::Newton,
+    newton::{self, Newton},
     system::idx,
     CancelFlag, Contact, Integrator, Observer, Segment, SimError, Start, State, System, Tangent,
 };
@@ -293,6 +293,24 @@ pub fn evaluate_keeping_state(
     Ok((e, steady))
 }
 
+/// [`evaluate_keeping_state`] from the steady guess that stops with [`SimError::Cancelled`]
+/// soon after `cancel` is set: the explorer's figures and the start of its steady-orbit trace.
+pub fn evaluate_cancellable_keeping_state(
+    design: &Design,
+    cancel: &CancelFlag,
+) -> Result<(Evaluation, State), EvalError> {
+    let mut steady = State::zeros();
+    let start = Start::SteadyGuess;
+    let e = run_from(
+        design,
+        start,
+        Settle::Newton,
+        Some(cancel.clone()),
+        Some(&mut steady),
+    )?;
+    Ok((e, steady))
+}
+
 /// [`evaluate`] that stops with [`SimError::Cancelled`] soon after `cancel` is set.
 pub fn evaluate_cancellable(design: &Design, cancel: &CancelFlag) -> Result<Evaluation, EvalError> {
     run(
@@ -325,19 +343,29 @@ fn run_from(
     if let Some(flag) = cancel {
         integ.set_cancel(flag);
     }
-    let settling = settle_by(&mut integ, design, method)?;
-    if !settling.settled {
-        return Err(EvalError::Unsettled {
-            periods: settling.periods,
-        });
+    let mut settler = Settler::new(&mut integ, design, method);
+    // A speculation is confirmed by a window of one period (the default).
+    settler.speculate &= settings.window_periods == 1.0;
+    let mut steady = steady;
+    loop {
+        let (settling, speculative) = settler.run_speculating(&mut integ)?;
+        if !settling.settled {
+            return Err(EvalError::Unsettled {
+                periods: settling.periods,
+            });
+        }
+        let window_periods =
+            (settings.window_periods as u64).saturating_mul(settling.orbit_periods);
+        if let Some(out) = steady.as_deref_mut() {
+            *out = integ.system().to_si(integ.state());
+        }
+        integ.refine(WINDOW_MIN_STEPS);
+        let start = *integ.state();
+        let e = measure(&mut integ, window_periods, settling)?;
+        if !speculative || settler.confirms(&start, integ.state()) {
+            return accept(&e, settings.energy_tolerance);
+        }
     }
-    let window_periods = (settings.window_periods as u64).saturating_mul(settling.orbit_periods);
-    if let Some(out) = steady {
-        *out = integ.system().to_si(integ.state());
-    }
-    integ.refine(WINDOW_MIN_STEPS);
-    let e = measure(&mut integ, window_periods, settling)?;
-    accept(&e, settings.energy_tolerance)
 }
 
 /// Passes an evaluation whose figures are finite and whose energy balance closes.
@@ -447,7 +475,7 @@ pub enum Settle {
     Plain,
     /// Plain periods with Anderson extrapolation of the once-per-period state wherever the
     /// event sequence repeats ([`crate::dynamics::anderson`]).
-    Accelerated,
+    Anderson,
     /// Periods with Newton steps on the once-per-period map, its Jacobian carried exactly
     /// through the period ([`crate::dynamics::newton`]); plain periods where a step is not
     /// trusted.
@@ -461,7 +489,7 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimEr
     settle_by(integ, design, Settle::Newton)
 }
 
-/// [`settle`] by a chosen method. The stopping rule is the same for both: a period whose
+/// [`settle`] by a chosen method. The stopping rule is the same for all: a period whose
 /// change, and the transient estimated to be left after it, is below `settle_tolerance`.
 /// After an extrapolated jump the next period is compared with the state jumped to, and the
 /// transient left is estimated with the slowest contraction rate the extrapolation has seen.
@@ -470,90 +498,202 @@ pub fn settle_by(
     design: &Design,
     method: Settle,
 ) -> Result<Settling, SimError> {
-    let s = &design.simulation;
-    let scales = Fingerprint::new(integ.system(), design);
-    // history[0] is one period back, history[1] two.
-    let mut history: [Option<[f64; 6]>; 2] = [None, None];
-    let mut transients = [Transient::default(); 2];
-    let mut anderson = (method != Settle::Plain).then(Anderson::default);
-    let mut newton = (method == Settle::Newton).then(Newton::default);
-    let mut periods = 0u64;
-    let mut jumped = false;
-    let max = s.max_settle_periods as u64;
-    let min = s.min_settle_periods as u64;
-    integ.take_event_signature();
-    while periods < max {
-        let start = *integ.state();
-        if newton.as_ref().is_some_and(Newton::active) {
-            integ.start_tangent();
+    let mut settler = Settler::new(integ, design, method);
+    settler.speculate = false;
+    settler.run(integ)
+}
+
+/// Settling's state across periods, so that a window measured on a speculation (see
+/// [`Settler::run`]) that turns out unsteady can go on settling where it stopped.
+struct Settler {
+    scales: Fingerprint,
+    tolerance: f64,
+    min: u64,
+    max: u64,
+    /// history[0] is one period back, history[1] two.
+    history: [Option<[f64; 6]>; 2],
+    transients: [Transient; 2],
+    anderson: Option<Anderson>,
+    newton: Option<Newton>,
+    periods: u64,
+    /// Whether the period now starting starts on a jump.
+    jumped: bool,
+    /// Whether a Newton step predicted to land within the tolerance may end settling before
+    /// the period that would confirm it: the window itself confirms it ([`Settler::confirms`]).
+    speculate: bool,
+    /// The Jacobian and step gradient of the last period, for [`Settler::confirms`].
+    last_jacobian: Option<(Matrix3<f64>, Vector3<f64>)>,
+    /// Where the last Newton step was taken from (the period's end it replaced).
+    before_jump: Option<State>,
+}
+
+impl Settler {
+    fn new(integ: &mut Integrator, design: &Design, method: Settle) -> Self {
+        let s = &design.simulation;
+        integ.take_event_signature();
+        Settler {
+            scales: Fingerprint::new(integ.system(), design),
+            tolerance: s.settle_tolerance,
+            min: s.min_settle_periods as u64,
+            max: s.max_settle_periods as u64,
+            history: [None, None],
+            transients: [Transient::default(); 2],
+            anderson: (method != Settle::Plain).then(Anderson::default),
+            newton: (method == Settle::Newton).then(Newton::default),
+            periods: 0,
+            jumped: false,
+            speculate: method == Settle::Newton,
+            last_jacobian: None,
+            before_jump: None,
         }
-        integ.advance_periods(1, None)?;
-        periods += 1;
-        let now = scales.of(integ.state(), start[idx::X]);
-        if !now.iter().all(|v| v.is_finite()) {
-            return Err(SimError::NonFinite { time: integ.time() });
-        }
-        let newton_step = match (newton.as_mut(), integ.take_tangent()) {
-            (Some(n), Some(t)) => {
-                let (y, gy) = (scales.point(&start), scales.point(integ.state()));
-                let (jacobian, advance) = scales.jacobian(&t);
-                n.propose(&y, &gy, &jacobian, &advance)
-            }
-            _ => None,
+    }
+
+    fn settled(&self, orbit_periods: u64) -> Result<(Settling, bool), SimError> {
+        let settling = Settling {
+            settled: true,
+            periods: self.periods,
+            orbit_periods,
         };
-        if let Some(step) = newton_step.filter(|_| periods >= min) {
-            if step.left < s.settle_tolerance {
-                return Ok(Settling {
-                    settled: true,
-                    periods,
-                    orbit_periods: 1,
-                });
+        Ok((settling, false))
+    }
+
+    /// Runs periods until settled, or until `max_settle_periods`; with `true` when it stopped
+    /// on a speculation: a Newton step predicted to land within a tenth of the tolerance, taken,
+    /// and left for the window to confirm.
+    fn run_speculating(&mut self, integ: &mut Integrator) -> Result<(Settling, bool), SimError> {
+        while self.periods < self.max {
+            let start = *integ.state();
+            if self.newton.as_ref().is_some_and(Newton::active) {
+                integ.start_tangent();
+            }
+            integ.advance_periods(1, None)?;
+            self.periods += 1;
+            let now = self.scales.of(integ.state(), start[idx::X]);
+            if !now.iter().all(|v| v.is_finite()) {
+                return Err(SimError::NonFinite { time: integ.time() });
+            }
+            let newton_step = self.newton_step(&start, integ);
+            if let Some(undo) = self.undo_rejected(integ) {
+                integ.restart_from(undo);
+                continue;
+            }
+            let enough = self.periods >= self.min;
+            if let Some(step) = newton_step.filter(|_| enough) {
+                if step.left < self.tolerance {
+                    return self.settled(1);
+                }
+                if self.speculate && step.after.is_some_and(|a| a < 0.1 * self.tolerance) {
+                    self.speculate = false;
+                    integ.restart_from(self.scales.place(integ.state(), &step.next));
+                    return Ok((self.settled(1)?.0, true));
+                }
+            }
+            if let Some(lag) = self.plain_test(&now) {
+                return self.settled(lag + 1);
+            }
+            self.history[1] = self.history[0];
+            self.history[0] = Some(now);
+            let signature = integ.take_event_signature();
+            let (y, gy) = (self.scales.point(&start), self.scales.point(integ.state()));
+            // Anderson extrapolates where Newton has no step (as after a failed one).
+            let proposal = match newton_step {
+                Some(step) => Some(step.next),
+                None => self
+                    .anderson
+                    .as_mut()
+                    .and_then(|acc| acc.propose(y, gy, signature)),
+            };
+            self.jumped = false;
+            if let Some(next) = proposal {
+                self.jumped = true;
+                self.before_jump = newton_step.map(|_| *integ.state());
+                integ.restart_from(self.scales.place(integ.state(), &next));
+                // The next period is compared with the state jumped to; a lag of two periods
+                // spans the jump and means nothing until two more periods have passed.
+                self.history[0] = Some(Fingerprint::with_point(&now, &next));
+                self.history[1] = None;
+                self.transients[1] = Transient::default();
             }
         }
-        let floor = newton
+        let settling = Settling {
+            settled: false,
+            periods: self.periods,
+            orbit_periods: 1,
+        };
+        Ok((settling, false))
+    }
+
+    fn run(&mut self, integ: &mut Integrator) -> Result<Settling, SimError> {
+        self.run_speculating(integ).map(|(s, _)| s)
+    }
+
+    /// After a period that started on a Newton step and failed to reduce the residual, the state
+    /// the step was taken from: settling goes back there, forgets the failed period, and goes
+    /// on without Newton (Anderson's extrapolation starts afresh).
+    fn undo_rejected(&mut self, integ: &mut Integrator) -> Option<State> {
+        let before = self.before_jump.take();
+        if !self.newton.as_ref().is_some_and(|n| n.rejected) {
+            return None;
+        }
+        let mut undo = before?;
+        // Time and the drive go on; the state is the one the step replaced.
+        let now = integ.state();
+        for i in [idx::C, idx::S, idx::ONE] {
+            undo[i] = now[i];
+        }
+        self.anderson = self.anderson.take().map(|_| Anderson::default());
+        self.history = [None, None];
+        self.transients = [Transient::default(); 2];
+        self.jumped = false;
+        integ.take_event_signature();
+        Some(undo)
+    }
+
+    /// Newton's step after the period from `start` to the integrator's state, if it has one.
+    fn newton_step(&mut self, start: &State, integ: &mut Integrator) -> Option<newton::Step> {
+        let (n, t) = (self.newton.as_mut()?, integ.take_tangent()?);
+        let (y, gy) = (self.scales.point(start), self.scales.point(integ.state()));
+        let (jacobian, advance) = self.scales.jacobian(&t);
+        self.last_jacobian = Some((jacobian, advance));
+        n.propose(&y, &gy, &jacobian, &advance)
+    }
+
+    /// The plain stopping rule on the period that ended at fingerprint `now`: the lag (0 or 1)
+    /// at which it is steady, if any.
+    fn plain_test(&mut self, now: &[f64; 6]) -> Option<u64> {
+        let floor = self
+            .newton
             .as_ref()
             .filter(|n| n.active())
             .map(|n| n.rate)
-            .or(anderson.as_ref().map(|a| a.rate))
+            .or(self.anderson.as_ref().map(|a| a.rate))
             .unwrap_or(0.0);
-        for lag in 0..2 {
-            let Some(past) = history[lag] else { continue };
-            let left = transients[lag].left(distance(&now, &past), floor, jumped);
-            if periods >= min && left < s.settle_tolerance {
-                return Ok(Settling {
-                    settled: true,
-                    periods,
-                    orbit_periods: lag as u64 + 1,
-                });
-            }
-        }
-        history[1] = history[0];
-        history[0] = Some(now);
-        let signature = integ.take_event_signature();
-        let (y, gy) = (scales.point(&start), scales.point(integ.state()));
-        // Anderson extrapolates where Newton has no step (as after a failed one).
-        let proposal = match newton_step {
-            Some(step) => Some(step.next),
-            None => anderson
-                .as_mut()
-                .and_then(|acc| acc.propose(y, gy, signature)),
-        };
-        jumped = false;
-        if let Some(next) = proposal {
-            jumped = true;
-            integ.restart_from(scales.place(integ.state(), &next));
-            // The next period is compared with the state jumped to; a lag of two periods
-            // spans the jump and means nothing until two more periods have passed.
-            history[0] = Some(Fingerprint::with_point(&now, &next));
-            history[1] = None;
-            transients[1] = Transient::default();
-        }
+        let enough = self.periods >= self.min;
+        (0..2).find_map(|lag| {
+            let past = self.history[lag]?;
+            let left = self.transients[lag].left(distance(now, &past), floor, self.jumped);
+            (enough && left < self.tolerance).then_some(lag as u64)
+        })
     }
-    Ok(Settling {
-        settled: false,
-        periods,
-        orbit_periods: 1,
-    })
+
+    /// Whether a one-period window from `start` to `end`, measured on a speculation, shows the
+    /// motion steady: its change, linearised with the last period's Jacobian (as Newton's own
+    /// test), below the tolerance. Otherwise settling goes on from `end`, the window counted
+    /// as a settling period.
+    fn confirms(&mut self, start: &State, end: &State) -> bool {
+        let (y, gy) = (self.scales.point(start), self.scales.point(end));
+        let residual = Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2]);
+        let steady = self
+            .last_jacobian
+            .is_some_and(|(j, a)| newton::left(&residual, &j, &a) < self.tolerance);
+        if !steady {
+            self.periods += 1;
+            self.history = [None, None];
+            self.transients = [Transient::default(); 2];
+            self.jumped = false;
+        }
+        steady
+    }
 }
 
 /// The once-per-period state that settling compares: velocities, stack deflections and the step

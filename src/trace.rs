@@ -33,6 +33,8 @@ pub struct Tracer {
     integ: Integrator,
     interval: f64,
     index: u64,
+    /// The time of the first sample (s): the run's start is this far into the motion.
+    offset: f64,
 }
 
 impl Tracer {
@@ -42,7 +44,15 @@ impl Tracer {
             integ: Integrator::new(design, start),
             interval,
             index: 0,
+            offset: 0.0,
         }
+    }
+
+    /// The same tracer with its samples' times counted from `t0` (s): a run started on the
+    /// steady orbit ([`Start::From`]) at the time the evaluation found it.
+    pub fn starting_at(mut self, t0: f64) -> Self {
+        self.offset = t0;
+        self
     }
 
     /// Stops the run with `SimError::Cancelled` soon after `flag` is set (the explorer's
@@ -60,7 +70,7 @@ impl Tracer {
         let si = sys.to_si(self.integ.state());
         let mode = self.integ.mode();
         Ok(Sample {
-            t,
+            t: t + self.offset,
             x: si[idx::X],
             u: si[idx::U],
             v: si[idx::V],

@@ -272,8 +272,12 @@ fn stuck_contact_does_not_creep() {
     assert_eq!(e.mean_velocity, 0.0);
 }
 
+/// A warm start reaches the cold start's steady state. Newton's settling takes a cold start to
+/// within a period of the floor (`min_settle_periods` = 3), so a warm one is no longer much
+/// sooner for a single design (sweeps, where it still is, are tested in tests/sweep.rs); it
+/// may cost at most the one period a speculation that missed costs.
 #[test]
-fn a_warm_start_from_a_neighbour_reaches_the_same_steady_state_sooner() {
+fn a_warm_start_from_a_neighbour_reaches_the_same_steady_state() {
     for d in [Design::table4(), heavy()] {
         let mut near = d;
         near.drive.frequency *= 1.01;
@@ -289,7 +293,7 @@ fn a_warm_start_from_a_neighbour_reaches_the_same_steady_state_sooner() {
         assert!(rel(warm.mean_power, cold.mean_power) < 1e-4);
         assert!(rel(warm.min_normal_force, cold.min_normal_force) < 1e-6);
         assert!(
-            warm.settle_periods < cold.settle_periods,
+            warm.settle_periods <= cold.settle_periods + 1,
             "warm {} periods, cold {}",
             warm.settle_periods,
             cold.settle_periods

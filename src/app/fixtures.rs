@@ -3,7 +3,7 @@
 //! them) and a synthetic optimizer view (not a live NSGA-II run), so snapshots do not move when
 //! the optimizer changes.
 
-use super::workers::{settled_at, tracer};
+use super::workers::{settled_at, tracer, Orbit};
 use super::{App, FrontPoint, Msg, OptimizerView, SAMPLES_PER_SPAN};
 use crate::model::Design;
 use std::f64::consts::PI;
@@ -62,8 +62,13 @@ pub fn synthetic_view(n: usize) -> OptimizerView {
 pub fn feed_design(app: &mut App) {
     let design = app.design;
     let version = app.version;
-    let eval = crate::metrics::evaluate(&design);
-    let settled = eval.as_ref().ok().map(|e| settled_at(&design, e));
+    let start = crate::dynamics::Start::SteadyGuess;
+    let eval = crate::metrics::evaluate_keeping_state(&design, start);
+    let settled = eval.as_ref().ok().map(|(e, z)| Orbit {
+        at: settled_at(&design, e),
+        state: *z,
+    });
+    let eval = eval.map(|(e, _)| e);
     let samples = match (app.from_rest, settled) {
         (true, _) => samples(&design, app.span(), None),
         (false, Some(t)) => samples(&design, app.span(), Some(t)),
@@ -77,11 +82,9 @@ pub fn feed_design(app: &mut App) {
     app.update(Msg::Samples { version, samples });
 }
 
-/// A span of samples, from rest or from `settled_at` on the steady orbit.
-fn samples(design: &Design, span: f64, settled_at: Option<f64>) -> Vec<crate::trace::Sample> {
-    let Some(mut t) = tracer(design, span, settled_at, None) else {
-        return Vec::new();
-    };
+/// A span of samples, from rest or on the steady orbit.
+fn samples(design: &Design, span: f64, orbit: Option<Orbit>) -> Vec<crate::trace::Sample> {
+    let mut t = tracer(design, span, orbit, None);
     (0..SAMPLES_PER_SPAN)
         .map_while(|_| t.next_sample().ok())
         .collect()

@@ -20,7 +20,9 @@
 use super::fields::FIELDS;
 use super::{App, Effect, FrontPoint, Msg, OptimizerCommand, OptimizerView, SAMPLES_PER_SPAN};
 use crate::dynamics::{CancelFlag, SimError, Start};
-use crate::metrics::{evaluate_cancellable, EvalError, Evaluation};
+use crate::metrics::{
+    evaluate_cancellable, evaluate_cancellable_keeping_state, EvalError, Evaluation,
+};
 use crate::model::preset::write_atomic;
 use crate::model::Design;
 use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
@@ -88,16 +90,20 @@ fn run_job(
     rx: &Receiver<SimulationJob>,
     to_app: &Sender<Msg>,
 ) -> Option<SimulationJob> {
-    let result = match evaluate_cancellable(&job.design, &job.cancel) {
+    let (result, steady) = match evaluate_cancellable_keeping_state(&job.design, &job.cancel) {
         // Cancelled: its replacement (or the closed channel) is already waiting.
         Err(EvalError::Sim(SimError::Cancelled)) => return rx.recv().ok(),
-        r => r.map_err(|e| e.to_string()),
+        Ok((e, steady)) => (Ok(e), Some(steady)),
+        Err(e) => (Err(e.to_string()), None),
     };
-    // The steady orbit starts where the evaluation found the motion settled; a design without
-    // one shows no trace unless the transient from rest is asked for.
+    // The steady orbit starts where the evaluation found the motion settled, from the state it
+    // measured; a design without one shows no trace unless the transient from rest is asked for.
     let settled_at = match (&result, job.from_rest) {
         (_, true) => None,
-        (Ok(e), false) => Some(settled_at(&job.design, e)),
+        (Ok(e), false) => steady.map(|z| Orbit {
+            at: settled_at(&job.design, e),
+            state: z,
+        }),
         (Err(_), false) => {
             let figures = Msg::Figures {
                 version: job.version,
@@ -159,42 +165,44 @@ pub fn settled_at(design: &Design, e: &Evaluation) -> f64 {
     e.settle_periods as f64 / design.drive.frequency
 }
 
+/// Where the steady orbit an evaluation found begins.
+#[derive(Clone, Copy, Debug)]
+pub struct Orbit {
+    /// When the evaluation found the motion settled (s from its start).
+    pub at: f64,
+    /// The state measured from there (SI), at a drive period boundary.
+    pub state: crate::dynamics::State,
+}
+
 /// A tracer sampling a span in [`SAMPLES_PER_SPAN`] samples: from rest, or on the steady orbit
-/// from `settled_at` (s) of the evaluation's own start; `None` when the run failed or was
-/// cancelled on the way there.
+/// from the state the evaluation measured, its times counted from when it found it. (Tracing
+/// from the steady guess for as many periods would miss the orbit: settling jumps to it.)
 pub fn tracer(
     design: &Design,
     span: f64,
-    settled_at: Option<f64>,
+    orbit: Option<Orbit>,
     cancel: Option<CancelFlag>,
-) -> Option<Tracer> {
+) -> Tracer {
     let interval = span / SAMPLES_PER_SPAN as f64;
-    let start = if settled_at.is_some() {
-        Start::SteadyGuess
-    } else {
-        Start::Rest
+    let mut tracer = match orbit {
+        Some(o) => Tracer::new(design, Start::From(o.state), interval).starting_at(o.at),
+        None => Tracer::new(design, Start::Rest, interval),
     };
-    let mut tracer = Tracer::new(design, start, interval);
     if let Some(flag) = cancel {
         tracer.set_cancel(flag);
     }
-    if let Some(t) = settled_at {
-        while tracer.next_sample().ok()?.t + interval < t {}
-    }
-    Some(tracer)
+    tracer
 }
 
 /// Streams the response: a span at once, then a tick's worth per tick.
 fn stream(
     job: &SimulationJob,
-    settled_at: Option<f64>,
+    settled_at: Option<Orbit>,
     rx: &Receiver<SimulationJob>,
     to_app: &Sender<Msg>,
 ) -> Option<SimulationJob> {
     let cancel = Some(job.cancel.clone());
-    let Some(mut tracer) = tracer(&job.design, job.span, settled_at, cancel) else {
-        return rx.recv().ok();
-    };
+    let mut tracer = tracer(&job.design, job.span, settled_at, cancel);
     let per_tick =
         ((SAMPLES_PER_SPAN as f64 * TICK.as_secs_f64() / PLAYBACK_SECONDS).ceil() as usize).max(1);
     let mut batch = SAMPLES_PER_SPAN;

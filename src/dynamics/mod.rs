@@ -1137,7 +1137,7 @@ mod tests {
         designs.extend(paper_box(20, 5));
         let contacts = [Contact::Stuck, Contact::Forward, Contact::Backward];
         for design in &designs {
-            let mut integ = Integrator::new(design, Start::SteadyGuess);
+            let integ = Integrator::new(design, Start::SteadyGuess);
             let z = State::from_fn(|i, _| (i as f64 + 0.5).sin() * 10f64.powi(i as i32 - 4));
             let span = 0.25 * integ.h;
             for main in contacts.iter().chain([&Contact::Lifted]) {

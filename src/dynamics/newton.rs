@@ -33,6 +33,24 @@ pub struct Step {
     /// the error of its end state `J·(J − I)⁻¹·r` and that error's effect on the step per
     /// period, in the points' units.
     pub left: f64,
+    /// The error of `next` predicted from quadratic convergence, `K·|δ|²` with `K` from this
+    /// step `δ` and the last (`|δ| / |δ₋₁|²`), and its effect on the step per period; `None`
+    /// unless this period started on a Newton step.
+    pub after: Option<f64>,
+}
+
+/// The distance left to the steady state after a period of change `residual`, linearised with
+/// the map's Jacobian and the gradient of the step per period (see [`Step::left`]); infinite
+/// when `J − I` is singular.
+pub fn left(residual: &Vector3<f64>, jacobian: &Matrix3<f64>, advance: &Vector3<f64>) -> f64 {
+    let Some(error) = (jacobian - Matrix3::identity()).lu().solve(residual) else {
+        return f64::INFINITY;
+    };
+    let end_error = jacobian * error;
+    residual
+        .amax()
+        .max(end_error.amax())
+        .max(advance.dot(&end_error).abs())
 }
 
 /// The state of Newton's method over one settling run.
@@ -40,6 +58,11 @@ pub struct Step {
 pub struct Newton {
     last_residual: f64,
     jumped: bool,
+    /// The size of the last step taken, while the period after it runs.
+    last_step: Option<f64>,
+    /// Whether the period just recorded, which started on a step, failed to reduce the
+    /// residual: the step should be undone (settling goes back to where it was taken).
+    pub rejected: bool,
     failures: u32,
     /// Spectral radius of the last period's Jacobian: the contraction per period of the map's
     /// slowest mode (0 until known).
@@ -67,11 +90,15 @@ impl Newton {
     ) -> Option<Step> {
         let residual = Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2]);
         let size = residual.norm();
-        if self.jumped && !(size < self.last_residual) {
+        // A NaN residual counts as not reduced.
+        self.rejected =
+            self.jumped && size.partial_cmp(&self.last_residual) != Some(std::cmp::Ordering::Less);
+        if self.rejected {
             self.failures += 1;
         }
         self.last_residual = size;
         self.jumped = false;
+        let last_step = self.last_step.take();
         // A grazing event (w·f⁻ = 0) makes the tangent infinite: no rate, no step.
         self.rate = spectral_radius(jacobian).unwrap_or(f64::INFINITY);
         let vertical = (gy[3] - y[3]).abs().max((gy[4] - y[4]).abs());
@@ -90,12 +117,14 @@ impl Newton {
             return None;
         }
         self.jumped = true;
-        let end_error = jacobian * step;
-        let left = residual
-            .amax()
-            .max(end_error.amax())
-            .max(advance.dot(&end_error).abs());
-        Some(Step { next, left })
+        let size = step.norm();
+        self.last_step = Some(size);
+        let after = last_step.map(|d| size * size * size / (d * d) * advance.norm().max(1.0));
+        Some(Step {
+            next,
+            left: left(&residual, jacobian, advance),
+            after,
+        })
     }
 }
 

@@ -100,7 +100,8 @@ fn failing_simulate(sets: &[&str]) -> (Option<i32>, String, String) {
 fn a_failed_check_is_exit_1_with_the_reason_and_no_figures() {
     let cases: [(&[&str], &str); 4] = [
         (
-            &["max_steps=1000"],
+            // Table 4 settles in 4 periods of 106 steps: ten measured need more.
+            &["max_steps=1000", "window_periods=10"],
             "needs more than 1000 integration steps",
         ),
         (
@@ -123,7 +124,8 @@ fn a_failed_check_is_exit_1_with_the_reason_and_no_figures() {
 
 #[test]
 fn evaluate_reports_a_failed_check_as_an_error_object() {
-    let lines = b"{\"max_steps\": 1000}\n{}\n{\"energy_tolerance\": 1e-9}\n";
+    let lines =
+        b"{\"max_steps\": 1000, \"window_periods\": 10}\n{}\n{\"energy_tolerance\": 1e-9}\n";
     let out = run(&["evaluate"], Some(lines));
     assert_eq!(code(&out), Some(1));
     let rows: Vec<serde_json::Value> = stdout(&out)
@@ -297,9 +299,10 @@ fn the_verified_region_agrees_with_a_refined_reference() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// The accelerated settling against a reference that settles the plain way, with 8× finer
-/// steps, 1e-10 settling and an 8-period window (period-2 orbits measured whole: 8 is even),
-/// over the 400 seeded box designs, 40 with a long stick phase and 40 near lift-off.
+/// The default settling (Newton's, with Anderson and speculative windows) against a reference
+/// that settles the plain way, with 8× finer steps, 1e-10 settling and an 8-period window
+/// (period-2 orbits measured whole: 8 is even), over the 400 seeded box designs, 40 with a long
+/// stick phase and 40 near lift-off; and the energy balance of every window.
 #[test]
 fn accelerated_settling_agrees_with_a_plain_refined_reference_across_the_box() {
     let sticking = long_stick(40, 21);
@@ -328,8 +331,12 @@ fn accelerated_settling_agrees_with_a_plain_refined_reference_across_the_box() {
                 let dp = (a.mean_power - b.mean_power).abs() / b.mean_power;
                 let dn = (a.min_normal_force - b.min_normal_force).abs()
                     / weight(d).max(b.min_normal_force.abs());
-                (dv > 5e-3 || dp > 5e-3 || dn > 1e-3)
-                    .then(|| format!("design {i}: v {dv:.1e}, P {dp:.1e}, N {dn:.1e}"))
+                // The window's rule of degree 5 closes the energy balance to 4e-6 here
+                // (Simpson's rule on twice the steps left up to 7e-5).
+                let de = a.energy.residual.abs();
+                (dv > 5e-3 || dp > 5e-3 || dn > 1e-3 || de > 1e-5).then(|| {
+                    format!("design {i}: v {dv:.1e}, P {dp:.1e}, N {dn:.1e}, energy {de:.1e}")
+                })
             })
             .collect()
     });
