@@ -162,7 +162,10 @@ fn comparison_table() {
             },
             2.0,
         );
-        let (settle, window) = (e.settle_periods, e.window_periods);
+        // RK4 has no period map to take Newton steps on: it settles period by period, as long
+        // as plain settling takes to meet the same tolerance.
+        let plain = evaluate_with(&d, Start::SteadyGuess, Settle::Plain).unwrap();
+        let (settle, window) = (plain.settle_periods, e.window_periods);
         let mut found = None;
         let mut spc = 8.0;
         while spc <= 8192.0 {

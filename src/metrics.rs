@@ -539,7 +539,7 @@ impl Settler {
             history: [None, None],
             transients: [Transient::default(); 2],
             anderson: (method != Settle::Plain).then(Anderson::default),
-            newton: (method == Settle::Newton).then(Newton::default),
+            newton: (method == Settle::Newton).then(|| Newton::new(0.1 * s.settle_tolerance)),
             periods: 0,
             jumped: false,
             speculate: method == Settle::Newton,

@@ -60,6 +60,9 @@ pub struct Newton {
     jumped: bool,
     /// The size of the last step taken, while the period after it runs.
     last_step: Option<f64>,
+    /// A residual below this is settled enough that a step cannot fail (settling gives a tenth
+    /// of its tolerance; 0 by default).
+    quiet: f64,
     /// Whether the period just recorded, which started on a step, failed to reduce the
     /// residual: the step should be undone (settling goes back to where it was taken).
     pub rejected: bool,
@@ -70,6 +73,15 @@ pub struct Newton {
 }
 
 impl Newton {
+    /// Newton's method for a run whose residuals below `quiet` are rounding (see
+    /// [`Newton::quiet`]).
+    pub fn new(quiet: f64) -> Self {
+        Newton {
+            quiet,
+            ..Newton::default()
+        }
+    }
+
     /// Whether steps are still taken (none has failed to reduce the residual).
     pub fn active(&self) -> bool {
         self.failures < MAX_FAILURES
@@ -90,9 +102,10 @@ impl Newton {
     ) -> Option<Step> {
         let residual = Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2]);
         let size = residual.norm();
-        // A NaN residual counts as not reduced.
-        self.rejected =
-            self.jumped && size.partial_cmp(&self.last_residual) != Some(std::cmp::Ordering::Less);
+        // A NaN residual counts as not reduced; one at rounding level (below `quiet`) as
+        // reduced enough, whatever the last (from the steady state itself both are rounding).
+        let reduced = size < self.last_residual || size < self.quiet;
+        self.rejected = self.jumped && !reduced;
         if self.rejected {
             self.failures += 1;
         }
