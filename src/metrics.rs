@@ -548,13 +548,12 @@ impl Settler {
         }
     }
 
-    fn settled(&self, orbit_periods: u64) -> Result<(Settling, bool), SimError> {
-        let settling = Settling {
-            settled: true,
+    fn settling(&self, settled: bool, orbit_periods: u64) -> Settling {
+        Settling {
+            settled,
             periods: self.periods,
             orbit_periods,
-        };
-        Ok((settling, false))
+        }
     }
 
     /// Runs periods until settled, or until `max_settle_periods`; with `true` when it stopped
@@ -562,65 +561,77 @@ impl Settler {
     /// and left for the window to confirm.
     fn run_speculating(&mut self, integ: &mut Integrator) -> Result<(Settling, bool), SimError> {
         while self.periods < self.max {
-            let start = *integ.state();
-            if self.newton.as_ref().is_some_and(Newton::active) {
-                integ.start_tangent();
-            }
-            integ.advance_periods(1, None)?;
-            self.periods += 1;
-            let now = self.scales.of(integ.state(), start[idx::X]);
-            if !now.iter().all(|v| v.is_finite()) {
-                return Err(SimError::NonFinite { time: integ.time() });
-            }
-            let newton_step = self.newton_step(&start, integ);
-            if let Some(undo) = self.undo_rejected(integ) {
-                integ.restart_from(undo);
-                continue;
-            }
-            let enough = self.periods >= self.min;
-            if let Some(step) = newton_step.filter(|_| enough) {
-                if step.left < self.tolerance {
-                    return self.settled(1);
-                }
-                if self.speculate && step.after.is_some_and(|a| a < 0.1 * self.tolerance) {
-                    self.speculate = false;
-                    integ.restart_from(self.scales.place(integ.state(), &step.next));
-                    return Ok((self.settled(1)?.0, true));
-                }
-            }
-            if let Some(lag) = self.plain_test(&now) {
-                return self.settled(lag + 1);
-            }
-            self.history[1] = self.history[0];
-            self.history[0] = Some(now);
-            let signature = integ.take_event_signature();
-            let (y, gy) = (self.scales.point(&start), self.scales.point(integ.state()));
-            // Anderson extrapolates where Newton has no step (as after a failed one).
-            let proposal = match newton_step {
-                Some(step) => Some(step.next),
-                None => self
-                    .anderson
-                    .as_mut()
-                    .and_then(|acc| acc.propose(y, gy, signature)),
-            };
-            self.jumped = false;
-            if let Some(next) = proposal {
-                self.jumped = true;
-                self.before_jump = newton_step.map(|_| *integ.state());
-                integ.restart_from(self.scales.place(integ.state(), &next));
-                // The next period is compared with the state jumped to; a lag of two periods
-                // spans the jump and means nothing until two more periods have passed.
-                self.history[0] = Some(Fingerprint::with_point(&now, &next));
-                self.history[1] = None;
-                self.transients[1] = Transient::default();
+            if let Some(done) = self.period(integ)? {
+                return Ok(done);
             }
         }
-        let settling = Settling {
-            settled: false,
-            periods: self.periods,
-            orbit_periods: 1,
+        Ok((self.settling(false, 1), false))
+    }
+
+    /// One period, its tests, and the jump to start the next from: the settling and whether
+    /// it is a speculation, once settled.
+    fn period(&mut self, integ: &mut Integrator) -> Result<Option<(Settling, bool)>, SimError> {
+        let start = *integ.state();
+        if self.newton.as_ref().is_some_and(Newton::active) {
+            integ.start_tangent();
+        }
+        integ.advance_periods(1, None)?;
+        self.periods += 1;
+        let now = self.scales.of(integ.state(), start[idx::X]);
+        if !now.iter().all(|v| v.is_finite()) {
+            return Err(SimError::NonFinite { time: integ.time() });
+        }
+        let newton_step = self.newton_step(&start, integ);
+        if let Some(undo) = self.undo_rejected(integ) {
+            integ.restart_from(undo);
+            return Ok(None);
+        }
+        if let Some(step) = newton_step.filter(|_| self.periods >= self.min) {
+            if step.left < self.tolerance {
+                return Ok(Some((self.settling(true, 1), false)));
+            }
+            if self.speculate && step.after.is_some_and(|a| a < 0.1 * self.tolerance) {
+                self.speculate = false;
+                integ.restart_from(self.scales.place(integ.state(), &step.next));
+                return Ok(Some((self.settling(true, 1), true)));
+            }
+        }
+        if let Some(lag) = self.plain_test(&now) {
+            return Ok(Some((self.settling(true, lag + 1), false)));
+        }
+        self.history[1] = self.history[0];
+        self.history[0] = Some(now);
+        self.jump(integ, &start, &now, newton_step);
+        Ok(None)
+    }
+
+    /// Starts the next period from Newton's step, or where it has none (as after a failed
+    /// one) from Anderson's extrapolation, or from where this period ended.
+    fn jump(
+        &mut self,
+        integ: &mut Integrator,
+        start: &State,
+        now: &[f64; 6],
+        newton_step: Option<newton::Step>,
+    ) {
+        let signature = integ.take_event_signature();
+        let (y, gy) = (self.scales.point(start), self.scales.point(integ.state()));
+        let proposal = match newton_step {
+            Some(step) => Some(step.next),
+            None => self
+                .anderson
+                .as_mut()
+                .and_then(|acc| acc.propose(y, gy, signature)),
         };
-        Ok((settling, false))
+        self.jumped = proposal.is_some();
+        let Some(next) = proposal else { return };
+        self.before_jump = newton_step.map(|_| *integ.state());
+        integ.restart_from(self.scales.place(integ.state(), &next));
+        // The next period is compared with the state jumped to; a lag of two periods spans
+        // the jump and means nothing until two more periods have passed.
+        self.history[0] = Some(Fingerprint::with_point(now, &next));
+        self.history[1] = None;
+        self.transients[1] = Transient::default();
     }
 
     fn run(&mut self, integ: &mut Integrator) -> Result<Settling, SimError> {
