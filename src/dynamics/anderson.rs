@@ -9,7 +9,8 @@
 //! Jacobian has an eigenvalue outside the unit circle (no attracting fixed point to jump to,
 //! as before a period doubling): then plain iteration decides where the motion goes.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::allocator::Allocator;
+use nalgebra::{DMatrix, DVector, DefaultAllocator, DimDiff, DimSub, OMatrix, U1};
 
 /// The dimension of the once-per-period state: ẋ, u − x, u̇, v, v̇ (x itself does not enter the
 /// dynamics, and the drive's phase is the same at every period boundary).
@@ -97,11 +98,17 @@ impl Anderson {
 }
 
 /// Iterations of the Schur decomposition allowed: a 5×5 matrix takes a few dozen.
-pub const SCHUR_ITERATIONS: usize = 500;
+const SCHUR_ITERATIONS: usize = 500;
 
 /// The largest magnitude of `m`'s eigenvalues; `None` when `m` is not finite or the Schur
 /// iteration does not converge (nalgebra's `complex_eigenvalues` would loop for ever on a NaN).
-pub fn spectral_radius(m: DMatrix<f64>) -> Option<f64> {
+/// Generic over the size, so that Newton's 3×3 Jacobian needs no allocation.
+pub fn spectral_radius<D>(m: OMatrix<f64, D, D>) -> Option<f64>
+where
+    D: DimSub<U1>,
+    DefaultAllocator:
+        Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D, D> + Allocator<D>,
+{
     if !m.iter().all(|v| v.is_finite()) {
         return None;
     }

@@ -13,7 +13,7 @@
 //! when the vertical motion is not yet steady, or when it would jump far beyond the last change;
 //! after [`MAX_FAILURES`] steps that failed to reduce the residual, none is taken for the run.
 
-use super::anderson::{Point, SCHUR_ITERATIONS};
+use super::anderson::{spectral_radius, Point};
 use nalgebra::{Matrix3, Vector3};
 
 /// Steps that failed to reduce the residual before Newton is given up for the run.
@@ -113,7 +113,7 @@ impl Newton {
         self.jumped = false;
         let last_step = self.last_step.take();
         // A grazing event (w·f⁻ = 0) makes the tangent infinite: no rate, no step.
-        self.rate = spectral_radius(jacobian).unwrap_or(f64::INFINITY);
+        self.rate = spectral_radius(*jacobian).unwrap_or(f64::INFINITY);
         let vertical = (gy[3] - y[3]).abs().max((gy[4] - y[4]).abs());
         let usable = self.failures < MAX_FAILURES && self.rate < 1.0 && vertical <= VERTICAL_STEADY;
         if !usable {
@@ -139,21 +139,6 @@ impl Newton {
             after,
         })
     }
-}
-
-/// The largest magnitude of the eigenvalues of `m`, `None` when it is not finite (the static
-/// twin of [`super::anderson::spectral_radius`], without its allocations).
-fn spectral_radius(m: &Matrix3<f64>) -> Option<f64> {
-    if !m.iter().all(|v| v.is_finite()) {
-        return None;
-    }
-    let schur = nalgebra::Schur::try_new(*m, f64::EPSILON, SCHUR_ITERATIONS)?;
-    let rate = schur
-        .complex_eigenvalues()
-        .iter()
-        .map(|l| l.norm())
-        .fold(0.0, f64::max);
-    rate.is_finite().then_some(rate)
 }
 
 #[cfg(test)]
