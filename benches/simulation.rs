@@ -2,8 +2,9 @@
 //! the exact integrator against a plain fixed-step one at the same accuracy, and `evaluate`'s
 //! parallel scaling from one thread to two.
 //!
-//! `cargo bench --bench simulation`; the settling table (accelerated against plain settling, the
-//! method before issue 13) and the comparison table are printed before criterion's rows.
+//! `cargo bench --bench simulation`; the settling table (Newton against Anderson settling, the
+//! method before it, and plain settling, the method before issue 13) and the comparison table
+//! are printed before criterion's rows.
 
 use criterion::Criterion;
 use rayon::prelude::*;

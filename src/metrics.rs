@@ -268,7 +268,7 @@ pub fn evaluate(design: &Design) -> Result<Evaluation, EvalError> {
 }
 
 /// [`evaluate`] from a chosen start and by a chosen settling method (the plain one is the
-/// baseline the accelerated one is checked and benchmarked against).
+/// baseline Newton's and Anderson's are checked and benchmarked against).
 pub fn evaluate_with(
     design: &Design,
     start: Start,
@@ -362,7 +362,7 @@ fn run_from(
         integ.refine(WINDOW_MIN_STEPS);
         let start = *integ.state();
         let e = measure(&mut integ, window_periods, settling)?;
-        if !speculative || settler.confirms(&start, integ.state()) {
+        if !speculative || settler.confirms(&start, &mut integ) {
             return accept(&e, settings.energy_tolerance);
         }
     }
@@ -489,10 +489,12 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimEr
     settle_by(integ, design, Settle::Newton)
 }
 
-/// [`settle`] by a chosen method. The stopping rule is the same for all: a period whose
-/// change, and the transient estimated to be left after it, is below `settle_tolerance`.
-/// After an extrapolated jump the next period is compared with the state jumped to, and the
-/// transient left is estimated with the slowest contraction rate the extrapolation has seen.
+/// [`settle`] by a chosen method. Every method stops on a period whose change, and the transient
+/// estimated to be left after it, is below `settle_tolerance`; after an extrapolated jump the
+/// next period is compared with the state jumped to, and the transient left is estimated with the
+/// slowest contraction rate known. Newton's method also stops on a period whose linearised
+/// distance to the steady state ([`newton::Step::left`]) is below it. (Its speculative stop,
+/// which needs the window to confirm it, is [`evaluate`]'s alone.)
 pub fn settle_by(
     integ: &mut Integrator,
     design: &Design,
@@ -652,6 +654,9 @@ impl Settler {
         for i in [idx::C, idx::S, idx::ONE] {
             undo[i] = now[i];
         }
+        if let Some(n) = self.newton.as_mut() {
+            n.forget_step();
+        }
         self.anderson = self.anderson.take().map(|_| Anderson::default());
         self.history = [None, None];
         self.transients = [Transient::default(); 2];
@@ -691,17 +696,23 @@ impl Settler {
     /// motion steady: its change, linearised with the last period's Jacobian (as Newton's own
     /// test), below the tolerance. Otherwise settling goes on from `end`, the window counted
     /// as a settling period.
-    fn confirms(&mut self, start: &State, end: &State) -> bool {
-        let (y, gy) = (self.scales.point(start), self.scales.point(end));
+    fn confirms(&mut self, start: &State, integ: &mut Integrator) -> bool {
+        let (y, gy) = (self.scales.point(start), self.scales.point(integ.state()));
         let residual = Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2]);
         let steady = self
             .last_jacobian
             .is_some_and(|(j, a)| newton::left(&residual, &j, &a) < self.tolerance);
         if !steady {
+            // The window was one more plain period: settling goes on from its end, on the
+            // window's grid, with nothing remembered across it.
             self.periods += 1;
             self.history = [None, None];
             self.transients = [Transient::default(); 2];
             self.jumped = false;
+            if let Some(n) = self.newton.as_mut() {
+                n.forget_step();
+            }
+            integ.take_event_signature();
         }
         steady
     }

@@ -190,7 +190,8 @@ fn refining_the_step_stops_moving_the_answer() {
         eval(&x)
     };
     let (coarse, mid, fine) = (at(8.0), at(16.0), at(64.0));
-    // The stepping is exact, so v barely moves; P and N converge with Simpson's rule and sampling.
+    // The stepping is exact, so v barely moves; P and N converge with the window's quadrature
+    // and sampling.
     assert!(rel(coarse.mean_velocity, fine.mean_velocity) < 1e-6);
     assert!(
         rel(mid.mean_power, fine.mean_power) <= rel(coarse.mean_power, fine.mean_power) + 1e-12

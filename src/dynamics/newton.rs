@@ -82,13 +82,19 @@ impl Newton {
         }
     }
 
+    /// Forgets the last step, as after a period that did not follow it (an undone step, or a
+    /// speculation the window did not confirm): the next period is judged on its own.
+    pub fn forget_step(&mut self) {
+        self.jumped = false;
+        self.last_step = None;
+        self.rejected = false;
+    }
+
     /// Whether steps are still taken (none has failed to reduce the residual).
     pub fn active(&self) -> bool {
         self.failures < MAX_FAILURES
     }
-}
 
-impl Newton {
     /// Records a period that started at `y` and ended at `gy`, the map's Jacobian there being
     /// `jacobian` (over the horizontal entries ẋ, u − x, u̇ of the points) and the gradient of
     /// the step per period `advance`, and proposes the state to start the next period from, or
