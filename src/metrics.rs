@@ -124,15 +124,17 @@ impl WindowAccumulator {
         }
     }
 
-    /// The instantaneous powers at a state `z` and their rates of change, from `rate` = ż.
+    /// The instantaneous powers at a state `z` and their rates of change, from `rate` = ż (zero
+    /// without one: the midpoint needs only the values).
     fn powers(
         &self,
         sys: &System,
         mode: crate::dynamics::Mode,
         z: &State,
-        rate: &State,
+        rate: Option<&State>,
     ) -> [Powers; 2] {
-        let (q, dq) = (self.probe * z, self.probe * rate);
+        let q = self.probe * z;
+        let dq = rate.map_or_else(nalgebra::SVector::<f64, 6>::zeros, |r| self.probe * r);
         let (xd, ud, vd, normal, drive_h, drive_v) = (q[0], q[1], q[2], q[3], q[4], q[5]);
         let (dxd, dud, dvd, dnormal, ddrive_h, ddrive_v) =
             (dq[0], dq[1], dq[2], dq[3], dq[4], dq[5]);
@@ -191,10 +193,10 @@ impl Observer for WindowAccumulator {
     fn segment(&mut self, sys: &System, seg: &Segment) {
         let [start, start_rate] = match self.last_end {
             Some((z, mode, p)) if z == seg.start && mode == seg.mode => p,
-            _ => self.powers(sys, seg.mode, &seg.start, &seg.rates[0]),
+            _ => self.powers(sys, seg.mode, &seg.start, Some(&seg.rates[0])),
         };
-        let mid = self.powers(sys, seg.mode, &seg.mid, &State::zeros())[0];
-        let [end, end_rate] = self.powers(sys, seg.mode, &seg.end, &seg.rates[1]);
+        let mid = self.powers(sys, seg.mode, &seg.mid, None)[0];
+        let [end, end_rate] = self.powers(sys, seg.mode, &seg.end, Some(&seg.rates[1]));
         let h = seg.duration;
         // The rates are per scaled time unit.
         let slope = h * h / sys.time_unit / 60.0;
