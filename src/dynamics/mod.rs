@@ -366,9 +366,8 @@ impl Integrator {
             let a = self.system.matrix(mode);
             let sparse = SparseSystem::new(&a);
             let quarter = sparse.propagator(0.25 * self.h, self.taylor_terms(0.25 * self.h));
-            let half = quarter * quarter;
-            let full = half * half;
-            let (half, full) = (Transition::new(half), Transition::new(full));
+            let half = quarter.then(&quarter);
+            let full = half.then(&half);
             let events = self.system.events(mode, &a);
             debug_assert!(events.len() <= MAX_EVENTS);
             let mut watch = Watch::zeros();
@@ -737,45 +736,69 @@ impl SparseSystem {
         }
     }
 
-    /// `exp(A·span)` by its Taylor series, `terms` terms. Each term is the last one times
-    /// `A·span/k`, done row by row on row-major arrays: the kinematic rows are copies, the three
-    /// acceleration rows combinations of rows, all contiguous (a few times cheaper than a Padé
-    /// approximant of the dense matrix, or than the same series column by column). `span` is
-    /// a quarter step, where the series converges fast (see [`Integrator::taylor_terms`]).
-    fn propagator(&self, span: f64, terms: usize) -> Matrix {
-        type Rows = [[f64; system::DIM]; system::DIM];
-        let mut term: Rows = std::array::from_fn(|i| std::array::from_fn(|j| f64::from(i == j)));
-        let mut sum = term;
-        let copies = [
-            (idx::X, idx::XD, 1.0),
-            (idx::U, idx::UD, 1.0),
-            (idx::V, idx::VD, 1.0),
-        ];
-        let turns = [(idx::C, idx::S, -self.omega), (idx::S, idx::C, self.omega)];
-        let rows = [idx::XD, idx::UD, idx::VD];
+    /// `exp(A·span)` by its Taylor series, `terms` terms, as a [`Transition`]. Each term is
+    /// the last one times `A·span/k` on the right, row by row: a row of the product needs only
+    /// the same row of the last term, so only the stored rows are computed (the horizontal
+    /// rows densely, the vertical rows over the vertical and drive columns, the drive's
+    /// rotation), about half the work of the whole matrix. `span` is a quarter step, where the
+    /// series converges fast (see [`Integrator::taylor_terms`]).
+    fn propagator(&self, span: f64, terms: usize) -> Transition {
+        type Row = [f64; system::DIM];
+        let unit = |i: usize| -> Row { std::array::from_fn(|j| f64::from(i == j)) };
+        let mut horizontal: [Row; 4] = std::array::from_fn(unit);
+        let mut vertical: [Row; 2] = [unit(idx::V), unit(idx::VD)];
+        let mut drive: [Row; 2] = [unit(idx::C), unit(idx::S)];
+        let (mut h_sum, mut v_sum, mut d_sum) = (horizontal, vertical, drive);
         for k in 1..=terms {
             let scale = span / k as f64;
-            let mut next: Rows = [[0.0; system::DIM]; system::DIM];
-            for (to, from, factor) in copies.into_iter().chain(turns) {
-                next[to] = term[from].map(|t| t * (factor * scale));
+            for (row, sum) in horizontal.iter_mut().zip(h_sum.iter_mut()) {
+                *row = self.right_apply(row, scale);
+                add(sum, row);
             }
-            for (row, acc) in rows.iter().zip(&self.accelerations) {
-                let mut out = [0.0; system::DIM];
-                for (a, t) in acc.iter().zip(&term) {
-                    for j in 0..system::DIM {
-                        out[j] += a * t[j];
-                    }
-                }
-                next[*row] = out.map(|o| o * scale);
+            for (row, sum) in vertical.iter_mut().zip(v_sum.iter_mut()) {
+                *row = self.right_apply(row, scale);
+                add(sum, row);
             }
-            for (total, t) in sum.iter_mut().zip(&next) {
-                for j in 0..system::DIM {
-                    total[j] += t[j];
-                }
+            for (row, sum) in drive.iter_mut().zip(d_sum.iter_mut()) {
+                *row = self.turn(row, scale);
+                add(sum, row);
             }
-            term = next;
         }
-        Matrix::from_fn(|i, j| sum[i][j])
+        Transition {
+            horizontal: std::array::from_fn(|j| std::array::from_fn(|i| h_sum[i][j])),
+            vertical: std::array::from_fn(|j| std::array::from_fn(|i| v_sum[i][idx::V + j])),
+            drive: std::array::from_fn(|j| std::array::from_fn(|i| d_sum[i][idx::C + j])),
+        }
+    }
+
+    /// `r·A·scale` for a row `r` (the kinematic rows of A are unit entries, the three
+    /// acceleration rows dense; a row that is zero there skips them exactly).
+    #[inline(always)]
+    fn right_apply(&self, r: &[f64; system::DIM], scale: f64) -> [f64; system::DIM] {
+        let mut out = self.turn(r, 1.0);
+        out[idx::XD] += r[idx::X];
+        out[idx::UD] += r[idx::U];
+        out[idx::VD] += r[idx::V];
+        for (weight, acc) in [r[idx::XD], r[idx::UD], r[idx::VD]]
+            .into_iter()
+            .zip(&self.accelerations)
+        {
+            if weight != 0.0 {
+                for (o, a) in out.iter_mut().zip(acc.iter()) {
+                    *o += weight * a;
+                }
+            }
+        }
+        out.map(|o| o * scale)
+    }
+
+    /// `r·A·scale` over the drive oscillator's entries alone (`ċ = −ω·s`, `ṡ = ω·c`).
+    #[inline(always)]
+    fn turn(&self, r: &[f64; system::DIM], scale: f64) -> [f64; system::DIM] {
+        let mut out = [0.0; system::DIM];
+        out[idx::S] = -self.omega * r[idx::C] * scale;
+        out[idx::C] = self.omega * r[idx::S] * scale;
+        out
     }
 
     #[inline]
@@ -790,6 +813,13 @@ impl SparseSystem {
         out[idx::UD] = self.accelerations[1].dot(z);
         out[idx::VD] = self.accelerations[2].dot(z);
         out
+    }
+}
+
+/// `sum += row`, entry by entry.
+fn add(sum: &mut [f64; system::DIM], row: &[f64; system::DIM]) {
+    for (s, r) in sum.iter_mut().zip(row) {
+        *s += r;
     }
 }
 
@@ -810,6 +840,51 @@ struct Transition {
 }
 
 impl Transition {
+    /// The entry in row `i`, column `j`, structural zeros and the constant's 1 included.
+    #[inline(always)]
+    fn entry(&self, i: usize, j: usize) -> f64 {
+        match i {
+            _ if i < idx::V => self.horizontal[j][i],
+            _ if i < idx::C => j
+                .checked_sub(idx::V)
+                .map_or(0.0, |c| self.vertical[c][i - idx::V]),
+            _ if i < idx::ONE => match j {
+                idx::C | idx::S => self.drive[j - idx::C][i - idx::C],
+                _ => 0.0,
+            },
+            _ => f64::from(j == idx::ONE),
+        }
+    }
+
+    /// The dense matrix (tests check the structured forms against nalgebra's).
+    #[cfg(test)]
+    fn dense(&self) -> Matrix {
+        Matrix::from_fn(|i, j| self.entry(i, j))
+    }
+
+    /// `self·other`, computing only the stored entries, each a sum over the inner index in
+    /// order (the dense product's numbers: the structural zeros add nothing): the squarings
+    /// that build a mode's steps.
+    fn then(&self, other: &Transition) -> Transition {
+        type Square = [[f64; system::DIM]; system::DIM];
+        let rows: Square = std::array::from_fn(|i| std::array::from_fn(|k| self.entry(i, k)));
+        let columns: Square = std::array::from_fn(|j| std::array::from_fn(|k| other.entry(k, j)));
+        let sum = |i: usize, j: usize| {
+            let (r, c) = (&rows[i], &columns[j]);
+            let mut total = r[0] * c[0];
+            for k in 1..system::DIM {
+                total += r[k] * c[k];
+            }
+            total
+        };
+        Transition {
+            horizontal: std::array::from_fn(|j| std::array::from_fn(|i| sum(i, j))),
+            vertical: std::array::from_fn(|j| std::array::from_fn(|i| sum(idx::V + i, idx::V + j))),
+            drive: std::array::from_fn(|j| std::array::from_fn(|i| sum(idx::C + i, idx::C + j))),
+        }
+    }
+
+    #[cfg(test)]
     fn new(dense: Matrix) -> Self {
         debug_assert!(Self::structured(&dense), "{dense}");
         Transition {
@@ -824,6 +899,7 @@ impl Transition {
     }
 
     /// Whether every entry outside the stored blocks is exactly zero, and the constant's is 1.
+    #[cfg(test)]
     fn structured(m: &Matrix) -> bool {
         let stored = |i: usize, j: usize| {
             i < idx::V
@@ -1117,7 +1193,8 @@ mod tests {
                 for aux in contacts {
                     let a = integ.system.matrix(Mode { main: *main, aux });
                     let pade = (a * span).exp();
-                    let series = SparseSystem::new(&a).propagator(span, integ.taylor_terms(span));
+                    let sparse = SparseSystem::new(&a);
+                    let series = sparse.propagator(span, integ.taylor_terms(span)).dense();
                     for j in 0..system::DIM {
                         let (p, s) = (pade.column(j), series.column(j));
                         let err = (p - s).norm() / p.norm();
@@ -1145,10 +1222,13 @@ mod tests {
                     let mode = Mode { main: *main, aux };
                     let a = integ.system.matrix(mode);
                     let quarter = SparseSystem::new(&a).propagator(span, integ.taylor_terms(span));
-                    let half = quarter * quarter;
-                    for m in [quarter, half, half * half] {
+                    let half = quarter.then(&quarter);
+                    assert_eq!(half.dense(), quarter.dense() * quarter.dense(), "{mode:?}");
+                    for t in [quarter, half, half.then(&half)] {
+                        let m = t.dense();
                         assert!(Transition::structured(&m), "{mode:?}: {m}");
                         assert_eq!(Transition::new(m).apply(&z), m * z, "{mode:?}");
+                        assert_eq!(t.apply(&z), m * z, "{mode:?}");
                     }
                 }
             }
