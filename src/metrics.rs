@@ -315,12 +315,7 @@ pub fn evaluate_cancellable_keeping_state(
 
 /// [`evaluate`] that stops with [`SimError::Cancelled`] soon after `cancel` is set.
 pub fn evaluate_cancellable(design: &Design, cancel: &CancelFlag) -> Result<Evaluation, EvalError> {
-    run(
-        design,
-        Start::SteadyGuess,
-        Settle::Newton,
-        Some(cancel.clone()),
-    )
+    evaluate_cancellable_keeping_state(design, cancel).map(|(e, _)| e)
 }
 
 fn run(

@@ -43,9 +43,19 @@ pub struct Step {
 /// the map's Jacobian and the gradient of the step per period (see [`Step::left`]); infinite
 /// when `J − I` is singular.
 pub fn left(residual: &Vector3<f64>, jacobian: &Matrix3<f64>, advance: &Vector3<f64>) -> f64 {
-    let Some(error) = (jacobian - Matrix3::identity()).lu().solve(residual) else {
-        return f64::INFINITY;
-    };
+    match (jacobian - Matrix3::identity()).lu().solve(residual) {
+        Some(error) => left_given(residual, &error, jacobian, advance),
+        None => f64::INFINITY,
+    }
+}
+
+/// [`left`] when the start's error `(J − I)⁻¹·r` is already known (Newton's own step).
+fn left_given(
+    residual: &Vector3<f64>,
+    error: &Vector3<f64>,
+    jacobian: &Matrix3<f64>,
+    advance: &Vector3<f64>,
+) -> f64 {
     let end_error = jacobian * error;
     residual
         .amax()
@@ -141,7 +151,7 @@ impl Newton {
         let after = last_step.map(|d| size * size * size / (d * d) * advance.norm().max(1.0));
         Some(Step {
             next,
-            left: left(&residual, jacobian, advance),
+            left: left_given(&residual, &step, jacobian, advance),
             after,
         })
     }
