@@ -92,8 +92,7 @@ pub struct WindowAccumulator {
     integrals: Powers,
     stuck: [f64; 2],
     min_normal: f64,
-    /// Reads ẋ, u̇, v̇, N, kV·Vh and kV·Vv off a scaled state.
-    probe: nalgebra::SMatrix<f64, 6, 9>,
+    probe: Probe,
     /// The end of the last segment, its powers and their rates, which the next segment
     /// starts from.
     last_end: Option<(State, crate::dynamics::Mode, [Powers; 2])>,
@@ -102,18 +101,7 @@ pub struct WindowAccumulator {
 impl WindowAccumulator {
     /// An empty accumulator for a system.
     pub fn new(sys: &System) -> Self {
-        let mut probe = nalgebra::SMatrix::<f64, 6, 9>::zeros();
-        let rows = [
-            sys.read(idx::XD),
-            sys.read(idx::UD),
-            sys.read(idx::VD),
-            sys.normal_force,
-            sys.drive_force_h,
-            sys.drive_force_v,
-        ];
-        for (i, r) in rows.iter().enumerate() {
-            probe.set_row(i, &r.transpose());
-        }
+        let probe = Probe::new(sys);
         WindowAccumulator {
             duration: 0.0,
             integrals: [0.0; 6],
@@ -133,8 +121,8 @@ impl WindowAccumulator {
         z: &State,
         rate: Option<&State>,
     ) -> [Powers; 2] {
-        let q = self.probe * z;
-        let dq = rate.map_or_else(nalgebra::SVector::<f64, 6>::zeros, |r| self.probe * r);
+        let q = self.probe.read(z);
+        let dq = rate.map_or([0.0; 6], |r| self.probe.read(r));
         let (xd, ud, vd, normal, drive_h, drive_v) = (q[0], q[1], q[2], q[3], q[4], q[5]);
         let (dxd, dud, dvd, dnormal, ddrive_h, ddrive_v) =
             (dq[0], dq[1], dq[2], dq[3], dq[4], dq[5]);
@@ -161,6 +149,47 @@ impl WindowAccumulator {
                 2.0 * sys.damping * (rel * drel + vd * dvd),
                 dnormal,
             ],
+        ]
+    }
+}
+
+/// Reads ẋ, u̇, v̇, N, kV·Vh and kV·Vv off a scaled state from the entries each depends on:
+/// a velocity is one entry, N is linear in v, v̇, sin ωt and the constant, the drive forces in
+/// cos ωt and sin ωt ([`System`]). The products are summed in the order of the dense dot
+/// product, whose other terms are exact zeros, so the values are the dense ones to the bit
+/// (tested), at a tenth of the work: the window reads the state three times a step.
+#[derive(Clone, Copy, Debug)]
+struct Probe {
+    velocities: [f64; 3],
+    normal: [f64; 4],
+    drive_h: [f64; 2],
+    drive_v: f64,
+}
+
+impl Probe {
+    const NORMAL: [usize; 4] = [idx::V, idx::VD, idx::S, idx::ONE];
+    const DRIVE: [usize; 2] = [idx::C, idx::S];
+
+    fn new(sys: &System) -> Self {
+        let velocity = |i: usize| sys.read(i)[i];
+        Probe {
+            velocities: [velocity(idx::XD), velocity(idx::UD), velocity(idx::VD)],
+            normal: Self::NORMAL.map(|i| sys.normal_force[i]),
+            drive_h: Self::DRIVE.map(|i| sys.drive_force_h[i]),
+            drive_v: sys.drive_force_v[idx::S],
+        }
+    }
+
+    #[inline(always)]
+    fn read(&self, z: &State) -> [f64; 6] {
+        let (n, h, [i, j, k, l], [c, s]) = (&self.normal, &self.drive_h, Self::NORMAL, Self::DRIVE);
+        [
+            self.velocities[0] * z[idx::XD],
+            self.velocities[1] * z[idx::UD],
+            self.velocities[2] * z[idx::VD],
+            ((n[0] * z[i] + n[1] * z[j]) + n[2] * z[k]) + n[3] * z[l],
+            h[0] * z[c] + h[1] * z[s],
+            self.drive_v * z[idx::S],
         ]
     }
 }
@@ -845,5 +874,37 @@ impl Transient {
             .fold(floor, f64::max)
             .min(MAX_RATIO);
         change.max(change * rho / (1.0 - rho))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The probe reads what the dense functionals read, to the bit, on box designs and states
+    /// of every sign and size.
+    #[test]
+    fn probe_reads_the_dense_functionals_to_the_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for design in crate::fixtures::paper_box(20, 5) {
+            let sys = System::new(&design);
+            let probe = Probe::new(&sys);
+            let dense = [
+                sys.read(idx::XD),
+                sys.read(idx::UD),
+                sys.read(idx::VD),
+                sys.normal_force,
+                sys.drive_force_h,
+                sys.drive_force_v,
+            ];
+            for _ in 0..50 {
+                let z = State::from_fn(|_, _| rng.random_range(-1.0..1.0) * 1e3);
+                let read = probe.read(&z);
+                for (value, w) in read.iter().zip(&dense) {
+                    assert_eq!(value.to_bits(), w.dot(&z).to_bits(), "{w:?}");
+                }
+            }
+        }
     }
 }

@@ -91,8 +91,40 @@ const MAX_EVENTS: usize = 5;
 /// Rows of [`ModeData::watch`]: the functionals, then their time derivatives, each block
 /// [`MAX_EVENTS`] rows long and padded with zeros (a zero row never fires, so the step's quiet
 /// test runs over a fixed length, unrolled).
-type Watch = nalgebra::SMatrix<f64, { 2 * MAX_EVENTS }, { system::DIM }>;
-type WatchValues = nalgebra::SVector<f64, { 2 * MAX_EVENTS }>;
+#[derive(Clone, Copy, Debug, Default)]
+struct Watch {
+    /// Column by column.
+    columns: [WatchValues; system::DIM],
+}
+type WatchValues = [f64; 2 * MAX_EVENTS];
+
+impl Watch {
+    fn new(events: &[Event]) -> Self {
+        let mut columns = [[0.0; 2 * MAX_EVENTS]; system::DIM];
+        for (j, e) in events.iter().enumerate() {
+            for (i, column) in columns.iter_mut().enumerate() {
+                column[j] = e.w[i];
+                column[MAX_EVENTS + j] = e.wa[i];
+            }
+        }
+        Watch { columns }
+    }
+
+    /// The functionals' values and rates at `z`, summed column by column as nalgebra's
+    /// matrix–vector product is (the same numbers, over plain arrays the compiler unrolls).
+    #[allow(clippy::needless_range_loop)] // constant bounds unroll; see Transition::apply
+    #[inline(always)]
+    fn values(&self, z: &State) -> WatchValues {
+        let z = &z.data.0[0];
+        let mut out = self.columns[0].map(|c| c * z[0]);
+        for j in 1..system::DIM {
+            for i in 0..2 * MAX_EVENTS {
+                out[i] += self.columns[j][i] * z[j];
+            }
+        }
+        out
+    }
+}
 
 struct ModeData {
     a: SparseSystem,
@@ -108,24 +140,24 @@ impl ModeData {
     /// at the end, at the midpoint, or on the Hermite cubic through both ends, which catches a
     /// crossing and return within the step.
     fn may_fire(&self, v0: &WatchValues, mid: Option<&State>, v1: &WatchValues, h: f64) -> bool {
-        let (g0, d0) = v0.as_slice().split_at(MAX_EVENTS);
-        let (g1, d1) = v1.as_slice().split_at(MAX_EVENTS);
+        let (g0, d0) = v0.split_at(MAX_EVENTS);
+        let (g1, d1) = v1.split_at(MAX_EVENTS);
         let third = h / 3.0;
         // The Bézier hull of the cubic: if no control point is positive, nothing can fire.
+        // (Comparisons joined without branches, which the compiler vectorises.)
         let mut quiet = true;
         for j in 0..MAX_EVENTS {
-            let hull = g0[j]
-                .max(g1[j])
-                .max(g0[j] + d0[j] * third)
-                .max(g1[j] - d1[j] * third);
-            quiet &= hull <= 0.0;
+            quiet &= (g0[j] <= 0.0)
+                & (g1[j] <= 0.0)
+                & (g0[j] + d0[j] * third <= 0.0)
+                & (g1[j] - d1[j] * third <= 0.0);
         }
         if quiet && mid.is_none() {
             return false;
         }
         (0..self.events.len()).any(|j| {
             g1[j] > 0.0
-                || mid.is_some_and(|m| self.events[j].w.dot(m) > 0.0)
+                || mid.is_some_and(|m| dot(&self.events[j].w.data.0[0], &m.data.0[0]) > 0.0)
                 || hermite_positive(g0[j], d0[j] * h, g1[j], d1[j] * h)
         })
     }
@@ -370,11 +402,7 @@ impl Integrator {
             let full = half.then(&half);
             let events = self.system.events(mode, &a);
             debug_assert!(events.len() <= MAX_EVENTS);
-            let mut watch = Watch::zeros();
-            for (j, e) in events.iter().enumerate() {
-                watch.set_row(j, &e.w.transpose());
-                watch.set_row(MAX_EVENTS + j, &e.wa.transpose());
-            }
+            let watch = Watch::new(&events);
             self.modes[i] = Some(ModeData {
                 a: sparse,
                 half,
@@ -419,8 +447,8 @@ impl Integrator {
             } else {
                 (None, md.full.apply(&z0))
             };
-            let v0 = start_values.unwrap_or_else(|| md.watch * z0);
-            let v1 = md.watch * end;
+            let v0 = start_values.unwrap_or_else(|| md.watch.values(&z0));
+            let v1 = md.watch.values(&end);
             if md.may_fire(&v0, mid.as_ref(), &v1, h) {
                 if observing {
                     self.advance_within_step(h, observer)?;
@@ -468,8 +496,8 @@ impl Integrator {
             let (z0, mode) = (self.z, self.mode);
             let md = self.mode_data(mode);
             let end = md.half.apply(&z0);
-            let start = v0.take().unwrap_or_else(|| md.watch * z0);
-            let v1 = md.watch * end;
+            let start = v0.take().unwrap_or_else(|| md.watch.values(&z0));
+            let v1 = md.watch.values(&end);
             if md.may_fire(&start, None, &v1, half) {
                 self.advance_within_step(half, &mut None)?;
             } else {
@@ -537,7 +565,7 @@ impl Integrator {
             let md = &self.modes[mode.index()].as_ref().expect("filled above");
             let series = TaylorSeries::new(&md.a, &z0, terms, buffer);
             let full_end = series.at(remaining);
-            let (v0, v1) = (md.watch * z0, md.watch * full_end);
+            let (v0, v1) = (md.watch.values(&z0), md.watch.values(&full_end));
             let mut first: Option<(f64, Event)> = None;
             for (j, e) in md.events.iter().enumerate() {
                 let (d0, d1) = (
@@ -651,14 +679,19 @@ impl Tangent {
 
     /// Through `span` (scaled) of mode `a`, on its Taylor series of `terms` terms.
     fn flow(&mut self, a: &SparseSystem, span: f64, terms: usize) {
-        let rows = [&a.accelerations[0], &a.accelerations[1]];
-        for d in self.columns.iter_mut() {
-            let mut term = *d;
-            for k in 1..=terms {
-                let scale = span / k as f64;
-                let rate = rows.map(|r| (0..4).map(|j| r[j] * term[j]).sum::<f64>());
-                term = [term[1], rate[0], term[3], rate[1]].map(|t| t * scale);
-                for (s, t) in d.iter_mut().zip(&term) {
+        let [r0, r1] = [&a.accelerations[0], &a.accelerations[1]];
+        let rate = |r: &[f64; system::DIM], t: &[f64; 4]| {
+            ((r[0] * t[0] + r[1] * t[1]) + r[2] * t[2]) + r[3] * t[3]
+        };
+        // The three columns side by side, each on its own series (the same operations, in the
+        // same order, as one column at a time: the compiler interleaves them).
+        let mut terms_now = self.columns;
+        for k in 1..=terms {
+            let scale = span / k as f64;
+            for (term, d) in terms_now.iter_mut().zip(self.columns.iter_mut()) {
+                let (a0, a1) = (rate(r0, term), rate(r1, term));
+                *term = [term[1], a0, term[3], a1].map(|t| t * scale);
+                for (s, t) in d.iter_mut().zip(term.iter()) {
                     *s += t;
                 }
             }
@@ -721,7 +754,7 @@ fn hermite_max(p0: f64, m0: f64, p1: f64, m1: f64) -> f64 {
 /// an event step is a chain of such products.
 struct SparseSystem {
     /// Rows of ẍ, ü and v̈.
-    accelerations: [State; 3],
+    accelerations: [[f64; system::DIM]; 3],
     /// Scaled drive frequency: `ċ = −ω·s`, `ṡ = ω·c`.
     omega: f64,
 }
@@ -729,7 +762,7 @@ struct SparseSystem {
 impl SparseSystem {
     fn new(a: &Matrix) -> Self {
         debug_assert_eq!(a[(idx::X, idx::XD)], 1.0);
-        let row = |i: usize| a.row(i).transpose();
+        let row = |i: usize| -> [f64; system::DIM] { std::array::from_fn(|j| a[(i, j)]) };
         SparseSystem {
             accelerations: [row(idx::XD), row(idx::UD), row(idx::VD)],
             omega: a[(idx::S, idx::C)],
@@ -801,19 +834,40 @@ impl SparseSystem {
         out
     }
 
-    #[inline]
-    fn apply(&self, z: &State) -> State {
-        let mut out = State::zeros();
+    /// `A·z·scale`.
+    #[inline(always)]
+    fn apply_scaled(&self, z: &State, scale: f64) -> State {
+        let z = &z.data.0[0];
+        let mut out = [0.0; system::DIM];
         out[idx::X] = z[idx::XD];
         out[idx::U] = z[idx::UD];
         out[idx::V] = z[idx::VD];
         out[idx::C] = -self.omega * z[idx::S];
         out[idx::S] = self.omega * z[idx::C];
-        out[idx::XD] = self.accelerations[0].dot(z);
-        out[idx::UD] = self.accelerations[1].dot(z);
-        out[idx::VD] = self.accelerations[2].dot(z);
-        out
+        out[idx::XD] = dot(&self.accelerations[0], z);
+        out[idx::UD] = dot(&self.accelerations[1], z);
+        out[idx::VD] = dot(&self.accelerations[2], z);
+        State::from(out.map(|o| o * scale))
     }
+
+    /// `A·z`.
+    #[inline(always)]
+    fn apply(&self, z: &State) -> State {
+        self.apply_scaled(z, 1.0)
+    }
+}
+
+/// The dot product of two states, summed in the order of nalgebra's (its eight accumulators,
+/// then the ninth term), so that the results are nalgebra's to the bit at a fraction of the
+/// instructions.
+#[inline(always)]
+fn dot(a: &[f64; system::DIM], b: &[f64; system::DIM]) -> f64 {
+    let p = |i: usize| 0.0 + a[i] * b[i];
+    let mut res = 0.0 + (p(0) + p(4));
+    res += p(1) + p(5);
+    res += p(2) + p(6);
+    res += p(3) + p(7);
+    res + a[8] * b[8]
 }
 
 /// `sum += row`, entry by entry.
@@ -958,7 +1012,7 @@ impl TaylorSeries {
         buffer.resize(MAX_TAYLOR_TERMS + 1, State::zeros());
         buffer[0] = *z0;
         for k in 1..=count {
-            buffer[k] = a.apply(&buffer[k - 1]) * (1.0 / k as f64);
+            buffer[k] = a.apply_scaled(&buffer[k - 1], 1.0 / k as f64);
         }
         TaylorSeries {
             buffer,
@@ -1221,7 +1275,25 @@ mod tests {
                 for aux in contacts {
                     let mode = Mode { main: *main, aux };
                     let a = integ.system.matrix(mode);
-                    let quarter = SparseSystem::new(&a).propagator(span, integ.taylor_terms(span));
+                    let sparse = SparseSystem::new(&a);
+                    // The acceleration rows as nalgebra's dot products; the kinematic rows
+                    // read their velocity (their scaled unit entries are 1 to rounding).
+                    let mut rates = a * z;
+                    for (i, v) in [(idx::X, idx::XD), (idx::U, idx::UD), (idx::V, idx::VD)] {
+                        rates[i] = z[v];
+                        rates[v] = a.row(v).transpose().dot(&z);
+                    }
+                    assert_eq!(sparse.apply(&z), rates, "{mode:?}");
+                    assert_eq!(sparse.apply_scaled(&z, 0.3), rates * 0.3, "{mode:?}");
+                    let events = integ.system.events(mode, &a);
+                    let mut dense = nalgebra::SMatrix::<f64, { 2 * MAX_EVENTS }, 9>::zeros();
+                    for (j, e) in events.iter().enumerate() {
+                        dense.set_row(j, &e.w.transpose());
+                        dense.set_row(MAX_EVENTS + j, &e.wa.transpose());
+                    }
+                    let values = Watch::new(&events).values(&z);
+                    assert_eq!(values.as_slice(), (dense * z).as_slice(), "{mode:?}");
+                    let quarter = sparse.propagator(span, integ.taylor_terms(span));
                     let half = quarter.then(&quarter);
                     assert_eq!(half.dense(), quarter.dense() * quarter.dense(), "{mode:?}");
                     for t in [quarter, half, half.then(&half)] {
