@@ -160,9 +160,10 @@ fn a_failed_sweep_row_carries_its_reason_and_no_number() {
             "9306",
             "--steps",
             "2",
-            // 1 kHz needs about 10,000 steps to settle, Table 4's 9.3 kHz about 1,300.
+            // 1 kHz (990 steps a period) needs about 3,000 steps, Table 4's 9.3 kHz (106 a
+            // period) about 530.
             "--set",
-            "max_steps=3000",
+            "max_steps=1000",
             "--out",
             out_dir.to_str().unwrap(),
         ],
@@ -174,7 +175,7 @@ fn a_failed_sweep_row_carries_its_reason_and_no_number() {
     assert!(said.contains("1 failed"), "{said}");
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows.len(), 3, "{csv}");
-    assert!(rows[1].contains("needs more than 3000"), "{csv}");
+    assert!(rows[1].contains("needs more than 1000"), "{csv}");
     assert!(!csv.to_lowercase().contains("nan"), "{csv}");
     assert!(
         rows[2].ends_with(','),
