@@ -95,6 +95,8 @@ const MAX_EVENTS: usize = 5;
 struct Watch {
     /// Column by column.
     columns: [WatchValues; system::DIM],
+    /// Events watched: the rows past them in each block are zero.
+    count: usize,
 }
 type WatchValues = [f64; 2 * MAX_EVENTS];
 
@@ -107,19 +109,37 @@ impl Watch {
                 column[MAX_EVENTS + j] = e.wa[i];
             }
         }
-        Watch { columns }
+        Watch {
+            columns,
+            count: events.len(),
+        }
     }
 
     /// The functionals' values and rates at `z`, summed column by column as nalgebra's
-    /// matrix–vector product is (the same numbers, over plain arrays the compiler unrolls).
-    #[allow(clippy::needless_range_loop)] // constant bounds unroll; see Transition::apply
+    /// matrix–vector product is (the same numbers, over plain arrays the compiler unrolls), and
+    /// only over the rows of events this mode has (three when both contacts slide, of five).
     #[inline(always)]
     fn values(&self, z: &State) -> WatchValues {
+        match self.count {
+            0..=3 => self.values_of::<3>(z),
+            4 => self.values_of::<4>(z),
+            _ => self.values_of::<MAX_EVENTS>(z),
+        }
+    }
+
+    #[allow(clippy::needless_range_loop)] // constant bounds unroll; see Transition::apply
+    #[inline(always)]
+    fn values_of<const N: usize>(&self, z: &State) -> WatchValues {
         let z = &z.data.0[0];
-        let mut out = self.columns[0].map(|c| c * z[0]);
-        for j in 1..system::DIM {
-            for i in 0..2 * MAX_EVENTS {
-                out[i] += self.columns[j][i] * z[j];
+        let mut out = [0.0; 2 * MAX_EVENTS];
+        for block in [0, MAX_EVENTS] {
+            for i in block..block + N {
+                out[i] = self.columns[0][i] * z[0];
+            }
+            for j in 1..system::DIM {
+                for i in block..block + N {
+                    out[i] += self.columns[j][i] * z[j];
+                }
             }
         }
         out
@@ -140,21 +160,21 @@ impl ModeData {
     /// at the end, at the midpoint, or on the Hermite cubic through both ends, which catches a
     /// crossing and return within the step.
     fn may_fire(&self, v0: &WatchValues, mid: Option<&State>, v1: &WatchValues, h: f64) -> bool {
-        let (g0, d0) = v0.split_at(MAX_EVENTS);
-        let (g1, d1) = v1.split_at(MAX_EVENTS);
         let third = h / 3.0;
         // The Bézier hull of the cubic: if no control point is positive, nothing can fire.
-        // (Comparisons joined without branches, which the compiler vectorises.)
+        // (Comparisons joined without branches over fixed indices, which the compiler
+        // vectorises.)
         let mut quiet = true;
         for j in 0..MAX_EVENTS {
-            quiet &= (g0[j] <= 0.0)
-                & (g1[j] <= 0.0)
-                & (g0[j] + d0[j] * third <= 0.0)
-                & (g1[j] - d1[j] * third <= 0.0);
+            let (g0, d0, g1, d1) = (v0[j], v0[MAX_EVENTS + j], v1[j], v1[MAX_EVENTS + j]);
+            quiet &=
+                (g0 <= 0.0) & (g1 <= 0.0) & (g0 + d0 * third <= 0.0) & (g1 - d1 * third <= 0.0);
         }
         if quiet && mid.is_none() {
             return false;
         }
+        let (g0, d0) = v0.split_at(MAX_EVENTS);
+        let (g1, d1) = v1.split_at(MAX_EVENTS);
         (0..self.events.len()).any(|j| {
             g1[j] > 0.0
                 || mid.is_some_and(|m| dot(&self.events[j].w.data.0[0], &m.data.0[0]) > 0.0)
@@ -207,6 +227,9 @@ const MAX_TAYLOR_TERMS: usize = 40;
 pub struct Integrator {
     system: System,
     modes: Vec<Option<ModeData>>,
+    /// The quarter, half and whole step of the first mode built: their vertical and drive
+    /// blocks are every mode's (the vertical motion and the drive do not see friction).
+    shared: Option<[Transition; 3]>,
     /// Scaled step.
     h: f64,
     steps_per_period: u64,
@@ -253,6 +276,7 @@ impl Integrator {
         Integrator {
             system,
             modes: (0..12).map(|_| None).collect(),
+            shared: None,
             h,
             steps_per_period,
             fastest_rate,
@@ -285,6 +309,7 @@ impl Integrator {
         self.h = period_scaled / self.steps_per_period as f64;
         self.step = periods * self.steps_per_period;
         self.modes.iter_mut().for_each(|slot| *slot = None);
+        self.shared = None;
     }
 
     /// Makes the run stop with [`SimError::Cancelled`] soon after `flag` is set.
@@ -397,9 +422,12 @@ impl Integrator {
         if self.modes[i].is_none() {
             let a = self.system.matrix(mode);
             let sparse = SparseSystem::new(&a);
-            let quarter = sparse.propagator(0.25 * self.h, self.taylor_terms(0.25 * self.h));
-            let half = quarter.then(&quarter);
-            let full = half.then(&half);
+            let terms = self.taylor_terms(0.25 * self.h);
+            let shared = self.shared.as_ref();
+            let quarter = sparse.propagator(0.25 * self.h, terms, shared.map(|s| &s[0]));
+            let half = quarter.then(&quarter, shared.map(|s| &s[1]));
+            let full = half.then(&half, shared.map(|s| &s[2]));
+            self.shared.get_or_insert([quarter, half, full]);
             let events = self.system.events(mode, &a);
             debug_assert!(events.len() <= MAX_EVENTS);
             let watch = Watch::new(&events);
@@ -748,6 +776,10 @@ fn hermite_max(p0: f64, m0: f64, p1: f64, m1: f64) -> f64 {
     best
 }
 
+/// The entries the vertical acceleration depends on (the stack's deflection and rate, the
+/// drive's sine, gravity): the rest of its row is zero in every mode ([`System::matrix`]).
+const VERTICAL_TERMS: [usize; 4] = [idx::V, idx::VD, idx::S, idx::ONE];
+
 /// A mode's system matrix stored by its structure: the kinematic rows (`ẋ`, `u̇`, `v̇` as
 /// derivatives of the positions, the drive oscillator) are fixed, so only the three acceleration
 /// rows are dense. Applying it costs about a third of a dense 9×9 product, and the Taylor series of
@@ -763,6 +795,9 @@ impl SparseSystem {
     fn new(a: &Matrix) -> Self {
         debug_assert_eq!(a[(idx::X, idx::XD)], 1.0);
         let row = |i: usize| -> [f64; system::DIM] { std::array::from_fn(|j| a[(i, j)]) };
+        debug_assert!(
+            (0..system::DIM).all(|j| VERTICAL_TERMS.contains(&j) || a[(idx::VD, j)] == 0.0)
+        );
         SparseSystem {
             accelerations: [row(idx::XD), row(idx::UD), row(idx::VD)],
             omega: a[(idx::S, idx::C)],
@@ -775,7 +810,9 @@ impl SparseSystem {
     /// rows densely, the vertical rows over the vertical and drive columns, the drive's
     /// rotation), about half the work of the whole matrix. `span` is a quarter step, where the
     /// series converges fast (see [`Integrator::taylor_terms`]).
-    fn propagator(&self, span: f64, terms: usize) -> Transition {
+    /// With `shared`, a transition over the same span of another mode, its vertical and drive
+    /// blocks are taken from it (they are the same in every mode, to the bit).
+    fn propagator(&self, span: f64, terms: usize, shared: Option<&Transition>) -> Transition {
         type Row = [f64; system::DIM];
         let unit = |i: usize| -> Row { std::array::from_fn(|j| f64::from(i == j)) };
         let mut horizontal: [Row; 4] = std::array::from_fn(unit);
@@ -788,6 +825,9 @@ impl SparseSystem {
                 *row = self.right_apply(row, scale);
                 add(sum, row);
             }
+            if shared.is_some() {
+                continue;
+            }
             for (row, sum) in vertical.iter_mut().zip(v_sum.iter_mut()) {
                 *row = self.right_apply(row, scale);
                 add(sum, row);
@@ -797,10 +837,14 @@ impl SparseSystem {
                 add(sum, row);
             }
         }
-        Transition {
-            horizontal: std::array::from_fn(|j| std::array::from_fn(|i| h_sum[i][j])),
-            vertical: std::array::from_fn(|j| std::array::from_fn(|i| v_sum[i][idx::V + j])),
-            drive: std::array::from_fn(|j| std::array::from_fn(|i| d_sum[i][idx::C + j])),
+        let horizontal = std::array::from_fn(|j| std::array::from_fn(|i| h_sum[i][j]));
+        match shared {
+            Some(s) => Transition { horizontal, ..*s },
+            None => Transition {
+                horizontal,
+                vertical: std::array::from_fn(|j| std::array::from_fn(|i| v_sum[i][idx::V + j])),
+                drive: std::array::from_fn(|j| std::array::from_fn(|i| d_sum[i][idx::C + j])),
+            },
         }
     }
 
@@ -846,7 +890,8 @@ impl SparseSystem {
         out[idx::S] = self.omega * z[idx::C];
         out[idx::XD] = dot(&self.accelerations[0], z);
         out[idx::UD] = dot(&self.accelerations[1], z);
-        out[idx::VD] = dot(&self.accelerations[2], z);
+        let [a, b, c, d] = VERTICAL_TERMS.map(|i| self.accelerations[2][i] * z[i]);
+        out[idx::VD] = ((a + b) + c) + d;
         State::from(out.map(|o| o * scale))
     }
 
@@ -857,17 +902,12 @@ impl SparseSystem {
     }
 }
 
-/// The dot product of two states, summed in the order of nalgebra's (its eight accumulators,
-/// then the ninth term), so that the results are nalgebra's to the bit at a fraction of the
-/// instructions.
+/// The dot product of two states, in eight partial sums and the ninth term (nalgebra's order,
+/// without its zero start): a short dependency chain the processor overlaps.
 #[inline(always)]
 fn dot(a: &[f64; system::DIM], b: &[f64; system::DIM]) -> f64 {
-    let p = |i: usize| 0.0 + a[i] * b[i];
-    let mut res = 0.0 + (p(0) + p(4));
-    res += p(1) + p(5);
-    res += p(2) + p(6);
-    res += p(3) + p(7);
-    res + a[8] * b[8]
+    let p = |i: usize| a[i] * b[i];
+    (((p(0) + p(4)) + (p(1) + p(5))) + ((p(2) + p(6)) + (p(3) + p(7)))) + p(8)
 }
 
 /// `sum += row`, entry by entry.
@@ -894,48 +934,61 @@ struct Transition {
 }
 
 impl Transition {
-    /// The entry in row `i`, column `j`, structural zeros and the constant's 1 included.
-    #[inline(always)]
-    fn entry(&self, i: usize, j: usize) -> f64 {
-        match i {
-            _ if i < idx::V => self.horizontal[j][i],
-            _ if i < idx::C => j
-                .checked_sub(idx::V)
-                .map_or(0.0, |c| self.vertical[c][i - idx::V]),
-            _ if i < idx::ONE => match j {
-                idx::C | idx::S => self.drive[j - idx::C][i - idx::C],
-                _ => 0.0,
-            },
-            _ => f64::from(j == idx::ONE),
-        }
-    }
-
     /// The dense matrix (tests check the structured forms against nalgebra's).
     #[cfg(test)]
     fn dense(&self) -> Matrix {
-        Matrix::from_fn(|i, j| self.entry(i, j))
+        let m = self.square();
+        Matrix::from_fn(|i, j| m[i][j])
     }
 
     /// `self·other`, computing only the stored entries, each a sum over the inner index in
     /// order (the dense product's numbers: the structural zeros add nothing): the squarings
-    /// that build a mode's steps.
-    fn then(&self, other: &Transition) -> Transition {
-        type Square = [[f64; system::DIM]; system::DIM];
-        let rows: Square = std::array::from_fn(|i| std::array::from_fn(|k| self.entry(i, k)));
-        let columns: Square = std::array::from_fn(|j| std::array::from_fn(|k| other.entry(k, j)));
+    /// that build a mode's steps. With `shared`, the product over the same span of another
+    /// mode, the vertical and drive blocks are taken from it.
+    fn then(&self, other: &Transition, shared: Option<&Transition>) -> Transition {
+        let (rows, columns) = (self.square(), other.square());
         let sum = |i: usize, j: usize| {
-            let (r, c) = (&rows[i], &columns[j]);
-            let mut total = r[0] * c[0];
+            let mut total = rows[i][0] * columns[0][j];
             for k in 1..system::DIM {
-                total += r[k] * c[k];
+                total += rows[i][k] * columns[k][j];
             }
             total
         };
-        Transition {
-            horizontal: std::array::from_fn(|j| std::array::from_fn(|i| sum(i, j))),
-            vertical: std::array::from_fn(|j| std::array::from_fn(|i| sum(idx::V + i, idx::V + j))),
-            drive: std::array::from_fn(|j| std::array::from_fn(|i| sum(idx::C + i, idx::C + j))),
+        let horizontal = std::array::from_fn(|j| std::array::from_fn(|i| sum(i, j)));
+        match shared {
+            Some(s) => Transition { horizontal, ..*s },
+            None => Transition {
+                horizontal,
+                vertical: std::array::from_fn(|j| {
+                    std::array::from_fn(|i| sum(idx::V + i, idx::V + j))
+                }),
+                drive: std::array::from_fn(|j| {
+                    std::array::from_fn(|i| sum(idx::C + i, idx::C + j))
+                }),
+            },
         }
+    }
+
+    /// The dense matrix, row by row, filled block by block.
+    fn square(&self) -> [[f64; system::DIM]; system::DIM] {
+        let mut m = [[0.0; system::DIM]; system::DIM];
+        for (j, column) in self.horizontal.iter().enumerate() {
+            for (i, v) in column.iter().enumerate() {
+                m[i][j] = *v;
+            }
+        }
+        for (j, column) in self.vertical.iter().enumerate() {
+            for (i, v) in column.iter().enumerate() {
+                m[idx::V + i][idx::V + j] = *v;
+            }
+        }
+        for (j, column) in self.drive.iter().enumerate() {
+            for (i, v) in column.iter().enumerate() {
+                m[idx::C + i][idx::C + j] = *v;
+            }
+        }
+        m[idx::ONE][idx::ONE] = 1.0;
+        m
     }
 
     #[cfg(test)]
@@ -1248,7 +1301,9 @@ mod tests {
                     let a = integ.system.matrix(Mode { main: *main, aux });
                     let pade = (a * span).exp();
                     let sparse = SparseSystem::new(&a);
-                    let series = sparse.propagator(span, integ.taylor_terms(span)).dense();
+                    let series = sparse
+                        .propagator(span, integ.taylor_terms(span), None)
+                        .dense();
                     for j in 0..system::DIM {
                         let (p, s) = (pade.column(j), series.column(j));
                         let err = (p - s).norm() / p.norm();
@@ -1276,15 +1331,17 @@ mod tests {
                     let mode = Mode { main: *main, aux };
                     let a = integ.system.matrix(mode);
                     let sparse = SparseSystem::new(&a);
-                    // The acceleration rows as nalgebra's dot products; the kinematic rows
-                    // read their velocity (their scaled unit entries are 1 to rounding).
-                    let mut rates = a * z;
-                    for (i, v) in [(idx::X, idx::XD), (idx::U, idx::UD), (idx::V, idx::VD)] {
-                        rates[i] = z[v];
-                        rates[v] = a.row(v).transpose().dot(&z);
+                    // The rates: the dense product's to rounding (summed in another order; the
+                    // kinematic rows read their velocity, their scaled unit entries being 1 to
+                    // rounding). The bound is a few roundings of the products' magnitudes.
+                    let rates = a * z;
+                    let size = a.abs() * z.abs();
+                    for scale in [1.0, 0.3] {
+                        let error = sparse.apply_scaled(&z, scale) - rates * scale;
+                        for (e, s) in error.iter().zip(size.iter()) {
+                            assert!(e.abs() <= 8.0 * f64::EPSILON * s * scale, "{mode:?}");
+                        }
                     }
-                    assert_eq!(sparse.apply(&z), rates, "{mode:?}");
-                    assert_eq!(sparse.apply_scaled(&z, 0.3), rates * 0.3, "{mode:?}");
                     let events = integ.system.events(mode, &a);
                     let mut dense = nalgebra::SMatrix::<f64, { 2 * MAX_EVENTS }, 9>::zeros();
                     for (j, e) in events.iter().enumerate() {
@@ -1293,10 +1350,23 @@ mod tests {
                     }
                     let values = Watch::new(&events).values(&z);
                     assert_eq!(values.as_slice(), (dense * z).as_slice(), "{mode:?}");
-                    let quarter = sparse.propagator(span, integ.taylor_terms(span));
-                    let half = quarter.then(&quarter);
+                    let terms = integ.taylor_terms(span);
+                    let quarter = sparse.propagator(span, terms, None);
+                    let half = quarter.then(&quarter, None);
                     assert_eq!(half.dense(), quarter.dense() * quarter.dense(), "{mode:?}");
-                    for t in [quarter, half, half.then(&half)] {
+                    // Another mode's vertical and drive blocks are this one's, to the bit.
+                    let stuck = Mode {
+                        main: Contact::Stuck,
+                        aux: Contact::Stuck,
+                    };
+                    let other = SparseSystem::new(&integ.system.matrix(stuck));
+                    let other_quarter = other.propagator(span, terms, None);
+                    let with_shared = sparse.propagator(span, terms, Some(&other_quarter));
+                    assert_eq!(with_shared.dense(), quarter.dense(), "{mode:?}");
+                    let other_half = other_quarter.then(&other_quarter, None);
+                    let half_shared = quarter.then(&quarter, Some(&other_half));
+                    assert_eq!(half_shared.dense(), half.dense(), "{mode:?}");
+                    for t in [quarter, half, half.then(&half, None)] {
                         let m = t.dense();
                         assert!(Transition::structured(&m), "{mode:?}: {m}");
                         assert_eq!(Transition::new(m).apply(&z), m * z, "{mode:?}");
