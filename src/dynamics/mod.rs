@@ -451,7 +451,34 @@ impl Integrator {
         self.advance_grid(count, &mut observer)
     }
 
+    /// Whole steps of the grid, on AVX2 where the processor has it: the same operations in
+    /// the same order on wider registers (no fused multiply–add), so the same numbers to the
+    /// bit (tested), in fewer instructions.
     fn advance_grid(
+        &mut self,
+        count: u64,
+        observer: &mut Option<&mut dyn Observer>,
+    ) -> Result<(), SimError> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2, checked just above.
+            return unsafe { self.advance_grid_avx2(count, observer) };
+        }
+        self.advance_grid_portable(count, observer)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn advance_grid_avx2(
+        &mut self,
+        count: u64,
+        observer: &mut Option<&mut dyn Observer>,
+    ) -> Result<(), SimError> {
+        self.advance_grid_portable(count, observer)
+    }
+
+    #[inline(always)]
+    fn advance_grid_portable(
         &mut self,
         count: u64,
         observer: &mut Option<&mut dyn Observer>,
@@ -1224,6 +1251,58 @@ mod tests {
         integ.start_tangent();
         integ.advance_periods(1, None).unwrap();
         (*integ.state(), integ.take_tangent().unwrap())
+    }
+
+    /// Collects every segment an observed run hands out.
+    #[derive(Default)]
+    struct Segments(Vec<Segment>);
+    impl Observer for Segments {
+        fn segment(&mut self, _: &System, segment: &Segment) {
+            self.0.push(*segment);
+        }
+    }
+
+    /// The grid's steps on AVX2 (where the processor has it; otherwise both runs are portable)
+    /// give the portable steps' numbers to the bit: states, tangents, event counts and every
+    /// observed segment, over periods with sticking, lift-off and many events.
+    #[test]
+    fn wide_registers_change_no_bit() {
+        use crate::fixtures::{heavy, long_stick, near_lift_off, paper_box};
+        let mut designs = vec![Design::table4(), heavy()];
+        designs.extend(paper_box(12, 3));
+        designs.extend(long_stick(4, 5));
+        designs.extend(near_lift_off(4, 7));
+        for design in &designs {
+            let run = |portable: bool| {
+                let mut integ = Integrator::new(design, Start::SteadyGuess);
+                let steps = 3 * integ.steps_per_period();
+                let mut seen = Segments::default();
+                integ.start_tangent();
+                for observed in [false, true] {
+                    let mut observer: Option<&mut dyn Observer> = observed.then_some(&mut seen);
+                    let done = if portable {
+                        integ.advance_grid_portable(steps, &mut observer)
+                    } else {
+                        integ.advance_grid(steps, &mut observer)
+                    };
+                    done.unwrap();
+                }
+                let columns = integ.take_tangent().unwrap().columns;
+                let bits = |z: &State| z.map(f64::to_bits);
+                let segments: Vec<_> = seen
+                    .0
+                    .iter()
+                    .map(|s| (bits(&s.mid), bits(&s.end)))
+                    .collect();
+                (
+                    bits(integ.state()),
+                    columns.map(|c| c.map(f64::to_bits)),
+                    integ.events,
+                    segments,
+                )
+            };
+            assert_eq!(run(false), run(true), "{design:?}");
+        }
     }
 
     #[test]
