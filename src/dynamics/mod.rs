@@ -222,6 +222,16 @@ fn fastest_rate(system: &System, design: &Design) -> f64 {
 
 /// Most terms of the Taylor series of a step.
 const MAX_TAYLOR_TERMS: usize = 40;
+/// `1/k` for the series' terms (entry 0 unused): a product where a division would cost more.
+const RECIPROCALS: [f64; MAX_TAYLOR_TERMS + 1] = {
+    let mut table = [0.0; MAX_TAYLOR_TERMS + 1];
+    let mut k = 1;
+    while k <= MAX_TAYLOR_TERMS {
+        table[k] = 1.0 / k as f64;
+        k += 1;
+    }
+    table
+};
 
 /// The integrator: state, mode and the per-mode transition matrices.
 pub struct Integrator {
@@ -408,8 +418,8 @@ impl Integrator {
     fn taylor_terms(&self, span: f64) -> usize {
         let rho = span * self.fastest_rate;
         let mut term = 1.0;
-        for k in 1..=MAX_TAYLOR_TERMS {
-            term *= rho / k as f64;
+        for (k, inverse) in RECIPROCALS.iter().enumerate().skip(1) {
+            term *= rho * inverse;
             if term < 1e-16 {
                 return k.max(4);
             }
@@ -742,7 +752,7 @@ impl Tangent {
         // same order, as one column at a time: the compiler interleaves them).
         let mut terms_now = self.columns;
         for k in 1..=terms {
-            let scale = span / k as f64;
+            let scale = span * RECIPROCALS[k];
             for (term, d) in terms_now.iter_mut().zip(self.columns.iter_mut()) {
                 let (a0, a1) = (rate(r0, term), rate(r1, term));
                 *term = [term[1], a0, term[3], a1].map(|t| t * scale);
@@ -847,7 +857,7 @@ impl SparseSystem {
         let mut drive: [Row; 2] = [unit(idx::C), unit(idx::S)];
         let (mut h_sum, mut v_sum, mut d_sum) = (horizontal, vertical, drive);
         for k in 1..=terms {
-            let scale = span / k as f64;
+            let scale = span * RECIPROCALS[k];
             for (row, sum) in horizontal.iter_mut().zip(h_sum.iter_mut()) {
                 *row = self.right_apply(row, scale);
                 add(sum, row);
@@ -1092,7 +1102,7 @@ impl TaylorSeries {
         buffer.resize(MAX_TAYLOR_TERMS + 1, State::zeros());
         buffer[0] = *z0;
         for k in 1..=count {
-            buffer[k] = a.apply_scaled(&buffer[k - 1], 1.0 / k as f64);
+            buffer[k] = a.apply_scaled(&buffer[k - 1], RECIPROCALS[k]);
         }
         TaylorSeries {
             buffer,
