@@ -751,8 +751,8 @@ impl Tangent {
         // The three columns side by side, each on its own series (the same operations, in the
         // same order, as one column at a time: the compiler interleaves them).
         let mut terms_now = self.columns;
-        for k in 1..=terms {
-            let scale = span * RECIPROCALS[k];
+        for inverse in &RECIPROCALS[1..=terms.min(MAX_TAYLOR_TERMS)] {
+            let scale = span * inverse;
             for (term, d) in terms_now.iter_mut().zip(self.columns.iter_mut()) {
                 let (a0, a1) = (rate(r0, term), rate(r1, term));
                 *term = [term[1], a0, term[3], a1].map(|t| t * scale);
@@ -856,8 +856,8 @@ impl SparseSystem {
         let mut vertical: [Row; 2] = [unit(idx::V), unit(idx::VD)];
         let mut drive: [Row; 2] = [unit(idx::C), unit(idx::S)];
         let (mut h_sum, mut v_sum, mut d_sum) = (horizontal, vertical, drive);
-        for k in 1..=terms {
-            let scale = span * RECIPROCALS[k];
+        for inverse in &RECIPROCALS[1..=terms.min(MAX_TAYLOR_TERMS)] {
+            let scale = span * inverse;
             for (row, sum) in horizontal.iter_mut().zip(h_sum.iter_mut()) {
                 *row = self.right_apply(row, scale);
                 add(sum, row);
