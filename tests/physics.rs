@@ -274,9 +274,10 @@ fn stuck_contact_does_not_creep() {
 }
 
 /// A warm start reaches the cold start's steady state. Newton's settling takes a cold start to
-/// within a period of the floor (`min_settle_periods` = 3), so a warm one is no longer much
-/// sooner for a single design (sweeps, where it still is, are tested in tests/sweep.rs); it
-/// may cost at most the one period a speculation that missed costs.
+/// 3–4 periods, so a warm one is not always sooner for a single design (the heavy design, cold
+/// in 3 on a speculation, takes 4 from a neighbour 1 % away; sweeps, where warm starts pay on
+/// average, are tested in tests/sweep.rs); it may cost at most the one period a speculation
+/// that missed costs.
 #[test]
 fn a_warm_start_from_a_neighbour_reaches_the_same_steady_state() {
     for d in [Design::table4(), heavy()] {
