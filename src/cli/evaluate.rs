@@ -176,17 +176,12 @@ pub fn design_of_line(base: &Design, bytes: &[u8]) -> Result<(Design, Map<String
     let mut design = *base;
     for (key, v) in &inputs {
         let spec = model::spec(key).ok_or_else(|| model::unknown_key_message(key))?;
-        // A number is SI; a string may carry a unit of the key ("9.306 kHz", "0.35pi").
-        let number = match (v.as_f64(), v.as_str()) {
-            (Some(n), _) => n,
-            (None, Some(text)) => spec.parse(text)?,
-            (None, None) => {
-                return Err(format!(
-                    "key `{key}` must be a number or a string with a unit, got {}",
-                    cut(&v.to_string())
-                ))
-            }
-        };
+        let number = spec.value_of(v.as_f64(), v.as_str()).unwrap_or_else(|| {
+            Err(format!(
+                "key `{key}` must be a number or a string with a unit, got {}",
+                cut(&v.to_string())
+            ))
+        })?;
         spec.set(&mut design, number)?;
     }
     design.check_consistency()?;

@@ -255,6 +255,17 @@ impl ParamSpec {
             .map_err(|e| format!("`{}`: {e}", self.key))
     }
 
+    /// A value as a file or an input line gives it (TOML, JSON): a number is SI, a string may
+    /// carry a unit of the key (`"9.306 kHz"`, `"0.35pi"`). `None` when it is neither, for the
+    /// caller to say so in its own terms (which key, which table).
+    pub fn value_of(&self, number: Option<f64>, text: Option<&str>) -> Option<Result<f64, String>> {
+        match (number, text) {
+            (Some(n), _) => Some(Ok(n)),
+            (None, Some(text)) => Some(self.parse(text)),
+            (None, None) => None,
+        }
+    }
+
     /// The unit values are shown in (g, kHz, π rad).
     pub fn display(&self) -> Unit {
         self.quantity.display()

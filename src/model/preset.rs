@@ -132,18 +132,17 @@ fn set_key(
             keys_of(section).join(", ")
         )
     })?;
-    let number = match (number_of(value), value.as_str()) {
-        (Some(n), _) => n,
-        (None, Some(text)) => spec.parse(text).map_err(|m| format!("key {m}"))?,
-        (None, None) => {
-            return Err(format!(
+    let number = spec
+        .value_of(number_of(value), value.as_str())
+        .ok_or_else(|| {
+            format!(
                 "key `{key}` must be a number ({}) or a string with a unit ({}), got {}",
                 spec.range_text(),
                 spec.quantity.units_text(),
                 value.type_str()
-            ))
-        }
-    };
+            )
+        })?
+        .map_err(|m| format!("key {m}"))?;
     spec.set(design, number).map_err(|m| format!("key {m}"))?;
     Ok(spec.key)
 }

@@ -162,17 +162,16 @@ fn pair(spec: &ParamSpec, v: &DeValue<'_>, form: &str) -> Result<[f64; 2], Strin
         .as_array()
         .filter(|a| a.len() == 2)
         .ok_or_else(|| format!("`{}` must be {form}", spec.key))?;
-    let one = |item: &toml::Spanned<DeValue<'_>>| match (
-        number_of(item.get_ref()),
-        item.get_ref().as_str(),
-    ) {
-        (Some(n), _) => Ok(n),
-        (None, Some(text)) => spec.parse(text),
-        _ => Err(format!(
-            "`{}` {form}: each value a number or a string with a unit ({})",
-            spec.key,
-            spec.quantity.units_text()
-        )),
+    let one = |item: &toml::Spanned<DeValue<'_>>| {
+        let value = item.get_ref();
+        spec.value_of(number_of(value), value.as_str())
+            .unwrap_or_else(|| {
+                Err(format!(
+                    "`{}` {form}: each value a number or a string with a unit ({})",
+                    spec.key,
+                    spec.quantity.units_text()
+                ))
+            })
     };
     Ok([one(&items[0])?, one(&items[1])?])
 }

@@ -91,13 +91,15 @@ fn variables(v: &DeValue<'_>) -> Result<Vec<Variable>, String> {
             .as_array()
             .filter(|a| a.len() == 2)
             .ok_or_else(|| format!("variable `{}` must be [lo, hi]", spec.key))?;
-        let bound = |b: &Spanned<'_>| match (number_of(b.get_ref()), b.get_ref().as_str()) {
-            (Some(n), _) => Ok(n),
-            (None, Some(text)) => spec.parse(text),
-            _ => Err(format!(
-                "a bound of `{}` must be a number or a string with a unit",
-                spec.key
-            )),
+        let bound = |b: &Spanned<'_>| {
+            let value = b.get_ref();
+            spec.value_of(number_of(value), value.as_str())
+                .unwrap_or_else(|| {
+                    Err(format!(
+                        "a bound of `{}` must be a number or a string with a unit",
+                        spec.key
+                    ))
+                })
         };
         out.push(Variable::new(key, bound(&pair[0])?, bound(&pair[1])?)?);
     }
