@@ -171,6 +171,12 @@ impl Probe {
     const DRIVE: [usize; 2] = [idx::C, idx::S];
 
     fn new(sys: &System) -> Self {
+        let only = |w: &State, entries: &[usize]| {
+            (0..w.len()).all(|i| entries.contains(&i) || w[i] == 0.0)
+        };
+        debug_assert!(only(&sys.normal_force, &Self::NORMAL));
+        debug_assert!(only(&sys.drive_force_h, &Self::DRIVE));
+        debug_assert!(only(&sys.drive_force_v, &[idx::S]));
         let velocity = |i: usize| sys.read(i)[i];
         Probe {
             velocities: [velocity(idx::XD), velocity(idx::UD), velocity(idx::VD)],
@@ -624,8 +630,13 @@ impl Settler {
                 return Ok(Some((self.settling(true, 1), true)));
             }
         }
-        if let Some(lag) = self.plain_test(&now) {
-            return Ok(Some((self.settling(true, lag + 1), false)));
+        // Where Newton has a step its test above decides: the plain rule's estimate of what is
+        // left, change·ρ/(1 − ρ), is no bound when J is far from normal, and it leaves out the
+        // step per period. It decides where Newton has none (period-2 orbits, after a failure).
+        if newton_step.is_none() {
+            if let Some(lag) = self.plain_test(&now) {
+                return Ok(Some((self.settling(true, lag + 1), false)));
+            }
         }
         self.history[1] = self.history[0];
         self.history[0] = Some(now);
@@ -857,7 +868,8 @@ impl Transient {
     /// guess of ratios not yet measured. A period that started on a jump says nothing about
     /// the contraction: its ratio is left out.
     fn left(&mut self, change: f64, floor: f64, after_jump: bool) -> f64 {
-        if !after_jump {
+        // The first change has nothing to be a ratio of.
+        if !after_jump && self.previous_change.is_finite() {
             self.ratios.rotate_right(1);
             self.ratios[0] = change / self.previous_change;
             self.measured += 1;
@@ -883,7 +895,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     /// The probe reads what the dense functionals read, to the bit, on box designs and states
-    /// of every sign and size.
+    /// of either sign over twelve orders of magnitude.
     #[test]
     fn probe_reads_the_dense_functionals_to_the_bit() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
@@ -899,7 +911,9 @@ mod tests {
                 sys.drive_force_v,
             ];
             for _ in 0..50 {
-                let z = State::from_fn(|_, _| rng.random_range(-1.0..1.0) * 1e3);
+                let z = State::from_fn(|_, _| {
+                    rng.random_range(-1.0..1.0) * 10f64.powi(rng.random_range(-6..6))
+                });
                 let read = probe.read(&z);
                 for (value, w) in read.iter().zip(&dense) {
                     assert_eq!(value.to_bits(), w.dot(&z).to_bits(), "{w:?}");

@@ -91,7 +91,7 @@ const MAX_EVENTS: usize = 5;
 /// Rows of [`ModeData::watch`]: the functionals, then their time derivatives, each block
 /// [`MAX_EVENTS`] rows long and padded with zeros (a zero row never fires, so the step's quiet
 /// test runs over a fixed length, unrolled).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 struct Watch {
     /// Column by column.
     columns: [WatchValues; system::DIM],
@@ -487,6 +487,8 @@ impl Integrator {
         self.advance_grid_portable(count, observer)
     }
 
+    /// The loop itself; inlined into both callers, so that it is compiled once for the
+    /// baseline processor and once for AVX2.
     #[inline(always)]
     fn advance_grid_portable(
         &mut self,
@@ -875,14 +877,12 @@ impl SparseSystem {
             }
         }
         let horizontal = std::array::from_fn(|j| std::array::from_fn(|i| h_sum[i][j]));
-        match shared {
-            Some(s) => Transition { horizontal, ..*s },
-            None => Transition {
-                horizontal,
-                vertical: std::array::from_fn(|j| std::array::from_fn(|i| v_sum[i][idx::V + j])),
-                drive: std::array::from_fn(|j| std::array::from_fn(|i| d_sum[i][idx::C + j])),
-            },
-        }
+        Transition::with_blocks(horizontal, shared, || {
+            (
+                std::array::from_fn(|j| std::array::from_fn(|i| v_sum[i][idx::V + j])),
+                std::array::from_fn(|j| std::array::from_fn(|i| d_sum[i][idx::C + j])),
+            )
+        })
     }
 
     /// `r·A·scale` for a row `r` (the kinematic rows of A are unit entries, the three
@@ -939,8 +939,8 @@ impl SparseSystem {
     }
 }
 
-/// The dot product of two states, in eight partial sums and the ninth term (nalgebra's order,
-/// without its zero start): a short dependency chain the processor overlaps.
+/// The dot product of two states, its products summed as a tree (a short dependency chain the
+/// processor overlaps), then the ninth.
 #[inline(always)]
 fn dot(a: &[f64; system::DIM], b: &[f64; system::DIM]) -> f64 {
     let p = |i: usize| a[i] * b[i];
@@ -992,17 +992,26 @@ impl Transition {
             total
         };
         let horizontal = std::array::from_fn(|j| std::array::from_fn(|i| sum(i, j)));
-        match shared {
-            Some(s) => Transition { horizontal, ..*s },
-            None => Transition {
-                horizontal,
-                vertical: std::array::from_fn(|j| {
-                    std::array::from_fn(|i| sum(idx::V + i, idx::V + j))
-                }),
-                drive: std::array::from_fn(|j| {
-                    std::array::from_fn(|i| sum(idx::C + i, idx::C + j))
-                }),
-            },
+        Transition::with_blocks(horizontal, shared, || {
+            (
+                std::array::from_fn(|j| std::array::from_fn(|i| sum(idx::V + i, idx::V + j))),
+                std::array::from_fn(|j| std::array::from_fn(|i| sum(idx::C + i, idx::C + j))),
+            )
+        })
+    }
+
+    /// A transition of these horizontal rows, with the vertical and drive blocks of `shared`
+    /// (another mode's over the same span) or, without one, those `own` computes.
+    fn with_blocks(
+        horizontal: [[f64; 4]; system::DIM],
+        shared: Option<&Transition>,
+        own: impl FnOnce() -> ([[f64; 2]; 5], [[f64; 2]; 2]),
+    ) -> Transition {
+        let (vertical, drive) = shared.map_or_else(own, |s| (s.vertical, s.drive));
+        Transition {
+            horizontal,
+            vertical,
+            drive,
         }
     }
 
@@ -1403,10 +1412,12 @@ mod tests {
         }
     }
 
-    /// The structured product gives nalgebra's dense product to the bit, in every
-    /// mode of the box designs, on states with every entry nonzero.
+    /// The structured forms give nalgebra's dense products, in every mode of the box designs,
+    /// on states with every entry nonzero: the transitions, their squarings (with and without
+    /// another mode's shared blocks) and the watch to the bit, the rates (summed in another
+    /// order) to rounding.
     #[test]
-    fn structured_products_are_the_dense_ones_to_the_bit() {
+    fn structured_products_are_the_dense_ones() {
         use crate::fixtures::{heavy, paper_box};
         let mut designs = vec![Design::table4(), heavy()];
         designs.extend(paper_box(20, 5));
@@ -1444,17 +1455,28 @@ mod tests {
                     let half = quarter.then(&quarter, None);
                     assert_eq!(half.dense(), quarter.dense() * quarter.dense(), "{mode:?}");
                     // Another mode's vertical and drive blocks are this one's, to the bit.
-                    let stuck = Mode {
-                        main: Contact::Stuck,
-                        aux: Contact::Stuck,
+                    let other_mode = Mode {
+                        main: if mode.main == Contact::Stuck {
+                            Contact::Forward
+                        } else {
+                            Contact::Stuck
+                        },
+                        aux: Contact::Backward,
                     };
-                    let other = SparseSystem::new(&integ.system.matrix(stuck));
+                    let other = SparseSystem::new(&integ.system.matrix(other_mode));
                     let other_quarter = other.propagator(span, terms, None);
                     let with_shared = sparse.propagator(span, terms, Some(&other_quarter));
                     assert_eq!(with_shared.dense(), quarter.dense(), "{mode:?}");
                     let other_half = other_quarter.then(&other_quarter, None);
                     let half_shared = quarter.then(&quarter, Some(&other_half));
                     assert_eq!(half_shared.dense(), half.dense(), "{mode:?}");
+                    let other_full = other_half.then(&other_half, None);
+                    let full_shared = half.then(&half, Some(&other_full));
+                    assert_eq!(
+                        full_shared.dense(),
+                        half.then(&half, None).dense(),
+                        "{mode:?}"
+                    );
                     for t in [quarter, half, half.then(&half, None)] {
                         let m = t.dense();
                         assert!(Transition::structured(&m), "{mode:?}: {m}");

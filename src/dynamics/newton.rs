@@ -78,7 +78,7 @@ pub struct Newton {
     pub rejected: bool,
     failures: u32,
     /// Spectral radius of the last period's Jacobian: the contraction per period of the map's
-    /// slowest mode (0 until known).
+    /// slowest mode (0 until known, and while the vertical motion is not yet periodic).
     pub rate: f64,
 }
 
@@ -128,10 +128,16 @@ impl Newton {
         self.last_residual = size;
         self.jumped = false;
         let last_step = self.last_step.take();
-        // A grazing event (w·f⁻ = 0) makes the tangent infinite: no rate, no step.
-        self.rate = spectral_radius(*jacobian).unwrap_or(f64::INFINITY);
+        // A grazing event (w·f⁻ = 0) makes the tangent infinite: no rate, no step. While the
+        // vertical motion is not steady (a start from rest) the horizontal Jacobian says
+        // nothing of how fast it settles: the rate is unknown (0).
         let vertical = (gy[3] - y[3]).abs().max((gy[4] - y[4]).abs());
-        let usable = self.failures < MAX_FAILURES && self.rate < 1.0 && vertical <= VERTICAL_STEADY;
+        let steady_vertical = vertical <= VERTICAL_STEADY;
+        self.rate = match steady_vertical {
+            true => spectral_radius(*jacobian).unwrap_or(f64::INFINITY),
+            false => 0.0,
+        };
+        let usable = self.failures < MAX_FAILURES && self.rate < 1.0 && steady_vertical;
         if !usable {
             return None;
         }

@@ -229,9 +229,10 @@ impl Default for SimSettings {
             settle_tolerance: 1e-5,
             // No floor beyond one period: each stopping rule carries its own evidence. Newton's
             // test bounds the distance left with the period's exact Jacobian, so a warm start
-            // already on the steady state stops after the one period that shows it; the plain
-            // rule counts a contraction ratio as 1 until it has measured enough of them
-            // (`Transient`), which keeps it from stopping early. (It was 3; README, "Speed".)
+            // already on the steady state stops after the one period that shows it; where
+            // Newton has no step, the plain rule takes the contraction rate from the ratios it
+            // has measured, counting those it has not as 1 unless a rate is known from Newton's
+            // Jacobian or Anderson's secant (`Transient`). (It was 3; README, "Speed".)
             min_settle_periods: 1.0,
             // Lightly damped designs near lift-off and nearly frictionless ones contract slowly:
             // in the verified region some need 120,000 periods (see README, "Verified region").
