@@ -222,6 +222,11 @@ fn fastest_rate(system: &System, design: &Design) -> f64 {
 
 /// Most terms of the Taylor series of a step.
 const MAX_TAYLOR_TERMS: usize = 40;
+/// The tangent's series over a partial step stops at this relative truncation, not at
+/// rounding: Newton needs the Jacobian far less exactly than the state (an error ε in J makes
+/// each step's error ε of the last, and moves the distance-left estimate by ε of itself), and
+/// the shorter series saves 2 % of an evaluation.
+const TANGENT_ACCURACY: f64 = 1e-11;
 /// `1/k` for the series' terms (entry 0 unused): a product where a division would cost more.
 const RECIPROCALS: [f64; MAX_TAYLOR_TERMS + 1] = {
     let mut table = [0.0; MAX_TAYLOR_TERMS + 1];
@@ -416,11 +421,16 @@ impl Integrator {
 
     /// Taylor terms that make the series exact to rounding over `span` (scaled).
     fn taylor_terms(&self, span: f64) -> usize {
+        self.taylor_terms_within(span, 1e-16)
+    }
+
+    /// Taylor terms that make the series' truncation below `within` (relative) over `span`.
+    fn taylor_terms_within(&self, span: f64, within: f64) -> usize {
         let rho = span * self.fastest_rate;
         let mut term = 1.0;
         for (k, inverse) in RECIPROCALS.iter().enumerate().skip(1) {
             term *= rho * inverse;
-            if term < 1e-16 {
+            if term < within {
                 return k.max(4);
             }
         }
@@ -672,8 +682,10 @@ impl Integrator {
                 obs.segment(&self.system, &seg);
             }
             self.series_buffer = series.buffer;
+            // Over the span to the event, which may be shorter than the series was built for.
+            let flow_terms = self.taylor_terms_within(span, TANGENT_ACCURACY);
             let before = self.tangent.as_mut().map(|d| {
-                d.flow(&md.a, span, terms);
+                d.flow(&md.a, span, flow_terms);
                 md.a.apply(&end)
             });
             self.z = end;
