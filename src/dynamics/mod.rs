@@ -181,6 +181,37 @@ impl ModeData {
                 || hermite_positive(g0[j], d0[j] * h, g1[j], d1[j] * h)
         })
     }
+    /// The first event, if any, within `span` of the series from `z0` (its end `z1`): each
+    /// functional that the end or the Hermite cubic through the ends shows above zero is
+    /// searched for its first root before the earliest found so far.
+    fn first_event(
+        &self,
+        series: &TaylorSeries,
+        z0: &State,
+        z1: &State,
+        span: f64,
+    ) -> Option<(f64, Event)> {
+        let (v0, v1) = (self.watch.values(z0), self.watch.values(z1));
+        let mut first: Option<(f64, Event)> = None;
+        for (j, e) in self.events.iter().enumerate() {
+            let (d0, d1) = (v0[MAX_EVENTS + j] * span, v1[MAX_EVENTS + j] * span);
+            if v1[j] <= 0.0 && !hermite_positive(v0[j], d0, v1[j], d1) {
+                continue;
+            }
+            let limit = first.map_or(span, |(t, _)| t);
+            // One crossing, nothing to scan for, when the end is above zero and the cubic
+            // through the ends rises monotonically (its Bézier control points increase).
+            let single = limit == span
+                && v1[j] > 0.0
+                && v0[j] <= v0[j] + d0 / 3.0
+                && v0[j] + d0 / 3.0 <= v1[j] - d1 / 3.0
+                && v1[j] - d1 / 3.0 <= v1[j];
+            if let Some(t) = series.first_root(&e.w, limit, single) {
+                first = Some((t, *e));
+            }
+        }
+        first
+    }
 }
 
 /// How the run starts.
@@ -642,28 +673,7 @@ impl Integrator {
             let md = &self.modes[mode.index()].as_ref().expect("filled above");
             let series = TaylorSeries::new(&md.a, &z0, terms, buffer);
             let full_end = series.at(remaining);
-            let (v0, v1) = (md.watch.values(&z0), md.watch.values(&full_end));
-            let mut first: Option<(f64, Event)> = None;
-            for (j, e) in md.events.iter().enumerate() {
-                let (d0, d1) = (
-                    v0[MAX_EVENTS + j] * remaining,
-                    v1[MAX_EVENTS + j] * remaining,
-                );
-                if v1[j] <= 0.0 && !hermite_positive(v0[j], d0, v1[j], d1) {
-                    continue;
-                }
-                let limit = first.map_or(remaining, |(t, _)| t);
-                // One crossing, nothing to scan for, when the end is above zero and the cubic
-                // through the ends rises monotonically (its Bézier control points increase).
-                let single = limit == remaining
-                    && v1[j] > 0.0
-                    && v0[j] <= v0[j] + d0 / 3.0
-                    && v0[j] + d0 / 3.0 <= v1[j] - d1 / 3.0
-                    && v1[j] - d1 / 3.0 <= v1[j];
-                if let Some(t) = series.first_root(&e.w, limit, single) {
-                    first = Some((t, *e));
-                }
-            }
+            let first = md.first_event(&series, &z0, &full_end, remaining);
             let span = first.map_or(remaining, |(t, _)| t);
             let end = if first.is_some() {
                 series.at(span)
@@ -692,16 +702,7 @@ impl Integrator {
             remaining -= span;
             self.offset += span;
             if let Some((_, event)) = first {
-                self.mode = self.system.switch(mode, event.kind, &mut self.z);
-                if let Some(rate_before) = before {
-                    let z = self.z;
-                    let rate_after = self.mode_data(self.mode).a.apply(&z);
-                    let d = self.tangent.as_mut().expect("carried");
-                    d.cross(&event, &end, &rate_before, &rate_after);
-                }
-                self.events += 1;
-                self.signature = (self.signature.rotate_left(7) ^ 0x9e37_79b9_7f4a_7c15)
-                    .wrapping_add(self.mode.index() as u64 + 1);
+                self.enter(mode, &event, &end, before);
                 fired += 1;
                 if fired > EVENTS_PER_STEP_LIMIT {
                     return Err(SimError::Chatter {
@@ -717,6 +718,21 @@ impl Integrator {
             self.offset = 0.0;
         }
         Ok(())
+    }
+    /// Switches from mode `from` at `event`, the state `end` (before the switch) and, when the
+    /// tangent is carried, its rate there: the new mode, the tangent across the event, the
+    /// count and the signature of events.
+    fn enter(&mut self, from: Mode, event: &Event, end: &State, rate_before: Option<State>) {
+        self.mode = self.system.switch(from, event.kind, &mut self.z);
+        if let Some(rate_before) = rate_before {
+            let z = self.z;
+            let rate_after = self.mode_data(self.mode).a.apply(&z);
+            let d = self.tangent.as_mut().expect("carried");
+            d.cross(event, end, &rate_before, &rate_after);
+        }
+        self.events += 1;
+        self.signature = (self.signature.rotate_left(7) ^ 0x9e37_79b9_7f4a_7c15)
+            .wrapping_add(self.mode.index() as u64 + 1);
     }
 }
 
