@@ -8,7 +8,7 @@
 use crate::dynamics::{
     anderson::{Anderson, Point},
     newton::{self, Newton},
-    system::idx,
+    system::{depends_only_on, idx, VERTICAL_TERMS},
     CancelFlag, Contact, Integrator, Observer, Segment, SimError, Start, State, System, Tangent,
 };
 use crate::model::Design;
@@ -154,7 +154,8 @@ impl WindowAccumulator {
 }
 
 /// Reads ẋ, u̇, v̇, N, kV·Vh and kV·Vv off a scaled state from the entries each depends on:
-/// a velocity is one entry, N is linear in v, v̇, sin ωt and the constant, the drive forces in
+/// a velocity is one entry, N is linear in v, v̇, sin ωt and the constant ([`VERTICAL_TERMS`]),
+/// the drive forces in
 /// cos ωt and sin ωt ([`System`]). The products are summed in the order of the dense dot
 /// product, whose other terms are exact zeros, so the values are the dense ones to the bit
 /// (tested), at a tenth of the work: the window reads the state three times a step.
@@ -167,20 +168,16 @@ struct Probe {
 }
 
 impl Probe {
-    const NORMAL: [usize; 4] = [idx::V, idx::VD, idx::S, idx::ONE];
     const DRIVE: [usize; 2] = [idx::C, idx::S];
 
     fn new(sys: &System) -> Self {
-        let only = |w: &State, entries: &[usize]| {
-            (0..w.len()).all(|i| entries.contains(&i) || w[i] == 0.0)
-        };
-        debug_assert!(only(&sys.normal_force, &Self::NORMAL));
-        debug_assert!(only(&sys.drive_force_h, &Self::DRIVE));
-        debug_assert!(only(&sys.drive_force_v, &[idx::S]));
+        debug_assert!(depends_only_on(&sys.normal_force, &VERTICAL_TERMS));
+        debug_assert!(depends_only_on(&sys.drive_force_h, &Self::DRIVE));
+        debug_assert!(depends_only_on(&sys.drive_force_v, &[idx::S]));
         let velocity = |i: usize| sys.read(i)[i];
         Probe {
             velocities: [velocity(idx::XD), velocity(idx::UD), velocity(idx::VD)],
-            normal: Self::NORMAL.map(|i| sys.normal_force[i]),
+            normal: VERTICAL_TERMS.map(|i| sys.normal_force[i]),
             drive_h: Self::DRIVE.map(|i| sys.drive_force_h[i]),
             drive_v: sys.drive_force_v[idx::S],
         }
@@ -188,7 +185,8 @@ impl Probe {
 
     #[inline(always)]
     fn read(&self, z: &State) -> [f64; 6] {
-        let (n, h, [i, j, k, l], [c, s]) = (&self.normal, &self.drive_h, Self::NORMAL, Self::DRIVE);
+        let (n, h, [i, j, k, l], [c, s]) =
+            (&self.normal, &self.drive_h, VERTICAL_TERMS, Self::DRIVE);
         [
             self.velocities[0] * z[idx::XD],
             self.velocities[1] * z[idx::UD],
@@ -325,9 +323,7 @@ pub fn evaluate_keeping_state(
     design: &Design,
     start: Start,
 ) -> Result<(Evaluation, State), EvalError> {
-    let mut steady = State::zeros();
-    let e = run_from(design, start, Settle::Newton, None, Some(&mut steady))?;
-    Ok((e, steady))
+    run_keeping_state(design, start, None)
 }
 
 /// [`evaluate_keeping_state`] from the steady guess that stops with [`SimError::Cancelled`]
@@ -336,15 +332,16 @@ pub fn evaluate_cancellable_keeping_state(
     design: &Design,
     cancel: &CancelFlag,
 ) -> Result<(Evaluation, State), EvalError> {
+    run_keeping_state(design, Start::SteadyGuess, Some(cancel.clone()))
+}
+
+fn run_keeping_state(
+    design: &Design,
+    start: Start,
+    cancel: Option<CancelFlag>,
+) -> Result<(Evaluation, State), EvalError> {
     let mut steady = State::zeros();
-    let start = Start::SteadyGuess;
-    let e = run_from(
-        design,
-        start,
-        Settle::Newton,
-        Some(cancel.clone()),
-        Some(&mut steady),
-    )?;
+    let e = run_from(design, start, Settle::Newton, cancel, Some(&mut steady))?;
     Ok((e, steady))
 }
 
@@ -691,14 +688,8 @@ impl Settler {
         for i in [idx::C, idx::S, idx::ONE] {
             undo[i] = now[i];
         }
-        if let Some(n) = self.newton.as_mut() {
-            n.forget_step();
-        }
+        self.forget(integ);
         self.anderson = self.anderson.take().map(|_| Anderson::default());
-        self.history = [None, None];
-        self.transients = [Transient::default(); 2];
-        self.jumped = false;
-        integ.take_event_signature();
         Some(undo)
     }
 
@@ -743,15 +734,22 @@ impl Settler {
             // The window was one more plain period: settling goes on from its end, on the
             // window's grid, with nothing remembered across it.
             self.periods += 1;
-            self.history = [None, None];
-            self.transients = [Transient::default(); 2];
-            self.jumped = false;
-            if let Some(n) = self.newton.as_mut() {
-                n.forget_step();
-            }
-            integ.take_event_signature();
+            self.forget(integ);
         }
         steady
+    }
+
+    /// Forgets the periods before this one, as after a period that did not follow them (an
+    /// undone step, a window that did not confirm a speculation): the plain rule's history and
+    /// transients, Newton's last step, the event signature.
+    fn forget(&mut self, integ: &mut Integrator) {
+        self.history = [None, None];
+        self.transients = [Transient::default(); 2];
+        self.jumped = false;
+        if let Some(n) = self.newton.as_mut() {
+            n.forget_step();
+        }
+        integ.take_event_signature();
     }
 }
 

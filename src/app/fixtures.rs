@@ -3,7 +3,7 @@
 //! them) and a synthetic optimizer view (not a live NSGA-II run), so snapshots do not move when
 //! the optimizer changes.
 
-use super::workers::{settled_at, tracer, Orbit};
+use super::workers::{tracer, Orbit};
 use super::{App, FrontPoint, Msg, OptimizerView, SAMPLES_PER_SPAN};
 use crate::model::Design;
 use std::f64::consts::PI;
@@ -64,10 +64,7 @@ pub fn feed_design(app: &mut App) {
     let version = app.version;
     let start = crate::dynamics::Start::SteadyGuess;
     let eval = crate::metrics::evaluate_keeping_state(&design, start);
-    let settled = eval.as_ref().ok().map(|(e, z)| Orbit {
-        at: settled_at(&design, e),
-        state: *z,
-    });
+    let settled = eval.as_ref().ok().map(|(e, z)| Orbit::of(&design, e, *z));
     let eval = eval.map(|(e, _)| e);
     let samples = match (app.from_rest, settled) {
         (true, _) => samples(&design, app.span(), None),

@@ -90,20 +90,20 @@ fn run_job(
     rx: &Receiver<SimulationJob>,
     to_app: &Sender<Msg>,
 ) -> Option<SimulationJob> {
-    let (result, steady) = match evaluate_cancellable_keeping_state(&job.design, &job.cancel) {
+    let (result, orbit) = match evaluate_cancellable_keeping_state(&job.design, &job.cancel) {
         // Cancelled: its replacement (or the closed channel) is already waiting.
         Err(EvalError::Sim(SimError::Cancelled)) => return rx.recv().ok(),
-        Ok((e, steady)) => (Ok(e), Some(steady)),
+        Ok((e, steady)) => {
+            let orbit = Orbit::of(&job.design, &e, steady);
+            (Ok(e), Some(orbit))
+        }
         Err(e) => (Err(e.to_string()), None),
     };
     // The steady orbit starts where the evaluation found the motion settled, from the state it
     // measured; a design without one shows no trace unless the transient from rest is asked for.
-    let settled_at = match (&result, job.from_rest) {
+    let orbit = match (&result, job.from_rest) {
         (_, true) => None,
-        (Ok(e), false) => steady.map(|z| Orbit {
-            at: settled_at(&job.design, e),
-            state: z,
-        }),
+        (Ok(_), false) => orbit,
         (Err(_), false) => {
             let figures = Msg::Figures {
                 version: job.version,
@@ -130,7 +130,7 @@ fn run_job(
             None => return rx.recv().ok(),
         }
     }
-    stream(job, settled_at, rx, to_app)
+    stream(job, orbit, rx, to_app)
 }
 
 /// For each design field, the relative change of (v̄, P̄) after one small step up from `e`'s
@@ -159,12 +159,6 @@ pub fn sensitivity(
     (!cancel.load(Ordering::Relaxed)).then_some(changes)
 }
 
-/// When the evaluation found the motion of `design` settled (s from its start): where the
-/// steady orbit the explorer shows begins.
-pub fn settled_at(design: &Design, e: &Evaluation) -> f64 {
-    e.settle_periods as f64 / design.drive.frequency
-}
-
 /// Where the steady orbit an evaluation found begins.
 #[derive(Clone, Copy, Debug)]
 pub struct Orbit {
@@ -172,6 +166,16 @@ pub struct Orbit {
     pub at: f64,
     /// The state measured from there (SI), at a drive period boundary.
     pub state: crate::dynamics::State,
+}
+
+impl Orbit {
+    /// The orbit evaluation `e` of `design` found, from the state it measured.
+    pub fn of(design: &Design, e: &Evaluation, state: crate::dynamics::State) -> Self {
+        Orbit {
+            at: e.settle_periods as f64 / design.drive.frequency,
+            state,
+        }
+    }
 }
 
 /// A tracer sampling a span in [`SAMPLES_PER_SPAN`] samples: from rest, or on the steady orbit
@@ -197,12 +201,12 @@ pub fn tracer(
 /// Streams the response: a span at once, then a tick's worth per tick.
 fn stream(
     job: &SimulationJob,
-    settled_at: Option<Orbit>,
+    orbit: Option<Orbit>,
     rx: &Receiver<SimulationJob>,
     to_app: &Sender<Msg>,
 ) -> Option<SimulationJob> {
     let cancel = Some(job.cancel.clone());
-    let mut tracer = tracer(&job.design, job.span, settled_at, cancel);
+    let mut tracer = tracer(&job.design, job.span, orbit, cancel);
     let per_tick =
         ((SAMPLES_PER_SPAN as f64 * TICK.as_secs_f64() / PLAYBACK_SECONDS).ceil() as usize).max(1);
     let mut batch = SAMPLES_PER_SPAN;

@@ -176,11 +176,11 @@ pub fn design_of_line(base: &Design, bytes: &[u8]) -> Result<(Design, Map<String
     let mut design = *base;
     for (key, v) in &inputs {
         let spec = model::spec(key).ok_or_else(|| model::unknown_key_message(key))?;
-        let number = spec.value_of(v.as_f64(), v.as_str()).unwrap_or_else(|| {
-            Err(format!(
+        let number = spec.value_of(v.as_f64(), v.as_str(), || {
+            format!(
                 "key `{key}` must be a number or a string with a unit, got {}",
                 cut(&v.to_string())
-            ))
+            )
         })?;
         spec.set(&mut design, number)?;
     }

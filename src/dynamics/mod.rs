@@ -692,12 +692,17 @@ impl Integrator {
                 obs.segment(&self.system, &seg);
             }
             self.series_buffer = series.buffer;
-            // Over the span to the event, which may be shorter than the series was built for.
-            let flow_terms = self.taylor_terms_within(span, TANGENT_ACCURACY);
-            let before = self.tangent.as_mut().map(|d| {
-                d.flow(&md.a, span, flow_terms);
-                md.a.apply(&end)
-            });
+            // The tangent over the span to the event (which may be shorter than the series was
+            // built for), and its rate there when the event is crossed next.
+            let before = match self.tangent.is_some() {
+                true => {
+                    let flow_terms = self.taylor_terms_within(span, TANGENT_ACCURACY);
+                    let d = self.tangent.as_mut().expect("checked");
+                    d.flow(&md.a, span, flow_terms);
+                    first.map(|_| md.a.apply(&end))
+                }
+                false => None,
+            };
             self.z = end;
             remaining -= span;
             self.offset += span;
@@ -843,10 +848,6 @@ fn hermite_max(p0: f64, m0: f64, p1: f64, m1: f64) -> f64 {
     best
 }
 
-/// The entries the vertical acceleration depends on (the stack's deflection and rate, the
-/// drive's sine, gravity): the rest of its row is zero in every mode ([`System::matrix`]).
-const VERTICAL_TERMS: [usize; 4] = [idx::V, idx::VD, idx::S, idx::ONE];
-
 /// A mode's system matrix stored by its structure: the kinematic rows (`ẋ`, `u̇`, `v̇` as
 /// derivatives of the positions, the drive oscillator) are fixed, so only the three acceleration
 /// rows are dense. Applying it costs about a third of a dense 9×9 product, and the Taylor series of
@@ -863,7 +864,7 @@ impl SparseSystem {
         debug_assert_eq!(a[(idx::X, idx::XD)], 1.0);
         let row = |i: usize| -> [f64; system::DIM] { std::array::from_fn(|j| a[(i, j)]) };
         debug_assert!(
-            (0..system::DIM).all(|j| VERTICAL_TERMS.contains(&j) || a[(idx::VD, j)] == 0.0)
+            (0..system::DIM).all(|j| system::VERTICAL_TERMS.contains(&j) || a[(idx::VD, j)] == 0.0)
         );
         SparseSystem {
             accelerations: [row(idx::XD), row(idx::UD), row(idx::VD)],
@@ -955,7 +956,7 @@ impl SparseSystem {
         out[idx::S] = self.omega * z[idx::C];
         out[idx::XD] = dot(&self.accelerations[0], z);
         out[idx::UD] = dot(&self.accelerations[1], z);
-        let [a, b, c, d] = VERTICAL_TERMS.map(|i| self.accelerations[2][i] * z[i]);
+        let [a, b, c, d] = system::VERTICAL_TERMS.map(|i| self.accelerations[2][i] * z[i]);
         out[idx::VD] = ((a + b) + c) + d;
         State::from(out.map(|o| o * scale))
     }

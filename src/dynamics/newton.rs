@@ -67,8 +67,8 @@ fn left_given(
 #[derive(Clone, Debug, Default)]
 pub struct Newton {
     last_residual: f64,
-    jumped: bool,
-    /// The size of the last step taken, while the period after it runs.
+    /// The size of the last step taken, while the period after it runs (`None` when the
+    /// period did not start on a step).
     last_step: Option<f64>,
     /// A residual below this is settled enough that a step cannot fail (settling gives a tenth
     /// of its tolerance; 0 by default).
@@ -95,7 +95,6 @@ impl Newton {
     /// Forgets the last step, as after a period that did not follow it (an undone step, or a
     /// speculation the window did not confirm): the next period is judged on its own.
     pub fn forget_step(&mut self) {
-        self.jumped = false;
         self.last_step = None;
         self.rejected = false;
     }
@@ -121,12 +120,11 @@ impl Newton {
         // A NaN residual counts as not reduced; one at rounding level (below `quiet`) as
         // reduced enough, whatever the last (from the steady state itself both are rounding).
         let reduced = size < self.last_residual || size < self.quiet;
-        self.rejected = self.jumped && !reduced;
+        self.rejected = self.last_step.is_some() && !reduced;
         if self.rejected {
             self.failures += 1;
         }
         self.last_residual = size;
-        self.jumped = false;
         let last_step = self.last_step.take();
         // A grazing event (w·f⁻ = 0) makes the tangent infinite: no rate, no step. While the
         // vertical motion is not steady (a start from rest) the horizontal Jacobian says
@@ -151,7 +149,6 @@ impl Newton {
         if !jump.is_finite() || jump > MAX_JUMP * size {
             return None;
         }
-        self.jumped = true;
         let size = step.norm();
         self.last_step = Some(size);
         let after = last_step.map(|d| size * size * size / (d * d) * advance.norm().max(1.0));

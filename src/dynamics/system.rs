@@ -18,6 +18,18 @@ pub type State = SVector<f64, DIM>;
 /// A system or transition matrix (scaled units).
 pub type Matrix = SMatrix<f64, DIM, DIM>;
 
+/// The entries the vertical motion's forces depend on (the stack's deflection and rate, the
+/// drive's sine, gravity): the vertical acceleration and the normal force on M read no others,
+/// in every mode ([`System::new`], [`System::matrix`]).
+pub const VERTICAL_TERMS: [usize; 4] = [idx::V, idx::VD, idx::S, idx::ONE];
+
+/// Whether the functional `w` is zero outside `entries` (the structure the fast paths rely on).
+pub fn depends_only_on(w: &State, entries: &[usize]) -> bool {
+    w.iter()
+        .enumerate()
+        .all(|(i, v)| entries.contains(&i) || *v == 0.0)
+}
+
 /// Indices into the state.
 pub mod idx {
     /// x, position of M.

@@ -256,13 +256,18 @@ impl ParamSpec {
     }
 
     /// A value as a file or an input line gives it (TOML, JSON): a number is SI, a string may
-    /// carry a unit of the key (`"9.306 kHz"`, `"0.35pi"`). `None` when it is neither, for the
-    /// caller to say so in its own terms (which key, which table).
-    pub fn value_of(&self, number: Option<f64>, text: Option<&str>) -> Option<Result<f64, String>> {
+    /// carry a unit of the key (`"9.306 kHz"`, `"0.35pi"`). When it is neither, the error is
+    /// `neither()`, which says so in the caller's terms (which key, which table).
+    pub fn value_of(
+        &self,
+        number: Option<f64>,
+        text: Option<&str>,
+        neither: impl FnOnce() -> String,
+    ) -> Result<f64, String> {
         match (number, text) {
-            (Some(n), _) => Some(Ok(n)),
-            (None, Some(text)) => Some(self.parse(text)),
-            (None, None) => None,
+            (Some(n), _) => Ok(n),
+            (None, Some(text)) => self.parse(text),
+            (None, None) => Err(neither()),
         }
     }
 

@@ -133,15 +133,14 @@ fn set_key(
         )
     })?;
     let number = spec
-        .value_of(number_of(value), value.as_str())
-        .ok_or_else(|| {
+        .value_of(number_of(value), value.as_str(), || {
             format!(
-                "key `{key}` must be a number ({}) or a string with a unit ({}), got {}",
+                "`{key}` must be a number ({}) or a string with a unit ({}), got {}",
                 spec.range_text(),
                 spec.quantity.units_text(),
                 value.type_str()
             )
-        })?
+        })
         .map_err(|m| format!("key {m}"))?;
     spec.set(design, number).map_err(|m| format!("key {m}"))?;
     Ok(spec.key)

@@ -164,14 +164,13 @@ fn pair(spec: &ParamSpec, v: &DeValue<'_>, form: &str) -> Result<[f64; 2], Strin
         .ok_or_else(|| format!("`{}` must be {form}", spec.key))?;
     let one = |item: &toml::Spanned<DeValue<'_>>| {
         let value = item.get_ref();
-        spec.value_of(number_of(value), value.as_str())
-            .unwrap_or_else(|| {
-                Err(format!(
-                    "`{}` {form}: each value a number or a string with a unit ({})",
-                    spec.key,
-                    spec.quantity.units_text()
-                ))
-            })
+        spec.value_of(number_of(value), value.as_str(), || {
+            format!(
+                "`{}` {form}: each value a number or a string with a unit ({})",
+                spec.key,
+                spec.quantity.units_text()
+            )
+        })
     };
     Ok([one(&items[0])?, one(&items[1])?])
 }

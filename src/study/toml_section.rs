@@ -93,13 +93,12 @@ fn variables(v: &DeValue<'_>) -> Result<Vec<Variable>, String> {
             .ok_or_else(|| format!("variable `{}` must be [lo, hi]", spec.key))?;
         let bound = |b: &Spanned<'_>| {
             let value = b.get_ref();
-            spec.value_of(number_of(value), value.as_str())
-                .unwrap_or_else(|| {
-                    Err(format!(
-                        "a bound of `{}` must be a number or a string with a unit",
-                        spec.key
-                    ))
-                })
+            spec.value_of(number_of(value), value.as_str(), || {
+                format!(
+                    "a bound of `{}` must be a number or a string with a unit",
+                    spec.key
+                )
+            })
         };
         out.push(Variable::new(key, bound(&pair[0])?, bound(&pair[1])?)?);
     }
