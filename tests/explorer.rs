@@ -54,7 +54,7 @@ fn snapshot_help_overlay_80x24() {
 fn snapshot_failed_figures_80x24() {
     let mut app = fed_app();
     let mut design = Design::table4();
-    // Table 4 settles in 4 periods of 106 steps: ten measured need more than 1,000.
+    // Table 4 settles in 2 periods of 106 steps: ten measured need more than 1,000.
     design.set("max_steps", 1e3).unwrap();
     design.set("window_periods", 10.0).unwrap();
     let reason = stickslip::evaluate(&design).unwrap_err().to_string();

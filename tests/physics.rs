@@ -273,11 +273,10 @@ fn stuck_contact_does_not_creep() {
     assert_eq!(e.mean_velocity, 0.0);
 }
 
-/// A warm start reaches the cold start's steady state. Newton's settling takes a cold start to
-/// 3–4 periods, so a warm one is not always sooner for a single design (the heavy design, cold
-/// in 3 on a speculation, takes 4 from a neighbour 1 % away; sweeps, where warm starts pay on
-/// average, are tested in tests/sweep.rs); it may cost at most the one period a speculation
-/// that missed costs.
+/// A warm start reaches the cold start's steady state. Newton's settling takes a cold start
+/// (the steady guess with its drift) to 2–3 periods, so a warm one is not always sooner for a
+/// single design (sweeps, where warm starts pay on average, are tested in tests/sweep.rs); it
+/// may cost at most the one period a speculation that missed costs.
 #[test]
 fn a_warm_start_from_a_neighbour_reaches_the_same_steady_state() {
     for d in [Design::table4(), heavy()] {

@@ -1242,18 +1242,15 @@ fn initial_state(system: &System, design: &Design, start: Start) -> State {
         let vv = r.voltage_coefficient * d.vertical();
         si[idx::V] += vv * amp * (-lag).sin();
         si[idx::VD] = vv * amp * w * (-lag).cos();
-        // Horizontal, friction-free: m_red r̈ + b ṙ + k r = kV·Vh·sin(ωt + φ), centre of mass at rest.
+        // Horizontal: the friction-free relative motion, and the drift friction gives the
+        // centre of mass.
         let inertia = system.main_inertia;
         let total = inertia + r.horizontal_mass;
-        let reduced = inertia * r.horizontal_mass / total;
-        let (amp, lag) = harmonic_response(reduced, r.damping, r.stiffness, w);
-        let vh = r.voltage_coefficient * d.horizontal();
-        let rel = vh * amp * (d.phase - lag).sin();
-        let rel_rate = vh * amp * w * (d.phase - lag).cos();
-        si[idx::X] = -r.horizontal_mass / total * rel;
-        si[idx::U] = inertia / total * rel;
-        si[idx::XD] = -r.horizontal_mass / total * rel_rate;
-        si[idx::UD] = inertia / total * rel_rate;
+        let h = horizontal_guess(design, inertia);
+        si[idx::X] = -r.horizontal_mass / total * h.rel;
+        si[idx::U] = inertia / total * h.rel;
+        si[idx::XD] = h.drift - r.horizontal_mass / total * h.rel_rate;
+        si[idx::UD] = h.drift + inertia / total * h.rel_rate;
     }
     if let Start::From(from) = start {
         si[idx::XD] = from[idx::XD];
@@ -1262,6 +1259,168 @@ fn initial_state(system: &System, design: &Design, start: Start) -> State {
         si[idx::X] = 0.0;
     }
     system.to_scaled(&si)
+}
+
+/// Samples per period of the steady guess's momentum balance ([`drift`]).
+const GUESS_SAMPLES: usize = 32;
+/// Rounds of that balance after the first: each gives the centre of mass's velocity within the
+/// period from the friction forces of the last, then the drift that zeroes their impulse.
+const GUESS_ROUNDS: usize = 2;
+/// Bisections of each round's drift: to 2⁻¹⁰ of the velocities' range, finer than the
+/// estimate's own error (a few hundredths of it).
+const GUESS_BISECTIONS: usize = 10;
+
+/// The steady guess's horizontal state at phase zero (SI): the friction-free relative motion
+/// `r = u − x` and its rate, and the centre of mass's velocity from [`drift`].
+struct HorizontalGuess {
+    rel: f64,
+    rel_rate: f64,
+    drift: f64,
+}
+
+/// The friction-free periodic relative motion of `m_red·r̈ + b·ṙ + k·r = kV·Vh·sin(ωt + φ)`
+/// and the drift that friction gives the centre of mass.
+fn horizontal_guess(design: &Design, inertia: f64) -> HorizontalGuess {
+    let (r, d) = (&design.robot, &design.drive);
+    let w = d.omega();
+    let reduced = inertia * r.horizontal_mass / (inertia + r.horizontal_mass);
+    let (amp, lag) = harmonic_response(reduced, r.damping, r.stiffness, w);
+    let vh = r.voltage_coefficient * d.horizontal();
+    // ṙ(t) = speed·cos(ωt + phase).
+    let (speed, phase) = (vh * amp * w, d.phase - lag);
+    HorizontalGuess {
+        rel: vh * amp * phase.sin(),
+        rel_rate: speed * phase.cos(),
+        drift: drift(design, inertia, speed, phase),
+    }
+}
+
+/// The centre of mass's velocity at phase zero in the steady state, estimated by the balance of
+/// momentum: over a period friction's impulse vanishes. The contacts are taken to slide
+/// (friction μN·sgn and μ·mh·g·sgn of their velocities) with the relative motion friction-free
+/// (`ṙ = speed·cos(ωt + phase)`) and the exact normal force `N = (M + mv)·g − mv·ω²·a_v` of the
+/// periodic vertical motion. The velocities are then the drift c plus each contact's share of
+/// ṙ plus the centre of mass's own swing within the period, which friction causes; each round
+/// finds the c that zeroes the impulse, then the swing from the friction forces at that c.
+/// Without friction there is no drift. The estimate starts settling about four times nearer
+/// the steady state than the friction-free guess (test), which saves a period or two.
+fn drift(design: &Design, inertia: f64, speed: f64, phase: f64) -> f64 {
+    let mut balance = MomentumBalance::new(design, inertia, speed, phase);
+    let Some(mut c) = balance.drift() else {
+        return 0.0;
+    };
+    for _ in 0..GUESS_ROUNDS {
+        balance.swing_at(c);
+        let Some(next) = balance.drift() else { break };
+        c = next;
+    }
+    c + balance.swing
+}
+
+/// [`drift`]'s balance, sampled at [`GUESS_SAMPLES`] instants of a period from phase zero.
+struct MomentumBalance {
+    /// Each contact's share of ṙ at the samples (M's, mh's).
+    shares: [[f64; GUESS_SAMPLES]; 2],
+    /// The contacts' velocities less the drift: their shares plus the centre of mass's swing
+    /// within the period (zero on average).
+    offsets: [[f64; GUESS_SAMPLES]; 2],
+    /// The swing at phase zero.
+    swing: f64,
+    /// The friction limit μN at M at the samples (zero while lifted), and mh's.
+    limit: [f64; GUESS_SAMPLES],
+    aux_limit: f64,
+    /// The time between samples over the total mass: a force's change of the swing.
+    dt_per_mass: f64,
+    friction: bool,
+}
+
+impl MomentumBalance {
+    fn new(design: &Design, inertia: f64, speed: f64, phase: f64) -> Self {
+        const N: usize = GUESS_SAMPLES;
+        let (r, d) = (&design.robot, &design.drive);
+        let w = d.omega();
+        let total = inertia + r.horizontal_mass;
+        let (gain, lambda) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
+        let lift = r.vertical_mass * w * w * r.voltage_coefficient * d.vertical() * gain;
+        let weight = (r.main_mass + r.vertical_mass) * r.gravity;
+        let mut balance = MomentumBalance {
+            shares: [[0.0; N]; 2],
+            offsets: [[0.0; N]; 2],
+            swing: 0.0,
+            limit: [0.0; N],
+            aux_limit: r.friction_coefficient * r.horizontal_mass * r.gravity,
+            dt_per_mass: 2.0 * std::f64::consts::PI / (w * N as f64) / total,
+            friction: r.friction_coefficient > 0.0,
+        };
+        // cos(ωt + phase) and sin(ωt − λ) at the samples, turned sample by sample.
+        let turn = (2.0 * std::f64::consts::PI / N as f64).sin_cos();
+        let rotate = |(s, c): (f64, f64)| (s * turn.1 + c * turn.0, c * turn.1 - s * turn.0);
+        let (mut relative, mut vertical) = (phase.sin_cos(), (-lambda).sin_cos());
+        for k in 0..N {
+            let rate = speed * relative.1;
+            balance.shares[0][k] = -r.horizontal_mass / total * rate;
+            balance.shares[1][k] = inertia / total * rate;
+            balance.limit[k] = r.friction_coefficient * (weight - lift * vertical.0).max(0.0);
+            (relative, vertical) = (rotate(relative), rotate(vertical));
+        }
+        balance.offsets = balance.shares;
+        balance
+    }
+
+    /// The drift that zeroes friction's impulse (a weighted median of the offsets, by bisection:
+    /// the impulse falls as the drift grows), or `None` without friction or a finite range.
+    fn drift(&self) -> Option<f64> {
+        let [p, q] = &self.offsets;
+        let bound = p.iter().chain(q).fold(0.0f64, |m, v| m.max(v.abs()));
+        if !(self.friction && bound > 0.0 && bound.is_finite()) {
+            return None;
+        }
+        // Summed in four lanes, each term a sign copy: the compiler vectorises it.
+        let impulse = |c: f64| {
+            let mut lanes = [0.0; 4];
+            for k in (0..GUESS_SAMPLES).step_by(4) {
+                for (l, lane) in lanes.iter_mut().enumerate() {
+                    *lane += friction(c + p[k + l], self.limit[k + l])
+                        + friction(c + q[k + l], self.aux_limit);
+                }
+            }
+            (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
+        };
+        let (mut lo, mut hi) = (-bound, bound);
+        for _ in 0..GUESS_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            (lo, hi) = if impulse(mid) > 0.0 {
+                (mid, hi)
+            } else {
+                (lo, mid)
+            };
+        }
+        Some(0.5 * (lo + hi))
+    }
+
+    /// The swing that the friction forces at drift `c` give the centre of mass: their integral
+    /// over the period, less its mean.
+    fn swing_at(&mut self, c: f64) {
+        let [p, q] = &self.offsets;
+        let mut next = [0.0; GUESS_SAMPLES];
+        for k in 1..GUESS_SAMPLES {
+            let force =
+                friction(c + p[k - 1], self.limit[k - 1]) + friction(c + q[k - 1], self.aux_limit);
+            next[k] = next[k - 1] + force * self.dt_per_mass;
+        }
+        let mean = next.iter().sum::<f64>() / GUESS_SAMPLES as f64;
+        for k in 0..GUESS_SAMPLES {
+            for (offset, share) in self.offsets.iter_mut().zip(&self.shares) {
+                offset[k] = share[k] + (next[k] - mean);
+            }
+        }
+        self.swing = next[0] - mean;
+    }
+}
+
+/// Kinetic friction of limit `limit` on a contact sliding at `velocity`.
+fn friction(velocity: f64, limit: f64) -> f64 {
+    limit.copysign(-velocity)
 }
 
 /// Gain and phase lag of `m q̈ + b q̇ + k q = sin ωt`: `q = gain·sin(ωt − lag)`.
@@ -1283,6 +1442,37 @@ pub fn steady_min_normal_force(design: &Design) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The drift puts the steady guess about four times nearer the steady state than the
+    /// friction-free motion (the centre of mass at rest) on 100 box designs, in the drive's own
+    /// velocity scale, and nearer for most of them.
+    #[test]
+    fn the_drift_starts_settling_nearer_the_steady_state() {
+        let (mut nearer, mut with_drift, mut without) = (0, 0.0, 0.0);
+        let designs = crate::fixtures::paper_box(100, 9);
+        for design in &designs {
+            let r = &design.robot;
+            let integ = Integrator::new(design, Start::SteadyGuess);
+            let guess = integ.system().to_si(integ.state());
+            let (_, steady) = crate::metrics::evaluate_keeping_state(design, Start::SteadyGuess)
+                .expect("box designs settle");
+            let scale = r.voltage_coefficient * design.drive.horizontal() / r.stiffness
+                * design.drive.omega();
+            let inertia = integ.system().main_inertia;
+            let centre = (inertia * guess[idx::XD] + r.horizontal_mass * guess[idx::UD])
+                / (inertia + r.horizontal_mass);
+            let off = |shift: f64| {
+                (guess[idx::XD] - shift - steady[idx::XD])
+                    .hypot(guess[idx::UD] - shift - steady[idx::UD])
+                    / scale
+            };
+            let (a, b) = (off(0.0), off(centre));
+            nearer += usize::from(a < b);
+            (with_drift, without) = (with_drift + a, without + b);
+        }
+        assert!(with_drift < without / 3.0, "{with_drift} against {without}");
+        assert!(nearer >= 80, "nearer for {nearer} of 100");
+    }
 
     #[test]
     fn hermite_max_finds_inner_bump() {

@@ -100,7 +100,7 @@ fn failing_simulate(sets: &[&str]) -> (Option<i32>, String, String) {
 fn a_failed_check_is_exit_1_with_the_reason_and_no_figures() {
     let cases: [(&[&str], &str); 4] = [
         (
-            // Table 4 settles in 4 periods of 106 steps: ten measured need more.
+            // Table 4 settles in 2 periods of 106 steps: ten measured need more.
             &["max_steps=1000", "window_periods=10"],
             "needs more than 1000 integration steps",
         ),
@@ -109,8 +109,8 @@ fn a_failed_check_is_exit_1_with_the_reason_and_no_figures() {
             "needs more than 100 friction events",
         ),
         (
-            &["max_settle_periods=4", "settle_tolerance=1e-12"],
-            "not steady after 4 periods",
+            &["max_settle_periods=3", "settle_tolerance=1e-12"],
+            "not steady after 3 periods",
         ),
         (&["energy_tolerance=1e-9"], "energy balance fails"),
     ];

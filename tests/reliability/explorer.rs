@@ -283,7 +283,7 @@ fn screen(app: &App) -> String {
 #[test]
 fn a_failed_evaluation_shows_why_not_numbers() {
     let mut design = Design::table4();
-    // Table 4 settles in 4 periods of 106 steps: ten measured need more than 1,000.
+    // Table 4 settles in 2 periods of 106 steps: ten measured need more than 1,000.
     design.set("max_steps", 1e3).unwrap();
     design.set("window_periods", 10.0).unwrap();
     let dir = tempfile::tempdir().unwrap();
