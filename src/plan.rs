@@ -20,7 +20,7 @@ pub struct Limits {
     /// Frequency range (Hz).
     pub frequency: (f64, f64),
     /// Each bisection step on V starts from the previous step's steady state (scaled by the
-    /// amplitude ratio) instead of the friction-free guess; `false` is the `--cold` baseline.
+    /// amplitude ratio) instead of the steady guess; `false` is the `--cold` baseline.
     pub warm: bool,
 }
 

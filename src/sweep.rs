@@ -1,7 +1,7 @@
 //! The paper's sweeps (Sections 5 and 6): vary one or two keys around a fixed design and
 //! evaluate every point, in order. Points run in chains of [`CHAIN`] neighbours along the last
-//! axis, each starting from its own friction-free guess plus what friction made of the one
-//! before's (its steady state less its guess); the chains run in parallel.
+//! axis, each starting from its own steady guess plus what the dynamics made of the
+//! one before's (its steady state less its guess); the chains run in parallel.
 //! Results are deterministic whatever the thread count or the sharding, since the chains are
 //! fixed by the grid alone.
 
@@ -95,7 +95,7 @@ pub fn grid(axes: &[Axis]) -> Vec<Vec<f64>> {
 }
 
 /// Points of a warm-start chain: a run of consecutive points along the last axis, each
-/// starting from the one before's steady state, carried as its deviation from the friction-free
+/// starting from the one before's steady state, carried as its deviation from the steady
 /// guess ([`evaluate_warm`]); the first starts from the guess alone.
 /// A fixed length, so that the chains, and with them every result, are the same whatever the
 /// thread count or the parts a sweep is split into; 8 keeps 7 points in 8 warm and gives even a
@@ -106,9 +106,9 @@ pub const CHAIN: usize = 8;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Starts {
     /// In chains of [`CHAIN`] points, each from its neighbour's steady state (as a deviation
-    /// from the friction-free guess).
+    /// from the steady guess).
     Warm,
-    /// Every point from the friction-free guess (`--cold`, the baseline): chains of one point.
+    /// Every point from the steady guess (`--cold`, the baseline): chains of one point.
     Cold,
 }
 
@@ -301,10 +301,10 @@ impl Warm {
     }
 }
 
-/// Evaluates `design` from the friction-free guess plus `deviation`, what friction made of the
-/// previous point's guess (the guess alone for `None`), and replaces `deviation` by this
+/// Evaluates `design` from the steady guess plus `deviation`, what the dynamics made of
+/// the previous point's guess (the guess alone for `None`), and replaces `deviation` by this
 /// point's, or by `None` when the evaluation fails. Carrying the deviation rather than the state
-/// lets the friction-free part follow the design: a phase step turns the whole orbit, which
+/// lets the guessed part follow the design: a phase step turns the whole orbit, which
 /// the neighbour's state does not, and the guess does exactly.
 fn evaluate_warm(design: &Design, deviation: &mut Option<State>) -> Result<Evaluation, EvalError> {
     let guess = {

@@ -21,7 +21,7 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
-    /// Start every evaluation from the friction-free guess instead of the previous bisection
+    /// Start every evaluation from the steady guess instead of the previous bisection
     /// step's steady state (the baseline the warm start is measured against).
     #[arg(long)]
     cold: bool,

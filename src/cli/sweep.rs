@@ -77,7 +77,7 @@ pub struct Args {
     /// `[uncertainty]` section (default: the preset's, if it has one).
     #[arg(long, value_name = "FILE")]
     uncertainty: Option<PathBuf>,
-    /// Start every point from the friction-free guess instead of its neighbour's steady state
+    /// Start every point from the steady guess instead of its neighbour's steady state
     /// (the baseline the warm chains are measured against; figures agree within the accuracy
     /// test's tolerances, not to the bit).
     #[arg(long)]

@@ -219,8 +219,9 @@ impl ModeData {
 pub enum Start {
     /// At rest: actuators off until t = 0, mv resting on its stack under gravity.
     Rest,
-    /// On the friction-free periodic response (vertical exactly, horizontal nearly steady), so
-    /// that settling is short; friction then brings the motion to its own steady state.
+    /// On the periodic response estimated without settling: the vertical motion exactly, the
+    /// horizontal relative motion friction-free, and the drift that friction's momentum
+    /// balance gives the centre of mass ([`drift`]), so that settling is short.
     SteadyGuess,
     /// From a state in SI units at a drive period boundary (phase zero), such as the steady
     /// state of a neighbouring design ([`crate::metrics::evaluate_keeping_state`]): a warm start
