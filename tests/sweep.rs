@@ -292,7 +292,7 @@ fn a_warm_sweep_is_the_same_on_one_thread_and_two() {
         }
         assert_eq!(wb.separation_probability, cb.separation_probability);
     }
-    // A phase step turns the orbit: the warm start follows the friction-free guess, so it
+    // A phase step turns the orbit: the warm start follows the steady guess, so it
     // still settles sooner than the guess alone.
     let periods = |rows: &[Row]| rows.iter().map(|r| ok(r).settle_periods).sum::<u64>();
     assert!(

@@ -206,7 +206,7 @@ fn simulate<'py>(
     Ok(out)
 }
 
-/// The time response from rest (`start="rest"`) or from the friction-free steady guess
+/// The time response from rest (`start="rest"`) or from the steady guess
 /// (`start="steady_guess"`): arrays t (s), x, u, v (m), x_dot, u_dot (m/s), normal_force (N),
 /// main_contact and aux_contact (names).
 #[pyfunction]
