@@ -588,8 +588,8 @@ impl Settler {
     }
 
     /// Runs periods until settled, or until `max_settle_periods`; with `true` when it stopped
-    /// on a speculation: a Newton step predicted to land within a tenth of the tolerance, taken,
-    /// and left for the window to confirm.
+    /// on a speculation: a Newton step predicted to land within the tolerance, taken, and left
+    /// for the window to confirm.
     fn run_speculating(&mut self, integ: &mut Integrator) -> Result<(Settling, bool), SimError> {
         while self.periods < self.max {
             if let Some(done) = self.period(integ)? {
@@ -621,7 +621,7 @@ impl Settler {
             if step.left < self.tolerance {
                 return Ok(Some((self.settling(true, 1), false)));
             }
-            if self.speculate && step.after.is_some_and(|a| a < 0.1 * self.tolerance) {
+            if self.speculate && step.after.is_some_and(|a| a < self.tolerance) {
                 self.speculate = false;
                 integ.restart_from(self.scales.place(integ.state(), &step.next));
                 return Ok(Some((self.settling(true, 1), true)));
