@@ -54,10 +54,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }
         let outputs: Vec<(bool, String)> = chunk
             .par_iter()
-            .map(|(n, bytes)| {
-                let (ok, obj) = evaluate_line(&base, uncertainty.as_ref(), *n, bytes.as_deref());
-                (ok, Value::Object(obj).to_string())
-            })
+            .map(|(n, bytes)| evaluate_line(&base, uncertainty.as_ref(), *n, bytes.as_deref()))
             .collect();
         let mut text = String::new();
         for (ok, line) in &outputs {
@@ -131,13 +128,13 @@ fn read_line(input: &mut impl BufRead, buf: &mut Vec<u8>) -> std::io::Result<Opt
 }
 
 /// One line: the echoed inputs with the results (and the robust figures under
-/// `uncertainty`), or an error object.
+/// `uncertainty`), or an error object; as JSON text, the line number and inputs first.
 fn evaluate_line(
     base: &Design,
     uncertainty: Option<&Uncertainty>,
     line: usize,
     bytes: Result<&[u8], &String>,
-) -> (bool, Map<String, Value>) {
+) -> (bool, String) {
     let mut out = Map::new();
     out.insert("line".into(), line.into());
     let design = bytes
@@ -154,15 +151,20 @@ fn evaluate_line(
     });
     match result {
         Ok((e, r)) => {
-            out.extend(report::evaluation_json(&e));
+            let mut text = Value::Object(out).to_string();
+            text.pop();
+            text.push(',');
+            text.push_str(&report::evaluation_members(&e));
             if let Some(r) = &r {
-                out.insert("robust".into(), robust::to_json(r).into());
+                text.push_str(",\"robust\":");
+                text.push_str(&Value::from(robust::to_json(r)).to_string());
             }
-            (true, out)
+            text.push('}');
+            (true, text)
         }
         Err(message) => {
             out.insert("error".into(), format!("line {line}: {message}").into());
-            (false, out)
+            (false, Value::Object(out).to_string())
         }
     }
 }

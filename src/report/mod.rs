@@ -194,6 +194,18 @@ pub fn evaluation_json(e: &Evaluation) -> Map<String, Value> {
     m
 }
 
+/// The members of [`evaluation_json`] as JSON text without the braces, in the struct's order
+/// (then `ratio`): what `evaluate` writes on each line, without building the map, which cost a
+/// fifth of a Table 4 line's CPU.
+pub fn evaluation_members(e: &Evaluation) -> String {
+    let mut text = serde_json::to_string(e).expect("evaluation serialises");
+    text.pop();
+    text.remove(0);
+    text.push_str(",\"ratio\":");
+    text.push_str(&serde_json::to_string(&e.ratio()).expect("a number serialises"));
+    text
+}
+
 /// Every preset key of a design with its value, for echoing inputs.
 pub fn design_json(d: &Design) -> Map<String, Value> {
     crate::model::PARAMS
@@ -201,4 +213,20 @@ pub fn design_json(d: &Design) -> Map<String, Value> {
         .filter(|p| p.section.is_design())
         .map(|p| (p.key.to_string(), json!(d.get(p.key))))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `evaluate`'s members are the map's, value for value (the map's key order aside).
+    #[test]
+    fn evaluation_members_are_the_evaluation_json() {
+        for design in [Design::table4(), crate::fixtures::heavy()] {
+            let e = metrics::evaluate(&design).unwrap();
+            let members: Value =
+                serde_json::from_str(&format!("{{{}}}", evaluation_members(&e))).unwrap();
+            assert_eq!(members, Value::Object(evaluation_json(&e)));
+        }
+    }
 }
