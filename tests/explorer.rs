@@ -207,6 +207,10 @@ fn applying_the_best_ratio_design_shows_its_figures() {
     let shown = h.app.figures.clone().unwrap().unwrap();
     assert_eq!(shown.mean_velocity, e.mean_velocity);
     assert!((e.mean_velocity - best.velocity).abs() <= 1e-12 * best.velocity.abs());
+    // Back to the Design panel, so that the Figures panel shows the applied design's figures
+    // (with the Front focused it shows the member under the cursor, which the running
+    // optimizer's next front may have moved).
+    h.key(Key::Tab);
     let text = screen_text(&render(&h.app, 80, 24));
     assert!(
         text.contains(&format!("{:.5} mm/s", e.mean_velocity * 1e3)),
