@@ -274,9 +274,9 @@ const RECIPROCALS: [f64; MAX_TAYLOR_TERMS + 1] = {
 pub struct Integrator {
     system: System,
     modes: Vec<Option<ModeData>>,
-    /// The quarter, half and whole step of the first mode built: their vertical and drive
+    /// The half and whole step of the first mode built: their vertical and drive
     /// blocks are every mode's (the vertical motion and the drive do not see friction).
-    shared: Option<[Transition; 3]>,
+    shared: Option<[Transition; 2]>,
     /// Scaled step.
     h: f64,
     steps_per_period: u64,
@@ -474,12 +474,11 @@ impl Integrator {
         if self.modes[i].is_none() {
             let a = self.system.matrix(mode);
             let sparse = SparseSystem::new(&a);
-            let terms = self.taylor_terms(0.25 * self.h);
+            let terms = self.taylor_terms(0.5 * self.h);
             let shared = self.shared.as_ref();
-            let quarter = sparse.propagator(0.25 * self.h, terms, shared.map(|s| &s[0]));
-            let half = quarter.then(&quarter, shared.map(|s| &s[1]));
-            let full = half.then(&half, shared.map(|s| &s[2]));
-            self.shared.get_or_insert([quarter, half, full]);
+            let half = sparse.propagator(0.5 * self.h, terms, shared.map(|s| &s[0]));
+            let full = half.then(&half, shared.map(|s| &s[1]));
+            self.shared.get_or_insert([half, full]);
             let events = self.system.events(mode, &a);
             debug_assert!(events.len() <= MAX_EVENTS);
             let watch = Watch::new(&events);
@@ -877,7 +876,7 @@ impl SparseSystem {
     /// the last one times `A·span/k` on the right, row by row: a row of the product needs only
     /// the same row of the last term, so only the stored rows are computed (the horizontal
     /// rows densely, the vertical rows over the vertical and drive columns, the drive's
-    /// rotation), about half the work of the whole matrix. `span` is a quarter step, where the
+    /// rotation), about half the work of the whole matrix. `span` is half a step, where the
     /// series converges fast (see [`Integrator::taylor_terms`]).
     /// With `shared`, a transition over the same span of another mode, its vertical and drive
     /// blocks are taken from it (they are the same in every mode, to the bit).
@@ -1613,7 +1612,7 @@ mod tests {
         let contacts = [Contact::Stuck, Contact::Forward, Contact::Backward];
         for design in &designs {
             let integ = Integrator::new(design, Start::SteadyGuess);
-            let span = 0.25 * integ.h;
+            let span = 0.5 * integ.h;
             for main in contacts.iter().chain([&Contact::Lifted]) {
                 for aux in contacts {
                     let a = integ.system.matrix(Mode { main: *main, aux });
