@@ -712,10 +712,14 @@ impl Settler {
             .map(|n| n.rate)
             .or(self.anderson.as_ref().map(|a| a.rate))
             .unwrap_or(0.0);
+        // A step Newton refused as too far is what its Jacobian says is left: no small change
+        // makes the motion steady while it is above the tolerance.
+        let far = self.newton.as_ref().and_then(|n| n.refused).unwrap_or(0.0);
         let enough = self.periods >= self.min;
         (0..2).find_map(|lag| {
             let past = self.history[lag]?;
             let left = self.transients[lag].left(distance(now, &past), floor, self.jumped);
+            let left = left.max(far);
             (enough && left < self.tolerance).then_some(lag as u64)
         })
     }

@@ -301,3 +301,16 @@ fn a_warm_start_from_a_neighbour_reaches_the_same_steady_state() {
         );
     }
 }
+
+/// Under almost no friction the centre of mass's drift contracts by 3e-9 a period: each period
+/// changes the motion by less than the tolerance, but Newton's exact Jacobian says the steady
+/// state is about 1e-2 away, so the run is not called steady (it was, after 2 periods, on the
+/// start's own drift): it runs out of steps and fails instead of giving a number.
+#[test]
+fn almost_no_friction_is_never_called_steady_on_a_small_change() {
+    let mut d = Design::table4();
+    d.robot.friction_coefficient = 1e-9;
+    d.simulation.max_steps = 100_000.0;
+    let result = evaluate(&d);
+    assert!(result.is_err(), "{result:?}");
+}

@@ -80,6 +80,10 @@ pub struct Newton {
     /// Spectral radius of the last period's Jacobian: the contraction per period of the map's
     /// slowest mode (0 until known, and while the vertical motion is not yet periodic).
     pub rate: f64,
+    /// The size of the last step refused as more than [`MAX_JUMP`] times the change, until a
+    /// step is taken: what the Jacobian says is left, which a small change does not bound (a
+    /// mode that contracts very slowly, as the drift under very little friction).
+    pub refused: Option<f64>,
 }
 
 impl Newton {
@@ -147,10 +151,12 @@ impl Newton {
             .sum::<f64>()
             .sqrt();
         if !jump.is_finite() || jump > MAX_JUMP * size {
+            self.refused = Some(jump);
             return None;
         }
         let size = step.norm();
         self.last_step = Some(size);
+        self.refused = None;
         let after = last_step.map(|d| size * size * size / (d * d) * advance.norm().max(1.0));
         Some(Step {
             next,
