@@ -609,3 +609,34 @@ fn man_pages_for_the_program_and_each_subcommand() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(text(&bad.stderr).contains("unknown subcommand `bogus`; known: tui, simulate"));
 }
+
+/// A key both echoed and measured (`window_periods`, the input counting orbits, the result
+/// drive periods) is written once, as the result: every line parses as an object without a
+/// repeated key.
+#[test]
+fn evaluate_writes_each_key_once() {
+    let out = stickslip(&["evaluate"], Some("{\"window_periods\": 1}\n{}\n"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().count(), 2);
+    for line in text.lines() {
+        assert_eq!(line.matches("\"window_periods\":").count(), 1, "{line}");
+        let keys = line.matches("\":").count();
+        let object: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(line).unwrap();
+        assert!(object.len() + object_depth_keys(&object) == keys, "{line}");
+    }
+}
+
+/// Keys of the objects nested in `object` (the energy balance).
+fn object_depth_keys(object: &serde_json::Map<String, serde_json::Value>) -> usize {
+    object
+        .values()
+        .filter_map(|v| v.as_object())
+        .map(|o| o.len() + object_depth_keys(o))
+        .sum()
+}

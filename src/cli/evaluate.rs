@@ -128,7 +128,8 @@ fn read_line(input: &mut impl BufRead, buf: &mut Vec<u8>) -> std::io::Result<Opt
 }
 
 /// One line: the echoed inputs with the results (and the robust figures under
-/// `uncertainty`), or an error object; as JSON text, the line number and inputs first.
+/// `uncertainty`), or an error object; as JSON text: the line number and inputs (in key order),
+/// then the evaluation's members.
 fn evaluate_line(
     base: &Design,
     uncertainty: Option<&Uncertainty>,
@@ -151,8 +152,11 @@ fn evaluate_line(
     });
     match result {
         Ok((e, r)) => {
+            // An echoed key the evaluation also writes (`window_periods`) is the evaluation's.
+            out.retain(|key, _| !report::evaluation_keys(&e).contains(key));
             let mut text = Value::Object(out).to_string();
-            text.pop();
+            let close = text.pop();
+            debug_assert_eq!(close, Some('}'));
             text.push(',');
             text.push_str(&report::evaluation_members(&e));
             if let Some(r) = &r {

@@ -198,12 +198,15 @@ pub fn evaluation_json(e: &Evaluation) -> Map<String, Value> {
 /// (then `ratio`): what `evaluate` writes on each line, without building the map, which cost a
 /// fifth of a Table 4 line's CPU.
 pub fn evaluation_members(e: &Evaluation) -> String {
-    let mut text = serde_json::to_string(e).expect("evaluation serialises");
-    text.pop();
-    text.remove(0);
-    text.push_str(",\"ratio\":");
-    text.push_str(&serde_json::to_string(&e.ratio()).expect("a number serialises"));
-    text
+    let object = serde_json::to_string(e).expect("evaluation serialises");
+    let ratio = serde_json::to_string(&e.ratio()).expect("a number serialises");
+    format!("{},\"ratio\":{ratio}", &object[1..object.len() - 1])
+}
+
+/// The keys of [`evaluation_members`], the same for every evaluation (found once, from `e`).
+pub fn evaluation_keys(e: &Evaluation) -> &'static [String] {
+    static KEYS: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+    KEYS.get_or_init(|| evaluation_json(e).keys().cloned().collect())
 }
 
 /// Every preset key of a design with its value, for echoing inputs.
