@@ -221,7 +221,8 @@ pub enum Start {
     Rest,
     /// On the periodic response estimated without settling: the vertical motion exactly, the
     /// horizontal relative motion friction-free, and the drift that friction's momentum
-    /// balance gives the centre of mass ([`drift`]), so that settling is short.
+    /// balance gives the centre of mass (README, "How the simulation works"), so that settling
+    /// is short.
     SteadyGuess,
     /// From a state in SI units at a drive period boundary (phase zero), such as the steady
     /// state of a neighbouring design ([`crate::metrics::evaluate_keeping_state`]): a warm start
@@ -1235,33 +1236,43 @@ fn initial_state(system: &System, design: &Design, start: Start) -> State {
     si[idx::ONE] = 1.0;
     si[idx::C] = 1.0;
     si[idx::V] = -r.vertical_mass * r.gravity / r.stiffness;
-    if start != Start::Rest {
-        let w = system.omega;
-        // Vertical: mv v̈ + b v̇ + k v = kV·Vv·sin ωt − mv g, exactly periodic.
-        let (amp, lag) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
-        let vv = r.voltage_coefficient * d.vertical();
-        si[idx::V] += vv * amp * (-lag).sin();
-        si[idx::VD] = vv * amp * w * (-lag).cos();
-        // Horizontal: the friction-free relative motion, and the drift friction gives the
-        // centre of mass.
-        let inertia = system.main_inertia;
-        let total = inertia + r.horizontal_mass;
-        let h = horizontal_guess(design, inertia);
-        si[idx::X] = -r.horizontal_mass / total * h.rel;
-        si[idx::U] = inertia / total * h.rel;
-        si[idx::XD] = h.drift - r.horizontal_mass / total * h.rel_rate;
-        si[idx::UD] = h.drift + inertia / total * h.rel_rate;
+    if start == Start::Rest {
+        return system.to_scaled(&si);
     }
+    let w = system.omega;
+    // Vertical: mv v̈ + b v̇ + k v = kV·Vv·sin ωt − mv g, exactly periodic.
+    let (amp, lag) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
+    let vv = r.voltage_coefficient * d.vertical();
+    si[idx::V] += vv * amp * (-lag).sin();
+    si[idx::VD] = vv * amp * w * (-lag).cos();
     if let Start::From(from) = start {
         si[idx::XD] = from[idx::XD];
         si[idx::U] = from[idx::U] - from[idx::X];
         si[idx::UD] = from[idx::UD];
-        si[idx::X] = 0.0;
+        return system.to_scaled(&si);
     }
+    // Horizontal: the friction-free relative motion, and the centre of mass's velocity from
+    // friction's momentum balance.
+    let [main_share, aux_share] = shares(system, design);
+    let h = horizontal_guess(system, design);
+    si[idx::X] = -aux_share * h.rel;
+    si[idx::U] = main_share * h.rel;
+    si[idx::XD] = h.centre - aux_share * h.rel_rate;
+    si[idx::UD] = h.centre + main_share * h.rel_rate;
     system.to_scaled(&si)
 }
 
-/// Samples per period of the steady guess's momentum balance ([`drift`]).
+/// The shares of the total mass `M + mv + mh` that are M's (with mv) and mh's: with the centre
+/// of mass at rest, x moves by −(mh's share) of the relative motion u − x and u by M's.
+fn shares(system: &System, design: &Design) -> [f64; 2] {
+    let total = system.main_inertia + design.robot.horizontal_mass;
+    [
+        system.main_inertia / total,
+        design.robot.horizontal_mass / total,
+    ]
+}
+
+/// Samples per period of the steady guess's momentum balance ([`centre_velocity`]).
 const GUESS_SAMPLES: usize = 32;
 /// Rounds of that balance after the first: each gives the centre of mass's velocity within the
 /// period from the friction forces of the last, then the drift that zeroes their impulse.
@@ -1271,18 +1282,19 @@ const GUESS_ROUNDS: usize = 2;
 const GUESS_BISECTIONS: usize = 10;
 
 /// The steady guess's horizontal state at phase zero (SI): the friction-free relative motion
-/// `r = u − x` and its rate, and the centre of mass's velocity from [`drift`].
+/// `r = u − x` and its rate, and the centre of mass's velocity from [`centre_velocity`].
 struct HorizontalGuess {
     rel: f64,
     rel_rate: f64,
-    drift: f64,
+    centre: f64,
 }
 
 /// The friction-free periodic relative motion of `m_red·r̈ + b·ṙ + k·r = kV·Vh·sin(ωt + φ)`
 /// and the drift that friction gives the centre of mass.
-fn horizontal_guess(design: &Design, inertia: f64) -> HorizontalGuess {
+fn horizontal_guess(system: &System, design: &Design) -> HorizontalGuess {
     let (r, d) = (&design.robot, &design.drive);
     let w = d.omega();
+    let inertia = system.main_inertia;
     let reduced = inertia * r.horizontal_mass / (inertia + r.horizontal_mass);
     let (amp, lag) = harmonic_response(reduced, r.damping, r.stiffness, w);
     let vh = r.voltage_coefficient * d.horizontal();
@@ -1291,7 +1303,7 @@ fn horizontal_guess(design: &Design, inertia: f64) -> HorizontalGuess {
     HorizontalGuess {
         rel: vh * amp * phase.sin(),
         rel_rate: speed * phase.cos(),
-        drift: drift(design, inertia, speed, phase),
+        centre: centre_velocity(system, design, speed, phase),
     }
 }
 
@@ -1304,20 +1316,26 @@ fn horizontal_guess(design: &Design, inertia: f64) -> HorizontalGuess {
 /// finds the c that zeroes the impulse, then the swing from the friction forces at that c.
 /// Without friction there is no drift. The estimate starts settling about four times nearer
 /// the steady state than the friction-free guess (test), which saves a period or two.
-fn drift(design: &Design, inertia: f64, speed: f64, phase: f64) -> f64 {
-    let mut balance = MomentumBalance::new(design, inertia, speed, phase);
-    let Some(mut c) = balance.drift() else {
+fn centre_velocity(system: &System, design: &Design, speed: f64, phase: f64) -> f64 {
+    let mut balance = MomentumBalance::new(system, design, speed, phase);
+    let Some(mut c) = balance.zero_impulse_drift() else {
         return 0.0;
     };
     for _ in 0..GUESS_ROUNDS {
         balance.swing_at(c);
-        let Some(next) = balance.drift() else { break };
+        let Some(next) = balance.zero_impulse_drift() else {
+            break;
+        };
         c = next;
     }
     c + balance.swing
 }
 
-/// [`drift`]'s balance, sampled at [`GUESS_SAMPLES`] instants of a period from phase zero.
+// The impulse is summed in four lanes.
+const _: () = assert!(GUESS_SAMPLES.is_multiple_of(4));
+
+/// [`centre_velocity`]'s balance, sampled at [`GUESS_SAMPLES`] instants of a period from phase
+/// zero.
 struct MomentumBalance {
     /// Each contact's share of ṙ at the samples (M's, mh's).
     shares: [[f64; GUESS_SAMPLES]; 2],
@@ -1335,21 +1353,19 @@ struct MomentumBalance {
 }
 
 impl MomentumBalance {
-    fn new(design: &Design, inertia: f64, speed: f64, phase: f64) -> Self {
+    fn new(system: &System, design: &Design, speed: f64, phase: f64) -> Self {
         const N: usize = GUESS_SAMPLES;
-        let (r, d) = (&design.robot, &design.drive);
-        let w = d.omega();
-        let total = inertia + r.horizontal_mass;
-        let (gain, lambda) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
-        let lift = r.vertical_mass * w * w * r.voltage_coefficient * d.vertical() * gain;
-        let weight = (r.main_mass + r.vertical_mass) * r.gravity;
+        let r = &design.robot;
+        let [main_share, aux_share] = shares(system, design);
+        let total = system.main_inertia + r.horizontal_mass;
+        let (weight, lift, lambda) = normal_force_swing(design);
         let mut balance = MomentumBalance {
             shares: [[0.0; N]; 2],
             offsets: [[0.0; N]; 2],
             swing: 0.0,
             limit: [0.0; N],
             aux_limit: r.friction_coefficient * r.horizontal_mass * r.gravity,
-            dt_per_mass: 2.0 * std::f64::consts::PI / (w * N as f64) / total,
+            dt_per_mass: 2.0 * std::f64::consts::PI / (system.omega * N as f64) / total,
             friction: r.friction_coefficient > 0.0,
         };
         // cos(ωt + phase) and sin(ωt − λ) at the samples, turned sample by sample.
@@ -1358,8 +1374,8 @@ impl MomentumBalance {
         let (mut relative, mut vertical) = (phase.sin_cos(), (-lambda).sin_cos());
         for k in 0..N {
             let rate = speed * relative.1;
-            balance.shares[0][k] = -r.horizontal_mass / total * rate;
-            balance.shares[1][k] = inertia / total * rate;
+            balance.shares[0][k] = -aux_share * rate;
+            balance.shares[1][k] = main_share * rate;
             balance.limit[k] = r.friction_coefficient * (weight - lift * vertical.0).max(0.0);
             (relative, vertical) = (rotate(relative), rotate(vertical));
         }
@@ -1369,7 +1385,7 @@ impl MomentumBalance {
 
     /// The drift that zeroes friction's impulse (a weighted median of the offsets, by bisection:
     /// the impulse falls as the drift grows), or `None` without friction or a finite range.
-    fn drift(&self) -> Option<f64> {
+    fn zero_impulse_drift(&self) -> Option<f64> {
         let [p, q] = &self.offsets;
         let bound = p.iter().chain(q).fold(0.0f64, |m, v| m.max(v.abs()));
         if !(self.friction && bound > 0.0 && bound.is_finite()) {
@@ -1432,11 +1448,19 @@ pub fn harmonic_response(mass: f64, damping: f64, stiffness: f64, omega: f64) ->
 
 /// The least normal force of the periodic steady state, in closed form (model.md).
 pub fn steady_min_normal_force(design: &Design) -> f64 {
+    let (weight, lift, _) = normal_force_swing(design);
+    weight - lift
+}
+
+/// The normal force on M in the periodic vertical motion, `N = weight − lift·sin(ωt − lag)`
+/// (the weight of M and mv, less mv's inertia force): `(weight, lift, lag)`.
+fn normal_force_swing(design: &Design) -> (f64, f64, f64) {
     let r = &design.robot;
     let w = design.drive.omega();
-    let (gain, _) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
-    (r.main_mass + r.vertical_mass) * r.gravity
-        - r.vertical_mass * w * w * r.voltage_coefficient * design.drive.vertical() * gain
+    let (gain, lag) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
+    let weight = (r.main_mass + r.vertical_mass) * r.gravity;
+    let lift = r.vertical_mass * w * w * r.voltage_coefficient * design.drive.vertical() * gain;
+    (weight, lift, lag)
 }
 
 #[cfg(test)]
@@ -1644,7 +1668,7 @@ mod tests {
         for design in &designs {
             let integ = Integrator::new(design, Start::SteadyGuess);
             let z = State::from_fn(|i, _| (i as f64 + 0.5).sin() * 10f64.powi(i as i32 - 4));
-            let span = 0.25 * integ.h;
+            let span = 0.5 * integ.h;
             for main in contacts.iter().chain([&Contact::Lifted]) {
                 for aux in contacts {
                     let mode = Mode { main: *main, aux };
@@ -1670,9 +1694,9 @@ mod tests {
                     let values = Watch::new(&events).values(&z);
                     assert_eq!(values.as_slice(), (dense * z).as_slice(), "{mode:?}");
                     let terms = integ.taylor_terms(span);
-                    let quarter = sparse.propagator(span, terms, None);
-                    let half = quarter.then(&quarter, None);
-                    assert_eq!(half.dense(), quarter.dense() * quarter.dense(), "{mode:?}");
+                    let half = sparse.propagator(span, terms, None);
+                    let full = half.then(&half, None);
+                    assert_eq!(full.dense(), half.dense() * half.dense(), "{mode:?}");
                     // Another mode's vertical and drive blocks are this one's, to the bit.
                     let other_mode = Mode {
                         main: if mode.main == Contact::Stuck {
@@ -1683,20 +1707,20 @@ mod tests {
                         aux: Contact::Backward,
                     };
                     let other = SparseSystem::new(&integ.system.matrix(other_mode));
-                    let other_quarter = other.propagator(span, terms, None);
-                    let with_shared = sparse.propagator(span, terms, Some(&other_quarter));
-                    assert_eq!(with_shared.dense(), quarter.dense(), "{mode:?}");
-                    let other_half = other_quarter.then(&other_quarter, None);
-                    let half_shared = quarter.then(&quarter, Some(&other_half));
-                    assert_eq!(half_shared.dense(), half.dense(), "{mode:?}");
+                    let other_half = other.propagator(span, terms, None);
+                    let with_shared = sparse.propagator(span, terms, Some(&other_half));
+                    assert_eq!(with_shared.dense(), half.dense(), "{mode:?}");
                     let other_full = other_half.then(&other_half, None);
                     let full_shared = half.then(&half, Some(&other_full));
+                    assert_eq!(full_shared.dense(), full.dense(), "{mode:?}");
+                    let other_double = other_full.then(&other_full, None);
+                    let double_shared = full.then(&full, Some(&other_double));
                     assert_eq!(
-                        full_shared.dense(),
-                        half.then(&half, None).dense(),
+                        double_shared.dense(),
+                        full.then(&full, None).dense(),
                         "{mode:?}"
                     );
-                    for t in [quarter, half, half.then(&half, None)] {
+                    for t in [half, full, full.then(&full, None)] {
                         let m = t.dense();
                         assert!(Transition::structured(&m), "{mode:?}: {m}");
                         assert_eq!(Transition::new(m).apply(&z), m * z, "{mode:?}");

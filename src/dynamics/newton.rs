@@ -11,7 +11,7 @@
 //! A step is not taken when the map has no attracting fixed point (an eigenvalue of J outside
 //! the unit circle, as before a period doubling: plain iteration decides where the motion goes),
 //! when the vertical motion is not yet steady, or when it would jump far beyond the last change;
-//! after [`MAX_FAILURES`] steps that failed to reduce the residual, none is taken for the run.
+//! after `MAX_FAILURES` steps that failed to reduce the residual, none is taken for the run.
 
 use super::anderson::{spectral_radius, Point};
 use nalgebra::{Matrix3, Vector3};
@@ -80,7 +80,7 @@ pub struct Newton {
     /// Spectral radius of the last period's Jacobian: the contraction per period of the map's
     /// slowest mode (0 until known, and while the vertical motion is not yet periodic).
     pub rate: f64,
-    /// The size of the last step refused as more than [`MAX_JUMP`] times the change, until a
+    /// The size of the last step refused as more than `MAX_JUMP` times the change, until a
     /// step is taken: what the Jacobian says is left, which a small change does not bound (a
     /// mode that contracts very slowly, as the drift under very little friction).
     pub refused: Option<f64>,
@@ -88,7 +88,7 @@ pub struct Newton {
 
 impl Newton {
     /// Newton's method for a run whose residuals below `quiet` are rounding (see
-    /// [`Newton::quiet`]).
+    /// `Newton::quiet`).
     pub fn new(quiet: f64) -> Self {
         Newton {
             quiet,
