@@ -13,7 +13,7 @@ const RESULTS: [&str; 3] = ["front.csv", "history.csv", "selected.toml"];
 /// A small run: 3 generations (of 16 designs unless said otherwise).
 const SMALL: [&str; 3] = ["optimize", "--generations", "3"];
 /// So few settling periods that some designs fail (`evaluate` then reports them as error lines
-/// and exits 1): three of the first generation's sixteen. Two leave no design to select.
+/// and exits 1), and enough that a design is still selected (at 2 none is).
 const FAILING_DESIGNS: [&str; 2] = ["--set", "max_settle_periods=3"];
 
 fn optimize(out: &Path, extra: &[&str], evaluator: Option<&str>) -> Output {

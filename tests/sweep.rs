@@ -256,8 +256,8 @@ fn a_warm_sweep_agrees_with_the_cold_one_and_settles_in_fewer_periods() {
         assert!(r.len() <= CHAIN);
     }
     let periods = |rows: &[Row]| rows.iter().map(|r| ok(r).settle_periods).sum::<u64>();
-    // Warm points settle in 2.71 periods on average, cold ones (from the steady guess with its
-    // drift) in 3.17 (README, "Speed").
+    // On this grid warm points settle in 2.71 periods on average, cold ones (from the steady
+    // guess with its drift) in 3.17; before the drift, cold ones took 5.6.
     let (pw, pc) = (periods(&warm), periods(&cold));
     assert!(pw * 10 < pc * 9, "warm {pw} settle periods, cold {pc}");
 }
