@@ -5,7 +5,7 @@
 //! Results are deterministic whatever the thread count or the sharding, since the chains are
 //! fixed by the grid alone.
 
-use crate::dynamics::{Integrator, Start, State};
+use crate::dynamics::{steady_guess, Start, State};
 use crate::metrics::{evaluate_keeping_state, EvalError, Evaluation};
 use crate::model::{spec, Design};
 use crate::robust::{self, RobustError, RobustFigures, Uncertainty};
@@ -307,10 +307,7 @@ impl Warm {
 /// lets the guessed part follow the design: a phase step turns the whole orbit, which
 /// the neighbour's state does not, and the guess does exactly.
 fn evaluate_warm(design: &Design, deviation: &mut Option<State>) -> Result<Evaluation, EvalError> {
-    let guess = {
-        let integ = Integrator::new(design, Start::SteadyGuess);
-        integ.system().to_si(integ.state())
-    };
+    let guess = steady_guess(design);
     let start = deviation.map_or(Start::SteadyGuess, |dz| Start::From(guess + dz));
     let result = evaluate_keeping_state(design, start);
     *deviation = result.as_ref().ok().map(|(_, z)| z - guess);

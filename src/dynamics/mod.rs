@@ -1228,6 +1228,13 @@ impl TaylorSeries {
     }
 }
 
+/// The steady guess of a design in SI units ([`Start::SteadyGuess`]): what a warm start's
+/// deviation is measured from.
+pub fn steady_guess(design: &Design) -> State {
+    let system = System::new(design);
+    system.to_si(&initial_state(&system, design, Start::SteadyGuess))
+}
+
 /// The starting state of a run, scaled.
 fn initial_state(system: &System, design: &Design, start: Start) -> State {
     let r = &design.robot;

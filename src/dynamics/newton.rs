@@ -139,6 +139,12 @@ impl Newton {
             true => spectral_radius(*jacobian).unwrap_or(f64::INFINITY),
             false => 0.0,
         };
+        // With no attracting fixed point a refused step says nothing of what is left (a
+        // period-2 orbit is the plain rule's to find); a vertical motion unsteady by rounding
+        // leaves the last one standing.
+        if steady_vertical && !(self.rate < 1.0) {
+            self.refused = None;
+        }
         let usable = self.failures < MAX_FAILURES && self.rate < 1.0 && steady_vertical;
         if !usable {
             return None;
