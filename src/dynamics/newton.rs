@@ -142,10 +142,11 @@ impl Newton {
         // With no attracting fixed point a refused step says nothing of what is left (a
         // period-2 orbit is the plain rule's to find); a vertical motion unsteady by rounding
         // leaves the last one standing.
-        if steady_vertical && !(self.rate < 1.0) {
+        let attracting = self.rate < 1.0;
+        if steady_vertical && !attracting {
             self.refused = None;
         }
-        let usable = self.failures < MAX_FAILURES && self.rate < 1.0 && steady_vertical;
+        let usable = self.failures < MAX_FAILURES && attracting && steady_vertical;
         if !usable {
             return None;
         }
