@@ -90,13 +90,11 @@ const CHECK_EVERY: u64 = 256;
 const MAX_EVENTS: usize = 5;
 /// Rows of [`ModeData::watch`]: the functionals, then their time derivatives, each block
 /// [`MAX_EVENTS`] rows long and padded with zeros (a zero row never fires, so the step's quiet
-/// test runs over a fixed length, unrolled).
+/// test runs over a fixed length, unrolled, and all rows are summed at once in wide registers).
 #[derive(Clone, Copy, Debug)]
 struct Watch {
     /// Column by column.
     columns: [WatchValues; system::DIM],
-    /// Events watched: the rows past them in each block are zero.
-    count: usize,
 }
 type WatchValues = [f64; 2 * MAX_EVENTS];
 
@@ -109,37 +107,19 @@ impl Watch {
                 column[MAX_EVENTS + j] = e.wa[i];
             }
         }
-        Watch {
-            columns,
-            count: events.len(),
-        }
+        Watch { columns }
     }
 
     /// The functionals' values and rates at `z`, summed column by column as nalgebra's
-    /// matrix–vector product is (the same numbers, over plain arrays the compiler unrolls), and
-    /// only over the rows of events this mode has (three when both contacts slide, of five).
-    #[inline(always)]
-    fn values(&self, z: &State) -> WatchValues {
-        match self.count {
-            0..=3 => self.values_of::<3>(z),
-            4 => self.values_of::<4>(z),
-            _ => self.values_of::<MAX_EVENTS>(z),
-        }
-    }
-
+    /// matrix–vector product is (the same numbers, over plain arrays the compiler unrolls).
     #[allow(clippy::needless_range_loop)] // constant bounds unroll; see Transition::apply
     #[inline(always)]
-    fn values_of<const N: usize>(&self, z: &State) -> WatchValues {
+    fn values(&self, z: &State) -> WatchValues {
         let z = &z.data.0[0];
-        let mut out = [0.0; 2 * MAX_EVENTS];
-        for block in [0, MAX_EVENTS] {
-            for i in block..block + N {
-                out[i] = self.columns[0][i] * z[0];
-            }
-            for j in 1..system::DIM {
-                for i in block..block + N {
-                    out[i] += self.columns[j][i] * z[j];
-                }
+        let mut out = self.columns[0].map(|c| c * z[0]);
+        for j in 1..system::DIM {
+            for (o, c) in out.iter_mut().zip(&self.columns[j]) {
+                *o += c * z[j];
             }
         }
         out
@@ -148,18 +128,31 @@ impl Watch {
 
 struct ModeData {
     a: SparseSystem,
-    half: Transition,
-    full: Transition,
     events: Vec<Event>,
     /// Event functionals stacked: row `j` is event `j`'s `w`, row `MAX_EVENTS + j` its `w·A`.
     watch: Watch,
 }
 
+/// A mode's exact steps on the grid: half a step and a whole one. Built only for a mode the
+/// motion stays in for a grid step or half of one: a mode entered and left within a step (a
+/// brief stick, the modes of a first period's transient) needs only its series.
+struct Steps {
+    half: Transition,
+    full: Transition,
+}
+
 impl ModeData {
     /// Whether some event may fire in a step from `z0` to `z1` (values `v0`, `v1` of `watch`):
-    /// at the end, at the midpoint, or on the Hermite cubic through both ends, which catches a
-    /// crossing and return within the step.
-    fn may_fire(&self, v0: &WatchValues, mid: Option<&State>, v1: &WatchValues, h: f64) -> bool {
+    /// at the end, at the midpoint (values `mid`, when there is one), or on the Hermite cubic
+    /// through both ends, which catches a crossing and return within the step.
+    #[inline(always)]
+    fn may_fire(
+        &self,
+        v0: &WatchValues,
+        mid: Option<&WatchValues>,
+        v1: &WatchValues,
+        h: f64,
+    ) -> bool {
         let third = h / 3.0;
         // The Bézier hull of the cubic: if no control point is positive, nothing can fire.
         // (Comparisons joined without branches over fixed indices, which the compiler
@@ -170,20 +163,23 @@ impl ModeData {
             quiet &=
                 (g0 <= 0.0) & (g1 <= 0.0) & (g0 + d0 * third <= 0.0) & (g1 - d1 * third <= 0.0);
         }
-        if quiet && mid.is_none() {
+        let middle = mid.unwrap_or(&[0.0; 2 * MAX_EVENTS]);
+        for g in &middle[..MAX_EVENTS] {
+            quiet &= *g <= 0.0;
+        }
+        if quiet {
             return false;
         }
         let (g0, d0) = v0.split_at(MAX_EVENTS);
         let (g1, d1) = v1.split_at(MAX_EVENTS);
         (0..self.events.len()).any(|j| {
-            g1[j] > 0.0
-                || mid.is_some_and(|m| dot(&self.events[j].w.data.0[0], &m.data.0[0]) > 0.0)
-                || hermite_positive(g0[j], d0[j] * h, g1[j], d1[j] * h)
+            g1[j] > 0.0 || middle[j] > 0.0 || hermite_positive(g0[j], d0[j] * h, g1[j], d1[j] * h)
         })
     }
     /// The first event, if any, within `span` of the series from `z0` (its end `z1`): each
     /// functional that the end or the Hermite cubic through the ends shows above zero is
     /// searched for its first root before the earliest found so far.
+    #[inline(always)]
     fn first_event(
         &self,
         series: &TaylorSeries,
@@ -231,6 +227,14 @@ pub enum Start {
     From(State),
 }
 
+/// Whether the processor has AVX2 (the wide registers the steps use where it has them).
+pub(crate) fn wide_registers() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// Most events allowed inside one step before the run is declared degenerate.
 const EVENTS_PER_STEP_LIMIT: usize = 200;
 /// Samples per segment when searching an event functional for its first root.
@@ -275,6 +279,8 @@ const RECIPROCALS: [f64; MAX_TAYLOR_TERMS + 1] = {
 pub struct Integrator {
     system: System,
     modes: Vec<Option<ModeData>>,
+    /// The grid steps of each mode, built on the first step taken in it.
+    steps: Vec<Option<Steps>>,
     /// The half and whole step of the first mode built: their vertical and drive
     /// blocks are every mode's (the vertical motion and the drive do not see friction).
     shared: Option<[Transition; 2]>,
@@ -301,6 +307,9 @@ pub struct Integrator {
     /// The derivative of the horizontal state with respect to the period's start, while
     /// settling asks for it ([`Integrator::start_tangent`]).
     tangent: Option<Tangent>,
+    /// Whether the processor has AVX2: the steps then run on its wider registers, the same
+    /// operations in the same order (tests compare both to the bit).
+    wide: bool,
 }
 
 impl Integrator {
@@ -324,6 +333,7 @@ impl Integrator {
         Integrator {
             system,
             modes: (0..12).map(|_| None).collect(),
+            steps: (0..12).map(|_| None).collect(),
             shared: None,
             h,
             steps_per_period,
@@ -340,6 +350,7 @@ impl Integrator {
             max_events: design.simulation.max_events as u64,
             cancel: None,
             tangent: None,
+            wide: wide_registers(),
         }
     }
 
@@ -356,7 +367,7 @@ impl Integrator {
         self.steps_per_period = min_steps;
         self.h = period_scaled / self.steps_per_period as f64;
         self.step = periods * self.steps_per_period;
-        self.modes.iter_mut().for_each(|slot| *slot = None);
+        self.steps.iter_mut().for_each(|slot| *slot = None);
         self.shared = None;
     }
 
@@ -470,28 +481,62 @@ impl Integrator {
         MAX_TAYLOR_TERMS
     }
 
+    /// A mode's system and events, built on the first visit.
     fn mode_data(&mut self, mode: Mode) -> &ModeData {
         let i = mode.index();
         if self.modes[i].is_none() {
             let a = self.system.matrix(mode);
-            let sparse = SparseSystem::new(&a);
-            let terms = self.taylor_terms(0.5 * self.h);
-            let shared = self.shared.as_ref();
-            let half = sparse.propagator(0.5 * self.h, terms, shared.map(|s| &s[0]));
-            let full = half.then(&half, shared.map(|s| &s[1]));
-            self.shared.get_or_insert([half, full]);
             let events = self.system.events(mode, &a);
             debug_assert!(events.len() <= MAX_EVENTS);
             let watch = Watch::new(&events);
             self.modes[i] = Some(ModeData {
-                a: sparse,
-                half,
-                full,
+                a: SparseSystem::new(&a),
                 events,
                 watch,
             });
         }
         self.modes[i].as_ref().expect("just filled")
+    }
+
+    /// A mode's system and events with its grid steps, built on the first step in it.
+    #[inline(always)]
+    fn stepping(&mut self, mode: Mode) -> (&ModeData, &Steps) {
+        let i = mode.index();
+        if self.steps[i].is_none() {
+            self.build_steps(mode);
+        }
+        let steps = self.steps[i].as_ref().expect("just built");
+        (self.modes[i].as_ref().expect("built with its steps"), steps)
+    }
+
+    /// Builds a mode's grid steps (on AVX2 where the processor has it, as the grid).
+    #[cold]
+    fn build_steps(&mut self, mode: Mode) {
+        #[cfg(target_arch = "x86_64")]
+        if self.wide {
+            // SAFETY: `wide` is set only where the processor has AVX2.
+            return unsafe { self.build_steps_avx2(mode) };
+        }
+        self.build_steps_portable(mode)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn build_steps_avx2(&mut self, mode: Mode) {
+        self.build_steps_portable(mode)
+    }
+
+    #[inline(always)]
+    fn build_steps_portable(&mut self, mode: Mode) {
+        let terms = self.taylor_terms(0.5 * self.h);
+        let span = 0.5 * self.h;
+        self.mode_data(mode);
+        let a = &self.modes[mode.index()].as_ref().expect("just filled").a;
+        let shared = self.shared.as_ref();
+        let half = a.propagator(span, terms, shared.map(|s| &s[0]));
+        let full = half.then(&half, shared.map(|s| &s[1]));
+        self.shared.get_or_insert([half, full]);
+        self.steps[mode.index()] = Some(Steps { half, full });
     }
 
     /// Advances whole steps of the grid; the observer, if any, sees every segment.
@@ -512,8 +557,8 @@ impl Integrator {
         observer: &mut Option<&mut dyn Observer>,
     ) -> Result<(), SimError> {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor has AVX2, checked just above.
+        if self.wide {
+            // SAFETY: `wide` is set only where the processor has AVX2.
             return unsafe { self.advance_grid_avx2(count, observer) };
         }
         self.advance_grid_portable(count, observer)
@@ -543,48 +588,54 @@ impl Integrator {
         }
         self.check()?;
         let mut start_values: Option<WatchValues> = None;
+        // The rate at the last step's end, in its mode: the next step's start rate.
+        let mut start_rate: Option<State> = None;
         for i in 0..count {
             if i % CHECK_EVERY == CHECK_EVERY - 1 {
                 self.check()?;
             }
             let (h, z0, mode) = (self.h, self.z, self.mode);
             let observing = observer.is_some();
-            let md = self.mode_data(mode);
+            let (md, steps) = self.stepping(mode);
             let (mid, end) = if observing {
-                let mid = md.half.apply(&z0);
-                (Some(mid), md.half.apply(&mid))
+                let mid = steps.half.apply(&z0);
+                (Some(mid), steps.half.apply(&mid))
             } else {
-                (None, md.full.apply(&z0))
+                (None, steps.full.apply(&z0))
             };
             let v0 = start_values.unwrap_or_else(|| md.watch.values(&z0));
             let v1 = md.watch.values(&end);
-            if md.may_fire(&v0, mid.as_ref(), &v1, h) {
+            let middle = mid.map(|m| md.watch.values(&m));
+            if md.may_fire(&v0, middle.as_ref(), &v1, h) {
                 if observing {
                     self.advance_within_step(h, observer)?;
                 } else {
                     self.advance_in_halves(v0)?;
                 }
                 start_values = None; // the mode may have changed
+                start_rate = None;
             } else {
                 if let Some(obs) = observer.as_deref_mut() {
                     let mid = mid.expect("computed when observing");
                     let a = &self.modes[mode.index()].as_ref().expect("filled above").a;
+                    let end_rate = a.apply(&end);
                     let seg = Segment {
                         mode,
                         duration: h * self.system.time_unit,
                         start: z0,
                         mid,
                         end,
-                        rates: [a.apply(&z0), a.apply(&end)],
+                        rates: [start_rate.unwrap_or_else(|| a.apply(&z0)), end_rate],
                     };
                     obs.segment(&self.system, &seg);
+                    start_rate = Some(end_rate);
                 }
-                let md = self.modes[mode.index()].as_ref().expect("filled above");
+                let steps = self.steps[mode.index()].as_ref().expect("filled above");
                 if observing {
-                    Self::carry(&mut self.tangent, &md.half);
-                    Self::carry(&mut self.tangent, &md.half);
+                    Self::carry(&mut self.tangent, &steps.half);
+                    Self::carry(&mut self.tangent, &steps.half);
                 } else {
-                    Self::carry(&mut self.tangent, &md.full);
+                    Self::carry(&mut self.tangent, &steps.full);
                 }
                 self.z = end;
                 self.step += 1;
@@ -598,20 +649,21 @@ impl Integrator {
     /// A step with a possible event, unobserved: each half is taken exactly with the half-step
     /// matrix when it is free of events, and resolved on the Taylor series otherwise. Series over
     /// half a step need fewer terms, and an event-free half costs one product.
+    #[inline(always)]
     fn advance_in_halves(&mut self, start_values: WatchValues) -> Result<(), SimError> {
         let half = 0.5 * self.h;
         let mut v0 = Some(start_values);
         for _ in 0..2 {
             let (z0, mode) = (self.z, self.mode);
-            let md = self.mode_data(mode);
-            let end = md.half.apply(&z0);
+            let (md, steps) = self.stepping(mode);
+            let end = steps.half.apply(&z0);
             let start = v0.take().unwrap_or_else(|| md.watch.values(&z0));
             let v1 = md.watch.values(&end);
             if md.may_fire(&start, None, &v1, half) {
                 self.advance_within_step(half, &mut None)?;
             } else {
-                let md = self.modes[mode.index()].as_ref().expect("filled above");
-                Self::carry(&mut self.tangent, &md.half);
+                let steps = self.steps[mode.index()].as_ref().expect("filled above");
+                Self::carry(&mut self.tangent, &steps.half);
                 self.z = end;
                 self.offset += half;
                 if self.offset >= self.h * (1.0 - 1e-12) {
@@ -657,8 +709,32 @@ impl Integrator {
     }
 
     /// Advances by `duration` (scaled) within the current step on the exact Taylor series,
-    /// handling every event on the way.
+    /// handling every event on the way; on AVX2 where the processor has it, as the grid.
     fn advance_within_step(
+        &mut self,
+        duration: f64,
+        observer: &mut Option<&mut dyn Observer>,
+    ) -> Result<(), SimError> {
+        #[cfg(target_arch = "x86_64")]
+        if self.wide {
+            // SAFETY: `wide` is set only where the processor has AVX2.
+            return unsafe { self.advance_within_step_avx2(duration, observer) };
+        }
+        self.advance_within_step_portable(duration, observer)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn advance_within_step_avx2(
+        &mut self,
+        duration: f64,
+        observer: &mut Option<&mut dyn Observer>,
+    ) -> Result<(), SimError> {
+        self.advance_within_step_portable(duration, observer)
+    }
+
+    #[inline(always)]
+    fn advance_within_step_portable(
         &mut self,
         duration: f64,
         observer: &mut Option<&mut dyn Observer>,
@@ -779,6 +855,7 @@ impl Tangent {
     }
 
     /// Through `span` (scaled) of mode `a`, on its Taylor series of `terms` terms.
+    #[inline(always)]
     fn flow(&mut self, a: &SparseSystem, span: f64, terms: usize) {
         let [r0, r1] = [&a.accelerations[0], &a.accelerations[1]];
         let rate = |r: &[f64; system::DIM], t: &[f64; 4]| {
@@ -881,6 +958,7 @@ impl SparseSystem {
     /// series converges fast (see [`Integrator::taylor_terms`]).
     /// With `shared`, a transition over the same span of another mode, its vertical and drive
     /// blocks are taken from it (they are the same in every mode, to the bit).
+    #[inline(always)]
     fn propagator(&self, span: f64, terms: usize, shared: Option<&Transition>) -> Transition {
         type Row = [f64; system::DIM];
         let unit = |i: usize| -> Row { std::array::from_fn(|j| f64::from(i == j)) };
@@ -1012,6 +1090,7 @@ impl Transition {
     /// order (the dense product's numbers: the structural zeros add nothing): the squarings
     /// that build a mode's steps. With `shared`, the product over the same span of another
     /// mode, the vertical and drive blocks are taken from it.
+    #[inline(always)]
     fn then(&self, other: &Transition, shared: Option<&Transition>) -> Transition {
         let (rows, columns) = (self.square(), other.square());
         let sum = |i: usize, j: usize| {
@@ -1137,6 +1216,7 @@ struct TaylorSeries {
 }
 
 impl TaylorSeries {
+    #[inline(always)]
     fn new(a: &SparseSystem, z0: &State, count: usize, mut buffer: Vec<State>) -> Self {
         buffer.resize(MAX_TAYLOR_TERMS + 1, State::zeros());
         buffer[0] = *z0;
@@ -1153,6 +1233,7 @@ impl TaylorSeries {
         &self.buffer[..self.len]
     }
 
+    #[inline(always)]
     fn at(&self, tau: f64) -> State {
         let terms = self.terms();
         let mut acc = terms[terms.len() - 1];
@@ -1542,19 +1623,15 @@ mod tests {
         designs.extend(long_stick(4, 5));
         designs.extend(near_lift_off(4, 7));
         for design in &designs {
-            let run = |portable: bool| {
+            let run = |wide: bool| {
                 let mut integ = Integrator::new(design, Start::SteadyGuess);
+                integ.wide &= wide;
                 let steps = 3 * integ.steps_per_period();
                 let mut seen = Segments::default();
                 integ.start_tangent();
                 for observed in [false, true] {
                     let mut observer: Option<&mut dyn Observer> = observed.then_some(&mut seen);
-                    let done = if portable {
-                        integ.advance_grid_portable(steps, &mut observer)
-                    } else {
-                        integ.advance_grid(steps, &mut observer)
-                    };
-                    done.unwrap();
+                    integ.advance_grid(steps, &mut observer).unwrap();
                 }
                 let columns = integ.take_tangent().unwrap().columns;
                 let bits = |z: &State| z.map(f64::to_bits);
@@ -1628,8 +1705,8 @@ mod tests {
         let h = integ.h;
         let terms = integ.taylor_terms(h);
         let mode = integ.mode();
-        let md = integ.mode_data(mode);
-        let exact = md.full.apply(&z0);
+        let (md, steps) = integ.stepping(mode);
+        let exact = steps.full.apply(&z0);
         let series = TaylorSeries::new(&md.a, &z0, terms, Vec::new()).at(h);
         let err = (exact - series).norm() / exact.norm();
         assert!(err < 1e-13, "relative difference {err}");
