@@ -96,8 +96,6 @@ pub struct WindowAccumulator {
     /// The end of the last segment, its powers and their rates, which the next segment
     /// starts from.
     last_end: Option<(State, crate::dynamics::Mode, [Powers; 2])>,
-    /// Whether the processor has AVX2, which the quadrature then runs on.
-    wide: bool,
 }
 
 impl WindowAccumulator {
@@ -111,7 +109,6 @@ impl WindowAccumulator {
             min_normal: f64::INFINITY,
             probe,
             last_end: None,
-            wide: crate::dynamics::wide_registers(),
         }
     }
 
@@ -228,25 +225,6 @@ impl Observer for WindowAccumulator {
     /// of degree 5, so its error per step falls as h⁷ (Simpson's rule on the same points falls
     /// as h⁵ and needed a grid twice as fine to close the energy balance as well).
     fn segment(&mut self, sys: &System, seg: &Segment) {
-        #[cfg(target_arch = "x86_64")]
-        if self.wide {
-            // SAFETY: `wide` is set only where the processor has AVX2.
-            return unsafe { self.segment_avx2(sys, seg) };
-        }
-        self.segment_portable(sys, seg)
-    }
-}
-
-impl WindowAccumulator {
-    /// [`Observer::segment`] on AVX2's wider registers: the same operations in the same order.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn segment_avx2(&mut self, sys: &System, seg: &Segment) {
-        self.segment_portable(sys, seg)
-    }
-
-    #[inline(always)]
-    fn segment_portable(&mut self, sys: &System, seg: &Segment) {
         let [start, start_rate] = match self.last_end {
             Some((z, mode, p)) if z == seg.start && mode == seg.mode => p,
             _ => self.powers(sys, seg.mode, &seg.start, Some(&seg.rates[0])),

@@ -228,7 +228,7 @@ pub enum Start {
 }
 
 /// Whether the processor has AVX2 (the wide registers the steps use where it has them).
-pub(crate) fn wide_registers() -> bool {
+fn wide_registers() -> bool {
     #[cfg(target_arch = "x86_64")]
     return std::arch::is_x86_feature_detected!("avx2");
     #[cfg(not(target_arch = "x86_64"))]
@@ -509,25 +509,9 @@ impl Integrator {
         (self.modes[i].as_ref().expect("built with its steps"), steps)
     }
 
-    /// Builds a mode's grid steps (on AVX2 where the processor has it, as the grid).
+    /// Builds a mode's grid steps.
     #[cold]
     fn build_steps(&mut self, mode: Mode) {
-        #[cfg(target_arch = "x86_64")]
-        if self.wide {
-            // SAFETY: `wide` is set only where the processor has AVX2.
-            return unsafe { self.build_steps_avx2(mode) };
-        }
-        self.build_steps_portable(mode)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn build_steps_avx2(&mut self, mode: Mode) {
-        self.build_steps_portable(mode)
-    }
-
-    #[inline(always)]
-    fn build_steps_portable(&mut self, mode: Mode) {
         let terms = self.taylor_terms(0.5 * self.h);
         let span = 0.5 * self.h;
         self.mode_data(mode);
@@ -709,32 +693,9 @@ impl Integrator {
     }
 
     /// Advances by `duration` (scaled) within the current step on the exact Taylor series,
-    /// handling every event on the way; on AVX2 where the processor has it, as the grid.
+    /// handling every event on the way. (Not on AVX2: its chains of dependent products gain
+    /// nothing from wider registers; measured.)
     fn advance_within_step(
-        &mut self,
-        duration: f64,
-        observer: &mut Option<&mut dyn Observer>,
-    ) -> Result<(), SimError> {
-        #[cfg(target_arch = "x86_64")]
-        if self.wide {
-            // SAFETY: `wide` is set only where the processor has AVX2.
-            return unsafe { self.advance_within_step_avx2(duration, observer) };
-        }
-        self.advance_within_step_portable(duration, observer)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn advance_within_step_avx2(
-        &mut self,
-        duration: f64,
-        observer: &mut Option<&mut dyn Observer>,
-    ) -> Result<(), SimError> {
-        self.advance_within_step_portable(duration, observer)
-    }
-
-    #[inline(always)]
-    fn advance_within_step_portable(
         &mut self,
         duration: f64,
         observer: &mut Option<&mut dyn Observer>,
@@ -958,7 +919,6 @@ impl SparseSystem {
     /// series converges fast (see [`Integrator::taylor_terms`]).
     /// With `shared`, a transition over the same span of another mode, its vertical and drive
     /// blocks are taken from it (they are the same in every mode, to the bit).
-    #[inline(always)]
     fn propagator(&self, span: f64, terms: usize, shared: Option<&Transition>) -> Transition {
         type Row = [f64; system::DIM];
         let unit = |i: usize| -> Row { std::array::from_fn(|j| f64::from(i == j)) };
@@ -1090,7 +1050,6 @@ impl Transition {
     /// order (the dense product's numbers: the structural zeros add nothing): the squarings
     /// that build a mode's steps. With `shared`, the product over the same span of another
     /// mode, the vertical and drive blocks are taken from it.
-    #[inline(always)]
     fn then(&self, other: &Transition, shared: Option<&Transition>) -> Transition {
         let (rows, columns) = (self.square(), other.square());
         let sum = |i: usize, j: usize| {
@@ -1233,14 +1192,20 @@ impl TaylorSeries {
         &self.buffer[..self.len]
     }
 
+    /// The state at `tau`: the even and the odd powers summed by Horner's rule in `tau²` on
+    /// two chains that run side by side, half the dependent steps of one chain in `tau`.
     #[inline(always)]
     fn at(&self, tau: f64) -> State {
         let terms = self.terms();
-        let mut acc = terms[terms.len() - 1];
-        for term in terms.iter().rev().skip(1) {
-            acc = acc * tau + term;
+        let square = tau * tau;
+        let (mut even, mut odd) = (State::zeros(), State::zeros());
+        for pair in terms.chunks(2).rev() {
+            even = even * square + pair[0];
+            if let Some(t) = pair.get(1) {
+                odd = odd * square + t;
+            }
         }
-        acc
+        even + odd * tau
     }
 
     /// The first time in (0, limit] at which `w·z` rises above zero, to rounding; `None` when
@@ -1252,30 +1217,22 @@ impl TaylorSeries {
             *c = w.dot(t);
         }
         let coeffs = &coeffs[..self.len];
-        // Value and derivative by Horner's rule.
-        let g = |tau: f64| {
-            coeffs
-                .iter()
-                .rev()
-                .fold((0.0, 0.0), |(v, d), c| (v * tau + c, d * tau + v))
-        };
-        let mut lo = 0.0;
-        let mut hi = None;
-        if single {
-            hi = Some(limit);
-        }
+        let g = |tau: f64| value_and_slope(coeffs, tau);
+        // The bracket [lo, hi] and the values at its ends.
+        let (mut lo, mut g_lo) = (0.0, coeffs[0]);
+        let mut high = single.then(|| (limit, g(limit).0));
         for i in 1..=ROOT_SAMPLES * usize::from(!single) {
             let t = limit * i as f64 / ROOT_SAMPLES as f64;
-            if g(t).0 > 0.0 {
-                hi = Some(t);
+            let value = g(t).0;
+            if value > 0.0 {
+                high = Some((t, value));
                 break;
             }
-            lo = t;
+            (lo, g_lo) = (t, value);
         }
-        let mut hi = hi?;
+        let (mut hi, g_hi) = high?;
         // Newton's method kept inside the bracket [lo, hi], bisecting when it steps out; it
         // stops once a step no longer moves the estimate. It starts where the chord crosses.
-        let (g_lo, g_hi) = (g(lo).0, g(hi).0);
         let chord = lo + (hi - lo) * (-g_lo / (g_hi - g_lo));
         let mut t = if chord > lo && chord < hi {
             chord
@@ -1307,6 +1264,27 @@ impl TaylorSeries {
         }
         Some(hi)
     }
+}
+
+/// The value and the slope at `t` of the polynomial `Σ c[k]·tᵏ`: Horner's rule in `t²` on
+/// the even and the odd coefficients, each with its derivative, four chains side by side (a
+/// root search is a sequence of these, each waiting on the last).
+#[inline(always)]
+fn value_and_slope(c: &[f64], t: f64) -> (f64, f64) {
+    let s = t * t;
+    let (mut even, mut even_slope, mut odd, mut odd_slope) = (0.0, 0.0, 0.0, 0.0);
+    for pair in c.chunks(2).rev() {
+        even_slope = even_slope * s + even;
+        even = even * s + pair[0];
+        if let Some(c) = pair.get(1) {
+            odd_slope = odd_slope * s + odd;
+            odd = odd * s + c;
+        }
+    }
+    (
+        even + t * odd,
+        2.0 * t * even_slope + odd + 2.0 * s * odd_slope,
+    )
 }
 
 /// The steady guess of a design in SI units ([`Start::SteadyGuess`]): what a warm start's
