@@ -574,11 +574,15 @@ impl Integrator {
         let mut start_values: Option<WatchValues> = None;
         // The rate at the last step's end, in its mode: the next step's start rate.
         let mut start_rate: Option<State> = None;
+        // The state, as the last step left it: read from here, not from `self.z`, whose
+        // stores the processor could not forward to the loads of the next step (a stall of a
+        // tenth of a step's time, measured by sampling).
+        let mut z = self.z;
         for i in 0..count {
             if i % CHECK_EVERY == CHECK_EVERY - 1 {
                 self.check()?;
             }
-            let (h, z0, mode) = (self.h, self.z, self.mode);
+            let (h, z0, mode) = (self.h, z, self.mode);
             let observing = observer.is_some();
             let (md, steps) = self.stepping(mode);
             let (mid, end) = if observing {
@@ -596,6 +600,7 @@ impl Integrator {
                 } else {
                     self.advance_in_halves(v0)?;
                 }
+                z = self.z;
                 start_values = None; // the mode may have changed
                 start_rate = None;
             } else {
@@ -622,6 +627,7 @@ impl Integrator {
                     Self::carry(&mut self.tangent, &steps.full);
                 }
                 self.z = end;
+                z = end;
                 self.step += 1;
                 self.work += 1;
                 start_values = Some(v1);
@@ -1133,22 +1139,32 @@ impl Transition {
     }
 
     // Index loops with constant bounds: the iterator form (`zip(..).skip(1)`) was not inlined
-    // and cost three times the instructions.
+    // and cost three times the instructions. The constant entry of a state is 1, so its column
+    // is added as it is (the same numbers as its product with 1); not reading it also keeps the
+    // processor from loading it with its neighbour, which straddled two stores of the state and
+    // stalled every step (a seventh of a step's time, measured by sampling).
     #[allow(clippy::needless_range_loop)]
     #[inline(always)]
     fn apply(&self, z: &State) -> State {
         let z = z.as_slice();
+        debug_assert_eq!(z[idx::ONE], 1.0);
         let mut h = self.horizontal[0].map(|c| c * z[0]);
-        for j in 1..system::DIM {
+        for j in 1..idx::ONE {
             for i in 0..4 {
                 h[i] += self.horizontal[j][i] * z[j];
             }
         }
+        for i in 0..4 {
+            h[i] += self.horizontal[idx::ONE][i];
+        }
         let mut v = self.vertical[0].map(|c| c * z[idx::V]);
-        for j in 1..5 {
+        for j in 1..4 {
             for i in 0..2 {
                 v[i] += self.vertical[j][i] * z[idx::V + j];
             }
+        }
+        for i in 0..2 {
+            v[i] += self.vertical[4][i];
         }
         let (c, s) = (z[idx::C], z[idx::S]);
         let d = &self.drive;
@@ -1161,7 +1177,7 @@ impl Transition {
             v[1],
             d[0][0] * c + d[1][0] * s,
             d[0][1] * c + d[1][1] * s,
-            z[idx::ONE],
+            1.0,
         ])
     }
 }
