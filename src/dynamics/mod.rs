@@ -591,9 +591,16 @@ impl Integrator {
             } else {
                 (None, steps.full.apply(&z0))
             };
-            let v0 = start_values.unwrap_or_else(|| md.watch.values(&z0));
+            // Matches, not closures: a closure is compiled apart, without the AVX2 of the loop.
+            let v0 = match start_values {
+                Some(v) => v,
+                None => md.watch.values(&z0),
+            };
             let v1 = md.watch.values(&end);
-            let middle = mid.map(|m| md.watch.values(&m));
+            let middle = match mid {
+                Some(m) => Some(md.watch.values(&m)),
+                None => None,
+            };
             if md.may_fire(&v0, middle.as_ref(), &v1, h) {
                 if observing {
                     self.advance_within_step(h, observer)?;
@@ -614,7 +621,13 @@ impl Integrator {
                         start: z0,
                         mid,
                         end,
-                        rates: [start_rate.unwrap_or_else(|| a.apply(&z0)), end_rate],
+                        rates: [
+                            match start_rate {
+                                Some(rate) => rate,
+                                None => a.apply(&z0),
+                            },
+                            end_rate,
+                        ],
                     };
                     obs.segment(&self.system, &seg);
                     start_rate = Some(end_rate);
