@@ -88,6 +88,7 @@ const CHECK_EVERY: u64 = 256;
 
 /// Most event functionals of one mode (both contacts stuck: two each, and lift-off).
 const MAX_EVENTS: usize = 5;
+const _: () = assert!(MAX_EVENTS == 5, "ModeData::may_fire takes the largest of five lanes");
 /// Rows of [`ModeData::watch`]: the functionals, then their time derivatives, each block
 /// [`MAX_EVENTS`] rows long and padded with zeros (a zero row never fires, so the step's quiet
 /// test runs over a fixed length, unrolled, and all rows are summed at once in wide registers).
@@ -155,19 +156,19 @@ impl ModeData {
     ) -> bool {
         let third = h / 3.0;
         // The Bézier hull of the cubic: if no control point is positive, nothing can fire.
-        // (Comparisons joined without branches over fixed indices, which the compiler
-        // vectorises.)
-        let mut quiet = true;
-        for j in 0..MAX_EVENTS {
-            let (g0, d0, g1, d1) = (v0[j], v0[MAX_EVENTS + j], v1[j], v1[MAX_EVENTS + j]);
-            quiet &=
-                (g0 <= 0.0) & (g1 <= 0.0) & (g0 + d0 * third <= 0.0) & (g1 - d1 * third <= 0.0);
-        }
+        // The largest control point and midpoint value over fixed indices, lane by lane and
+        // then across, which the compiler vectorises; one comparison ends it. (A NaN makes
+        // no event fire on either path.)
         let middle = mid.unwrap_or(&[0.0; 2 * MAX_EVENTS]);
-        for g in &middle[..MAX_EVENTS] {
-            quiet &= *g <= 0.0;
-        }
-        if quiet {
+        let top: [f64; MAX_EVENTS] = std::array::from_fn(|j| {
+            let (g0, d0, g1, d1) = (v0[j], v0[MAX_EVENTS + j], v1[j], v1[MAX_EVENTS + j]);
+            larger(
+                larger(larger(g0, g1), larger(g0 + d0 * third, g1 - d1 * third)),
+                middle[j],
+            )
+        });
+        let top = larger(larger(top[0], top[1]), larger(larger(top[2], top[3]), top[4]));
+        if top <= 0.0 {
             return false;
         }
         let (g0, d0) = v0.split_at(MAX_EVENTS);
@@ -865,6 +866,17 @@ impl Tangent {
                 *v -= (before[i] - after[i]) * moved;
             }
         }
+    }
+}
+
+/// The larger of two numbers, as the processor's maximum computes it (the second when either
+/// is NaN), without `f64::max`'s extra handling of NaN.
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 
