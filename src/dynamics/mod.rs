@@ -88,7 +88,10 @@ const CHECK_EVERY: u64 = 256;
 
 /// Most event functionals of one mode (both contacts stuck: two each, and lift-off).
 const MAX_EVENTS: usize = 5;
-const _: () = assert!(MAX_EVENTS == 5, "ModeData::may_fire takes the largest of five lanes");
+const _: () = assert!(
+    MAX_EVENTS == 5,
+    "ModeData::may_fire takes the largest of five lanes"
+);
 /// Rows of [`ModeData::watch`]: the functionals, then their time derivatives, each block
 /// [`MAX_EVENTS`] rows long and padded with zeros (a zero row never fires, so the step's quiet
 /// test runs over a fixed length, unrolled, and all rows are summed at once in wide registers).
@@ -167,7 +170,10 @@ impl ModeData {
                 middle[j],
             )
         });
-        let top = larger(larger(top[0], top[1]), larger(larger(top[2], top[3]), top[4]));
+        let top = larger(
+            larger(top[0], top[1]),
+            larger(larger(top[2], top[3]), top[4]),
+        );
         if top <= 0.0 {
             return false;
         }

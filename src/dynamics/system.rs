@@ -266,10 +266,13 @@ impl System {
             a[(idx::UD, j)] = aux_row[j];
             a[(idx::VD, j)] = vertical_row[j];
         }
+        // Most entries are zero, and stay so without the divisions.
         let mut scaled = Matrix::zeros();
         for i in 0..DIM {
             for j in 0..DIM {
-                scaled[(i, j)] = a[(i, j)] * self.scale[i] / self.scale[j] * self.time_unit;
+                if a[(i, j)] != 0.0 {
+                    scaled[(i, j)] = a[(i, j)] * self.scale[i] / self.scale[j] * self.time_unit;
+                }
             }
         }
         scaled
