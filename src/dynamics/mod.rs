@@ -604,6 +604,7 @@ impl Integrator {
                 None => md.watch.values(&z0),
             };
             let v1 = md.watch.values(&end);
+            #[allow(clippy::manual_map)] // a closure would be compiled without AVX2
             let middle = match mid {
                 Some(m) => Some(md.watch.values(&m)),
                 None => None,
@@ -1776,7 +1777,9 @@ mod tests {
         let contacts = [Contact::Stuck, Contact::Forward, Contact::Backward];
         for design in &designs {
             let integ = Integrator::new(design, Start::SteadyGuess);
-            let z = State::from_fn(|i, _| (i as f64 + 0.5).sin() * 10f64.powi(i as i32 - 4));
+            // Any state, its constant entry 1 as in every state ([`Transition::apply`]).
+            let mut z = State::from_fn(|i, _| (i as f64 + 0.5).sin() * 10f64.powi(i as i32 - 4));
+            z[idx::ONE] = 1.0;
             let span = 0.5 * integ.h;
             for main in contacts.iter().chain([&Contact::Lifted]) {
                 for aux in contacts {
