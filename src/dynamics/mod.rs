@@ -621,32 +621,9 @@ impl Integrator {
             } else {
                 if let Some(obs) = observer.as_deref_mut() {
                     let mid = mid.expect("computed when observing");
-                    let a = &self.modes[mode.index()].as_ref().expect("filled above").a;
-                    let end_rate = a.apply(&end);
-                    let seg = Segment {
-                        mode,
-                        duration: h * self.system.time_unit,
-                        start: z0,
-                        mid,
-                        end,
-                        rates: [
-                            match start_rate {
-                                Some(rate) => rate,
-                                None => a.apply(&z0),
-                            },
-                            end_rate,
-                        ],
-                    };
-                    obs.segment(&self.system, &seg);
-                    start_rate = Some(end_rate);
+                    start_rate = Some(self.observe_step(obs, mode, [z0, mid, end], start_rate));
                 }
-                let steps = self.steps[mode.index()].as_ref().expect("filled above");
-                if observing {
-                    Self::carry(&mut self.tangent, &steps.half);
-                    Self::carry(&mut self.tangent, &steps.half);
-                } else {
-                    Self::carry(&mut self.tangent, &steps.full);
-                }
+                self.carry_step(mode, observing);
                 self.z = end;
                 z = end;
                 self.step += 1;
@@ -655,6 +632,47 @@ impl Integrator {
             }
         }
         self.check()
+    }
+
+    /// Hands the observer a grid step without events in `mode` (start, midpoint, end) and
+    /// returns the rate at its end, the next step's start rate (`start_rate`, when known).
+    #[inline(always)]
+    fn observe_step(
+        &self,
+        obs: &mut dyn Observer,
+        mode: Mode,
+        [start, mid, end]: [State; 3],
+        start_rate: Option<State>,
+    ) -> State {
+        let a = &self.modes[mode.index()].as_ref().expect("built").a;
+        let end_rate = a.apply(&end);
+        let start_rate = match start_rate {
+            Some(rate) => rate,
+            None => a.apply(&start),
+        };
+        let seg = Segment {
+            mode,
+            duration: self.h * self.system.time_unit,
+            start,
+            mid,
+            end,
+            rates: [start_rate, end_rate],
+        };
+        obs.segment(&self.system, &seg);
+        end_rate
+    }
+
+    /// Carries the tangent, if any, through a grid step without events in `mode`, in the two
+    /// halves an observed step was taken in, or whole.
+    #[inline(always)]
+    fn carry_step(&mut self, mode: Mode, in_halves: bool) {
+        let steps = self.steps[mode.index()].as_ref().expect("built");
+        if in_halves {
+            Self::carry(&mut self.tangent, &steps.half);
+            Self::carry(&mut self.tangent, &steps.half);
+        } else {
+            Self::carry(&mut self.tangent, &steps.full);
+        }
     }
 
     /// A step with a possible event, unobserved: each half is taken exactly with the half-step
