@@ -88,10 +88,6 @@ const CHECK_EVERY: u64 = 256;
 
 /// Most event functionals of one mode (both contacts stuck: two each, and lift-off).
 const MAX_EVENTS: usize = 5;
-const _: () = assert!(
-    MAX_EVENTS == 5,
-    "ModeData::may_fire takes the largest of five lanes"
-);
 /// Rows of [`ModeData::watch`]: the functionals, then their time derivatives, each block
 /// [`MAX_EVENTS`] rows long and padded with zeros (a zero row never fires, so the step's quiet
 /// test runs over a fixed length, unrolled, and all rows are summed at once in wide registers).
@@ -137,9 +133,9 @@ struct ModeData {
     watch: Watch,
 }
 
-/// A mode's exact steps on the grid: half a step and a whole one. Built only for a mode the
-/// motion stays in for a grid step or half of one: a mode entered and left within a step (a
-/// brief stick, the modes of a first period's transient) needs only its series.
+/// A mode's exact steps on the grid: half a step and a whole one. Built only for a mode a grid
+/// step (or its second half) starts in: a mode entered and left within a step (a brief stick,
+/// the modes of a first period's transient) needs only its series.
 struct Steps {
     half: Transition,
     full: Transition,
@@ -170,11 +166,7 @@ impl ModeData {
                 middle[j],
             )
         });
-        let top = larger(
-            larger(top[0], top[1]),
-            larger(larger(top[2], top[3]), top[4]),
-        );
-        if top <= 0.0 {
+        if top.into_iter().fold(f64::NEG_INFINITY, larger) <= 0.0 {
             return false;
         }
         let (g0, d0) = v0.split_at(MAX_EVENTS);
@@ -686,7 +678,10 @@ impl Integrator {
             let (z0, mode) = (self.z, self.mode);
             let (md, steps) = self.stepping(mode);
             let end = steps.half.apply(&z0);
-            let start = v0.take().unwrap_or_else(|| md.watch.values(&z0));
+            let start = match v0.take() {
+                Some(v) => v,
+                None => md.watch.values(&z0),
+            };
             let v1 = md.watch.values(&end);
             if md.may_fire(&start, None, &v1, half) {
                 self.advance_within_step(half, &mut None)?;
