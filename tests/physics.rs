@@ -2,9 +2,9 @@
 //! force, the energy balance, convergence and independence of the window and the start.
 
 use std::f64::consts::PI;
-use stickslip::dynamics::{steady_min_normal_force, Start};
+use stickslip::dynamics::{steady_min_normal_force, SimError, Start};
 use stickslip::fixtures::{heavy, paper_box as box_designs};
-use stickslip::metrics::{evaluate, evaluate_from, evaluate_keeping_state, Evaluation};
+use stickslip::metrics::{evaluate, evaluate_from, evaluate_keeping_state, EvalError, Evaluation};
 use stickslip::trace::time_response;
 use stickslip::Design;
 
@@ -313,4 +313,19 @@ fn almost_no_friction_is_never_called_steady_on_a_small_change() {
     d.simulation.max_steps = 100_000.0;
     let result = evaluate(&d);
     assert!(result.is_err(), "{result:?}");
+}
+
+/// Nor at the default work limit: there the drift's Jacobian rate, 1 − 3e-9, came out above 1
+/// by rounding, which dropped the refused step's bound, and the plain rule stopped after
+/// 155,391 periods on v̄ 0.0731 mm/s, 8 % off the 0.0792 that μ = 1e-4 settles at. A rate above
+/// 1 by rounding alone now leaves the bound standing.
+#[test]
+fn almost_no_friction_is_not_called_steady_at_the_default_work_limit() {
+    let mut d = Design::table4();
+    d.robot.friction_coefficient = 1e-9;
+    let result = evaluate(&d);
+    assert!(
+        matches!(result, Err(EvalError::Sim(SimError::StepLimit { .. }))),
+        "{result:?}"
+    );
 }

@@ -20,6 +20,10 @@ use nalgebra::{Matrix3, Vector3};
 const MAX_FAILURES: u32 = 1;
 /// The largest step, relative to the last plain change, believed.
 const MAX_JUMP: f64 = 100.0;
+/// How far above 1 a spectral radius may be by rounding alone (a mode that neither grows nor
+/// contracts, or contracts by less than rounding can tell, as the drift under almost no
+/// friction): above it the map has no attracting fixed point.
+const NEUTRAL: f64 = 1e-6;
 /// The largest change of the vertical part (v, v̇) over a period, in the point's units, for the
 /// vertical motion to count as periodic (it starts exactly so, and then changes by rounding).
 const VERTICAL_STEADY: f64 = 1e-12;
@@ -141,9 +145,11 @@ impl Newton {
         };
         // With no attracting fixed point a refused step says nothing of what is left (a
         // period-2 orbit is the plain rule's to find); a vertical motion unsteady by rounding
-        // leaves the last one standing.
+        // leaves the last one standing, and so does a rate above 1 by rounding alone: under
+        // almost no friction the drift's rate, 1 − 3e-9, came out 1 + 1.3e-9 after 155,391
+        // periods, and the plain rule then called the start's drift steady.
         let attracting = self.rate < 1.0;
-        if steady_vertical && !attracting {
+        if steady_vertical && self.rate > 1.0 + NEUTRAL {
             self.refused = None;
         }
         let usable = self.failures < MAX_FAILURES && attracting && steady_vertical;
