@@ -256,13 +256,19 @@ fn fastest_rate(system: &System, design: &Design) -> f64 {
     (rate(reduced).max(rate(r.vertical_mass)) / system.omega_horizontal).max(1.0)
 }
 
+/// The relative truncation of a series exact to rounding.
+const EXACT: f64 = 1e-16;
 /// Most terms of the Taylor series of a step.
 const MAX_TAYLOR_TERMS: usize = 40;
 /// The tangent's series over a partial step stops at this relative truncation, not at
 /// rounding: Newton needs the Jacobian far less exactly than the state (an error ε in J makes
-/// each step's error ε of the last, and moves the distance-left estimate by ε of itself), and
-/// the shorter series saves 2 % of an evaluation.
-const TANGENT_ACCURACY: f64 = 1e-11;
+/// each step's error ε of the last, and moves the distance-left estimate by ε of itself). At
+/// 1e-11 the shorter series saved 2 % of an evaluation, at 1e-7 another 2.4 % (box designs,
+/// paired runs), with the same settling periods.
+const TANGENT_ACCURACY: f64 = 1e-7;
+/// The loosest truncation an event step's series may be given ([`Integrator::set_event_accuracy`]):
+/// event times stay within about this (relative) of the exact ones whatever the tolerance.
+const LOOSEST_EVENT_ACCURACY: f64 = 1e-6;
 /// `1/k` for the series' terms (entry 0 unused): a product where a division would cost more.
 const RECIPROCALS: [f64; MAX_TAYLOR_TERMS + 1] = {
     let mut table = [0.0; MAX_TAYLOR_TERMS + 1];
@@ -309,6 +315,9 @@ pub struct Integrator {
     /// Whether the processor has AVX2: the steps then run on its wider registers, the same
     /// operations in the same order (tests compare both to the bit).
     wide: bool,
+    /// The relative truncation of an event step's series (rounding unless settling asks for
+    /// less, [`Integrator::set_event_accuracy`]).
+    event_accuracy: f64,
 }
 
 impl Integrator {
@@ -350,6 +359,7 @@ impl Integrator {
             cancel: None,
             tangent: None,
             wide: wide_registers(),
+            event_accuracy: EXACT,
         }
     }
 
@@ -464,7 +474,16 @@ impl Integrator {
 
     /// Taylor terms that make the series exact to rounding over `span` (scaled).
     fn taylor_terms(&self, span: f64) -> usize {
-        self.taylor_terms_within(span, 1e-16)
+        self.taylor_terms_within(span, EXACT)
+    }
+
+    /// Sets the relative truncation of the event steps' series (`None`: rounding, the
+    /// default), between rounding and [`LOOSEST_EVENT_ACCURACY`]. Settling's periods ask for a
+    /// share of its tolerance ([`crate::metrics::settle`]); the grid's steps stay exact.
+    pub fn set_event_accuracy(&mut self, accuracy: Option<f64>) {
+        self.event_accuracy = accuracy
+            .unwrap_or(EXACT)
+            .clamp(EXACT, LOOSEST_EVENT_ACCURACY);
     }
 
     /// Taylor terms that make the series' truncation below `within` (relative) over `span`.
@@ -745,7 +764,7 @@ impl Integrator {
         while remaining > 0.0 {
             let mode = self.mode;
             let z0 = self.z;
-            let terms = self.taylor_terms(remaining);
+            let terms = self.taylor_terms_within(remaining, self.event_accuracy);
             self.mode_data(mode);
             let buffer = std::mem::take(&mut self.series_buffer);
             let md = &self.modes[mode.index()].as_ref().expect("filled above");

@@ -10,14 +10,21 @@
 //!
 //! A step is not taken when the map has no attracting fixed point (an eigenvalue of J outside
 //! the unit circle, as before a period doubling: plain iteration decides where the motion goes),
-//! when the vertical motion is not yet steady, or when it would jump far beyond the last change;
-//! after `MAX_FAILURES` steps that failed to reduce the residual, none is taken for the run.
+//! when the vertical motion is not yet steady, or when it would jump far beyond the last change.
+//! A step that failed to reduce the residual (far from the steady state the event sequence
+//! changes from period to period, and the map is not smooth there) is undone, and steps pause
+//! until plain periods have brought the residual to a tenth of the one it was taken from;
+//! after `MAX_FAILURES` failures none is taken for the run.
 
 use super::anderson::{spectral_radius, Point};
 use nalgebra::{Matrix3, Vector3};
 
 /// Steps that failed to reduce the residual before Newton is given up for the run.
-const MAX_FAILURES: u32 = 1;
+const MAX_FAILURES: u32 = 3;
+/// After a failed step, steps resume once plain periods have brought the residual below this
+/// share of the residual the failed step was taken from: far from the steady state the event
+/// sequence changes from period to period and the map is not smooth, nearer it is.
+const RESUME: f64 = 0.1;
 /// The largest step, relative to the last plain change, believed.
 const MAX_JUMP: f64 = 100.0;
 /// How far above 1 a spectral radius may be by rounding alone (a mode that neither grows nor
@@ -27,6 +34,59 @@ const NEUTRAL: f64 = 1e-6;
 /// The largest change of the vertical part (v, v̇) over a period, in the point's units, for the
 /// vertical motion to count as periodic (it starts exactly so, and then changes by rounding).
 const VERTICAL_STEADY: f64 = 1e-12;
+
+/// Within this of 1 the spectral radius is taken from the Schur decomposition rather than
+/// the characteristic cubic's roots.
+const CUBIC_MARGIN: f64 = 1e-3;
+/// The least discriminant of the characteristic cubic, relative to the sixth power of the
+/// matrix's largest entry, for its roots to count as well separated.
+const SEPARATION: f64 = 1e-6;
+
+/// The spectral radius of the 3×3 Jacobian: from the roots of its characteristic cubic
+/// (a few operations, a tenth of the Schur decomposition's time), or from the Schur
+/// decomposition ([`spectral_radius`]) where the cubic's roots lose digits, when two
+/// eigenvalues nearly coincide, and where it decides, near 1 (whether the map attracts, and
+/// [`NEUTRAL`]).
+fn rate_of(j: &Matrix3<f64>) -> Option<f64> {
+    cubic_rate(j)
+        .filter(|r| (r - 1.0).abs() > CUBIC_MARGIN)
+        .or_else(|| spectral_radius(*j))
+}
+
+/// The largest root magnitude of `λ³ − t·λ² + m·λ − d` (t the trace, m the sum of the
+/// principal minors, d the determinant) by Cardano's formula on the depressed cubic, or
+/// `None` when its discriminant is too near zero for the roots to be well separated.
+fn cubic_rate(j: &Matrix3<f64>) -> Option<f64> {
+    let t = j.trace();
+    let minor = |a: usize, b: usize| j[(a, a)] * j[(b, b)] - j[(a, b)] * j[(b, a)];
+    let m = minor(0, 1) + minor(0, 2) + minor(1, 2);
+    let d = j.determinant();
+    // λ = μ + t/3: μ³ + p·μ + q = 0.
+    let shift = t / 3.0;
+    let p = m - t * shift;
+    let q = -2.0 * shift * shift * shift + m * shift - d;
+    let scale = j.amax().max(f64::MIN_POSITIVE);
+    let discriminant = 0.25 * q * q + p * p * p / 27.0;
+    if !discriminant.is_finite() || discriminant.abs() <= SEPARATION * scale.powi(6) {
+        return None;
+    }
+    if discriminant > 0.0 {
+        // One real root and a complex pair.
+        // u from the sum without cancellation, v = −p/(3u) (u·v = −p/3).
+        let u = (-0.5 * q - discriminant.sqrt().copysign(q)).cbrt();
+        let v = if u == 0.0 { 0.0 } else { -p / (3.0 * u) };
+        let real = u + v + shift;
+        let pair_re = -0.5 * (u + v) + shift;
+        let pair_im = 0.75f64.sqrt() * (u - v);
+        return Some(real.abs().max(pair_re.hypot(pair_im)));
+    }
+    // Three real roots.
+    let radius = 2.0 * (-p / 3.0).sqrt();
+    let angle = ((3.0 * q / (p * radius)).clamp(-1.0, 1.0)).acos() / 3.0;
+    let roots = (0..3)
+        .map(|k| radius * (angle - 2.0 * std::f64::consts::PI * k as f64 / 3.0).cos() + shift);
+    Some(roots.map(f64::abs).fold(0.0, f64::max))
+}
 
 /// A Newton step and what it says of the period just run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,6 +141,8 @@ pub struct Newton {
     /// residual: the step should be undone (settling goes back to where it was taken).
     pub rejected: bool,
     failures: u32,
+    /// After a failed step, the residual below which steps resume (`None`: not paused).
+    resume_below: Option<f64>,
     /// Spectral radius of the last period's Jacobian: the contraction per period of the map's
     /// slowest mode (0 until known, and while the vertical motion is not yet periodic).
     pub rate: f64,
@@ -107,9 +169,23 @@ impl Newton {
         self.rejected = false;
     }
 
-    /// Whether steps are still taken (none has failed to reduce the residual).
+    /// Whether steps are taken now: fewer than `MAX_FAILURES` have failed to reduce the
+    /// residual, and none since the residual last fell below `RESUME` of the failed one's.
     pub fn active(&self) -> bool {
-        self.failures < MAX_FAILURES
+        self.failures < MAX_FAILURES && self.resume_below.is_none()
+    }
+
+    /// Records a plain period (no step proposed, no tangent carried) from `y` to `gy`
+    /// while steps are paused after a failure: they resume once its residual is low enough.
+    pub fn plain_period(&mut self, y: &Point, gy: &Point) {
+        let Some(below) = self.resume_below else {
+            return;
+        };
+        let size = Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2]).norm();
+        if size < below {
+            self.resume_below = None;
+            self.last_residual = size;
+        }
     }
 
     /// Records a period that started at `y` and ended at `gy`, the map's Jacobian there being
@@ -131,6 +207,7 @@ impl Newton {
         self.rejected = self.last_step.is_some() && !reduced;
         if self.rejected {
             self.failures += 1;
+            self.resume_below = Some(RESUME * self.last_residual);
         }
         self.last_residual = size;
         let last_step = self.last_step.take();
@@ -140,7 +217,7 @@ impl Newton {
         let vertical = (gy[3] - y[3]).abs().max((gy[4] - y[4]).abs());
         let steady_vertical = vertical <= VERTICAL_STEADY;
         self.rate = match steady_vertical {
-            true => spectral_radius(*jacobian).unwrap_or(f64::INFINITY),
+            true => rate_of(jacobian).unwrap_or(f64::INFINITY),
             false => 0.0,
         };
         // With no attracting fixed point a refused step says nothing of what is left (a
@@ -152,7 +229,7 @@ impl Newton {
         if steady_vertical && self.rate > 1.0 + NEUTRAL {
             self.refused = None;
         }
-        let usable = self.failures < MAX_FAILURES && attracting && steady_vertical;
+        let usable = self.active() && attracting && steady_vertical;
         if !usable {
             return None;
         }
@@ -194,6 +271,77 @@ mod tests {
         jacobian[(2, 1)] += 0.2 * e[0];
         let point = [next[0] + 1.0, next[1] + 2.0, next[2] - 1.0, 0.25, 0.5];
         (point, jacobian)
+    }
+
+    #[test]
+    fn a_failed_step_pauses_steps_until_the_residual_falls_to_a_tenth() {
+        let mut newton = Newton::default();
+        let stable = Matrix3::from_diagonal(&Vector3::new(0.5, 0.5, 0.1));
+        let none = Vector3::zeros();
+        let point = |x: f64| [x, 0.0, 0.0, 0.0, 0.0];
+        let fail = |newton: &mut Newton, residual: f64| {
+            // A step, then a period after it with a larger residual.
+            assert!(newton
+                .propose(&point(0.0), &point(residual), &stable, &none)
+                .is_some());
+            assert_eq!(
+                newton.propose(&point(0.0), &point(2.0 * residual), &stable, &none),
+                None
+            );
+            assert!(newton.rejected && !newton.active());
+        };
+        fail(&mut newton, 1e-2);
+        // Plain periods: a residual of 5e-3 is not a tenth of 1e-2, one of 9e-4 is.
+        newton.plain_period(&point(0.0), &point(5e-3));
+        assert!(!newton.active());
+        newton.plain_period(&point(0.0), &point(9e-4));
+        assert!(newton.active());
+        fail(&mut newton, 9e-4);
+        newton.plain_period(&point(0.0), &point(1e-5));
+        fail(&mut newton, 1e-5);
+        // The third failure ends steps for the run.
+        newton.plain_period(&point(0.0), &point(1e-9));
+        assert!(!newton.active());
+        assert_eq!(
+            newton.propose(&point(0.0), &point(1e-9), &stable, &none),
+            None
+        );
+    }
+
+    #[test]
+    fn the_cubic_rate_agrees_with_the_schur_decomposition() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (mut cubic, mut schur) = (0, 0);
+        for _ in 0..2000 {
+            let j = Matrix3::from_fn(|_, _| next());
+            let exact = spectral_radius(j).unwrap();
+            let fast = rate_of(&j).unwrap();
+            assert!(
+                (fast - exact).abs() <= 1e-12 * exact.max(1.0),
+                "{j}: {fast} {exact}"
+            );
+            match cubic_rate(&j) {
+                Some(_) => cubic += 1,
+                None => schur += 1,
+            }
+        }
+        assert!(
+            cubic > 1950,
+            "the cubic decides most ({cubic}; Schur {schur})"
+        );
+        // A double eigenvalue and a rotation by 0.9: the decomposition's.
+        let double = Matrix3::new(0.5, 1.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.1);
+        assert_eq!(cubic_rate(&double), None);
+        assert!((rate_of(&double).unwrap() - 0.5).abs() < 1e-12);
+        let (c, s) = (0.9 * 0.3f64.cos(), 0.9 * 0.3f64.sin());
+        let rotation = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 0.2);
+        assert!((cubic_rate(&rotation).unwrap() - 0.9).abs() < 1e-14);
     }
 
     #[test]
