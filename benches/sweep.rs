@@ -1,6 +1,7 @@
 //! Warm starts along sweeps and the planner: the paper's frequency × amplitude sweep (61 × 8
-//! around Table 4) in warm chains against `--cold` starts, and `plan --velocity 0.05mm/s` warm
-//! against `--cold`, in the same run on the same machine with the ratio.
+//! around Table 4) in warm chains against `--cold` starts and against the settling before
+//! issue 13 (plain periods from the steady guess), and `plan --velocity 0.05mm/s` warm against
+//! `--cold`, in the same run on the same machine with the ratio.
 //!
 //! `cargo bench --bench sweep` (`SWEEP_BENCH_PAIRS=n` pairs each, default 7 for the sweep and 3
 //! for the plan). The two methods run in turn, warm then cold, and the ratio is taken pair by
@@ -11,7 +12,7 @@ use rayon::prelude::*;
 use std::hint::black_box;
 use std::time::Instant;
 use stickslip::dynamics::{Start, State};
-use stickslip::metrics::{evaluate, evaluate_keeping_state};
+use stickslip::metrics::{evaluate, evaluate_keeping_state, evaluate_with, Settle};
 use stickslip::plan::{plan, Limits};
 use stickslip::sweep::{run_rows, Axis, Options, Row, Starts};
 use stickslip::Design;
@@ -70,10 +71,9 @@ fn pairs(default: usize) -> usize {
         .unwrap_or(default)
 }
 
-/// The floor of any warm start: every point of the grid from its own steady state (computed
-/// beforehand, untimed) against the cold start, in parallel over the points.
-fn exact_start_row(axes: &[Axis]) {
-    let designs: Vec<Design> = stickslip::sweep::grid(axes)
+/// The grid's designs: Table 4 at each (amplitude, frequency).
+fn grid_designs(axes: &[Axis]) -> Vec<Design> {
+    stickslip::sweep::grid(axes)
         .iter()
         .map(|p| {
             let mut d = Design::table4();
@@ -81,7 +81,36 @@ fn exact_start_row(axes: &[Axis]) {
             d.set("frequency", p[1]).unwrap();
             d
         })
-        .collect();
+        .collect()
+}
+
+/// The warm sweep against the method before issue 13, kept as [`Settle::Plain`]: every point
+/// from the steady guess, settled period by period, in parallel over the points.
+fn plain_baseline_row(axes: &[Axis]) {
+    let designs = grid_designs(axes);
+    let plain = || -> Vec<u64> {
+        designs
+            .par_iter()
+            .map(|d| {
+                evaluate_with(d, Start::SteadyGuess, Settle::Plain)
+                    .unwrap()
+                    .settle_periods
+            })
+            .collect()
+    };
+    let periods = plain().iter().sum::<u64>() as f64 / designs.len() as f64;
+    let (w, c, r) = paired(
+        pairs(7),
+        &mut || drop(black_box(sweep(axes, Starts::Warm))),
+        &mut || drop(black_box(plain())),
+    );
+    println!("| the warm sweep against plain settling from the steady guess (the method before issue 13) | {w:.3} | {c:.3} ({periods:.2} a point) | {r:.2}x |");
+}
+
+/// The floor of any warm start: every point of the grid from its own steady state (computed
+/// beforehand, untimed) against the cold start, in parallel over the points.
+fn exact_start_row(axes: &[Axis]) {
+    let designs = grid_designs(axes);
     let steady: Vec<State> = designs
         .par_iter()
         .map(|d| evaluate_keeping_state(d, Start::SteadyGuess).unwrap().1)
@@ -137,6 +166,7 @@ fn main() {
         "| sweep frequency-amplitude (61 × 8) | {w:.3} ({pw:.2} a point) | {c:.3} ({pc:.2} a point) | {r:.2}x |"
     );
     exact_start_row(&axes);
+    plain_baseline_row(&axes);
     let base = Design::table4();
     let warm = Limits::default();
     let cold = Limits {
