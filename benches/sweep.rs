@@ -88,23 +88,25 @@ fn grid_designs(axes: &[Axis]) -> Vec<Design> {
 /// from the steady guess, settled period by period, in parallel over the points.
 fn plain_baseline_row(axes: &[Axis]) {
     let designs = grid_designs(axes);
-    let plain = || -> Vec<u64> {
-        designs
-            .par_iter()
-            .map(|d| {
-                evaluate_with(d, Start::SteadyGuess, Settle::Plain)
-                    .unwrap()
-                    .settle_periods
-            })
-            .collect()
-    };
-    let periods = plain().iter().sum::<u64>() as f64 / designs.len() as f64;
+    // Mean settling periods and failures, from the first (unmeasured) run.
+    let mut seen: Option<(f64, usize)> = None;
     let (w, c, r) = paired(
         pairs(7),
         &mut || drop(black_box(sweep(axes, Starts::Warm))),
-        &mut || drop(black_box(plain())),
+        &mut || {
+            let settled: Vec<u64> = designs
+                .par_iter()
+                .filter_map(|d| evaluate_with(d, Start::SteadyGuess, Settle::Plain).ok())
+                .map(|e| e.settle_periods)
+                .collect();
+            seen.get_or_insert((
+                settled.iter().sum::<u64>() as f64 / settled.len().max(1) as f64,
+                designs.len() - settled.len(),
+            ));
+        },
     );
-    println!("| the warm sweep against plain settling from the steady guess (the method before issue 13) | {w:.3} | {c:.3} ({periods:.2} a point) | {r:.2}x |");
+    let (periods, failed) = seen.unwrap_or((f64::NAN, 0));
+    println!("| the warm sweep against plain settling from the steady guess (the method before issue 13) | {w:.3} | {c:.3} ({periods:.2} a point, {failed} failed) | {r:.2}x |");
 }
 
 /// The floor of any warm start: every point of the grid from its own steady state (computed

@@ -493,9 +493,10 @@ pub struct Settling {
 }
 
 /// The event steps' series in a settling period are truncated at this share of the settling
-/// tolerance instead of at rounding (inexact Newton: a period that only leads to the next one
-/// needs its end to a small share of what is left, not to rounding). The state settling
-/// leaves is then off the exact map's fixed point by about this share of the tolerance, far
+/// tolerance (times `1 − ρ` where the map's rate ρ is known, [`Settler::truncation`]) instead
+/// of at rounding: a period that only leads to the next one needs its end to a small share of
+/// what is left, not to rounding (inexact Newton). The state settling leaves is then off the
+/// exact map's fixed point by about this share of the tolerance per event step of a period, far
 /// below what the tolerance itself allows; the window is exact. 3.6 % less time on the box
 /// designs (paired runs), the same settling periods and the same accuracy against the refined
 /// reference.
@@ -580,7 +581,12 @@ impl Settler {
             history: [None, None],
             transients: [Transient::default(); 2],
             anderson: (method != Settle::Plain).then(Anderson::default),
-            newton: (method == Settle::Newton).then(|| Newton::new(0.1 * s.settle_tolerance)),
+            newton: (method == Settle::Newton).then(|| {
+                Newton::new(
+                    0.1 * s.settle_tolerance,
+                    SETTLING_ACCURACY * s.settle_tolerance,
+                )
+            }),
             periods: 0,
             jumped: false,
             speculate: method == Settle::Newton,
@@ -616,7 +622,7 @@ impl Settler {
         if self.newton.as_ref().is_some_and(Newton::active) {
             integ.start_tangent();
         }
-        integ.set_event_accuracy(Some(self.tolerance * SETTLING_ACCURACY));
+        integ.set_event_accuracy(Some(self.truncation()));
         let period = integ.advance_periods(1, None);
         integ.set_event_accuracy(None);
         period?;
@@ -719,16 +725,30 @@ impl Settler {
         n.propose(&y, &gy, &jacobian, &advance)
     }
 
-    /// The plain stopping rule on the period that ended at fingerprint `now`: the lag (0 or 1)
-    /// at which it is steady, if any.
-    fn plain_test(&mut self, now: &[f64; 6]) -> Option<u64> {
-        let floor = self
-            .newton
+    /// The map's slowest contraction rate per period as far as it is known: Newton's (the
+    /// spectral radius of the last Jacobian) while it takes steps, else Anderson's secant
+    /// estimate; 0 when neither knows it.
+    fn known_rate(&self) -> f64 {
+        self.newton
             .as_ref()
             .filter(|n| n.active())
             .map(|n| n.rate)
             .or(self.anderson.as_ref().map(|a| a.rate))
-            .unwrap_or(0.0);
+            .unwrap_or(0.0)
+    }
+
+    /// The event steps' truncation for the next settling period: [`SETTLING_ACCURACY`] of the
+    /// tolerance, times `1 − ρ` for a known rate ρ (an error ε in every period moves the fixed
+    /// point by about ε/(1 − ρ)); exact for a rate of 1 or more.
+    fn truncation(&self) -> f64 {
+        let slack = 1.0 - self.known_rate().clamp(0.0, 1.0);
+        self.tolerance * SETTLING_ACCURACY * slack
+    }
+
+    /// The plain stopping rule on the period that ended at fingerprint `now`: the lag (0 or 1)
+    /// at which it is steady, if any.
+    fn plain_test(&mut self, now: &[f64; 6]) -> Option<u64> {
+        let floor = self.known_rate();
         // A step Newton refused as too far is what its Jacobian says is left: no small change
         // makes the motion steady while it is above the tolerance.
         let far = self.newton.as_ref().and_then(|n| n.refused).unwrap_or(0.0);

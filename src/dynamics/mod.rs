@@ -264,7 +264,9 @@ const MAX_TAYLOR_TERMS: usize = 40;
 /// rounding: Newton needs the Jacobian far less exactly than the state (an error ε in J makes
 /// each step's error ε of the last, and moves the distance-left estimate by ε of itself). At
 /// 1e-11 the shorter series saved 2 % of an evaluation, at 1e-7 another 2.4 % (box designs,
-/// paired runs), with the same settling periods.
+/// paired runs), with the same settling periods. The bound is loose: Table 4's spectral radius
+/// under μ = 1e-4 and 1e-6 (1 − 2.8e-4 and 1 − 2.8e-6) moved by 3e-14 at most from 1e-11 to
+/// 1e-7, far inside the 1e-6 by which Newton tells a rate above 1 from rounding.
 const TANGENT_ACCURACY: f64 = 1e-7;
 /// The loosest truncation an event step's series may be given ([`Integrator::set_event_accuracy`]):
 /// event times stay within about this (relative) of the exact ones whatever the tolerance.
@@ -481,9 +483,8 @@ impl Integrator {
     /// default), between rounding and [`LOOSEST_EVENT_ACCURACY`]. Settling's periods ask for a
     /// share of its tolerance ([`crate::metrics::settle`]); the grid's steps stay exact.
     pub fn set_event_accuracy(&mut self, accuracy: Option<f64>) {
-        self.event_accuracy = accuracy
-            .unwrap_or(EXACT)
-            .clamp(EXACT, LOOSEST_EVENT_ACCURACY);
+        let accuracy = accuracy.filter(|a| !a.is_nan()).unwrap_or(EXACT);
+        self.event_accuracy = accuracy.clamp(EXACT, LOOSEST_EVENT_ACCURACY);
     }
 
     /// Taylor terms that make the series' truncation below `within` (relative) over `span`.
@@ -751,8 +752,9 @@ impl Integrator {
         }
     }
 
-    /// Advances by `duration` (scaled) within the current step on the exact Taylor series,
-    /// handling every event on the way. (Not on AVX2: its chains of dependent products gain
+    /// Advances by `duration` (scaled) within the current step on the Taylor series (exact to
+    /// rounding unless settling truncates it, [`Integrator::set_event_accuracy`]), handling
+    /// every event on the way. (Not on AVX2: its chains of dependent products gain
     /// nothing from wider registers; measured.)
     fn advance_within_step(
         &mut self,

@@ -32,14 +32,20 @@ const MAX_JUMP: f64 = 100.0;
 /// friction): above it the map has no attracting fixed point.
 const NEUTRAL: f64 = 1e-6;
 /// The largest change of the vertical part (v, v̇) over a period, in the point's units, for the
-/// vertical motion to count as periodic (it starts exactly so, and then changes by rounding).
+/// vertical motion to count as periodic (it starts exactly so, and then changes by rounding),
+/// or [`VERTICAL_PER_TRUNCATION`] times the event steps' truncation where settling truncates
+/// them.
 const VERTICAL_STEADY: f64 = 1e-12;
+/// Truncated event steps move the vertical motion by less than their truncation (3e-10 a
+/// period at most at 1e-9, over 200 box designs, where exact ones moved it by 5e-14): a change
+/// below this many times the truncation is that, not a motion still settling from rest.
+const VERTICAL_PER_TRUNCATION: f64 = 1e3;
 
 /// Within this of 1 the spectral radius is taken from the Schur decomposition rather than
 /// the characteristic cubic's roots.
 const CUBIC_MARGIN: f64 = 1e-3;
-/// The least discriminant of the characteristic cubic, relative to the sixth power of the
-/// matrix's largest entry, for its roots to count as well separated.
+/// The least discriminant of the characteristic cubic of the matrix scaled to a largest entry
+/// of 1 for its roots to count as well separated.
 const SEPARATION: f64 = 1e-6;
 
 /// The spectral radius of the 3×3 Jacobian: from the roots of its characteristic cubic
@@ -54,9 +60,15 @@ fn rate_of(j: &Matrix3<f64>) -> Option<f64> {
 }
 
 /// The largest root magnitude of `λ³ − t·λ² + m·λ − d` (t the trace, m the sum of the
-/// principal minors, d the determinant) by Cardano's formula on the depressed cubic, or
-/// `None` when its discriminant is too near zero for the roots to be well separated.
+/// principal minors, d the determinant) of `j` scaled to a largest entry of 1: by Cardano's
+/// formula on the depressed cubic for one real root, by the trigonometric form for three, or
+/// `None` when the discriminant is too near zero for the roots to be well separated.
 fn cubic_rate(j: &Matrix3<f64>) -> Option<f64> {
+    let scale = j.amax();
+    if !(scale > 0.0 && scale.is_finite()) {
+        return None;
+    }
+    let j = j / scale;
     let t = j.trace();
     let minor = |a: usize, b: usize| j[(a, a)] * j[(b, b)] - j[(a, b)] * j[(b, a)];
     let m = minor(0, 1) + minor(0, 2) + minor(1, 2);
@@ -65,27 +77,26 @@ fn cubic_rate(j: &Matrix3<f64>) -> Option<f64> {
     let shift = t / 3.0;
     let p = m - t * shift;
     let q = -2.0 * shift * shift * shift + m * shift - d;
-    let scale = j.amax().max(f64::MIN_POSITIVE);
     let discriminant = 0.25 * q * q + p * p * p / 27.0;
-    if !discriminant.is_finite() || discriminant.abs() <= SEPARATION * scale.powi(6) {
+    if !discriminant.is_finite() || discriminant.abs() <= SEPARATION {
         return None;
     }
     if discriminant > 0.0 {
         // One real root and a complex pair.
-        // u from the sum without cancellation, v = −p/(3u) (u·v = −p/3).
+        // u from the sum without cancellation (|u³| ≥ √Δ > 0), v = −p/(3u) (u·v = −p/3).
         let u = (-0.5 * q - discriminant.sqrt().copysign(q)).cbrt();
-        let v = if u == 0.0 { 0.0 } else { -p / (3.0 * u) };
+        let v = -p / (3.0 * u);
         let real = u + v + shift;
         let pair_re = -0.5 * (u + v) + shift;
         let pair_im = 0.75f64.sqrt() * (u - v);
-        return Some(real.abs().max(pair_re.hypot(pair_im)));
+        return Some(scale * real.abs().max(pair_re.hypot(pair_im)));
     }
     // Three real roots.
     let radius = 2.0 * (-p / 3.0).sqrt();
     let angle = ((3.0 * q / (p * radius)).clamp(-1.0, 1.0)).acos() / 3.0;
     let roots = (0..3)
         .map(|k| radius * (angle - 2.0 * std::f64::consts::PI * k as f64 / 3.0).cos() + shift);
-    Some(roots.map(f64::abs).fold(0.0, f64::max))
+    Some(scale * roots.map(f64::abs).fold(0.0, f64::max))
 }
 
 /// A Newton step and what it says of the period just run.
@@ -137,6 +148,9 @@ pub struct Newton {
     /// A residual below this is settled enough that a step cannot fail (settling gives a tenth
     /// of its tolerance; 0 by default).
     quiet: f64,
+    /// The largest vertical change per period of a periodic vertical motion
+    /// ([`VERTICAL_STEADY`], or more under truncated event steps).
+    vertical_steady: f64,
     /// Whether the period just recorded, which started on a step, failed to reduce the
     /// residual: the step should be undone (settling goes back to where it was taken).
     pub rejected: bool,
@@ -154,10 +168,12 @@ pub struct Newton {
 
 impl Newton {
     /// Newton's method for a run whose residuals below `quiet` are rounding (see
-    /// `Newton::quiet`).
-    pub fn new(quiet: f64) -> Self {
+    /// `Newton::quiet`) and whose event steps are truncated at `truncation` (relative; 0 when
+    /// exact).
+    pub fn new(quiet: f64, truncation: f64) -> Self {
         Newton {
             quiet,
+            vertical_steady: VERTICAL_STEADY.max(VERTICAL_PER_TRUNCATION * truncation),
             ..Newton::default()
         }
     }
@@ -170,7 +186,7 @@ impl Newton {
     }
 
     /// Whether steps are taken now: fewer than `MAX_FAILURES` have failed to reduce the
-    /// residual, and none since the residual last fell below `RESUME` of the failed one's.
+    /// residual, and steps are not paused after a failure.
     pub fn active(&self) -> bool {
         self.failures < MAX_FAILURES && self.resume_below.is_none()
     }
@@ -185,6 +201,9 @@ impl Newton {
         if size < below {
             self.resume_below = None;
             self.last_residual = size;
+            // The rate of the failed step's period is not this one's: unknown until the next
+            // period carries the tangent (the plain rule then stays cautious).
+            self.rate = 0.0;
         }
     }
 
@@ -215,7 +234,7 @@ impl Newton {
         // vertical motion is not steady (a start from rest) the horizontal Jacobian says
         // nothing of how fast it settles: the rate is unknown (0).
         let vertical = (gy[3] - y[3]).abs().max((gy[4] - y[4]).abs());
-        let steady_vertical = vertical <= VERTICAL_STEADY;
+        let steady_vertical = vertical <= self.vertical_steady.max(VERTICAL_STEADY);
         self.rate = match steady_vertical {
             true => rate_of(jacobian).unwrap_or(f64::INFINITY),
             false => 0.0,
@@ -274,6 +293,23 @@ mod tests {
     }
 
     #[test]
+    fn truncated_event_steps_leave_the_vertical_motion_periodic_to_newton() {
+        let stable = Matrix3::from_diagonal(&Vector3::new(0.5, 0.5, 0.1));
+        let none = Vector3::zeros();
+        let y = [1e-3, 0.0, 0.0, 0.0, 0.0];
+        // The vertical moved by 3e-10 in a period, as truncation at 1e-9 moved it on box
+        // designs: periodic for a run that truncates there, not yet for an exact one; a start
+        // from rest (1e-3) for neither.
+        let moved = |v: f64| [0.5e-3, 0.0, 0.0, v, 0.0];
+        let propose = |truncation: f64, v: f64| {
+            Newton::new(0.0, truncation).propose(&y, &moved(v), &stable, &none)
+        };
+        assert!(propose(1e-9, 3e-10).is_some());
+        assert_eq!(propose(0.0, 3e-10), None);
+        assert_eq!(propose(1e-9, 1e-3), None);
+    }
+
+    #[test]
     fn a_failed_step_pauses_steps_until_the_residual_falls_to_a_tenth() {
         let mut newton = Newton::default();
         let stable = Matrix3::from_diagonal(&Vector3::new(0.5, 0.5, 0.1));
@@ -291,8 +327,9 @@ mod tests {
             assert!(newton.rejected && !newton.active());
         };
         fail(&mut newton, 1e-2);
-        // Plain periods: a residual of 5e-3 is not a tenth of 1e-2, one of 9e-4 is.
-        newton.plain_period(&point(0.0), &point(5e-3));
+        // Plain periods: a residual of 1.5e-3 is not a tenth of the 1e-2 the step was taken
+        // from (it is of the failed period's 2e-2), one of 9e-4 is.
+        newton.plain_period(&point(0.0), &point(1.5e-3));
         assert!(!newton.active());
         newton.plain_period(&point(0.0), &point(9e-4));
         assert!(newton.active());
@@ -342,6 +379,14 @@ mod tests {
         let (c, s) = (0.9 * 0.3f64.cos(), 0.9 * 0.3f64.sin());
         let rotation = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 0.2);
         assert!((cubic_rate(&rotation).unwrap() - 0.9).abs() < 1e-14);
+        // No quadratic term in the depressed cubic (λ³ = 1/8: p = 0), any scale, zero.
+        let companion = Matrix3::new(0.0, 0.0, 0.125, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        assert!((cubic_rate(&companion).unwrap() - 0.5).abs() < 1e-15);
+        for scale in [1e-60, 1e60] {
+            let r = rate_of(&(rotation * scale)).unwrap();
+            assert!((r / scale - 0.9).abs() < 1e-14, "{scale}: {r}");
+        }
+        assert_eq!(rate_of(&Matrix3::zeros()), Some(0.0));
     }
 
     #[test]
