@@ -767,7 +767,7 @@ impl Settler {
     /// as a settling period.
     fn confirms(&mut self, start: &State, integ: &mut Integrator) -> bool {
         let (y, gy) = (self.scales.point(start), self.scales.point(integ.state()));
-        let residual = Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2]);
+        let residual = newton::residual(&y, &gy);
         let steady = self
             .last_jacobian
             .is_some_and(|(j, a)| newton::left(&residual, &j, &a) < self.tolerance);

@@ -531,8 +531,8 @@ impl Integrator {
     /// Builds a mode's grid steps.
     #[cold]
     fn build_steps(&mut self, mode: Mode) {
-        let terms = self.taylor_terms(0.5 * self.h);
         let span = 0.5 * self.h;
+        let terms = self.taylor_terms(span);
         self.mode_data(mode);
         let a = &self.modes[mode.index()].as_ref().expect("just filled").a;
         let shared = self.shared.as_ref();

@@ -99,6 +99,11 @@ fn cubic_rate(j: &Matrix3<f64>) -> Option<f64> {
     Some(scale * roots.map(f64::abs).fold(0.0, f64::max))
 }
 
+/// The change of the horizontal entries (ẋ, u − x, u̇) over a period from `y` to `gy`.
+pub fn residual(y: &Point, gy: &Point) -> Vector3<f64> {
+    Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2])
+}
+
 /// A Newton step and what it says of the period just run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Step {
@@ -148,9 +153,9 @@ pub struct Newton {
     /// A residual below this is settled enough that a step cannot fail (settling gives a tenth
     /// of its tolerance; 0 by default).
     quiet: f64,
-    /// The largest vertical change per period of a periodic vertical motion
-    /// ([`VERTICAL_STEADY`], or more under truncated event steps).
-    vertical_steady: f64,
+    /// The relative truncation of the run's event steps (0 when exact), which moves the
+    /// vertical motion a little ([`Newton::vertical_steady`]).
+    truncation: f64,
     /// Whether the period just recorded, which started on a step, failed to reduce the
     /// residual: the step should be undone (settling goes back to where it was taken).
     pub rejected: bool,
@@ -173,7 +178,7 @@ impl Newton {
     pub fn new(quiet: f64, truncation: f64) -> Self {
         Newton {
             quiet,
-            vertical_steady: VERTICAL_STEADY.max(VERTICAL_PER_TRUNCATION * truncation),
+            truncation,
             ..Newton::default()
         }
     }
@@ -183,6 +188,12 @@ impl Newton {
     pub fn forget_step(&mut self) {
         self.last_step = None;
         self.rejected = false;
+    }
+
+    /// The largest vertical change per period of a periodic vertical motion: rounding, or
+    /// what the event steps' truncation moves it by.
+    fn vertical_steady(&self) -> f64 {
+        VERTICAL_STEADY.max(VERTICAL_PER_TRUNCATION * self.truncation)
     }
 
     /// Whether steps are taken now: fewer than `MAX_FAILURES` have failed to reduce the
@@ -197,7 +208,7 @@ impl Newton {
         let Some(below) = self.resume_below else {
             return;
         };
-        let size = Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2]).norm();
+        let size = residual(y, gy).norm();
         if size < below {
             self.resume_below = None;
             self.last_residual = size;
@@ -218,7 +229,7 @@ impl Newton {
         jacobian: &Matrix3<f64>,
         advance: &Vector3<f64>,
     ) -> Option<Step> {
-        let residual = Vector3::new(gy[0] - y[0], gy[1] - y[1], gy[2] - y[2]);
+        let residual = residual(y, gy);
         let size = residual.norm();
         // A NaN residual counts as not reduced; one at rounding level (below `quiet`) as
         // reduced enough, whatever the last (from the steady state itself both are rounding).
@@ -234,7 +245,7 @@ impl Newton {
         // vertical motion is not steady (a start from rest) the horizontal Jacobian says
         // nothing of how fast it settles: the rate is unknown (0).
         let vertical = (gy[3] - y[3]).abs().max((gy[4] - y[4]).abs());
-        let steady_vertical = vertical <= self.vertical_steady.max(VERTICAL_STEADY);
+        let steady_vertical = vertical <= self.vertical_steady();
         self.rate = match steady_vertical {
             true => rate_of(jacobian).unwrap_or(f64::INFINITY),
             false => 0.0,
