@@ -76,6 +76,39 @@ pub fn verified_region(count: usize, seed: u64) -> Vec<Design> {
         .collect()
 }
 
+/// The keys whose extremes make the corners of the verified region ([`region_corner`]): the
+/// scale keys, μ and the horizontal amplitude (2¹⁰ corners).
+pub const CORNER_KEYS: [&str; 10] = [
+    "main_mass",
+    "horizontal_mass",
+    "vertical_mass",
+    "stiffness",
+    "damping",
+    "voltage_coefficient",
+    "gravity",
+    "frequency",
+    "friction_coefficient",
+    "horizontal_amplitude",
+];
+
+/// Corner `index` (0 to 2¹⁰ − 1) of the verified region: bit `i` of `index` puts
+/// [`CORNER_KEYS`]`[i]` at the top of its range, else at the bottom; the vertical amplitude and
+/// the phase, which have no corner that means more than another, are drawn (seeded by `index`).
+pub fn region_corner(index: u32) -> Design {
+    let mut rng = ChaCha8Rng::seed_from_u64(u64::from(index));
+    let mut d = Design::table4();
+    for (i, key) in CORNER_KEYS.iter().enumerate() {
+        let p = spec(key).expect("a known key");
+        let top = index >> i & 1 == 1;
+        d.set(key, if top { p.max } else { p.min })
+            .expect("inside the range");
+    }
+    d.set("vertical_amplitude", draw(&mut rng, "vertical_amplitude"))
+        .expect("inside the range");
+    d.drive.phase = rng.random_range(0.0..2.0 * PI);
+    d
+}
+
 /// The text of a rendered terminal buffer, row by row (for tests of what the explorer shows).
 #[cfg(feature = "cli")]
 pub fn buffer_text(buf: &ratatui::buffer::Buffer) -> String {

@@ -211,12 +211,44 @@ const NORMAL: usize = 5;
 
 /// Kinetic, elastic and gravitational energy of a state (J).
 pub fn stored_energy(sys: &System, z: &State) -> f64 {
+    let [kinetic, elastic, gravitational] = stored_energy_terms(sys, z);
+    kinetic + elastic + gravitational
+}
+
+/// The kinetic, elastic and gravitational parts of [`stored_energy`].
+fn stored_energy_terms(sys: &System, z: &State) -> [f64; 3] {
     let si = sys.to_si(z);
     let (xd, ud, vd) = (si[idx::XD], si[idx::UD], si[idx::VD]);
     let (rel, v) = (si[idx::U] - si[idx::X], si[idx::V]);
-    0.5 * (sys.main_inertia * xd * xd + sys.aux_mass * ud * ud + sys.vertical_mass * vd * vd)
-        + 0.5 * sys.stiffness * (rel * rel + v * v)
-        + sys.vertical_mass * sys.gravity * v
+    [
+        0.5 * (sys.main_inertia * xd * xd + sys.aux_mass * ud * ud + sys.vertical_mass * vd * vd),
+        0.5 * sys.stiffness * (rel * rel + v * v),
+        sys.vertical_mass * sys.gravity * v,
+    ]
+}
+
+/// An energy dissipated over the window: the integral of a power that is never negative, which
+/// the window's rule (its end-slope term) can make negative only below its own error (−8e-69 J
+/// was seen where M barely slid): 0 there.
+fn dissipated(integral: f64) -> f64 {
+    integral.max(0.0)
+}
+
+/// The share of the stored energy's magnitude below which an energy is rounding: the energy
+/// balance is taken relative to the input, or to this share of the stored energy where the
+/// input is smaller (a drive of 1e-12 V puts 1e-36 J into Table 4 in a period, while its stored
+/// energies, mostly the weight's, are known to about 1e-29 J: relative to the input alone the
+/// balance failed by 6e6).
+const ENERGY_ROUNDING: f64 = 1e-10;
+
+/// The energy the balance of a window from `start` to `end` is taken relative to: the input,
+/// or the rounding of the stored energies where that is larger (see [`ENERGY_ROUNDING`]).
+fn energy_scale(sys: &System, start: &State, end: &State, input: f64) -> f64 {
+    let magnitude =
+        |z: &State| -> f64 { stored_energy_terms(sys, z).iter().map(|e| e.abs()).sum() };
+    input
+        .abs()
+        .max(ENERGY_ROUNDING * magnitude(start).max(magnitude(end)))
 }
 
 impl Observer for WindowAccumulator {
@@ -444,17 +476,18 @@ pub fn measure(
     let mut energy = EnergyBalance {
         input_horizontal: acc.integrals[INPUT_H],
         input_vertical: acc.integrals[INPUT_V],
-        friction_main: acc.integrals[FRICTION_MAIN],
-        friction_aux: acc.integrals[FRICTION_AUX],
-        damper: acc.integrals[DAMPER],
+        friction_main: dissipated(acc.integrals[FRICTION_MAIN]),
+        friction_aux: dissipated(acc.integrals[FRICTION_AUX]),
+        damper: dissipated(acc.integrals[DAMPER]),
         ..EnergyBalance::default()
     };
     energy.stored_change = stored_energy(&sys, &end) - stored_energy(&sys, &start);
     let input = energy.input_horizontal + energy.input_vertical;
     let dissipated = energy.friction_main + energy.friction_aux + energy.damper;
+    let scale = energy_scale(&sys, &start, &end, input);
     let relative = |x: f64| {
-        if input.abs() > 0.0 {
-            x / input.abs()
+        if scale > 0.0 {
+            x / scale
         } else {
             0.0
         }
@@ -631,7 +664,7 @@ impl Settler {
         if !now.iter().all(|v| v.is_finite()) {
             return Err(SimError::NonFinite { time: integ.time() });
         }
-        let newton_step = self.newton_step(&start, integ);
+        let newton_step = self.newton_step(&start, integ, now[5]);
         if let Some(undo) = self.undo_rejected(integ) {
             integ.restart_from(undo);
             return Ok(None);
@@ -712,8 +745,14 @@ impl Settler {
         Some(undo)
     }
 
-    /// Newton's step after the period from `start` to the integrator's state, if it has one.
-    fn newton_step(&mut self, start: &State, integ: &mut Integrator) -> Option<newton::Step> {
+    /// Newton's step after the period from `start` to the integrator's state, which advanced M
+    /// by `step` (the fingerprint's last entry), if it has one.
+    fn newton_step(
+        &mut self,
+        start: &State,
+        integ: &mut Integrator,
+        step: f64,
+    ) -> Option<newton::Step> {
         let n = self.newton.as_mut()?;
         let (y, gy) = (self.scales.point(start), self.scales.point(integ.state()));
         let Some(t) = integ.take_tangent() else {
@@ -721,6 +760,8 @@ impl Settler {
             return None;
         };
         let (jacobian, advance) = self.scales.jacobian(&t);
+        // The step per period is measured relative to itself (see `step_scale`).
+        let advance = advance / step_scale(step);
         self.last_jacobian = Some((jacobian, advance));
         n.propose(&y, &gy, &jacobian, &advance)
     }
@@ -870,11 +911,29 @@ impl Fingerprint {
     }
 }
 
-/// The largest difference between two fingerprints.
+/// The smallest step per period, relative to the stack's stroke, to which [`step_scale`]
+/// measures changes of the step relatively: below it, the tolerance on the step per period is
+/// this share of the stroke (1e-5 × 1e-4 of the largest stroke per period the region allows,
+/// 20 µm at 50 kHz, is 1e-9 m/s of v̄).
+const STEP_FLOOR: f64 = 1e-4;
+
+/// What a change of the step per period `step` (relative to the stroke) is measured against:
+/// the stroke, or the step itself where it is smaller (down to [`STEP_FLOOR`]). v̄ is the step
+/// per period over the period, so its error is the tolerance relative to v̄ itself, not to the
+/// stroke: a robot that moves 5e-4 of its stroke a period was called steady 2 % off in v̄ with
+/// the state entries well settled.
+fn step_scale(step: f64) -> f64 {
+    step.abs().clamp(STEP_FLOOR, 1.0)
+}
+
+/// The largest difference between two fingerprints, the step per period's relative to
+/// [`step_scale`] of `a`'s.
 fn distance(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    let scale = [1.0, 1.0, 1.0, 1.0, 1.0, step_scale(a[5])];
     a.iter()
         .zip(b)
-        .map(|(x, y)| (x - y).abs())
+        .zip(scale)
+        .map(|((x, y), s)| (x - y).abs() / s)
         .fold(0.0, f64::max)
 }
 

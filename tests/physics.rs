@@ -33,18 +33,15 @@ fn table4_reproduces_reference_values() {
     assert!(!e.separated && e.settled);
 }
 
+/// Without friction momentum is conserved, so every drift is a steady state and v̄ would be
+/// whatever the start gave: μ = 0 is outside the region, and the least μ gives the limit.
 #[test]
-fn no_friction_means_no_net_motion() {
+fn no_friction_is_outside_the_region() {
     let mut d = Design::table4();
-    d.robot.friction_coefficient = 0.0;
-    let e = eval(&d);
-    // Momentum is conserved and starts at zero: the centre of mass stays put, and x only ripples.
-    assert!(
-        e.mean_velocity.abs() < 1e-6 * 0.0776e-3,
-        "v = {}",
-        e.mean_velocity
-    );
-    assert!(e.mean_power.abs() < 1e-20, "P = {}", e.mean_power);
+    let err = d.set("friction_coefficient", 0.0).unwrap_err();
+    assert!(err.to_string().contains("friction_coefficient"), "{err}");
+    d.set("friction_coefficient", 1e-4).unwrap();
+    assert!(eval(&d).mean_velocity > 0.5 * eval(&Design::table4()).mean_velocity);
 }
 
 #[test]

@@ -15,17 +15,21 @@ fn figures(points: &[stickslip::sweep::Point]) -> Vec<stickslip::Evaluation> {
         .collect()
 }
 
+/// Fig. 17: v̄ rises from 0 to its largest value as soon as there is any friction (the steady
+/// drift is where the mean friction force vanishes, whatever its size, while both contacts
+/// slide), stays nearly flat, then falls as friction holds M back; P̄ grows with μ (Fig. 18).
 #[test]
-fn friction_sweep_starts_at_rest() {
-    let axis = Axis::linear("friction_coefficient", 0.0, 1.0, 11).unwrap();
+fn friction_sweep_is_flat_near_zero_and_falls_beyond() {
+    let axis = Axis::linear("friction_coefficient", 1e-4, 1.0, 11).unwrap();
     let e = figures(&run(&Design::table4(), &[axis], &|| {}));
+    let v = |i: usize| e[i].mean_velocity;
     assert!(
-        e[0].mean_velocity.abs() < 1e-6 * e[5].mean_velocity,
-        "v(mu=0) = {}",
-        e[0].mean_velocity
+        v(0) > 0.0 && (v(0) - v(1)).abs() < 0.1 * v(1),
+        "{} {}",
+        v(0),
+        v(1)
     );
-    assert!(e[5].mean_velocity > 0.0);
-    // P grows with mu (Fig. 18).
+    assert!(v(10) < 0.7 * v(5) && v(5) > 0.0, "{} {}", v(10), v(5));
     assert!(e[10].mean_power > e[5].mean_power && e[5].mean_power > e[1].mean_power);
 }
 

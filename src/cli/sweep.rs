@@ -121,7 +121,9 @@ fn defaults(kind: Kind, key: Option<&str>) -> Result<(String, DefaultRange, usiz
     Ok(match kind {
         Kind::FrequencyAmplitude => ("frequency".into(), Some((5e3, 20e3)), 61),
         Kind::Phase => ("phase".into(), Some((0.0, 2.0 * PI)), 73),
-        Kind::Friction => ("friction_coefficient".into(), Some((0.0, 1.0)), 51),
+        // The paper's μ = 0, 0.02, …, 1 without 0, which has no steady state of its own
+        // (without friction every drift is one) and is outside the region.
+        Kind::Friction => ("friction_coefficient".into(), Some((0.02, 1.0)), 50),
         Kind::Amplitude => ("amplitude".into(), Some((10.0, 160.0)), 31),
         Kind::Key => {
             let key = key.ok_or_else(|| InputError("sweep key needs --key NAME".into()))?;

@@ -25,7 +25,9 @@ const MAX_FAILURES: u32 = 3;
 /// share of the residual the failed step was taken from: far from the steady state the event
 /// sequence changes from period to period and the map is not smooth, nearer it is.
 const RESUME: f64 = 0.1;
-/// The largest step, relative to the last plain change, believed.
+/// The largest step believed, relative to what the map's slowest rate ρ explains: a slow mode
+/// moves the fixed point `1/(1 − ρ)` times the change of a period away, so the step is refused
+/// beyond `MAX_JUMP · |r| / (1 − ρ)` (and never below `MAX_JUMP · |r|`).
 const MAX_JUMP: f64 = 100.0;
 /// How far above 1 a spectral radius may be by rounding alone (a mode that neither grows nor
 /// contracts, or contracts by less than rounding can tell, as the drift under almost no
@@ -165,9 +167,10 @@ pub struct Newton {
     /// Spectral radius of the last period's Jacobian: the contraction per period of the map's
     /// slowest mode (0 until known, and while the vertical motion is not yet periodic).
     pub rate: f64,
-    /// The size of the last step refused as more than `MAX_JUMP` times the change, until a
-    /// step is taken: what the Jacobian says is left, which a small change does not bound (a
-    /// mode that contracts very slowly, as the drift under very little friction).
+    /// What the last step refused as more than `MAX_JUMP` times the change says is left (its
+    /// size, and the linearised distance of [`Step::left`] with the step per period), until a
+    /// step is taken: a small change does not bound it (a mode that contracts very slowly, as
+    /// the drift under very little friction).
     pub refused: Option<f64>,
 }
 
@@ -270,8 +273,13 @@ impl Newton {
             .map(|i| (next[i] - gy[i]).powi(2))
             .sum::<f64>()
             .sqrt();
-        if !jump.is_finite() || jump > MAX_JUMP * size {
-            self.refused = Some(jump);
+        let slow = 1.0 / (1.0 - self.rate).max(f64::EPSILON);
+        if !jump.is_finite() || jump > MAX_JUMP * size * slow.max(1.0) {
+            // What is left is the distance Newton's own test measures, the step per period
+            // among it: under little friction the drift's slow mode moves the step per period
+            // by 2π times its velocity error, and the jump over the state alone missed it
+            // (a design at the region's corner was called steady 8.8 % off in v̄).
+            self.refused = Some(jump.max(left_given(&residual, &step, jacobian, advance)));
             return None;
         }
         let size = step.norm();

@@ -288,6 +288,18 @@ impl System {
         }
     }
 
+    /// A bound on the rounding of comparing the load with the limit at `z`: a few ulps of the
+    /// sum of the magnitudes of both dot products' terms (at M the limit's terms are those of
+    /// the normal force: the weight and the vertical stack's, which stay large as N crosses 0).
+    fn load_rounding(&self, contact: usize, z: &State) -> f64 {
+        let terms = |w: &State| -> f64 { w.iter().zip(z.iter()).map(|(w, x)| (w * x).abs()).sum() };
+        let limit_terms = match contact {
+            0 => self.mu * terms(&self.normal_force),
+            _ => self.aux_friction_limit,
+        };
+        16.0 * f64::EPSILON * (terms(&self.internal_force) + limit_terms)
+    }
+
     /// The events to watch in a mode, each `w·z` crossing zero from below.
     pub fn events(&self, mode: Mode, a: &Matrix) -> Vec<Event> {
         let mut out = Vec::with_capacity(4);
@@ -357,9 +369,14 @@ impl System {
     }
 
     /// A contact at zero velocity sticks if the load is within the limit, else it slides.
+    ///
+    /// A load within the rounding of the comparison counts as none: where the limit is zero
+    /// too (M touching down with no horizontal drive) such a load has no sign, and sliding by
+    /// it made the next instant halt it again, event after event at one time (the run failed
+    /// as degenerate).
     fn resting_contact(&self, contact: usize, z: &State) -> Contact {
         let (load, limit) = self.contact_load(contact, z);
-        if load.abs() <= limit {
+        if load.abs() <= limit || load.abs() <= self.load_rounding(contact, z) {
             Contact::Stuck
         } else {
             Contact::sliding(load)
