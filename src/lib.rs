@@ -2,6 +2,7 @@
 //! Saadabad, Moradi and Vossoughi (Mechanism and Machine Theory, 2019).
 //!
 //! - [`model`]: parameters, presets and validation;
+//! - [`files`]: atomic writes and bounded reads;
 //! - [`dynamics`]: the exact piecewise-linear integrator with friction events;
 //! - [`metrics`]: v̄, P̄, N_min and the energy balance over a steady window.
 //!
@@ -20,6 +21,7 @@ pub mod app;
 pub mod cli;
 pub mod dynamics;
 pub mod figures;
+pub mod files;
 pub mod fit;
 pub mod fixtures;
 pub mod metrics;

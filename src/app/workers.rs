@@ -20,10 +20,10 @@
 use super::fields::FIELDS;
 use super::{App, Effect, FrontPoint, Msg, OptimizerCommand, OptimizerView, SAMPLES_PER_SPAN};
 use crate::dynamics::{CancelFlag, SimError, Start};
+use crate::files::write_atomic;
 use crate::metrics::{
     evaluate_cancellable, evaluate_cancellable_keeping_state, EvalError, Evaluation,
 };
-use crate::model::preset::write_atomic;
 use crate::model::Design;
 use crate::optimize::{front_hypervolume, Nsga2, Outcome, Problem, Settings};
 use crate::robust::{RobustError, RobustFigures, Uncertainty};

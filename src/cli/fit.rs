@@ -2,14 +2,14 @@
 //! parameters that explain measured figures, with standard errors (docs/fit.md).
 
 use super::{is_stdio, write_stdout, DesignArgs, InputError, STDIN_NAME};
+use crate::files::{self, commit_all, AtomicFile};
 use crate::fit::data::{self, Dataset};
 use crate::fit::{self, output, svg, Fit, Free, Settings};
-use crate::model::preset::{commit_all, AtomicFile};
 use crate::model::text::cut;
 use crate::model::Design;
 use anyhow::Context;
 use serde_json::{json, Value};
-use std::io::{Read, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -39,18 +39,15 @@ pub struct Args {
     json: bool,
 }
 
-/// The data's text and the name messages give it.
+/// The data's text (at most [`files::READ_LIMIT`] bytes) and the name messages give it.
 fn data_text(path: &Path) -> Result<(String, String), InputError> {
     let (name, bytes) = if is_stdio(path) {
-        let mut bytes = Vec::new();
-        std::io::stdin()
-            .lock()
-            .read_to_end(&mut bytes)
+        let bytes = files::read_limited(std::io::stdin().lock())
             .map_err(|e| InputError(format!("{STDIN_NAME}: cannot read: {e}")))?;
         (STDIN_NAME.to_string(), bytes)
     } else {
         let name = path.display().to_string();
-        let bytes = std::fs::read(path)
+        let bytes = files::read_file(path)
             .map_err(|e| InputError(format!("{}: cannot read: {e}", cut(&name))))?;
         (name, bytes)
     };
@@ -73,6 +70,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let data = data::read(&text, &name, &base).map_err(InputError)?;
     let free = fit::free_parameters(&args.free, &args.bounds, &data).map_err(InputError)?;
     fit::check_counts(&data, &free).map_err(InputError)?;
+    let _lock = args.out.as_deref().map(super::lock::hold).transpose()?;
     let bar = indicatif::ProgressBar::new_spinner();
     bar.set_style(
         indicatif::ProgressStyle::with_template("{spinner} {pos} evaluations {per_sec}")

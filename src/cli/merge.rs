@@ -7,7 +7,6 @@ use super::{check_out_folder, InputError};
 use crate::model::text::cut;
 use crate::sweep::{from_csv, grid, part_positions, Axis, Row, Shard};
 use crate::Design;
-use anyhow::Context;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -44,8 +43,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let (axes, design, size, chain) = sweep_of(&parts[0])?;
     let rows = join(&parts, &axes, chain)?;
     let banded = !parts[0].sweep["uncertainty"].is_null();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let _lock = super::lock::hold(&args.out)?;
     let written = write_outputs(&args.out, whole_files(&axes, &rows, size, banded)?)?;
     let extra = [("merged", Value::from(args.parts.len()))];
     super::provenance::write(&args.out, &super::provenance::record(None, &design, &extra))?;
@@ -57,13 +55,13 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
     let file = dir.join(SHARD_FILE);
     let name = cut(&file.display().to_string());
     let bad = |m: String| InputError(format!("{name}: {m}"));
-    let text = std::fs::read_to_string(&file).map_err(|e| {
+    let text = crate::files::read_file(&file).map_err(|e| {
         bad(format!(
             "cannot read ({e}); is {} a part of `sweep --shard`?",
             dir.display()
         ))
     })?;
-    let v: Value = serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+    let v: Value = serde_json::from_slice(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
     let count = |k: &str| {
         v[k].as_u64()
             .map(|n| n as usize)
@@ -71,7 +69,7 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
     };
     let shard = Shard::parse(&format!("{}/{}", count("shard")?, count("of")?)).map_err(bad)?;
     let csv_file = dir.join("sweep.csv");
-    let bytes = std::fs::read(&csv_file)
+    let bytes = crate::files::read_file(&csv_file)
         .map_err(|e| InputError(format!("{}: cannot read: {e}", csv_file.display())))?;
     let part = Part {
         dir: dir.to_path_buf(),

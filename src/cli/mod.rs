@@ -5,6 +5,7 @@ pub mod evaluate;
 mod evaluator;
 mod explore;
 mod fit;
+mod lock;
 mod merge;
 mod optimize;
 mod plan;
@@ -17,7 +18,7 @@ use crate::model::text::cut;
 use crate::model::{preset, Design};
 use crate::study::Study;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
-use std::io::{Read, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -153,14 +154,12 @@ impl DesignArgs {
     }
 }
 
-/// The text of a preset on standard input (`--preset -`); errors name `<stdin>` and the line,
-/// as they name a file's.
+/// The text of a preset on standard input (`--preset -`, at most
+/// [`crate::files::READ_LIMIT`] bytes); errors name `<stdin>` and the line, as they name a
+/// file's.
 fn stdin_text() -> Result<String, preset::PresetError> {
-    let mut bytes = Vec::new();
-    std::io::stdin()
-        .lock()
-        .read_to_end(&mut bytes)
-        .map_err(|e| preset::PresetError {
+    let bytes =
+        crate::files::read_limited(std::io::stdin().lock()).map_err(|e| preset::PresetError {
             source_name: STDIN_NAME.to_string(),
             line: None,
             message: format!("cannot read: {e}"),

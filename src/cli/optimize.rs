@@ -1,9 +1,10 @@
 //! `stickslip optimize`: NSGA-II on the microrobot or a benchmark problem, with a progress bar,
 //! checkpoint and resume, and result files written atomically.
 
+use super::lock::{self, FolderLock};
 use super::{provenance, DesignArgs, InputError};
+use crate::files::write_atomic;
 use crate::metrics::Evaluation;
-use crate::model::preset::write_atomic;
 use crate::optimize::{
     hypervolume, EvaluatorFailed, Individual, Nsga2, Observer, Problem, Report, Settings, Snapshot,
     Stopped, Tracked, Until,
@@ -148,6 +149,8 @@ struct Run {
     generations: u64,
     history: Vec<HistoryRow>,
     seconds: f64,
+    /// The output folder, held as long as the run exists.
+    _lock: FolderLock,
 }
 
 impl Run {
@@ -186,8 +189,8 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     advance(run, &args.out, &interrupted, args.json)
 }
 
-/// A new run: checks the options, evaluates the initial population (interruptibly), and only
-/// then clears the folder of the previous run's results.
+/// A new run: checks the options, holds the folder, evaluates the initial population
+/// (interruptibly), and only then clears the folder of the previous run's results.
 fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     let record = RunRecord::from_args(args)?;
     let problem = record
@@ -199,6 +202,7 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
         .unwrap_or(record.base.optimizer.generations);
     check_generations(generations)
         .map_err(|e| InputError(format!("--generations {generations}: {e}")))?;
+    let folder = lock::hold(&args.out)?;
     eprintln!(
         "evaluating the initial population of {}",
         settings.population
@@ -211,8 +215,6 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     let Some(engine) = engine else {
         return Ok(None);
     };
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
     remove_results(&args.out)?;
     let history = vec![HistoryRow::of(&engine.snapshot())];
     Ok(Some(Run {
@@ -221,6 +223,7 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
         generations,
         history,
         seconds: started.elapsed().as_secs_f64(),
+        _lock: folder,
     }))
 }
 
@@ -255,8 +258,10 @@ fn remove_results_named(dir: &Path, names: &[&str]) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Continues the run saved in `path`, refusing a damaged file or contradicting options.
+/// Continues the run saved in `path`, refusing a damaged file or contradicting options; the
+/// folder is held before the checkpoint is read.
 fn resume(args: &Args, path: &Path) -> anyhow::Result<Run> {
+    let folder = lock::hold(&args.out)?;
     let file: RunFile = checkpoint::load(path, args)?;
     let problem = file.run.build(evaluator(args)?)?;
     let generations = args.generations.unwrap_or(file.generations);
@@ -277,6 +282,7 @@ fn resume(args: &Args, path: &Path) -> anyhow::Result<Run> {
         generations,
         history: file.history,
         seconds: file.seconds,
+        _lock: folder,
     })
 }
 
@@ -375,6 +381,7 @@ fn advance(
         generations,
         history,
         seconds,
+        ..
     } = &mut run;
     let mut recorder = Recorder {
         path: &checkpoint_path,

@@ -2,7 +2,8 @@
 //! line, the seed and every setting of the run (as preset keys and as a preset one can rerun
 //! with `--preset`). It holds no timestamp, so the same command writes the same file.
 
-use crate::model::preset::{to_toml, write_atomic};
+use crate::files::write_atomic;
+use crate::model::preset::to_toml;
 use crate::model::{Design, PARAMS};
 use serde_json::{json, Map, Value};
 use std::path::Path;

@@ -2,7 +2,7 @@
 
 use super::{is_stdio, write_stdout, DesignArgs, InputError, StdoutError};
 use crate::dynamics::Start;
-use crate::model::preset::AtomicFile;
+use crate::files::AtomicFile;
 use crate::model::text::short_number;
 use crate::robust::{self, Uncertainty};
 use crate::trace::TraceError;
@@ -128,7 +128,7 @@ fn write_trace(args: &Args, design: &crate::Design, path: &Path) -> anyhow::Resu
             other => Ok(other?),
         };
     }
-    let mut file = AtomicFile::create(path)?;
+    let mut file = AtomicFile::create_given(path)?;
     match trace::write_csv(&mut file, samples) {
         Ok(()) => Ok(file.commit()?),
         Err(TraceError::Write(e)) => Err(file.error(e).into()),

@@ -1,14 +1,13 @@
 //! `stickslip sweep KIND`: the paper's sweeps around a design, as CSV and SVG plots.
 
 use super::{write_stdout, DesignArgs, InputError};
-use crate::model::preset::{commit_all, AtomicFile};
+use crate::files::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
 use crate::report::plots::{line_plot, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
 use crate::sweep::{
     part_positions, run_rows, to_csv, Axis, Options, Row, Shard, Starts, BAND_FIGURES,
 };
-use anyhow::Context;
 use std::f64::consts::PI;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -163,10 +162,9 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     let uncertainty =
         super::simulate::uncertainty(&args.design, &text, args.uncertainty.as_deref())?;
     let axes = axes(args)?;
-    // The folder is made before the (possibly long) run so that a bad --out fails at once.
-    let created = !args.out.exists();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    // The folder is made and held before the (possibly long) run, so that a bad or busy --out
+    // fails at once; one this run made and left empty is removed again.
+    let _lock = super::lock::hold(&args.out)?;
     let grid_size = axes.iter().map(|a| a.values.len()).product::<usize>();
     let starts = if args.cold {
         Starts::Cold
@@ -207,12 +205,7 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
             ]
         }
     };
-    let written = write_outputs(&args.out, contents).inspect_err(|_| {
-        if created {
-            // Only removes the folder if it is still empty: nothing new is left behind.
-            let _ = std::fs::remove_dir(&args.out);
-        }
-    })?;
+    let written = write_outputs(&args.out, contents)?;
     super::provenance::write(&args.out, &super::provenance::record(None, &design, &[]))?;
     report(&rows, seconds, &written)
 }

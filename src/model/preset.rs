@@ -4,9 +4,7 @@
 use super::text::cut;
 use super::{keys_of, spec, Design, Section, PARAMS};
 use std::fmt::Write as _;
-use std::fs::File;
-use std::io::{self, BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The built-in default design (Table 4), embedded so that no file is needed.
 pub const BUILTIN_TABLE4: &str = include_str!("../../presets/table4-optimized.toml");
@@ -28,9 +26,10 @@ pub fn load(path: &Path) -> Result<Design, PresetError> {
     parse(&read_text(path)?, &path.display().to_string())
 }
 
-/// The text of a preset file; text that is not UTF-8 is an error naming the line where it stops.
+/// The text of a preset file (at most [`crate::files::READ_LIMIT`] bytes); text that is not
+/// UTF-8 is an error naming the line where it stops.
 pub fn read_text(path: &Path) -> Result<String, PresetError> {
-    let bytes = std::fs::read(path).map_err(|e| PresetError {
+    let bytes = crate::files::read_file(path).map_err(|e| PresetError {
         source_name: path.display().to_string(),
         line: None,
         message: format!("cannot read: {e}"),
@@ -253,136 +252,6 @@ pub fn rounded(design: &Design, digits: usize) -> Design {
         }
     }
     d
-}
-
-/// Writes a file atomically: a temporary file in the same folder, then a rename. Every error
-/// names the path, and no temporary file is left behind.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
-    let mut file = AtomicFile::create(path)?;
-    file.write_all(contents).map_err(|e| file.error(e))?;
-    file.commit()
-}
-
-/// A file being written atomically: bytes go (buffered) to a temporary file beside the target,
-/// [`AtomicFile::commit`] renames it over the target, and dropping it uncommitted (an error, a
-/// panic) removes the temporary, so a failed write leaves neither half a file nor a stray one.
-///
-/// A target that exists and is not a regular file (`/dev/null`, a FIFO) is written directly:
-/// renaming over a device would replace it.
-pub struct AtomicFile {
-    path: PathBuf,
-    /// The temporary file, until renamed; `None` when writing the target directly.
-    tmp: Option<PathBuf>,
-    out: BufWriter<File>,
-}
-
-impl AtomicFile {
-    /// Starts writing `path`.
-    pub fn create(path: &Path) -> io::Result<Self> {
-        let named = |e| name_path(path, e);
-        let direct = std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir());
-        if direct {
-            let file = File::create(path).map_err(named)?;
-            return Ok(AtomicFile {
-                path: path.into(),
-                tmp: None,
-                out: BufWriter::new(file),
-            });
-        }
-        let file_name = path
-            .file_name()
-            .ok_or_else(|| named(io::Error::other("path has no file name")))?;
-        let tmp_name = format!(".{}.tmp{}", file_name.to_string_lossy(), std::process::id());
-        let tmp = match path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            Some(d) => d.join(tmp_name),
-            None => tmp_name.into(),
-        };
-        let file = File::create(&tmp).map_err(named)?;
-        Ok(AtomicFile {
-            path: path.into(),
-            tmp: Some(tmp),
-            out: BufWriter::new(file),
-        })
-    }
-
-    /// The target path.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// An I/O error while writing this file, with its path.
-    pub fn error(&self, e: io::Error) -> io::Error {
-        name_path(&self.path, e)
-    }
-
-    /// Flushes the buffer and renames the temporary over the target.
-    pub fn commit(mut self) -> io::Result<()> {
-        self.finish()?;
-        self.rename()
-    }
-
-    /// Flushes everything to the temporary file.
-    fn finish(&mut self) -> io::Result<()> {
-        self.out.flush().map_err(|e| self.error(e))?;
-        self.out.get_ref().sync_all().or_else(|e| match self.tmp {
-            // Devices and FIFOs may not support fsync; their data is already written.
-            None => Ok(()),
-            Some(_) => Err(self.error(e)),
-        })
-    }
-
-    fn rename(mut self) -> io::Result<()> {
-        match self.tmp.take() {
-            None => Ok(()),
-            Some(tmp) => std::fs::rename(&tmp, &self.path).map_err(|e| {
-                let _ = std::fs::remove_file(&tmp);
-                self.error(e)
-            }),
-        }
-    }
-}
-
-/// Commits files together: all are flushed before any is renamed, so a failure while writing
-/// (a full disk) leaves the previous set untouched. Should a rename then fail, the files already
-/// renamed are removed too, so the folder never mixes new files with old ones.
-pub fn commit_all(mut files: Vec<AtomicFile>) -> io::Result<()> {
-    for f in &mut files {
-        f.finish()?;
-    }
-    let mut renamed: Vec<PathBuf> = Vec::new();
-    for f in files {
-        let path = f.path.clone();
-        if let Err(e) = f.rename() {
-            for p in &renamed {
-                let _ = std::fs::remove_file(p);
-            }
-            return Err(e);
-        }
-        renamed.push(path);
-    }
-    Ok(())
-}
-
-impl Write for AtomicFile {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.out.write(buf)
-    }
-    fn flush(&mut self) -> io::Result<()> {
-        self.out.flush()
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if let Some(tmp) = self.tmp.take() {
-            let _ = std::fs::remove_file(tmp);
-        }
-    }
-}
-
-/// The error with the path in its message, keeping its kind.
-fn name_path(path: &Path, e: io::Error) -> io::Error {
-    io::Error::new(e.kind(), format!("cannot write {}: {e}", path.display()))
 }
 
 #[cfg(test)]

@@ -210,9 +210,12 @@ fn a_trace_into_a_missing_folder_names_the_path() {
     assert_eq!(names_in(dir.path()), Vec::<String>::new());
 }
 
+/// The files of an output folder and their bytes, but for its lock file, which names the last
+/// run that held the folder, whatever that run wrote.
 fn read_all(dir: &Path) -> Vec<(String, Vec<u8>)> {
     names_in(dir)
         .into_iter()
+        .filter(|n| n != support::LOCK_FILE)
         .map(|n| {
             let bytes = std::fs::read(dir.join(&n)).unwrap();
             (n, bytes)
@@ -269,11 +272,11 @@ fn an_atomic_write_that_fails_names_its_path_and_leaves_no_temporary() {
     let target = dir.path().join("busy");
     std::fs::create_dir(&target).unwrap();
     std::fs::write(target.join("inside"), "x").unwrap();
-    let e = stickslip::model::preset::write_atomic(&target, b"data").unwrap_err();
+    let e = stickslip::files::write_atomic(&target, b"data").unwrap_err();
     assert!(e.to_string().contains(&target.display().to_string()), "{e}");
     assert_eq!(names_in(dir.path()), ["busy"]);
     let missing = dir.path().join("no").join("file.toml");
-    let e = stickslip::model::preset::write_atomic(&missing, b"data").unwrap_err();
+    let e = stickslip::files::write_atomic(&missing, b"data").unwrap_err();
     assert!(e.to_string().contains("no/file.toml"), "{e}");
 }
 

@@ -3,6 +3,7 @@
 
 mod engine;
 mod explorer;
+mod files;
 mod io;
 mod optimize;
 mod support;

@@ -55,12 +55,13 @@ fn assert_refused(dir: &Path, args: &[&str], needles: &[&str]) {
     assert_eq!(files_of(dir), before, "a refused resume wrote something");
 }
 
-/// Names and contents of the files of a folder, sorted.
+/// Names and contents of the files of a folder, sorted, but for its lock file, which names the
+/// last run that held the folder (a refused run too).
 fn files_of(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.is_file())
+        .filter(|p| p.is_file() && !p.ends_with(super::support::LOCK_FILE))
         .map(|p| {
             let name = p.file_name().unwrap().to_string_lossy().into_owned();
             (name, std::fs::read(&p).unwrap())

@@ -236,3 +236,100 @@ pub fn assert_no_panic(out: &Output, what: &str) {
         code(out)
     );
 }
+
+/// The lock file an output folder holds while a run writes it (docs/files.md).
+pub const LOCK_FILE: &str = ".stickslip.lock";
+
+/// The pid written into `dir`'s lock file by the run that holds (or last held) it.
+pub fn lock_holder(dir: &Path) -> Option<u32> {
+    let text = std::fs::read_to_string(dir.join(LOCK_FILE)).ok()?;
+    text.strip_suffix('\n')?.parse().ok()
+}
+
+/// A file whose creation lets gated commands go on: a test starts a command, arranges the
+/// folder while it waits, then opens the gate. Dropping the gate opens it too, so that no
+/// waiting shell outlives a failed test.
+pub struct Gate {
+    path: std::path::PathBuf,
+}
+
+impl Gate {
+    /// A closed gate at `dir/go`.
+    pub fn new(dir: &Path) -> Gate {
+        Gate {
+            path: dir.join("go"),
+        }
+    }
+
+    /// Shell text that waits until the gate is open.
+    pub fn wait(&self) -> String {
+        format!(
+            "while [ ! -e '{}' ]; do sleep 0.01; done",
+            self.path.display()
+        )
+    }
+
+    /// Starts `stickslip ARGS` in `dir` once the gate opens, with the pid of the returned child
+    /// (the waiting shell `exec`s it), so that names holding the pid can be prepared first.
+    pub fn start(&self, dir: &Path, args: &[&str]) -> std::process::Child {
+        Command::new("sh")
+            .arg("-c")
+            .arg(format!("{}; exec \"$0\" \"$@\"", self.wait()))
+            .arg(env!("CARGO_BIN_EXE_stickslip"))
+            .args(args)
+            .current_dir(dir)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("sh starts")
+    }
+
+    /// An `--evaluator` that answers once the gate is open: a run that holds its folder for
+    /// as long as the test wants.
+    pub fn evaluator(&self) -> String {
+        format!(
+            "{}; exec {} evaluate",
+            self.wait(),
+            env!("CARGO_BIN_EXE_stickslip")
+        )
+    }
+
+    /// Lets the waiting commands go on.
+    pub fn open(&self) {
+        std::fs::write(&self.path, b"").expect("the gate opens");
+    }
+}
+
+impl Drop for Gate {
+    fn drop(&mut self) {
+        let _ = std::fs::write(&self.path, b"");
+    }
+}
+
+/// The output of `child` once it ends; one still running after `timeout` (a hang, generously
+/// timed) is killed, and the test then fails on its exit.
+pub fn finish(mut child: std::process::Child, timeout: std::time::Duration) -> Output {
+    wait_for(timeout, || child.try_wait().is_ok_and(|s| s.is_some()));
+    let _ = child.kill();
+    child.wait_with_output().expect("child output")
+}
+
+/// Runs `stickslip ARGS` in `dir` with `stdin`, its address space capped at `mib` MiB (`ulimit
+/// -v`): a read without bound fails at the cap instead of filling the machine's memory. Killed
+/// as a hang after five minutes.
+pub fn run_with_memory_limit(dir: &Path, mib: u32, args: &[&str], stdin: Stdio) -> Output {
+    let script = format!("ulimit -v {}; exec \"$0\" \"$@\"", mib * 1024);
+    let child = Command::new("sh")
+        .arg("-c")
+        .arg(script)
+        .arg(env!("CARGO_BIN_EXE_stickslip"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(stdin)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("sh starts");
+    finish(child, std::time::Duration::from_secs(300))
+}

@@ -353,10 +353,10 @@ fn asked_settings(args: &Args, recorded: &Settings) -> Settings {
 /// with it, and its history. The engine state is checked by `Nsga2::from_checkpoint`.
 pub fn load(path: &Path, args: &Args) -> Result<RunFile, InputError> {
     let damaged = |what: String| InputError(format!("--resume: {}: {what}", path.display()));
-    let text = std::fs::read_to_string(path)
+    let text = crate::files::read_file(path)
         .map_err(|e| InputError(format!("--resume: cannot read {}: {e}", path.display())))?;
     let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| damaged(format!("not a checkpoint: {e}")))?;
+        serde_json::from_slice(&text).map_err(|e| damaged(format!("not a checkpoint: {e}")))?;
     check_format(&value).map_err(damaged)?;
     let file: RunFile = serde_json::from_value(value).map_err(|e| damaged(e.to_string()))?;
     file.run.check_base().map_err(damaged)?;
