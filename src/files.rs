@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 use tempfile::TempPath;
 
 /// The most bytes read from one input file or stream: a preset, an uncertainty, fit's data, a
-/// checkpoint, a part of a sweep. Real inputs are far smaller (a preset is a few KiB, a
-/// checkpoint about 300 bytes per member and 200 per generation: 64 MiB holds a population of
-/// some 200,000), and 64 MiB is no burden on memory.
+/// checkpoint, a part of a sweep. Real inputs are far smaller (a preset is a few KiB; a
+/// checkpoint, the largest, takes some 310 bytes per member and 130 per generation run, so 64
+/// MiB holds a population of about 200,000), and 64 MiB is no burden on memory.
 pub const READ_LIMIT: u64 = 64 << 20;
 
 /// Everything `source` holds, up to [`READ_LIMIT`] bytes; a source that holds more (a huge file,
@@ -83,15 +83,11 @@ impl AtomicFile {
             _ => Path::new("."),
         };
         let prefix = format!(".{}.", file_name.to_string_lossy());
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(&prefix).suffix(".tmp");
-        // As `File::create` would: readable by others unless the umask says otherwise (a
-        // temporary file is private by default).
-        #[cfg(unix)]
-        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
-        let (file, tmp) = builder
-            .tempfile_in(dir)
-            .map_err(|e| named(os_error(e)))?
+        let (file, tmp) = tempfile::Builder::new()
+            .prefix(&prefix)
+            .suffix(".tmp")
+            .make_in(dir, create_new)
+            .map_err(named)?
             .into_parts();
         Ok(AtomicFile {
             path: path.into(),
@@ -101,12 +97,18 @@ impl AtomicFile {
     }
 
     /// Starts writing `path`, a path the user named (`--trace FILE`). Where it leads, through
-    /// any links, to something that is neither a regular file nor a folder (a terminal, a pipe,
-    /// `/dev/null`, `/dev/stdout`), that is written directly: renaming over a device would
-    /// replace it. Otherwise it is [`AtomicFile::create`]: a link to a regular file, or to
-    /// nothing, is replaced by the new file and what it pointed at is left untouched.
+    /// any links, to this process's stdout or stderr (`/dev/stdout`, whatever that is), or to
+    /// something that is neither a regular file nor a folder (a terminal, a pipe, `/dev/null`),
+    /// that is written directly: renaming over a device would replace it. Otherwise it is
+    /// [`AtomicFile::create`]: a link to a regular file, or to nothing, is replaced by the new
+    /// file and what it pointed at is left untouched (a link may have been planted by another
+    /// user; only one to a stream or device is trusted, as writing there cannot replace a file).
     pub fn create_given(path: &Path) -> io::Result<Self> {
-        match open_special(path).map_err(|e| name_path(path, e))? {
+        let direct = match own_stream(path) {
+            Some(file) => Some(file),
+            None => open_special(path).map_err(|e| name_path(path, e))?,
+        };
+        match direct {
             Some(file) => Ok(AtomicFile {
                 path: path.into(),
                 tmp: None,
@@ -152,6 +154,42 @@ impl AtomicFile {
     }
 }
 
+/// Creates the temporary file `path`: O_EXCL, so that a file or link already there is an error
+/// (and another name is tried), never opened or followed. Its mode is `File::create`'s, 0666 less
+/// the umask: the committed file is as readable as any other the user writes.
+fn create_new(path: &Path) -> io::Result<File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.write(true).create_new(true);
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o666);
+    options.open(path)
+}
+
+/// This process's stdout or stderr (a duplicate of it, keeping its offset and append mode) when
+/// `path` leads there (`/dev/stdout`, `/proc/self/fd/2`), even when that is a regular file.
+#[cfg(unix)]
+fn own_stream(path: &Path) -> Option<File> {
+    use std::os::fd::AsFd;
+    use std::os::unix::fs::MetadataExt;
+    let target = std::fs::metadata(path).ok()?;
+    let (stdout, stderr) = (io::stdout(), io::stderr());
+    for fd in [stdout.as_fd(), stderr.as_fd()] {
+        let Ok(file) = fd.try_clone_to_owned().map(File::from) else {
+            continue;
+        };
+        let same = |m: std::fs::Metadata| m.dev() == target.dev() && m.ino() == target.ino();
+        if file.metadata().is_ok_and(same) {
+            return Some(file);
+        }
+    }
+    None
+}
+
+#[cfg(not(unix))]
+fn own_stream(_: &Path) -> Option<File> {
+    None
+}
+
 /// The file `path` leads to, opened for writing, when it is neither a regular file nor a folder;
 /// `None` otherwise. It is opened without truncating, and looked at again once open: should the
 /// path have been turned into a regular file meanwhile, nothing was written to that file.
@@ -191,16 +229,6 @@ impl Write for AtomicFile {
     }
     fn flush(&mut self) -> io::Result<()> {
         self.out.flush()
-    }
-}
-
-/// The operating system's error inside one of `tempfile`'s, which adds the temporary's name:
-/// messages name the target, not a random temporary.
-fn os_error(e: io::Error) -> io::Error {
-    let inner = std::error::Error::source(&e).and_then(|s| s.downcast_ref::<io::Error>());
-    match inner.and_then(io::Error::raw_os_error) {
-        Some(code) => io::Error::from_raw_os_error(code),
-        None => e,
     }
 }
 

@@ -325,8 +325,10 @@ fn fit_json(
     let (text, name) = if data.contains('\n') {
         (data.to_string(), "<data>".to_string())
     } else {
+        let bytes = stickslip::files::read_file(std::path::Path::new(data))
+            .map_err(|e| value_error(format!("{data}: {e}")))?;
         let text =
-            std::fs::read_to_string(data).map_err(|e| value_error(format!("{data}: {e}")))?;
+            String::from_utf8(bytes).map_err(|_| value_error(format!("{data}: not UTF-8 text")))?;
         (text, data.to_string())
     };
     let dataset = fit::data::read(&text, &name, &base).map_err(value_error)?;

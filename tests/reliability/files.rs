@@ -124,6 +124,30 @@ fn a_trace_to_a_device_behind_a_link_is_written_directly() {
     assert!(support::stdout(&run).starts_with("t_s,x_m,u_m"));
 }
 
+/// A path that leads to the run's own stdout is written there even when stdout is a regular
+/// file (`/proc/self/fd/1`, as `/dev/stdout` leads; a run that tried to replace it would fail
+/// there rather than replace a file of the system's).
+#[test]
+fn a_trace_to_its_own_stdout_goes_there_when_stdout_is_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = std::fs::File::create(dir.path().join("out.txt")).unwrap();
+    let args = [
+        "simulate",
+        "--trace",
+        "/proc/self/fd/1",
+        "--trace-duration",
+        "1e-3",
+    ];
+    let run = support::run_to(dir.path(), &args, Stdio::null(), Stdio::from(file));
+    assert_eq!(code(&run), Some(0), "{}", stderr(&run));
+    let written = std::fs::read_to_string(dir.path().join("out.txt")).unwrap();
+    assert!(written.starts_with("t_s,x_m,u_m"), "{written:.200}");
+    assert!(
+        written.contains("\nmean velocity"),
+        "the figures follow the trace"
+    );
+}
+
 /// `optimize --out out` whose evaluator waits at `gate`: it holds `out` until the gate opens.
 fn held_run(dir: &Path, gate: &Gate, seed: &str) -> std::process::Child {
     let evaluator = gate.evaluator();
