@@ -4,6 +4,7 @@
 mod corners;
 mod engine;
 mod explorer;
+mod files;
 mod io;
 mod optimize;
 mod support;
