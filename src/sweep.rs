@@ -7,6 +7,7 @@
 
 use crate::dynamics::{steady_guess, Start, State};
 use crate::metrics::{evaluate_keeping_state, EvalError, Evaluation};
+use crate::model::text::cut;
 use crate::model::{spec, Design};
 use crate::robust::{self, RobustError, RobustFigures, Uncertainty};
 use rayon::prelude::*;
@@ -315,7 +316,7 @@ fn evaluate_warm(design: &Design, deviation: &mut Option<State>) -> Result<Evalu
 }
 
 /// `base` with the axes' keys set to a point's values.
-fn point_design(base: &Design, axes: &[Axis], values: &[f64]) -> Result<Design, String> {
+pub fn point_design(base: &Design, axes: &[Axis], values: &[f64]) -> Result<Design, String> {
     let mut d = *base;
     for (axis, &v) in axes.iter().zip(values) {
         d.set(&axis.key, v)?;
@@ -476,7 +477,9 @@ fn header(axes: &[Axis], banded: bool) -> Vec<String> {
 }
 
 /// The rows of a sweep.csv that [`to_csv`] wrote for `axes` (`banded` or not); an error names
-/// the line.
+/// the line and the column. What `to_csv` never writes is refused, not read as something else:
+/// a number that is not finite, a `separated` other than `true` or `false`, a failed point's
+/// figure cells not empty.
 pub fn from_csv(axes: &[Axis], bytes: &[u8], banded: bool) -> Result<Vec<Row>, String> {
     let mut r = csv::Reader::from_reader(bytes);
     let expected = header(axes, banded);
@@ -487,19 +490,10 @@ pub fn from_csv(axes: &[Axis], bytes: &[u8], banded: bool) -> Result<Vec<Row>, S
             expected.join(",")
         ));
     }
-    let n = axes.len();
     let mut rows = Vec::new();
     for (i, record) in r.records().enumerate() {
         let line = i + 2;
         let record = record.map_err(|e| format!("line {line}: {e}"))?;
-        let number = |j: usize| -> Result<f64, String> {
-            record[j].parse().map_err(|_| {
-                format!(
-                    "line {line}: `{}` is not a number",
-                    crate::model::text::cut(&record[j])
-                )
-            })
-        };
         if record.len() != expected.len() {
             return Err(format!(
                 "line {line}: {} fields, expected {}",
@@ -507,34 +501,99 @@ pub fn from_csv(axes: &[Axis], bytes: &[u8], banded: bool) -> Result<Vec<Row>, S
                 expected.len()
             ));
         }
-        let values = (0..n).map(number).collect::<Result<Vec<f64>, String>>()?;
-        let result = if record[n + 5].is_empty() {
-            Ok(RowFigures {
-                mean_velocity: number(n)?,
-                mean_power: number(n + 1)?,
-                min_normal_force: number(n + 2)?,
-                separated: record[n + 3] == *"true",
-                settle_periods: record[n + 4].parse().map_err(|_| {
-                    format!(
-                        "line {line}: `{}` is not a number of periods",
-                        crate::model::text::cut(&record[n + 4])
-                    )
-                })?,
-                band: if banded {
-                    let at = |f: usize, s: usize| number(n + 6 + 3 * f + s);
-                    let row = |f| Ok::<_, String>([at(f, 0)?, at(f, 1)?, at(f, 2)?]);
-                    Some(RowBand {
-                        stats: [row(0)?, row(1)?, row(2)?],
-                        separation_probability: number(n + 15)?,
-                    })
-                } else {
-                    None
-                },
-            })
-        } else {
-            Err(record[n + 5].to_string())
+        let cells = Cells {
+            record: &record,
+            header: &expected,
+            line,
         };
-        rows.push(Row { values, result });
+        rows.push(cells.row(axes.len(), banded)?);
     }
     Ok(rows)
+}
+
+/// One record of sweep.csv, read cell by cell; an error names the line and the column.
+struct Cells<'a> {
+    record: &'a csv::StringRecord,
+    header: &'a [String],
+    line: usize,
+}
+
+impl Cells<'_> {
+    /// `what` is wrong with the cell of column `j`.
+    fn error(&self, j: usize, what: String) -> String {
+        format!("line {}: column `{}`: {what}", self.line, self.header[j])
+    }
+
+    /// The row, its first `n` cells the swept values.
+    fn row(&self, n: usize, banded: bool) -> Result<Row, String> {
+        let values = (0..n).map(|j| self.number(j)).collect::<Result<_, _>>()?;
+        let why = &self.record[n + 5];
+        let result = if why.is_empty() {
+            Ok(self.figures(n, banded)?)
+        } else {
+            self.all_empty_but(n, n + 5)?;
+            Err(why.to_string())
+        };
+        Ok(Row { values, result })
+    }
+
+    /// The figures of an evaluated point, whose figures start at column `n`, read in column
+    /// order so that the first bad cell is the one named.
+    fn figures(&self, n: usize, banded: bool) -> Result<RowFigures, String> {
+        let (mean_velocity, mean_power) = (self.number(n)?, self.number(n + 1)?);
+        let (min_normal_force, separated) = (self.number(n + 2)?, self.flag(n + 3)?);
+        let settle = &self.record[n + 4];
+        let settle_periods = settle.parse().map_err(|_| {
+            let what = format!("`{}` is not a number of periods", cut(settle));
+            self.error(n + 4, what)
+        })?;
+        let band = if banded {
+            let at = |f: usize, s: usize| self.number(n + 6 + 3 * f + s);
+            let row = |f| Ok::<_, String>([at(f, 0)?, at(f, 1)?, at(f, 2)?]);
+            Some(RowBand {
+                stats: [row(0)?, row(1)?, row(2)?],
+                separation_probability: self.number(n + 15)?,
+            })
+        } else {
+            None
+        };
+        Ok(RowFigures {
+            mean_velocity,
+            mean_power,
+            min_normal_force,
+            separated,
+            settle_periods,
+            band,
+        })
+    }
+
+    /// A finite number: every number [`to_csv`] writes is one.
+    fn number(&self, j: usize) -> Result<f64, String> {
+        let text = &self.record[j];
+        match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            Ok(_) => Err(self.error(j, format!("`{}` is not a finite number", cut(text)))),
+            Err(_) => Err(self.error(j, format!("`{}` is not a number", cut(text)))),
+        }
+    }
+
+    /// `true` or `false`.
+    fn flag(&self, j: usize) -> Result<bool, String> {
+        match &self.record[j] {
+            "true" => Ok(true),
+            "false" => Ok(false),
+            other => Err(self.error(j, format!("`{}` is neither true nor false", cut(other)))),
+        }
+    }
+
+    /// A failed point's cells after its swept values are empty, but for its `error` (column `why`).
+    fn all_empty_but(&self, n: usize, why: usize) -> Result<(), String> {
+        match (n..self.record.len()).find(|&j| j != why && !self.record[j].is_empty()) {
+            Some(j) => Err(self.error(
+                j,
+                "must be empty: the point failed (its `error` is set)".into(),
+            )),
+            None => Ok(()),
+        }
+    }
 }

@@ -224,7 +224,9 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
         &["sweep", "phase", "--steps", "4", "--out", "whole"],
     ));
     std::fs::create_dir(d.join("damaged")).unwrap();
-    std::fs::copy(d.join("p2/shard.json"), d.join("damaged/shard.json")).unwrap();
+    for name in ["shard.json", "provenance.json"] {
+        std::fs::copy(d.join("p2").join(name), d.join("damaged").join(name)).unwrap();
+    }
     let csv = std::fs::read_to_string(d.join("p2/sweep.csv")).unwrap();
     std::fs::write(d.join("damaged/sweep.csv"), csv.replacen("e3,", "x,", 1)).unwrap();
     for (parts, says) in [
@@ -237,7 +239,7 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
         (vec!["whole"], "whole/shard.json: cannot read"),
         (
             vec!["p1", "damaged"],
-            "damaged/sweep.csv:2: `5x` is not a number",
+            "damaged/sweep.csv:2: column `frequency`: `5x` is not a number",
         ),
     ] {
         let mut args = vec!["merge"];

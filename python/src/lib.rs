@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use stickslip::dynamics::Start;
 use stickslip::figures::FIGURES;
 use stickslip::metrics::{evaluate as evaluate_one, EvalError, Evaluation};
-use stickslip::model::{preset as presets, spec, Design, Named, PARAMS};
+use stickslip::model::{preset as presets, spec, Design, GivenKeys, Named, PARAMS};
 
 fn value_error(message: impl Into<String>) -> PyErr {
     PyValueError::new_err(message.into())
@@ -34,8 +34,10 @@ fn value_of(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
 /// `base` with the keys of `overrides` set; errors name the key and the allowed range.
 fn design_of(base: Design, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Design> {
     let mut d = base;
+    let mut given = GivenKeys::default();
     for (k, v) in overrides.into_iter().flat_map(|o| o.iter()) {
         let key: String = k.extract()?;
+        given.add(&key).map_err(value_error)?;
         let value = value_of(&key, &v)?;
         d.set(&key, value).map_err(value_error)?;
     }
@@ -67,8 +69,10 @@ fn column_of(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Column> {
 /// The designs of a dict of columns, on `base`; every sequence must have the same length.
 fn designs_of(base: Design, designs: &Bound<'_, PyDict>) -> PyResult<Vec<Design>> {
     let mut columns = Vec::new();
+    let mut given = GivenKeys::default();
     for (k, v) in designs.iter() {
         let key: String = k.extract()?;
+        given.add(&key).map_err(value_error)?;
         columns.push((key.clone(), column_of(&key, &v)?));
     }
     let lengths: Vec<usize> = columns

@@ -75,6 +75,11 @@ def test_bad_input_raises_value_error_naming_the_key_and_range():
         stickslip.evaluate({"frequency": "9 kg"})
     with pytest.raises(ValueError, match="different lengths"):
         stickslip.evaluate({"frequency": [9e3, 1e4], "phase": [1.0]})
+    both = "given twice, as `friction_coefficient` and as `robot.friction_coefficient`"
+    with pytest.raises(ValueError, match=both):
+        stickslip.simulate({"friction_coefficient": 0.5, "robot.friction_coefficient": 1.0})
+    with pytest.raises(ValueError, match=both):
+        stickslip.evaluate({"friction_coefficient": [0.5], "robot.friction_coefficient": 1.0})
     with pytest.raises(ValueError, match="unknown figure `speed`"):
         stickslip.optimize(study={"objectives": ["max speed"]}, population=8, generations=1)
 

@@ -143,6 +143,10 @@ fn evaluate_line(
         .and_then(|b| design_of_line(base, b));
     let result = design.and_then(|(design, inputs)| {
         out.extend(inputs);
+        // Each line's design is checked, since a line may set what the preset leaves unset.
+        if let Some(u) = uncertainty {
+            u.check_design(&design).map_err(|e| e.to_string())?;
+        }
         let e = metrics::evaluate(&design).map_err(|e| e.to_string())?;
         let r = uncertainty
             .map(|u| robust::evaluate(&design, u))
@@ -180,8 +184,9 @@ pub fn design_of_line(base: &Design, bytes: &[u8]) -> Result<(Design, Map<String
         .map_err(|e| format!("not UTF-8 text (byte {})", e.valid_up_to() + 1))?;
     let UniqueObject(inputs) = serde_json::from_str(text).map_err(json_error)?;
     let mut design = *base;
+    let mut given = model::GivenKeys::default();
     for (key, v) in &inputs {
-        let spec = model::spec(key).ok_or_else(|| model::unknown_key_message(key))?;
+        let spec = given.add(key)?;
         let number = spec.value_of(v.as_f64(), v.as_str(), || {
             format!(
                 "key `{key}` must be a number or a string with a unit, got {}",

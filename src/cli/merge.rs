@@ -1,10 +1,13 @@
 //! `stickslip merge DIR... --out DIR`: joins the parts of a sweep run with `sweep --shard I/N`
 //! (on one machine or many) into the sweep.csv and plots the unsharded run writes, byte for
-//! byte. A part missing, given twice or from another sweep is refused (exit 2), writing nothing.
+//! byte. A part missing, given twice, from another sweep or another version, or holding a row no
+//! run writes, is refused (exit 2), writing nothing.
+
+mod check;
 
 use super::sweep::{identity, report, whole_files, write_outputs, SHARD_FILE};
 use super::{check_out_folder, InputError};
-use crate::model::text::cut;
+use crate::model::text::{cut, short_number};
 use crate::sweep::{from_csv, grid, part_positions, Axis, Row, Shard};
 use crate::Design;
 use anyhow::Context;
@@ -80,11 +83,16 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
         sweep: v["sweep"].clone(),
         rows: Vec::new(),
     };
-    let (axes, ..) = sweep_of(&part)?;
+    let (axes, design, ..) = sweep_of(&part)?;
+    let provenance_file = dir.join(super::provenance::FILE);
+    let provenance = std::fs::read_to_string(&provenance_file)
+        .map_err(|e| InputError(format!("{}: cannot read: {e}", provenance_file.display())))?;
+    check::provenance(&provenance_file, &provenance, &part.sweep)?;
     let banded = !part.sweep["uncertainty"].is_null();
     let rows = from_csv(&axes, &bytes, banded).map_err(|m| {
         InputError(format!("{}:{m}", csv_file.display()).replacen(":line ", ":", 1))
     })?;
+    check::rows(&csv_file, &axes, &design, &rows)?;
     Ok(Part { rows, ..part })
 }
 
@@ -204,12 +212,16 @@ fn join(parts: &[Part], axes: &[Axis], chain: usize) -> Result<Vec<Row>, InputEr
                     k + 1
                 )));
             };
-            if row.values != *values {
+            if let Some(i) = (0..axes.len()).find(|&i| row.values[i] != values[i]) {
+                // Line j + 2: the header is line 1.
                 return Err(InputError(format!(
-                    "{}/sweep.csv: row {} is not the grid's point {}",
+                    "{}/sweep.csv:{}: column `{}`: {} is not the grid's point {} ({})",
                     p.dir.display(),
-                    j + 1,
-                    k + 1
+                    j + 2,
+                    axes[i].key,
+                    short_number(row.values[i]),
+                    k + 1,
+                    short_number(values[i])
                 )));
             }
             Ok(row.clone())

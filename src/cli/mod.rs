@@ -133,8 +133,9 @@ impl DesignArgs {
         }
         .map_err(|e| InputError(e.to_string()))?;
         let mut d = preset::parse(&text, &name).map_err(|e| InputError(e.to_string()))?;
+        let mut given = crate::model::GivenKeys::default();
         for a in &self.set {
-            d.apply_assignment(a)
+            d.apply_assignment_once(a, &mut given)
                 .map_err(|e| InputError(format!("--set {}: {e}", cut(a))))?;
         }
         d.check_consistency().map_err(InputError)?;

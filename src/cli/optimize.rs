@@ -211,6 +211,7 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     let Some(engine) = engine else {
         return Ok(None);
     };
+    check_some_evaluated(&engine)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     remove_results(&args.out)?;
@@ -222,6 +223,22 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
         history,
         seconds: started.elapsed().as_secs_f64(),
     }))
+}
+
+/// Refuses to go on from an initial population none of whose designs evaluated: offspring of
+/// failures only are a random search among failures, and a finished run would report an empty
+/// front as if the study had none. The error (exit 1, nothing written) gives the most common
+/// reason, which is what to fix.
+fn check_some_evaluated(engine: &Nsga2) -> anyhow::Result<()> {
+    let reasons = engine.problem().report().failure_reasons();
+    let failed: u64 = reasons.iter().map(|(_, n)| n).sum();
+    let population = engine.population().len() as u64;
+    match reasons.first() {
+        Some((why, n)) if failed >= population => Err(anyhow::anyhow!(
+            "every design of the initial population failed ({failed} of {population}), so nothing was written; the most common reason ({n} of them): {why}"
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// The `--evaluator` command, if given (the run's record does not hold it: results are the

@@ -62,9 +62,22 @@ pub(super) fn uncertainty(
     found.map_err(|e| InputError(e.to_string()))
 }
 
+/// Refuses an uncertainty that cannot be applied to `design`, naming its file and line
+/// ([`Uncertainty::check_design`]).
+pub(super) fn check_uncertainty(
+    uncertainty: Option<&Uncertainty>,
+    design: &crate::Design,
+) -> Result<(), InputError> {
+    uncertainty.map_or(Ok(()), |u| {
+        u.check_design(design)
+            .map_err(|e| InputError(e.to_string()))
+    })
+}
+
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let (design, _, text) = args.design.load_with_text()?;
     let uncertainty = uncertainty(&args.design, &text, args.uncertainty.as_deref())?;
+    check_uncertainty(uncertainty.as_ref(), &design)?;
     if args.trace.is_some() {
         check_trace_options(args)?;
     }

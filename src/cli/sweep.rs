@@ -163,6 +163,10 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     let uncertainty =
         super::simulate::uncertainty(&args.design, &text, args.uncertainty.as_deref())?;
     let axes = axes(args)?;
+    // Every point sets the axes' keys on the base design, so one point stands for all.
+    let first: Vec<f64> = axes.iter().map(|a| a.values[0]).collect();
+    let point = crate::sweep::point_design(&design, &axes, &first).map_err(InputError)?;
+    super::simulate::check_uncertainty(uncertainty.as_ref(), &point)?;
     // The folder is made before the (possibly long) run so that a bad --out fails at once.
     let created = !args.out.exists();
     std::fs::create_dir_all(&args.out)

@@ -11,7 +11,9 @@ pub mod preset;
 pub mod text;
 pub mod units;
 
-pub use params::{keys_of, spec, unknown_key_message, ParamSpec, Section, ValueKind, PARAMS};
+pub use params::{
+    keys_of, spec, unknown_key_message, GivenKeys, ParamSpec, Section, ValueKind, PARAMS,
+};
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -212,10 +214,20 @@ impl Design {
     /// `frequency=9.3kHz`, `phase=0.35pi`) and applies it. The key is checked before the value,
     /// so a mistyped key is named as such rather than blamed on its value.
     pub fn apply_assignment(&mut self, assignment: &str) -> Result<(), String> {
+        self.apply_assignment_once(assignment, &mut GivenKeys::default())
+    }
+
+    /// [`Design::apply_assignment`] for one of several assignments: a key that `given` holds
+    /// already, under any of its names, is refused (`--set mu=… --set robot.mu=…`).
+    pub fn apply_assignment_once(
+        &mut self,
+        assignment: &str,
+        given: &mut GivenKeys,
+    ) -> Result<(), String> {
         let (key, value) = assignment
             .split_once('=')
             .ok_or_else(|| format!("`{}` is not KEY=VALUE", cut(assignment)))?;
-        let spec = spec(key.trim()).ok_or_else(|| unknown_key_message(key.trim()))?;
+        let spec = given.add(key.trim())?;
         let number = spec.parse(value)?;
         spec.set(self, number)
     }

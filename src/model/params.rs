@@ -345,6 +345,44 @@ pub fn spec(key: &str) -> Option<&'static ParamSpec> {
         .find(|p| p.key == name && section.is_none_or(|s| s == p.section.name()))
 }
 
+/// The keys one source (a preset, an input line, the `--set` options, a Python dict) has given,
+/// each under the name it was given by. A key has two names, `friction_coefficient` and
+/// `robot.friction_coefficient`; given under both, one value would silently win by the order
+/// of the source, so a key given twice, under any of its names, is refused.
+#[derive(Clone, Debug, Default)]
+pub struct GivenKeys {
+    given: Vec<(&'static str, String)>,
+}
+
+impl GivenKeys {
+    /// Notes that `name` gave the key of `spec`; the error names both names when the key was
+    /// given before.
+    pub fn note(&mut self, spec: &'static ParamSpec, name: &str) -> Result<(), String> {
+        if let Some((_, first)) = self.given.iter().find(|(k, _)| *k == spec.key) {
+            return Err(if first == name {
+                format!("key `{}` is given twice", cut(name))
+            } else {
+                format!(
+                    "key `{}` is given twice, as `{}` and as `{}`",
+                    spec.key,
+                    cut(first),
+                    cut(name)
+                )
+            });
+        }
+        self.given.push((spec.key, name.to_string()));
+        Ok(())
+    }
+
+    /// The key `name` names (with or without its section), noted; an unknown key or one given
+    /// before is an error.
+    pub fn add(&mut self, name: &str) -> Result<&'static ParamSpec, String> {
+        let spec = spec(name).ok_or_else(|| unknown_key_message(name))?;
+        self.note(spec, name)?;
+        Ok(spec)
+    }
+}
+
 /// The keys of a section, for error messages.
 pub fn keys_of(section: Section) -> Vec<&'static str> {
     PARAMS

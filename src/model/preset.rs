@@ -2,7 +2,7 @@
 //! written with a comment per key so that a saved design documents itself.
 
 use super::text::cut;
-use super::{keys_of, spec, Design, Section, PARAMS};
+use super::{keys_of, spec, Design, GivenKeys, Section, PARAMS};
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -62,6 +62,7 @@ pub fn parse(text: &str, source_name: &str) -> Result<Design, PresetError> {
     let mut design = Design::table4();
     // Where each key was set, so that an error between keys can point at a line.
     let mut spans: Vec<(&str, Span)> = Vec::new();
+    let mut given = GivenKeys::default();
     for (section_name, section_value) in doc.get_ref() {
         let section_name = section_name.get_ref().as_ref();
         // `[study]` and `[uncertainty]` are read by `study::from_preset` and
@@ -74,8 +75,14 @@ pub fn parse(text: &str, source_name: &str) -> Result<Design, PresetError> {
             .map_err(|m| error(Some(span), m))?;
         for (key, value) in table {
             let span = value.span();
-            let key = set_key(&mut design, section, key.get_ref(), value.get_ref())
-                .map_err(|m| error(Some(span.clone()), m))?;
+            let key = set_key(
+                &mut design,
+                section,
+                key.get_ref(),
+                value.get_ref(),
+                &mut given,
+            )
+            .map_err(|m| error(Some(span.clone()), m))?;
             spans.push((key, span));
         }
     }
@@ -118,12 +125,14 @@ fn section_table<'v, 'a>(
 }
 
 /// Checks one `key = value` of a section and sets it; returns the key's canonical name. A
-/// value is a number (SI) or a string with a unit of the key (`"9.306 kHz"`, `"0.35pi"`).
+/// value is a number (SI) or a string with a unit of the key (`"9.306 kHz"`, `"0.35pi"`). A key
+/// may be written `"robot.main_mass"` in its section too, but only once under either name.
 fn set_key(
     design: &mut Design,
     section: Section,
     key: &str,
     value: &toml::de::DeValue<'_>,
+    given: &mut GivenKeys,
 ) -> Result<&'static str, String> {
     let spec = spec(key).filter(|p| p.section == section).ok_or_else(|| {
         format!(
@@ -132,6 +141,7 @@ fn set_key(
             keys_of(section).join(", ")
         )
     })?;
+    given.note(spec, key)?;
     let number = spec
         .value_of(number_of(value), value.as_str(), || {
             format!(

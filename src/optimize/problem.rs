@@ -133,6 +133,12 @@ pub trait Report {
     fn uncertainty(&self) -> Option<&crate::robust::Uncertainty> {
         None
     }
+
+    /// Why evaluations failed so far, most common first, with how many did (the counts add up
+    /// to the failed evaluations): empty for a problem whose evaluations never fail.
+    fn failure_reasons(&self) -> Vec<(String, u64)> {
+        Vec::new()
+    }
 }
 
 /// A figure followed over the generations: its history.csv column and how progress shows it.

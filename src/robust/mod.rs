@@ -15,6 +15,7 @@ pub mod section;
 
 use crate::figures::{figure, Figure};
 use crate::metrics::EvalError;
+use crate::model::preset::PresetError;
 use crate::model::{Design, ParamSpec};
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
@@ -67,6 +68,8 @@ pub struct Uncertain {
     pub spec: &'static ParamSpec,
     /// How it varies.
     pub distribution: Distribution,
+    /// Its line in the file it was read from, for errors.
+    pub line: Option<usize>,
 }
 
 impl Uncertain {
@@ -104,6 +107,8 @@ pub struct Uncertainty {
     pub samples: usize,
     /// Seed of the samples.
     pub seed: u64,
+    /// The file (or preset) it was read from, for errors; empty when made in code.
+    pub source_name: String,
     unit: Vec<Vec<f64>>,
 }
 
@@ -115,8 +120,30 @@ impl Uncertainty {
             keys,
             samples,
             seed,
+            source_name: String::new(),
             unit,
         }
+    }
+
+    /// Refuses an uncertainty whose samples cannot be drawn around `design`: a `relative` key
+    /// that the design leaves unset (an amplitude that follows `amplitude`) has no value to be
+    /// relative to, so every sample, and with it every robust figure, would fail. Checked when
+    /// the uncertainty is read, against the designs it will be applied to; the error names the
+    /// file and the key's line.
+    pub fn check_design(&self, design: &Design) -> Result<(), PresetError> {
+        let relative = |k: &&Uncertain| matches!(k.distribution, Distribution::Relative { .. });
+        let Some(k) = (self.keys.iter().filter(relative)).find(|k| k.spec.get(design).is_none())
+        else {
+            return Ok(());
+        };
+        Err(PresetError {
+            source_name: self.source_name.clone(),
+            line: k.line,
+            message: format!(
+                "[uncertainty] `{key}` is relative, but the design does not set it (unset, it follows `amplitude`): set `{key}`, or give it {{ uniform = [lo, hi] }} or {{ normal = [mean, sd] }}",
+                key = k.spec.key
+            ),
+        })
     }
 
     /// The sampled robots around `base`, in sample order.
@@ -368,10 +395,12 @@ mod tests {
             Uncertain {
                 spec: mv,
                 distribution: Distribution::Relative { share: 0.05 },
+                line: None,
             },
             Uncertain {
                 spec: mu,
                 distribution: Distribution::Normal { mean: 0.1, sd: 1.0 },
+                line: None,
             },
         ];
         let u = Uncertainty::new(keys, 200, 3);

@@ -51,7 +51,12 @@ pub fn from_preset(text: &str, source_name: &str) -> Result<Option<Uncertainty>,
                     return Err(at(format!("`{}` is given twice", spec.key)));
                 }
                 let distribution = distribution(spec, value.get_ref()).map_err(at)?;
-                keys.push(Uncertain { spec, distribution });
+                let line = Some(line_of(text, value.span().start));
+                keys.push(Uncertain {
+                    spec,
+                    distribution,
+                    line,
+                });
             }
         }
     }
@@ -59,7 +64,9 @@ pub fn from_preset(text: &str, source_name: &str) -> Result<Option<Uncertainty>,
         let m = format!("[{SECTION}] names no uncertain key; e.g. friction_coefficient = {{ uniform = [0.3, 0.7] }}");
         return Err(error(Some(section.span()), m));
     }
-    Ok(Some(Uncertainty::new(keys, samples, seed)))
+    let mut u = Uncertainty::new(keys, samples, seed);
+    u.source_name = source_name.to_string();
+    Ok(Some(u))
 }
 
 /// The uncertainty of a file's `[uncertainty]` section (`--uncertainty FILE`); a file without

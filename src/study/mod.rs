@@ -10,6 +10,7 @@ mod toml_section;
 use crate::figures::{figure, figure_or_error, Figure};
 use crate::model::text::{cut, short_number};
 use crate::model::{spec, unknown_key_message, Design, ParamSpec};
+use crate::robust::Uncertainty;
 use std::f64::consts::PI;
 
 pub use problem::{Formulation, StudyProblem};
@@ -198,6 +199,13 @@ pub enum Relation {
     AtMost,
 }
 
+/// The largest bound a constraint takes, in units of its violation scale. A design's violation
+/// adds up to [`MAX_CONSTRAINTS`] + 2 terms (backward motion, each constrained figure's worst
+/// shortfall, separation), each the difference of a bound and a figure divided by its scale; with
+/// both below `f64::MAX / (2 · (MAX_CONSTRAINTS + 2))` in that scale, every term and their sum
+/// stay finite. Real figures are many orders below it, so only a bound can come near it.
+const LARGEST_SCALED_BOUND: f64 = f64::MAX / (2.0 * (MAX_CONSTRAINTS as f64 + 2.0));
+
 /// A figure that must stay on one side of a bound.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Constraint {
@@ -230,6 +238,17 @@ impl Constraint {
             .map_err(|e| format!("constraint `{}`: {e}", cut(t)))?;
         if !bound.is_finite() {
             return Err(format!("constraint `{}`: the bound must be finite", cut(t)));
+        }
+        let quantity = measure.figure.quantity;
+        let scale = problem::least_violation_scale(quantity);
+        if bound.abs() > LARGEST_SCALED_BOUND * scale {
+            let si = |v: f64| format!("{} {}", short_number(v), quantity.si());
+            return Err(format!(
+                "constraint `{}`: the bound must lie within ±{}, or a design's violation (its shortfall in units of {}) would not be finite",
+                cut(t),
+                si(LARGEST_SCALED_BOUND * scale).trim_end(),
+                si(scale).trim_end(),
+            ));
         }
         Ok(Constraint {
             measure,
@@ -371,14 +390,29 @@ impl Study {
         self.measures().any(|m| m.is_robust())
     }
 
-    /// Refuses a robust study without an uncertainty, naming the statistic that needs one.
-    pub fn check_uncertainty(&self, has_uncertainty: bool) -> Result<(), String> {
-        match self.measures().find(|m| m.is_robust()) {
-            Some(m) if !has_uncertainty => Err(format!(
+    /// Refuses a robust study without an uncertainty, naming the statistic that needs one, and
+    /// one whose uncertainty cannot be applied to its designs ([`Uncertainty::check_design`]):
+    /// `base` with the variables set, since those are the keys every design of the study sets.
+    /// A study without statistics does not use its uncertainty, so it is not checked.
+    pub fn check_uncertainty(
+        &self,
+        base: &Design,
+        uncertainty: Option<&Uncertainty>,
+    ) -> Result<(), String> {
+        let robust = self.measures().find(|m| m.is_robust());
+        match (robust, uncertainty) {
+            (Some(m), None) => Err(format!(
                 "the study names `{}`, a statistic over samples, but there is no uncertainty: add an [uncertainty] section to the preset or give --uncertainty FILE",
                 m.key()
             )),
-            _ => Ok(()),
+            (Some(_), Some(u)) => {
+                let mut design = *base;
+                for v in &self.variables {
+                    v.spec.set(&mut design, v.lo)?;
+                }
+                u.check_design(&design).map_err(|e| e.to_string())
+            }
+            (None, _) => Ok(()),
         }
     }
 

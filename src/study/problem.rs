@@ -20,7 +20,7 @@ use crate::model::units::Quantity;
 use crate::model::Design;
 use crate::optimize::{Individual, Outcome, Problem, Report, Tracked};
 use crate::robust::{Stats, Uncertainty};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// The value minimised for `max mean_velocity` or any objective of a design that does not
 /// move forward (s/m, a sentinel beyond any real 1/v̄).
@@ -59,6 +59,39 @@ pub struct StudyProblem {
     /// The samples a robust study's statistics are taken over.
     uncertainty: Option<Uncertainty>,
     evaluator: Arc<dyn Evaluator>,
+    /// Why evaluations failed so far, so that a run none of whose designs evaluates can say why.
+    failures: Mutex<Tally>,
+}
+
+/// How often each reason of a failed evaluation came up, in the order first seen; past
+/// [`MAX_REASONS`] different ones (messages that carry numbers differ), the rest are counted
+/// together under [`OTHER_REASONS`], so the counts always add up to the failures.
+#[derive(Debug, Default)]
+struct Tally(Vec<(String, u64)>);
+
+/// Most different reasons a [`Tally`] keeps.
+const MAX_REASONS: usize = 64;
+/// The reason the failures past [`MAX_REASONS`] different ones are counted under.
+const OTHER_REASONS: &str = "other reasons";
+
+impl Tally {
+    fn add(&mut self, reason: &str) {
+        let reason = match self.0.iter().any(|(r, _)| r == reason) || self.0.len() < MAX_REASONS {
+            true => reason,
+            false => OTHER_REASONS,
+        };
+        match self.0.iter_mut().find(|(r, _)| r == reason) {
+            Some((_, n)) => *n += 1,
+            None => self.0.push((reason.to_string(), 1)),
+        }
+    }
+
+    /// The reasons, most common first (the first seen first among equals).
+    fn most_common_first(&self) -> Vec<(String, u64)> {
+        let mut reasons = self.0.clone();
+        reasons.sort_by_key(|(_, n)| std::cmp::Reverse(*n));
+        reasons
+    }
 }
 
 /// The two named formulations of the paper's study.
@@ -105,6 +138,7 @@ impl StudyProblem {
             columns,
             uncertainty: None,
             evaluator: Arc::new(InProcess::default()),
+            failures: Mutex::default(),
         }
     }
 
@@ -117,7 +151,8 @@ impl StudyProblem {
     /// A study that names a statistic needs one; a study that names none ignores it, so its
     /// run costs one evaluation a design.
     pub fn with_uncertainty(mut self, uncertainty: Option<Uncertainty>) -> Result<Self, String> {
-        self.study.check_uncertainty(uncertainty.is_some())?;
+        self.study
+            .check_uncertainty(&self.base, uncertainty.as_ref())?;
         self.uncertainty = uncertainty.filter(|_| self.study.is_robust());
         Ok(self)
     }
@@ -185,7 +220,7 @@ impl StudyProblem {
     /// call; `Err` when the evaluator failed as a whole.
     pub fn outcomes(&self, xs: &[Vec<f64>]) -> Result<Vec<Outcome>, String> {
         let per = self.runs_per_design();
-        let planned: Vec<Option<Vec<Design>>> = xs.iter().map(|x| self.runs(x).ok()).collect();
+        let planned: Vec<Result<Vec<Design>, String>> = xs.iter().map(|x| self.runs(x)).collect();
         let designs: Vec<Design> = planned.iter().flatten().flatten().copied().collect();
         let results = self.evaluator.evaluate(&designs)?;
         if results.len() != designs.len() {
@@ -196,11 +231,24 @@ impl StudyProblem {
             ));
         }
         let mut results = results.chunks(per);
-        let outcome = |runs: &Option<Vec<Design>>| match runs {
-            Some(runs) => self.outcome(&runs[0], results.next().expect("counted above")),
-            None => self.failed(),
+        let mut failures = self.failures.lock().unwrap_or_else(|e| e.into_inner());
+        let mut outcome = |runs: &Result<Vec<Design>, String>| {
+            let outcome = match runs {
+                Ok(runs) => self.outcome(&runs[0], results.next().expect("counted above")),
+                Err(why) => Err(why.clone()),
+            };
+            outcome.unwrap_or_else(|why| {
+                failures.add(&why);
+                self.failed()
+            })
         };
-        Ok(planned.iter().map(outcome).collect())
+        Ok(planned.iter().map(&mut outcome).collect())
+    }
+
+    /// Why evaluations failed so far, most common first, with how many did.
+    pub fn failure_reasons(&self) -> Vec<(String, u64)> {
+        let tally = self.failures.lock().unwrap_or_else(|e| e.into_inner());
+        tally.most_common_first()
     }
 
     /// The outcome of a failed evaluation: infeasible beyond any real design, objectives a
@@ -216,23 +264,26 @@ impl StudyProblem {
     /// Maps a design's evaluation, and its samples', to objectives and violation. Every error,
     /// an unsettled run and a non-finite figure are failures, in the design or any sample: a
     /// statistic over the samples that ran would hide the ones that did not.
-    fn outcome(&self, design: &Design, results: &[Evaluated]) -> Outcome {
-        let runs: Option<Vec<&Evaluation>> = results
+    /// `Err` says why the design failed.
+    fn outcome(&self, design: &Design, results: &[Evaluated]) -> Result<Outcome, String> {
+        let runs: Vec<&Evaluation> = results
             .iter()
-            .map(|r| r.as_ref().ok().filter(|e| e.settled && figures_finite(e)))
-            .collect();
-        let Some((nominal, samples)) = runs.as_deref().and_then(<[_]>::split_first) else {
-            return self.failed();
-        };
+            .enumerate()
+            .map(|(i, r)| match i {
+                0 => usable(r),
+                _ => usable(r).map_err(|why| format!("a robust sample: {why}")),
+            })
+            .collect::<Result<_, _>>()?;
+        let (nominal, samples) = runs.split_first().ok_or("no evaluation")?;
         let value = |m: &Measure| measured(m, nominal, samples);
         let objectives = (self.study.objectives.iter())
             .map(|o| minimised(o.sense, &o.measure, value(&o.measure)))
             .collect();
-        Outcome {
+        Ok(Outcome {
             objectives,
             violation: self.violation(design, nominal, &value),
             extra: self.columns.iter().map(value).collect(),
-        }
+        })
     }
 
     /// Backward motion plus, per constrained measure, its largest shortfall in its scale.
@@ -300,6 +351,14 @@ fn violation_scale(q: Quantity, weight: f64) -> f64 {
         Quantity::Power => 1e-3,
         _ => 1.0,
     }
+}
+
+/// The smallest [`violation_scale`] of a quantity over every design the key ranges allow: the
+/// force scale, the weight (M + mv)·g, is least at the least masses and gravity.
+pub(super) fn least_violation_scale(q: Quantity) -> f64 {
+    let least = |key: &str| crate::model::spec(key).map_or(f64::NAN, |s| s.min);
+    let weight = (least("main_mass") + least("vertical_mass")) * least("gravity");
+    violation_scale(q, weight)
 }
 
 /// The hypervolume's unit for a figure: 0.01 mm/s, 1 mW, 1 N, or 1.
@@ -454,6 +513,9 @@ impl Report for StudyProblem {
     fn design(&self, x: &[f64]) -> Option<Result<Design, String>> {
         Some(StudyProblem::design(self, x))
     }
+    fn failure_reasons(&self) -> Vec<(String, u64)> {
+        StudyProblem::failure_reasons(self)
+    }
 }
 
 impl StudyProblem {
@@ -471,11 +533,18 @@ impl StudyProblem {
     }
 }
 
-/// Whether the figures every study reports are numbers.
-fn figures_finite(e: &Evaluation) -> bool {
-    [e.mean_velocity, e.mean_power, e.min_normal_force]
-        .iter()
-        .all(|v| v.is_finite())
+/// An evaluation a study can use: one that ran, settled and gave numbers for the figures every
+/// study reports (an external evaluator's answer may lack either); else why not.
+fn usable(r: &Evaluated) -> Result<&Evaluation, String> {
+    let e = r.as_ref().map_err(String::clone)?;
+    if !e.settled {
+        return Err("the run did not settle".into());
+    }
+    let figures = [e.mean_velocity, e.mean_power, e.min_normal_force];
+    if !figures.iter().all(|v| v.is_finite()) {
+        return Err("a figure is not a finite number".into());
+    }
+    Ok(e)
 }
 
 /// Whether a member is acceptable: constraints met and no separation (the model assumes
@@ -562,10 +631,65 @@ mod tests {
             let p = StudyProblem::formulated(Design::table4(), formulation);
             let design = p.design(&TABLE4).unwrap();
             let err: Evaluated = Err("any failure of the engine".into());
-            assert_failed(&p, &p.outcome(&design, &[err]));
+            let why = p.outcome(&design, &[err]).unwrap_err();
+            assert_eq!(why, "any failure of the engine");
+            assert_failed(&p, &p.failed());
             assert!(
                 p.failed().violation > p.evaluate(&[0.0147, 0.0036, 9306.0, 0.95 * PI]).violation
             );
+        }
+    }
+
+    #[test]
+    fn failures_are_counted_by_reason_most_common_first() {
+        let p = StudyProblem::new(unsettled_base(), Study::constrained(&unsettled_base()));
+        let outcomes = p.evaluate_batch(&[TABLE4.to_vec(), TABLE4.to_vec()]);
+        assert!(outcomes.iter().all(|o| is_failed(&p, o)));
+        let reasons = p.failure_reasons();
+        assert_eq!(reasons.len(), 1, "{reasons:?}");
+        assert!(
+            reasons[0].0.starts_with("not steady after 1 periods"),
+            "{reasons:?}"
+        );
+        assert_eq!(reasons[0].1, 2);
+        let mut tally = Tally::default();
+        for i in 0..MAX_REASONS + 3 {
+            tally.add(&format!("reason {i}"));
+        }
+        tally.add("reason 5");
+        let counted = tally.most_common_first();
+        assert_eq!(
+            counted[..2],
+            [("other reasons".into(), 3), ("reason 5".into(), 2)]
+        );
+        assert_eq!(counted.len(), MAX_REASONS + 1);
+        let total: u64 = counted.iter().map(|(_, n)| n).sum();
+        assert_eq!(total, MAX_REASONS as u64 + 4);
+    }
+
+    #[test]
+    fn the_largest_bounds_keep_the_violation_finite_and_larger_ones_are_refused() {
+        use super::super::{Constraint, LARGEST_SCALED_BOUND};
+        // The lightest robot in the key ranges: the force scale, its weight, is least.
+        let mut base = Design::table4();
+        base.robot.main_mass = 0.010;
+        base.robot.gravity = 1.0;
+        let figures = crate::figures::FIGURES.iter();
+        for (relation, sign) in [(">=", 1.0), ("<=", -1.0)] {
+            let mut study = Study::constrained(&base);
+            for f in figures.clone() {
+                let bound = sign * LARGEST_SCALED_BOUND * least_violation_scale(f.quantity);
+                let text = format!("{} {relation} {bound:e}", f.key);
+                study.constraints.push(Constraint::parse(&text).unwrap());
+                let beyond = format!("{} {relation} {:e}", f.key, 2.0 * bound);
+                let e = Constraint::parse(&beyond).unwrap_err();
+                assert!(e.contains("would not be finite"), "{e}");
+            }
+            let p = StudyProblem::new(base, study);
+            // The lightest vertical mass the study's variables allow.
+            let o = p.evaluate(&[0.0147, 0.002, 9306.0, 0.35 * PI]);
+            assert!(!is_failed(&p, &o), "{:?}", p.failure_reasons());
+            assert!(o.violation.is_finite() && o.violation > 1e300, "{o:?}");
         }
     }
 

@@ -5,4 +5,5 @@ mod engine;
 mod explorer;
 mod io;
 mod optimize;
+mod refusals;
 mod support;

@@ -81,12 +81,13 @@ fn formulation_asked(args: &Args) -> Option<&str> {
 fn asked_uncertainty(
     args: &Args,
     preset_text: &str,
+    base: &Design,
     study: &Study,
 ) -> Result<Option<String>, InputError> {
     let found =
         crate::cli::simulate::uncertainty(&args.design, preset_text, args.uncertainty.as_deref())?;
     study
-        .check_uncertainty(found.is_some())
+        .check_uncertainty(base, found.as_ref())
         .map_err(InputError)?;
     let uncertainty = found.filter(|_| study.is_robust());
     Ok(uncertainty.as_ref().map(crate::robust::to_toml))
@@ -156,7 +157,7 @@ impl RunRecord {
             });
         }
         let study = asked_study(args, &base, preset_study)?;
-        let uncertainty = asked_uncertainty(args, &text, &study)?;
+        let uncertainty = asked_uncertainty(args, &text, &base, &study)?;
         Ok(RunRecord {
             problem,
             formulation: Some(formulation_of(&study, &base).to_string()),
@@ -288,7 +289,7 @@ impl RunRecord {
             Some(s) => s.clone(),
             None => made.study().map_err(InputError)?,
         };
-        let now = asked_uncertainty(args, text, &study)?;
+        let now = asked_uncertainty(args, text, &self.base, &study)?;
         Ok((now != self.uncertainty).then(|| uncertainty_difference(&self.uncertainty, &now)))
     }
 }
