@@ -7,4 +7,5 @@ mod explorer;
 mod files;
 mod io;
 mod optimize;
+mod refusals;
 mod support;
