@@ -8,6 +8,10 @@
 //! line, and anything that does not add up (an exit by signal, a missing, extra, malformed or
 //! misplaced line, a command that stopped reading) fails the batch as a whole: the run stops
 //! with a checkpoint rather than go on with made-up outcomes.
+//!
+//! The command leads a process group of its own ([`Group`]), ended with everything in it when
+//! the shell exits, on an error, on a signal and while unwinding: nothing it started outlives
+//! the batch, and a job it left in the background cannot hold the output open.
 
 use crate::metrics::Evaluation;
 use crate::model::text::cut;
@@ -16,6 +20,8 @@ use crate::study::evaluator::{Evaluated, Evaluator};
 use serde_json::{Map, Value};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::process::{Command, ExitStatus, Stdio};
+
+use super::process_group::Group;
 
 /// Longest result line read, in bytes. `evaluate`'s lines are about 1 KB (2 KB with robust
 /// figures), so a longer one is not a result, and an endless one cannot exhaust memory.
@@ -29,7 +35,7 @@ pub struct External {
 }
 
 impl External {
-    /// The evaluator running `command` through `sh -c`; an empty command is refused.
+    /// The evaluator running `command` through `/bin/sh -c`; an empty command is refused.
     pub fn new(command: &str) -> Result<Self, String> {
         if command.trim().is_empty() {
             return Err("--evaluator: the command is empty".into());
@@ -67,30 +73,22 @@ impl External {
             input.push_str(&line.to_string());
             input.push('\n');
         }
-        let mut child = Command::new("sh")
+        // The shell by its path (not the first `sh` on PATH), leading a process group of its
+        // own: everything the command starts is ended with it, whichever way this run ends.
+        let mut command = Command::new("/bin/sh");
+        command
             .arg("-c")
             .arg(&self.command)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .map_err(|e| format!("cannot start `sh -c`: {e}"))?;
-        let mut stdin = child.stdin.take().expect("stdin is piped");
+            .stderr(Stdio::inherit());
+        let (mut group, mut stdin, stdout) = Group::spawn_piped(&mut command)
+            .map_err(|e| format!("cannot start `/bin/sh -c`: {e}"))?;
         // Rust ignores SIGPIPE, so a command that exits early makes this write fail with EPIPE
         // instead of killing the process; dropping `stdin` at the end is the end of the input.
         let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
-        let stdout = child.stdout.take().expect("stdout is piped");
-        let answers = match read_answers(BufReader::new(stdout), sent) {
-            Ok(answers) => answers,
-            Err(problem) => {
-                // Its output is closed now, so a command still writing stops on EPIPE; the
-                // writer thread is left to end with the pipe, not waited for.
-                let _ = child.kill();
-                let _ = child.wait();
-                return Err(problem);
-            }
-        };
-        let status = child
+        // On an error the group is ended as `group` drops; the writer thread is left to end
+        // with the pipe, not waited for.
+        let answers = read_answers(BufReader::new(stdout), sent)?;
+        let status = group
             .wait()
             .map_err(|e| format!("cannot wait for it: {e}"))?;
         check_exit(status, &answers, sent.len())?;

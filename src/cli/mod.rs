@@ -8,6 +8,7 @@ mod fit;
 mod merge;
 mod optimize;
 mod plan;
+mod process_group;
 mod provenance;
 mod shell;
 mod simulate;

@@ -166,8 +166,13 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         // run without a checkpoint, so the error is not fatal.
         // The first signal (SIGINT, SIGTERM, SIGHUP) asks for a checkpoint at the end of the
         // generation; a second one, for a user who cannot wait that long, ends the run at once.
+        // Either ends an `--evaluator` command and all it started (a terminal's Ctrl-C does not
+        // reach its process group), so that its generation fails at once and nothing outlives
+        // the run; the list stays locked until the exit, so that no command starts meanwhile.
         let _ = ctrlc::set_handler(move || {
-            if flag.swap(true, Ordering::SeqCst) {
+            let again = flag.swap(true, Ordering::SeqCst);
+            let _running = super::process_group::end_all();
+            if again {
                 eprintln!("interrupted again: stopped at once; checkpoint.json, if there is one, is from an earlier generation");
                 std::process::exit(130);
             }
@@ -205,11 +210,13 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     );
     let started = Instant::now();
     let stop = || interrupted.load(Ordering::SeqCst);
-    let engine = Nsga2::try_new_unless(problem, settings, &stop).map_err(|e| {
-        anyhow::anyhow!(EvaluatorFailed(e)).context("the initial population: nothing written")
-    })?;
-    let Some(engine) = engine else {
-        return Ok(None);
+    let engine = match Nsga2::try_new_unless(problem, settings, &stop) {
+        // An evaluator command ended by the signal: the interruption is what is reported.
+        Err(_) if stop() => return Ok(None),
+        Err(e) => Err(anyhow::anyhow!(EvaluatorFailed(e)))
+            .context("the initial population: nothing written")?,
+        Ok(None) => return Ok(None),
+        Ok(Some(engine)) => engine,
     };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
@@ -394,7 +401,7 @@ fn advance(
     };
     save_checkpoint(&checkpoint_path, &run)?;
     let at = run.engine.generation();
-    // Ctrl-C reaches an evaluator command too (one process group), which then fails.
+    // A signal ends an evaluator command (see `run`), which then fails its generation.
     match (stopped, interrupted.load(Ordering::SeqCst)) {
         (Ok(Stopped::Reached), _) => {}
         (Ok(Stopped::Interrupted), _) | (Err(_), true) => {

@@ -2,6 +2,7 @@
 //! inputs. Never a silent wrong number, a panic or a hang; bad input is exit 2 and writes nothing.
 
 mod engine;
+mod evaluator;
 mod explorer;
 mod io;
 mod optimize;

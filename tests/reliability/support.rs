@@ -159,13 +159,28 @@ impl Drop for Tmux {
 
 /// A child of `parent`, read from /proc (field 4 of `stat` is the parent's pid).
 fn child_of(parent: u32) -> Option<u32> {
-    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+    processes().find_map(|(pid, fields)| (fields.get(1)? == &parent.to_string()).then_some(pid))
+}
+
+/// Whether process `pid` runs (one that has ended but is not yet reaped, state Z, does not
+/// count: an orphan waits for init to reap it).
+pub fn runs(pid: u32) -> bool {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    let state = stat
+        .rsplit_once(')')
+        .and_then(|(_, after)| after.split_whitespace().next());
+    state.is_some_and(|s| s != "Z")
+}
+
+/// Every process in /proc with the fields of its `stat` from the state on (the name in
+/// parentheses may hold spaces: fields are counted after its `)`).
+fn processes() -> impl Iterator<Item = (u32, Vec<String>)> {
+    let entries = std::fs::read_dir("/proc").into_iter().flatten().flatten();
+    entries.filter_map(|e| {
         let pid: u32 = e.file_name().to_str()?.parse().ok()?;
         let stat = std::fs::read_to_string(e.path().join("stat")).ok()?;
-        // The name in parentheses may hold spaces: fields are counted after its `)`.
         let after = stat.rsplit_once(')')?.1;
-        let ppid: u32 = after.split_whitespace().nth(1)?.parse().ok()?;
-        (ppid == parent).then_some(pid)
+        Some((pid, after.split_whitespace().map(str::to_string).collect()))
     })
 }
 

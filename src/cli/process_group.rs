@@ -1,0 +1,203 @@
+//! A command run as the leader of a process group of its own, so that it and everything it
+//! starts (a pipeline's other commands, a job left in the background, GNU parallel's parts) end
+//! together: signals go to the group's id, which stays valid while any member lives, even after
+//! the shell that leads it has exited. A group is ended when the shell exits, when its
+//! [`Group`] is dropped (on return, on error and while unwinding), and by [`end_all`], which a
+//! signal handler calls before `process::exit` (that runs no destructor).
+
+use std::os::unix::process::CommandExt;
+use std::process::{ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
+use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// How long a group's processes have to exit after SIGTERM (to remove a temporary file, to stop
+/// their own children) before SIGKILL.
+pub const GRACE: Duration = Duration::from_secs(1);
+
+/// How often an ending group is looked at within the grace.
+const POLL: Duration = Duration::from_millis(10);
+
+/// The ids of the groups started and not yet dropped.
+static RUNNING: Mutex<Vec<i32>> = Mutex::new(Vec::new());
+
+/// A running group. A thread waits for its leader and ends the group when it exits.
+pub struct Group {
+    id: i32,
+    leader: Option<JoinHandle<std::io::Result<ExitStatus>>>,
+}
+
+impl Group {
+    /// Starts `command` as the leader of a new group, its stdin and stdout piped to the caller.
+    pub fn spawn_piped(command: &mut Command) -> std::io::Result<(Group, ChildStdin, ChildStdout)> {
+        command
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .process_group(0);
+        // Listed before a signal handler can look: one that comes during the spawn waits.
+        let mut running = lock();
+        let mut child = command.spawn()?;
+        let id = child.id() as i32;
+        running.push(id);
+        drop(running);
+        let stdin = child.stdin.take().expect("stdin is piped");
+        let stdout = child.stdout.take().expect("stdout is piped");
+        let leader = std::thread::spawn(move || {
+            let status = child.wait();
+            // A job the leader left behind would hold the output open, and the reader with it.
+            end(id);
+            status
+        });
+        let group = Group {
+            id,
+            leader: Some(leader),
+        };
+        Ok((group, stdin, stdout))
+    }
+
+    /// The leader's exit status, once it has exited and the rest of its group has been ended.
+    pub fn wait(&mut self) -> std::io::Result<ExitStatus> {
+        let leader = self
+            .leader
+            .take()
+            .ok_or_else(|| std::io::Error::other("the command's exit was already taken"))?;
+        leader
+            .join()
+            .unwrap_or_else(|_| Err(std::io::Error::other("the waiting thread panicked")))
+    }
+}
+
+impl Drop for Group {
+    /// Ends the group; the waiting thread then reaps the leader.
+    fn drop(&mut self) {
+        end(self.id);
+        lock().retain(|&id| id != self.id);
+    }
+}
+
+/// Ends every group still running, and keeps the list locked until the guard returned is
+/// dropped, so that none is started meanwhile: a caller about to exit holds it to the end.
+pub fn end_all() -> MutexGuard<'static, Vec<i32>> {
+    let running = lock();
+    for &id in running.iter() {
+        end(id);
+    }
+    running
+}
+
+fn lock() -> MutexGuard<'static, Vec<i32>> {
+    RUNNING.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// SIGTERM to every process of group `id`, then SIGKILL to those left after [`GRACE`]. A leader
+/// that has exited but is not yet reaped counts as left (the waiting thread reaps it at once).
+fn end(id: i32) {
+    if !signal_group(id, libc::SIGTERM) {
+        return;
+    }
+    let deadline = Instant::now() + GRACE;
+    while Instant::now() < deadline {
+        std::thread::sleep(POLL);
+        if !signal_group(id, 0) {
+            return;
+        }
+    }
+    signal_group(id, libc::SIGKILL);
+}
+
+/// Sends `signal` to group `id` (0 only asks whether it has a process); false when it has none.
+fn signal_group(id: i32, signal: libc::c_int) -> bool {
+    // SAFETY: kill(2) takes plain integers and touches no memory of this process.
+    unsafe { libc::kill(-id, signal) == 0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::BufRead;
+
+    /// Whether a process of group `id` still runs five seconds on: read from /proc (field 5 of
+    /// `stat` is the group), where an ended process the system has not yet reaped (state Z: an
+    /// orphan waits for init) does not count.
+    fn left_running(id: i32) -> bool {
+        let running = || {
+            std::fs::read_dir("/proc").unwrap().flatten().any(|e| {
+                let stat = std::fs::read_to_string(e.path().join("stat")).unwrap_or_default();
+                let fields: Vec<&str> = match stat.rsplit_once(')') {
+                    Some((_, after)) => after.split_whitespace().collect(),
+                    None => return false,
+                };
+                fields.get(3) == Some(&id.to_string().as_str()) && fields[0] != "Z"
+            })
+        };
+        (0..500).all(|_| {
+            std::thread::sleep(POLL);
+            running()
+        })
+    }
+
+    /// A shell that puts a long `sleep` in the background and prints its group's id.
+    fn started() -> (Group, i32) {
+        let mut command = Command::new("/bin/sh");
+        command.args(["-c", "sleep 600 & echo $$; wait"]);
+        let (group, _stdin, stdout) = Group::spawn_piped(&mut command).unwrap();
+        let mut line = String::new();
+        std::io::BufReader::new(stdout)
+            .read_line(&mut line)
+            .unwrap();
+        let id: i32 = line.trim().parse().unwrap();
+        assert_eq!(id, group.id);
+        (group, id)
+    }
+
+    #[test]
+    fn dropping_the_group_ends_what_its_shell_started() {
+        let (group, id) = started();
+        drop(group);
+        assert!(!left_running(id), "a process of the group is left");
+    }
+
+    #[test]
+    fn unwinding_ends_the_group() {
+        let mut id = 0;
+        let unwound = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let (_group, started_id) = started();
+            id = started_id;
+            panic!("unwinding with the group running");
+        }));
+        assert!(unwound.is_err());
+        assert!(
+            id != 0 && !left_running(id),
+            "a process of the group is left"
+        );
+    }
+
+    #[test]
+    fn a_background_job_ends_with_its_shell_and_so_does_the_output() {
+        let mut command = Command::new("/bin/sh");
+        // The job keeps the shell's stdout: the reader would wait for it for ten minutes.
+        command.args(["-c", "sleep 600 & echo $$"]);
+        let (mut group, _stdin, stdout) = Group::spawn_piped(&mut command).unwrap();
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut std::io::BufReader::new(stdout), &mut text).unwrap();
+        let id: i32 = text.trim().parse().unwrap();
+        assert!(group.wait().unwrap().success());
+        assert!(!left_running(id), "the background job is left");
+    }
+
+    #[test]
+    fn a_process_that_ignores_sigterm_is_killed_after_the_grace() {
+        let mut command = Command::new("/bin/sh");
+        command.args(["-c", "trap '' TERM; sleep 600 & echo $$; wait"]);
+        let (group, _stdin, stdout) = Group::spawn_piped(&mut command).unwrap();
+        let mut line = String::new();
+        std::io::BufReader::new(stdout)
+            .read_line(&mut line)
+            .unwrap();
+        let id: i32 = line.trim().parse().unwrap();
+        let held = end_all();
+        assert!(!left_running(id), "a process of the group is left");
+        drop(held);
+        drop(group);
+    }
+}

@@ -1,0 +1,193 @@
+//! Reliability reproducers: `optimize --evaluator`. Nothing the command starts outlives the
+//! run, whichever way the run ends (a normal end, a failed command, SIGINT twice, SIGTERM).
+
+use super::support;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+const BIN: &str = env!("CARGO_BIN_EXE_stickslip");
+
+/// Longer than any of these runs takes: a run still going after it is hung.
+const HANG: Duration = Duration::from_secs(60);
+
+/// An evaluator script. Each call adds a line to `calls` and its shell's pid to `pids`, then runs
+/// the body given for its call (the last body for every later call).
+struct Script {
+    dir: PathBuf,
+    command: String,
+}
+
+impl Script {
+    fn new(dir: &Path, bodies: &[String]) -> Script {
+        let (calls, pids) = (dir.join("calls"), dir.join("pids"));
+        let mut text = format!(
+            "n=0; [ -f {c} ] && n=$(wc -l < {c})\necho $n >> {c}; echo $$ >> {p}\ncase $n in\n",
+            c = calls.display(),
+            p = pids.display()
+        );
+        for (call, body) in bodies.iter().enumerate() {
+            let pattern = if call + 1 == bodies.len() {
+                "*".to_string()
+            } else {
+                call.to_string()
+            };
+            let body = body.replace("PIDS", &pids.display().to_string());
+            text.push_str(&format!("{pattern}) {body} ;;\n"));
+        }
+        text.push_str("esac\n");
+        let script = dir.join("evaluator.sh");
+        std::fs::write(&script, text).unwrap();
+        Script {
+            dir: dir.to_path_buf(),
+            command: format!("sh {}", script.display()),
+        }
+    }
+
+    fn lines_of(&self, name: &str) -> Vec<u32> {
+        let text = std::fs::read_to_string(self.dir.join(name)).unwrap_or_default();
+        text.lines().filter_map(|l| l.trim().parse().ok()).collect()
+    }
+
+    /// Times the evaluator was called.
+    fn calls(&self) -> usize {
+        self.lines_of("calls").len()
+    }
+
+    /// Kills every process the calls started (a failing test leaves nothing running behind).
+    fn kill_all(&self) {
+        for pid in self.lines_of("pids") {
+            let _ = Command::new("kill")
+                .args(["-KILL", &pid.to_string()])
+                .status();
+        }
+    }
+
+    /// Asserts that no process the calls started still runs (ended processes may take a moment
+    /// to go: SIGKILL is sent, not waited for).
+    fn assert_nothing_left(&self) {
+        let pids = self.lines_of("pids");
+        assert!(!pids.is_empty(), "the evaluator never ran");
+        for pid in pids {
+            let gone = support::wait_for(Duration::from_secs(10), || !support::runs(pid));
+            if !gone {
+                self.kill_all();
+                panic!("process {pid}, started by the evaluator, outlived the run");
+            }
+        }
+    }
+}
+
+/// A job left in the background with the command's output, as a forgotten `&` leaves it.
+const LEFT_BEHIND: &str = "sleep 600 & echo $! >> PIDS;";
+
+/// Starts `optimize` (16 designs, `generations`) with the script as its evaluator; its stderr
+/// goes to `dir/stderr`.
+fn start(dir: &Path, script: &Script, generations: &str) -> Child {
+    let err = std::fs::File::create(dir.join("stderr")).unwrap();
+    Command::new(BIN)
+        .args(["optimize", "--population", "16", "--seed", "3"])
+        .args(["--generations", generations, "--out"])
+        .arg(dir.join("out"))
+        .args(["--evaluator", &script.command])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(err)
+        .spawn()
+        .unwrap()
+}
+
+/// Waits for the run to end (killing it and what the calls started when it hangs): its exit code and
+/// stderr.
+fn finish(dir: &Path, mut child: Child, script: &Script) -> (Option<i32>, String) {
+    let ended = support::wait_for(HANG, || child.try_wait().unwrap().is_some());
+    let err = std::fs::read_to_string(dir.join("stderr")).unwrap_or_default();
+    if !ended {
+        let _ = child.kill();
+        let _ = child.wait();
+        script.kill_all();
+        panic!("optimize still runs after {HANG:?}: {err}");
+    }
+    (child.wait().unwrap().code(), err)
+}
+
+fn signal(child: &Child, name: &str) {
+    // The run may have ended on an earlier signal: a failed `kill` is not a test failure.
+    let _ = Command::new("kill")
+        .args([&format!("-{name}"), &child.id().to_string()])
+        .status();
+}
+
+/// Waits until the evaluator has been called `calls` times.
+fn wait_for_calls(script: &Script, child: &mut Child, calls: usize) {
+    let called = support::wait_for(HANG, || script.calls() >= calls);
+    if !called {
+        let _ = child.kill();
+        script.kill_all();
+        panic!("the evaluator was not called {calls} times");
+    }
+}
+
+#[test]
+fn what_an_evaluator_leaves_behind_ends_with_each_generation() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = Script::new(dir.path(), &[format!("{LEFT_BEHIND} exec {BIN} evaluate")]);
+    let child = start(dir.path(), &script, "2");
+    let (code, err) = finish(dir.path(), child, &script);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(
+        script.calls(),
+        3,
+        "the initial population and 2 generations"
+    );
+    script.assert_nothing_left();
+}
+
+#[test]
+fn a_failing_evaluator_is_ended_with_all_it_started() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = Script::new(dir.path(), &[format!("{LEFT_BEHIND} exit 3")]);
+    let child = start(dir.path(), &script, "2");
+    let (code, err) = finish(dir.path(), child, &script);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("it exited with status 3"), "{err}");
+    script.assert_nothing_left();
+}
+
+#[test]
+fn sigint_twice_ends_an_evaluator_that_ignores_sigterm() {
+    let dir = tempfile::tempdir().unwrap();
+    // It never answers, and only SIGKILL ends it.
+    let script = Script::new(dir.path(), &[format!("trap '' TERM; {LEFT_BEHIND} wait")]);
+    let mut child = start(dir.path(), &script, "2");
+    wait_for_calls(&script, &mut child, 1);
+    signal(&child, "INT");
+    // Again, until it exits: two signals sent at once may arrive as one.
+    support::wait_for(HANG, || {
+        signal(&child, "INT");
+        std::thread::sleep(Duration::from_millis(200));
+        child.try_wait().unwrap().is_some()
+    });
+    let (code, err) = finish(dir.path(), child, &script);
+    assert_eq!(code, Some(130), "{err}");
+    script.assert_nothing_left();
+}
+
+#[test]
+fn sigterm_ends_the_evaluator_and_leaves_a_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    // The initial population is evaluated; generation 1's call never answers.
+    let bodies = [
+        format!("{LEFT_BEHIND} exec {BIN} evaluate"),
+        format!("{LEFT_BEHIND} wait"),
+    ];
+    let script = Script::new(dir.path(), &bodies);
+    let mut child = start(dir.path(), &script, "5");
+    wait_for_calls(&script, &mut child, 2);
+    signal(&child, "TERM");
+    let (code, err) = finish(dir.path(), child, &script);
+    assert_eq!(code, Some(130), "{err}");
+    assert!(err.contains("interrupted at generation 0"), "{err}");
+    assert!(dir.path().join("out/checkpoint.json").is_file(), "{err}");
+    script.assert_nothing_left();
+}
