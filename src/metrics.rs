@@ -37,6 +37,36 @@ pub struct EnergyBalance {
     pub steady_residual: f64,
 }
 
+impl EnergyBalance {
+    /// Work both stacks' drive forces did (J).
+    pub fn input(&self) -> f64 {
+        self.input_horizontal + self.input_vertical
+    }
+
+    /// Heat at both contacts (J).
+    pub fn friction(&self) -> f64 {
+        self.friction_main + self.friction_aux
+    }
+
+    /// The residuals of these energies: (input − friction − damper − stored change) / input
+    /// and (input − friction − damper) / input, 0 for no input.
+    pub fn residuals(&self) -> (f64, f64) {
+        let input = self.input();
+        let dissipated = self.friction() + self.damper;
+        let relative = |x: f64| {
+            if input.abs() > 0.0 {
+                x / input.abs()
+            } else {
+                0.0
+            }
+        };
+        (
+            relative(input - dissipated - self.stored_change),
+            relative(input - dissipated),
+        )
+    }
+}
+
 /// Everything measured in one run.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Evaluation {
@@ -409,10 +439,7 @@ pub fn accept(e: &Evaluation, energy_tolerance: f64) -> Result<Evaluation, EvalE
         ("stick_share_main", e.stick_share_main),
         ("stick_share_aux", e.stick_share_aux),
         ("energy.residual", e.energy.residual),
-        (
-            "energy.input",
-            e.energy.input_horizontal + e.energy.input_vertical,
-        ),
+        ("energy.input", e.energy.input()),
         ("energy.damper", e.energy.damper),
     ];
     if let Some((figure, _)) = figures.iter().find(|(_, v)| !v.is_finite()) {
@@ -425,6 +452,94 @@ pub fn accept(e: &Evaluation, energy_tolerance: f64) -> Result<Evaluation, EvalE
         });
     }
     Ok(*e)
+}
+
+/// Whether `e`, an evaluation of `design` that came from elsewhere (an `--evaluator` command's
+/// answer), is one [`evaluate`] could have returned: it passes [`accept`], it is settled, the
+/// figures that follow from others are what they give (to the bit: the same operations on the
+/// same numbers), and what has a sign or a range in the physics is inside it. A separation or a
+/// power that does not add up would otherwise be counted as acceptable. The error names the
+/// figure.
+pub fn check_answer(e: &Evaluation, design: &Design) -> Result<(), String> {
+    accept(e, design.simulation.energy_tolerance).map_err(|err| match err {
+        EvalError::Energy { .. } => format!("`energy.residual`: {err}"),
+        other => other.to_string(),
+    })?;
+    check_ranges(e)?;
+    let periods = (design.simulation.window_periods as u64).saturating_mul(e.orbit_periods);
+    if e.window_periods != periods {
+        return Err(format!(
+            "`window_periods` is {}, but the design's window of {} orbits of {} periods is {periods}",
+            e.window_periods, design.simulation.window_periods, e.orbit_periods
+        ));
+    }
+    if e.separated != (e.min_normal_force <= 0.0) {
+        return Err(format!(
+            "`separated` is {}, but `min_normal_force` is {} N (the body lifts off where it is \
+             at most 0)",
+            e.separated, e.min_normal_force
+        ));
+    }
+    let (residual, steady_residual) = e.energy.residuals();
+    let follows = [
+        (
+            "mean_power",
+            e.mean_power,
+            e.energy.friction() / e.window_seconds,
+        ),
+        (
+            "input_power",
+            e.input_power,
+            e.energy.input() / e.window_seconds,
+        ),
+        ("energy.residual", e.energy.residual, residual),
+        (
+            "energy.steady_residual",
+            e.energy.steady_residual,
+            steady_residual,
+        ),
+    ];
+    match follows
+        .iter()
+        .find(|(_, given, computed)| given.to_bits() != computed.to_bits())
+    {
+        Some((figure, given, computed)) => Err(format!(
+            "`{figure}` is {given}, but the answer's `energy` gives {computed}"
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The signs and ranges of [`check_answer`]: heat and mean powers are never negative, shares
+/// of time lie in [0, 1], a window has a length, and only a settled run is measured.
+fn check_ranges(e: &Evaluation) -> Result<(), String> {
+    let at_least_zero = [
+        ("mean_power", e.mean_power),
+        ("input_power", e.input_power),
+        ("energy.friction_main", e.energy.friction_main),
+        ("energy.friction_aux", e.energy.friction_aux),
+        ("energy.damper", e.energy.damper),
+    ];
+    if let Some((figure, v)) = at_least_zero.iter().find(|(_, v)| *v < 0.0) {
+        return Err(format!("`{figure}` is {v}: it cannot be negative"));
+    }
+    let shares = [
+        ("stick_share_main", e.stick_share_main),
+        ("stick_share_aux", e.stick_share_aux),
+    ];
+    if let Some((figure, v)) = shares.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
+        return Err(format!("`{figure}` is {v}: a share of time lies in [0, 1]"));
+    }
+    if !(e.window_seconds > 0.0 && e.window_seconds.is_finite()) {
+        return Err(format!(
+            "`window_seconds` is {}: a window has a length",
+            e.window_seconds
+        ));
+    }
+    if !e.settled {
+        return Err("`settled` is false: only a settled run is measured".into());
+    }
+    Ok(())
 }
 
 /// Measures `periods` whole periods from the integrator's present state.
@@ -450,22 +565,12 @@ pub fn measure(
         ..EnergyBalance::default()
     };
     energy.stored_change = stored_energy(&sys, &end) - stored_energy(&sys, &start);
-    let input = energy.input_horizontal + energy.input_vertical;
-    let dissipated = energy.friction_main + energy.friction_aux + energy.damper;
-    let relative = |x: f64| {
-        if input.abs() > 0.0 {
-            x / input.abs()
-        } else {
-            0.0
-        }
-    };
-    energy.residual = relative(input - dissipated - energy.stored_change);
-    energy.steady_residual = relative(input - dissipated);
+    (energy.residual, energy.steady_residual) = energy.residuals();
     let events_seen = integ.event_count() - events_before;
     Ok(Evaluation {
         mean_velocity,
-        mean_power: (energy.friction_main + energy.friction_aux) / acc.duration,
-        input_power: input / acc.duration,
+        mean_power: energy.friction() / acc.duration,
+        input_power: energy.input() / acc.duration,
         min_normal_force: acc.min_normal,
         separated: acc.min_normal <= 0.0,
         stick_share_main: acc.stuck[0] / acc.duration,
@@ -932,6 +1037,39 @@ impl Transient {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    /// What `evaluate` returns passes the check an `--evaluator` answer gets (on the box, near
+    /// lift-off, with long sticking), and a figure that does not add up is named.
+    #[test]
+    fn evaluations_pass_the_answer_check_and_a_wrong_figure_is_named() {
+        let mut designs = crate::fixtures::paper_box(200, 1);
+        designs.extend(crate::fixtures::near_lift_off(50, 4));
+        designs.extend(crate::fixtures::long_stick(50, 3));
+        for d in &designs {
+            if let Ok(e) = evaluate(d) {
+                assert_eq!(check_answer(&e, d), Ok(()), "{d:?}");
+            }
+        }
+        let design = Design::table4();
+        let e = evaluate(&design).unwrap();
+        let wrong: [(&str, fn(&mut Evaluation)); 9] = [
+            ("mean_power", |e| e.mean_power = -1e-3),
+            ("mean_power", |e| e.energy.friction_main *= 1.01),
+            ("input_power", |e| e.input_power *= 1.01),
+            ("separated", |e| e.min_normal_force = -0.35),
+            ("energy.residual", |e| e.energy.stored_change *= 1e3),
+            ("energy.residual", |e| e.energy.residual = 0.5),
+            ("stick_share_aux", |e| e.stick_share_aux = 1.5),
+            ("settled", |e| e.settled = false),
+            ("window_periods", |e| e.window_periods = 2),
+        ];
+        for (figure, change) in wrong {
+            let mut answer = e;
+            change(&mut answer);
+            let message = check_answer(&answer, &design).unwrap_err();
+            assert!(message.starts_with(&format!("`{figure}`")), "{message}");
+        }
+    }
 
     /// The probe reads what the dense functionals read, to the bit, on box designs and states
     /// of either sign over twelve orders of magnitude.

@@ -6,17 +6,20 @@
 //! serde_json writes and reads back exactly), so the remote's own preset changes nothing and the
 //! results are bit-identical to the in-process ones. The command's answers are checked line by
 //! line, and anything that does not add up (an exit by signal, a missing, extra, malformed or
-//! misplaced line, a command that stopped reading) fails the batch as a whole: the run stops
-//! with a checkpoint rather than go on with made-up outcomes.
+//! misplaced line, a key sent and not echoed, figures `evaluate` cannot give, a command that
+//! stopped reading) fails the batch as a whole: the run stops with a checkpoint rather than go
+//! on with made-up outcomes.
 //!
 //! The command leads a process group of its own ([`Group`]), ended with everything in it when
 //! the shell exits, on an error, on a signal and while unwinding: nothing it started outlives
 //! the batch, and a job it left in the background cannot hold the output open.
 
-use crate::metrics::Evaluation;
+use crate::metrics::{self, Evaluation};
 use crate::model::text::cut;
 use crate::model::{Design, Section, PARAMS};
+use crate::report;
 use crate::study::evaluator::{Evaluated, Evaluator};
+use serde::Deserialize;
 use serde_json::{Map, Value};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::process::{Command, ExitStatus, Stdio};
@@ -52,7 +55,7 @@ impl Evaluator for External {
             return Ok(Vec::new());
         }
         let sent: Vec<Value> = designs.iter().map(design_line).collect();
-        self.run(&sent)
+        self.run(designs, &sent)
             .map_err(|e| format!("--evaluator `{}`: {e}", cut(&self.command)))
     }
 }
@@ -65,9 +68,9 @@ struct Answers {
 }
 
 impl External {
-    /// Runs the command on the lines `sent`: a thread writes them while this one reads the
-    /// answers, so neither side waits on a full pipe however large the batch.
-    fn run(&self, sent: &[Value]) -> Result<Vec<Evaluated>, String> {
+    /// Runs the command on the lines `sent` of `designs`: a thread writes them while this one
+    /// reads the answers, so neither side waits on a full pipe however large the batch.
+    fn run(&self, designs: &[Design], sent: &[Value]) -> Result<Vec<Evaluated>, String> {
         let mut input = String::new();
         for line in sent {
             input.push_str(&line.to_string());
@@ -87,7 +90,7 @@ impl External {
         let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
         // On an error the group is ended as `group` drops; the writer thread is left to end
         // with the pipe, not waited for.
-        let answers = read_answers(BufReader::new(stdout), sent)?;
+        let answers = read_answers(BufReader::new(stdout), designs, sent)?;
         let status = group
             .wait()
             .map_err(|e| format!("cannot wait for it: {e}"))?;
@@ -117,7 +120,11 @@ fn design_line(design: &Design) -> Value {
 
 /// Reads one answer per line sent, up to the end of the output; the first line that does not
 /// fit (not an answer, answers another design, one too many) is the error.
-fn read_answers<R: Read>(mut output: BufReader<R>, sent: &[Value]) -> Result<Answers, String> {
+fn read_answers<R: Read>(
+    mut output: BufReader<R>,
+    designs: &[Design],
+    sent: &[Value],
+) -> Result<Answers, String> {
     let n = sent.len();
     let mut answers = Answers {
         results: Vec::with_capacity(n),
@@ -134,7 +141,7 @@ fn read_answers<R: Read>(mut output: BufReader<R>, sent: &[Value]) -> Result<Ans
             return Ok(answers);
         }
         let number = answers.results.len() + 1;
-        let Some(design) = sent.get(number - 1) else {
+        let (Some(design), Some(line)) = (designs.get(number - 1), sent.get(number - 1)) else {
             let text = String::from_utf8_lossy(&buf);
             return Err(format!(
                 "it printed more lines than the {n} designs sent; line {number}: `{}`",
@@ -146,29 +153,35 @@ fn read_answers<R: Read>(mut output: BufReader<R>, sent: &[Value]) -> Result<Ans
                 "result line {number} of {n} is longer than {MAX_LINE_BYTES} bytes"
             ));
         }
-        let result = answer(&buf, design, &mut previous_line)
+        let result = answer(&buf, design, line, &mut previous_line)
             .map_err(|e| format!("result line {number} of {n}: {e}"))?;
         answers.failed += usize::from(result.is_err());
         answers.results.push(result);
     }
 }
 
-/// One answer: `evaluate`'s object for the design `sent`, either an `error` (that design failed)
-/// or its evaluation (extra keys, such as the echoed inputs, `ratio` or `robust`, are ignored).
-fn answer(bytes: &[u8], sent: &Value, previous_line: &mut u64) -> Result<Evaluated, String> {
+/// One answer: `evaluate`'s object for `design` (sent as the line `sent`), either an `error`
+/// (that design failed) or its evaluation, checked as the in-process one is and more (extra
+/// keys, such as `robust`, are ignored).
+fn answer(
+    bytes: &[u8],
+    design: &Design,
+    sent: &Value,
+    previous_line: &mut u64,
+) -> Result<Evaluated, String> {
     let text = std::str::from_utf8(bytes).map_err(|_| "not UTF-8 text".to_string())?;
     let text = text.trim_end_matches(['\n', '\r']);
-    let object: Map<String, Value> = serde_json::from_str(text)
-        .map_err(|e| format!("not a JSON object ({e}): `{}`", cut(text)))?;
+    let object: Value = serde_json::from_str::<Map<String, Value>>(text)
+        .map_err(|e| format!("not a JSON object ({e}): `{}`", cut(text)))?
+        .into();
     check_line_field(&object, previous_line)?;
-    let echoed = check_echo(&object, sent)?;
     if let Some(error) = object.get("error") {
         let message = error
             .as_str()
             .map_or_else(|| error.to_string(), str::to_string);
         // `evaluate` echoes a line it could read: without the echo, the design itself was
         // refused (another version of stickslip, a damaged line), which no design here causes.
-        if !echoed {
+        if check_echo(&object, sent, &[])?.is_some() {
             return Err(format!(
                 "it could not read the design sent: {}",
                 cut(&message)
@@ -176,14 +189,57 @@ fn answer(bytes: &[u8], sent: &Value, previous_line: &mut u64) -> Result<Evaluat
         }
         return Ok(Err(message));
     }
-    let evaluation: Evaluation = serde_json::from_value(Value::Object(object))
+    let evaluation = Evaluation::deserialize(&object)
         .map_err(|e| format!("not an evaluation: {e}: `{}`", cut(text)))?;
+    check_evaluation(&object, &evaluation, design, sent)?;
     Ok(Ok(evaluation))
+}
+
+/// An evaluation answered is one `evaluate` gives for the line sent: every key sent is echoed
+/// (the evaluation's own members, `window_periods`, aside), its figures pass
+/// [`metrics::check_answer`], and `ratio`, when given, is v̄/P̄ (the one figure v̄ can be
+/// checked against: it has no bound of its own).
+fn check_evaluation(
+    object: &Value,
+    e: &Evaluation,
+    design: &Design,
+    sent: &Value,
+) -> Result<(), String> {
+    if let Some(key) = check_echo(object, sent, report::evaluation_keys(e))? {
+        return Err(format!(
+            "it does not echo the design sent: no `{key}` (`evaluate` echoes every key of the \
+             line it answers)"
+        ));
+    }
+    metrics::check_answer(e, design)?;
+    let Some(ratio) = object.get("ratio") else {
+        return Ok(());
+    };
+    let given = match ratio {
+        Value::Null => None,
+        number => Some(number.as_f64().ok_or_else(|| {
+            format!(
+                "`ratio` is {}, not a number or null",
+                cut(&number.to_string())
+            )
+        })?),
+    };
+    if given.map(f64::to_bits) != e.ratio().map(f64::to_bits) {
+        let shown = |r: Option<f64>| r.map_or("null".into(), |r| r.to_string());
+        return Err(format!(
+            "`ratio` is {}, but `mean_velocity` / `mean_power` is {} / {} = {}",
+            shown(given),
+            e.mean_velocity,
+            e.mean_power,
+            shown(e.ratio())
+        ));
+    }
+    Ok(())
 }
 
 /// `evaluate` numbers its answers from 1 by input line; an engine that splits the input (GNU
 /// parallel's `--pipe -N`) starts each part at 1 again. Any other step is a line out of place.
-fn check_line_field(object: &Map<String, Value>, previous: &mut u64) -> Result<(), String> {
+fn check_line_field(object: &Value, previous: &mut u64) -> Result<(), String> {
     let Some(field) = object.get("line") else {
         return Ok(());
     };
@@ -199,28 +255,45 @@ fn check_line_field(object: &Map<String, Value>, previous: &mut u64) -> Result<(
     Ok(())
 }
 
-/// `evaluate` echoes each line's keys: an echoed `[robot]` or `[drive]` value other than the one
-/// sent is the answer for another design (an engine that does not keep the order: GNU parallel
-/// needs `-k`). `[simulation]` keys are the same for every design of a run, so they tell none
-/// apart, and `window_periods` is also a field of the evaluation, which overwrites the echo.
-/// `Ok(true)` when every one of those keys was echoed.
-fn check_echo(object: &Map<String, Value>, sent: &Value) -> Result<bool, String> {
-    let design_keys = PARAMS.iter().filter(|p| p.section.is_design());
-    let mut complete = true;
-    for key in design_keys.map(|p| p.key) {
-        let (Some(echo), Some(value)) = (object.get(key), sent.get(key)) else {
-            complete = false;
+/// `evaluate` echoes each line's keys: an echoed value other than the one sent is the answer
+/// for another line; where a `[robot]` or `[drive]` key differs, for another design (an engine
+/// that does not keep the order: GNU parallel needs `-k`; `[simulation]` keys are the same for
+/// every design of a run, so they tell none apart). Keys in `skip` are not echoes (the
+/// evaluation's own `window_periods` replaces the echo). The first key sent that is not
+/// echoed, if any.
+fn check_echo(
+    object: &Value,
+    sent: &Value,
+    skip: &[String],
+) -> Result<Option<&'static str>, String> {
+    let mut missing = None;
+    let keys = PARAMS.iter().filter(|p| p.section != Section::Optimizer);
+    for p in keys.filter(|p| !skip.iter().any(|s| s == p.key)) {
+        let Some(value) = sent.get(p.key) else {
             continue;
         };
-        if echo.as_f64() != value.as_f64() {
-            return Err(format!(
-                "it answers another design: `{key}` is {}, the design sent has {value} \
-                 (answers must come in the order sent; GNU parallel needs -k)",
-                cut(&echo.to_string())
-            ));
+        let Some(echo) = object.get(p.key) else {
+            missing = missing.or(Some(p.key));
+            continue;
+        };
+        if echo.as_f64() == value.as_f64() {
+            continue;
         }
+        let echo = cut(&echo.to_string());
+        return Err(if p.section.is_design() {
+            format!(
+                "it answers another design: `{}` is {echo}, the design sent has {value} \
+                 (answers must come in the order sent; GNU parallel needs -k)",
+                p.key
+            )
+        } else {
+            format!(
+                "`{}` is {echo}, not the {value} sent: the answer is for another line",
+                p.key
+            )
+        });
     }
-    Ok(complete)
+    Ok(missing)
 }
 
 /// Death by a signal fails the batch, and so does a non-zero exit, unless every line came back

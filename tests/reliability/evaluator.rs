@@ -1,5 +1,8 @@
 //! Reliability reproducers: `optimize --evaluator`. Nothing the command starts outlives the
-//! run, whichever way the run ends (a normal end, a failed command, SIGINT twice, SIGTERM).
+//! run, whichever way the run ends (a normal end, a failed command, SIGINT twice, SIGTERM), and
+//! an answer that is not one `evaluate` could give (a negative power, a v̄ that does not agree
+//! with its v̄/P̄, a lift-off marked as none, an energy balance that does not close, a design
+//! not echoed) fails the generation, naming the line and the field.
 
 use super::support;
 use std::path::{Path, PathBuf};
@@ -190,4 +193,74 @@ fn sigterm_ends_the_evaluator_and_leaves_a_checkpoint() {
     assert!(err.contains("interrupted at generation 0"), "{err}");
     assert!(dir.path().join("out/checkpoint.json").is_file(), "{err}");
     script.assert_nothing_left();
+}
+
+/// `evaluate`'s answers with `sed` applied to them.
+fn edited(script: &str) -> String {
+    format!("{BIN} evaluate | sed '{script}'")
+}
+
+#[test]
+fn answers_that_do_not_add_up_fail_naming_the_line_and_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    // Table 4's answer for a line of no keys: figures without any echoed design.
+    let table4 = support::run(&["evaluate"], Some(b"{}\n"));
+    let invented = support::stdout(&table4);
+    let invented = format!("while read -r l; do echo '{}'; done", invented.trim());
+    let line1 = "result line 1 of 16: ";
+    let cases = [
+        (
+            edited(r#"s/"mean_power":[^,]*/"mean_power":-0.001/"#),
+            format!("{line1}`mean_power` is -0.001: it cannot be negative"),
+        ),
+        (
+            edited(r#"3s/"mean_velocity":[^,]*/"mean_velocity":3/"#),
+            "result line 3 of 16: `ratio` is".to_string(),
+        ),
+        (
+            edited(r#"s/"min_normal_force":[^,]*/"min_normal_force":-0.35/"#),
+            format!("{line1}`separated` is false, but `min_normal_force` is -0.35 N"),
+        ),
+        (
+            edited(r#"s/"stored_change":[^,]*/"stored_change":1e-9/"#),
+            format!("{line1}`energy.residual` is"),
+        ),
+        (
+            edited(r#"s/"energy_tolerance":[^,]*/"energy_tolerance":0.1/"#),
+            format!("{line1}`energy_tolerance` is 0.1, not the 0.001 sent"),
+        ),
+        (
+            edited(r#"s/"main_mass":[^,]*,//"#),
+            format!("{line1}it does not echo the design sent: no `main_mass`"),
+        ),
+        (
+            invented,
+            format!("{line1}it does not echo the design sent: no `main_mass`"),
+        ),
+    ];
+    for (command, needle) in cases {
+        let failed = super::support::run(
+            &[
+                "optimize",
+                "--population",
+                "16",
+                "--generations",
+                "1",
+                "--out",
+                out.to_str().unwrap(),
+                "--evaluator",
+                &command,
+            ],
+            None,
+        );
+        let err = support::stderr(&failed);
+        assert_eq!(support::code(&failed), Some(1), "{command}: {err}");
+        assert!(err.contains(&needle), "{command}: `{needle}` not in {err}");
+        assert!(
+            err.contains("the initial population: nothing written"),
+            "{err}"
+        );
+        assert!(!out.exists(), "{command} wrote {}", out.display());
+    }
 }
