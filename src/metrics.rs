@@ -1052,7 +1052,8 @@ mod tests {
         }
         let design = Design::table4();
         let e = evaluate(&design).unwrap();
-        let wrong: [(&str, fn(&mut Evaluation)); 9] = [
+        type Change = fn(&mut Evaluation);
+        let wrong: [(&str, Change); 9] = [
             ("mean_power", |e| e.mean_power = -1e-3),
             ("mean_power", |e| e.energy.friction_main *= 1.01),
             ("input_power", |e| e.input_power *= 1.01),
