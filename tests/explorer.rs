@@ -1099,3 +1099,50 @@ fn the_front_list_follows_the_studys_select() {
     let (text, _) = app.message.clone().unwrap();
     assert!(text.contains("selects min input_power"), "{text}");
 }
+
+/// Pasted text is never keys: outside a field being typed it is ignored and said so (its `q`
+/// does not quit, its `s` does not save, on either panel), and into one it brings only what a
+/// value of the field can hold, at most `PASTE_LIMIT` characters.
+#[test]
+fn pasted_text_is_never_read_as_keys() {
+    let mut app = fed_app();
+    let (design, source) = (app.design, app.source.clone());
+    for panel in [None, Some(Key::Tab)] {
+        if let Some(k) = panel {
+            app.update(Msg::Key(k));
+        }
+        let effects = app.update(Msg::Paste("see results: stickslip sweep phase q".into()));
+        assert!(effects.is_empty(), "{effects:?}");
+        assert!(!app.quitting && app.sweep.is_none() && !app.show_help);
+        assert_eq!((app.design, &app.source), (design, &source));
+        let (text, error) = app.message.clone().unwrap();
+        assert!(error && text.starts_with("paste ignored: "), "{text}");
+    }
+    app.update(Msg::Key(Key::Tab));
+    // Frequency, the fourth field: the value and its unit out of a line of text.
+    for k in [Key::Down, Key::Down, Key::Down, Key::Enter] {
+        app.update(Msg::Key(k));
+    }
+    app.update(Msg::Paste("f = 12.5 kHz\n".into()));
+    let (text, _) = app.message.clone().unwrap();
+    assert!(text.contains("3 characters left out"), "{text}");
+    app.update(Msg::Key(Key::Enter));
+    assert_eq!(app.design.drive.frequency, 12.5e3, "{:?}", app.message);
+    app.update(Msg::Key(Key::Enter));
+    app.update(Msg::Paste("9".repeat(10_000)));
+    let typed = app.editing.clone().unwrap();
+    assert_eq!(
+        typed.chars().count(),
+        stickslip::app::PASTE_LIMIT,
+        "{typed}"
+    );
+    app.update(Msg::Key(Key::Esc));
+    app.update(Msg::Key(Key::Enter));
+    app.update(Msg::Paste("\u{1b}[A\r".into()));
+    let (text, error) = app.message.clone().unwrap();
+    assert!(
+        error && text.contains("paste ignored: nothing in it"),
+        "{text}"
+    );
+    assert_eq!(app.editing.as_deref(), Some(""));
+}

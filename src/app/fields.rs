@@ -121,6 +121,12 @@ impl Field {
         }
     }
 
+    /// Whether `c` can be part of a value typed into the field (a pasted character that cannot
+    /// is left out).
+    pub fn admits(&self, c: char) -> bool {
+        self.spec().quantity.admits(c)
+    }
+
     /// The value as shown, with its unit.
     pub fn show(&self, value: f64) -> String {
         let v = self.shown(value);

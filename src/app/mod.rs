@@ -171,6 +171,9 @@ pub enum Effect {
 pub enum Msg {
     /// A key press.
     Key(Key),
+    /// Text pasted into the terminal (bracketed paste): text for a field being typed, never
+    /// keys, so that a `q` or an `s` in it does nothing.
+    Paste(String),
     /// The figures of a design.
     Figures {
         /// Tag of the design.
@@ -225,6 +228,9 @@ pub const SAMPLES_PER_SPAN: usize = 240;
 pub const UNDO_DEPTH: usize = 200;
 /// Members a page key moves through the front list.
 pub const PAGE: usize = 10;
+/// Longest text a paste makes of a field being typed, in characters: far more than a value with
+/// its unit takes, far less than a pasted page.
+pub const PASTE_LIMIT: usize = 40;
 
 /// How the front list is ordered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -642,6 +648,7 @@ impl App {
         self.revision += 1;
         match msg {
             Msg::Key(key) => return self.key(key),
+            Msg::Paste(text) => self.paste(&text),
             Msg::Figures { result, .. } => return self.figures_came(result),
             Msg::Robust { result, .. } => {
                 if let Err(e) = &result {
@@ -735,6 +742,60 @@ impl App {
             _ => {}
         }
         Vec::new()
+    }
+
+    /// Pasted text: into the field being typed, as far as the field can hold it (the
+    /// characters of its values, up to [`PASTE_LIMIT`]); otherwise ignored, and said so.
+    fn paste(&mut self, text: &str) {
+        let Some(typed) = self.editing.as_ref() else {
+            self.say(
+                "paste ignored: pasted text is never read as keys; Enter on a field, then paste \
+                 a value",
+                true,
+            );
+            return;
+        };
+        let room = PASTE_LIMIT.saturating_sub(typed.chars().count());
+        let kept: String = text
+            .chars()
+            .filter(|&c| self.admits(c))
+            .take(room)
+            .collect();
+        let left_out = text.chars().count() - kept.chars().count();
+        let label = self.selected_label();
+        if kept.is_empty() {
+            self.say(
+                format!("paste ignored: nothing in it is part of a value of {label}"),
+                true,
+            );
+            return;
+        }
+        if left_out > 0 {
+            let text = format!(
+                "pasted `{kept}`; {left_out} characters left out (not part of a value of \
+                 {label}, or past {PASTE_LIMIT})"
+            );
+            self.say(text, false);
+        }
+        if let Some(typed) = self.editing.as_mut() {
+            typed.push_str(&kept);
+        }
+    }
+
+    /// Whether `c` can be part of what is typed into the selected field or bound.
+    fn admits(&self, c: char) -> bool {
+        match self.limit() {
+            Some(l) => l.admits(c),
+            None => FIELDS[self.field].admits(c),
+        }
+    }
+
+    /// The selected field's or bound's label.
+    fn selected_label(&self) -> String {
+        match self.limit() {
+            Some(l) => l.label(),
+            None => FIELDS[self.field].label().to_string(),
+        }
     }
 
     fn act(&mut self, action: Action) -> Vec<Effect> {

@@ -98,6 +98,11 @@ impl Limit {
         }
     }
 
+    /// Whether `c` can be part of a typed bound: of a value of the figure, or of `off`.
+    pub fn admits(&self, c: char) -> bool {
+        self.figure().quantity.admits(c) || "off".contains(c.to_ascii_lowercase())
+    }
+
     /// `0.1000 N`, or `off`.
     pub fn show(&self, bound: Option<f64>) -> String {
         match bound {

@@ -290,12 +290,27 @@ fn is_pi(symbol: &str) -> bool {
     ANGLE.iter().any(|u| u.symbol == symbol && u.factor == PI)
 }
 
+/// Whether `c` can be part of a number: a digit, sign, point or exponent character.
+fn is_number_char(c: char) -> bool {
+    c.is_ascii_digit() || matches!(c, '+' | '-' | '.' | 'e' | 'E')
+}
+
+impl Quantity {
+    /// Whether `c` can be part of a value of this quantity as [`Quantity::parse`] reads it: a
+    /// character of the number, a space, the `*` before a unit, or one of its units' (`µ`, `π`).
+    pub fn admits(self, c: char) -> bool {
+        is_number_char(c)
+            || matches!(c, ' ' | '*')
+            || self.units().iter().any(|u| u.symbol.contains(c))
+    }
+}
+
 /// The leading number of `text` (every leading digit, sign, point and exponent character, so
 /// that `1e` or `1.2.3` is a malformed number rather than a number and a unit) and what follows.
 fn split_number(text: &str) -> (Option<f64>, &str) {
     let end = text
         .char_indices()
-        .find(|&(_, c)| !(c.is_ascii_digit() || matches!(c, '+' | '-' | '.' | 'e' | 'E')))
+        .find(|&(_, c)| !is_number_char(c))
         .map_or(text.len(), |(i, _)| i);
     (text[..end].parse().ok(), &text[end..])
 }

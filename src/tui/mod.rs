@@ -38,10 +38,12 @@ impl TerminalGuard {
     fn enter() -> std::io::Result<Self> {
         terminal::enable_raw_mode()?;
         let guard = TerminalGuard;
+        // Bracketed paste: pasted text comes as one event, not as keys that would act.
         execute!(
             std::io::stdout(),
             terminal::EnterAlternateScreen,
-            cursor::Hide
+            cursor::Hide,
+            event::EnableBracketedPaste
         )?;
         Ok(guard)
     }
@@ -51,6 +53,7 @@ fn restore_terminal() {
     let _ = terminal::disable_raw_mode();
     let _ = execute!(
         std::io::stdout(),
+        event::DisableBracketedPaste,
         terminal::LeaveAlternateScreen,
         cursor::Show
     );
@@ -127,6 +130,7 @@ pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()>
         .spawn(move || loop {
             let msg = match event::read() {
                 Ok(Event::Key(k)) => map_key(k).map(Msg::Key),
+                Ok(Event::Paste(text)) => Some(Msg::Paste(text)),
                 Ok(Event::Resize(..)) => Some(Msg::Resize),
                 Ok(_) => None,
                 Err(_) => return,

@@ -6,6 +6,7 @@ use super::support::{self, Tmux};
 use ratatui::backend::TestBackend;
 use ratatui::symbols::Marker;
 use ratatui::Terminal;
+use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
@@ -160,17 +161,19 @@ fn a_cancelled_problem_evaluates_nothing_more() {
         .all(|o| o.violation == failed.violation && o.objectives == failed.objectives));
 }
 
-/// The binary in tmux: `act` (keys or a signal) must end it with the terminal restored.
-fn exits_restored(name: &str, args: &[String], act: impl FnOnce(&Tmux)) {
+/// The binary in tmux, in a folder of its own (given to `act`): `act` (keys, a signal) must end
+/// it with the terminal restored.
+fn exits_restored(name: &str, args: &[String], act: impl FnOnce(&Tmux, &Path)) {
     if !Tmux::available() {
         eprintln!("note: tmux is not installed; skipping the terminal test `{name}`");
         return;
     }
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let t = Tmux::start(name, &args);
+    let dir = tempfile::tempdir().unwrap();
+    let t = Tmux::start_in(dir.path(), name, &args);
     let up = support::wait_for(HANG, || t.display("#{alternate_on}") == "1");
     assert!(up, "the explorer starts: {}", t.capture());
-    act(&t);
+    act(&t, dir.path());
     let exited = support::wait_for(HANG, || t.capture().contains("EXITED"));
     assert!(exited, "the explorer still runs: {}", t.capture());
     assert!(t.capture().contains("EXITED 0"), "{}", t.capture());
@@ -179,6 +182,12 @@ fn exits_restored(name: &str, args: &[String], act: impl FnOnce(&Tmux)) {
     let stty = t.stty();
     let cooked = |flag: &str| stty.split_whitespace().any(|w| w == flag);
     assert!(cooked("icanon") && cooked("echo"), "raw mode left: {stty}");
+    // Bracketed paste is off: the shell's terminal echoes a paste without the brackets.
+    t.paste("pasted-after-exit");
+    let echoed = support::wait_for(HANG, || t.capture().contains("pasted-after-exit"));
+    assert!(echoed, "{}", t.capture());
+    let left_on = t.capture().contains("200~");
+    assert!(!left_on, "bracketed paste left on: {}", t.capture());
 }
 
 fn signal(t: &Tmux, name: &str) {
@@ -195,7 +204,7 @@ fn signal(t: &Tmux, name: &str) {
 fn q_quits_a_slow_design_with_a_million_population() {
     let mut args = slow_args();
     args.extend(["--population".to_string(), "1000000".to_string()]);
-    exits_restored("q", &args, |t| {
+    exits_restored("q", &args, |t, _| {
         std::thread::sleep(Duration::from_millis(300));
         t.send_keys("q");
     });
@@ -203,12 +212,12 @@ fn q_quits_a_slow_design_with_a_million_population() {
 
 #[test]
 fn sigterm_restores_the_terminal() {
-    exits_restored("term", &slow_args(), |t| signal(t, "TERM"));
+    exits_restored("term", &slow_args(), |t, _| signal(t, "TERM"));
 }
 
 #[test]
 fn sighup_restores_the_terminal() {
-    exits_restored("hup", &slow_args(), |t| signal(t, "HUP"));
+    exits_restored("hup", &slow_args(), |t, _| signal(t, "HUP"));
 }
 
 #[test]
@@ -305,4 +314,19 @@ fn a_failed_evaluation_shows_why_not_numbers() {
         "{text}"
     );
     assert!(h.stop_within(HANG));
+}
+
+/// A paste into the explorer is one event, not keys: pasted text with a `q` and `s`es (quit,
+/// save) neither quits nor writes a preset, and `q` then quits with the terminal restored.
+#[test]
+fn pasted_text_is_not_keys() {
+    let args = ["--no-optimizer".to_string()];
+    exits_restored("paste", &args, |t, dir| {
+        t.paste("see results: stickslip sweep phase\nsaves; q");
+        let said = support::wait_for(HANG, || t.capture().contains("paste ignored"));
+        assert!(said, "no word of the paste: {}", t.capture());
+        assert_eq!(t.display("#{alternate_on}"), "1", "{}", t.capture());
+        assert!(support::names_in(dir).is_empty(), "a paste wrote files");
+        t.send_keys("q");
+    });
 }

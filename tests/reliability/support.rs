@@ -83,6 +83,12 @@ impl Tmux {
     /// Starts `stickslip ARGS` in a fresh session; when it ends the pane prints `EXITED <code>`
     /// and stays open, so the terminal it left behind can be inspected.
     pub fn start(name: &str, args: &[&str]) -> Tmux {
+        let here = std::env::current_dir().expect("a current folder");
+        Tmux::start_in(&here, name, args)
+    }
+
+    /// [`Tmux::start`] in the folder `dir` (where the explorer saves presets).
+    pub fn start_in(dir: &Path, name: &str, args: &[&str]) -> Tmux {
         let socket = format!("stickslip-test-{}-{name}", std::process::id());
         let line = format!(
             "{} {}; echo EXITED $?; sleep 60",
@@ -90,12 +96,15 @@ impl Tmux {
             args.join(" ")
         );
         let t = Tmux { socket };
+        let dir = dir.to_str().expect("a UTF-8 folder");
         let ok = t
             .command(&[
                 "new-session",
                 "-d",
                 "-s",
                 "main",
+                "-c",
+                dir,
                 "-x",
                 "120",
                 "-y",
@@ -132,6 +141,13 @@ impl Tmux {
     /// Types keys into the pane (tmux key names).
     pub fn send_keys(&self, keys: &str) {
         self.command(&["send-keys", "-t", "main", keys]);
+    }
+
+    /// Pastes `text` into the pane as a terminal does: bracketed (`paste-buffer -p`) when the
+    /// program asked for bracketed paste, as plain typing otherwise.
+    pub fn paste(&self, text: &str) {
+        self.command(&["set-buffer", "-b", "test", "--", text]);
+        self.command(&["paste-buffer", "-p", "-d", "-b", "test", "-t", "main"]);
     }
 
     /// The pid of the program the pane's shell runs (its child), if it runs.
