@@ -9,6 +9,7 @@ mod lock;
 mod merge;
 mod optimize;
 mod plan;
+mod process_group;
 mod provenance;
 mod shell;
 mod simulate;

@@ -3,6 +3,7 @@
 
 mod corners;
 mod engine;
+mod evaluator;
 mod explorer;
 mod files;
 mod io;

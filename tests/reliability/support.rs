@@ -83,6 +83,12 @@ impl Tmux {
     /// Starts `stickslip ARGS` in a fresh session; when it ends the pane prints `EXITED <code>`
     /// and stays open, so the terminal it left behind can be inspected.
     pub fn start(name: &str, args: &[&str]) -> Tmux {
+        let here = std::env::current_dir().expect("a current folder");
+        Tmux::start_in(&here, name, args)
+    }
+
+    /// [`Tmux::start`] in the folder `dir` (where the explorer saves presets).
+    pub fn start_in(dir: &Path, name: &str, args: &[&str]) -> Tmux {
         let socket = format!("stickslip-test-{}-{name}", std::process::id());
         let line = format!(
             "{} {}; echo EXITED $?; sleep 60",
@@ -90,12 +96,15 @@ impl Tmux {
             args.join(" ")
         );
         let t = Tmux { socket };
+        let dir = dir.to_str().expect("a UTF-8 folder");
         let ok = t
             .command(&[
                 "new-session",
                 "-d",
                 "-s",
                 "main",
+                "-c",
+                dir,
                 "-x",
                 "120",
                 "-y",
@@ -134,6 +143,13 @@ impl Tmux {
         self.command(&["send-keys", "-t", "main", keys]);
     }
 
+    /// Pastes `text` into the pane as a terminal does: bracketed (`paste-buffer -p`) when the
+    /// program asked for bracketed paste, as plain typing otherwise.
+    pub fn paste(&self, text: &str) {
+        self.command(&["set-buffer", "-b", "test", "--", text]);
+        self.command(&["paste-buffer", "-p", "-d", "-b", "test", "-t", "main"]);
+    }
+
     /// The pid of the program the pane's shell runs (its child), if it runs.
     pub fn program_pid(&self) -> Option<u32> {
         let shell: u32 = self.display("#{pane_pid}").parse().ok()?;
@@ -159,13 +175,28 @@ impl Drop for Tmux {
 
 /// A child of `parent`, read from /proc (field 4 of `stat` is the parent's pid).
 fn child_of(parent: u32) -> Option<u32> {
-    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+    processes().find_map(|(pid, fields)| (fields.get(1)? == &parent.to_string()).then_some(pid))
+}
+
+/// Whether process `pid` runs (one that has ended but is not yet reaped, state Z, does not
+/// count: an orphan waits for init to reap it).
+pub fn runs(pid: u32) -> bool {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    let state = stat
+        .rsplit_once(')')
+        .and_then(|(_, after)| after.split_whitespace().next());
+    state.is_some_and(|s| s != "Z")
+}
+
+/// Every process in /proc with the fields of its `stat` from the state on (the name in
+/// parentheses may hold spaces: fields are counted after its `)`).
+fn processes() -> impl Iterator<Item = (u32, Vec<String>)> {
+    let entries = std::fs::read_dir("/proc").into_iter().flatten().flatten();
+    entries.filter_map(|e| {
         let pid: u32 = e.file_name().to_str()?.parse().ok()?;
         let stat = std::fs::read_to_string(e.path().join("stat")).ok()?;
-        // The name in parentheses may hold spaces: fields are counted after its `)`.
         let after = stat.rsplit_once(')')?.1;
-        let ppid: u32 = after.split_whitespace().nth(1)?.parse().ok()?;
-        (ppid == parent).then_some(pid)
+        Some((pid, after.split_whitespace().map(str::to_string).collect()))
     })
 }
 
