@@ -651,9 +651,9 @@ pub struct Settling {
 const SETTLING_ACCURACY: f64 = 1e-4;
 /// Contraction ratios remembered per lag in [`settle`].
 const RATIO_MEMORY: usize = 3;
-/// The largest contraction ratio per period [`settle`] believes. The remaining transient is
-/// estimated as `change·ρ/(1 − ρ)`; for a transient slower than this the estimate is low, which
-/// the accuracy tests against a reference with a 10⁴ times tighter tolerance bound in practice.
+/// The largest contraction ratio per period [`settle`] believes of the ratios it measures
+/// between periods' changes (a rate known from the Jacobian is believed whatever it is). The
+/// remaining transient is estimated as `change·ρ/(1 − ρ)`.
 const MAX_RATIO: f64 = 0.99;
 
 /// How settling reaches the steady state.
@@ -882,15 +882,16 @@ impl Settler {
     }
 
     /// The map's slowest contraction rate per period as far as it is known: Newton's (the
-    /// spectral radius of the last Jacobian) while it takes steps, else Anderson's secant
-    /// estimate; 0 when neither knows it.
+    /// spectral radius of the last Jacobian) while it takes steps, else the larger of its last
+    /// and Anderson's secant estimate; 0 when neither knows it.
     fn known_rate(&self) -> f64 {
-        self.newton
-            .as_ref()
-            .filter(|n| n.active())
-            .map(|n| n.rate)
-            .or(self.anderson.as_ref().map(|a| a.rate))
-            .unwrap_or(0.0)
+        let newton = self.newton.as_ref().map_or(0.0, |n| n.rate);
+        let anderson = self.anderson.as_ref().map_or(0.0, |a| a.rate);
+        match self.newton.as_ref().is_some_and(Newton::active) {
+            true => newton,
+            // Steps given up or paused: the last Jacobian's rate still bounds the plain rule.
+            false => newton.max(anderson),
+        }
     }
 
     /// The event steps' truncation for the next settling period: [`SETTLING_ACCURACY`] of the
@@ -1093,11 +1094,18 @@ impl Transient {
         } else {
             RATIO_MEMORY
         };
-        let rho = self.ratios[..known]
+        let measured = self.ratios[..known]
             .iter()
             .copied()
             .fold(floor, f64::max)
             .min(MAX_RATIO);
+        // A slower rate known from the Jacobian is no guess: it is believed as it is (a drift
+        // contracting by 3e-9 a period was called steady 60 % off with the cap), up to 1, where
+        // the map does not attract and the plain rule decides on its own.
+        let rho = match floor < 1.0 {
+            true => measured.max(floor),
+            false => measured,
+        };
         change.max(change * rho / (1.0 - rho))
     }
 }

@@ -121,7 +121,7 @@ fn bad_set_value_is_an_error() {
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(
-        err.contains("friction_coefficient") && err.contains("[0, 1.5]"),
+        err.contains("friction_coefficient") && err.contains("[0.0001, 1.5]"),
         "{err}"
     );
     let out = stickslip(&["simulate", "--set", "frequency=fast"], None);

@@ -162,14 +162,15 @@ fn stepping_a_field_restarts_the_simulation_and_stays_in_range() {
         result: Err("stale".into()),
     });
     assert!(app.figures.is_none());
-    // Friction cannot be stepped below zero.
+    // Friction cannot be stepped below the least its range allows.
     for _ in 0..6 {
         app.update(Msg::Key(Key::Down));
     }
     for _ in 0..20 {
         app.update(Msg::Key(Key::Left { large: true }));
     }
-    assert_eq!(app.design.robot.friction_coefficient, 0.0);
+    let least = stickslip::model::spec("friction_coefficient").unwrap().min;
+    assert_eq!(app.design.robot.friction_coefficient, least);
 }
 
 fn headless(population: usize) -> Headless {

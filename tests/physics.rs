@@ -299,30 +299,17 @@ fn a_warm_start_from_a_neighbour_reaches_the_same_steady_state() {
     }
 }
 
-/// Under almost no friction the centre of mass's drift contracts by 3e-9 a period: each period
-/// changes the motion by less than the tolerance, but Newton's exact Jacobian says the steady
-/// state is about 1e-2 away, so the run is not called steady (it was, after 2 periods, on the
-/// start's own drift): it runs out of steps and fails instead of giving a number.
+/// Under almost no friction the centre of mass's drift contracts by 3e-9 a period, and where
+/// Newton's steps land depends on their path (μ = 1e-9 ended at v̄ 0.128 mm/s against the
+/// 0.0792 that μ = 1e-7 to 1e-4 settle at): friction below the region's 1e-4 is refused, by
+/// `--set` and preset alike.
 #[test]
-fn almost_no_friction_is_never_called_steady_on_a_small_change() {
+fn almost_no_friction_is_refused() {
     let mut d = Design::table4();
-    d.robot.friction_coefficient = 1e-9;
-    d.simulation.max_steps = 100_000.0;
-    let result = evaluate(&d);
-    assert!(result.is_err(), "{result:?}");
-}
-
-/// Nor at the default work limit: there the drift's Jacobian rate, 1 − 3e-9, came out above 1
-/// by rounding, which dropped the refused step's bound, and the plain rule stopped after
-/// 155,391 periods on v̄ 0.0731 mm/s, 8 % off the 0.0792 that μ = 1e-4 settles at. A rate above
-/// 1 by rounding alone now leaves the bound standing.
-#[test]
-fn almost_no_friction_is_not_called_steady_at_the_default_work_limit() {
-    let mut d = Design::table4();
-    d.robot.friction_coefficient = 1e-9;
-    let result = evaluate(&d);
-    assert!(
-        matches!(result, Err(EvalError::Sim(SimError::StepLimit { .. }))),
-        "{result:?}"
-    );
+    for mu in [1e-9, 1e-5, 9.99e-5] {
+        let err = d.set("friction_coefficient", mu).unwrap_err();
+        assert!(err.contains("[0.0001, 1.5]"), "{err}");
+    }
+    let text = "[robot]\nfriction_coefficient = 1e-9\n";
+    assert!(stickslip::model::preset::parse(text, "p.toml").is_err());
 }

@@ -252,7 +252,7 @@ mod tests {
             (
                 "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 2] }\n",
                 2,
-                "`friction_coefficient` upper bound must lie in [0, 1.5]",
+                "`friction_coefficient` upper bound must lie in [0.0001, 1.5]",
             ),
             (
                 "[uncertainty]\ndamping = { normal = [150, 0] }\n",

@@ -26,9 +26,12 @@ fn reference(d: &Design) -> Design {
 }
 
 /// How far `a` is from the reference `b`: `None` within 0.5 % v̄ (or 1e-9 m/s), 0.5 % P̄ (or
-/// 1e-15 W) and 0.1 % of the weight on the main contact in N_min.
+/// 1e-15 W) and, in N_min, 0.1 % of the weight on the main contact or of N_min itself where
+/// that is larger (a vertical stack that lifts M off with 10⁴ times its weight sets the scale
+/// of the normal force, and its N_min is known to the settling tolerance of that scale).
 fn disagreement(d: &Design, a: &Evaluation, b: &Evaluation) -> Option<String> {
     let weight = (d.robot.main_mass + d.robot.vertical_mass) * d.robot.gravity;
+    let weight = weight.max(b.min_normal_force.abs());
     let dv = (a.mean_velocity - b.mean_velocity).abs() / (5e-3 * b.mean_velocity.abs()).max(1e-9);
     let dp = (a.mean_power - b.mean_power).abs() / (5e-3 * b.mean_power.abs()).max(1e-15);
     let dn = (a.min_normal_force - b.min_normal_force).abs() / (1e-3 * weight);
