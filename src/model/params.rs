@@ -208,7 +208,7 @@ pub const PARAMS: &[ParamSpec] = &[
     param!(robot.stiffness, "k", Stiffness, [1e8, 1e11], Real, "k, stiffness of each piezo stack"),
     param!(robot.damping, "b", Damping, [10.0, 1000.0], Real, "b, damping of each piezo stack"),
     param!(robot.voltage_coefficient, "kV", ForcePerVolt, [0.1, 10.0], Real, "kV, force per volt of each stack"),
-    param!(robot.friction_coefficient, "mu", Number, [1e-4, 1.5], Real, "mu, Coulomb friction coefficient at both contacts (above 0: without friction every drift is steady)"),
+    param!(robot.friction_coefficient, "mu", Number, [1e-4, 1.5], Real, "mu, Coulomb friction coefficient at both contacts"),
     param!(robot.gravity, "g", Acceleration, [1.0, 25.0], Real, "g, gravitational acceleration"),
     param!(drive.amplitude, "V", Voltage, [0.0, 200.0], Real, "V, voltage amplitude of both stacks"),
     param!(drive.frequency, "f", Frequency, [1e3, 5e4], Real, "f, drive frequency"),
