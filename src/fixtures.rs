@@ -76,28 +76,17 @@ pub fn verified_region(count: usize, seed: u64) -> Vec<Design> {
         .collect()
 }
 
-/// The keys whose extremes make the corners of the verified region ([`region_corner`]): the
-/// scale keys, μ and the horizontal amplitude (2¹⁰ corners).
-pub const CORNER_KEYS: [&str; 10] = [
-    "main_mass",
-    "horizontal_mass",
-    "vertical_mass",
-    "stiffness",
-    "damping",
-    "voltage_coefficient",
-    "gravity",
-    "frequency",
-    "friction_coefficient",
-    "horizontal_amplitude",
-];
+/// The keys whose extremes make the corners of the verified region ([`region_corner`]) besides
+/// the scale keys of [`LOG_UNIFORM_KEYS`]: 2¹⁰ corners in all.
+pub const CORNER_KEYS: [&str; 2] = ["friction_coefficient", "horizontal_amplitude"];
 
-/// Corner `index` (0 to 2¹⁰ − 1) of the verified region: bit `i` of `index` puts
-/// [`CORNER_KEYS`]`[i]` at the top of its range, else at the bottom; the vertical amplitude and
+/// Corner `index` (0 to 2¹⁰ − 1) of the verified region: bit `i` of `index` puts the `i`-th of
+/// [`LOG_UNIFORM_KEYS`] and then [`CORNER_KEYS`] at the top of its range, else at the bottom; the vertical amplitude and
 /// the phase, which have no corner that means more than another, are drawn (seeded by `index`).
 pub fn region_corner(index: u32) -> Design {
     let mut rng = ChaCha8Rng::seed_from_u64(u64::from(index));
     let mut d = Design::table4();
-    for (i, key) in CORNER_KEYS.iter().enumerate() {
+    for (i, key) in LOG_UNIFORM_KEYS.iter().chain(&CORNER_KEYS).enumerate() {
         let p = spec(key).expect("a known key");
         let top = index >> i & 1 == 1;
         d.set(key, if top { p.max } else { p.min })

@@ -138,8 +138,13 @@ mod tests {
 
     /// A shell that puts a long `sleep` in the background and prints its group's id.
     fn started() -> (Group, i32) {
+        started_with("sleep 600 & echo $$; wait")
+    }
+
+    /// A shell running `script`, which prints its group's id first.
+    fn started_with(script: &str) -> (Group, i32) {
         let mut command = Command::new("/bin/sh");
-        command.args(["-c", "sleep 600 & echo $$; wait"]);
+        command.args(["-c", script]);
         let (group, _stdin, stdout) = Group::spawn_piped(&mut command).unwrap();
         let mut line = String::new();
         std::io::BufReader::new(stdout)
@@ -187,14 +192,7 @@ mod tests {
 
     #[test]
     fn a_process_that_ignores_sigterm_is_killed_after_the_grace() {
-        let mut command = Command::new("/bin/sh");
-        command.args(["-c", "trap '' TERM; sleep 600 & echo $$; wait"]);
-        let (group, _stdin, stdout) = Group::spawn_piped(&mut command).unwrap();
-        let mut line = String::new();
-        std::io::BufReader::new(stdout)
-            .read_line(&mut line)
-            .unwrap();
-        let id: i32 = line.trim().parse().unwrap();
+        let (group, id) = started_with("trap '' TERM; sleep 600 & echo $$; wait");
         let held = end_all();
         assert!(!left_running(id), "a process of the group is left");
         drop(held);
