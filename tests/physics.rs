@@ -2,9 +2,9 @@
 //! force, the energy balance, convergence and independence of the window and the start.
 
 use std::f64::consts::PI;
-use stickslip::dynamics::{steady_min_normal_force, SimError, Start};
+use stickslip::dynamics::{steady_min_normal_force, Start};
 use stickslip::fixtures::{heavy, paper_box as box_designs};
-use stickslip::metrics::{evaluate, evaluate_from, evaluate_keeping_state, EvalError, Evaluation};
+use stickslip::metrics::{evaluate, evaluate_from, evaluate_keeping_state, Evaluation};
 use stickslip::trace::time_response;
 use stickslip::Design;
 

@@ -19,21 +19,26 @@ fn reference(d: &Design) -> Design {
     r.simulation.settle_tolerance = 1e-9;
     r.simulation.min_settle_periods = 20.0;
     r.simulation.window_periods *= 4.0;
-    r.simulation.max_settle_periods = 1e6;
-    r.simulation.max_steps = 1e10;
-    r.simulation.max_events = 1e9;
+    // Work enough for 10⁵ periods of most designs, not for stiff corners that never settle to
+    // the tighter tolerance (they have no reference, which the check reports).
+    r.simulation.max_settle_periods = 1e5;
+    r.simulation.max_steps = 3e8;
+    r.simulation.max_events = 1e8;
     r
 }
 
 /// How far `a` is from the reference `b`: `None` within 0.5 % v̄ (or 1e-9 m/s), 0.5 % P̄ (or
-/// 1e-15 W) and, in N_min, 0.1 % of the weight on the main contact or of N_min itself where
+/// 1e-6 of the input power: a contact on the edge of breaking away slides for a shrinking
+/// moment each period as it settles, and stopping at the tolerance leaves P̄ at 2.6e-10 of the
+/// input where the reference has 0), and, in N_min, 0.1 % of the weight on the main contact or of N_min itself where
 /// that is larger (a vertical stack that lifts M off with 10⁴ times its weight sets the scale
 /// of the normal force, and its N_min is known to the settling tolerance of that scale).
 fn disagreement(d: &Design, a: &Evaluation, b: &Evaluation) -> Option<String> {
     let weight = (d.robot.main_mass + d.robot.vertical_mass) * d.robot.gravity;
     let weight = weight.max(b.min_normal_force.abs());
     let dv = (a.mean_velocity - b.mean_velocity).abs() / (5e-3 * b.mean_velocity.abs()).max(1e-9);
-    let dp = (a.mean_power - b.mean_power).abs() / (5e-3 * b.mean_power.abs()).max(1e-15);
+    let dp = (a.mean_power - b.mean_power).abs()
+        / (5e-3 * b.mean_power.abs()).max(1e-6 * b.input_power.abs());
     let dn = (a.min_normal_force - b.min_normal_force).abs() / (1e-3 * weight);
     (dv > 1.0 || dp > 1.0 || dn > 1.0).then(|| {
         format!(
@@ -85,7 +90,18 @@ fn check(d: &Design) -> Outcome {
 /// Checks every design and returns the report of each that is wrong, failed or has no
 /// reference, printing the counts.
 fn check_all(label: &str, designs: &[Design]) -> (Vec<String>, Vec<String>) {
-    let outcomes: Vec<Outcome> = designs.par_iter().map(check).collect();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let outcomes: Vec<Outcome> = designs
+        .par_iter()
+        .map(|d| {
+            let o = check(d);
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if n.is_multiple_of(100) {
+                eprintln!("{label}: {n} of {} checked", designs.len());
+            }
+            o
+        })
+        .collect();
     let (mut wrong, mut other) = (Vec::new(), Vec::new());
     for (i, (o, d)) in outcomes.iter().zip(designs).enumerate() {
         match o {
