@@ -255,6 +255,9 @@ fn a_folder_whose_holder_was_killed_is_free() {
     ];
     let next = support::run_in(Some(d), &args, None);
     assert_eq!(code(&next), Some(0), "{}", stderr(&next));
+    // The killed run could not end its evaluator: the open gate lets it read its closed input
+    // and exit.
+    gate.open();
 }
 
 #[test]

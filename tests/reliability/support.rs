@@ -292,11 +292,15 @@ impl Gate {
         }
     }
 
-    /// Shell text that waits until the gate is open.
+    /// Shell text that waits until the gate is open, and exits should its folder be gone (a
+    /// test's temporary folder removed before the waiting shell saw the gate open would
+    /// otherwise leave it polling forever, holding the test runner's pipes).
     pub fn wait(&self) -> String {
+        let folder = self.path.parent().unwrap_or(Path::new("."));
         format!(
-            "while [ ! -e '{}' ]; do sleep 0.01; done",
-            self.path.display()
+            "while [ ! -e '{}' ]; do [ -d '{}' ] || exit 1; sleep 0.01; done",
+            self.path.display(),
+            folder.display()
         )
     }
 
