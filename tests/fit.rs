@@ -248,7 +248,7 @@ fn refused(csv: &str, extra: &[&str]) -> (Option<i32>, String) {
 #[test]
 fn bad_data_are_refused_naming_row_and_column() {
     let good = "amplitude,mean_velocity\n20,3e-6\n60,2.4e-5\n100,6.5e-5\n";
-    let cases: [(&str, &[&str], &str); 11] = [
+    let cases: [(&str, &[&str], &str); 12] = [
         ("amplitude\n20\n60\n100\n", &[], "no measurement column"),
         ("amplitude,speed\n20,1\n", &[], "unknown column `speed`"),
         (
@@ -295,6 +295,11 @@ fn bad_data_are_refused_naming_row_and_column() {
             good,
             &["--bounds", "damping=500..50"],
             "--bounds damping=500..50: the lower bound must be below the upper",
+        ),
+        (
+            good,
+            &["--max-evaluations", "14"],
+            "--max-evaluations 14: a fit needs at least 15 (one point and its Jacobian: 5 points of 3 rows)",
         ),
     ];
     for (csv, extra, message) in cases {
@@ -374,4 +379,66 @@ fn without_sds_the_errors_are_scaled_by_the_residuals() {
         (b.statistics.reduced_chi2.unwrap() / (sd * sd) - scale * scale).abs()
             < 1e-6 * scale * scale
     );
+}
+
+/// The JSON report of a fit without its timing.
+fn report(o: &Output) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o.stdout)));
+    v.as_object_mut().unwrap().remove("seconds");
+    v
+}
+
+#[test]
+fn a_fit_at_its_evaluation_budget_exits_1_with_the_best_fit_so_far() {
+    let dir = folder();
+    let rows: Vec<(f64, f64)> = fig20_and_21().into_iter().step_by(2).collect();
+    let csv = synthetic(&rows, 0.03, 2);
+    let base: Vec<&str> = FIT.iter().copied().chain(["-", "--json"]).collect();
+    let full = run_in(dir.path(), &base, &csv, "2");
+    assert_eq!(full.status.code(), Some(0), "{}", text(&full.stderr));
+    let full = report(&full);
+    assert_eq!(full["converged"], true);
+    // The least budget (the prior and its Jacobian), one that cuts the starts short, and one
+    // that stops Levenberg–Marquardt after a few steps.
+    let n = rows.len();
+    for budget in [5 * n, 12 * n, 40 * n] {
+        let budget_text = budget.to_string();
+        let mut args = base.clone();
+        args.extend(["--max-evaluations", &budget_text]);
+        let one = run_in(dir.path(), &args, &csv, "1");
+        args.extend(["--out", "out"]);
+        let two = run_in(dir.path(), &args, &csv, "2");
+        for o in [&one, &two] {
+            assert_eq!(o.status.code(), Some(1), "{budget}: {}", text(&o.stderr));
+            let named = format!("budget of {budget} evaluations (--max-evaluations)");
+            assert!(text(&o.stderr).contains(&named), "{}", text(&o.stderr));
+        }
+        let (a, b) = (report(&one), report(&two));
+        assert_eq!(a, b, "the same on one and two threads");
+        assert_eq!(a["converged"], false);
+        assert!(a["evaluations"].as_u64().unwrap() <= budget as u64, "{a}");
+        let warning = a["warnings"][0].as_str().unwrap();
+        assert!(warning.starts_with("not converged"), "{warning}");
+        assert!(a["chi2"].as_f64().unwrap() >= full["chi2"].as_f64().unwrap());
+        // The files hold the same best-so-far point, marked as not converged.
+        let out = dir.path().join("out");
+        let toml = std::fs::read_to_string(out.join("fitted.toml")).unwrap();
+        assert!(toml.contains("# warning: not converged"), "{toml}");
+        let fitted = preset::load(&out.join("fitted.toml")).unwrap();
+        let mu = &a["parameters"]["friction_coefficient"]["value"];
+        assert_eq!(fitted.robot.friction_coefficient, mu.as_f64().unwrap());
+        let residuals = std::fs::read_to_string(out.join("residuals.csv")).unwrap();
+        assert_eq!(residuals.lines().count(), n + 1);
+        assert!(out.join("fit.svg").exists());
+    }
+    // The default budget is the most the search can spend: a fit given it is not cut short.
+    let most = Settings::for_parameters(2, 1).most_evaluations(2, n);
+    assert!(full["evaluations"].as_u64().unwrap() <= most);
+    let most_text = most.to_string();
+    let mut args = base.clone();
+    args.extend(["--max-evaluations", &most_text]);
+    let same = run_in(dir.path(), &args, &csv, "2");
+    assert_eq!(same.status.code(), Some(0), "{}", text(&same.stderr));
+    assert_eq!(report(&same), full);
 }

@@ -60,6 +60,7 @@ def fit(data, free, bounds=None, base=None, seed=1):
     units such as ``amplitude_V``, ``mean_velocity_mm_per_s``; see docs/fit.md) or a path to
     it; ``bounds`` maps free keys to (lo, hi) in SI. Returns the report of ``stickslip fit
     --json`` as a dict: ``parameters`` (value, standard_error, at_bound, SI), ``correlation``,
-    ``chi2``, ``reduced_chi2``, ``rms``, ``r2``, ``rows``, ``evaluations``, ``warnings``.
+    ``chi2``, ``reduced_chi2``, ``rms``, ``r2``, ``rows``, ``evaluations``, ``converged``,
+    ``warnings``.
     """
     return _json.loads(_fit_json(str(data), list(free), bounds, base, seed))

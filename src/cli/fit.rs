@@ -34,6 +34,10 @@ pub struct Args {
     /// Seed of the starts' Latin hypercube.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Stop after this many simulator evaluations (one row at one point each) with the best fit
+    /// so far, exit 1 (default: the most the search can spend, docs/fit.md).
+    #[arg(long, value_name = "N")]
+    max_evaluations: Option<u64>,
     /// Print the report as one JSON object.
     #[arg(long)]
     json: bool,
@@ -70,6 +74,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let data = data::read(&text, &name, &base).map_err(InputError)?;
     let free = fit::free_parameters(&args.free, &args.bounds, &data).map_err(InputError)?;
     fit::check_counts(&data, &free).map_err(InputError)?;
+    let settings = settings(args, &data, &free)?;
     let _lock = args.out.as_deref().map(super::lock::hold).transpose()?;
     let bar = indicatif::ProgressBar::new_spinner();
     bar.set_style(
@@ -77,7 +82,6 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
             .expect("valid template"),
     );
     let started = Instant::now();
-    let settings = Settings::for_parameters(free.len(), args.seed);
     let result = fit::fit(&base, &data, &free, &settings, &|n| bar.inc(n));
     bar.finish_and_clear();
     let fit = result.map_err(|e| anyhow::anyhow!("fit failed: {e}"))?;
@@ -94,7 +98,38 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
         report_text(&base, &data, &free, &fit, seconds, &written)
     };
     write_stdout(&report)?;
+    if !fit.solution.converged {
+        anyhow::bail!(
+            "fit stopped at its budget of {} evaluations (--max-evaluations) before converging; \
+             {} the best fit so far",
+            fit.solution.budget,
+            if written.is_empty() {
+                "the report holds"
+            } else {
+                "the report and the files hold"
+            }
+        );
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The search's settings, with `--max-evaluations` checked: at least one point and its
+/// Jacobian.
+fn settings(args: &Args, data: &Dataset, free: &[Free]) -> Result<Settings, InputError> {
+    let mut settings = Settings::for_parameters(free.len(), args.seed);
+    if let Some(n) = args.max_evaluations {
+        let least = Settings::least_evaluations(free.len(), data.rows.len());
+        if n < least {
+            return Err(InputError(format!(
+                "--max-evaluations {n}: a fit needs at least {least} (one point and its \
+                 Jacobian: {} points of {} rows)",
+                1 + 2 * free.len(),
+                data.rows.len()
+            )));
+        }
+        settings.max_evaluations = Some(n);
+    }
+    Ok(settings)
 }
 
 /// Writes the three files as one set (all or none).

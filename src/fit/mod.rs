@@ -37,7 +37,7 @@ pub fn fit(
     settings: &Settings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Fit, String> {
-    let problem = solve::Problem::new(*base, data, free.to_vec(), progress);
+    let problem = solve::Problem::new(*base, data, free.to_vec(), settings, progress);
     let solution = problem.solve(settings)?;
     let mut statistics = stats::statistics(data, free, &solution);
     statistics

@@ -318,6 +318,7 @@ pub fn report_json(data: &Dataset, fit: &Fit) -> serde_json::Map<String, serde_j
     o.insert("r2".into(), json!(s.r2));
     o.insert("rows".into(), json!(data.rows.len()));
     o.insert("evaluations".into(), json!(fit.solution.evaluations));
+    o.insert("converged".into(), json!(fit.solution.converged));
     o.insert("warnings".into(), json!(s.warnings));
     o
 }

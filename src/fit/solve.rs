@@ -5,7 +5,8 @@
 //! active set (a parameter on a bound whose descent points out of the box is held there), and
 //! it evaluates each Jacobian's 2·p perturbed points and all their rows as one parallel batch.
 //! Parameters are scaled to t ∈ [0, 1] over their bounds, so one step size and one tolerance
-//! serve μ (0–1.5) and b (10–1000 N·s/m) alike.
+//! serve μ (0–1.5) and b (10–1000 N·s/m) alike. A budget of evaluations
+//! ([`Settings::max_evaluations`]) can stop the search early, with the best point so far.
 
 use super::data::Dataset;
 use crate::metrics::evaluate;
@@ -14,7 +15,7 @@ use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// Finite-difference step as a share of each parameter's bound range. The steady-state
 /// figures carry noise of about `settle_tolerance` (1e-5 relative by default) from where
@@ -66,17 +67,45 @@ pub struct Settings {
     pub refine: usize,
     /// LM iterations per start at most.
     pub max_iterations: usize,
+    /// Simulator evaluations (one row of one point each) the search may spend; `None` for
+    /// [`Settings::most_evaluations`], which no search with these settings can exceed.
+    pub max_evaluations: Option<u64>,
 }
 
 impl Settings {
-    /// Defaults for `p` free parameters: 10·p starts (at least 16), the best 3 refined.
+    /// Defaults for `p` free parameters: 10·p starts (at least 16), the best 3 refined, no
+    /// budget below what the search can spend.
     pub fn for_parameters(p: usize, seed: u64) -> Settings {
         Settings {
             seed,
             starts: (10 * p).max(16),
             refine: 3,
             max_iterations: 40,
+            max_evaluations: None,
         }
+    }
+
+    /// The most evaluations a search with these settings can spend on `p` free parameters and
+    /// `rows` rows: the starts and the prior, then per refined start at most `max_iterations`
+    /// Jacobians (2·p points) and trial steps: one accepted per iteration, and each rejected
+    /// one raises λ tenfold from 1e-3 to past 1e8 (12 times) or undoes an accepted step's
+    /// tenfold fall, so at most iterations + 13 rejected (one spare for rounding); then the
+    /// final Jacobian. The default budget: a fit left to its own stopping rules never meets it.
+    pub fn most_evaluations(&self, p: usize, rows: usize) -> u64 {
+        let per_start = self.max_iterations * (2 * p + 2) + 13;
+        let points = self.starts + 1 + self.refine.max(1) * per_start + 2 * p;
+        (points as u64).saturating_mul(rows as u64)
+    }
+
+    /// The least budget a fit can work with: one point and its Jacobian.
+    pub fn least_evaluations(p: usize, rows: usize) -> u64 {
+        ((1 + 2 * p) as u64).saturating_mul(rows as u64)
+    }
+
+    /// The budget in force for `p` free parameters and `rows` rows.
+    pub fn budget(&self, p: usize, rows: usize) -> u64 {
+        self.max_evaluations
+            .unwrap_or_else(|| self.most_evaluations(p, rows))
     }
 }
 
@@ -90,6 +119,10 @@ pub struct Problem<'a> {
     pub free: Vec<Free>,
     evaluations: AtomicU64,
     progress: &'a (dyn Fn(u64) + Sync),
+    /// Evaluations the search may spend, the final Jacobian's included.
+    budget: u64,
+    /// Set when a batch was not run because the budget could not pay for it.
+    budget_reached: AtomicBool,
 }
 
 /// What a point (values of the free parameters) gives: the model's figures per row and
@@ -111,23 +144,61 @@ pub struct Solution {
     pub at_bound: Vec<i8>,
     /// Simulator evaluations spent (one row of one point each).
     pub evaluations: u64,
+    /// The evaluation budget the search ran under.
+    pub budget: u64,
+    /// False when the search stopped at its budget: the values are then the best found so
+    /// far, not where its own stopping rules would have ended.
+    pub converged: bool,
 }
 
 impl<'a> Problem<'a> {
-    /// A problem; `progress` is told each batch's evaluations as they finish.
+    /// A problem; `progress` is told each batch's evaluations as they finish. The budget is
+    /// `settings`' ([`Settings::budget`]).
     pub fn new(
         base: Design,
         data: &'a Dataset,
         free: Vec<Free>,
+        settings: &Settings,
         progress: &'a (dyn Fn(u64) + Sync),
     ) -> Self {
+        let budget = settings.budget(free.len(), data.rows.len());
         Problem {
             base,
             data,
             free,
             evaluations: AtomicU64::new(0),
             progress,
+            budget,
+            budget_reached: AtomicBool::new(false),
         }
+    }
+
+    /// How many of `points` more points the budget pays for, keeping back the final
+    /// Jacobian's 2·p points; when fewer than all, the budget counts as reached. Checked
+    /// between batches, whose sizes do not depend on the threads, so where a search stops
+    /// does not either.
+    fn affordable(&self, points: usize) -> usize {
+        let rows = self.data.rows.len().max(1) as u64;
+        let reserve = 2 * self.free.len() as u64 * rows;
+        let left = self
+            .budget
+            .saturating_sub(self.evaluations())
+            .saturating_sub(reserve);
+        let n = points.min((left / rows) as usize);
+        if n < points {
+            self.budget_reached.store(true, Ordering::Relaxed);
+        }
+        n
+    }
+
+    /// Whether the budget pays for `points` more points (see [`Problem::affordable`]).
+    fn affords(&self, points: usize) -> bool {
+        self.affordable(points) == points
+    }
+
+    /// Whether the search has stopped at its budget.
+    pub fn budget_reached(&self) -> bool {
+        self.budget_reached.load(Ordering::Relaxed)
     }
 
     fn design(&self, i: usize, values: &[f64]) -> Design {
@@ -197,7 +268,16 @@ impl<'a> Problem<'a> {
 
     /// The fit: starts, refinement, and the Jacobian at the best point.
     pub fn solve(&self, settings: &Settings) -> Result<Solution, String> {
-        let starts = self.starts(settings);
+        let (p, rows) = (self.free.len(), self.data.rows.len());
+        if self.budget < Settings::least_evaluations(p, rows) {
+            return Err(format!(
+                "a budget of {} evaluations cannot pay for one point and its Jacobian ({})",
+                self.budget,
+                Settings::least_evaluations(p, rows)
+            ));
+        }
+        let mut starts = self.starts(settings);
+        starts.truncate(self.affordable(starts.len()));
         let points: Vec<Vec<f64>> = starts.iter().map(|t| self.values(t)).collect();
         let mut ranked: Vec<(f64, usize, Vec<f64>)> = Vec::new();
         let mut first_error = None;
@@ -219,6 +299,9 @@ impl<'a> Problem<'a> {
         let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
         let mut failure = None;
         for (_, k, model) in ranked.into_iter().take(settings.refine.max(1)) {
+            if self.budget_reached() && best.is_some() {
+                break;
+            }
             // A start whose Jacobian cannot be evaluated is given up; the others go on.
             match self.levenberg_marquardt(starts[k].clone(), model, settings) {
                 Ok((t, model)) => {
@@ -272,6 +355,8 @@ impl<'a> Problem<'a> {
             jacobian,
             at_bound,
             evaluations: self.evaluations(),
+            budget: self.budget,
+            converged: !self.budget_reached(),
         })
     }
 
@@ -328,6 +413,9 @@ impl<'a> Problem<'a> {
         let mut c = cost(&r);
         let mut lambda = 1e-3;
         for _ in 0..settings.max_iterations {
+            if !self.affords(2 * t.len()) {
+                break;
+            }
             let jac = self.jacobian(&t, &r)?;
             let g = jac.transpose() * DVector::from_column_slice(&r);
             let a = jac.transpose() * &jac;
@@ -380,6 +468,9 @@ impl<'a> Problem<'a> {
                 let mut next = t.to_vec();
                 for (i, &j) in free.iter().enumerate() {
                     next[j] = (t[j] + delta[i]).clamp(0.0, 1.0);
+                }
+                if !self.affords(1) {
+                    return None;
                 }
                 if let Ok(model) = self.outcome(&self.values(&next)) {
                     let nc = cost(&self.residuals(&model));

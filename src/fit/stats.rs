@@ -96,6 +96,14 @@ pub fn statistics(data: &Dataset, free: &[Free], solution: &Solution) -> Statist
     s
 }
 
+/// The warning of a search cut short by its budget.
+pub fn not_converged(budget: u64) -> String {
+    format!(
+        "not converged: the search stopped at its budget of {budget} evaluations \
+         (--max-evaluations); these are the best values found so far"
+    )
+}
+
 /// (JᵀJ)⁻¹, or `None` when JᵀJ is singular or its inverse is not a covariance.
 fn covariance(j: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let inverse = (j.transpose() * j).cholesky()?.inverse();
@@ -123,6 +131,9 @@ fn r_squared(data: &Dataset, chi2: f64) -> Option<f64> {
 
 fn warnings(s: &Statistics, free: &[Free], solution: &Solution, determined: bool) -> Vec<String> {
     let mut out = Vec::new();
+    if !solution.converged {
+        out.push(not_converged(solution.budget));
+    }
     for (j, f) in free.iter().enumerate() {
         let (side, at) = match solution.at_bound[j] {
             -1 => ("lower", f.lo),
