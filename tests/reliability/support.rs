@@ -35,6 +35,76 @@ pub fn run_in(dir: Option<&Path>, args: &[&str], stdin: Option<&[u8]>) -> Output
     out
 }
 
+/// A run of the binary with its wall time; `timed_out` when it was killed at its limit.
+pub struct Timed {
+    /// What it printed and how it ended (killed: no exit code).
+    pub output: Output,
+    /// Wall time from start to exit.
+    pub seconds: f64,
+    /// Whether it was killed for running past its limit.
+    pub timed_out: bool,
+}
+
+/// [`run_in`], killed after `limit`: a hang fails the run instead of the whole test run. Polled
+/// every millisecond (a run of the binary takes ten at least), output read as it comes.
+pub fn run_timed(
+    dir: Option<&Path>,
+    args: &[&str],
+    stdin: Option<&[u8]>,
+    limit: std::time::Duration,
+) -> Timed {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_stickslip"));
+    cmd.args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    if let Some(d) = dir {
+        cmd.current_dir(d);
+    }
+    let started = std::time::Instant::now();
+    let mut child = cmd.spawn().expect("binary starts");
+    let mut input = child.stdin.take().expect("piped stdin");
+    let bytes = stdin.unwrap_or_default().to_vec();
+    let writer = std::thread::spawn(move || {
+        let _ = input.write_all(&bytes);
+    });
+    let out = read_all(child.stdout.take().expect("piped stdout"));
+    let err = read_all(child.stderr.take().expect("piped stderr"));
+    let mut timed_out = false;
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait on the child") {
+            break status;
+        }
+        if started.elapsed() >= limit {
+            timed_out = true;
+            let _ = child.kill();
+            break child.wait().expect("wait on the killed child");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    };
+    let seconds = started.elapsed().as_secs_f64();
+    writer.join().expect("stdin writer");
+    let output = Output {
+        status,
+        stdout: out.join().expect("stdout reader"),
+        stderr: err.join().expect("stderr reader"),
+    };
+    Timed {
+        output,
+        seconds,
+        timed_out,
+    }
+}
+
+/// Reads a pipe to its end on a thread of its own.
+fn read_all(mut pipe: impl std::io::Read + Send + 'static) -> std::thread::JoinHandle<Vec<u8>> {
+    std::thread::spawn(move || {
+        let mut buf = Vec::new();
+        let _ = pipe.read_to_end(&mut buf);
+        buf
+    })
+}
+
 /// Standard output as text.
 pub fn stdout(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()

@@ -1,15 +1,27 @@
-//! Seeded fuzzing of every way a design comes in: preset TOML, `--set KEY=VALUE` and evaluate's
-//! JSON lines. Thousands of cases run in-process through the library, a few hundred through the
-//! binary. Never a panic; bad input is refused (exit 2, nothing written); what is accepted lies
-//! in its allowed range; no output holds a non-finite figure.
+//! Seeded fuzzing of every way input comes in: preset TOML, `--set KEY=VALUE`, evaluate's JSON
+//! lines, study strings (`--vary`, `--objective`, `--constraint`, `--select`, `[study]`) and
+//! fit's CSV data. Thousands of cases run in-process through the library, a few hundred through
+//! the binary. Never a panic; bad input is refused (exit 2, nothing written); what is accepted
+//! lies in its allowed range; no output holds a non-finite figure; no run takes over 30 s.
+//!
+//! Each test tallies its category ([`tally::Tally`]) and fails at its end listing what it
+//! found. `STICKSLIP_FUZZ_SCALE=N` multiplies every count, with the same seeds, for a long run:
+//! `STICKSLIP_FUZZ_SCALE=20 cargo test --release --test reliability fuzz -- --nocapture`
+//! prints each category's figures.
 //!
 //! The generators keep *accepted* designs near the paper's (masses, drive and friction within a
-//! factor of two or so), where today's engine is known to settle; corrupted values go anywhere.
+//! factor of two or so) or in the verified region, where today's engine is known to settle;
+//! corrupted values go anywhere.
 
-use super::support::{self, code, names_in, stderr, stdout};
+mod fit;
+mod study;
+mod tally;
+
+use super::support::{code, stderr, stdout};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stickslip::model::{preset, Design, PARAMS};
+use tally::{cases, Defect, Tally};
 
 const SEED: u64 = 0x0057_15c4_5119;
 
@@ -156,68 +168,71 @@ fn assignment_text(rng: &mut ChaCha8Rng) -> String {
 }
 
 /// Every value of an accepted design lies in its allowed range, and the design is consistent.
-fn assert_in_range(d: &Design, input: &str) {
+fn check_in_range(tally: &mut Tally, d: &Design, input: &str) {
     for p in PARAMS {
         if let Some(v) = d.get(p.key) {
-            assert!(
-                p.check(v).is_ok(),
-                "{} = {v} accepted from {input:.300}",
-                p.key
-            );
+            tally.check(p.check(v).is_ok(), Defect::Other, || {
+                format!("{} = {v} accepted from {input:.300}", p.key)
+            });
         }
     }
-    assert!(
-        d.check_consistency().is_ok(),
-        "inconsistent from {input:.300}"
-    );
+    tally.check(d.check_consistency().is_ok(), Defect::Other, || {
+        format!("inconsistent from {input:.300}")
+    });
 }
 
 /// A refusal is a short message, not an echo of the input.
-fn assert_short(message: &str, input: &str) {
-    assert!(
-        message.len() < 800,
-        "{} bytes for {input:.300}",
-        message.len()
-    );
-}
-
-fn guarded<T>(input: &str, f: impl FnOnce() -> T) -> T {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
-        .unwrap_or_else(|_| panic!("panicked on {input:.500}"))
+fn check_short(tally: &mut Tally, message: &str, input: &str) {
+    tally.check(message.len() < 800, Defect::Other, || {
+        format!("a message of {} bytes for {input:.300}", message.len())
+    });
 }
 
 #[test]
 fn presets_and_assignments_in_process() {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED);
+    let mut presets = Tally::new("presets (in process)");
     let (mut accepted, mut refused) = (0, 0);
-    for _ in 0..6000 {
+    for _ in 0..cases(6000) {
         let text = preset_text(&mut rng);
-        match guarded(&text, || preset::parse(&text, "fuzz.toml")) {
-            Ok(d) => {
-                assert_in_range(&d, &text);
+        presets.inputs(1);
+        match presets.guarded(&text, || preset::parse(&text, "fuzz.toml")) {
+            Some(Ok(d)) => {
+                check_in_range(&mut presets, &d, &text);
+                presets.accepted(1);
                 accepted += 1;
             }
-            Err(e) => {
-                assert!(e.to_string().starts_with("fuzz.toml"), "{e}");
-                assert_short(&e.to_string(), &text);
+            Some(Err(e)) => {
+                let e = e.to_string();
+                presets.check(e.starts_with("fuzz.toml"), Defect::Other, || e.clone());
+                check_short(&mut presets, &e, &text);
                 refused += 1;
             }
+            None => {}
         }
     }
-    for _ in 0..6000 {
+    let mut sets = Tally::new("--set (in process)");
+    for _ in 0..cases(6000) {
         let a = assignment_text(&mut rng);
         let mut d = Design::table4();
+        sets.inputs(1);
         // As the command line does: every assignment, then the relations between keys.
-        match guarded(&a, || {
+        match sets.guarded(&a, || {
             d.apply_assignment(&a).and_then(|()| d.check_consistency())
         }) {
-            Ok(()) => assert_in_range(&d, &a),
-            Err(e) => assert_short(&e, &a),
+            Some(Ok(())) => {
+                sets.accepted(1);
+                check_in_range(&mut sets, &d, &a);
+            }
+            Some(Err(e)) => check_short(&mut sets, &e, &a),
+            None => {}
         }
     }
+    presets.finish();
+    sets.finish();
     // The generator must exercise both sides, or the test says little.
     assert!(
-        accepted > 300 && refused > 3000,
+        accepted > cases(300) && refused > cases(3000),
         "{accepted} accepted, {refused} refused"
     );
 }
@@ -234,8 +249,9 @@ fn presets_and_assignments_through_the_binary() {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ 1);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("p.toml");
+    let mut tally = Tally::new("presets and --set (binary)");
     let mut refused = 0;
-    for case in 0..250 {
+    for case in 0..cases(250) {
         let corrupt = rng.random_bool(0.6);
         let text = if corrupt {
             preset_text(&mut rng)
@@ -263,64 +279,98 @@ fn presets_and_assignments_through_the_binary() {
             ],
             Ok(()) => &["evaluate", "--preset", "p.toml", "--set", &set],
         };
-        let out = support::run_in(Some(dir.path()), args, Some(b""));
-        support::assert_no_panic(&out, &input);
+        tally.inputs(1);
+        let out = tally.run(Some(dir.path()), args, Some(b""), &input);
         let expected_code = if want.is_ok() { 0 } else { 2 };
-        assert_eq!(
-            code(&out),
-            Some(expected_code),
-            "{input:.300}: {}",
-            stderr(&out)
-        );
-        assert_eq!(names_in(dir.path()), ["p.toml"], "{input:.300}");
-        assert_short(&stderr(&out), &input);
+        tally.check(code(&out) == Some(expected_code), Defect::WrongExit, || {
+            format!("{input:.300}: {:?} {}", code(&out), stderr(&out))
+        });
+        tally.nothing_written(dir.path(), &["p.toml"], &input);
+        check_short(&mut tally, &stderr(&out), &input);
         refused += usize::from(want.is_err());
+        tally.accepted(usize::from(want.is_ok()));
     }
-    assert!((50..240).contains(&refused), "{refused} of 250 refused");
+    tally.finish();
+    let all = cases(250);
+    assert!(
+        (all / 5..all * 24 / 25).contains(&refused),
+        "{refused} of {all} refused"
+    );
 }
 
 #[test]
 fn accepted_presets_simulate_to_finite_figures() {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ 2);
     let dir = tempfile::tempdir().unwrap();
-    for _ in 0..40 {
+    let mut tally = Tally::new("accepted presets (binary simulate)");
+    for _ in 0..cases(40) {
         let text = near_paper_preset(&mut rng);
         std::fs::write(dir.path().join("p.toml"), &text).unwrap();
-        let out = support::run_in(
-            Some(dir.path()),
-            &["simulate", "--json", "--preset", "p.toml"],
-            None,
-        );
-        support::assert_no_panic(&out, &text);
-        assert_eq!(code(&out), Some(0), "{text}: {}", stderr(&out));
-        let v: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
-        assert_finite_figures(&v, &text);
+        tally.inputs(1);
+        tally.accepted(1);
+        let args = ["simulate", "--json", "--preset", "p.toml"];
+        let out = tally.run(Some(dir.path()), &args, None, &text);
+        if !tally.check(code(&out) == Some(0), Defect::WrongExit, || {
+            format!("{text}: {}", stderr(&out))
+        }) {
+            continue;
+        }
+        let figures = json_of(&stdout(&out)).and_then(|v| finite_figures(&v));
+        tally.check(figures.is_ok(), Defect::NonFinite, || {
+            format!("{figures:?} ({text:.200})")
+        });
     }
+    tally.finish();
+}
+
+/// The JSON value of a line of output.
+fn json_of(text: &str) -> Result<serde_json::Value, String> {
+    serde_json::from_str(text.trim()).map_err(|e| format!("not JSON ({e}): {text:.300}"))
 }
 
 /// Every figure of a result is a finite number. `ratio` alone may be null, and only when v̄ or
-/// P̄ is not positive (the ratio is then undefined, not lost).
-fn assert_finite_figures(v: &serde_json::Value, input: &str) {
-    let obj = v.as_object().expect("an object");
+/// P̄ is not positive (the ratio is then undefined, not lost). The error names the figure.
+fn finite_figures(v: &serde_json::Value) -> Result<(), String> {
+    let obj = v.as_object().ok_or_else(|| format!("not an object: {v}"))?;
     for (key, figure) in obj {
-        match figure {
-            serde_json::Value::Number(n) => {
-                assert!(
-                    n.as_f64().is_some_and(f64::is_finite),
-                    "{key} in {v} ({input:.200})"
-                )
+        let finite = match figure {
+            serde_json::Value::Number(n) => n.as_f64().is_some_and(f64::is_finite),
+            serde_json::Value::Object(_) => {
+                finite_figures(figure)?;
+                true
             }
-            serde_json::Value::Object(_) => assert_finite_figures(figure, input),
             serde_json::Value::Null if key == "ratio" => {
                 let (speed, power) = (&obj["mean_velocity"], &obj["mean_power"]);
                 let positive = |x: &serde_json::Value| x.as_f64().is_some_and(|x| x > 0.0);
-                assert!(!(positive(speed) && positive(power)), "ratio lost in {v}");
+                !(positive(speed) && positive(power))
             }
             // An echoed optional input left unset (`horizontal_amplitude`), not a figure.
-            serde_json::Value::Null if key.ends_with("_amplitude") => {}
-            serde_json::Value::Bool(_) | serde_json::Value::String(_) => {}
-            other => panic!("{key} = {other} in {v} ({input:.200})"),
+            serde_json::Value::Null if key.ends_with("_amplitude") => true,
+            serde_json::Value::Bool(_) | serde_json::Value::String(_) => true,
+            _ => false,
+        };
+        if !finite {
+            return Err(format!("{key} = {figure} in {v:.300}"));
         }
+    }
+    Ok(())
+}
+
+/// Every number anywhere in `v` is finite (JSON has no NaN, so a non-finite one would come out
+/// as `null` where a number belongs, or not parse): the error names the first that is not.
+fn finite_numbers(v: &serde_json::Value, path: &str) -> Result<(), String> {
+    match v {
+        serde_json::Value::Number(n) if !n.as_f64().is_some_and(f64::is_finite) => {
+            Err(format!("{path} = {n}"))
+        }
+        serde_json::Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, x)| finite_numbers(x, &format!("{path}[{i}]"))),
+        serde_json::Value::Object(o) => o
+            .iter()
+            .try_for_each(|(k, x)| finite_numbers(x, &format!("{path}.{k}"))),
+        _ => Ok(()),
     }
 }
 
@@ -377,7 +427,8 @@ fn bad_field(rng: &mut ChaCha8Rng) -> String {
 #[test]
 fn evaluate_lines_in_batches() {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ 3);
-    for _ in 0..4 {
+    let mut tally = Tally::new("evaluate lines (binary)");
+    for _ in 0..cases(4) {
         let mut input = Vec::new();
         let mut expect = Vec::new(); // (line number, refused)
         for n in 1..=500 {
@@ -395,33 +446,70 @@ fn evaluate_lines_in_batches() {
             input.push(b'\n');
             expect.push((n, bad));
         }
-        check_batch(&input, &expect);
+        tally.inputs(expect.len());
+        tally.accepted(expect.iter().filter(|(_, bad)| !bad).count());
+        check_batch(&mut tally, &input, &expect);
+    }
+    tally.finish();
+}
+
+fn check_batch(tally: &mut Tally, input: &[u8], expect: &[(usize, bool)]) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tally.run(
+        Some(dir.path()),
+        &["evaluate"],
+        Some(input),
+        "evaluate batch",
+    );
+    let any_bad = expect.iter().any(|(_, bad)| *bad);
+    tally.check(
+        code(&out) == Some(if any_bad { 1 } else { 0 }),
+        Defect::WrongExit,
+        || format!("{:?}: {}", code(&out), stderr(&out)),
+    );
+    tally.nothing_written(dir.path(), &[], "evaluate batch");
+    let text = stdout(&out);
+    let lines: Vec<&str> = text.lines().collect();
+    tally.check(lines.len() == expect.len(), Defect::Other, || {
+        format!(
+            "{} output lines for {} input lines",
+            lines.len(),
+            expect.len()
+        )
+    });
+    for (l, &(n, bad)) in lines.iter().zip(expect) {
+        check_line(tally, l, n, bad);
     }
 }
 
-fn check_batch(input: &[u8], expect: &[(usize, bool)]) {
-    let out = support::run(&["evaluate"], Some(input));
-    support::assert_no_panic(&out, "evaluate batch");
-    let any_bad = expect.iter().any(|(_, bad)| *bad);
-    assert_eq!(
-        code(&out),
-        Some(if any_bad { 1 } else { 0 }),
-        "{}",
-        stderr(&out)
-    );
-    let text = stdout(&out);
-    let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines.len(), expect.len(), "one output line per input line");
-    for (l, (n, bad)) in lines.iter().zip(expect) {
-        assert!(l.len() < 4000, "line {n}: {} bytes", l.len());
-        let v: serde_json::Value = serde_json::from_str(l).unwrap();
-        assert_eq!(v["line"], *n, "{l:.300}");
-        match v.get("error") {
-            Some(e) => assert!(*bad, "line {n}: a good line failed: {e}"),
-            None => {
-                assert!(!bad, "line {n}: a bad line was accepted: {l:.300}");
-                assert_finite_figures(&v, l);
-            }
+/// One output line of evaluate: short, JSON, numbered, an error exactly when the input line was
+/// bad, and finite figures otherwise.
+fn check_line(tally: &mut Tally, l: &str, n: usize, bad: bool) {
+    tally.check(l.len() < 4000, Defect::Other, || {
+        format!("line {n}: {} bytes", l.len())
+    });
+    let v = match json_of(l) {
+        Ok(v) => v,
+        Err(e) => {
+            tally.check(false, Defect::Other, || e);
+            return;
+        }
+    };
+    tally.check(v["line"] == n, Defect::Other, || format!("{l:.300}"));
+    match v.get("error") {
+        Some(e) => {
+            tally.check(bad, Defect::Other, || {
+                format!("line {n}: a good line failed: {e}")
+            });
+        }
+        None => {
+            tally.check(!bad, Defect::Other, || {
+                format!("line {n}: a bad line was accepted: {l:.300}")
+            });
+            let figures = finite_figures(&v);
+            tally.check(figures.is_ok(), Defect::NonFinite, || {
+                format!("{figures:?}")
+            });
         }
     }
 }
