@@ -98,14 +98,17 @@ fn csv(rng: &mut ChaCha8Rng, clean: bool) -> Vec<u8> {
         lines.push(cells.join(","));
     }
     let mut text = lines.join("\n") + "\n";
-    match rng.random_range(0..if clean { 9 } else { 12 }) {
+    match rng.random_range(0..12) {
         0 => text.insert(0, '\u{feff}'),
         1 => text = text.replace('\n', "\r\n"),
         2 => text = text.replace('\n', "\n\n"),
-        9 => text.truncate(text.len() * rng.random_range(0..100) / 100),
         _ => {}
     }
     let mut bytes = text.into_bytes();
+    // Cut short anywhere, in the middle of a character too.
+    if !clean && rng.random_range(0..12) == 0 {
+        bytes.truncate(bytes.len() * rng.random_range(0..100) / 100);
+    }
     if !clean && rng.random_range(0..8) == 0 && !bytes.is_empty() {
         let at = rng.random_range(0..bytes.len());
         bytes.insert(at, 0xff);
