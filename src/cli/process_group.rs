@@ -193,9 +193,10 @@ mod tests {
     #[test]
     fn a_process_that_ignores_sigterm_is_killed_after_the_grace() {
         let (group, id) = started_with("trap '' TERM; sleep 600 & echo $$; wait");
-        let held = end_all();
+        // This group alone: `end_all` would also end the groups of tests running beside this
+        // one (a shell ended before its echo left another test reading nothing).
+        end(id);
         assert!(!left_running(id), "a process of the group is left");
-        drop(held);
         drop(group);
     }
 }
