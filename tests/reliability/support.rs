@@ -304,18 +304,26 @@ pub fn full_disk() -> Stdio {
 /// that fills up part-way through a write.
 pub fn run_with_file_limit(dir: &Path, kib: u32, args: &[&str]) -> Output {
     // POSIX sh counts `ulimit -f` in 512-byte blocks.
-    let script = format!("trap '' XFSZ; ulimit -f {}; exec \"$0\" \"$@\"", kib * 2);
-    Command::new("sh")
+    let script = format!("trap '' XFSZ; ulimit -f {}", kib * 2);
+    shell_then_binary(&script, dir, args)
+        .output()
+        .expect("sh runs")
+}
+
+/// A shell in `dir` that runs `script`, then `exec`s `stickslip ARGS` (stdin closed, stdout
+/// and stderr piped).
+fn shell_then_binary(script: &str, dir: &Path, args: &[&str]) -> Command {
+    let mut command = Command::new("sh");
+    command
         .arg("-c")
-        .arg(script)
+        .arg(format!("{script}; exec \"$0\" \"$@\""))
         .arg(env!("CARGO_BIN_EXE_stickslip"))
         .args(args)
         .current_dir(dir)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .output()
-        .expect("sh runs")
+        .stderr(Stdio::piped());
+    command
 }
 
 /// The names in a folder, sorted.
@@ -377,15 +385,7 @@ impl Gate {
     /// Starts `stickslip ARGS` in `dir` once the gate opens, with the pid of the returned child
     /// (the waiting shell `exec`s it), so that names holding the pid can be prepared first.
     pub fn start(&self, dir: &Path, args: &[&str]) -> std::process::Child {
-        Command::new("sh")
-            .arg("-c")
-            .arg(format!("{}; exec \"$0\" \"$@\"", self.wait()))
-            .arg(env!("CARGO_BIN_EXE_stickslip"))
-            .args(args)
-            .current_dir(dir)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
+        shell_then_binary(&self.wait(), dir, args)
             .spawn()
             .expect("sh starts")
     }

@@ -188,6 +188,22 @@ fn check_short(tally: &mut Tally, message: &str, input: &str) {
     });
 }
 
+/// Counts one input and runs `f` on it with a panic recorded against `input`: its value where
+/// it was accepted, `Err(())` where it was refused (the message checked short), `None` after a
+/// panic.
+fn judge<T>(
+    tally: &mut Tally,
+    input: &str,
+    f: impl FnOnce() -> Result<T, String>,
+) -> Option<Result<T, ()>> {
+    tally.inputs(1);
+    Some(
+        tally
+            .guarded(input, f)?
+            .map_err(|e| check_short(tally, &e, input)),
+    )
+}
+
 #[test]
 fn presets_and_assignments_in_process() {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED);

@@ -3,7 +3,7 @@
 //! Accepted data have a few rows, so that a fit through the binary stays short.
 
 use super::tally::{cases, Defect, Tally};
-use super::{check_short, finite_numbers, json_of, key_text, value_text, CORRUPT, SEED};
+use super::{check_short, finite_numbers, json_of, judge, key_text, value_text, CORRUPT, SEED};
 use crate::support::{code, stderr, stdout};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -222,17 +222,13 @@ fn fit_data_in_process() {
         let bytes = csv(&mut rng, clean);
         let o = options(&mut rng, clean);
         let input = format!("{} --free {}", String::from_utf8_lossy(&bytes), o.free);
-        tally.inputs(1);
-        match tally.guarded(&input, || expected(&bytes, "d.csv", &o)) {
+        match judge(&mut tally, &input, || expected(&bytes, "d.csv", &o)) {
             Some(Ok(())) => {
                 check_dataset(&mut tally, &bytes, &input);
                 tally.accepted(1);
                 accepted += 1;
             }
-            Some(Err(e)) => {
-                check_short(&mut tally, &e, &input);
-                refused += 1;
-            }
+            Some(Err(())) => refused += 1,
             None => {}
         }
     }

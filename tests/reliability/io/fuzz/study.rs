@@ -4,8 +4,8 @@
 
 use super::tally::{cases, Defect, Tally};
 use super::{
-    anywhere_in_range, check_short, finite_numbers, json_of, key_text, robot_and_drive, value_text,
-    SEED,
+    anywhere_in_range, check_short, finite_numbers, json_of, judge, key_text, robot_and_drive,
+    value_text, SEED,
 };
 use crate::support::{code, stderr, stdout};
 use rand::{Rng, SeedableRng};
@@ -263,17 +263,13 @@ fn study_strings_in_process() {
         let text = preset_with_study(&mut rng, clean);
         let o = overrides(&mut rng, clean);
         let input = format!("{text} {:?}", option_args(&o));
-        tally.inputs(1);
-        match tally.guarded(&input, || expected_study(&text, &o)) {
+        match judge(&mut tally, &input, || expected_study(&text, &o)) {
             Some(Ok(study)) => {
                 check_study(&mut tally, &study, &input);
                 tally.accepted(1);
                 accepted += 1;
             }
-            Some(Err(e)) => {
-                check_short(&mut tally, &e, &input);
-                refused += 1;
-            }
+            Some(Err(())) => refused += 1,
             None => {}
         }
     }
