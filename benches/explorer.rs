@@ -18,7 +18,8 @@ use stickslip::app::workers::{OptimizerOptions, Workers};
 use stickslip::app::{fixtures, App, Key, Msg};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::tui::run_loop;
-use stickslip::{fixtures::buffer_text, Design};
+use stickslip::Design;
+use stickslip_test_support::fixtures::buffer_text;
 
 const THEME: Theme = Theme {
     marker: Marker::Braille,

@@ -7,8 +7,8 @@
 use std::f64::consts::PI;
 use std::time::Instant;
 use stickslip::fit::{data, fit, Free, Settings};
-use stickslip::fixtures::synthetic_velocities;
 use stickslip::model::{spec, Design, Named};
+use stickslip_test_support::fixtures::synthetic_velocities;
 
 /// The 30 rows as CSV: V = 20…160 V in 10 V steps at φ = π/2, φ over [0.1π, 0.8π] at 100 V.
 fn data_csv() -> String {

@@ -16,7 +16,7 @@ use stickslip::study::problem::{Formulation, StudyProblem};
 use stickslip::Design;
 
 fn settings(p: &dyn Problem, population: usize, seed: u64) -> Settings {
-    stickslip::fixtures::settings(population, p.default_mutation_rate(), seed)
+    stickslip_test_support::fixtures::settings(population, p.default_mutation_rate(), seed)
 }
 
 fn run(p: Arc<dyn Problem>, population: usize, generations: u64, seed: u64) -> Nsga2 {
@@ -147,9 +147,7 @@ fn main() {
         let mut e = Nsga2::new(p.clone(), settings(p.as_ref(), 400, 1));
         *timed.1.lock().unwrap() = 0.0;
         let t = Instant::now();
-        for _ in 0..100 {
-            e.step();
-        }
+        e.run(Until::generation(100), &mut []).unwrap();
         (t.elapsed().as_secs_f64(), 100.0)
     });
     let eval = *timed.1.lock().unwrap();
@@ -163,7 +161,7 @@ fn main() {
         one.install(|| {
             let mut e = Nsga2::new(p.clone(), settings(p.as_ref(), 400, 1));
             let mut fronts = 0;
-            let mut watch = |s: &Snapshot| -> anyhow::Result<()> {
+            let mut watch = |s: &Snapshot| -> Result<(), stickslip::optimize::ObserverError> {
                 fronts += s.front_size;
                 Ok(())
             };

@@ -12,9 +12,9 @@ use std::hint::black_box;
 use std::time::Instant;
 use stickslip::dynamics::system::{idx, Contact, Mode, State, System};
 use stickslip::dynamics::{Integrator, Start};
-use stickslip::fixtures::{heavy, paper_box};
 use stickslip::metrics::{evaluate, evaluate_with, Evaluation, Settle};
 use stickslip::Design;
+use stickslip_test_support::fixtures::{heavy, paper_box};
 
 /// A plain fixed-step integrator for comparison: classical RK4 on each mode's linear system
 /// (for a linear system RK4 is the 4th-order Taylor polynomial of exp(A·h)), with friction

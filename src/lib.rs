@@ -1,10 +1,15 @@
 //! stickslip: design, simulate and optimise the piezo-actuated 2DOF stick-slip microrobot of
 //! Saadabad, Moradi and Vossoughi (Mechanism and Machine Theory, 2019).
 //!
-//! - [`model`]: parameters, presets and validation;
-//! - [`files`]: atomic writes and bounded reads;
-//! - [`dynamics`]: the exact piecewise-linear integrator with friction events;
-//! - [`metrics`]: v̄, P̄, N_min and the energy balance over a steady window.
+//! This package is the command line ([`cli`]) on top of the workspace's crates, whose modules
+//! it re-exports under one name:
+//!
+//! - the engine ([`stickslip_engine`]): [`model`], [`files`], [`dynamics`], [`metrics`],
+//!   [`figures`], [`trace`];
+//! - a generic NSGA-II ([`stickslip_nsga2`]), as [`optimize`];
+//! - the design layer ([`stickslip_design`]): [`study`], [`robust`], [`sweep`], [`fit`],
+//!   [`plan`], [`report`];
+//! - the explorer ([`stickslip_explorer`]): [`app`], [`tui`].
 //!
 //! ```
 //! // Simulate the paper's Table 4 design and read its figures of merit.
@@ -15,26 +20,10 @@
 //! ```
 #![warn(missing_docs)]
 
-#[cfg(feature = "cli")]
-pub mod app;
-#[cfg(feature = "cli")]
 pub mod cli;
-pub mod dynamics;
-pub mod figures;
-pub mod files;
-pub mod fit;
-pub mod fixtures;
-pub mod metrics;
-pub mod model;
-pub mod optimize;
-pub mod plan;
-pub mod report;
-pub mod robust;
-pub mod study;
-pub mod sweep;
-pub mod trace;
-#[cfg(feature = "cli")]
-pub mod tui;
 
-pub use metrics::{evaluate, Evaluation};
-pub use model::Design;
+pub use stickslip_design::{fit, plan, report, robust, study, sweep};
+pub use stickslip_engine::{dynamics, figures, files, metrics, model, trace};
+pub use stickslip_engine::{evaluate, Design, Evaluation};
+pub use stickslip_explorer::{app, tui};
+pub use stickslip_nsga2 as optimize;

@@ -29,7 +29,7 @@ fn render(app: &App, w: u16, h: u16) -> Terminal<TestBackend> {
 }
 
 fn screen_text(term: &Terminal<TestBackend>) -> String {
-    stickslip::fixtures::buffer_text(term.backend().buffer())
+    stickslip_test_support::fixtures::buffer_text(term.backend().buffer())
 }
 
 #[test]
@@ -246,16 +246,16 @@ fn the_explorers_front_is_nsga2s_whatever_its_pool() {
     let design = Design::table4();
     let settings = Settings {
         population,
-        ..Settings::from(&design.optimizer)
+        ..stickslip::study::nsga2_settings(&design.optimizer)
     };
     let problem = StudyProblem::new(design, Study::constrained(&design));
     let mut engine = Nsga2::new(std::sync::Arc::new(problem), settings);
-    while engine.generation() < generations {
-        engine.step();
-    }
+    engine
+        .run(stickslip::optimize::Until::generation(generations), &mut [])
+        .unwrap();
     let shown = h.app.optimizer.clone();
     let direct = stickslip::app::workers::view_of(
-        &engine,
+        &engine.snapshot(),
         generations,
         shown.evaluations_per_second,
         shown.running,

@@ -31,7 +31,7 @@ fn fig20_and_21() -> Vec<(f64, f64)> {
 
 /// CSV of v̄ simulated at the true μ and b, with seeded relative noise `noise` and that sd.
 fn synthetic(rows: &[(f64, f64)], noise: f64, seed: u64) -> String {
-    stickslip::fixtures::synthetic_velocities(rows, TRUE_MU, TRUE_B, noise, seed)
+    stickslip_test_support::fixtures::synthetic_velocities(rows, TRUE_MU, TRUE_B, noise, seed)
 }
 
 fn free_mu_b() -> Vec<Free> {

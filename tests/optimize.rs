@@ -3,7 +3,7 @@
 //! backward designs; the run loop (stop rules, observers, one snapshot per generation), the
 //! settings of a preset, and each problem's report.
 
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use stickslip::optimize::{
     problems, Checkpoint, Nsga2, Observer, Problem, Settings, Snapshot, Stopped, Until,
@@ -12,15 +12,13 @@ use stickslip::study::problem::{self as microrobot, Formulation, StudyProblem};
 use stickslip::Design;
 
 fn settings(problem: &dyn Problem, population: usize, seed: u64) -> Settings {
-    stickslip::fixtures::settings(population, problem.default_mutation_rate(), seed)
+    stickslip_test_support::fixtures::settings(population, problem.default_mutation_rate(), seed)
 }
 
 fn run(problem: Arc<dyn Problem>, population: usize, generations: u64, seed: u64) -> Nsga2 {
     let s = settings(problem.as_ref(), population, seed);
     let mut e = Nsga2::new(problem, s);
-    for _ in 0..generations {
-        e.step();
-    }
+    e.run(Until::generation(generations), &mut []).unwrap();
     e
 }
 
@@ -117,9 +115,7 @@ fn resume_from_checkpoint_is_bit_identical() {
         let text = serde_json::to_string(&half.checkpoint()).unwrap();
         let cp: Checkpoint = serde_json::from_str(&text).unwrap();
         let mut resumed = Nsga2::from_checkpoint(p.clone(), cp).unwrap();
-        for _ in 0..3 {
-            resumed.step();
-        }
+        resumed.run(Until::generation(6), &mut []).unwrap();
         assert_eq!(straight.population(), resumed.population(), "{}", p.name());
         assert_eq!(straight.evaluations(), resumed.evaluations());
     }
@@ -240,11 +236,11 @@ fn run_until_a_generation_is_the_same_as_stepping_and_shows_every_generation_onc
     let stepped = run(p.clone(), 20, 5, 4);
     let mut engine = Nsga2::new(p.clone(), settings(p.as_ref(), 20, 4));
     let (mut a, mut b) = (Vec::new(), Vec::new());
-    let mut first = |s: &Snapshot| -> anyhow::Result<()> {
+    let mut first = |s: &Snapshot| -> Result<(), stickslip::optimize::ObserverError> {
         a.push(seen(s));
         Ok(())
     };
-    let mut second = |s: &Snapshot| -> anyhow::Result<()> {
+    let mut second = |s: &Snapshot| -> Result<(), stickslip::optimize::ObserverError> {
         b.push(s.generation);
         Ok(())
     };
@@ -270,7 +266,7 @@ fn one_more_steps_once_and_a_set_flag_stops_before_any_step() {
     let p = zdt1();
     let mut engine = Nsga2::new(p.clone(), settings(p.as_ref(), 12, 2));
     let mut count = 0;
-    let mut counter = |_: &Snapshot| -> anyhow::Result<()> {
+    let mut counter = |_: &Snapshot| -> Result<(), stickslip::optimize::ObserverError> {
         count += 1;
         Ok(())
     };
@@ -294,7 +290,7 @@ fn one_more_steps_once_and_a_set_flag_stops_before_any_step() {
 /// Sets a flag at a generation, as Ctrl-C would during a run.
 struct FlagAt<'a>(u64, &'a AtomicBool);
 impl Observer for FlagAt<'_> {
-    fn observe(&mut self, s: &Snapshot) -> anyhow::Result<()> {
+    fn observe(&mut self, s: &Snapshot) -> Result<(), stickslip::optimize::ObserverError> {
         if s.generation == self.0 {
             self.1.store(true, std::sync::atomic::Ordering::SeqCst);
         }
@@ -310,8 +306,10 @@ fn a_flag_set_during_a_generation_stops_the_run_after_it_and_an_observer_error_e
     let until = Until::generation(10).or_flag(&flag);
     let stopped = engine.run(until, &mut [&mut FlagAt(2, &flag)]).unwrap();
     assert_eq!((stopped, engine.generation()), (Stopped::Interrupted, 2));
-    let mut failing = |s: &Snapshot| -> anyhow::Result<()> {
-        anyhow::ensure!(s.generation < 4, "disk full at generation {}", s.generation);
+    let mut failing = |s: &Snapshot| -> Result<(), stickslip::optimize::ObserverError> {
+        if s.generation >= 4 {
+            return Err(format!("disk full at generation {}", s.generation).into());
+        }
         Ok(())
     };
     let err = engine
@@ -319,6 +317,64 @@ fn a_flag_set_during_a_generation_stops_the_run_after_it_and_an_observer_error_e
         .unwrap_err();
     assert_eq!(err.to_string(), "disk full at generation 4");
     assert_eq!(engine.generation(), 4);
+}
+
+/// ZDT1 that sets a flag when its evaluation number `at` starts.
+struct CancelAt<'a> {
+    inner: Arc<dyn Problem>,
+    at: u64,
+    calls: std::sync::atomic::AtomicU64,
+    flag: &'a AtomicBool,
+}
+
+impl Problem for CancelAt<'static> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        self.inner.bounds()
+    }
+    fn objective_names(&self) -> Vec<String> {
+        self.inner.objective_names()
+    }
+    fn evaluate(&self, x: &[f64]) -> stickslip::optimize::Outcome {
+        if self.calls.fetch_add(1, Ordering::SeqCst) + 1 == self.at {
+            self.flag.store(true, Ordering::SeqCst);
+        }
+        self.inner.evaluate(x)
+    }
+    fn reference_point(&self) -> Vec<f64> {
+        self.inner.reference_point()
+    }
+}
+
+#[test]
+fn a_cancel_inside_a_generation_abandons_it_and_leaves_the_engine_as_it_was() {
+    let p = zdt1();
+    let flag: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));
+    // Population 200: the third generation's evaluations run in several chunks.
+    let cancelling = Arc::new(CancelAt {
+        inner: p.clone(),
+        at: 200 * 3 + 20,
+        calls: Default::default(),
+        flag,
+    });
+    let mut engine = Nsga2::new(cancelling.clone(), settings(p.as_ref(), 200, 5));
+    let until = Until::generation(6).or_cancel(flag);
+    assert_eq!(engine.run(until, &mut []).unwrap(), Stopped::Interrupted);
+    let started = cancelling.calls.load(Ordering::SeqCst);
+    assert_eq!(engine.generation(), 2, "the cut generation is not counted");
+    assert_eq!(engine.evaluations(), 600);
+    assert!(
+        started < 800,
+        "the rest of the generation was skipped ({started} evaluations)"
+    );
+    // Going on from the engine as it was gives exactly the run that was never cut.
+    flag.store(false, Ordering::SeqCst);
+    engine.run(Until::generation(6), &mut []).unwrap();
+    let mut whole = Nsga2::new(p.clone(), settings(p.as_ref(), 200, 5));
+    whole.run(Until::generation(6), &mut []).unwrap();
+    assert_eq!(engine.population(), whole.population());
 }
 
 #[test]
@@ -330,7 +386,7 @@ fn settings_from_a_preset_take_its_optimizer_section() {
     d.optimizer.crossover_eta = 15.0;
     d.optimizer.mutation_eta = 30.0;
     d.optimizer.seed = 99;
-    let s = Settings::from(&d.optimizer);
+    let s = stickslip::study::nsga2_settings(&d.optimizer);
     let expected = Settings {
         population: 64,
         mutation_rate: 0.125,
@@ -352,7 +408,7 @@ fn a_benchmark_reports_plainly_and_the_robot_through_its_study() {
         .all(|i| !report.is_failure(i) && report.acceptable(i)));
     assert!(report.ranked(pop).is_empty() && report.columns().is_empty());
     assert_eq!(report.tracked(), None);
-    assert!(report.design(&pop[0].x).is_none() && report.describe().is_none());
+    assert!(report.as_any().is_none() && report.describe().is_none());
     assert_eq!(bench.problem().default_population(), 100);
 
     let robot = run(robot_problem(), 12, 2, 1);
@@ -365,7 +421,8 @@ fn a_benchmark_reports_plainly_and_the_robot_through_its_study() {
     assert_eq!(report.cells(best), [format!("{ratio:e}"), "false".into()]);
     assert_eq!(report.tracked().unwrap().column, "best_ratio");
     assert_eq!(robot.snapshot().tracked, Some(ratio));
-    let design = report.design(&best.x).unwrap().unwrap();
+    let study: &StudyProblem = report.as_any().unwrap().downcast_ref().unwrap();
+    let design = study.design(&best.x).unwrap();
     assert_eq!(design.robot.horizontal_mass, best.x[0]);
     assert_eq!(design.drive.phase, best.x[3]);
     assert_eq!(robot.problem().default_population(), 400);

@@ -3,10 +3,10 @@
 
 use std::f64::consts::PI;
 use stickslip::dynamics::{steady_min_normal_force, Start};
-use stickslip::fixtures::{heavy, paper_box as box_designs};
 use stickslip::metrics::{evaluate, evaluate_from, evaluate_keeping_state, Evaluation};
 use stickslip::trace::time_response;
 use stickslip::Design;
+use stickslip_test_support::fixtures::{heavy, paper_box as box_designs};
 
 fn eval(d: &Design) -> Evaluation {
     evaluate(d).expect("simulation runs")

@@ -8,10 +8,10 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 use rayon::prelude::*;
-use stickslip::dynamics::Start;
-use stickslip::figures::FIGURES;
-use stickslip::metrics::{evaluate as evaluate_one, EvalError, Evaluation};
-use stickslip::model::{preset as presets, spec, Design, GivenKeys, Named, PARAMS};
+use stickslip_engine::dynamics::Start;
+use stickslip_engine::figures::FIGURES;
+use stickslip_engine::metrics::{evaluate as evaluate_one, EvalError, Evaluation};
+use stickslip_engine::model::{preset as presets, spec, Design, GivenKeys, Named, PARAMS};
 
 fn value_error(message: impl Into<String>) -> PyErr {
     PyValueError::new_err(message.into())
@@ -19,7 +19,8 @@ fn value_error(message: impl Into<String>) -> PyErr {
 
 /// One value of a design dict: a number (SI) or a string with a unit of the key.
 fn value_of(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
-    let s = spec(key).ok_or_else(|| value_error(stickslip::model::unknown_key_message(key)))?;
+    let s =
+        spec(key).ok_or_else(|| value_error(stickslip_engine::model::unknown_key_message(key)))?;
     if let Ok(text) = v.cast::<PyString>() {
         return s.parse(&text.to_cow()?).map_err(value_error);
     }
@@ -239,11 +240,12 @@ fn trace<'py>(
         ));
     }
     let samples = py
-        .detach(move || stickslip::trace::time_response(&d, start, duration, rate))
+        .detach(move || stickslip_engine::trace::time_response(&d, start, duration, rate))
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let out = PyDict::new(py);
-    let column =
-        |f: fn(&stickslip::trace::Sample) -> f64| -> Vec<f64> { samples.iter().map(f).collect() };
+    let column = |f: fn(&stickslip_engine::trace::Sample) -> f64| -> Vec<f64> {
+        samples.iter().map(f).collect()
+    };
     out.set_item("t", column(|s| s.t).into_pyarray(py))?;
     out.set_item("x", column(|s| s.x).into_pyarray(py))?;
     out.set_item("u", column(|s| s.u).into_pyarray(py))?;
@@ -251,16 +253,16 @@ fn trace<'py>(
     out.set_item("x_dot", column(|s| s.x_dot).into_pyarray(py))?;
     out.set_item("u_dot", column(|s| s.u_dot).into_pyarray(py))?;
     out.set_item("normal_force", column(|s| s.normal_force).into_pyarray(py))?;
-    let names = |f: fn(&stickslip::trace::Sample) -> &'static str| -> Vec<&'static str> {
+    let names = |f: fn(&stickslip_engine::trace::Sample) -> &'static str| -> Vec<&'static str> {
         samples.iter().map(f).collect()
     };
     out.set_item(
         "main_contact",
-        names(|s| stickslip::trace::contact_name(s.main_contact)),
+        names(|s| stickslip_engine::trace::contact_name(s.main_contact)),
     )?;
     out.set_item(
         "aux_contact",
-        names(|s| stickslip::trace::contact_name(s.aux_contact)),
+        names(|s| stickslip_engine::trace::contact_name(s.aux_contact)),
     )?;
     Ok(out)
 }
@@ -324,12 +326,12 @@ fn fit_json(
     base: Option<&Bound<'_, PyDict>>,
     seed: u64,
 ) -> PyResult<String> {
-    use stickslip::fit;
+    use stickslip_design::fit;
     let base = base_of(base)?;
     let (text, name) = if data.contains('\n') {
         (data.to_string(), "<data>".to_string())
     } else {
-        let bytes = stickslip::files::read_file(std::path::Path::new(data))
+        let bytes = stickslip_engine::files::read_file(std::path::Path::new(data))
             .map_err(|e| value_error(format!("{data}: {e}")))?;
         let text =
             String::from_utf8(bytes).map_err(|_| value_error(format!("{data}: not UTF-8 text")))?;

@@ -1,14 +1,16 @@
-//! `optimize`: NSGA-II over a study, one generation at a time without the GIL, with a Python
-//! callback and Ctrl-C (KeyboardInterrupt) looked at between generations.
+//! `optimize`: NSGA-II over a study through the executor, without the GIL, with a Python
+//! callback and Ctrl-C (KeyboardInterrupt) looked at between generations (observers of it).
 
 use super::{base_of, design_dict, value_error};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use std::sync::Arc;
-use stickslip::optimize::{Nsga2, Problem, Settings};
-use stickslip::study::{Constraint, Objective, Study, StudyProblem, Variable};
-use stickslip::Design;
+use stickslip_design::study::{
+    check_settings, nsga2_settings, Constraint, Objective, Study, StudyProblem, Variable,
+};
+use stickslip_engine::Design;
+use stickslip_nsga2::{Nsga2, ObserverError, Problem, RunError, Settings, Snapshot, Until};
 
 /// A study from Python: None (the default), a formulation name, or a dict with `variables`
 /// ({key: (lo, hi)}), `objectives`, `constraints` (lists of strings), `allow_separation`,
@@ -64,11 +66,10 @@ fn parse_all<T>(texts: &[String], parse: fn(&str) -> Result<T, String>) -> PyRes
 }
 
 /// The snapshot a callback receives each generation.
-fn snapshot<'py>(py: Python<'py>, engine: &Nsga2) -> PyResult<Bound<'py, PyDict>> {
-    let s = engine.snapshot();
+fn snapshot<'py>(py: Python<'py>, s: &Snapshot) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
-    out.set_item("generation", engine.generation())?;
-    out.set_item("evaluations", engine.evaluations())?;
+    out.set_item("generation", s.generation)?;
+    out.set_item("evaluations", s.evaluations)?;
     out.set_item("feasible", s.feasible)?;
     out.set_item("hypervolume", s.hypervolume)?;
     Ok(out)
@@ -83,7 +84,7 @@ fn result<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let pop = engine.population();
     let front = PyDict::new(py);
-    let column = |f: &dyn Fn(&stickslip::optimize::Individual) -> f64| -> Vec<f64> {
+    let column = |f: &dyn Fn(&stickslip_nsga2::Individual) -> f64| -> Vec<f64> {
         pop.iter().map(f).collect()
     };
     for (i, name) in problem.variable_names().iter().enumerate() {
@@ -139,22 +140,35 @@ pub fn optimize<'py>(
     let settings = Settings {
         population: population.unwrap_or(o.population).next_multiple_of(2),
         seed: seed.unwrap_or(o.seed),
-        ..Settings::from(o)
+        ..nsga2_settings(o)
     };
-    settings.check().map_err(value_error)?;
+    check_settings(&settings).map_err(value_error)?;
     let generations = generations.unwrap_or(o.generations);
     let problem = Arc::new(StudyProblem::new(base, study));
     let shared: Arc<dyn Problem> = problem.clone();
     let mut engine = py.detach(move || Nsga2::new(shared, settings));
-    while engine.generation() < generations {
-        py.check_signals()?;
-        engine = py.detach(move || {
-            engine.step();
-            engine
-        });
-        if let Some(cb) = callback {
-            cb.call1((engine.generation(), snapshot(py, &engine)?))?;
-        }
+    let callback = callback.map(|cb| cb.clone().unbind());
+    // The executor runs without the GIL; its observer takes it to look at Ctrl-C and to call
+    // the callback, once per generation.
+    let mut observe = |s: &Snapshot| -> Result<(), ObserverError> {
+        Python::attach(|py| {
+            py.check_signals()?;
+            match &callback {
+                Some(cb) => cb.call1(py, (s.generation, snapshot(py, s)?)).map(drop),
+                None => Ok(()),
+            }
+        })
+        .map_err(|e| Box::new(e) as ObserverError)
+    };
+    py.check_signals()?;
+    let ran = py.detach(|| engine.run(Until::generation(generations), &mut [&mut observe]));
+    match ran {
+        Ok(_) => {}
+        Err(RunError::Observer(e)) => match e.downcast::<PyErr>() {
+            Ok(e) => return Err(*e),
+            Err(e) => return Err(value_error(e.to_string())),
+        },
+        Err(e) => return Err(value_error(e.to_string())),
     }
     result(py, &engine, &problem)
 }

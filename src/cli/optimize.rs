@@ -6,10 +6,11 @@ use super::{provenance, DesignArgs, InputError};
 use crate::files::write_atomic;
 use crate::metrics::Evaluation;
 use crate::optimize::{
-    hypervolume, EvaluatorFailed, Individual, Nsga2, Observer, Problem, Report, Settings, Snapshot,
-    Stopped, Tracked, Until,
+    hypervolume, EvaluatorFailed, Individual, Nsga2, Observer, ObserverError, Problem, Report,
+    RunError, Settings, Snapshot, Stopped, Tracked, Until,
 };
 use crate::report::{described_preset, figures_text};
+use crate::study::StudyProblem;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -157,6 +158,11 @@ impl Run {
     /// How the problem reports its members.
     fn report(&self) -> &dyn Report {
         self.engine.problem().report()
+    }
+
+    /// The microrobot's study problem, when the run is of the microrobot.
+    fn study(&self) -> Option<&StudyProblem> {
+        self.report().as_any()?.downcast_ref()
     }
 }
 
@@ -328,7 +334,7 @@ impl Recorder<'_> {
 }
 
 impl Observer for Recorder<'_> {
-    fn observe(&mut self, s: &Snapshot) -> anyhow::Result<()> {
+    fn observe(&mut self, s: &Snapshot) -> Result<(), ObserverError> {
         self.history.push(HistoryRow::of(s));
         if s.generation.is_multiple_of(10) {
             let file = RunFile {
@@ -371,7 +377,7 @@ impl Progress {
 }
 
 impl Observer for Progress {
-    fn observe(&mut self, s: &Snapshot) -> anyhow::Result<()> {
+    fn observe(&mut self, s: &Snapshot) -> Result<(), ObserverError> {
         let (at, before) = self.since;
         let rate = (s.evaluations - before) as f64 / at.elapsed().as_secs_f64().max(1e-9);
         self.since = (Instant::now(), s.evaluations);
@@ -418,10 +424,10 @@ fn advance(
     let stopped = engine.run(until, &mut [&mut progress, &mut recorder]);
     *seconds = recorder.seconds();
     // Only an evaluator's failure leaves a generation to save; other errors are the files'.
-    let stopped = match stopped.map_err(|e| e.downcast::<EvaluatorFailed>()) {
+    let stopped = match stopped {
         Ok(stopped) => Ok(stopped),
-        Err(Ok(failed)) => Err(failed),
-        Err(Err(other)) => return Err(other),
+        Err(RunError::Evaluation(failed)) => Err(failed),
+        Err(RunError::Observer(other)) => return Err(anyhow::anyhow!(other)),
     };
     save_checkpoint(&checkpoint_path, &run)?;
     let at = run.engine.generation();
@@ -486,7 +492,7 @@ fn settings_of(
     design: &crate::Design,
     problem: &dyn Problem,
 ) -> Result<Settings, InputError> {
-    let preset = Settings::from(&design.optimizer);
+    let preset = crate::study::nsga2_settings(&design.optimizer);
     let asked = args.population.unwrap_or(problem.default_population());
     let option = |name: &str, key: &str, v: f64| {
         check_spec(key, v).map_err(|e| InputError(format!("--{name} {v}: {e}")))
@@ -537,7 +543,7 @@ fn write_outputs(dir: &Path, run: &Run) -> anyhow::Result<serde_json::Value> {
     write(&dir.join("history.csv"), &history_csv(run)?)?;
     let mut summary = summary_of(run, &snapshot);
     let best = snapshot.ranked.first().map(|&i| &snapshot.population[i]);
-    let design = best.and_then(|member| run.report().design(&member.x));
+    let design = best.and_then(|member| Some(run.study()?.design(&member.x)));
     match design {
         Some(design) => {
             let design = design.map_err(|e| anyhow::anyhow!("the selected design: {e}"))?;
@@ -587,7 +593,7 @@ fn write_selected(
         &written.design,
         &figures,
     );
-    if let Some(u) = run.report().uncertainty() {
+    if let Some(u) = run.study().and_then(StudyProblem::uncertainty) {
         let robust = crate::robust::evaluate(&written.design, u)
             .map_err(|e| anyhow::anyhow!("the selected design's robust figures: {e}"))?;
         selected["robust"] = crate::robust::to_json(&robust).into();

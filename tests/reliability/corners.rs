@@ -6,9 +6,9 @@
 //! (docs/accuracy.md gives its figures).
 
 use rayon::prelude::*;
-use stickslip::fixtures::{region_corner, verified_region};
 use stickslip::metrics::{evaluate, Evaluation};
 use stickslip::Design;
+use stickslip_test_support::fixtures::{region_corner, verified_region};
 
 /// The reference: 8× finer steps, settled 10⁴ times tighter after at least 20 periods, a window
 /// 4× longer. (At 1e-11 some corners' vertical motion, stiff and heavily damped, changes by

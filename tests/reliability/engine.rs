@@ -8,9 +8,9 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use stickslip::dynamics::Start;
 use stickslip::dynamics::{steady_min_normal_force, SimError};
-use stickslip::fixtures::{long_stick, near_lift_off, paper_box, verified_region};
 use stickslip::metrics::{evaluate, evaluate_cancellable, evaluate_with, EvalError, Settle};
 use stickslip::Design;
+use stickslip_test_support::fixtures::{long_stick, near_lift_off, paper_box, verified_region};
 
 /// The audit's values that gave NaN, infinite or absurd figures with exit 0, or hung.
 const OUTSIDE: [&str; 11] = [

@@ -7,13 +7,9 @@ use ratatui::backend::TestBackend;
 use ratatui::symbols::Marker;
 use ratatui::Terminal;
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 use std::time::Duration;
-use stickslip::app::workers::{Cancellable, Headless, OptimizerOptions, Workers};
+use stickslip::app::workers::{Headless, OptimizerOptions, Workers};
 use stickslip::app::{App, Effect, Key, Msg, OptimizerCommand};
-use stickslip::optimize::Problem;
-use stickslip::study::problem::{Formulation, StudyProblem};
 use stickslip::tui::render::{draw, Theme};
 use stickslip::Design;
 
@@ -136,29 +132,6 @@ fn a_restart_is_not_stuck_behind_a_slow_old_run() {
     // The new run's initial population: the old run, minutes per evaluation, never reports.
     assert_eq!((view.generation, view.evaluations), (0, 8), "{view:?}");
     assert!(workers.stop_within(HANG));
-}
-
-#[test]
-fn a_cancelled_problem_evaluates_nothing_more() {
-    let problem = |flag: bool| {
-        Cancellable::new(
-            StudyProblem::formulated(Design::table4(), Formulation::Constrained),
-            Arc::new(AtomicBool::new(flag)),
-        )
-    };
-    let xs: Vec<Vec<f64>> = (0..40)
-        .map(|i| vec![0.02 + 0.001 * i as f64, 0.01, 10e3, 0.4])
-        .collect();
-    let live = problem(false).evaluate_batch(&xs);
-    let own =
-        StudyProblem::formulated(Design::table4(), Formulation::Constrained).evaluate_batch(&xs);
-    assert_eq!(live, own, "a live flag changes nothing");
-    let stopped = problem(true).evaluate_batch(&xs);
-    assert_eq!(stopped.len(), xs.len());
-    let failed = StudyProblem::formulated(Design::table4(), Formulation::Constrained).failed();
-    assert!(stopped
-        .iter()
-        .all(|o| o.violation == failed.violation && o.objectives == failed.objectives));
 }
 
 /// The binary in tmux, in a folder of its own (given to `act`): `act` (keys, a signal) must end
@@ -286,7 +259,7 @@ fn screen(app: &App) -> String {
     };
     let mut term = Terminal::new(TestBackend::new(80, 24)).unwrap();
     term.draw(|f| draw(f, app, &theme)).unwrap();
-    stickslip::fixtures::buffer_text(term.backend().buffer())
+    stickslip_test_support::fixtures::buffer_text(term.backend().buffer())
 }
 
 #[test]

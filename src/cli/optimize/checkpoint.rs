@@ -362,6 +362,9 @@ pub fn load(path: &Path, args: &Args) -> Result<RunFile, InputError> {
     let file: RunFile = serde_json::from_value(value).map_err(|e| damaged(e.to_string()))?;
     file.run.check_base().map_err(damaged)?;
     file.run.build(None).map_err(|e| damaged(e.0))?;
+    // The preset's ranges of the settings, before NSGA-II's own look at its state.
+    (crate::study::check_settings(&file.engine.settings))
+        .map_err(|e| damaged(format!("the checkpoint is damaged: {e}")))?;
     let mut found = file.run.contradictions(args)?;
     found.extend(
         file.engine

@@ -138,7 +138,7 @@ fn near_paper_preset(rng: &mut ChaCha8Rng) -> String {
 
 /// The robot and drive keys whose whole allowed range (the verified region) the fuzz draws from.
 fn robot_and_drive() -> impl Iterator<Item = &'static str> {
-    use stickslip::fixtures::{LOG_UNIFORM_KEYS, UNIFORM_KEYS};
+    use stickslip_test_support::fixtures::{LOG_UNIFORM_KEYS, UNIFORM_KEYS};
     LOG_UNIFORM_KEYS
         .into_iter()
         .chain(UNIFORM_KEYS)
@@ -147,7 +147,7 @@ fn robot_and_drive() -> impl Iterator<Item = &'static str> {
 
 /// A value anywhere in the key's allowed range.
 fn anywhere_in_range(rng: &mut ChaCha8Rng, key: &str) -> f64 {
-    stickslip::fixtures::draw(rng, key)
+    stickslip_test_support::fixtures::draw(rng, key)
 }
 
 /// `KEY=VALUE` as it might be typed.

@@ -1,0 +1,235 @@
+//! Human and machine renderings of results: the text summary of a run, its JSON object, and
+//! SVG plots ([`plots`]).
+
+pub mod plots;
+
+use serde_json::{json, Map, Value};
+use std::fmt::Write as _;
+use stickslip_engine::metrics::{self, EvalError, Evaluation};
+use stickslip_engine::model::{preset, Design};
+
+/// The design in one line, in the units a user thinks in: `M 50 g, mh 14.7 g, …`.
+pub fn design_line(d: &Design) -> String {
+    let separate = d.drive.horizontal_amplitude.is_some() || d.drive.vertical_amplitude.is_some();
+    let amplitudes: &[&str] = if separate {
+        &["horizontal_amplitude", "vertical_amplitude"]
+    } else {
+        &["amplitude"]
+    };
+    let keys = [
+        "main_mass",
+        "horizontal_mass",
+        "vertical_mass",
+        "frequency",
+        "phase",
+    ]
+    .iter()
+    .chain(amplitudes)
+    .chain(&["friction_coefficient", "damping"]);
+    let parts: Vec<String> = keys
+        .filter_map(|&k| {
+            let s = stickslip_engine::model::spec(k)?;
+            // An unset per-stack amplitude is the shared one.
+            let value = s.get(d).unwrap_or(d.drive.amplitude);
+            Some(format!("{} {}", s.label, s.show(value)))
+        })
+        .collect();
+    parts.join(", ")
+}
+
+/// A figure in its display unit at 6 decimals: `0.077622 mm/s`.
+fn shown(key: &str, e: &Evaluation) -> String {
+    let f = stickslip_engine::figures::figure(key).expect("a known figure");
+    let unit = f.quantity.display();
+    format!("{:.6} {}", unit.from_si(f.of(e)), unit.symbol)
+}
+
+/// The text summary printed by `simulate` and by the explorer when there is no terminal.
+pub fn summary(d: &Design, e: &Evaluation) -> String {
+    let mut s = String::new();
+    let mean_mw = |joules: f64| joules / e.window_seconds * 1e3;
+    let en = &e.energy;
+    let _ = writeln!(s, "design              {}", design_line(d));
+    let _ = writeln!(s, "mean velocity       {}", shown("mean_velocity", e));
+    let _ = writeln!(
+        s,
+        "P̄ friction          {} (Eq. 8: heat at the contacts)",
+        shown("mean_power", e)
+    );
+    let _ = writeln!(
+        s,
+        "P_in input power    {} (what both stacks deliver: friction + dampers)",
+        shown("input_power", e)
+    );
+    let sep = if e.separated {
+        "SEPARATION: the body lifts off, the model's y = 0 is broken"
+    } else {
+        "no separation"
+    };
+    let _ = writeln!(
+        s,
+        "least normal force  {} ({sep})",
+        shown("min_normal_force", e)
+    );
+    match e.ratio() {
+        Some(r) => {
+            let _ = writeln!(s, "v/P                 {:.4} mm/s per mW", r);
+        }
+        None => {
+            let _ = writeln!(s, "v/P                 - (needs v > 0)");
+        }
+    }
+    let _ = writeln!(
+        s,
+        "sticking            M {:.1} % of the time, mh {:.1} %",
+        e.stick_share_main * 100.0,
+        e.stick_share_aux * 100.0
+    );
+    let _ = writeln!(
+        s,
+        "mean powers         in: horizontal stack {:.5} mW + vertical stack {:.5} mW; out: friction at M {:.5} mW + at mh {:.5} mW + dampers {:.5} mW",
+        mean_mw(en.input_horizontal),
+        mean_mw(en.input_vertical),
+        mean_mw(en.friction_main),
+        mean_mw(en.friction_aux),
+        mean_mw(en.damper)
+    );
+    let _ = writeln!(
+        s,
+        "energy balance      residual {:.2e} of input (stored-energy change {:.2e} J per window)",
+        en.residual, en.stored_change
+    );
+    let settled = if e.settled {
+        "steady"
+    } else {
+        "NOT steady (max_settle_periods reached)"
+    };
+    let _ = writeln!(
+        s,
+        "measured            {settled} after {} periods; window {} periods; {} steps and {:.1} friction events per period",
+        e.settle_periods, e.window_periods, e.steps_per_period, e.events_per_period
+    );
+    s
+}
+
+/// The figures a saved preset's comment shows, at the digits `simulate` prints them.
+pub fn figures_line(e: &Evaluation) -> String {
+    figures_text(
+        e.mean_velocity,
+        e.mean_power,
+        e.input_power,
+        e.min_normal_force,
+    )
+}
+
+/// [`figures_line`] from the figures themselves (SI: m/s, W, W, N).
+pub fn figures_text(velocity: f64, friction: f64, input: f64, normal: f64) -> String {
+    format!(
+        "v̄ {:.6} mm/s, P̄ friction {:.6} mW, P_in {:.6} mW, N_min {:.6} N",
+        velocity * 1e3,
+        friction * 1e3,
+        input * 1e3,
+        normal
+    )
+}
+
+/// Significant digits tried for a saved preset's values, fewest first; 17 keeps them exact.
+const PRESET_DIGITS: [usize; 6] = [6, 7, 8, 10, 12, 17];
+
+/// A design written as a preset that says what it does and where it came from.
+pub struct DescribedPreset {
+    /// The design as written (values rounded); the figures are this design's.
+    pub design: Design,
+    /// Its figures, or why it has none.
+    pub figures: Result<Evaluation, EvalError>,
+    /// The TOML text.
+    pub text: String,
+}
+
+/// Writes `design` as a preset whose values have the fewest significant digits (of
+/// [`PRESET_DIGITS`]) that still give the same [`figures_line`], and whose first comment lines
+/// are those figures and `origin` ("optimize seed 1, member 17 of 400"). Re-evaluating the file
+/// gives the figures of its comment: they are computed from the rounded design itself.
+pub fn described_preset(design: &Design, description: &str, origin: &str) -> DescribedPreset {
+    let from = format!("from: {origin}; stickslip {}", env!("CARGO_PKG_VERSION"));
+    let exact = match metrics::evaluate(design) {
+        Ok(e) => e,
+        Err(e) => {
+            let comments = [format!("no figures: {e}"), from];
+            return DescribedPreset {
+                design: *design,
+                text: preset::to_toml_with(design, description, &comments),
+                figures: Err(e),
+            };
+        }
+    };
+    let shown = figures_line(&exact);
+    let (digits, rounded, figures) = PRESET_DIGITS
+        .iter()
+        .find_map(|&n| {
+            let d = preset::rounded(design, n);
+            let e = metrics::evaluate(&d).ok()?;
+            (figures_line(&e) == shown).then_some((n, d, e))
+        })
+        .unwrap_or((17, *design, exact));
+    let comments = [
+        shown,
+        from,
+        format!("values at {digits} significant digits, which give these figures"),
+    ];
+    DescribedPreset {
+        design: rounded,
+        text: preset::to_toml_with(&rounded, description, &comments),
+        figures: Ok(figures),
+    }
+}
+
+/// The JSON object of an evaluation: SI values under stable names.
+pub fn evaluation_json(e: &Evaluation) -> Map<String, Value> {
+    let mut m = match serde_json::to_value(e).expect("evaluation serialises") {
+        Value::Object(m) => m,
+        _ => unreachable!("a struct serialises to an object"),
+    };
+    m.insert("ratio".into(), json!(e.ratio()));
+    m
+}
+
+/// The members of [`evaluation_json`] as JSON text without the braces, in the struct's order
+/// (then `ratio`): what `evaluate` writes on each line, without building the map, which cost a
+/// fifth of a Table 4 line's CPU.
+pub fn evaluation_members(e: &Evaluation) -> String {
+    let object = serde_json::to_string(e).expect("evaluation serialises");
+    let ratio = serde_json::to_string(&e.ratio()).expect("a number serialises");
+    format!("{},\"ratio\":{ratio}", &object[1..object.len() - 1])
+}
+
+/// The keys of [`evaluation_members`], the same for every evaluation (found once, from `e`).
+pub fn evaluation_keys(e: &Evaluation) -> &'static [String] {
+    static KEYS: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+    KEYS.get_or_init(|| evaluation_json(e).keys().cloned().collect())
+}
+
+/// Every preset key of a design with its value, for echoing inputs.
+pub fn design_json(d: &Design) -> Map<String, Value> {
+    stickslip_engine::model::PARAMS
+        .iter()
+        .filter(|p| p.section.is_design())
+        .map(|p| (p.key.to_string(), json!(d.get(p.key))))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `evaluate`'s members are the map's, value for value (the map's key order aside).
+    #[test]
+    fn evaluation_members_are_the_evaluation_json() {
+        for design in [Design::table4(), stickslip_engine::fixtures::heavy()] {
+            let e = metrics::evaluate(&design).unwrap();
+            let members: Value =
+                serde_json::from_str(&format!("{{{}}}", evaluation_members(&e))).unwrap();
+            assert_eq!(members, Value::Object(evaluation_json(&e)));
+        }
+    }
+}
