@@ -8,7 +8,7 @@
 //!   [`figures`], [`trace`];
 //! - a generic NSGA-II ([`stickslip_nsga2`]), as [`optimize`];
 //! - the design layer ([`stickslip_design`]): [`study`], [`robust`], [`sweep`], [`fit`],
-//!   [`plan`], [`report`];
+//!   [`plan`], [`report`], [`results`], [`provenance`];
 //! - the explorer ([`stickslip_explorer`]): [`app`], [`tui`].
 //!
 //! ```
@@ -22,7 +22,7 @@
 
 pub mod cli;
 
-pub use stickslip_design::{fit, plan, report, robust, study, sweep};
+pub use stickslip_design::{fit, plan, provenance, report, results, robust, study, sweep};
 pub use stickslip_engine::{dynamics, figures, files, metrics, model, trace};
 pub use stickslip_engine::{evaluate, Design, Evaluation};
 pub use stickslip_explorer::{app, tui};

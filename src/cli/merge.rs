@@ -49,7 +49,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let _lock = super::lock::hold(&args.out)?;
     let written = write_outputs(&args.out, whole_files(&axes, &rows, size, banded)?)?;
     let extra = [("merged", Value::from(args.parts.len()))];
-    super::provenance::write(&args.out, &super::provenance::record(None, &design, &extra))?;
+    crate::provenance::write(&args.out, &crate::provenance::record(None, &design, &extra))?;
     report(&rows, started.elapsed().as_secs_f64(), &written)
 }
 
@@ -82,7 +82,7 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
         rows: Vec::new(),
     };
     let (axes, design, ..) = sweep_of(&part)?;
-    let provenance_file = dir.join(super::provenance::FILE);
+    let provenance_file = dir.join(crate::provenance::FILE);
     let provenance = std::fs::read_to_string(&provenance_file)
         .map_err(|e| InputError(format!("{}: cannot read: {e}", provenance_file.display())))?;
     check::provenance(&provenance_file, &provenance, &part.sweep)?;

@@ -10,7 +10,6 @@ mod merge;
 mod optimize;
 mod plan;
 mod process_group;
-mod provenance;
 mod shell;
 mod simulate;
 mod sweep;

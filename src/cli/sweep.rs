@@ -212,7 +212,7 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
         }
     };
     let written = write_outputs(&args.out, contents)?;
-    super::provenance::write(&args.out, &super::provenance::record(None, &design, &[]))?;
+    crate::provenance::write(&args.out, &crate::provenance::record(None, &design, &[]))?;
     report(&rows, seconds, &written)
 }
 

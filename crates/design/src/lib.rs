@@ -7,14 +7,18 @@
 //! - [`sweep`]: sweeps of a key around a design;
 //! - [`fit`]: model parameters fitted to measured velocities;
 //! - [`plan`]: the least-power drive for a wanted velocity;
-//! - [`report`]: the text, CSV and SVG every command writes.
+//! - [`report`]: the text, CSV and SVG every command writes;
+//! - [`results`]: an optimisation's files (front.csv, history.csv, summary.json,
+//!   selected.toml) and [`provenance`], the record of what made an output folder.
 #![warn(missing_docs)]
 
 pub mod fit;
 #[cfg(any(test, feature = "fixtures"))]
 pub mod fixtures;
 pub mod plan;
+pub mod provenance;
 pub mod report;
+pub mod results;
 pub mod robust;
 pub mod study;
 pub mod sweep;

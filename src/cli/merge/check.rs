@@ -25,7 +25,7 @@ pub(super) fn provenance(file: &Path, text: &str, sweep: &Value) -> Result<(), I
     let record: Value =
         serde_json::from_str(text).map_err(|e| InputError(format!("{name}: not JSON: {e}")))?;
     let ours = [
-        ("program", env!("CARGO_PKG_NAME")),
+        ("program", crate::provenance::PROGRAM),
         ("version", env!("CARGO_PKG_VERSION")),
     ];
     for (key, want) in ours {

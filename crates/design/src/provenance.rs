@@ -2,11 +2,14 @@
 //! line, the seed and every setting of the run (as preset keys and as a preset one can rerun
 //! with `--preset`). It holds no timestamp, so the same command writes the same file.
 
-use crate::files::write_atomic;
-use crate::model::preset::to_toml;
-use crate::model::{Design, PARAMS};
 use serde_json::{json, Map, Value};
 use std::path::Path;
+use stickslip_engine::files::write_atomic;
+use stickslip_engine::model::preset::to_toml;
+use stickslip_engine::model::{Design, PARAMS};
+
+/// The program that writes the folders (this crate's own package name is another).
+pub const PROGRAM: &str = "stickslip";
 
 /// The file's name in every output folder.
 pub const FILE: &str = "provenance.json";
@@ -23,7 +26,7 @@ pub fn record(seed: Option<u64>, design: &Design, extra: &[(&str, Value)]) -> Va
         .filter_map(|p| Some((p.key.to_string(), json!(design.get(p.key)?))))
         .collect();
     let mut out = json!({
-        "program": env!("CARGO_PKG_NAME"),
+        "program": PROGRAM,
         "version": env!("CARGO_PKG_VERSION"),
         "command_line": command_line,
         "seed": seed,
@@ -39,11 +42,10 @@ pub fn record(seed: Option<u64>, design: &Design, extra: &[(&str, Value)]) -> Va
 /// Writes `record` as `dir/provenance.json`, atomically; the error names the file. Should the
 /// write fail, a provenance.json of an earlier run is removed: a folder never carries the record
 /// of another run than its results'.
-pub fn write(dir: &Path, record: &Value) -> anyhow::Result<()> {
+pub fn write(dir: &Path, record: &Value) -> std::io::Result<()> {
     let path = dir.join(FILE);
     let text = serde_json::to_string_pretty(record)? + "\n";
-    write_atomic(&path, text.as_bytes()).map_err(|e| {
+    write_atomic(&path, text.as_bytes()).inspect_err(|_| {
         let _ = std::fs::remove_file(&path);
-        e.into()
     })
 }
