@@ -869,7 +869,9 @@ fn line_with<'a>(text: &'a str, needle: &str) -> &'a str {
 /// its display unit), and the separation probability in %, one decimal.
 fn robust_texts(r: &stickslip::robust::RobustFigures) -> Vec<(&'static str, String)> {
     let range = |key: &str, scale: f64, decimals: usize| {
-        let s = r.stats(key).unwrap();
+        let s = r
+            .stats(stickslip::figures::figure(key).unwrap().id)
+            .unwrap();
         let (lo, hi) = (s.p05 * scale, s.p95 * scale);
         format!("{lo:.decimals$}…{hi:.decimals$}")
     };

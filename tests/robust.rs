@@ -31,7 +31,7 @@ fn latin_hypercube_statistics_agree_with_brute_force_monte_carlo() {
         .collect();
     velocities.sort_by(f64::total_cmp);
     let brute = Stats::of(&velocities);
-    let lhs = r.stats("mean_velocity").unwrap();
+    let lhs = r.stats(stickslip::figures::Fig::MeanVelocity).unwrap();
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();
     let (p05, p95) = (percentile(&velocities, 0.05), percentile(&velocities, 0.95));
     println!(
@@ -120,7 +120,7 @@ fn the_optimum_on_the_edge_of_lift_off_separates_under_uncertainty() {
     assert_eq!(r.statistic("separation_probability"), Some(0.0));
     assert_eq!(
         r.statistic("mean_velocity.p05"),
-        Some(r.stats("mean_velocity").unwrap().p05)
+        Some(r.stats(stickslip::figures::Fig::MeanVelocity).unwrap().p05)
     );
     assert_eq!(r.statistic("mean_velocity.median"), None);
 }
@@ -246,7 +246,7 @@ fn a_sweep_under_uncertainty_writes_the_band_columns_and_draws_the_band() {
         let mut d = Design::table4();
         d.drive.phase = num("phase");
         let r = robust::evaluate(&d, &u).unwrap();
-        let v = r.stats("mean_velocity").unwrap();
+        let v = r.stats(stickslip::figures::Fig::MeanVelocity).unwrap();
         assert_eq!(
             (
                 num("mean_velocity_mean"),

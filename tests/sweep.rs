@@ -290,7 +290,7 @@ fn a_warm_sweep_is_the_same_on_one_thread_and_two() {
         let (wb, cb) = (ok(w).band.unwrap(), ok(c).band.unwrap());
         for stat in ["mean", "p05", "p95"] {
             let of = |b: &stickslip::sweep::RowBand| {
-                ["mean_velocity", "mean_power", "min_normal_force"].map(|f| b.get(f, stat).unwrap())
+                stickslip::sweep::BAND_FIGURES.map(|f| b.get(f, stat).unwrap())
             };
             assert!(agree(of(&wb), of(&cb)), "{stat}: {wb:?} vs {cb:?}");
         }

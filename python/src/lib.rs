@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 use rayon::prelude::*;
 use stickslip_engine::dynamics::Start;
+use stickslip_engine::figures::Fig;
 use stickslip_engine::figures::FIGURES;
 use stickslip_engine::metrics::{evaluate as evaluate_one, EvalError, Evaluation};
 use stickslip_engine::model::{preset as presets, spec, Design, GivenKeys, Named, PARAMS};
@@ -144,7 +145,7 @@ fn results_dict<'py>(
     let flag = |pick: fn(&Evaluation) -> bool| -> Vec<bool> {
         results.iter().map(|r| r.as_ref().is_ok_and(pick)).collect()
     };
-    out.set_item("separated", flag(|e| e.separated).into_pyarray(py))?;
+    out.set_item(Fig::Separated.key(), flag(|e| e.separated).into_pyarray(py))?;
     out.set_item("settled", flag(|e| e.settled).into_pyarray(py))?;
     let periods: Vec<u64> = results
         .iter()
@@ -190,7 +191,7 @@ fn simulate<'py>(
     for f in FIGURES {
         out.set_item(f.key, f.of(&e))?;
     }
-    out.set_item("separated", e.separated)?;
+    out.set_item(Fig::Separated.key(), e.separated)?;
     out.set_item("settle_periods", e.settle_periods)?;
     out.set_item("orbit_periods", e.orbit_periods)?;
     out.set_item("window_seconds", e.window_seconds)?;

@@ -14,6 +14,7 @@
 //! the shell exits, on an error, on a signal and while unwinding: nothing it started outlives
 //! the batch, and a job it left in the background cannot hold the output open.
 
+use crate::figures::Fig;
 use crate::metrics::{self, Evaluation};
 use crate::model::text::cut;
 use crate::model::{Design, Section, PARAMS};
@@ -212,7 +213,7 @@ fn check_evaluation(
         ));
     }
     metrics::check_answer(e, design)?;
-    let Some(ratio) = object.get("ratio") else {
+    let Some(ratio) = object.get(Fig::Ratio.key()) else {
         return Ok(());
     };
     let given = match ratio {

@@ -1,6 +1,7 @@
 //! `stickslip plan --velocity V`: the least-power drive that reaches a wanted velocity.
 
 use super::{write_stdout, DesignArgs, InputError};
+use crate::figures::Fig;
 use crate::model::text::{cut, short_number};
 use crate::plan::{parse_velocity, plan, Drive, Limits, Plan};
 use serde_json::json;
@@ -29,11 +30,12 @@ pub struct Args {
 
 fn drive_json(d: &Drive) -> serde_json::Value {
     let e = &d.evaluation;
-    json!({
-        "amplitude": d.amplitude, "frequency": d.frequency, "phase": d.phase,
-        "mean_velocity": e.mean_velocity, "mean_power": e.mean_power,
-        "min_normal_force": e.min_normal_force, "separated": e.separated,
-    })
+    let mut out = json!({"amplitude": d.amplitude, "frequency": d.frequency, "phase": d.phase});
+    for id in [Fig::MeanVelocity, Fig::MeanPower, Fig::MinNormalForce] {
+        out[id.key()] = json!(id.figure().of(e));
+    }
+    out[Fig::Separated.key()] = json!(e.separated);
+    out
 }
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {

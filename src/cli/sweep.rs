@@ -1,6 +1,7 @@
 //! `stickslip sweep KIND`: the paper's sweeps around a design, as CSV and SVG plots.
 
 use super::{write_stdout, DesignArgs, InputError};
+use crate::figures::Fig;
 use crate::files::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
@@ -382,7 +383,7 @@ fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, 
 }
 
 /// A row's (x, p05, p95) of a figure in plot units; NaN ends where it has no band.
-fn band_at(p: &Row, key: &str, factor: f64, x: f64) -> (f64, f64, f64) {
+fn band_at(p: &Row, key: Fig, factor: f64, x: f64) -> (f64, f64, f64) {
     let band = p.result.as_ref().ok().and_then(|e| e.band);
     let at = |s: &str| {
         band.and_then(|b| b.get(key, s))
@@ -392,10 +393,10 @@ fn band_at(p: &Row, key: &str, factor: f64, x: f64) -> (f64, f64, f64) {
 }
 
 /// A nominal figure of a row by key (SI).
-fn row_value(e: &crate::sweep::RowFigures, key: &str) -> f64 {
+fn row_value(e: &crate::sweep::RowFigures, key: Fig) -> f64 {
     match key {
-        "mean_velocity" => e.mean_velocity,
-        "mean_power" => e.mean_power,
+        Fig::MeanVelocity => e.mean_velocity,
+        Fig::MeanPower => e.mean_power,
         _ => e.min_normal_force,
     }
 }

@@ -9,6 +9,7 @@ use crate::study::StudyProblem;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::path::{Path, PathBuf};
+use stickslip_engine::figures::Fig;
 use stickslip_engine::files::write_atomic;
 use stickslip_engine::metrics::Evaluation;
 use stickslip_engine::Design;
@@ -343,15 +344,15 @@ fn selected_json(variables: &[String], design: &Design, e: &Evaluation) -> serde
         .iter()
         .map(|key| (key.clone(), json!(design.get(key))))
         .collect();
-    for (key, value) in [
-        ("mean_velocity", e.mean_velocity),
-        ("mean_power", e.mean_power),
-        ("input_power", e.input_power),
-        ("min_normal_force", e.min_normal_force),
+    for id in [
+        Fig::MeanVelocity,
+        Fig::MeanPower,
+        Fig::InputPower,
+        Fig::MinNormalForce,
     ] {
-        out.insert(key.into(), json!(value));
+        out.insert(id.key().into(), json!(id.figure().of(e)));
     }
-    out.insert("ratio".into(), json!(e.ratio()));
+    out.insert(Fig::Ratio.key().into(), json!(e.ratio()));
     out.into()
 }
 /// The text summary of a finished run, from its summary.json object: what ran, the front, the
@@ -417,12 +418,12 @@ pub fn summary_text(summary: &serde_json::Value, out: &Path, variables: &[String
 fn selected_text(sel: &serde_json::Value, variables: &[String]) -> String {
     let get = |k: &str| sel[k].as_f64().unwrap_or(f64::NAN);
     let figures = figures_text(
-        get("mean_velocity"),
-        get("mean_power"),
-        get("input_power"),
-        get("min_normal_force"),
+        get(Fig::MeanVelocity.key()),
+        get(Fig::MeanPower.key()),
+        get(Fig::InputPower.key()),
+        get(Fig::MinNormalForce.key()),
     );
-    let ratio = sel["ratio"]
+    let ratio = sel[Fig::Ratio.key()]
         .as_f64()
         .map(|r| format!(", v̄/P̄ {r:.4} mm/s per mW"))
         .unwrap_or_default();
@@ -453,18 +454,18 @@ fn robust_text(r: &serde_json::Value) -> String {
     };
     let shown: Vec<String> = crate::robust::ROBUST_FIGURES
         .iter()
-        .filter_map(|key| {
-            let f = stickslip_engine::figures::figure(key)?;
+        .map(|id| {
+            let f = id.figure();
             let unit = f.quantity.display();
-            let v = |stat: &str| unit.from_si(r[key][stat].as_f64().unwrap_or(f64::NAN));
-            Some(format!(
+            let v = |stat: &str| unit.from_si(r[f.key][stat].as_f64().unwrap_or(f64::NAN));
+            format!(
                 "{} {:.4}–{:.4} {} (mean {:.4})",
                 f.label,
                 v("p05"),
                 v("p95"),
                 unit.symbol,
                 v("mean")
-            ))
+            )
         })
         .collect();
     format!(

@@ -9,6 +9,7 @@ use crate::robust::{self, RobustError, RobustFigures, Uncertainty};
 use rayon::prelude::*;
 use std::ops::Range;
 use stickslip_engine::dynamics::{steady_guess, Start, State};
+use stickslip_engine::figures::Fig;
 use stickslip_engine::metrics::{evaluate_keeping_state, EvalError, Evaluation};
 use stickslip_engine::model::text::cut;
 use stickslip_engine::model::{spec, Design};
@@ -325,7 +326,7 @@ pub fn point_design(base: &Design, axes: &[Axis], values: &[f64]) -> Result<Desi
 }
 
 /// The figures of the band around a sweep's curves.
-pub const BAND_FIGURES: [&str; 3] = ["mean_velocity", "mean_power", "min_normal_force"];
+pub const BAND_FIGURES: [Fig; 3] = [Fig::MeanVelocity, Fig::MeanPower, Fig::MinNormalForce];
 /// The statistics of each band figure in sweep.csv, in column order.
 pub const BAND_STATS: [&str; 3] = ["mean", "p05", "p95"];
 
@@ -352,7 +353,7 @@ impl RowBand {
     }
 
     /// A figure's statistic by name.
-    pub fn get(&self, figure: &str, stat: &str) -> Option<f64> {
+    pub fn get(&self, figure: Fig, stat: &str) -> Option<f64> {
         let f = BAND_FIGURES.iter().position(|k| *k == figure)?;
         let s = BAND_STATS.iter().position(|k| *k == stat)?;
         Some(self.stats[f][s])
@@ -363,7 +364,7 @@ impl RowBand {
 pub fn band_columns() -> Vec<String> {
     let mut out: Vec<String> = BAND_FIGURES
         .iter()
-        .flat_map(|f| BAND_STATS.iter().map(move |s| format!("{f}_{s}")))
+        .flat_map(|f| BAND_STATS.iter().map(move |s| format!("{}_{s}", f.key())))
         .collect();
     out.push("separation_probability".into());
     out
@@ -419,10 +420,10 @@ impl From<&Point> for Row {
 
 /// The figure columns of sweep.csv, after the swept keys.
 pub const FIGURE_COLUMNS: [&str; 6] = [
-    "mean_velocity",
-    "mean_power",
-    "min_normal_force",
-    "separated",
+    Fig::MeanVelocity.key(),
+    Fig::MeanPower.key(),
+    Fig::MinNormalForce.key(),
+    Fig::Separated.key(),
     "settle_periods",
     "error",
 ];

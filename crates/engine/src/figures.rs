@@ -5,9 +5,47 @@ use crate::metrics::Evaluation;
 use crate::model::text::cut;
 use crate::model::units::Quantity;
 
+/// The figures by name, so that a misspelt figure is a compile error: each names its row of
+/// [`FIGURES`], where its key, label, quantity and doc are written once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Fig {
+    /// v̄.
+    MeanVelocity,
+    /// P̄, friction.
+    MeanPower,
+    /// Input power.
+    InputPower,
+    /// N_min.
+    MinNormalForce,
+    /// v̄/P̄.
+    Ratio,
+    /// max(0, −N_min).
+    SeparationPenalty,
+    /// 1 when the body lifts off.
+    Separated,
+    /// Share of the window M sticks.
+    StickShareMain,
+    /// Share of the window mh sticks.
+    StickShareAux,
+}
+
+impl Fig {
+    /// Its row of the table.
+    pub const fn figure(self) -> &'static Figure {
+        &FIGURES[self as usize]
+    }
+
+    /// Its name in files, studies and JSON (`mean_velocity`).
+    pub const fn key(self) -> &'static str {
+        self.figure().key
+    }
+}
+
 /// One figure of an [`Evaluation`].
 #[derive(Clone, Copy, Debug)]
 pub struct Figure {
+    /// Which figure it is.
+    pub id: Fig,
     /// Name in files, studies and `evaluate`'s JSON (`mean_velocity`).
     pub key: &'static str,
     /// Short label for screens (`v̄`, `P̄ friction`).
@@ -35,6 +73,7 @@ impl Figure {
 /// Every figure a study may name.
 pub const FIGURES: &[Figure] = &[
     Figure {
+        id: Fig::MeanVelocity,
         key: "mean_velocity",
         label: "v\u{304}",
         quantity: Quantity::Velocity,
@@ -42,6 +81,7 @@ pub const FIGURES: &[Figure] = &[
         read: |e| e.mean_velocity,
     },
     Figure {
+        id: Fig::MeanPower,
         key: "mean_power",
         label: "P\u{304} friction",
         quantity: Quantity::Power,
@@ -49,6 +89,7 @@ pub const FIGURES: &[Figure] = &[
         read: |e| e.mean_power,
     },
     Figure {
+        id: Fig::InputPower,
         key: "input_power",
         label: "P in",
         quantity: Quantity::Power,
@@ -56,6 +97,7 @@ pub const FIGURES: &[Figure] = &[
         read: |e| e.input_power,
     },
     Figure {
+        id: Fig::MinNormalForce,
         key: "min_normal_force",
         label: "N_min",
         quantity: Quantity::Force,
@@ -63,6 +105,7 @@ pub const FIGURES: &[Figure] = &[
         read: |e| e.min_normal_force,
     },
     Figure {
+        id: Fig::Ratio,
         key: "ratio",
         label: "v\u{304}/P\u{304}",
         quantity: Quantity::VelocityPerPower,
@@ -76,6 +119,7 @@ pub const FIGURES: &[Figure] = &[
         },
     },
     Figure {
+        id: Fig::SeparationPenalty,
         key: "separation_penalty",
         label: "sep",
         quantity: Quantity::Force,
@@ -83,6 +127,7 @@ pub const FIGURES: &[Figure] = &[
         read: |e| (-e.min_normal_force).max(0.0),
     },
     Figure {
+        id: Fig::Separated,
         key: "separated",
         label: "lift-off",
         quantity: Quantity::Number,
@@ -90,6 +135,7 @@ pub const FIGURES: &[Figure] = &[
         read: |e| if e.separated { 1.0 } else { 0.0 },
     },
     Figure {
+        id: Fig::StickShareMain,
         key: "stick_share_main",
         label: "stick M",
         quantity: Quantity::Number,
@@ -97,6 +143,7 @@ pub const FIGURES: &[Figure] = &[
         read: |e| e.stick_share_main,
     },
     Figure {
+        id: Fig::StickShareAux,
         key: "stick_share_aux",
         label: "stick mh",
         quantity: Quantity::Number,
@@ -121,6 +168,14 @@ pub fn figure_or_error(key: &str) -> Result<&'static Figure, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_figure_names_its_own_row() {
+        for (i, f) in FIGURES.iter().enumerate() {
+            assert_eq!(f.id as usize, i, "`{}` is out of the table's order", f.key);
+            assert_eq!(f.id.key(), f.key);
+        }
+    }
 
     #[test]
     fn figures_read_table4_and_input_power_exceeds_friction_power() {

@@ -4,6 +4,7 @@
 //! the merged sweep.
 
 use crate::cli::InputError;
+use crate::figures::Fig;
 use crate::model::text::{cut, short_number};
 use crate::sweep::{point_design, Axis, Row, RowBand, RowFigures, BAND_FIGURES, BAND_STATS};
 use crate::Design;
@@ -75,7 +76,7 @@ fn figures_hold(f: &RowFigures, design: &Design) -> Result<(), (String, String)>
     let bad = |column: &str, what: String| Err((column.to_string(), what));
     if f.separated != (f.min_normal_force <= 0.0) {
         return bad(
-            "separated",
+            Fig::Separated.key(),
             format!(
                 "`{}` contradicts min_normal_force {} (a run writes true exactly when it is <= 0)",
                 f.separated,
@@ -85,7 +86,7 @@ fn figures_hold(f: &RowFigures, design: &Design) -> Result<(), (String, String)>
     }
     if f.mean_power < 0.0 {
         return bad(
-            "mean_power",
+            Fig::MeanPower.key(),
             format!(
                 "{} W is negative: friction power never is",
                 short_number(f.mean_power)
@@ -96,7 +97,7 @@ fn figures_hold(f: &RowFigures, design: &Design) -> Result<(), (String, String)>
     let weight = (r.main_mass + r.vertical_mass) * r.gravity;
     if f.min_normal_force > weight * (1.0 + WEIGHT_ROUNDING) {
         return bad(
-            "min_normal_force",
+            Fig::MinNormalForce.key(),
             format!(
                 "{} N is above the weight (M + mv)·g = {} N, which the least normal force never exceeds",
                 short_number(f.min_normal_force),
@@ -110,23 +111,25 @@ fn figures_hold(f: &RowFigures, design: &Design) -> Result<(), (String, String)>
 /// A robust band's statistics: p05 at most p95, friction power's never negative (statistics of
 /// values that never are), a probability in [0, 1].
 fn band_holds(b: &RowBand) -> Result<(), (String, String)> {
-    let stat = |figure: &str, s: &str| b.get(figure, s).unwrap_or(f64::NAN);
+    let stat = |figure: Fig, s: &str| b.get(figure, s).unwrap_or(f64::NAN);
     for figure in BAND_FIGURES {
         let (p05, p95) = (stat(figure, "p05"), stat(figure, "p95"));
+        let key = figure.key();
         if p05 > p95 {
             let what = format!(
-                "{} is above {figure}_p95 {}",
+                "{} is above {key}_p95 {}",
                 short_number(p05),
                 short_number(p95)
             );
-            return Err((format!("{figure}_p05"), what));
+            return Err((format!("{key}_p05"), what));
         }
     }
+    let power = Fig::MeanPower.key();
     for s in BAND_STATS {
-        let v = stat("mean_power", s);
+        let v = stat(Fig::MeanPower, s);
         if v < 0.0 {
             let what = format!("{} W is negative: friction power never is", short_number(v));
-            return Err((format!("mean_power_{s}"), what));
+            return Err((format!("{power}_{s}"), what));
         }
     }
     let p = b.separation_probability;

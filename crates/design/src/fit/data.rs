@@ -3,13 +3,17 @@
 //! `mean_velocity_mm_per_s`). Every value is held in SI; every refusal names the row, the line
 //! and the column.
 
-use stickslip_engine::figures::{figure, Figure};
+use stickslip_engine::figures::{figure, Fig, Figure};
 use stickslip_engine::model::text::cut;
 use stickslip_engine::model::units::{Quantity, Unit};
 use stickslip_engine::model::{spec, Design, ParamSpec, Section};
 
 /// The figures a rig can measure and a fit can compare with the model, in report order.
-pub const MEASURABLE: [&str; 3] = ["mean_velocity", "mean_power", "min_normal_force"];
+pub const MEASURABLE: [&str; 3] = [
+    Fig::MeanVelocity.key(),
+    Fig::MeanPower.key(),
+    Fig::MinNormalForce.key(),
+];
 
 /// The suffix of a standard-deviation column (`mean_velocity_sd`).
 pub const SD_SUFFIX: &str = "_sd";

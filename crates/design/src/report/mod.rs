@@ -5,6 +5,7 @@ pub mod plots;
 
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
+use stickslip_engine::figures::Fig;
 use stickslip_engine::metrics::{self, EvalError, Evaluation};
 use stickslip_engine::model::{preset, Design};
 
@@ -38,8 +39,8 @@ pub fn design_line(d: &Design) -> String {
 }
 
 /// A figure in its display unit at 6 decimals: `0.077622 mm/s`.
-fn shown(key: &str, e: &Evaluation) -> String {
-    let f = stickslip_engine::figures::figure(key).expect("a known figure");
+fn shown(id: Fig, e: &Evaluation) -> String {
+    let f = id.figure();
     let unit = f.quantity.display();
     format!("{:.6} {}", unit.from_si(f.of(e)), unit.symbol)
 }
@@ -50,16 +51,16 @@ pub fn summary(d: &Design, e: &Evaluation) -> String {
     let mean_mw = |joules: f64| joules / e.window_seconds * 1e3;
     let en = &e.energy;
     let _ = writeln!(s, "design              {}", design_line(d));
-    let _ = writeln!(s, "mean velocity       {}", shown("mean_velocity", e));
+    let _ = writeln!(s, "mean velocity       {}", shown(Fig::MeanVelocity, e));
     let _ = writeln!(
         s,
         "P̄ friction          {} (Eq. 8: heat at the contacts)",
-        shown("mean_power", e)
+        shown(Fig::MeanPower, e)
     );
     let _ = writeln!(
         s,
         "P_in input power    {} (what both stacks deliver: friction + dampers)",
-        shown("input_power", e)
+        shown(Fig::InputPower, e)
     );
     let sep = if e.separated {
         "SEPARATION: the body lifts off, the model's y = 0 is broken"
@@ -69,7 +70,7 @@ pub fn summary(d: &Design, e: &Evaluation) -> String {
     let _ = writeln!(
         s,
         "least normal force  {} ({sep})",
-        shown("min_normal_force", e)
+        shown(Fig::MinNormalForce, e)
     );
     match e.ratio() {
         Some(r) => {
@@ -190,7 +191,7 @@ pub fn evaluation_json(e: &Evaluation) -> Map<String, Value> {
         Value::Object(m) => m,
         _ => unreachable!("a struct serialises to an object"),
     };
-    m.insert("ratio".into(), json!(e.ratio()));
+    m.insert(Fig::Ratio.key().into(), json!(e.ratio()));
     m
 }
 

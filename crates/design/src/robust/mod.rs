@@ -15,7 +15,7 @@ pub mod section;
 
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
-use stickslip_engine::figures::{figure, Figure};
+use stickslip_engine::figures::{Fig, Figure};
 use stickslip_engine::metrics::EvalError;
 use stickslip_engine::model::preset::PresetError;
 use stickslip_engine::model::{Design, ParamSpec};
@@ -29,12 +29,12 @@ pub const SAMPLES_RANGE: (usize, usize) = (2, 4096);
 /// Default seed of the samples.
 pub const DEFAULT_SEED: u64 = 1;
 
-/// The figures summarised, by their keys in [`stickslip_engine::figures::FIGURES`].
-pub const ROBUST_FIGURES: [&str; 4] = [
-    "mean_velocity",
-    "mean_power",
-    "input_power",
-    "min_normal_force",
+/// The figures summarised.
+pub const ROBUST_FIGURES: [Fig; 4] = [
+    Fig::MeanVelocity,
+    Fig::MeanPower,
+    Fig::InputPower,
+    Fig::MinNormalForce,
 ];
 
 /// How one key varies (SI values).
@@ -231,10 +231,10 @@ pub struct RobustFigures {
 
 impl RobustFigures {
     /// The statistics of a figure.
-    pub fn stats(&self, key: &str) -> Option<&Stats> {
+    pub fn stats(&self, figure: Fig) -> Option<&Stats> {
         self.figures
             .iter()
-            .find(|(f, _)| f.key == key)
+            .find(|(f, _)| f.id == figure)
             .map(|(_, s)| s)
     }
 
@@ -245,7 +245,8 @@ impl RobustFigures {
             return Some(self.separation_probability);
         }
         let (figure, stat) = name.split_once('.')?;
-        self.stats(figure)?.get(stat)
+        self.stats(stickslip_engine::figures::figure(figure)?.id)?
+            .get(stat)
     }
 }
 
@@ -296,8 +297,8 @@ pub fn summarise(
     }
     let figures = ROBUST_FIGURES
         .iter()
-        .map(|key| {
-            let f = figure(key).expect("robust figures are figures");
+        .map(|id| {
+            let f = id.figure();
             let values: Vec<f64> = ok.iter().map(|e| f.of(e)).collect();
             (f, Stats::of(&values))
         })

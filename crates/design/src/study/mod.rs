@@ -9,7 +9,7 @@ mod toml_section;
 
 use crate::robust::Uncertainty;
 use std::f64::consts::PI;
-use stickslip_engine::figures::{figure, figure_or_error, Figure};
+use stickslip_engine::figures::{figure_or_error, Fig, Figure};
 use stickslip_engine::model::text::{cut, short_number};
 use stickslip_engine::model::{spec, unknown_key_message, Design, OptimizerSettings, ParamSpec};
 use stickslip_nsga2::Settings;
@@ -112,7 +112,7 @@ impl Measure {
         let t = text.trim();
         if t == SEPARATION_PROBABILITY {
             return Ok(Measure {
-                figure: figure("separated").expect("a known figure"),
+                figure: Fig::Separated.figure(),
                 statistic: Some("mean"),
             });
         }
@@ -137,7 +137,7 @@ impl Measure {
     pub fn key(&self) -> String {
         match self.statistic {
             None => self.figure.key.to_string(),
-            Some("mean") if self.figure.key == "separated" => SEPARATION_PROBABILITY.into(),
+            Some("mean") if self.figure.id == Fig::Separated => SEPARATION_PROBABILITY.into(),
             Some(s) => format!("{}.{s}", self.figure.key),
         }
     }

@@ -16,7 +16,7 @@ use super::{Measure, Sense, Study};
 use crate::robust::{Stats, Uncertainty};
 use std::sync::{Arc, Mutex};
 use stickslip_engine::dynamics::CancelFlag;
-use stickslip_engine::figures::figure;
+use stickslip_engine::figures::Fig;
 use stickslip_engine::metrics::Evaluation;
 use stickslip_engine::model::units::Quantity;
 use stickslip_engine::model::Design;
@@ -43,11 +43,11 @@ pub mod extra {
 }
 
 /// The figures every study reports, first, in [`extra`]'s order.
-const ALWAYS: [&str; 4] = [
-    "mean_velocity",
-    "mean_power",
-    "min_normal_force",
-    "input_power",
+const ALWAYS: [Fig; 4] = [
+    Fig::MeanVelocity,
+    Fig::MeanPower,
+    Fig::MinNormalForce,
+    Fig::InputPower,
 ];
 
 /// A study over a base design.
@@ -125,7 +125,7 @@ impl StudyProblem {
     pub fn new(base: Design, study: Study) -> Self {
         let mut columns: Vec<Measure> = ALWAYS
             .iter()
-            .map(|k| Measure::nominal(figure(k).expect("a known figure")))
+            .map(|k| Measure::nominal(k.figure()))
             .collect();
         for m in study.measures() {
             if !columns.contains(&m) {
@@ -295,7 +295,7 @@ impl StudyProblem {
             (1e-9 - v) / VELOCITY_SCALE
         };
         let weight = (design.robot.main_mass + design.robot.vertical_mass) * design.robot.gravity;
-        let separation = Measure::nominal(figure("min_normal_force").expect("a known figure"));
+        let separation = Measure::nominal(Fig::MinNormalForce.figure());
         let mut groups: Vec<(Measure, f64)> = Vec::new();
         let mut add = |m: Measure, shortfall: f64| match groups.iter_mut().find(|(g, _)| *g == m) {
             Some((_, worst)) => *worst = worst.max(shortfall),
@@ -330,7 +330,7 @@ fn measured(m: &Measure, nominal: &Evaluation, samples: &[&Evaluation]) -> f64 {
 fn minimised(sense: Sense, m: &Measure, value: f64) -> f64 {
     match sense {
         // The cap keeps 1/v̄ finite for a v̄ so small it is standing still anyway.
-        Sense::Max if m.figure.key == "mean_velocity" => {
+        Sense::Max if m.figure.id == Fig::MeanVelocity => {
             if value > 0.0 {
                 (1.0 / value).min(NOT_MOVING)
             } else {
@@ -388,8 +388,8 @@ impl Problem for StudyProblem {
         let name = |o: &super::Objective| {
             let m = &o.measure;
             match (o.sense, m.statistic) {
-                (Sense::Max, None) if m.figure.key == "mean_velocity" => "inverse_velocity".into(),
-                (Sense::Max, Some(s)) if m.figure.key == "mean_velocity" => {
+                (Sense::Max, None) if m.figure.id == Fig::MeanVelocity => "inverse_velocity".into(),
+                (Sense::Max, Some(s)) if m.figure.id == Fig::MeanVelocity => {
                     format!("inverse_velocity.{s}")
                 }
                 (Sense::Max, _) => format!("negative_{}", m.key()),
@@ -424,7 +424,7 @@ impl Problem for StudyProblem {
         let objectives = self.study.objectives.iter().zip(f);
         objectives
             .map(|(o, &value)| match o.sense {
-                Sense::Max if o.measure.figure.key == "mean_velocity" => value * 1e-5,
+                Sense::Max if o.measure.figure.id == Fig::MeanVelocity => value * 1e-5,
                 _ => value / reference_scale(o.measure.figure.quantity),
             })
             .collect()
@@ -433,7 +433,7 @@ impl Problem for StudyProblem {
     /// 1 for 1/v̄ (0.01 mm/s) and a minimised figure (1 mW, 1 N); 0 for a maximised one.
     fn reference_point(&self) -> Vec<f64> {
         let reference = |o: &super::Objective| match o.sense {
-            Sense::Max if o.measure.figure.key != "mean_velocity" => 0.0,
+            Sense::Max if o.measure.figure.id != Fig::MeanVelocity => 0.0,
             _ => 1.0,
         };
         self.study.objectives.iter().map(reference).collect()
@@ -475,7 +475,7 @@ impl Report for StudyProblem {
         format!("the {which} {}", o.measure.key())
     }
     fn columns(&self) -> Vec<String> {
-        ["ratio", "failed"].map(String::from).to_vec()
+        [Fig::Ratio.key(), "failed"].map(String::from).to_vec()
     }
     fn cells(&self, member: &Individual) -> Vec<String> {
         let ratio = ratio(member).map(|r| format!("{r:e}"));

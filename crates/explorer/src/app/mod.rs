@@ -274,11 +274,12 @@ impl Order {
         if select.measure.is_robust() {
             return None;
         }
-        match (select.sense, select.measure.figure.key) {
-            (Max, "ratio") => Some(Order::Ratio),
-            (Max, "mean_velocity") => Some(Order::Velocity),
-            (Min, "mean_power") => Some(Order::Power),
-            (Max, "min_normal_force") => Some(Order::NormalForce),
+        use stickslip_engine::figures::Fig;
+        match (select.sense, select.measure.figure.id) {
+            (Max, Fig::Ratio) => Some(Order::Ratio),
+            (Max, Fig::MeanVelocity) => Some(Order::Velocity),
+            (Min, Fig::MeanPower) => Some(Order::Power),
+            (Max, Fig::MinNormalForce) => Some(Order::NormalForce),
             _ => None,
         }
     }

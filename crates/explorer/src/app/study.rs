@@ -5,13 +5,13 @@
 
 use super::FrontPoint;
 use stickslip_design::study::{Constraint, Measure, Relation, Study};
-use stickslip_engine::figures::{figure, Figure};
+use stickslip_engine::figures::{Fig, Figure};
 
 /// One editable constraint bound: a figure and the side it must stay on.
 #[derive(Clone, Copy, Debug)]
 pub struct Limit {
-    /// The figure's key.
-    pub key: &'static str,
+    /// The figure.
+    pub figure: Fig,
     /// Which side of the bound it must stay.
     pub relation: Relation,
 }
@@ -19,15 +19,15 @@ pub struct Limit {
 /// The Study group's fields, in display order.
 pub const LIMITS: [Limit; 3] = [
     Limit {
-        key: "min_normal_force",
+        figure: Fig::MinNormalForce,
         relation: Relation::AtLeast,
     },
     Limit {
-        key: "mean_power",
+        figure: Fig::MeanPower,
         relation: Relation::AtMost,
     },
     Limit {
-        key: "mean_velocity",
+        figure: Fig::MeanVelocity,
         relation: Relation::AtLeast,
     },
 ];
@@ -35,7 +35,7 @@ pub const LIMITS: [Limit; 3] = [
 impl Limit {
     /// The figure's line of the figures table.
     pub fn figure(&self) -> &'static Figure {
-        figure(self.key).expect("limits name known figures")
+        self.figure.figure()
     }
 
     /// `Nmin>=`, as the panel shows it.
@@ -44,9 +44,9 @@ impl Limit {
             Relation::AtLeast => ">=",
             Relation::AtMost => "<=",
         };
-        let short = match self.key {
-            "min_normal_force" => "Nmin",
-            "mean_power" => "P",
+        let short = match self.figure {
+            Fig::MinNormalForce => "Nmin",
+            Fig::MeanPower => "P",
             _ => "v",
         };
         format!("{short}{op}")
@@ -128,9 +128,9 @@ impl Limit {
 
     /// The member's value of the figure.
     pub fn value(&self, p: &FrontPoint) -> f64 {
-        match self.key {
-            "min_normal_force" => p.min_normal_force,
-            "mean_power" => p.power,
+        match self.figure {
+            Fig::MinNormalForce => p.min_normal_force,
+            Fig::MeanPower => p.power,
             _ => p.velocity,
         }
     }

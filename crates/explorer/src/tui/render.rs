@@ -15,6 +15,7 @@ use ratatui::widgets::{
 };
 use ratatui::Frame;
 use stickslip_design::report::plots::padded_range as bounds;
+use stickslip_engine::figures::Fig;
 
 /// Smallest terminal the explorer draws in.
 pub const MIN_SIZE: (u16, u16) = (60, 18);
@@ -614,13 +615,13 @@ fn selected_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     frame.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-/// The Figures panel's figure lines: the figure's key in [`stickslip_engine::figures::FIGURES`] (which
-/// gives its unit), its label on screen, and the decimals of its value and of its p05…p95 range.
-pub const FIGURE_LINES: [(&str, &str, usize); 4] = [
-    ("mean_velocity", "v   ", 5),
-    ("mean_power", "P friction", 5),
-    ("input_power", "P input   ", 5),
-    ("min_normal_force", "Nmin", 4),
+/// The Figures panel's figure lines: the figure (whose row of the table gives its unit), its
+/// label on screen, and the decimals of its value and of its p05…p95 range.
+pub const FIGURE_LINES: [(Fig, &str, usize); 4] = [
+    (Fig::MeanVelocity, "v   ", 5),
+    (Fig::MeanPower, "P friction", 5),
+    (Fig::InputPower, "P input   ", 5),
+    (Fig::MinNormalForce, "Nmin", 4),
 ];
 
 /// Width of the Figures panel with robust figures, enough for `P friction 0.07310 mW` and a
@@ -628,20 +629,19 @@ pub const FIGURE_LINES: [(&str, &str, usize); 4] = [
 const ROBUST_PANEL: u16 = 39;
 
 /// A figure's SI value in its display unit, `decimals` after the point.
-fn shown(key: &str, si: f64, decimals: usize) -> String {
-    let unit = stickslip_engine::figures::figure(key).map(|f| f.quantity.display());
-    let value = unit.map_or(si, |u| u.from_si(si));
+fn shown(id: Fig, si: f64, decimals: usize) -> String {
+    let value = id.figure().quantity.display().from_si(si);
     format!("{value:.decimals$}")
 }
 
 /// A figure line of the panel: label, value and unit.
 fn figure_text(
     e: &stickslip_engine::metrics::Evaluation,
-    (key, label, decimals): (&str, &str, usize),
+    (id, label, decimals): (Fig, &str, usize),
 ) -> String {
-    let f = stickslip_engine::figures::figure(key).expect("the panel's figures are figures");
+    let f = id.figure();
     let unit = f.quantity.display().symbol;
-    format!("{label} {} {unit}", shown(key, f.of(e), decimals))
+    format!("{label} {} {unit}", shown(id, f.of(e), decimals))
 }
 
 /// What the robust column says beside figure line `i` (the separation line is `i == 4`).
