@@ -124,3 +124,49 @@ fn the_check_sees_an_edge_that_runs_back_up_and_a_terminal_crate_below() {
         ]
     );
 }
+
+/// The Rust files of the workspace's crates, but for their tests (a file's `#[cfg(test)]`
+/// module, which comes last, is cut off).
+fn sources() -> Vec<(std::path::PathBuf, String)> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut stack: Vec<_> = ["src", "crates", "python/src"].map(|d| root.join(d)).into();
+    let mut found = Vec::new();
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if path.is_dir() && name != "tests" && name != "target" {
+                stack.push(path);
+            } else if name.ends_with(".rs") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                let code = text.split("#[cfg(test)]").next().unwrap().to_string();
+                found.push((path, code));
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn figures_are_named_by_their_type_outside_the_table() {
+    let table = std::path::Path::new("crates/engine/src/figures.rs");
+    let mut found = Vec::new();
+    for (path, code) in sources() {
+        if path.ends_with(table) {
+            continue;
+        }
+        for f in stickslip::figures::FIGURES {
+            let literal = format!("\"{}\"", f.key);
+            for (n, line) in code.lines().enumerate() {
+                if line.contains(&literal) && !line.trim_start().starts_with("//") {
+                    found.push(format!("{}:{}: {}", path.display(), n + 1, line.trim()));
+                }
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "figure keys as strings (name them by `Fig`):\n{}",
+        found.join("\n")
+    );
+}

@@ -307,7 +307,7 @@ fn a_warm_start_from_a_neighbour_reaches_the_same_steady_state() {
 fn almost_no_friction_is_refused() {
     let mut d = Design::table4();
     for mu in [1e-9, 1e-5, 9.99e-5] {
-        let err = d.set("friction_coefficient", mu).unwrap_err();
+        let err = d.set("friction_coefficient", mu).unwrap_err().to_string();
         assert!(err.contains("[0.0001, 1.5]"), "{err}");
     }
     let text = "[robot]\nfriction_coefficient = 1e-9\n";

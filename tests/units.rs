@@ -113,7 +113,8 @@ fn a_unit_of_another_quantity_is_refused_naming_the_units_taken() {
         let text = format!("1 {}", foreign_unit(p.quantity));
         let e = Design::table4()
             .apply_assignment(&format!("{}={text}", p.key))
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(p.key), "{e}");
         assert!(e.contains(&p.quantity.units_text()), "{e}");
         let toml = format!("[{}]\n{} = \"{text}\"\n", p.section, p.key);

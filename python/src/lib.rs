@@ -12,7 +12,7 @@ use stickslip_engine::dynamics::Start;
 use stickslip_engine::figures::Fig;
 use stickslip_engine::figures::FIGURES;
 use stickslip_engine::metrics::{evaluate as evaluate_one, EvalError, Evaluation};
-use stickslip_engine::model::{preset as presets, spec, Design, GivenKeys, Named, PARAMS};
+use stickslip_engine::model::{preset as presets, Design, GivenKeys, Named, PARAMS};
 
 fn value_error(message: impl Into<String>) -> PyErr {
     PyValueError::new_err(message.into())
@@ -20,8 +20,7 @@ fn value_error(message: impl Into<String>) -> PyErr {
 
 /// One value of a design dict: a number (SI) or a string with a unit of the key.
 fn value_of(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
-    let s =
-        spec(key).ok_or_else(|| value_error(stickslip_engine::model::unknown_key_message(key)))?;
+    let s = stickslip_engine::model::spec_or_error(key).map_err(|e| value_error(e.to_string()))?;
     if let Ok(text) = v.cast::<PyString>() {
         return s.parse(&text.to_cow()?).map_err(value_error);
     }

@@ -5,8 +5,7 @@ use super::lock::{self, FolderLock};
 use super::{DesignArgs, InputError};
 use crate::files::write_atomic;
 use crate::optimize::{
-    EvaluatorFailed, Nsga2, Observer, ObserverError, Problem, RunError, Settings, Snapshot,
-    Stopped, Tracked, Until,
+    Nsga2, Observer, ObserverError, Problem, RunError, Settings, Snapshot, Stopped, Tracked, Until,
 };
 use crate::results::{self, Finished, HistoryRow};
 use anyhow::Context;
@@ -173,8 +172,7 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
     let engine = match Nsga2::try_new_unless(problem, settings, &stop) {
         // An evaluator command ended by the signal: the interruption is what is reported.
         Err(_) if stop() => return Ok(None),
-        Err(e) => Err(anyhow::anyhow!(EvaluatorFailed(e)))
-            .context("the initial population: nothing written")?,
+        Err(e) => Err(anyhow::anyhow!(e)).context("the initial population: nothing written")?,
         Ok(None) => return Ok(None),
         Ok(Some(engine)) => engine,
     };
@@ -408,7 +406,7 @@ fn stop_early(
 /// A number against its preset range ([`crate::model::PARAMS`]), as `--KEY` text.
 fn check_spec(key: &str, value: f64) -> Result<(), String> {
     let spec = crate::model::spec(key).ok_or_else(|| format!("no spec for `{key}`"))?;
-    spec.check(value)
+    Ok(spec.check(value)?)
 }
 
 /// Generations to run, against the preset range.

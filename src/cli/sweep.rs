@@ -127,7 +127,7 @@ fn defaults(kind: Kind, key: Option<&str>) -> Result<(String, DefaultRange, usiz
         Kind::Amplitude => ("amplitude".into(), Some((10.0, 160.0)), 31),
         Kind::Key => {
             let key = key.ok_or_else(|| InputError("sweep key needs --key NAME".into()))?;
-            let s = spec(key).ok_or_else(|| InputError(crate::model::unknown_key_message(key)))?;
+            let s = crate::model::spec_or_error(key).map_err(|e| InputError(e.to_string()))?;
             if !s.section.is_design() {
                 return Err(InputError(format!(
                     "--key {}: only [robot] and [drive] keys can be swept",
@@ -252,7 +252,7 @@ pub(super) fn whole_files(
 fn axes(args: &Args) -> Result<Vec<Axis>, InputError> {
     let (key, range, steps) = defaults(args.kind, args.key.as_deref())?;
     let read = |option: &str, text: &Option<String>| -> Result<Option<f64>, InputError> {
-        let s = spec(&key).ok_or_else(|| InputError(crate::model::unknown_key_message(&key)))?;
+        let s = crate::model::spec_or_error(&key).map_err(|e| InputError(e.to_string()))?;
         text.as_deref()
             .map(|t| {
                 s.parse(t)
@@ -286,7 +286,7 @@ fn axes(args: &Args) -> Result<Vec<Axis>, InputError> {
 
 /// A swept value must be allowed for its key, e.g. "--from nan: `phase` must be a finite number".
 fn check_value(option: &str, key: &str, value: f64) -> Result<(), InputError> {
-    let s = spec(key).ok_or_else(|| InputError(crate::model::unknown_key_message(key)))?;
+    let s = crate::model::spec_or_error(key).map_err(|e| InputError(e.to_string()))?;
     s.check(value)
         .map_err(|e| InputError(format!("{option}: `{}` {e}", s.key)))
 }

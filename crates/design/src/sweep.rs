@@ -12,7 +12,7 @@ use stickslip_engine::dynamics::{steady_guess, Start, State};
 use stickslip_engine::figures::Fig;
 use stickslip_engine::metrics::{evaluate_keeping_state, EvalError, Evaluation};
 use stickslip_engine::model::text::cut;
-use stickslip_engine::model::{spec, Design};
+use stickslip_engine::model::Design;
 
 /// One swept axis: a preset key and its values.
 #[derive(Clone, Debug, PartialEq)]
@@ -26,7 +26,7 @@ pub struct Axis {
 impl Axis {
     /// `steps` evenly spaced values from `from` to `to` inclusive, checked against the key.
     pub fn linear(key: &str, from: f64, to: f64, steps: usize) -> Result<Self, String> {
-        let s = spec(key).ok_or_else(|| stickslip_engine::model::unknown_key_message(key))?;
+        let s = stickslip_engine::model::spec_or_error(key)?;
         if !(from.is_finite() && to.is_finite()) {
             return Err(format!("the range of `{key}` must be finite"));
         }
@@ -55,7 +55,7 @@ impl Axis {
 
     /// Given values, checked against the key.
     pub fn list(key: &str, values: Vec<f64>) -> Result<Self, String> {
-        let s = spec(key).ok_or_else(|| stickslip_engine::model::unknown_key_message(key))?;
+        let s = stickslip_engine::model::spec_or_error(key)?;
         if values.is_empty() {
             return Err(format!("no values given for `{key}`"));
         }

@@ -11,6 +11,7 @@ use crate::dynamics::{
     system::{depends_only_on, idx, VERTICAL_TERMS},
     CancelFlag, Contact, Integrator, Observer, Segment, SimError, Start, State, System, Tangent,
 };
+use crate::figures::Fig;
 use crate::model::Design;
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
@@ -467,12 +468,12 @@ fn run_from(
 /// Passes an evaluation whose figures are finite and whose energy balance closes.
 pub fn accept(e: &Evaluation, energy_tolerance: f64) -> Result<Evaluation, EvalError> {
     let figures = [
-        ("mean_velocity", e.mean_velocity),
-        ("mean_power", e.mean_power),
-        ("input_power", e.input_power),
-        ("min_normal_force", e.min_normal_force),
-        ("stick_share_main", e.stick_share_main),
-        ("stick_share_aux", e.stick_share_aux),
+        (Fig::MeanVelocity.key(), e.mean_velocity),
+        (Fig::MeanPower.key(), e.mean_power),
+        (Fig::InputPower.key(), e.input_power),
+        (Fig::MinNormalForce.key(), e.min_normal_force),
+        (Fig::StickShareMain.key(), e.stick_share_main),
+        (Fig::StickShareAux.key(), e.stick_share_aux),
         ("energy.residual", e.energy.residual),
         ("energy.input", e.energy.input()),
         ("energy.damper", e.energy.damper),
@@ -518,12 +519,12 @@ pub fn check_answer(e: &Evaluation, design: &Design) -> Result<(), String> {
     let (residual, steady_residual) = e.energy.residuals();
     let follows = [
         (
-            "mean_power",
+            Fig::MeanPower.key(),
             e.mean_power,
             e.energy.friction() / e.window_seconds,
         ),
         (
-            "input_power",
+            Fig::InputPower.key(),
             e.input_power,
             e.energy.input() / e.window_seconds,
         ),
@@ -549,8 +550,8 @@ pub fn check_answer(e: &Evaluation, design: &Design) -> Result<(), String> {
 /// of time lie in [0, 1], a window has a length, and only a settled run is measured.
 fn check_ranges(e: &Evaluation) -> Result<(), String> {
     let at_least_zero = [
-        ("mean_power", e.mean_power),
-        ("input_power", e.input_power),
+        (Fig::MeanPower.key(), e.mean_power),
+        (Fig::InputPower.key(), e.input_power),
         ("energy.friction_main", e.energy.friction_main),
         ("energy.friction_aux", e.energy.friction_aux),
         ("energy.damper", e.energy.damper),
@@ -559,8 +560,8 @@ fn check_ranges(e: &Evaluation) -> Result<(), String> {
         return Err(format!("`{figure}` is {v}: it cannot be negative"));
     }
     let shares = [
-        ("stick_share_main", e.stick_share_main),
-        ("stick_share_aux", e.stick_share_aux),
+        (Fig::StickShareMain.key(), e.stick_share_main),
+        (Fig::StickShareAux.key(), e.stick_share_aux),
     ];
     if let Some((figure, v)) = shares.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
         return Err(format!("`{figure}` is {v}: a share of time lies in [0, 1]"));

@@ -58,7 +58,7 @@ impl Nsga2 {
             .rng_word_pos
             .parse()
             .map_err(|_| ResumeError::Damaged("bad random-stream position".into()))?;
-        cp.settings.check().map_err(ResumeError::Damaged)?;
+        (cp.settings.check()).map_err(|e| ResumeError::Damaged(e.to_string()))?;
         let expected = (cp.generation.checked_add(1))
             .and_then(|g| g.checked_mul(cp.settings.population as u64));
         if expected != Some(cp.evaluations) {

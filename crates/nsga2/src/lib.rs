@@ -24,6 +24,6 @@ pub mod run;
 pub mod sorting;
 
 pub use checkpoint::{Checkpoint, ResumeError};
-pub use nsga2::{front_hypervolume, Individual, Nsga2, Settings};
+pub use nsga2::{front_hypervolume, Individual, Nsga2, Settings, SettingsError};
 pub use problem::{Outcome, Plain, Problem, Report, Tracked};
 pub use run::{EvaluatorFailed, Observer, ObserverError, RunError, Snapshot, Stopped, Until};

@@ -2,7 +2,7 @@
 //! variation, evaluation, survival).
 
 use super::json_floats;
-use super::{hypervolume, operators, sorting, Outcome, Problem};
+use super::{hypervolume, operators, sorting, EvaluatorFailed, Outcome, Problem};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -23,6 +23,29 @@ pub struct Settings {
     pub mutation_eta: f64,
     /// Seed.
     pub seed: u64,
+}
+
+/// Settings the algorithm cannot run with.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SettingsError {
+    /// Fewer than two pairs to mate.
+    #[error("population {0} is below 4")]
+    TooSmall(usize),
+    /// Mating goes in pairs.
+    #[error("population {0} is odd")]
+    Odd(usize),
+    /// A probability outside [0, 1].
+    #[error("a mutation or crossover rate outside [0, 1]")]
+    Rate,
+    /// A distribution index that is not a finite positive number.
+    #[error("a distribution index that is not a finite positive number")]
+    Index,
+}
+
+impl From<SettingsError> for String {
+    fn from(e: SettingsError) -> String {
+        e.to_string()
+    }
 }
 
 /// Initial candidates evaluated between two looks at the stop flag of [`Nsga2::new_unless`].
@@ -46,21 +69,20 @@ impl Settings {
     /// and even, probabilities within [0, 1], finite positive distribution indices. A caller
     /// that reads settings from its own files checks its own ranges too (the command line: the
     /// preset's).
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), SettingsError> {
         let probability = |v: f64| (0.0..=1.0).contains(&v);
         let index = |v: f64| v.is_finite() && v > 0.0;
-        let problem = if self.population < 4 {
-            Some(format!("population {} is below 4", self.population))
+        if self.population < 4 {
+            Err(SettingsError::TooSmall(self.population))
         } else if !self.population.is_multiple_of(2) {
-            Some(format!("population {} is odd", self.population))
+            Err(SettingsError::Odd(self.population))
         } else if !probability(self.mutation_rate) || !probability(self.crossover_rate) {
-            Some("a mutation or crossover rate outside [0, 1]".into())
+            Err(SettingsError::Rate)
         } else if !index(self.crossover_eta) || !index(self.mutation_eta) {
-            Some("a distribution index that is not a finite positive number".into())
+            Err(SettingsError::Index)
         } else {
-            None
-        };
-        problem.map_or(Ok(()), Err)
+            Ok(())
+        }
     }
 
     /// What differs from `other`, one entry per field, e.g. `seed 3, not 5`.
@@ -149,8 +171,9 @@ impl Nsga2 {
         problem: Arc<dyn Problem>,
         settings: Settings,
         stop: &dyn Fn() -> bool,
-    ) -> Result<Option<Self>, String> {
-        let evaluator = |chunk: &[Vec<f64>]| problem.try_evaluate_batch(chunk);
+    ) -> Result<Option<Self>, EvaluatorFailed> {
+        let evaluator =
+            |chunk: &[Vec<f64>]| problem.try_evaluate_batch(chunk).map_err(EvaluatorFailed);
         Self::start(problem.clone(), settings, stop, &evaluator)
     }
 
@@ -233,9 +256,9 @@ impl Nsga2 {
     /// [`Nsga2::step`] through [`Problem::try_evaluate_batch`]. When the evaluation fails as
     /// a whole the engine is left as it was, random state included, so the generation can be
     /// run again (after a resume) and gives what it would have.
-    pub fn try_step(&mut self) -> Result<(), String> {
+    pub fn try_step(&mut self) -> Result<(), EvaluatorFailed> {
         let problem = self.problem.clone();
-        let evaluate = |xs: &[Vec<f64>]| problem.try_evaluate_batch(xs);
+        let evaluate = |xs: &[Vec<f64>]| problem.try_evaluate_batch(xs).map_err(EvaluatorFailed);
         let rng = self.rng.clone();
         self.advance(&evaluate).inspect_err(|_| self.rng = rng)
     }
@@ -243,7 +266,10 @@ impl Nsga2 {
     /// [`Nsga2::try_step`] in chunks of a few evaluations per thread, asking `cancel` between
     /// them: `Ok(false)` when it said stop, the engine then left as it was. The chunks change
     /// no result (every child is bred before any is evaluated).
-    pub(crate) fn try_step_unless(&mut self, cancel: &dyn Fn() -> bool) -> Result<bool, String> {
+    pub(crate) fn try_step_unless(
+        &mut self,
+        cancel: &dyn Fn() -> bool,
+    ) -> Result<bool, EvaluatorFailed> {
         let problem = self.problem.clone();
         let chunk = 8 * rayon::current_num_threads().max(1);
         let evaluate = |xs: &[Vec<f64>]| {
@@ -252,7 +278,8 @@ impl Nsga2 {
                 if cancel() {
                     return Err(None);
                 }
-                outcomes.extend(problem.try_evaluate_batch(part).map_err(Some)?);
+                let part = problem.try_evaluate_batch(part);
+                outcomes.extend(part.map_err(|e| Some(EvaluatorFailed(e)))?);
             }
             Ok(outcomes)
         };

@@ -177,7 +177,7 @@ impl Nsga2 {
                 Some(cancel) => self.try_step_unless(cancel),
                 None => self.try_step().map(|()| true),
             };
-            if !stepped.map_err(EvaluatorFailed)? {
+            if !stepped? {
                 return Ok(Stopped::Interrupted);
             }
             if observers.is_empty() {

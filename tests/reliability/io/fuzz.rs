@@ -234,7 +234,7 @@ fn presets_and_assignments_in_process() {
         sets.inputs(1);
         // As the command line does: every assignment, then the relations between keys.
         match sets.guarded(&a, || {
-            d.apply_assignment(&a).and_then(|()| d.check_consistency())
+            (d.apply_assignment(&a).map_err(String::from)).and_then(|()| d.check_consistency())
         }) {
             Some(Ok(())) => {
                 sets.accepted(1);

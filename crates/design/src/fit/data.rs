@@ -210,12 +210,12 @@ fn parse_row(
         let bad = |m: &str| at(row, line, &c.header, m);
         let v = quantity_of(c.role)
             .parse(cell, c.unit)
-            .map_err(|e| bad(&e))?;
+            .map_err(|e| bad(&e.to_string()))?;
         if !v.is_finite() {
             return Err(bad(&format!("`{}` is not a finite number", cut(cell))));
         }
         match c.role {
-            Role::Input(p) => p.set(&mut design, v).map_err(|e| bad(&e))?,
+            Role::Input(p) => p.set(&mut design, v).map_err(|e| bad(&e.to_string()))?,
             Role::Sd(_) if v <= 0.0 => {
                 return Err(bad(&format!(
                     "a standard deviation must be above 0, got `{}`",

@@ -17,7 +17,7 @@ pub use data::Dataset;
 pub use solve::{Free, Settings, Solution};
 pub use stats::Statistics;
 use stickslip_engine::model::text::cut;
-use stickslip_engine::model::{spec, unknown_key_message, Design};
+use stickslip_engine::model::{spec, spec_or_error, Design};
 
 /// A finished fit.
 #[derive(Clone, Debug)]
@@ -97,7 +97,7 @@ pub fn free_parameters(
     let mut free: Vec<Free> = Vec::new();
     for key in keys {
         let bad = |m: String| format!("--free {}: {m}", cut(key));
-        let p = spec(key.trim()).ok_or_else(|| bad(unknown_key_message(key.trim())))?;
+        let p = spec_or_error(key.trim()).map_err(|e| bad(e.to_string()))?;
         data::fittable(p).map_err(bad)?;
         if data.inputs.contains(&p) {
             return Err(bad(format!(

@@ -11,7 +11,7 @@ use crate::robust::Uncertainty;
 use std::f64::consts::PI;
 use stickslip_engine::figures::{figure_or_error, Fig, Figure};
 use stickslip_engine::model::text::{cut, short_number};
-use stickslip_engine::model::{spec, unknown_key_message, Design, OptimizerSettings, ParamSpec};
+use stickslip_engine::model::{spec, spec_or_error, Design, OptimizerSettings, ParamSpec};
 use stickslip_nsga2::Settings;
 
 pub use problem::{Formulation, StudyProblem};
@@ -39,7 +39,7 @@ impl Variable {
     /// A variable after checking that the key is a robot or drive key and that `lo < hi` lie in
     /// its range.
     pub fn new(key: &str, lo: f64, hi: f64) -> Result<Self, String> {
-        let spec = spec(key).ok_or_else(|| unknown_key_message(key))?;
+        let spec = spec_or_error(key)?;
         if !spec.section.is_design() {
             return Err(format!(
                 "`{}` is a [{}] key; a study varies [robot] and [drive] keys",
@@ -67,7 +67,7 @@ impl Variable {
         let (key, range) = text.split_once('=').ok_or_else(bad)?;
         let (lo, hi) = range.split_once("..").ok_or_else(bad)?;
         let key = key.trim();
-        let spec = spec(key).ok_or_else(|| unknown_key_message(key))?;
+        let spec = spec_or_error(key)?;
         Variable::new(key, spec.parse(lo)?, spec.parse(hi)?)
     }
 }
@@ -593,7 +593,7 @@ pub fn check_settings(settings: &Settings) -> Result<(), String> {
         let spec = spec(key).ok_or_else(|| format!("no spec for `{key}`"))?;
         spec.check(value).map_err(|e| format!("{key}: {e}"))?;
     }
-    settings.check()
+    Ok(settings.check()?)
 }
 
 #[cfg(test)]

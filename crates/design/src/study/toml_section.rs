@@ -14,7 +14,7 @@
 use super::{Constraint, Objective, Study, Variable};
 use stickslip_engine::model::preset::{line_of, number_of, PresetError};
 use stickslip_engine::model::text::cut;
-use stickslip_engine::model::{spec, unknown_key_message, Design};
+use stickslip_engine::model::{spec_or_error, Design};
 use toml::de::{DeTable, DeValue};
 
 type Spanned<'a> = toml::Spanned<DeValue<'a>>;
@@ -85,7 +85,7 @@ fn variables(v: &DeValue<'_>) -> Result<Vec<Variable>, String> {
     let mut out = Vec::new();
     for (key, bounds) in table {
         let key = key.get_ref().as_ref();
-        let spec = spec(key).ok_or_else(|| unknown_key_message(key))?;
+        let spec = spec_or_error(key)?;
         let pair = bounds
             .get_ref()
             .as_array()

@@ -6,18 +6,17 @@
 //! explorer all read and write values through [`Design::get`] / [`Design::set`], so a key means
 //! the same thing everywhere and is validated in one place.
 
+pub mod error;
 pub mod params;
 pub mod preset;
 pub mod text;
 pub mod units;
 
-pub use params::{
-    keys_of, spec, unknown_key_message, GivenKeys, ParamSpec, Section, ValueKind, PARAMS,
-};
+pub use error::{KeyError, UnitError, ValueError};
+pub use params::{keys_of, spec, spec_or_error, GivenKeys, ParamSpec, Section, ValueKind, PARAMS};
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
-use text::cut;
 
 /// The robot's bodies, actuators and contacts (preset section `[robot]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -192,10 +191,8 @@ impl Design {
     }
 
     /// Sets a key after checking its range; the error names the key and the allowed range.
-    pub fn set(&mut self, key: &str, value: f64) -> Result<(), String> {
-        spec(key)
-            .ok_or_else(|| unknown_key_message(key))?
-            .set(self, value)
+    pub fn set(&mut self, key: &str, value: f64) -> Result<(), KeyError> {
+        spec_or_error(key)?.set(self, value)
     }
 
     /// Checks relations between keys that no single range can express.
@@ -213,7 +210,7 @@ impl Design {
     /// Parses `KEY=VALUE` (as given to `--set`, the value with or without a unit of its key:
     /// `frequency=9.3kHz`, `phase=0.35pi`) and applies it. The key is checked before the value,
     /// so a mistyped key is named as such rather than blamed on its value.
-    pub fn apply_assignment(&mut self, assignment: &str) -> Result<(), String> {
+    pub fn apply_assignment(&mut self, assignment: &str) -> Result<(), KeyError> {
         self.apply_assignment_once(assignment, &mut GivenKeys::default())
     }
 
@@ -223,10 +220,10 @@ impl Design {
         &mut self,
         assignment: &str,
         given: &mut GivenKeys,
-    ) -> Result<(), String> {
-        let (key, value) = assignment
-            .split_once('=')
-            .ok_or_else(|| format!("`{}` is not KEY=VALUE", cut(assignment)))?;
+    ) -> Result<(), KeyError> {
+        let (key, value) = (assignment.split_once('=')).ok_or_else(|| KeyError::NotAssignment {
+            text: assignment.to_string(),
+        })?;
         let spec = given.add(key.trim())?;
         let number = spec.parse(value)?;
         spec.set(self, number)
@@ -312,14 +309,22 @@ mod tests {
     #[test]
     fn out_of_range_names_key_and_range() {
         let mut d = Design::table4();
-        let e = d.set("main_mass", -1.0).unwrap_err();
+        let e = d.set("main_mass", -1.0).unwrap_err().to_string();
         assert!(
             e.contains("main_mass") && e.contains("[0.01, 0.2] kg"),
             "{e}"
         );
         assert!(d.set("friction_coefficient", f64::NAN).is_err());
-        assert!(d.set("nonsense", 1.0).unwrap_err().contains("unknown key"));
-        assert!(d.set("window_periods", 2.5).unwrap_err().contains("whole"));
+        assert!(d
+            .set("nonsense", 1.0)
+            .unwrap_err()
+            .to_string()
+            .contains("unknown key"));
+        assert!(d
+            .set("window_periods", 2.5)
+            .unwrap_err()
+            .to_string()
+            .contains("whole"));
     }
 
     #[test]

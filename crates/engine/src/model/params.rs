@@ -2,7 +2,8 @@
 //! label and accessor is derived (presets, `--set`, `evaluate`'s JSON, sweeps, the explorer's
 //! fields, the reports).
 
-use super::text::{cut, short_number};
+use super::error::{KeyError, ValueError};
+use super::text::short_number;
 use super::units::{Quantity, Unit};
 use super::Design;
 
@@ -240,19 +241,24 @@ impl ParamSpec {
     }
 
     /// Sets the value after checking it; the error names the key and the allowed range.
-    pub fn set(&self, design: &mut Design, value: f64) -> Result<(), String> {
-        self.check(value)
-            .map_err(|e| format!("`{}` {e}", self.key))?;
+    pub fn set(&self, design: &mut Design, value: f64) -> Result<(), KeyError> {
+        self.check(value).map_err(|error| KeyError::Value {
+            key: self.key,
+            error,
+        })?;
         (self.write)(design, value);
         Ok(())
     }
 
     /// Reads a value as typed (`9.306 kHz`, `0.35pi`, `1e4`): a bare number is SI. The error
     /// names the key, the text and, for a wrong unit, the units the key takes.
-    pub fn parse(&self, text: &str) -> Result<f64, String> {
-        self.quantity
+    pub fn parse(&self, text: &str) -> Result<f64, KeyError> {
+        (self.quantity)
             .parse(text, Quantity::Number.display())
-            .map_err(|e| format!("`{}`: {e}", self.key))
+            .map_err(|error| KeyError::Parse {
+                key: self.key,
+                error,
+            })
     }
 
     /// A value as a file or an input line gives it (TOML, JSON): a number is SI, a string may
@@ -266,7 +272,7 @@ impl ParamSpec {
     ) -> Result<f64, String> {
         match (number, text) {
             (Some(n), _) => Ok(n),
-            (None, Some(text)) => self.parse(text),
+            (None, Some(text)) => Ok(self.parse(text)?),
             (None, None) => Err(neither()),
         }
     }
@@ -305,12 +311,11 @@ impl ParamSpec {
 
     /// Checks a value against the range and kind. The error says why, without the location, and
     /// reads on after the key: "`phase` must be a finite number, allowed …".
-    pub fn check(&self, value: f64) -> Result<(), String> {
+    pub fn check(&self, value: f64) -> Result<(), ValueError> {
         if !value.is_finite() {
-            return Err(format!(
-                "must be a finite number, allowed {}",
-                self.range_text()
-            ));
+            return Err(ValueError::NotFinite {
+                range: self.range_text(),
+            });
         }
         let below = if self.min_inclusive {
             value < self.min
@@ -318,20 +323,25 @@ impl ParamSpec {
             value <= self.min
         };
         if below || value > self.max {
-            return Err(format!(
-                "must lie in {}, got {}",
-                self.range_text(),
-                short_number(value)
-            ));
+            return Err(ValueError::OutOfRange {
+                range: self.range_text(),
+                value: short_number(value),
+            });
         }
         if self.kind.is_whole() && value.fract() != 0.0 {
-            return Err(format!(
-                "must be a whole number, got {}",
-                short_number(value)
-            ));
+            return Err(ValueError::NotWhole {
+                value: short_number(value),
+            });
         }
         Ok(())
     }
+}
+
+/// [`spec`], or the error that says the key is unknown.
+pub fn spec_or_error(key: &str) -> Result<&'static ParamSpec, KeyError> {
+    spec(key).ok_or_else(|| KeyError::Unknown {
+        name: key.to_string(),
+    })
 }
 
 /// Looks up a key, with or without its section (`main_mass` or `robot.main_mass`).
@@ -357,17 +367,12 @@ pub struct GivenKeys {
 impl GivenKeys {
     /// Notes that `name` gave the key of `spec`; the error names both names when the key was
     /// given before.
-    pub fn note(&mut self, spec: &'static ParamSpec, name: &str) -> Result<(), String> {
+    pub fn note(&mut self, spec: &'static ParamSpec, name: &str) -> Result<(), KeyError> {
         if let Some((_, first)) = self.given.iter().find(|(k, _)| *k == spec.key) {
-            return Err(if first == name {
-                format!("key `{}` is given twice", cut(name))
-            } else {
-                format!(
-                    "key `{}` is given twice, as `{}` and as `{}`",
-                    spec.key,
-                    cut(first),
-                    cut(name)
-                )
+            return Err(KeyError::Twice {
+                key: spec.key,
+                first: first.clone(),
+                second: name.to_string(),
             });
         }
         self.given.push((spec.key, name.to_string()));
@@ -376,8 +381,8 @@ impl GivenKeys {
 
     /// The key `name` names (with or without its section), noted; an unknown key or one given
     /// before is an error.
-    pub fn add(&mut self, name: &str) -> Result<&'static ParamSpec, String> {
-        let spec = spec(name).ok_or_else(|| unknown_key_message(name))?;
+    pub fn add(&mut self, name: &str) -> Result<&'static ParamSpec, KeyError> {
+        let spec = spec_or_error(name)?;
         self.note(spec, name)?;
         Ok(spec)
     }
@@ -390,10 +395,4 @@ pub fn keys_of(section: Section) -> Vec<&'static str> {
         .filter(|p| p.section == section)
         .map(|p| p.key)
         .collect()
-}
-
-/// The message for a key that is not in [`PARAMS`].
-pub fn unknown_key_message(key: &str) -> String {
-    let all: Vec<&str> = PARAMS.iter().map(|p| p.key).collect();
-    format!("unknown key `{}`; known keys: {}", cut(key), all.join(", "))
 }

@@ -6,7 +6,7 @@
 //! except in the explorer, where it is in the field's display unit. A unit of another quantity
 //! is refused, naming the units the key takes.
 
-use super::text::cut;
+use super::error::UnitError;
 use std::f64::consts::PI;
 
 /// What a value measures; each quantity has an SI unit, a display unit and the units accepted.
@@ -242,7 +242,7 @@ impl Quantity {
 
     /// Reads `9.306 kHz`, `0.35pi`, `1e4`: a number, then optionally a unit of this quantity.
     /// A bare number is in `bare` (SI, or the display unit in the explorer); `pi` alone is π.
-    pub fn parse(self, text: &str, bare: Unit) -> Result<f64, String> {
+    pub fn parse(self, text: &str, bare: Unit) -> Result<f64, UnitError> {
         let t = text.trim();
         let (number, symbol) = split_number(t);
         let symbol = symbol.trim().trim_start_matches('*').trim();
@@ -250,20 +250,19 @@ impl Quantity {
             Some(v) => v,
             // `pi` alone is one π.
             None if t.len() == symbol.len() && self == Quantity::Angle && is_pi(symbol) => 1.0,
-            None => return Err(format!("`{}` is not a number", cut(t))),
+            None => return Err(UnitError::NotANumber { text: t.into() }),
         };
         if symbol.is_empty() {
             return Ok(bare.to_si(value));
         }
         match self.units().iter().find(|u| u.symbol == symbol) {
             Some(u) => Ok(u.to_si(value)),
-            None => Err(format!(
-                "`{}`: `{}` is not a unit of {}; it takes {}",
-                cut(t),
-                cut(symbol),
-                self.name(),
-                self.units_text()
-            )),
+            None => Err(UnitError::NotAUnit {
+                text: t.into(),
+                symbol: symbol.into(),
+                quantity: self.name(),
+                units: self.units_text(),
+            }),
         }
     }
 }
@@ -271,15 +270,14 @@ impl Quantity {
 impl Quantity {
     /// Like [`Quantity::parse`], for values whose bare number would be ambiguous: the unit is
     /// required (`0.05mm/s`, not `0.05`).
-    pub fn parse_with_unit(self, text: &str) -> Result<f64, String> {
+    pub fn parse_with_unit(self, text: &str) -> Result<f64, UnitError> {
         let (_, symbol) = split_number(text.trim());
         if symbol.trim().is_empty() {
-            return Err(format!(
-                "`{}`: give the {} with a unit: {}",
-                cut(text.trim()),
-                self.name(),
-                self.units_text()
-            ));
+            return Err(UnitError::UnitRequired {
+                text: text.trim().into(),
+                quantity: self.name(),
+                units: self.units_text(),
+            });
         }
         self.parse(text, unit("", 1.0))
     }
@@ -348,18 +346,21 @@ mod tests {
 
     #[test]
     fn wrong_units_and_text_are_refused_with_the_text_typed() {
-        let e = Quantity::Frequency.parse("9 kg", SI).unwrap_err();
+        let e = Quantity::Frequency
+            .parse("9 kg", SI)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("`9 kg`") && e.contains("Hz, kHz, MHz"), "{e}");
-        let e = Quantity::Mass.parse("abc", SI).unwrap_err();
+        let e = Quantity::Mass.parse("abc", SI).unwrap_err().to_string();
         assert!(e.contains("`abc` is not a number"), "{e}");
-        let e = Quantity::Number.parse("0.5 N", SI).unwrap_err();
+        let e = Quantity::Number.parse("0.5 N", SI).unwrap_err().to_string();
         assert!(e.contains("pure number"), "{e}");
         assert!(Quantity::Frequency.parse("", SI).is_err());
         assert!(Quantity::Mass.parse("pi", SI).is_err());
-        let e = Quantity::Angle.parse("=1", SI).unwrap_err();
+        let e = Quantity::Angle.parse("=1", SI).unwrap_err().to_string();
         assert!(e.contains("`=1` is not a number"), "{e}");
         for malformed in ["1e", "1.2.3", "--1", "1e5e", "e"] {
-            let e = Quantity::Mass.parse(malformed, SI).unwrap_err();
+            let e = Quantity::Mass.parse(malformed, SI).unwrap_err().to_string();
             assert!(e.contains("is not a number"), "{malformed}: {e}");
         }
     }

@@ -1016,7 +1016,8 @@ impl App {
         let f = &FIELDS[self.field];
         let checked = f.parse_text(text).and_then(|value| {
             let mut candidate = self.design;
-            candidate.set(f.key, value).map(|()| (candidate, value))
+            candidate.set(f.key, value)?;
+            Ok((candidate, value))
         });
         match checked {
             Ok((candidate, value)) => {

@@ -91,8 +91,26 @@ pub fn map_key(k: KeyEvent) -> Option<Key> {
     })
 }
 
+/// Why the explorer could not run or draw: the terminal refused (its backend's error, or an
+/// input/output error setting it up).
+#[derive(Debug, thiserror::Error)]
+pub enum TerminalError {
+    /// Setting up or restoring the terminal, or reading the working folder.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// Drawing or flushing through the backend.
+    #[error("the terminal: {0}")]
+    Backend(Box<dyn std::error::Error + Send + Sync>),
+}
+
+impl TerminalError {
+    fn backend(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        TerminalError::Backend(Box::new(e))
+    }
+}
+
 /// Runs the explorer in the terminal until the user quits.
-pub fn run(design: Design, source: &str, options: Options) -> anyhow::Result<()> {
+pub fn run(design: Design, source: &str, options: Options) -> Result<(), TerminalError> {
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
         restore_terminal();
@@ -208,7 +226,7 @@ pub fn run_loop<B: Backend>(
     workers: &Workers,
     messages: &Receiver<Msg>,
     theme: &Theme,
-) -> anyhow::Result<(App, LoopStats)>
+) -> Result<(App, LoopStats), TerminalError>
 where
     B::Error: Send + Sync + 'static,
 {
@@ -217,7 +235,7 @@ where
     let mut last_draw = Instant::now() - FRAME_INTERVAL;
     loop {
         if dirty && (urgent || last_draw.elapsed() >= FRAME_INTERVAL) {
-            term.draw(|f| render::draw(f, &app, theme))?;
+            (term.draw(|f| render::draw(f, &app, theme))).map_err(TerminalError::backend)?;
             stats.frames += 1;
             (dirty, urgent) = (false, false);
             last_draw = Instant::now();
@@ -250,6 +268,6 @@ where
             break;
         }
     }
-    term.backend_mut().flush()?;
+    term.backend_mut().flush().map_err(TerminalError::backend)?;
     Ok((app, stats))
 }
