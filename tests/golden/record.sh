@@ -11,6 +11,7 @@ set -euo pipefail
 out=${1:?usage: record.sh OUT}
 bin=${STICKSLIP_BIN:-stickslip}
 here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
 mkdir -p "$out"
 cd "$out"
 
@@ -20,7 +21,7 @@ cd "$out"
 # The three optimiser formulations, small enough to run in seconds.
 "$bin" optimize --population 40 --generations 12 --seed 7 --out default >/dev/null
 "$bin" optimize --formulation paper --population 40 --generations 12 --seed 7 --out paper >/dev/null
-"$bin" optimize --robust --uncertainty "$here/../../presets/uncertainty.toml" \
+"$bin" optimize --robust --uncertainty "$root/presets/uncertainty.toml" \
     --population 24 --generations 6 --seed 7 --out robust >/dev/null
 
 # The paper's two sweep sets (CSV and SVG), coarse.
@@ -28,13 +29,14 @@ cd "$out"
 "$bin" sweep phase --steps 24 --out phase >/dev/null
 
 # The calibration example of docs/fit.md.
-"$bin" fit --data "$here/../../docs/fit-example.csv" --free friction_coefficient,damping --json >fit.json
+"$bin" fit --data "$root/docs/fit-example.csv" --free friction_coefficient,damping --json >fit.json
 
 # What varies between runs of the same program: wall time and the version line.
-# The provenance's command line names the binary by its path, which is where it was built.
+# The provenance's command line names the binary and the input files by their paths, which
+# are where the program was built and the repository was cloned.
 for f in */summary.json */provenance.json fit.json; do
     [ -f "$f" ] || continue
     sed -E -i 's/"(seconds|version)": ?[^,}]*/"\1":"-"/g' "$f"
-    sed -i "s|\"$bin\"|\"stickslip\"|g" "$f"
+    sed -i "s|\"$bin\"|\"stickslip\"|g; s|$root/|REPO/|g" "$f"
 done
 rm -f */checkpoint.json */.stickslip.lock
