@@ -50,7 +50,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let written = write_outputs(&args.out, whole_files(&axes, &rows, size, banded)?)?;
     let extra = [("merged", Value::from(args.parts.len()))];
     crate::provenance::write(&args.out, &crate::provenance::record(None, &design, &extra))?;
-    report(&rows, started.elapsed().as_secs_f64(), &written)
+    report(&rows, started.elapsed().as_secs_f64(), &written, false)
 }
 
 /// Reads a part's shard.json and sweep.csv; the error names the file.

@@ -10,6 +10,7 @@ mod merge;
 mod optimize;
 mod plan;
 mod process_group;
+mod quantity;
 mod shell;
 mod simulate;
 mod sweep;
@@ -129,6 +130,12 @@ impl DesignArgs {
         let name = self.source_name();
         let text = match self.preset.as_deref() {
             Some(path) if is_stdio(path) => stdin_text(),
+            // A built-in name (`--preset table1`) where no file of that name is.
+            Some(path) if !path.exists() && built_in_name(path).is_some() => {
+                Ok(built_in_name(path)
+                    .and_then(built_in_preset)
+                    .unwrap_or_default())
+            }
             Some(path) => preset::read_text(path),
             None => Ok(preset::BUILTIN_TABLE4.to_string()),
         }
@@ -150,9 +157,18 @@ impl DesignArgs {
         match self.preset.as_deref() {
             None => "built-in Table 4".to_string(),
             Some(path) if is_stdio(path) => STDIN_NAME.to_string(),
+            Some(path) if !path.exists() && built_in_name(path).is_some() => {
+                format!("built-in {}", path.display())
+            }
             Some(path) => path.display().to_string(),
         }
     }
+}
+
+/// The name of a built-in design that `path` spells, if it does.
+fn built_in_name(path: &Path) -> Option<&str> {
+    let name = path.to_str()?;
+    BUILT_IN.iter().any(|(n, _, _)| *n == name).then_some(name)
 }
 
 /// The text of a preset on standard input (`--preset -`, at most
@@ -294,23 +310,41 @@ fn is_closed_pipe(e: &anyhow::Error) -> bool {
         .is_some_and(|StdoutError(io)| io.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
+/// The paper's designs by name, with the title their preset carries.
+const BUILT_IN: [(&str, crate::model::Named, &str); 3] = [
+    (
+        "table1",
+        crate::model::Named::Table1,
+        "Table 1: the paper's initial design",
+    ),
+    (
+        "table4",
+        crate::model::Named::Table4,
+        "Table 4: the paper's optimised design (built-in default)",
+    ),
+    (
+        "prototype",
+        crate::model::Named::Prototype,
+        "Section 6: the fabricated prototype",
+    ),
+];
+
+/// The preset text of a built-in design by name.
+fn built_in_preset(name: &str) -> Option<String> {
+    let (_, which, title) = BUILT_IN.iter().find(|(n, _, _)| *n == name)?;
+    Some(preset::to_toml(&Design::named(*which), title))
+}
+
 fn print_preset(name: &str) -> anyhow::Result<ExitCode> {
-    use crate::model::Named;
-    let (which, title) = match name {
-        "table1" => (Named::Table1, "Table 1: the paper's initial design"),
-        "table4" => (
-            Named::Table4,
-            "Table 4: the paper's optimised design (built-in default)",
-        ),
-        "prototype" => (Named::Prototype, "Section 6: the fabricated prototype"),
-        other => {
-            return Err(InputError(format!(
-                "unknown preset `{}`; known: table1, table4, prototype",
-                cut(other)
-            ))
-            .into())
-        }
+    let Some(text) = built_in_preset(name) else {
+        let known: Vec<&str> = BUILT_IN.iter().map(|(n, _, _)| *n).collect();
+        let message = format!(
+            "unknown preset `{}`; known: {}",
+            cut(name),
+            known.join(", ")
+        );
+        return Err(InputError(message).into());
     };
-    write_stdout(&preset::to_toml(&Design::named(which), title))?;
+    write_stdout(&text)?;
     Ok(ExitCode::SUCCESS)
 }

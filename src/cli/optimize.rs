@@ -84,7 +84,7 @@ pub struct StudyArgs {
     objective: Vec<String>,
     /// A constraint: `'min_normal_force>=0.1N'`, `'mean_power<=88uW'`,
     /// `'separation_probability<=0.01'` (repeatable).
-    #[arg(long, value_name = "FIGURE>=NUMBER", allow_hyphen_values = true)]
+    #[arg(long, value_name = "LIMIT", allow_hyphen_values = true)]
     constraint: Vec<String>,
     /// How the one design is chosen from the front: `max:FIGURE` or `min:FIGURE` (default:
     /// the largest v̄/P̄).
@@ -280,28 +280,93 @@ impl Observer for Recorder<'_> {
     }
 }
 
-/// The observer that moves the progress bar: generation, evaluations per second, front size,
-/// hypervolume and the problem's tracked figure.
+/// The observer that shows a run's progress: on a terminal a bar with the generation, the
+/// rate, the front, the hypervolume, the tracked figure and the time left; elsewhere (a log
+/// under nohup or a batch scheduler) the same as a line after the first generation, then at
+/// least every [`LOG_EVERY`], and at the end.
 struct Progress {
     bar: indicatif::ProgressBar,
+    /// Whether stderr is a terminal; else lines are logged.
+    terminal: bool,
     tracked: Option<Tracked>,
+    generations: u64,
+    /// When this session started, and its generation then.
+    start: (Instant, u64),
     /// When the last generation ended, and the evaluations by then.
     since: (Instant, u64),
+    /// When a line was last logged.
+    logged: Option<Instant>,
 }
+
+/// The longest a log of a run goes without a line.
+const LOG_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
 
 impl Progress {
     fn new(generations: u64, engine: &Nsga2) -> Self {
-        let bar = indicatif::ProgressBar::new(generations);
+        use std::io::IsTerminal;
+        let terminal = std::io::stderr().is_terminal();
+        let bar = if terminal {
+            indicatif::ProgressBar::new(generations)
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
         bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:30} gen {pos}/{len} {msg}")
+            indicatif::ProgressStyle::with_template("{bar:10} {pos}/{len} {msg}")
                 .expect("valid template"),
         );
         bar.set_position(engine.generation());
+        let now = (Instant::now(), engine.generation());
         Progress {
             bar,
+            terminal,
             tracked: engine.problem().report().tracked(),
-            since: (Instant::now(), engine.evaluations()),
+            generations,
+            start: now,
+            since: (now.0, engine.evaluations()),
+            logged: None,
         }
+    }
+
+    /// The time left at this session's pace, once a generation has run.
+    fn eta(&self, generation: u64) -> String {
+        let done = generation.saturating_sub(self.start.1);
+        if done == 0 {
+            return "-".into();
+        }
+        let per = self.start.0.elapsed().as_secs_f64() / done as f64;
+        let left = (per * self.generations.saturating_sub(generation) as f64).round() as u64;
+        match left {
+            0..60 => format!("{left}s"),
+            60..3600 => format!("{}m{:02}s", left / 60, left % 60),
+            _ => format!("{}h{:02}m", left / 3600, left / 60 % 60),
+        }
+    }
+
+    /// What the bar's message and a log line say, but the generation.
+    fn status(&self, s: &Snapshot, rate: f64) -> String {
+        let tracked = match (self.tracked, s.tracked) {
+            (Some(t), Some(v)) => format!("  {} {v:.4} {}", t.label, t.unit),
+            _ => String::new(),
+        };
+        format!(
+            "{rate:.0}/s  hv {:.5}{tracked}  ETA {}",
+            s.hypervolume,
+            self.eta(s.generation)
+        )
+    }
+
+    /// A log line when none was written for [`LOG_EVERY`], at the first generation and at the
+    /// last.
+    fn log(&mut self, s: &Snapshot, status: &str) {
+        let due = self.logged.is_none_or(|t| t.elapsed() >= LOG_EVERY);
+        if self.terminal || !(due || s.generation >= self.generations) {
+            return;
+        }
+        eprintln!(
+            "generation {}/{}  front {}  {status}",
+            s.generation, self.generations, s.front_size
+        );
+        self.logged = Some(Instant::now());
     }
 }
 
@@ -310,15 +375,10 @@ impl Observer for Progress {
         let (at, before) = self.since;
         let rate = (s.evaluations - before) as f64 / at.elapsed().as_secs_f64().max(1e-9);
         self.since = (Instant::now(), s.evaluations);
-        let tracked = match (self.tracked, s.tracked) {
-            (Some(t), Some(v)) => format!("  {} {v:.4} {}", t.label, t.unit),
-            _ => String::new(),
-        };
+        let status = self.status(s, rate);
         self.bar.set_position(s.generation);
-        self.bar.set_message(format!(
-            "{rate:.0} evals/s  front {}  hv {:.5}{tracked}",
-            s.front_size, s.hypervolume
-        ));
+        self.bar.set_message(status.clone());
+        self.log(s, &status);
         Ok(())
     }
 }

@@ -1,9 +1,11 @@
 //! `stickslip plan --velocity V`: the least-power drive that reaches a wanted velocity.
 
+use super::quantity::{quantity, Si};
 use super::{write_stdout, DesignArgs, InputError};
 use crate::figures::Fig;
 use crate::model::text::{cut, short_number};
-use crate::plan::{parse_velocity, plan, Drive, Limits, Plan};
+use crate::model::units::Quantity;
+use crate::plan::{check_velocity, plan, Drive, Limits, Plan};
 use serde_json::json;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -11,14 +13,15 @@ use std::time::Instant;
 /// Options of `plan`.
 #[derive(clap::Args, Clone, Debug)]
 pub struct Args {
-    /// Wanted mean velocity with a unit (negative to go backward): 0.05mm/s, -50um/s, 5e-5m/s.
-    #[arg(long, allow_hyphen_values = true)]
-    velocity: String,
+    /// Wanted mean velocity, units allowed (negative to go backward): 0.05mm/s, -50um/s;
+    /// a bare number is m/s.
+    #[arg(long, value_name = "VELOCITY", value_parser = quantity(Quantity::Velocity), allow_hyphen_values = true)]
+    velocity: Si,
     #[command(flatten)]
     design: DesignArgs,
-    /// Largest amplitude the planner may use (V).
-    #[arg(long, default_value_t = 160.0, allow_hyphen_values = true)]
-    max_amplitude: f64,
+    /// Largest amplitude the planner may use, units allowed (a bare number is volts).
+    #[arg(long, value_name = "VOLTAGE", default_value = "160", value_parser = quantity(Quantity::Voltage), allow_hyphen_values = true)]
+    max_amplitude: Si,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -40,19 +43,19 @@ fn drive_json(d: &Drive) -> serde_json::Value {
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let design = args.design.design()?;
-    let target = parse_velocity(&args.velocity)
+    let target = check_velocity(args.velocity.0)
         .map_err(|e| InputError(format!("--velocity {}", cut_quoted(&e))))?;
     // The amplitude's own range (the verified region), and more than nothing.
-    super::check_option("max-amplitude", "amplitude", Some(args.max_amplitude))?;
-    if args.max_amplitude <= 0.0 {
+    super::check_option("max-amplitude", "amplitude", Some(args.max_amplitude.0))?;
+    if args.max_amplitude.0 <= 0.0 {
         return Err(InputError(format!(
             "--max-amplitude {}: must be above 0 V",
-            short_number(args.max_amplitude)
+            short_number(args.max_amplitude.0)
         ))
         .into());
     }
     let limits = Limits {
-        max_amplitude: args.max_amplitude,
+        max_amplitude: args.max_amplitude.0,
         warm: !args.cold,
         ..Limits::default()
     };
@@ -84,10 +87,10 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
             }
             match fastest {
                 Some(d) => eprintln!(
-                    "error: {} mm/s is out of reach without separation at up to {} V; the fastest {direction} drive found reaches {:.6} mm/s (V {:.2} V, f {:.0} Hz, phi {:.3}pi)",
-                    short_number(target * 1e3), short_number(args.max_amplitude), d.evaluation.mean_velocity * 1e3, d.amplitude, d.frequency, d.phase / std::f64::consts::PI
+                    "error: {} mm/s is out of reach without separation at up to {} V; the fastest {direction} drive found reaches {:.6} mm/s ({})",
+                    short_number(target * 1e3), short_number(args.max_amplitude.0), d.evaluation.mean_velocity * 1e3, drive_text(&d)
                 ),
-                None => eprintln!("error: no drive up to {} V moves this robot {direction} without separation", short_number(args.max_amplitude)),
+                None => eprintln!("error: no drive up to {} V moves this robot {direction} without separation", short_number(args.max_amplitude.0)),
             }
             Ok(ExitCode::from(1))
         }
@@ -121,19 +124,27 @@ fn base_options(args: &super::DesignArgs) -> String {
     out
 }
 
+/// A drive as every design line shows it: each key by its label, in its display unit
+/// (`V 25.3431 V, f 20 kHz, phi 0.370378 pi rad`).
+fn drive_text(d: &Drive) -> String {
+    let show = |key: &str, v: f64| {
+        let spec = crate::model::spec(key).expect("drive keys are keys");
+        format!("{} {}", spec.label, spec.show(v))
+    };
+    [
+        show("amplitude", d.amplitude),
+        show("frequency", d.frequency),
+        show("phase", d.phase),
+    ]
+    .join(", ")
+}
+
 /// The text answer for a reached velocity.
 fn reached_text(d: &Drive, target: f64, direction: &str, seconds: f64, base: &str) -> String {
     let e = &d.evaluation;
-    let pi = std::f64::consts::PI;
     [
         format!("target velocity     {:.6} mm/s ({direction})", target * 1e3),
-        format!(
-            "drive               V {:.3} V, f {:.1} Hz, phi {:.4}pi ({:.4} rad)",
-            d.amplitude,
-            d.frequency,
-            d.phase / pi,
-            d.phase
-        ),
+        format!("drive               {}", drive_text(d)),
         format!(
             "reaches             {:.6} mm/s with {:.6} mW of friction power",
             e.mean_velocity * 1e3,

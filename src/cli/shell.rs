@@ -76,8 +76,14 @@ pub fn man(subcommand: Option<&str>, mut cmd: clap::Command) -> anyhow::Result<E
     };
     let mut roff = Vec::new();
     clap_mangen::Man::new(page).render(&mut roff)?;
-    write_stdout(&String::from_utf8_lossy(&roff))?;
+    write_stdout(&roff_accents(&String::from_utf8_lossy(&roff)))?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Combining accents as roff escapes: groff reads a bare U+0304 as bytes of another encoding
+/// and `man` drops it, so v̄ would print as `v`; `\[u0304]` keeps the macron.
+fn roff_accents(roff: &str) -> String {
+    roff.replace('\u{0304}', "\\[u0304]")
 }
 
 fn unknown_subcommand(name: &str, cmd: &clap::Command) -> InputError {
@@ -97,6 +103,19 @@ fn unknown_subcommand(name: &str, cmd: &clap::Command) -> InputError {
 mod tests {
     use super::hoist_options;
     use clap::CommandFactory;
+
+    #[test]
+    fn the_man_page_keeps_the_macron_of_v_and_p() {
+        let mut roff = Vec::new();
+        let cmd = super::super::Cli::command();
+        clap_mangen::Man::new(cmd).render(&mut roff).unwrap();
+        let page = super::roff_accents(&String::from_utf8(roff).unwrap());
+        assert!(
+            page.contains("v\\[u0304]") && page.contains("P\\[u0304]"),
+            "{page}"
+        );
+        assert!(!page.contains('\u{0304}'));
+    }
 
     fn hoisted(line: &str) -> String {
         let args = line.split(' ').map(Into::into).collect();

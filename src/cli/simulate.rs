@@ -1,9 +1,11 @@
 //! `stickslip simulate`: one design, its figures, and optionally its time response as CSV.
 
+use super::quantity::{quantity, Si};
 use super::{is_stdio, write_stdout, DesignArgs, InputError, StdoutError};
 use crate::dynamics::Start;
 use crate::files::AtomicFile;
 use crate::model::text::short_number;
+use crate::model::units::Quantity;
 use crate::robust::{self, Uncertainty};
 use crate::trace::TraceError;
 use crate::{metrics, report, trace};
@@ -23,23 +25,26 @@ pub struct Args {
     /// to stdout, and the figures then go to stderr.
     #[arg(long, value_name = "FILE.csv")]
     trace: Option<PathBuf>,
-    /// Samples per second of the trace.
+    /// Samples per second of the trace, units allowed (`1MHz`; a bare number is Hz).
     // Hyphen values so that `-inf` or `-1` reach our check instead of clap's "unexpected argument".
     #[arg(
         long,
-        value_name = "HZ",
-        default_value_t = 1e6,
+        value_name = "RATE",
+        default_value = "1e6",
+        value_parser = quantity(Quantity::Frequency),
         allow_hyphen_values = true
     )]
-    trace_rate: f64,
-    /// Duration of the trace (s); the paper's figures show the first 3 ms.
+    trace_rate: Si,
+    /// Duration of the trace, units allowed (`10ms`; a bare number is seconds); the paper's
+    /// figures show the first 3 ms.
     #[arg(
         long,
-        value_name = "SECONDS",
-        default_value_t = 3e-3,
+        value_name = "TIME",
+        default_value = "3ms",
+        value_parser = quantity(Quantity::Time),
         allow_hyphen_values = true
     )]
-    trace_duration: f64,
+    trace_duration: Si,
     /// Start the trace from the steady-state guess instead of from rest.
     #[arg(long)]
     trace_steady: bool,
@@ -109,7 +114,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
             };
             text += &format!(
                 "trace               {name} ({} s at {} samples/s)\n",
-                args.trace_duration, args.trace_rate
+                args.trace_duration.0, args.trace_rate.0
             );
         }
         text
@@ -133,7 +138,7 @@ fn write_trace(args: &Args, design: &crate::Design, path: &Path) -> anyhow::Resu
     } else {
         Start::Rest
     };
-    let samples = trace::samples(design, start, args.trace_duration, args.trace_rate);
+    let samples = trace::samples(design, start, args.trace_duration.0, args.trace_rate.0);
     if is_stdio(path) {
         // A stream cannot be taken back: a failure part-way leaves the rows so far, and exit 1.
         return match trace::write_csv(std::io::stdout().lock(), samples) {
@@ -150,19 +155,20 @@ fn write_trace(args: &Args, design: &crate::Design, path: &Path) -> anyhow::Resu
 }
 
 fn check_trace_options(args: &Args) -> Result<(), InputError> {
-    let rate_ok = args.trace_rate.is_finite() && args.trace_rate > 0.0 && args.trace_rate <= 1e9;
+    let rate_ok =
+        args.trace_rate.0.is_finite() && args.trace_rate.0 > 0.0 && args.trace_rate.0 <= 1e9;
     if !rate_ok {
         return Err(InputError(format!(
             "--trace-rate {}: allowed (0, 1e9] samples/s",
-            short_number(args.trace_rate)
+            short_number(args.trace_rate.0)
         )));
     }
-    let samples = args.trace_duration * args.trace_rate;
-    if !(args.trace_duration > 0.0 && args.trace_duration.is_finite()) || samples > 5e7 {
+    let samples = args.trace_duration.0 * args.trace_rate.0;
+    if !(args.trace_duration.0 > 0.0 && args.trace_duration.0.is_finite()) || samples > 5e7 {
         return Err(InputError(format!(
             "--trace-duration {}: must be positive and give at most 5e7 samples at --trace-rate {}",
-            short_number(args.trace_duration),
-            short_number(args.trace_rate)
+            short_number(args.trace_duration.0),
+            short_number(args.trace_rate.0)
         )));
     }
     Ok(())

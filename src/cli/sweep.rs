@@ -1,10 +1,12 @@
 //! `stickslip sweep KIND`: the paper's sweeps around a design, as CSV and SVG plots.
 
+use super::quantity::{quantity, Si};
 use super::{write_stdout, DesignArgs, InputError};
 use crate::figures::Fig;
 use crate::files::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
+use crate::model::units::Quantity;
 use crate::report::plots::{line_plot, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
 use crate::sweep::{
     part_positions, run_rows, to_csv, Axis, Options, Row, Shard, Starts, BAND_FIGURES,
@@ -22,7 +24,7 @@ pub enum Kind {
     FrequencyAmplitude,
     /// φh over [0, 2π] with φv = 0 (Figs. 15–16).
     Phase,
-    /// μ over [0, 1] (Figs. 17–18).
+    /// μ over [0.02, 1] (Figs. 17–18).
     Friction,
     /// V over a range (the prototype's Fig. 20, simulation side).
     Amplitude,
@@ -52,14 +54,16 @@ pub struct Args {
     /// Points in the swept range, ends included.
     #[arg(long)]
     steps: Option<usize>,
-    /// Amplitudes of the frequency-amplitude sweep (V), comma separated.
+    /// Amplitudes of the frequency-amplitude sweep, comma separated, units allowed (a bare
+    /// number is volts).
     #[arg(
         long,
         allow_hyphen_values = true,
         value_delimiter = ',',
+        value_parser = quantity(Quantity::Voltage),
         default_value = "20,40,60,80,100,120,140,160"
     )]
-    amplitudes: Vec<f64>,
+    amplitudes: Vec<Si>,
     /// Folder for sweep.csv and the SVG plots.
     #[arg(long, default_value = "sweep-out")]
     out: PathBuf,
@@ -82,6 +86,9 @@ pub struct Args {
     /// test's tolerances, not to the bit).
     #[arg(long)]
     cold: bool,
+    /// Print the summary as one JSON object (designs, separated, failed, seconds, files).
+    #[arg(long)]
+    json: bool,
 }
 
 /// The file of a part that says which sweep it belongs to and which part it is.
@@ -214,21 +221,35 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     };
     let written = write_outputs(&args.out, contents)?;
     crate::provenance::write(&args.out, &crate::provenance::record(None, &design, &[]))?;
-    report(&rows, seconds, &written)
+    report(&rows, seconds, &written, args.json)
 }
 
 /// The closing line of a sweep or merge; exit 1 when a point failed.
-pub(super) fn report(rows: &[Row], seconds: f64, written: &[String]) -> anyhow::Result<ExitCode> {
+pub(super) fn report(
+    rows: &[Row],
+    seconds: f64,
+    written: &[String],
+    json: bool,
+) -> anyhow::Result<ExitCode> {
     let failed = rows.iter().filter(|p| p.result.is_err()).count();
     let separated = rows
         .iter()
         .filter(|p| p.result.as_ref().is_ok_and(|e| e.separated))
         .count();
-    write_stdout(&format!(
-        "{} designs in {seconds:.2} s ({separated} separated, {failed} failed); wrote {}\n",
-        rows.len(),
-        written.join(", ")
-    ))?;
+    let text = if json {
+        let summary = serde_json::json!({
+            "designs": rows.len(), "separated": separated, "failed": failed,
+            "seconds": seconds, "wrote": written,
+        });
+        format!("{summary}\n")
+    } else {
+        format!(
+            "{} designs in {seconds:.2} s ({separated} separated, {failed} failed); wrote {}\n",
+            rows.len(),
+            written.join(", ")
+        )
+    };
+    write_stdout(&text)?;
     Ok(if failed > 0 {
         ExitCode::from(1)
     } else {
@@ -277,10 +298,11 @@ fn axes(args: &Args) -> Result<Vec<Axis>, InputError> {
     if args.kind != Kind::FrequencyAmplitude {
         return Ok(vec![x_axis]);
     }
-    for &v in &args.amplitudes {
+    for &Si(v) in &args.amplitudes {
         check_value(&format!("--amplitudes {}", short_number(v)), "amplitude", v)?;
     }
-    let amplitudes = Axis::list("amplitude", args.amplitudes.clone()).map_err(InputError)?;
+    let amplitudes = Axis::list("amplitude", args.amplitudes.iter().map(|a| a.0).collect())
+        .map_err(InputError)?;
     Ok(vec![amplitudes, x_axis])
 }
 

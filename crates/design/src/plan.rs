@@ -222,13 +222,12 @@ fn fastest(base: &Design, target: f64, limits: &Limits, grid: &[(f64, f64)]) -> 
         })
 }
 
-/// Parses a velocity with its unit: `0.05mm/s`, `-50um/s`, `5e-5 m/s`.
-pub fn parse_velocity(text: &str) -> Result<f64, String> {
-    let v = stickslip_engine::model::units::Quantity::Velocity.parse_with_unit(text)?;
+/// A wanted velocity (m/s) the planner can aim at: finite and not zero.
+pub fn check_velocity(v: f64) -> Result<f64, String> {
     if !v.is_finite() || v == 0.0 {
         return Err(format!(
             "`{}`: the velocity must be finite and not zero",
-            stickslip_engine::model::text::cut(text.trim())
+            stickslip_engine::model::text::short_number(v)
         ));
     }
     Ok(v)
@@ -260,13 +259,9 @@ mod tests {
     }
 
     #[test]
-    fn velocities_need_units() {
-        let close = |a: f64, b: f64| (a - b).abs() <= 1e-15 * b.abs();
-        assert!(close(parse_velocity("0.05mm/s").unwrap(), 0.05e-3));
-        assert!(close(parse_velocity("-50 um/s").unwrap(), -50e-6));
-        assert!(close(parse_velocity("5e-5m/s").unwrap(), 5e-5));
-        assert!(parse_velocity("0.05").unwrap_err().contains("unit"));
-        assert!(parse_velocity("0mm/s").is_err());
-        assert!(parse_velocity("fastmm/s").is_err());
+    fn a_velocity_to_aim_at_is_finite_and_not_zero() {
+        assert_eq!(check_velocity(-5e-5), Ok(-5e-5));
+        assert!(check_velocity(0.0).unwrap_err().contains("not zero"));
+        assert!(check_velocity(f64::NAN).is_err());
     }
 }

@@ -2,6 +2,7 @@
 //! and the explorer label, each with its quantity (and so its units) written once.
 
 use crate::metrics::Evaluation;
+use crate::model::error::suggestion;
 use crate::model::text::cut;
 use crate::model::units::Quantity;
 
@@ -48,6 +49,8 @@ pub struct Figure {
     pub id: Fig,
     /// Name in files, studies and `evaluate`'s JSON (`mean_velocity`).
     pub key: &'static str,
+    /// A short name one may type for it (`v`, `P`, `Nmin`: the explorer's).
+    pub alias: &'static str,
     /// Short label for screens (`v̄`, `P̄ friction`).
     pub label: &'static str,
     /// What it measures.
@@ -75,6 +78,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: Fig::MeanVelocity,
         key: "mean_velocity",
+        alias: "v",
         label: "v\u{304}",
         quantity: Quantity::Velocity,
         doc: "mean velocity of the main body over the window",
@@ -83,6 +87,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: Fig::MeanPower,
         key: "mean_power",
+        alias: "P",
         label: "P\u{304} friction",
         quantity: Quantity::Power,
         doc: "mean friction power at both contacts (the paper's Eq. 8)",
@@ -91,6 +96,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: Fig::InputPower,
         key: "input_power",
+        alias: "P_in",
         label: "P in",
         quantity: Quantity::Power,
         doc: "mean power both piezo stacks deliver (friction plus damper losses when steady)",
@@ -99,6 +105,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: Fig::MinNormalForce,
         key: "min_normal_force",
+        alias: "Nmin",
         label: "N_min",
         quantity: Quantity::Force,
         doc: "least normal force on the main body over the window (below 0: lift-off)",
@@ -107,6 +114,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: Fig::Ratio,
         key: "ratio",
+        alias: "v/P",
         label: "v\u{304}/P\u{304}",
         quantity: Quantity::VelocityPerPower,
         doc: "mean velocity per friction power, the paper's selection figure",
@@ -121,6 +129,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: Fig::SeparationPenalty,
         key: "separation_penalty",
+        alias: "sep",
         label: "sep",
         quantity: Quantity::Force,
         doc: "max(0, -N_min): how far the body would need to pull on the ground",
@@ -129,6 +138,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: Fig::Separated,
         key: "separated",
+        alias: "lift_off",
         label: "lift-off",
         quantity: Quantity::Number,
         doc: "1 when the body lifts off (N_min <= 0), else 0; its mean over samples is separation_probability",
@@ -137,6 +147,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: Fig::StickShareMain,
         key: "stick_share_main",
+        alias: "stick_M",
         label: "stick M",
         quantity: Quantity::Number,
         doc: "share of the window the main body sticks",
@@ -145,6 +156,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: Fig::StickShareAux,
         key: "stick_share_aux",
+        alias: "stick_mh",
         label: "stick mh",
         quantity: Quantity::Number,
         doc: "share of the window the horizontal mass sticks",
@@ -152,16 +164,22 @@ pub const FIGURES: &[Figure] = &[
     },
 ];
 
-/// A figure by name.
+/// A figure by name or by its short name (`min_normal_force` or `Nmin`).
 pub fn figure(key: &str) -> Option<&'static Figure> {
-    FIGURES.iter().find(|f| f.key == key)
+    (FIGURES.iter().find(|f| f.key == key)).or_else(|| FIGURES.iter().find(|f| f.alias == key))
 }
 
-/// A figure by name, or a message listing the names allowed.
+/// A figure by name, or a message with the nearest name or the names allowed.
 pub fn figure_or_error(key: &str) -> Result<&'static Figure, String> {
     figure(key).ok_or_else(|| {
         let all: Vec<&str> = FIGURES.iter().map(|f| f.key).collect();
-        format!("unknown figure `{}`; figures: {}", cut(key), all.join(", "))
+        let listed = format!("figures: {}", all.join(", "));
+        let names = FIGURES.iter().flat_map(|f| [f.key, f.alias]);
+        format!(
+            "unknown figure `{}`; {}",
+            cut(key),
+            suggestion(key, names, &listed)
+        )
     })
 }
 

@@ -71,8 +71,8 @@ pub enum UnitError {
 /// A key, or a key's value, refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum KeyError {
-    /// No such key in [`PARAMS`].
-    #[error("unknown key `{}`; known keys: {}", cut(name), known_keys())]
+    /// No such key (or label) in [`PARAMS`].
+    #[error("unknown key `{}`; {}", cut(name), suggestion(name, PARAMS.iter().flat_map(|p| [p.key, p.label]), KEYS_LISTED))]
     Unknown {
         /// The name given.
         name: String,
@@ -111,9 +111,33 @@ pub enum KeyError {
     },
 }
 
-fn known_keys() -> String {
-    let all: Vec<&str> = PARAMS.iter().map(|p| p.key).collect();
-    all.join(", ")
+/// Where a user finds every key, with its unit and range.
+const KEYS_LISTED: &str =
+    "every key is listed, with its unit and range, by `stickslip preset table4`";
+
+/// The name nearest `given` among `names` when it is close enough to be a slip of the keyboard
+/// ("did you mean `frequency`?"), else where every name is listed.
+pub fn suggestion<'a>(
+    given: &str,
+    names: impl IntoIterator<Item = &'a str>,
+    listed: &str,
+) -> String {
+    match nearest(given, names) {
+        Some(name) => format!("did you mean `{name}`?"),
+        None => listed.to_string(),
+    }
+}
+
+/// The name nearest `given` by edit distance, if within a third of its length (at least one
+/// edit): `frequncy` finds `frequency`, `speed` finds nothing.
+pub fn nearest<'a>(given: &str, names: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let given = given.trim();
+    let limit = (given.chars().count() / 3).max(1);
+    (names.into_iter())
+        .map(|n| (strsim::damerau_levenshtein(given, n), n))
+        .filter(|&(d, _)| d <= limit)
+        .min_by_key(|&(d, _)| d)
+        .map(|(_, n)| n)
 }
 
 fn twice_text(key: &str, first: &str, second: &str) -> String {

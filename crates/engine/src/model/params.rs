@@ -344,15 +344,17 @@ pub fn spec_or_error(key: &str) -> Result<&'static ParamSpec, KeyError> {
     })
 }
 
-/// Looks up a key, with or without its section (`main_mass` or `robot.main_mass`).
+/// Looks up a key by its name or its label, with or without its section (`main_mass`, `M`,
+/// `robot.main_mass`): the labels are the names the explorer and the paper use.
 pub fn spec(key: &str) -> Option<&'static ParamSpec> {
     let (section, name) = match key.split_once('.') {
         Some((s, n)) => (Some(s), n),
         None => (None, key),
     };
-    PARAMS
-        .iter()
-        .find(|p| p.key == name && section.is_none_or(|s| s == p.section.name()))
+    let in_section = |p: &&ParamSpec| section.is_none_or(|s| s == p.section.name());
+    let found =
+        |by: fn(&ParamSpec) -> &str| PARAMS.iter().filter(in_section).find(|p| by(p) == name);
+    found(|p| p.key).or_else(|| found(|p| p.label))
 }
 
 /// The keys one source (a preset, an input line, the `--set` options, a Python dict) has given,

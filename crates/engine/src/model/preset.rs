@@ -134,10 +134,13 @@ fn set_key(
     given: &mut GivenKeys,
 ) -> Result<&'static str, String> {
     let spec = spec(key).filter(|p| p.section == section).ok_or_else(|| {
+        let allowed = format!("allowed: {}", keys_of(section).join(", "));
+        let names = PARAMS.iter().filter(|p| p.section == section);
+        let names = names.flat_map(|p| [p.key, p.label]);
         format!(
-            "unknown key `{}` in [{section}]; allowed: {}",
+            "unknown key `{}` in [{section}]; {}",
             cut(key),
-            keys_of(section).join(", ")
+            super::error::suggestion(key, names, &allowed)
         )
     })?;
     given.note(spec, key)?;

@@ -208,6 +208,26 @@ impl Quantity {
         }
     }
 
+    /// Every quantity.
+    pub const ALL: [Quantity; 16] = [
+        Quantity::Number,
+        Quantity::Mass,
+        Quantity::Stiffness,
+        Quantity::Damping,
+        Quantity::ForcePerVolt,
+        Quantity::Acceleration,
+        Quantity::Voltage,
+        Quantity::Frequency,
+        Quantity::Angle,
+        Quantity::Force,
+        Quantity::Power,
+        Quantity::Velocity,
+        Quantity::VelocityPerPower,
+        Quantity::Time,
+        Quantity::Length,
+        Quantity::Energy,
+    ];
+
     /// What the quantity is called in messages.
     pub const fn name(self) -> &'static str {
         match self {
