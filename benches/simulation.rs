@@ -12,7 +12,8 @@ use std::hint::black_box;
 use std::time::Instant;
 use stickslip::dynamics::system::{idx, Contact, Mode, State, System};
 use stickslip::dynamics::{Integrator, Start};
-use stickslip::metrics::{evaluate, evaluate_with, Evaluation, Settle};
+use stickslip::metrics::{evaluate, evaluate_with, Evaluation};
+use stickslip::settle::Settle;
 use stickslip::Design;
 use stickslip_test_support::fixtures::{heavy, paper_box};
 

@@ -12,8 +12,9 @@ use rayon::prelude::*;
 use std::hint::black_box;
 use std::time::Instant;
 use stickslip::dynamics::{Start, State};
-use stickslip::metrics::{evaluate, evaluate_keeping_state, evaluate_with, Settle};
+use stickslip::metrics::{evaluate, evaluate_keeping_state, evaluate_with};
 use stickslip::plan::{plan, Limits};
+use stickslip::settle::Settle;
 use stickslip::sweep::{run_rows, Axis, Options, Row, Starts};
 use stickslip::Design;
 

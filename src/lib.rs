@@ -4,8 +4,8 @@
 //! This package is the command line ([`cli`]) on top of the workspace's crates, whose modules
 //! it re-exports under one name:
 //!
-//! - the engine ([`stickslip_engine`]): [`model`], [`files`], [`dynamics`], [`metrics`],
-//!   [`figures`], [`trace`];
+//! - the engine ([`stickslip_engine`]): [`model`], [`files`], [`dynamics`], [`settle`],
+//!   [`metrics`], [`figures`], [`trace`];
 //! - a generic NSGA-II ([`stickslip_nsga2`]), as [`optimize`];
 //! - the design layer ([`stickslip_design`]): [`study`], [`robust`], [`sweep`], [`fit`],
 //!   [`plan`], [`report`];
@@ -23,7 +23,7 @@
 pub mod cli;
 
 pub use stickslip_design::{fit, plan, report, robust, study, sweep};
-pub use stickslip_engine::{dynamics, figures, files, metrics, model, trace};
+pub use stickslip_engine::{dynamics, figures, files, metrics, model, settle, trace};
 pub use stickslip_engine::{evaluate, Design, Evaluation};
 pub use stickslip_explorer::{app, tui};
 pub use stickslip_nsga2 as optimize;

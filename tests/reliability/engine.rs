@@ -8,7 +8,8 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use stickslip::dynamics::Start;
 use stickslip::dynamics::{steady_min_normal_force, SimError};
-use stickslip::metrics::{evaluate, evaluate_cancellable, evaluate_with, EvalError, Settle};
+use stickslip::metrics::{evaluate, evaluate_cancellable, evaluate_with, EvalError};
+use stickslip::settle::Settle;
 use stickslip::Design;
 use stickslip_test_support::fixtures::{long_stick, near_lift_off, paper_box, verified_region};
 

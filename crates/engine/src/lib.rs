@@ -4,6 +4,7 @@
 //! - [`model`]: parameters (the one table of keys, units and ranges), presets and validation;
 //! - [`files`]: atomic writes and bounded reads;
 //! - [`dynamics`]: the exact piecewise-linear integrator with friction events;
+//! - [`settle`]: settling to the periodic steady state (Newton's and Anderson's steps);
 //! - [`metrics`]: v̄, P̄, N_min and the energy balance over a steady window;
 //! - [`figures`]: the table of figures every file and screen names;
 //! - [`trace`]: time series of a run, for plots and files.
@@ -26,6 +27,7 @@ pub mod files;
 pub mod fixtures;
 pub mod metrics;
 pub mod model;
+pub mod settle;
 pub mod trace;
 
 pub use metrics::{evaluate, Evaluation};

@@ -328,8 +328,8 @@ impl Integrator {
     }
 
     /// Sets the relative truncation of the event steps' series (`None`: rounding, the
-    /// default), between rounding and [`LOOSEST_EVENT_ACCURACY`]. Settling's periods ask for a
-    /// share of its tolerance ([`crate::metrics::settle`]); the grid's steps stay exact.
+    /// default), between rounding and `LOOSEST_EVENT_ACCURACY`. Settling's periods ask for a
+    /// share of its tolerance ([`crate::settle`]); the grid's steps stay exact.
     pub fn set_event_accuracy(&mut self, accuracy: Option<f64>) {
         let accuracy = accuracy.filter(|a| !a.is_nan()).unwrap_or(EXACT);
         self.event_accuracy = accuracy.clamp(EXACT, LOOSEST_EVENT_ACCURACY);

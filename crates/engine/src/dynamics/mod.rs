@@ -29,9 +29,6 @@ mod steady;
 pub mod system;
 mod tangent;
 
-pub mod anderson;
-pub mod newton;
-
 pub use integrator::{CancelFlag, ChatterError, Integrator, Observer, Segment, SimError};
 pub use steady::{harmonic_response, steady_guess, steady_min_normal_force, Start};
 pub use system::{Contact, Mode, State, System};

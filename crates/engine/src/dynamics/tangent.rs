@@ -1,6 +1,6 @@
 //! The derivative of the period map, carried through every step and across every event while
 //! settling asks for it: what Newton's step on the once-per-period map is built on
-//! ([`crate::dynamics::newton`]). Kept beside the steps it follows, since it must use their
+//! ([`crate::settle::newton`]). Kept beside the steps it follows, since it must use their
 //! transitions and series term for term.
 
 use super::propagator::{SparseSystem, Transition};

@@ -3,7 +3,7 @@
 //! The period map `y ← P(y)` is smooth while the sequence of friction events within a period
 //! stays the same, and its Jacobian comes exactly from the period itself: the integrator carries
 //! the derivative of the horizontal state through every step and across every event
-//! ([`super::Tangent`]). The vertical motion starts exactly periodic and the dynamics do not
+//! ([`crate::dynamics::Tangent`]). The vertical motion starts exactly periodic and the dynamics do not
 //! depend on x, so the unknowns are three: ẋ, u − x and u̇. A Newton step `y − (J − I)⁻¹(P(y) − y)`
 //! from a state near the steady one lands within rounding of it, where plain iteration
 //! contracts only by the map's slowest rate per period.
