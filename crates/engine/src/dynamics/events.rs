@@ -59,6 +59,30 @@ pub(super) struct ModeData {
 }
 
 impl ModeData {
+    /// The watch's values at a grid step's start (`known` when the last step left them), at its
+    /// midpoint (when there is one) and at its end. Matches, not closures: a closure is compiled
+    /// apart, without the AVX2 of the loop this is inlined into.
+    #[inline(always)]
+    pub(super) fn step_values(
+        &self,
+        known: Option<WatchValues>,
+        z0: &State,
+        mid: Option<&State>,
+        end: &State,
+    ) -> (WatchValues, Option<WatchValues>, WatchValues) {
+        let v0 = match known {
+            Some(v) => v,
+            None => self.watch.values(z0),
+        };
+        let v1 = self.watch.values(end);
+        #[allow(clippy::manual_map)] // a closure would be compiled without AVX2
+        let middle = match mid {
+            Some(m) => Some(self.watch.values(m)),
+            None => None,
+        };
+        (v0, middle, v1)
+    }
+
     /// Whether some event may fire in a step from `z0` to `z1` (values `v0`, `v1` of `watch`):
     /// at the end, at the midpoint (values `mid`, when there is one), or on the Hermite cubic
     /// through both ends, which catches a crossing and return within the step.

@@ -88,6 +88,20 @@ pub(super) struct Steps {
     pub(super) full: Transition,
 }
 
+impl Steps {
+    /// A grid step from `z0`: its midpoint and end, in two halves, when observed (the observer
+    /// needs the midpoint); else its end, in one whole step.
+    #[inline(always)]
+    fn ends(&self, z0: &State, observing: bool) -> (Option<State>, State) {
+        if observing {
+            let mid = self.half.apply(z0);
+            (Some(mid), self.half.apply(&mid))
+        } else {
+            (None, self.full.apply(z0))
+        }
+    }
+}
+
 /// Whether the processor has AVX2 (the wide registers the steps use where it has them).
 fn wide_registers() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -452,23 +466,8 @@ impl Integrator {
             let (h, z0, mode) = (self.h, z, self.mode);
             let observing = observer.is_some();
             let (md, steps) = self.stepping(mode);
-            let (mid, end) = if observing {
-                let mid = steps.half.apply(&z0);
-                (Some(mid), steps.half.apply(&mid))
-            } else {
-                (None, steps.full.apply(&z0))
-            };
-            // Matches, not closures: a closure is compiled apart, without the AVX2 of the loop.
-            let v0 = match start_values {
-                Some(v) => v,
-                None => md.watch.values(&z0),
-            };
-            let v1 = md.watch.values(&end);
-            #[allow(clippy::manual_map)] // a closure would be compiled without AVX2
-            let middle = match mid {
-                Some(m) => Some(md.watch.values(&m)),
-                None => None,
-            };
+            let (mid, end) = steps.ends(&z0, observing);
+            let (v0, middle, v1) = md.step_values(start_values, &z0, mid.as_ref(), &end);
             if md.may_fire(&v0, middle.as_ref(), &v1, h) {
                 if observing {
                     self.advance_within_step(h, observer)?;
@@ -479,19 +478,39 @@ impl Integrator {
                 start_values = None; // the mode may have changed
                 start_rate = None;
             } else {
-                if let Some(obs) = observer.as_deref_mut() {
-                    let mid = mid.expect("computed when observing");
-                    start_rate = Some(self.observe_step(obs, mode, [z0, mid, end], start_rate));
-                }
-                self.carry_step(mode, observing);
-                self.z = end;
+                start_rate = self.finish_quiet_step(observer, mode, [z0, end], mid, start_rate);
                 z = end;
-                self.step += 1;
-                self.work += 1;
                 start_values = Some(v1);
             }
         }
         self.check()
+    }
+
+    /// Ends a grid step without events in `mode` from `z0` to `end` (its midpoint `mid` when
+    /// observed): hands it to the observer, carries the tangent, and counts the step. Returns
+    /// the next step's start rate: the rate at this one's end when observed, else `start_rate`.
+    #[inline(always)]
+    fn finish_quiet_step(
+        &mut self,
+        observer: &mut Option<&mut dyn Observer>,
+        mode: Mode,
+        [z0, end]: [State; 2],
+        mid: Option<State>,
+        start_rate: Option<State>,
+    ) -> Option<State> {
+        let observing = observer.is_some();
+        let next_rate = match observer.as_deref_mut() {
+            Some(obs) => {
+                let mid = mid.expect("computed when observing");
+                Some(self.observe_step(obs, mode, [z0, mid, end], start_rate))
+            }
+            None => start_rate,
+        };
+        self.carry_step(mode, observing);
+        self.z = end;
+        self.step += 1;
+        self.work += 1;
+        next_rate
     }
 
     /// Hands the observer a grid step without events in `mode` (start, midpoint, end) and
@@ -558,11 +577,7 @@ impl Integrator {
                 Self::carry(&mut self.tangent, &steps.half);
                 self.z = end;
                 self.offset += half;
-                if self.offset >= self.h * (1.0 - 1e-12) {
-                    self.step += 1;
-                    self.work += 1;
-                    self.offset = 0.0;
-                }
+                self.close_step_on_grid();
             }
         }
         Ok(())
@@ -612,8 +627,7 @@ impl Integrator {
         let mut remaining = duration;
         let mut fired = 0;
         while remaining > 0.0 {
-            let mode = self.mode;
-            let z0 = self.z;
+            let (mode, z0) = (self.mode, self.z);
             let terms = self.taylor_terms_within(remaining, self.event_accuracy);
             self.mode_data(mode);
             let buffer = std::mem::take(&mut self.series_buffer);
@@ -628,28 +642,10 @@ impl Integrator {
                 full_end
             };
             if let Some(obs) = observer.as_deref_mut() {
-                let seg = Segment {
-                    mode,
-                    duration: span * self.system.time_unit,
-                    start: z0,
-                    mid: series.at(0.5 * span),
-                    end,
-                    rates: [md.a.apply(&z0), md.a.apply(&end)],
-                };
-                obs.segment(&self.system, &seg);
+                self.observe_series(obs, mode, &series, [z0, end], span);
             }
             self.series_buffer = series.buffer;
-            // The tangent over the span to the event (which may be shorter than the series was
-            // built for), and its rate there when the event is crossed next.
-            let before = match self.tangent.is_some() {
-                true => {
-                    let flow_terms = self.taylor_terms_within(span, TANGENT_ACCURACY);
-                    let d = self.tangent.as_mut().expect("checked");
-                    d.flow(&md.a, span, flow_terms);
-                    first.map(|_| md.a.apply(&end))
-                }
-                false => None,
-            };
+            let before = self.flow_tangent(mode, span, &end, first.is_some());
             self.z = end;
             remaining -= span;
             self.offset += span;
@@ -664,12 +660,57 @@ impl Integrator {
                 }
             }
         }
+        self.close_step_on_grid();
+        Ok(())
+    }
+
+    /// Hands the observer the piece of `series` (in `mode`) over `span`, from `start` to `end`.
+    fn observe_series(
+        &self,
+        obs: &mut dyn Observer,
+        mode: Mode,
+        series: &TaylorSeries,
+        [start, end]: [State; 2],
+        span: f64,
+    ) {
+        let a = &self.modes[mode.index()].as_ref().expect("built").a;
+        let seg = Segment {
+            mode,
+            duration: span * self.system.time_unit,
+            start,
+            mid: series.at(0.5 * span),
+            end,
+            rates: [a.apply(&start), a.apply(&end)],
+        };
+        obs.segment(&self.system, &seg);
+    }
+
+    /// Carries the tangent, if any, over `span` of `mode` (the span to the event, which may be
+    /// shorter than the series was built for), and returns its rate at `end` when an event is
+    /// crossed there (`at_event`), for [`Tangent::cross`].
+    fn flow_tangent(
+        &mut self,
+        mode: Mode,
+        span: f64,
+        end: &State,
+        at_event: bool,
+    ) -> Option<State> {
+        self.tangent.as_ref()?;
+        let flow_terms = self.taylor_terms_within(span, TANGENT_ACCURACY);
+        let a = &self.modes[mode.index()].as_ref().expect("built").a;
+        let d = self.tangent.as_mut().expect("checked");
+        d.flow(a, span, flow_terms);
+        at_event.then(|| a.apply(end))
+    }
+
+    /// Counts the step once the time within it reaches the next grid point (to rounding).
+    #[inline(always)]
+    fn close_step_on_grid(&mut self) {
         if self.offset >= self.h * (1.0 - 1e-12) {
             self.step += 1;
             self.work += 1;
             self.offset = 0.0;
         }
-        Ok(())
     }
     /// Switches from mode `from` at `event`, the state `end` (before the switch) and, when the
     /// tangent is carried, its rate there: the new mode, the tangent across the event, the

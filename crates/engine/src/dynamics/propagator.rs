@@ -349,66 +349,94 @@ mod tests {
             // Any state, its constant entry 1 as in every state ([`Transition::apply`]).
             let mut z = State::from_fn(|i, _| (i as f64 + 0.5).sin() * 10f64.powi(i as i32 - 4));
             z[idx::ONE] = 1.0;
-            let span = 0.5 * integ.h;
             for main in contacts.iter().chain([&Contact::Lifted]) {
                 for aux in contacts {
                     let mode = Mode { main: *main, aux };
                     let a = integ.system().matrix(mode);
-                    let sparse = SparseSystem::new(&a);
-                    // The rates: the dense product's to rounding (summed in another order; the
-                    // kinematic rows read their velocity, their scaled unit entries being 1 to
-                    // rounding). The bound is a few roundings of the products' magnitudes.
-                    let rates = a * z;
-                    let size = a.abs() * z.abs();
-                    for scale in [1.0, 0.3] {
-                        let error = sparse.apply_scaled(&z, scale) - rates * scale;
-                        for (e, s) in error.iter().zip(size.iter()) {
-                            assert!(e.abs() <= 8.0 * f64::EPSILON * s * scale, "{mode:?}");
-                        }
-                    }
-                    let events = integ.system().events(mode, &a);
-                    let mut dense = nalgebra::SMatrix::<f64, { 2 * MAX_EVENTS }, 9>::zeros();
-                    for (j, e) in events.iter().enumerate() {
-                        dense.set_row(j, &e.w.transpose());
-                        dense.set_row(MAX_EVENTS + j, &e.wa.transpose());
-                    }
-                    let values = Watch::new(&events).values(&z);
-                    assert_eq!(values.as_slice(), (dense * z).as_slice(), "{mode:?}");
-                    let terms = integ.taylor_terms(span);
-                    let half = sparse.propagator(span, terms, None);
-                    let full = half.then(&half, None);
-                    assert_eq!(full.dense(), half.dense() * half.dense(), "{mode:?}");
-                    // Another mode's vertical and drive blocks are this one's, to the bit.
-                    let other_mode = Mode {
-                        main: if mode.main == Contact::Stuck {
-                            Contact::Forward
-                        } else {
-                            Contact::Stuck
-                        },
-                        aux: Contact::Backward,
-                    };
-                    let other = SparseSystem::new(&integ.system().matrix(other_mode));
-                    let other_half = other.propagator(span, terms, None);
-                    let with_shared = sparse.propagator(span, terms, Some(&other_half));
-                    assert_eq!(with_shared.dense(), half.dense(), "{mode:?}");
-                    let other_full = other_half.then(&other_half, None);
-                    let full_shared = half.then(&half, Some(&other_full));
-                    assert_eq!(full_shared.dense(), full.dense(), "{mode:?}");
-                    let other_double = other_full.then(&other_full, None);
-                    let double_shared = full.then(&full, Some(&other_double));
-                    assert_eq!(
-                        double_shared.dense(),
-                        full.then(&full, None).dense(),
-                        "{mode:?}"
-                    );
-                    for t in [half, full, full.then(&full, None)] {
-                        let m = t.dense();
-                        assert!(Transition::structured(&m), "{mode:?}: {m}");
-                        assert_eq!(Transition::new(m).apply(&z), m * z, "{mode:?}");
-                        assert_eq!(t.apply(&z), m * z, "{mode:?}");
-                    }
+                    rates_are_the_dense_ones(&a, &z, mode);
+                    watch_is_the_dense_one(&integ, &a, &z, mode);
+                    transitions_are_the_dense_ones(&integ, &a, &z, mode);
                 }
             }
         }
+    }
+
+    /// The rates: the dense product's to rounding (summed in another order; the kinematic rows
+    /// read their velocity, their scaled unit entries being 1 to rounding). The bound is a few
+    /// roundings of the products' magnitudes.
+    fn rates_are_the_dense_ones(a: &Matrix, z: &State, mode: Mode) {
+        let sparse = SparseSystem::new(a);
+        let rates = a * z;
+        let size = a.abs() * z.abs();
+        for scale in [1.0, 0.3] {
+            let error = sparse.apply_scaled(z, scale) - rates * scale;
+            for (e, s) in error.iter().zip(size.iter()) {
+                assert!(e.abs() <= 8.0 * f64::EPSILON * s * scale, "{mode:?}");
+            }
+        }
+    }
+
+    /// The watch: the dense stack of the mode's functionals and their rates, to the bit.
+    fn watch_is_the_dense_one(integ: &Integrator, a: &Matrix, z: &State, mode: Mode) {
+        let events = integ.system().events(mode, a);
+        let mut dense = nalgebra::SMatrix::<f64, { 2 * MAX_EVENTS }, 9>::zeros();
+        for (j, e) in events.iter().enumerate() {
+            dense.set_row(j, &e.w.transpose());
+            dense.set_row(MAX_EVENTS + j, &e.wa.transpose());
+        }
+        let values = Watch::new(&events).values(z);
+        assert_eq!(values.as_slice(), (dense * z).as_slice(), "{mode:?}");
+    }
+
+    /// The half and whole steps and their squarings, to the bit, with and without another
+    /// mode's shared blocks.
+    fn transitions_are_the_dense_ones(integ: &Integrator, a: &Matrix, z: &State, mode: Mode) {
+        let span = 0.5 * integ.h;
+        let sparse = SparseSystem::new(a);
+        let terms = integ.taylor_terms(span);
+        let half = sparse.propagator(span, terms, None);
+        let full = half.then(&half, None);
+        assert_eq!(full.dense(), half.dense() * half.dense(), "{mode:?}");
+        shared_blocks_are_this_modes(integ, &sparse, [half, full], mode);
+        for t in [half, full, full.then(&full, None)] {
+            let m = t.dense();
+            assert!(Transition::structured(&m), "{mode:?}: {m}");
+            assert_eq!(Transition::new(m).apply(z), m * z, "{mode:?}");
+            assert_eq!(t.apply(z), m * z, "{mode:?}");
+        }
+    }
+
+    /// Another mode's vertical and drive blocks are this one's (`sparse`, its half and whole
+    /// steps), to the bit.
+    fn shared_blocks_are_this_modes(
+        integ: &Integrator,
+        sparse: &SparseSystem,
+        [half, full]: [Transition; 2],
+        mode: Mode,
+    ) {
+        let span = 0.5 * integ.h;
+        let terms = integ.taylor_terms(span);
+        let other_mode = Mode {
+            main: if mode.main == Contact::Stuck {
+                Contact::Forward
+            } else {
+                Contact::Stuck
+            },
+            aux: Contact::Backward,
+        };
+        let other = SparseSystem::new(&integ.system().matrix(other_mode));
+        let other_half = other.propagator(span, terms, None);
+        let with_shared = sparse.propagator(span, terms, Some(&other_half));
+        assert_eq!(with_shared.dense(), half.dense(), "{mode:?}");
+        let other_full = other_half.then(&other_half, None);
+        let full_shared = half.then(&half, Some(&other_full));
+        assert_eq!(full_shared.dense(), full.dense(), "{mode:?}");
+        let other_double = other_full.then(&other_full, None);
+        let double_shared = full.then(&full, Some(&other_double));
+        assert_eq!(
+            double_shared.dense(),
+            full.then(&full, None).dense(),
+            "{mode:?}"
+        );
     }
 }

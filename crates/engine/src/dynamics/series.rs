@@ -77,53 +77,66 @@ impl TaylorSeries {
             *c = w.dot(t);
         }
         let coeffs = &coeffs[..self.len];
-        let g = |tau: f64| value_and_slope(coeffs, tau);
-        // The bracket [lo, hi] and the values at its ends.
-        let (mut lo, mut g_lo) = (0.0, coeffs[0]);
-        let mut high = single.then(|| (limit, g(limit).0));
-        for i in 1..=ROOT_SAMPLES * usize::from(!single) {
-            let t = limit * i as f64 / ROOT_SAMPLES as f64;
-            let value = g(t).0;
-            if value > 0.0 {
-                high = Some((t, value));
-                break;
-            }
-            (lo, g_lo) = (t, value);
+        let (low, high) = first_bracket(coeffs, limit, single)?;
+        Some(root_in(coeffs, low, high))
+    }
+}
+
+/// The first bracket of a rise above zero of the polynomial `Σ c[k]·tᵏ` in (0, limit]: the
+/// sample `(lo, g(lo))` before it and `(hi, g(hi))` after it, `g(hi) > 0`, from samples at
+/// `ROOT_SAMPLES` points (with `single`, the whole of (0, limit], known to hold one crossing);
+/// `None` when no sample is positive.
+fn first_bracket(coeffs: &[f64], limit: f64, single: bool) -> Option<((f64, f64), (f64, f64))> {
+    let g = |tau: f64| value_and_slope(coeffs, tau);
+    let (mut lo, mut g_lo) = (0.0, coeffs[0]);
+    let mut high = single.then(|| (limit, g(limit).0));
+    for i in 1..=ROOT_SAMPLES * usize::from(!single) {
+        let t = limit * i as f64 / ROOT_SAMPLES as f64;
+        let value = g(t).0;
+        if value > 0.0 {
+            high = Some((t, value));
+            break;
         }
-        let (mut hi, g_hi) = high?;
-        // Newton's method kept inside the bracket [lo, hi], bisecting when it steps out; it
-        // stops once a step no longer moves the estimate. It starts where the chord crosses.
-        let chord = lo + (hi - lo) * (-g_lo / (g_hi - g_lo));
-        let mut t = if chord > lo && chord < hi {
-            chord
+        (lo, g_lo) = (t, value);
+    }
+    Some(((lo, g_lo), high?))
+}
+
+/// The root of the polynomial `Σ c[k]·tᵏ` in the bracket `[lo, hi]` of [`first_bracket`], to
+/// rounding: Newton's method kept inside the bracket, bisecting when it steps out; it stops
+/// once a step no longer moves the estimate. It starts where the chord crosses.
+fn root_in(coeffs: &[f64], (mut lo, g_lo): (f64, f64), (mut hi, g_hi): (f64, f64)) -> f64 {
+    let g = |tau: f64| value_and_slope(coeffs, tau);
+    let chord = lo + (hi - lo) * (-g_lo / (g_hi - g_lo));
+    let mut t = if chord > lo && chord < hi {
+        chord
+    } else {
+        0.5 * (lo + hi)
+    };
+    for _ in 0..60 {
+        let (v, d) = g(t);
+        if v > 0.0 {
+            hi = t;
+        } else {
+            lo = t;
+        }
+        let newton = t - v / d;
+        // Converged: checked before the bracket, since a value of exactly zero puts the
+        // Newton point on the bracket's end, and bisecting from there took 50 more steps.
+        if d != 0.0 && (newton - t).abs() <= 4.0 * f64::EPSILON * t {
+            return newton;
+        }
+        let next = if d != 0.0 && newton > lo && newton < hi {
+            newton
         } else {
             0.5 * (lo + hi)
         };
-        for _ in 0..60 {
-            let (v, d) = g(t);
-            if v > 0.0 {
-                hi = t;
-            } else {
-                lo = t;
-            }
-            let newton = t - v / d;
-            // Converged: checked before the bracket, since a value of exactly zero puts the
-            // Newton point on the bracket's end, and bisecting from there took 50 more steps.
-            if d != 0.0 && (newton - t).abs() <= 4.0 * f64::EPSILON * t {
-                return Some(newton);
-            }
-            let next = if d != 0.0 && newton > lo && newton < hi {
-                newton
-            } else {
-                0.5 * (lo + hi)
-            };
-            if (next - t).abs() <= 4.0 * f64::EPSILON * t || hi - lo <= 4.0 * f64::EPSILON * hi {
-                return Some(next);
-            }
-            t = next;
+        if (next - t).abs() <= 4.0 * f64::EPSILON * t || hi - lo <= 4.0 * f64::EPSILON * hi {
+            return next;
         }
-        Some(hi)
+        t = next;
     }
+    hi
 }
 
 /// The value and the slope at `t` of the polynomial `Σ c[k]·tᵏ`: Horner's rule in `t²` on

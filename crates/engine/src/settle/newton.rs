@@ -221,19 +221,9 @@ impl Newton {
         }
     }
 
-    /// Records a period that started at `y` and ended at `gy`, the map's Jacobian there being
-    /// `jacobian` (over the horizontal entries ẋ, u − x, u̇ of the points) and the gradient of
-    /// the step per period `advance`, and proposes the state to start the next period from, or
-    /// `None` to go on from `gy`.
-    pub fn propose(
-        &mut self,
-        y: &Point,
-        gy: &Point,
-        jacobian: &Matrix3<f64>,
-        advance: &Vector3<f64>,
-    ) -> Option<Step> {
-        let residual = residual(y, gy);
-        let size = residual.norm();
+    /// Records the residual `size` of the period just run: whether the step it started on, if
+    /// any, failed (and steps pause), and the step's size, returned and forgotten.
+    fn record_residual(&mut self, size: f64) -> Option<f64> {
         // A NaN residual counts as not reduced; one at rounding level (below `quiet`) as
         // reduced enough, whatever the last (from the steady state itself both are rounding).
         let reduced = size < self.last_residual || size < self.quiet;
@@ -243,7 +233,13 @@ impl Newton {
             self.resume_below = Some(RESUME * self.last_residual);
         }
         self.last_residual = size;
-        let last_step = self.last_step.take();
+        self.last_step.take()
+    }
+
+    /// Records the map's rate from `jacobian` for the period from `y` to `gy`, and whether a
+    /// step may be taken on it: steps are active, the map attracts, and the vertical motion is
+    /// periodic.
+    fn record_rate(&mut self, y: &Point, gy: &Point, jacobian: &Matrix3<f64>) -> bool {
         // A grazing event (w·f⁻ = 0) makes the tangent infinite: no rate, no step. While the
         // vertical motion is not steady (a start from rest) the horizontal Jacobian says
         // nothing of how fast it settles: the rate is unknown (0).
@@ -262,8 +258,24 @@ impl Newton {
         if steady_vertical && self.rate > 1.0 + NEUTRAL {
             self.refused = None;
         }
-        let usable = self.active() && attracting && steady_vertical;
-        if !usable {
+        self.active() && attracting && steady_vertical
+    }
+
+    /// Records a period that started at `y` and ended at `gy`, the map's Jacobian there being
+    /// `jacobian` (over the horizontal entries ẋ, u − x, u̇ of the points) and the gradient of
+    /// the step per period `advance`, and proposes the state to start the next period from, or
+    /// `None` to go on from `gy`.
+    pub fn propose(
+        &mut self,
+        y: &Point,
+        gy: &Point,
+        jacobian: &Matrix3<f64>,
+        advance: &Vector3<f64>,
+    ) -> Option<Step> {
+        let residual = residual(y, gy);
+        let size = residual.norm();
+        let last_step = self.record_residual(size);
+        if !self.record_rate(y, gy, jacobian) {
             return None;
         }
         let step = (jacobian - Matrix3::identity()).lu().solve(&residual)?;
