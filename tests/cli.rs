@@ -640,3 +640,183 @@ fn object_depth_keys(object: &serde_json::Map<String, serde_json::Value>) -> usi
         .map(|o| o.len() + object_depth_keys(o))
         .sum()
 }
+
+/// What a newcomer types first: names they know, units, built-in designs, logs they can follow.
+mod newcomer {
+    use super::{stickslip, stickslip_in, text};
+
+    fn refused(args: &[&str]) -> String {
+        let out = stickslip(args, None);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stdout)
+        );
+        text(&out.stderr)
+    }
+
+    #[test]
+    fn a_label_is_a_key_and_a_short_name_is_a_figure() {
+        let by_label = stickslip(&["simulate", "--json", "--set", "mu=0.4"], None);
+        let by_key = stickslip(
+            &["simulate", "--json", "--set", "friction_coefficient=0.4"],
+            None,
+        );
+        assert!(by_label.status.success(), "{}", text(&by_label.stderr));
+        assert_eq!(by_label.stdout, by_key.stdout);
+        let err = refused(&[
+            "simulate",
+            "--set",
+            "mu=0.4",
+            "--set",
+            "friction_coefficient=0.5",
+        ]);
+        assert!(
+            err.contains("given twice, as `mu` and as `friction_coefficient`"),
+            "{err}"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let args = [
+            "optimize",
+            "--constraint",
+            "Nmin>=0.1N",
+            "--population",
+            "8",
+        ];
+        let out = stickslip_in(
+            dir.path(),
+            &[&args[..], &["--generations", "1", "--json"]].concat(),
+            None,
+        );
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let constraints = &summary["study"]["constraints"];
+        assert!(
+            constraints.to_string().contains("min_normal_force"),
+            "{constraints}"
+        );
+    }
+
+    #[test]
+    fn a_mistyped_name_gets_the_nearest_and_a_far_one_where_all_are_listed() {
+        let err = refused(&["simulate", "--set", "frequncy=9kHz"]);
+        assert!(
+            err.contains("unknown key `frequncy`; did you mean `frequency`?"),
+            "{err}"
+        );
+        let err = refused(&["simulate", "--set", "qqq=1"]);
+        assert!(
+            err.contains("listed") && err.contains("stickslip preset table4"),
+            "{err}"
+        );
+        assert!(
+            !err.contains("horizontal_amplitude"),
+            "no list of every key: {err}"
+        );
+        let err = refused(&["optimize", "--objective", "max:mean_velocty"]);
+        assert!(err.contains("did you mean `mean_velocity`?"), "{err}");
+    }
+
+    #[test]
+    fn quantities_take_units_and_a_bare_number_is_si() {
+        let dir = tempfile::tempdir().unwrap();
+        let args = ["simulate", "--trace", "t.csv", "--trace-duration", "10ms"];
+        let out = stickslip_in(dir.path(), &args, None);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let rows = std::fs::read_to_string(dir.path().join("t.csv"))
+            .unwrap()
+            .lines()
+            .count();
+        assert_eq!(
+            rows,
+            1 + 10_001,
+            "10 ms at 1 MHz, ends included, and the header"
+        );
+        let si = stickslip(&["plan", "--velocity", "5e-5", "--json"], None);
+        let unit = stickslip(&["plan", "--velocity", "0.05mm/s", "--json"], None);
+        assert!(si.status.success(), "{}", text(&si.stderr));
+        let drive = |o: &std::process::Output| {
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            ["amplitude", "frequency", "phase"].map(|k| v[k].as_f64().unwrap())
+        };
+        assert_eq!(drive(&si), drive(&unit));
+        let err = refused(&["simulate", "--trace", "t.csv", "--trace-duration", "10kg"]);
+        assert!(
+            err.contains("--trace-duration 10kg: `10kg`: `kg` is not a unit of time"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_built_in_name_is_a_preset_where_no_file_has_it() {
+        let named = stickslip(&["simulate", "--json", "--preset", "table1"], None);
+        let printed = stickslip(&["preset", "table1"], None);
+        let from_text = stickslip(
+            &["simulate", "--json", "--preset", "-"],
+            Some(&text(&printed.stdout)),
+        );
+        assert!(named.status.success(), "{}", text(&named.stderr));
+        assert_eq!(named.stdout, from_text.stdout);
+        assert_ne!(
+            named.stdout,
+            stickslip(&["simulate", "--json"], None).stdout
+        );
+    }
+
+    #[test]
+    fn a_run_without_a_terminal_logs_its_progress_and_its_end() {
+        let dir = tempfile::tempdir().unwrap();
+        let args = ["optimize", "--population", "8", "--generations", "3"];
+        let out = stickslip_in(dir.path(), &args, None);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let err = text(&out.stderr);
+        let lines: Vec<&str> = err
+            .lines()
+            .filter(|l| l.starts_with("generation "))
+            .collect();
+        assert_eq!(lines.len(), 2, "the first generation and the last: {err}");
+        assert!(lines[0].starts_with("generation 1/3  front "), "{err}");
+        assert!(lines[1].starts_with("generation 3/3  front "), "{err}");
+        for l in &lines {
+            assert!(
+                l.contains("/s  hv ") && l.contains("best v/P") && l.contains("ETA"),
+                "{l}"
+            );
+        }
+    }
+
+    #[test]
+    fn sweep_json_is_one_object_with_the_counts_and_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = stickslip_in(
+            dir.path(),
+            &["sweep", "phase", "--steps", "5", "--json"],
+            None,
+        );
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(
+            (v["designs"].as_u64(), v["failed"].as_u64()),
+            (Some(5), Some(0))
+        );
+        assert_eq!(v["wrote"].as_array().unwrap().len(), 4, "{v}");
+    }
+
+    #[test]
+    fn plan_prints_its_drive_as_a_design_line_does() {
+        let out = stickslip(&["plan", "--velocity", "0.05mm/s"], None);
+        let shown = text(&out.stdout);
+        let drive = shown
+            .lines()
+            .find(|l| l.starts_with("drive"))
+            .unwrap()
+            .to_string();
+        assert!(
+            drive.contains(" pi rad") && !drive.contains("pi ("),
+            "{drive}"
+        );
+        let help = text(&stickslip(&["optimize", "--help"], None).stdout);
+        assert!(help.contains("--constraint <LIMIT>"), "{help}");
+    }
+}
