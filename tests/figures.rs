@@ -300,11 +300,12 @@ fn a_legend_that_fits_in_no_corner_goes_beside_the_plot() {
             points: (0..=40)
                 .map(|k| (f64::from(k), f64::from(i), false))
                 .collect(),
-            band: Vec::new(),
+            ..Series::default()
         })
         .collect();
     let plot = Plot {
         title: "crowded".into(),
+        subtitle: String::new(),
         x: axis("x"),
         y: axis("y"),
         series,
@@ -332,12 +333,14 @@ fn a_band_is_shaded_around_its_curve_in_its_colour() {
     let xs = (0..=10).map(f64::from);
     let plot = Plot {
         title: "band".into(),
+        subtitle: String::new(),
         x: axis("x"),
         y: axis("y"),
         series: vec![Series {
             label: "curve".into(),
             points: xs.clone().map(|x| (x, x, false)).collect(),
             band: xs.map(|x| (x, x - 1.0, x + 1.0 + 0.1 * x)).collect(),
+            ..Series::default()
         }],
         size: (900, 560),
     };
@@ -370,4 +373,157 @@ fn a_band_is_shaded_around_its_curve_in_its_colour() {
         assert!(low.1 > y && high.1 < y, "{x}: {low:?} {y} {high:?}");
     }
     assert!(svg.contains(">p05–p95 band<"));
+}
+
+/// Stroke colour and vertices of each polyline of the data group.
+type Curves = Vec<(String, Vec<(f64, f64)>)>;
+/// Stroke colour and centre of each cross of the data group.
+type Crosses = Vec<(String, (f64, f64))>;
+
+fn curves_and_crosses(doc: &roxmltree::Document) -> (Curves, Crosses) {
+    let data = group(doc, "data").expect("a data group");
+    let (mut curves, mut crosses) = (Vec::new(), Vec::new());
+    for n in data.children().filter(|n| n.is_element()) {
+        let stroke = n.attribute("stroke").unwrap_or("").to_string();
+        let points: Vec<(f64, f64)> = match n.tag_name().name() {
+            "polyline" => n.attribute("points").unwrap().split_whitespace().collect(),
+            "path" => vec![n.attribute("d").unwrap()],
+            _ => continue,
+        }
+        .into_iter()
+        .flat_map(|t| {
+            let t = t.replace(['M', 'L', ','], " ");
+            let v: Vec<f64> = t.split_whitespace().map(|t| t.parse().unwrap()).collect();
+            v.chunks(2).map(|c| (c[0], c[1])).collect::<Vec<_>>()
+        })
+        .collect();
+        if n.tag_name().name() == "polyline" {
+            curves.push((stroke, points));
+        } else {
+            // The first stroke of a cross runs corner to corner: its middle is the centre.
+            let centre = (
+                0.5 * (points[0].0 + points[1].0),
+                0.5 * (points[0].1 + points[1].1),
+            );
+            crosses.push((stroke, centre));
+        }
+    }
+    (curves, crosses)
+}
+
+#[test]
+fn a_separated_point_is_a_cross_in_the_colour_of_its_curve() {
+    let dir = tempfile::tempdir().unwrap();
+    let svgs = sweep(dir.path(), &["frequency-amplitude", "--steps", "7"]);
+    for (file, svg) in svgs {
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let (curves, crosses) = curves_and_crosses(&doc);
+        assert!(!crosses.is_empty(), "{file}: no separated point drawn");
+        for (color, (x, y)) in &crosses {
+            let on_its_curve = curves.iter().any(|(c, points)| {
+                c == color
+                    && points
+                        .iter()
+                        .any(|p| (p.0 - x).abs() < 0.15 && (p.1 - y).abs() < 0.15)
+            });
+            assert!(
+                on_its_curve,
+                "{file}: cross in {color} at ({x}, {y}) on no curve of its colour"
+            );
+        }
+        let mut colors: Vec<&String> = crosses.iter().map(|c| &c.0).collect();
+        colors.sort();
+        colors.dedup();
+        assert!(colors.len() >= 2, "{file}: crosses in {colors:?} only");
+        let legend = texts_of(&doc, "legend");
+        assert!(
+            legend.iter().any(|l| l.starts_with("separated (Nₘᵢₙ ≤ 0)")),
+            "{file}: the legend does not say what a cross is: {legend:?}"
+        );
+    }
+}
+
+/// The text between the title and the plot, checked smaller than the title and at least 14 px.
+fn subtitle(svg: &str) -> String {
+    let doc = roxmltree::Document::parse(svg).unwrap();
+    let top = rect_of(&doc, "frame")[1];
+    let captions = group(&doc, "captions").unwrap();
+    let texts: Vec<_> = captions
+        .children()
+        .filter(|n| n.has_tag_name("text"))
+        .collect();
+    let title = texts
+        .iter()
+        .map(|n| num(*n, "y"))
+        .fold(f64::INFINITY, f64::min);
+    let title_size = texts
+        .iter()
+        .find(|n| num(**n, "y") == title)
+        .map(|n| num(*n, "font-size"));
+    let lines: Vec<_> = texts
+        .iter()
+        .filter(|n| num(**n, "y") > title && num(**n, "y") < top)
+        .collect();
+    assert!(!lines.is_empty(), "no subtitle");
+    for n in &lines {
+        let size = num(**n, "font-size");
+        assert!(
+            size >= 14.0 && Some(size) < title_size,
+            "subtitle at {size} px"
+        );
+    }
+    let words: Vec<&str> = lines.iter().map(|n| n.text().unwrap()).collect();
+    words.join(" ")
+}
+
+#[test]
+fn the_subtitle_names_the_base_design_and_its_values_not_swept() {
+    let dir = tempfile::tempdir().unwrap();
+    for (_, svg) in sweep(
+        &dir.path().join("fv"),
+        &["frequency-amplitude", "--steps", "4"],
+    ) {
+        let s = subtitle(&svg);
+        assert!(s.starts_with("base: built-in Table 4 ("), "{s}");
+        for part in [
+            "M 50 g",
+            "mh 14.7 g",
+            "mv 3.6 g",
+            "μ 0.5",
+            "b 150 N·s/m",
+            "φ 0.35π rad",
+        ] {
+            assert!(s.contains(part), "{s}: no {part}");
+        }
+        // The swept keys are on the axis and in the legend, not in the subtitle.
+        assert!(!s.contains(" V 100 V") && !s.contains(" f "), "{s}");
+    }
+    let preset = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/prototype.toml");
+    let args = [
+        "phase",
+        "--steps",
+        "4",
+        "--preset",
+        preset,
+        "--set",
+        "damping=200",
+    ];
+    for (_, svg) in sweep(&dir.path().join("proto"), &args) {
+        let s = subtitle(&svg);
+        assert!(
+            s.starts_with(&format!("base: {preset} with --set (")),
+            "{s}"
+        );
+        for part in [
+            "M 30 g",
+            "mh 35 g",
+            "mv 5 g",
+            "b 200 N·s/m",
+            "V 100 V",
+            "f 6 kHz",
+        ] {
+            assert!(s.contains(part), "{s}: no {part}");
+        }
+        assert!(!s.contains('φ'), "{s}: the swept phase in the subtitle");
+    }
 }

@@ -224,6 +224,63 @@ fn the_fit_is_the_same_on_one_and_two_threads_and_writes_its_files() {
         .count();
     assert!(dots >= 4, "{dots} points drawn");
     assert!(svg.contains("prior model") && svg.contains("fitted model"));
+    assert_fit_svg_is_a_line_plot(&doc);
+}
+
+/// fit.svg is drawn by the sweeps' line plot: its groups, one entry per series in the legend,
+/// every point with an error bar in the points' colour, the fitted curve solid and the prior
+/// dashed, each in a colour of its own.
+fn assert_fit_svg_is_a_line_plot(doc: &roxmltree::Document) {
+    let class = |n: &roxmltree::Node| n.attribute("class").unwrap_or("").to_string();
+    let groups: Vec<String> = doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("g"))
+        .map(|n| class(&n))
+        .collect();
+    assert_eq!(
+        groups,
+        ["grid", "frame", "x-ticks", "y-ticks", "captions", "data", "legend"]
+    );
+    let group = |name: &str| {
+        doc.root_element()
+            .children()
+            .find(|n| class(n) == name)
+            .unwrap()
+    };
+    let legend: Vec<&str> = group("legend")
+        .children()
+        .filter_map(|n| n.text())
+        .filter(|t| !t.trim().is_empty())
+        .collect();
+    assert_eq!(
+        legend,
+        ["measured ± sd", "fitted model", "prior model (preset)"]
+    );
+    let data = group("data");
+    let lines: Vec<_> = data
+        .children()
+        .filter(|n| n.has_tag_name("polyline"))
+        .collect();
+    let dots = data.children().filter(|n| n.has_tag_name("circle")).count();
+    let dot_color = data
+        .children()
+        .find(|n| n.has_tag_name("circle"))
+        .unwrap()
+        .attribute("fill");
+    let bars = lines
+        .iter()
+        .filter(|n| n.attribute("stroke") == dot_color)
+        .count();
+    assert_eq!(bars, 3 * dots, "a bar and two caps per point");
+    let curves = lines.iter().filter(|n| n.attribute("stroke") != dot_color);
+    let (prior, fitted): (Vec<&roxmltree::Node>, Vec<&roxmltree::Node>) =
+        curves.partition(|n| n.attribute("stroke-dasharray").is_some());
+    assert!(
+        !prior.is_empty() && !fitted.is_empty(),
+        "{prior:?} {fitted:?}"
+    );
+    assert_ne!(prior[0].attribute("stroke"), fitted[0].attribute("stroke"));
 }
 
 /// Runs `fit` on `csv` with `--out out` and extra options; returns (exit code, stderr) and

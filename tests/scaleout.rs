@@ -229,6 +229,14 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
     }
     let csv = std::fs::read_to_string(d.join("p2/sweep.csv")).unwrap();
     std::fs::write(d.join("damaged/sweep.csv"), csv.replacen("e3,", "x,", 1)).unwrap();
+    // A part that does not say where its base design came from, which the plots name.
+    std::fs::create_dir(d.join("nameless")).unwrap();
+    for name in ["sweep.csv", "provenance.json"] {
+        std::fs::copy(d.join("p2").join(name), d.join("nameless").join(name)).unwrap();
+    }
+    let shard = std::fs::read_to_string(d.join("p2/shard.json")).unwrap();
+    let kept: Vec<&str> = shard.lines().filter(|l| !l.contains("\"base\"")).collect();
+    std::fs::write(d.join("nameless/shard.json"), kept.join("\n")).unwrap();
     for (parts, says) in [
         (vec!["p1"], "parts missing: 2/2"),
         (vec!["p1", "p2", "p1"], "part 1/2 is given twice: p1 and p1"),
@@ -240,6 +248,10 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
         (
             vec!["p1", "damaged"],
             "damaged/sweep.csv:2: column `frequency`: `5x` is not a number",
+        ),
+        (
+            vec!["p1", "nameless"],
+            "nameless/shard.json: `base` must be a string",
         ),
     ] {
         let mut args = vec!["merge"];

@@ -5,7 +5,7 @@
 
 mod check;
 
-use super::sweep::{identity, report, whole_files, write_outputs, SHARD_FILE};
+use super::sweep::{base_caption, identity, report, whole_files, write_outputs, SHARD_FILE};
 use super::{check_out_folder, InputError};
 use crate::model::text::{cut, short_number};
 use crate::sweep::{from_csv, grid, part_positions, Axis, Row, Shard};
@@ -31,6 +31,8 @@ struct Part {
     dir: PathBuf,
     shard: Shard,
     points: usize,
+    /// Where the base design came from (`built-in Table 4`, a preset's path), for the plots.
+    base: String,
     sweep: Value,
     rows: Vec<Row>,
 }
@@ -47,7 +49,9 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let rows = join(&parts, &axes, chain)?;
     let banded = !parts[0].sweep["uncertainty"].is_null();
     let _lock = super::lock::hold(&args.out)?;
-    let written = write_outputs(&args.out, whole_files(&axes, &rows, size, banded)?)?;
+    let subtitle = base_caption(&parts[0].base, &design, &axes);
+    let files = whole_files(&axes, &rows, size, banded, &subtitle)?;
+    let written = write_outputs(&args.out, files)?;
     let extra = [("merged", Value::from(args.parts.len()))];
     crate::provenance::write(&args.out, &crate::provenance::record(None, &design, &extra))?;
     report(&rows, started.elapsed().as_secs_f64(), &written)
@@ -78,6 +82,10 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
         dir: dir.to_path_buf(),
         shard,
         points: count("points")?,
+        base: v["base"]
+            .as_str()
+            .ok_or_else(|| bad("`base` must be a string".into()))?
+            .to_string(),
         sweep: v["sweep"].clone(),
         rows: Vec::new(),
     };

@@ -5,7 +5,7 @@ use crate::figures::Fig;
 use crate::files::{commit_all, AtomicFile};
 use crate::model::spec;
 use crate::model::text::{cut, short_number};
-use crate::report::plots::{line_plot, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
+use crate::report::plots::{line_plot, typeset, AxisSpec, Plot, Scale, Series, DEFAULT_SIZE};
 use crate::sweep::{
     part_positions, run_rows, to_csv, Axis, Options, Row, Shard, Starts, BAND_FIGURES,
 };
@@ -198,11 +198,18 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
         args.width.unwrap_or(DEFAULT_SIZE.0),
         args.height.unwrap_or(DEFAULT_SIZE.1),
     );
+    let base = base_name(&args.design);
     let contents = match args.shard {
-        None => whole_files(&axes, &rows, size, banded)?,
+        None => whole_files(
+            &axes,
+            &rows,
+            size,
+            banded,
+            &base_caption(&base, &design, &axes),
+        )?,
         Some(shard) => {
             let part = serde_json::json!({
-                "shard": shard.index, "of": shard.count, "points": grid_size,
+                "shard": shard.index, "of": shard.count, "points": grid_size, "base": base,
                 "sweep": identity(&axes, &design, size, &uncertainty.as_ref().map(crate::robust::describe).into(), starts.chain()),
             });
             let text = serde_json::to_string_pretty(&part)? + "\n";
@@ -236,16 +243,58 @@ pub(super) fn report(rows: &[Row], seconds: f64, written: &[String]) -> anyhow::
     })
 }
 
-/// sweep.csv and the plots of a whole sweep.
+/// sweep.csv and the plots of a whole sweep, `subtitle` under each plot's title.
 pub(super) fn whole_files(
     axes: &[Axis],
     rows: &[Row],
     size: (u32, u32),
     banded: bool,
+    subtitle: &str,
 ) -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
     let mut contents = vec![("sweep.csv", to_csv(axes, rows, banded)?)];
-    contents.extend(plots(axes, rows, size));
+    contents.extend(plots(axes, rows, size, subtitle));
     Ok(contents)
+}
+
+/// Where the base design came from, as the figures name it: `built-in Table 4`, the preset's
+/// path, and `with --set` when options changed it (its values are in the subtitle).
+fn base_name(design: &DesignArgs) -> String {
+    match design.set.is_empty() {
+        true => design.source_name(),
+        false => format!("{} with --set", design.source_name()),
+    }
+}
+
+/// The keys of the base design a figure's subtitle shows, when not swept: the bodies, friction
+/// and damping (what the paper varies and what is least known), then the drive (the stack
+/// amplitudes only when set).
+const BASE_KEYS: [&str; 10] = [
+    "main_mass",
+    "horizontal_mass",
+    "vertical_mass",
+    "friction_coefficient",
+    "damping",
+    "amplitude",
+    "horizontal_amplitude",
+    "vertical_amplitude",
+    "frequency",
+    "phase",
+];
+
+/// A sweep's subtitle: `base: NAME (M 50 g, mh 14.7 g, …)`, the base design's values of
+/// [`BASE_KEYS`] not swept, with the parameter table's labels and display units, so that a
+/// figure says what it was computed around.
+pub(super) fn base_caption(name: &str, design: &crate::Design, axes: &[Axis]) -> String {
+    let swept = |key: &str| axes.iter().any(|a| a.key == key);
+    let values: Vec<String> = BASE_KEYS
+        .iter()
+        .filter(|key| !swept(key))
+        .filter_map(|key| {
+            let s = spec(key)?;
+            Some(typeset(&format!("{} {}", s.label, s.show(s.get(design)?))))
+        })
+        .collect();
+    format!("base: {name} ({})", values.join(", "))
 }
 
 /// The swept axes from the options, every value checked: bad input is exit 2 before any run.
@@ -319,9 +368,14 @@ pub(super) fn write_outputs(
 }
 
 /// velocity.svg, power.svg and min_normal_force.svg of `size` pixels: against the last axis,
-/// one series per value of the first axis when there are two; under uncertainty each curve has
-/// its p05–p95 band shaded in its colour.
-fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, Vec<u8>)> {
+/// one series per value of the first axis when there are two, a separated point a cross in its
+/// series' colour; under uncertainty each curve has its p05–p95 band shaded in its colour.
+fn plots(
+    axes: &[Axis],
+    points: &[Row],
+    size: (u32, u32),
+    subtitle: &str,
+) -> Vec<(&'static str, Vec<u8>)> {
     let x = axes.last().expect("one axis at least");
     let (x_axis, x_scale) = display(&x.key);
     let groups: Vec<(String, &[Row])> = if axes.len() == 2 {
@@ -364,10 +418,12 @@ fn plots(axes: &[Axis], points: &[Row], size: (u32, u32)) -> Vec<(&'static str, 
                     .collect(),
                 false => Vec::new(),
             },
+            ..Series::default()
         };
         let series = groups.iter().map(|(l, chunk)| curve(l, chunk)).collect();
         let plot = Plot {
             title: format!("{quantity} against {}", x_axis.name),
+            subtitle: subtitle.to_string(),
             x: x_axis.clone(),
             y: AxisSpec {
                 name: quantity.into(),

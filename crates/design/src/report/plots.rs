@@ -1,7 +1,10 @@
 //! Line plots drawn for a paper: axes with units and round ticks (multiples of π on a phase
-//! axis), text of at least 14 px at the default 900×560, one series per value of a second
-//! parameter, separated designs marked apart (red crosses) from the others (dots), and a legend
-//! only when there is something to tell apart, placed where it covers no data.
+//! axis), text of at least 14 px at the default 900×560, a title and an optional smaller
+//! subtitle, one series per value of a second parameter, and a legend only when there is
+//! something to tell apart, placed where it covers no data. A series is a line through dots (a
+//! sweep), a bare or dashed line (a model's curve) or dots with error bars (measurements); a
+//! separated design is a cross in its series's colour, so it stays readable which curve it is on.
+//! Sweeps and `fit.svg` share this one layout, palette and set of font sizes.
 
 mod legend;
 pub mod scene;
@@ -11,16 +14,36 @@ use scene::{Anchor, Mark, Rgb, Scene, BLACK};
 pub use ticks::Scale;
 use ticks::{data_range, ticks, Ticks};
 
-/// One curve: its label, (x, y, separated) points, and the band around it.
-#[derive(Clone, Debug)]
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Style {
+    /// A line through a dot at every point (a sweep's curve).
+    #[default]
+    LineAndDots,
+    /// A solid line alone (a model's curve).
+    Line,
+    /// A dashed line alone (a reference curve, such as the prior model).
+    Dashed,
+    /// Dots alone, not joined (measurements).
+    Dots,
+}
+
+/// One curve: its label, (x, y, separated) points, their error bars, the band around it and
+/// how it is drawn.
+#[derive(Clone, Debug, Default)]
 pub struct Series {
     /// Legend label (e.g. `100 V`).
     pub label: String,
-    /// Points in plot units; a non-finite y (a failed design) breaks the line.
+    /// Points in plot units; a non-finite y (a failed design) breaks the line. A separated
+    /// point is drawn as a cross, in any style.
     pub points: Vec<(f64, f64, bool)>,
     /// (x, low, high) in plot units: a shaded band in the curve's colour (a sweep's p05–p95
     /// under uncertainty), empty for none; a non-finite end breaks it.
     pub band: Vec<(f64, f64, f64)>,
+    /// Half-heights of the points' error bars in plot units, one per point; empty for none.
+    pub errors: Vec<f64>,
+    /// Line, dashed line or dots.
+    pub style: Style,
 }
 
 /// What an axis shows: a quantity and its unit, e.g. `mean velocity` in `mm/s`.
@@ -40,6 +63,9 @@ pub struct AxisSpec {
 pub struct Plot {
     /// Caption drawn above the plot.
     pub title: String,
+    /// A second, smaller caption line under the title (what the figure was computed around),
+    /// broken into lines where it is wider than the figure; empty for none.
+    pub subtitle: String,
     /// Horizontal axis.
     pub x: AxisSpec,
     /// Vertical axis.
@@ -52,16 +78,27 @@ pub struct Plot {
 
 /// Width and height of a figure unless asked otherwise.
 pub const DEFAULT_SIZE: (u32, u32) = (900, 560);
-/// Font sizes in pixels: title, axis labels, tick labels and legend.
+/// Font sizes in pixels: title, axis labels, tick labels (and legend and subtitle).
 const TITLE: f64 = 18.0;
 const LABEL: f64 = 16.0;
 const TICK: f64 = 14.0;
+const SUBTITLE: f64 = TICK;
+/// Baseline to baseline of the subtitle's lines, in font sizes.
+const LEADING: f64 = 1.4;
 /// Outer margin, length of a tick mark, gap between a mark and its label.
 const PAD: f64 = 12.0;
 const TICK_LEN: f64 = 6.0;
 const GAP: f64 = 5.0;
+/// Marks in pixels: curve width, dot radius on a curve and alone, cross half-width, error bar
+/// width and half-width of its caps.
+const CURVE: f64 = 2.0;
+const DOT: f64 = 3.0;
+const LONE_DOT: f64 = 3.5;
+const CROSS: f64 = 5.0;
+const ERROR_BAR: f64 = 1.5;
+const CAP: f64 = 4.0;
 
-/// Colours of the series; red is kept for separated designs.
+/// Colours of the series, in order.
 const PALETTE: [Rgb; 8] = [
     Rgb(31, 119, 180),
     Rgb(255, 127, 14),
@@ -72,10 +109,13 @@ const PALETTE: [Rgb; 8] = [
     Rgb(23, 190, 207),
     Rgb(127, 127, 127),
 ];
-/// Colour of separated designs' crosses.
-const SEPARATED: Rgb = Rgb(214, 39, 40);
 /// Fill opacity of a band.
 const BAND_OPACITY: f64 = 0.2;
+
+/// The colour of the `i`-th series.
+fn color(i: usize) -> Rgb {
+    PALETTE[i % PALETTE.len()]
+}
 
 /// Lower and upper bounds of the finite values, padded by 5 % (never empty, never zero-width),
 /// for the explorer's plot axes.
@@ -127,23 +167,10 @@ impl Frame {
 /// inside corner farthest from the data, or, when every corner covers data, to the right.
 fn layout(plot: &Plot) -> Scene {
     let (w, h) = (f64::from(plot.size.0), f64::from(plot.size.1));
-    let points = || plot.series.iter().flat_map(|s| s.points.iter());
-    let top = PAD + TITLE * 1.4;
-    let bottom = h - (PAD + LABEL * 1.3 + GAP + TICK * 1.2 + TICK_LEN + GAP);
-    let bands = || plot.series.iter().flat_map(|s| s.band.iter());
-    let band_ends = bands().flat_map(|b| [b.1, b.2]);
-    let yr = data_range(points().map(|p| p.1).chain(band_ends), 0.05, 0.05);
-    let yt = ticks(yr, plot.y.scale, bottom - top, 55.0, &|_| TICK);
-    let widest = yt.labels.iter().map(|l| scene::text_width(l, TICK));
-    let frame = Frame {
-        left: PAD + LABEL * 1.3 + GAP + widest.fold(0.0, f64::max) + TICK_LEN + GAP,
-        top,
-        right: w - PAD,
-        bottom,
-        x: data_range(points().map(|p| p.0), 0.02, 0.0),
-        y: yr,
-    };
-    let entries = legend::entries(plot, &PALETTE, SEPARATED);
+    let subtitle = wrap(&plot.subtitle, w - 2.0 * PAD, SUBTITLE);
+    let top = PAD + TITLE * 1.4 + SUBTITLE * LEADING * subtitle.len() as f64;
+    let (frame, yt) = full_width_frame(plot, (w, h), top);
+    let entries = legend::entries(plot, &PALETTE);
     let (lw, lh) = legend::size(&entries);
     let mut data = data_marks(plot, &frame);
     let corner = if entries.is_empty() {
@@ -169,12 +196,14 @@ fn layout(plot: &Plot) -> Scene {
         90.0,
         &|l| scene::text_width(l, TICK),
     );
+    let mut captions = captions(plot, &frame, &xt, &yt, (w, h));
+    captions.extend(subtitle_marks(&subtitle, w));
     let mut groups = vec![
         ("grid", grid(&frame, &xt, &yt)),
         ("frame", frame_marks(&frame, &xt, &yt)),
         ("x-ticks", x_tick_labels(&frame, &xt)),
         ("y-ticks", y_tick_labels(&frame, &yt)),
-        ("captions", captions(plot, &frame, &xt, &yt, (w, h))),
+        ("captions", captions),
         ("data", data),
     ];
     if !entries.is_empty() {
@@ -184,6 +213,81 @@ fn layout(plot: &Plot) -> Scene {
         size: plot.size,
         groups,
     }
+}
+
+/// The plot area below `top` across the whole width, its ranges the data's, and the y ticks,
+/// whose widest label fixes the left margin.
+fn full_width_frame(plot: &Plot, (w, h): (f64, f64), top: f64) -> (Frame, Ticks) {
+    let bottom = h - (PAD + LABEL * 1.3 + GAP + TICK * 1.2 + TICK_LEN + GAP);
+    let yr = data_range(y_extent(plot), 0.05, 0.05);
+    let yt = ticks(yr, plot.y.scale, bottom - top, 55.0, &|_| TICK);
+    let widest = yt.labels.iter().map(|l| scene::text_width(l, TICK));
+    let xs = plot
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0));
+    let frame = Frame {
+        left: PAD + LABEL * 1.3 + GAP + widest.fold(0.0, f64::max) + TICK_LEN + GAP,
+        top,
+        right: w - PAD,
+        bottom,
+        x: data_range(xs, 0.02, 0.0),
+        y: yr,
+    };
+    (frame, yt)
+}
+
+/// Every y the plot must show: the points, the ends of their error bars and of the bands.
+fn y_extent(plot: &Plot) -> impl Iterator<Item = f64> + '_ {
+    plot.series.iter().flat_map(|s| {
+        let points = s.points.iter().map(|p| p.1);
+        let bars = s.points.iter().zip(&s.errors);
+        let bar_ends = bars.flat_map(|(p, e)| [p.1 - e.abs(), p.1 + e.abs()]);
+        let band_ends = s.band.iter().flat_map(|b| [b.1, b.2]);
+        points.chain(bar_ends).chain(band_ends)
+    })
+}
+
+/// `text` broken at spaces into lines of at most `width` pixels at `size` px (a single word
+/// wider than that keeps a line of its own); none for an empty text.
+fn wrap(text: &str, width: f64, size: f64) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in text.split_whitespace() {
+        match lines.last_mut() {
+            Some(line) if scene::text_width(&format!("{line} {word}"), size) <= width => {
+                line.push(' ');
+                line.push_str(word);
+            }
+            _ => lines.push(word.to_string()),
+        }
+    }
+    lines
+}
+
+/// The subtitle's lines, centred under the title.
+fn subtitle_marks(lines: &[String], w: f64) -> Vec<Mark> {
+    let baseline = |k: usize| PAD + TITLE + SUBTITLE * LEADING * (k + 1) as f64;
+    let at = |k: usize| (0.5 * w, baseline(k));
+    lines
+        .iter()
+        .enumerate()
+        .map(|(k, l)| text(at(k), l, SUBTITLE, Anchor::Middle, false))
+        .collect()
+}
+
+/// A parameter table's ASCII spelling (`mu`, `0.35 pi rad`, `N*s/m`) typeset for a figure:
+/// `μ`, `0.35π rad`, `N·s/m`.
+pub fn typeset(text: &str) -> String {
+    let words: Vec<String> = text
+        .split(' ')
+        .map(|w| match w {
+            "mu" => "μ".to_string(),
+            "phi" => "φ".to_string(),
+            "pi" => "π".to_string(),
+            w => w.replace('*', "·").replace("^2", "²"),
+        })
+        .collect();
+    words.join(" ").replace(" π rad", "π rad")
 }
 
 /// Left, top, right, bottom of the plot area.
@@ -208,6 +312,7 @@ fn grid(f: &Frame, xt: &Ticks, yt: &Ticks) -> Vec<Mark> {
             points,
             color: light,
             width: 1.0,
+            dashed: false,
         })
         .collect()
 }
@@ -300,36 +405,84 @@ fn superscript(n: i32) -> String {
     format!("{sign}{body}")
 }
 
-/// Every series's lines (broken at failed designs), dots and crosses, in pixels.
+/// The data in drawing order: bands, then every series's line (broken at failed designs),
+/// then every series's dots, crosses and error bars, so that no curve hides a point.
 fn data_marks(plot: &Plot, f: &Frame) -> Vec<Mark> {
     let mut marks = band_marks(plot, f);
     for (i, s) in plot.series.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
-        let finite = |p: &&(f64, f64, bool)| p.0.is_finite() && p.1.is_finite();
-        for run in s.points.split(|p| !(p.0.is_finite() && p.1.is_finite())) {
-            if run.len() > 1 {
-                let points = run.iter().map(|p| f.px((p.0, p.1))).collect();
-                marks.push(Mark::Line {
-                    points,
-                    color,
-                    width: 2.0,
-                });
-            }
-        }
-        for p in s.points.iter().filter(finite) {
-            let at = f.px((p.0, p.1));
-            marks.push(if p.2 {
-                Mark::Cross {
-                    at,
-                    r: 5.0,
-                    color: SEPARATED,
-                }
-            } else {
-                Mark::Dot { at, r: 3.0, color }
+        marks.extend(curve_marks(s, color(i), f));
+    }
+    for (i, s) in plot.series.iter().enumerate() {
+        marks.extend(point_marks(s, color(i), f));
+    }
+    marks
+}
+
+/// A series's line, one polyline per run of finite points; none for dots alone.
+fn curve_marks(s: &Series, color: Rgb, f: &Frame) -> Vec<Mark> {
+    if s.style == Style::Dots {
+        return Vec::new();
+    }
+    let runs = s.points.split(|p| !(p.0.is_finite() && p.1.is_finite()));
+    runs.filter(|run| run.len() > 1)
+        .map(|run| Mark::Line {
+            points: run.iter().map(|p| f.px((p.0, p.1))).collect(),
+            color,
+            width: CURVE,
+            dashed: s.style == Style::Dashed,
+        })
+        .collect()
+}
+
+/// A series's error bars (with caps), then its points in its colour: a cross where separated,
+/// else a dot (in the styles that have dots).
+fn point_marks(s: &Series, color: Rgb, f: &Frame) -> Vec<Mark> {
+    let mut marks = Vec::new();
+    let finite = |p: &&(f64, f64, bool)| p.0.is_finite() && p.1.is_finite();
+    for (p, e) in s.points.iter().zip(&s.errors).filter(|(p, _)| finite(p)) {
+        let (x, low) = f.px((p.0, p.1 - e.abs()));
+        let high = f.px((p.0, p.1 + e.abs())).1;
+        marks.extend(error_bar(x, (low, high), color));
+    }
+    let r = if s.style == Style::Dots {
+        LONE_DOT
+    } else {
+        DOT
+    };
+    let dots = matches!(s.style, Style::LineAndDots | Style::Dots);
+    for p in s.points.iter().filter(finite) {
+        let at = f.px((p.0, p.1));
+        if p.2 {
+            marks.push(Mark::Cross {
+                at,
+                r: CROSS,
+                color,
             });
+        } else if dots {
+            marks.push(Mark::Dot { at, r, color });
         }
     }
     marks
+}
+
+/// A vertical error bar at pixel column `x` between the pixel rows `ends`, with caps; nothing
+/// when an end is not finite (an unknown error).
+pub(super) fn error_bar(x: f64, ends: (f64, f64), color: Rgb) -> Vec<Mark> {
+    if !(ends.0.is_finite() && ends.1.is_finite()) {
+        return Vec::new();
+    }
+    let (top, bottom) = (ends.0.min(ends.1), ends.0.max(ends.1));
+    let bar = |points| Mark::Line {
+        points,
+        color,
+        width: ERROR_BAR,
+        dashed: false,
+    };
+    vec![
+        bar(vec![(x, top), (x, bottom)]),
+        bar(vec![(x - CAP, top), (x + CAP, top)]),
+        bar(vec![(x - CAP, bottom), (x + CAP, bottom)]),
+    ]
 }
 
 /// The bands, under every curve: one polygon per unbroken run, the low ends forward and the
@@ -343,7 +496,7 @@ fn band_marks(plot: &Plot, f: &Frame) -> Vec<Mark> {
             let high = run.iter().rev().map(|b| f.px((b.0, b.2)));
             marks.push(Mark::Area {
                 points: low.chain(high).collect(),
-                color: PALETTE[i % PALETTE.len()],
+                color: color(i),
                 opacity: BAND_OPACITY,
             });
         }
@@ -357,6 +510,7 @@ fn line(points: Vec<(f64, f64)>) -> Mark {
         points,
         color: BLACK,
         width: 1.0,
+        dashed: false,
     }
 }
 
@@ -374,6 +528,64 @@ fn text(at: (f64, f64), text: &str, size: f64, anchor: Anchor, vertical: bool) -
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_wide_subtitle_breaks_at_spaces_into_lines_that_fit() {
+        let text = "base: presets/prototype.toml (M 30 g, mh 35 g, mv 5 g, μ 0.5)";
+        let width = scene::text_width("base: presets/prototype.toml (M", SUBTITLE);
+        let lines = wrap(text, width, SUBTITLE);
+        assert_eq!(lines.join(" "), text);
+        assert!(lines.len() > 1, "{lines:?}");
+        for l in &lines {
+            assert!(scene::text_width(l, SUBTITLE) <= width, "{l}");
+        }
+        assert!(wrap("", 100.0, SUBTITLE).is_empty());
+    }
+
+    #[test]
+    fn table_spellings_are_typeset() {
+        assert_eq!(typeset("mu 0.5, b 150 N*s/m"), "μ 0.5, b 150 N·s/m");
+        assert_eq!(typeset("phi 0.35 pi rad"), "φ 0.35π rad");
+        assert_eq!(typeset("g 9.81 m/s^2, mh 14.7 g"), "g 9.81 m/s², mh 14.7 g");
+    }
+
+    #[test]
+    fn separated_points_of_one_series_share_its_colour_in_the_legend_too() {
+        let series = |label: &str| Series {
+            label: label.into(),
+            points: vec![(0.0, 0.0, false), (1.0, 1.0, true)],
+            ..Series::default()
+        };
+        let plot = |series| Plot {
+            title: "t".into(),
+            subtitle: String::new(),
+            x: AxisSpec {
+                name: "x".into(),
+                unit: String::new(),
+                scale: Scale::Linear,
+            },
+            y: AxisSpec {
+                name: "y".into(),
+                unit: String::new(),
+                scale: Scale::Linear,
+            },
+            series,
+            size: DEFAULT_SIZE,
+        };
+        let legend_cross = |svg: &str| {
+            let legend = svg
+                .split("<g class=\"legend\">")
+                .nth(1)
+                .unwrap()
+                .to_string();
+            let cross = legend.split("<path").nth(1).unwrap().to_string();
+            cross.split("stroke=\"").nth(1).unwrap()[..7].to_string()
+        };
+        let one = line_plot(&plot(vec![series("a")]));
+        assert_eq!(legend_cross(&one), "#1f77b4");
+        let two = line_plot(&plot(vec![series("a"), series("b")]));
+        assert_eq!(legend_cross(&two), "#5a5a5a");
+    }
 
     #[test]
     fn axis_labels_carry_the_factored_power_of_ten() {

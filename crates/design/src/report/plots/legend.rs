@@ -1,8 +1,8 @@
 //! The legend: which entries it has (none for a lone series without separated designs), its
 //! size, and the inside corner farthest from the data, if one is clear of it.
 
-use super::scene::{text_width, Anchor, Mark, Rgb};
-use super::{Plot, TICK};
+use super::scene::{text_width, Anchor, Mark, Rgb, CROSS_STROKE};
+use super::{error_bar, Plot, Style, CROSS, CURVE, DOT, LONE_DOT, TICK};
 
 /// One legend line: a sample of the mark and its label.
 #[derive(Clone, Debug)]
@@ -13,13 +13,21 @@ pub(super) struct Entry {
 
 #[derive(Clone, Copy, Debug)]
 enum Sample {
-    /// A series: a line through a dot.
-    Series(Rgb),
-    /// Separated designs: a cross.
+    /// A series, drawn in its style, with an error bar when its points have them.
+    Series {
+        color: Rgb,
+        style: Style,
+        errors: bool,
+    },
+    /// Separated designs: a cross, in the colour of their series when they are all on one, else
+    /// in grey (each takes its curve's colour).
     Separated(Rgb),
     /// Bands: a shaded box (in grey: each band takes its curve's colour).
     Band,
 }
+
+/// The colour of a sample that stands for marks of every series' colour.
+const MIXED: Rgb = Rgb(90, 90, 90);
 
 /// Legend text size, row height, inner padding and sample width, in pixels.
 const SIZE: f64 = TICK;
@@ -31,12 +39,17 @@ const CLEAR: f64 = 4.0;
 const FAR: f64 = 30.0;
 
 /// One entry per series when there are several, and one for separated designs when any.
-pub(super) fn entries(plot: &Plot, palette: &[Rgb], separated: Rgb) -> Vec<Entry> {
+pub(super) fn entries(plot: &Plot, palette: &[Rgb]) -> Vec<Entry> {
+    let color = |i: usize| palette[i % palette.len()];
     let mut out = Vec::new();
     if plot.series.len() > 1 {
         for (i, s) in plot.series.iter().enumerate() {
             out.push(Entry {
-                sample: Sample::Series(palette[i % palette.len()]),
+                sample: Sample::Series {
+                    color: color(i),
+                    style: s.style,
+                    errors: !s.errors.is_empty(),
+                },
                 label: s.label.clone(),
             });
         }
@@ -47,16 +60,18 @@ pub(super) fn entries(plot: &Plot, palette: &[Rgb], separated: Rgb) -> Vec<Entry
             label: "p05–p95 band".into(),
         });
     }
-    let any_separated = plot
-        .series
-        .iter()
-        .any(|s| s.points.iter().any(|p| p.2 && p.1.is_finite()));
-    if any_separated {
-        out.push(Entry {
-            sample: Sample::Separated(separated),
-            label: "separated (Nₘᵢₙ ≤ 0)".into(),
-        });
-    }
+    let separated: Vec<usize> = (0..plot.series.len())
+        .filter(|&i| plot.series[i].points.iter().any(|p| p.2 && p.1.is_finite()))
+        .collect();
+    let sample = match separated[..] {
+        [] => return out,
+        [i] => Sample::Separated(color(i)),
+        _ => Sample::Separated(MIXED),
+    };
+    out.push(Entry {
+        sample,
+        label: "separated (Nₘᵢₙ ≤ 0)".into(),
+    });
     out
 }
 
@@ -107,7 +122,20 @@ pub(super) fn emptiest_corner(
 /// a line is sampled every pixel along its segments.
 pub(super) fn distance(m: &Mark, rect: &[f64; 4]) -> f64 {
     match m {
-        Mark::Dot { at, r, .. } | Mark::Cross { at, r, .. } => point_distance(*at, rect) - r,
+        Mark::Dot { at, r, .. } => point_distance(*at, rect) - r,
+        // Its strokes run to the corners, r·√2 from the centre.
+        Mark::Cross { at, r, .. } => {
+            let (x, y) = *at;
+            let stroke = |a, b| Mark::Line {
+                points: vec![a, b],
+                color: Rgb(0, 0, 0),
+                width: CROSS_STROKE,
+                dashed: false,
+            };
+            let down = stroke((x - r, y - r), (x + r, y + r));
+            let up = stroke((x - r, y + r), (x + r, y - r));
+            distance(&down, rect).min(distance(&up, rect))
+        }
         Mark::Line { points, width, .. } => {
             let d = points
                 .windows(2)
@@ -128,6 +156,7 @@ pub(super) fn distance(m: &Mark, rect: &[f64; 4]) -> f64 {
                 points: outline,
                 color: Rgb(0, 0, 0),
                 width: 0.0,
+                dashed: false,
             };
             distance(&edge, rect)
         }
@@ -176,21 +205,14 @@ pub(super) fn marks(entries: &[Entry], at: (f64, f64), (w, h): (f64, f64)) -> Ve
         let x = at.0 + INNER;
         let centre = (x + 0.5 * SAMPLE, mid);
         match e.sample {
-            Sample::Series(color) => {
-                out.push(Mark::Line {
-                    points: vec![(x, mid), (x + SAMPLE, mid)],
-                    color,
-                    width: 2.0,
-                });
-                out.push(Mark::Dot {
-                    at: centre,
-                    r: 3.0,
-                    color,
-                });
-            }
+            Sample::Series {
+                color,
+                style,
+                errors,
+            } => out.extend(series_sample(x, centre, color, style, errors)),
             Sample::Separated(color) => out.push(Mark::Cross {
                 at: centre,
-                r: 5.0,
+                r: CROSS,
                 color,
             }),
             Sample::Band => out.push(Mark::Area {
@@ -200,7 +222,7 @@ pub(super) fn marks(entries: &[Entry], at: (f64, f64), (w, h): (f64, f64)) -> Ve
                     (x + SAMPLE, mid + 0.4 * SIZE),
                     (x, mid + 0.4 * SIZE),
                 ],
-                color: Rgb(90, 90, 90),
+                color: MIXED,
                 opacity: 0.35,
             }),
         }
@@ -213,4 +235,52 @@ pub(super) fn marks(entries: &[Entry], at: (f64, f64), (w, h): (f64, f64)) -> Ve
         });
     }
     out
+}
+
+/// A series' sample from `x` with its centre at `centre`: the line it is drawn with (solid or
+/// dashed), its dot, and an error bar when its points have them.
+fn series_sample(x: f64, centre: (f64, f64), color: Rgb, style: Style, errors: bool) -> Vec<Mark> {
+    let mid = centre.1;
+    let mut out = Vec::new();
+    if style != Style::Dots {
+        out.push(Mark::Line {
+            points: vec![(x, mid), (x + SAMPLE, mid)],
+            color,
+            width: CURVE,
+            dashed: style == Style::Dashed,
+        });
+    }
+    if errors {
+        let ends = (mid - 0.45 * SIZE, mid + 0.45 * SIZE);
+        out.extend(error_bar(centre.0, ends, color));
+    }
+    let r = match style {
+        Style::LineAndDots => DOT,
+        Style::Dots => LONE_DOT,
+        Style::Line | Style::Dashed => return out,
+    };
+    out.push(Mark::Dot {
+        at: centre,
+        r,
+        color,
+    });
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cross_reaches_to_its_corners() {
+        let cross = Mark::Cross {
+            at: (10.0, 10.0),
+            r: 5.0,
+            color: Rgb(0, 0, 0),
+        };
+        // The upper left stroke ends at (5, 5), √2 from the box's corner (4, 4), less half the
+        // stroke: far closer than the 5 px of a disc of radius 5.
+        let d = distance(&cross, &[0.0, 0.0, 4.0, 4.0]);
+        assert!((d - (2f64.sqrt() - 0.5 * CROSS_STROKE)).abs() < 1e-9, "{d}");
+    }
 }

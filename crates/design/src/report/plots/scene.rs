@@ -48,6 +48,8 @@ pub enum Mark {
         color: Rgb,
         /// Stroke width.
         width: f64,
+        /// Drawn in dashes of [`DASH`] (a reference curve) rather than solid.
+        dashed: bool,
     },
     /// A closed, filled polygon without outline (a band between two curves).
     Area {
@@ -101,6 +103,12 @@ pub struct Scene {
     pub groups: Vec<(&'static str, Vec<Mark>)>,
 }
 
+/// Stroke width of a cross.
+pub const CROSS_STROKE: f64 = 2.0;
+
+/// Dash pattern of a dashed line: pixels on, pixels off.
+pub const DASH: (f64, f64) = (8.0, 5.0);
+
 /// Font stack of every text: DejaVu Sans first, the font the layout's widths assume.
 const FONT: &str = "DejaVu Sans, Verdana, Arial, Helvetica, sans-serif";
 
@@ -126,7 +134,6 @@ impl Scene {
     }
 }
 
-/// One mark as an SVG element.
 /// A `points` attribute: `x,y` pairs to a tenth of a pixel.
 fn points_text(points: &[(f64, f64)]) -> String {
     let pairs: Vec<String> = points
@@ -136,6 +143,7 @@ fn points_text(points: &[(f64, f64)]) -> String {
     pairs.join(" ")
 }
 
+/// One mark as an SVG element.
 fn svg_mark(m: &Mark) -> String {
     match m {
         Mark::Rect { xywh, fill, stroke } => {
@@ -153,10 +161,15 @@ fn svg_mark(m: &Mark) -> String {
             points,
             color,
             width,
+            dashed,
         } => {
+            let dash = match dashed {
+                true => format!(" stroke-dasharray=\"{} {}\"", DASH.0, DASH.1),
+                false => String::new(),
+            };
             format!(
                 "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{width}\" \
-                 stroke-linejoin=\"round\"/>",
+                 stroke-linejoin=\"round\"{dash}/>",
                 points_text(points),
                 color.hex()
             )
@@ -182,7 +195,7 @@ fn svg_mark(m: &Mark) -> String {
             let (x, y) = *at;
             format!(
                 "<path d=\"M{:.1} {:.1}L{:.1} {:.1}M{:.1} {:.1}L{:.1} {:.1}\" stroke=\"{}\" \
-                 stroke-width=\"2\"/>",
+                 stroke-width=\"{CROSS_STROKE}\"/>",
                 x - r,
                 y - r,
                 x + r,
