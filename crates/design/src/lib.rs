@@ -10,7 +10,23 @@
 //! - [`report`]: the text, CSV and SVG every command writes;
 //! - [`results`]: an optimisation's files (front.csv, history.csv, summary.json,
 //!   selected.toml) and [`provenance`], the record of what made an output folder.
+//!
+//! Each module refuses with its own error type (`study::StudyError`, `sweep::SweepError`,
+//! `fit::FitError`, `robust::SampleError`, `plan::PlanError`); a `String` error takes any of
+//! them with `?`, as it takes the engine's.
 #![warn(missing_docs)]
+
+/// `impl From<E> for String` for each error type: the command line and Python report the
+/// message, and `?` into a `String` error keeps working.
+macro_rules! into_string {
+    ($($error:ty),*) => {$(
+        impl From<$error> for String {
+            fn from(e: $error) -> String {
+                e.to_string()
+            }
+        }
+    )*};
+}
 
 pub mod fit;
 #[cfg(any(test, feature = "fixtures"))]

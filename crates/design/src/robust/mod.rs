@@ -18,7 +18,7 @@ use serde_json::{json, Map, Value};
 use stickslip_engine::figures::{Fig, Figure};
 use stickslip_engine::metrics::EvalError;
 use stickslip_engine::model::preset::PresetError;
-use stickslip_engine::model::{Design, ParamSpec};
+use stickslip_engine::model::{Design, KeyError, ParamSpec};
 
 pub use section::{from_file, from_preset, to_toml};
 
@@ -74,15 +74,15 @@ pub struct Uncertain {
 
 impl Uncertain {
     /// The key's value at the unit-interval sample `u`, around the design `base`.
-    fn value(&self, base: &Design, u: f64) -> Result<f64, String> {
+    fn value(&self, base: &Design, u: f64) -> Result<f64, SampleError> {
         let s = self.spec;
         let (mean, sd) = match self.distribution {
             Distribution::Uniform { lo, hi } => return Ok(lo + (hi - lo) * u),
             Distribution::Normal { mean, sd } => (mean, sd),
             Distribution::Relative { share } => {
-                let v = s.get(base).ok_or_else(|| {
-                    format!("`{}` is relative but the design does not set it", s.key)
-                })?;
+                let v = s
+                    .get(base)
+                    .ok_or(SampleError::RelativeUnset { key: s.key })?;
                 (v, share * v.abs())
             }
         };
@@ -147,7 +147,7 @@ impl Uncertainty {
     }
 
     /// The sampled robots around `base`, in sample order.
-    pub fn designs(&self, base: &Design) -> Result<Vec<Design>, String> {
+    pub fn designs(&self, base: &Design) -> Result<Vec<Design>, SampleError> {
         self.unit
             .iter()
             .map(|row| {
@@ -156,7 +156,7 @@ impl Uncertainty {
                     let v = key.value(base, u)?;
                     key.spec.set(&mut d, v)?;
                 }
-                d.check_consistency()?;
+                d.check_consistency().map_err(SampleError::Inconsistent)?;
                 Ok(d)
             })
             .collect()
@@ -250,12 +250,30 @@ impl RobustFigures {
     }
 }
 
+/// Why the samples of an uncertainty cannot be placed around a design
+/// ([`Uncertainty::designs`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SampleError {
+    /// A `relative` key the design leaves unset: there is no value to be relative to.
+    #[error("`{key}` is relative but the design does not set it")]
+    RelativeUnset {
+        /// The key.
+        key: &'static str,
+    },
+    /// A sampled value the key refuses.
+    #[error(transparent)]
+    Key(#[from] KeyError),
+    /// A sampled robot whose keys do not fit together (the engine's words).
+    #[error("{0}")]
+    Inconsistent(String),
+}
+
 /// Why a design has no robust figures.
 #[derive(Debug, thiserror::Error)]
 pub enum RobustError {
     /// The samples could not be placed around the design.
     #[error("uncertainty: {0}")]
-    Samples(String),
+    Samples(#[from] SampleError),
     /// Too few samples evaluated to give statistics.
     #[error("only {ok} of {samples} samples evaluated (first failure: {first})")]
     TooFew {
@@ -268,9 +286,11 @@ pub enum RobustError {
     },
 }
 
+into_string!(SampleError, RobustError);
+
 /// The robust figures of `design` under `uncertainty`, its samples evaluated in parallel.
 pub fn evaluate(design: &Design, uncertainty: &Uncertainty) -> Result<RobustFigures, RobustError> {
-    let designs = uncertainty.designs(design).map_err(RobustError::Samples)?;
+    let designs = uncertainty.designs(design)?;
     let results: Vec<Result<stickslip_engine::Evaluation, EvalError>> = designs
         .par_iter()
         .map(stickslip_engine::metrics::evaluate)
