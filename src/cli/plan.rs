@@ -41,7 +41,7 @@ fn drive_json(d: &Drive) -> serde_json::Value {
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let design = args.design.design()?;
     let target = parse_velocity(&args.velocity)
-        .map_err(|e| InputError(format!("--velocity {}", cut_quoted(&e))))?;
+        .map_err(|e| InputError(format!("--velocity {}", cut_quoted(&e.to_string()))))?;
     // The amplitude's own range (the verified region), and more than nothing.
     super::check_option("max-amplitude", "amplitude", Some(args.max_amplitude))?;
     if args.max_amplitude <= 0.0 {

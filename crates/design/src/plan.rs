@@ -10,7 +10,8 @@ use rayon::prelude::*;
 use std::f64::consts::PI;
 use stickslip_engine::dynamics::{Start, State};
 use stickslip_engine::metrics::{evaluate, evaluate_keeping_state, Evaluation};
-use stickslip_engine::model::Design;
+use stickslip_engine::model::text::cut;
+use stickslip_engine::model::{Design, UnitError};
 
 /// Bounds of the planner's search.
 #[derive(Clone, Copy, Debug)]
@@ -222,14 +223,27 @@ fn fastest(base: &Design, target: f64, limits: &Limits, grid: &[(f64, f64)]) -> 
         })
 }
 
+/// A wanted velocity refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// Not a velocity with its unit.
+    #[error(transparent)]
+    Unit(#[from] UnitError),
+    /// Zero, or not finite: no drive moves at it.
+    #[error("`{}`: the velocity must be finite and not zero", cut(text.trim()))]
+    NoVelocity {
+        /// What was given.
+        text: String,
+    },
+}
+
+into_string!(PlanError);
+
 /// Parses a velocity with its unit: `0.05mm/s`, `-50um/s`, `5e-5 m/s`.
-pub fn parse_velocity(text: &str) -> Result<f64, String> {
+pub fn parse_velocity(text: &str) -> Result<f64, PlanError> {
     let v = stickslip_engine::model::units::Quantity::Velocity.parse_with_unit(text)?;
     if !v.is_finite() || v == 0.0 {
-        return Err(format!(
-            "`{}`: the velocity must be finite and not zero",
-            stickslip_engine::model::text::cut(text.trim())
-        ));
+        return Err(PlanError::NoVelocity { text: text.into() });
     }
     Ok(v)
 }
@@ -265,7 +279,10 @@ mod tests {
         assert!(close(parse_velocity("0.05mm/s").unwrap(), 0.05e-3));
         assert!(close(parse_velocity("-50 um/s").unwrap(), -50e-6));
         assert!(close(parse_velocity("5e-5m/s").unwrap(), 5e-5));
-        assert!(parse_velocity("0.05").unwrap_err().contains("unit"));
+        assert!(parse_velocity("0.05")
+            .unwrap_err()
+            .to_string()
+            .contains("unit"));
         assert!(parse_velocity("0mm/s").is_err());
         assert!(parse_velocity("fastmm/s").is_err());
     }
