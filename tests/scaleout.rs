@@ -103,7 +103,10 @@ fn parts_hold_whole_chains_that_cover_the_grid_once_and_shards_parse_only_i_of_n
     assert_eq!(Shard::parse("2/4"), Ok(Shard { index: 2, count: 4 }));
     for bad in ["0/2", "3/2", "2", "a/b", "1/0", "1/100001"] {
         assert!(
-            Shard::parse(bad).unwrap_err().contains("1 <= I <= N"),
+            Shard::parse(bad)
+                .unwrap_err()
+                .to_string()
+                .contains("1 <= I <= N"),
             "{bad}"
         );
     }

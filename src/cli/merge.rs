@@ -8,7 +8,7 @@ mod check;
 use super::sweep::{identity, report, whole_files, write_outputs, SHARD_FILE};
 use super::{check_out_folder, InputError};
 use crate::model::text::{cut, short_number};
-use crate::sweep::{from_csv, grid, part_positions, Axis, Row, Shard};
+use crate::sweep::{from_csv, grid, part_positions, Axis, Row, Shard, SweepError};
 use crate::Design;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -70,7 +70,8 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
             .map(|n| n as usize)
             .ok_or_else(|| bad(format!("`{k}` must be a whole number")))
     };
-    let shard = Shard::parse(&format!("{}/{}", count("shard")?, count("of")?)).map_err(bad)?;
+    let shard = Shard::parse(&format!("{}/{}", count("shard")?, count("of")?))
+        .map_err(|e| bad(e.to_string()))?;
     let csv_file = dir.join("sweep.csv");
     let bytes = crate::files::read_file(&csv_file)
         .map_err(|e| InputError(format!("{}: cannot read: {e}", csv_file.display())))?;
@@ -87,8 +88,11 @@ fn read_part(dir: &Path) -> Result<Part, InputError> {
         .map_err(|e| InputError(format!("{}: cannot read: {e}", provenance_file.display())))?;
     check::provenance(&provenance_file, &provenance, &part.sweep)?;
     let banded = !part.sweep["uncertainty"].is_null();
-    let rows = from_csv(&axes, &bytes, banded).map_err(|m| {
-        InputError(format!("{}:{m}", csv_file.display()).replacen(":line ", ":", 1))
+    let rows = from_csv(&axes, &bytes, banded).map_err(|e| match e {
+        SweepError::Csv { line, message } => {
+            InputError(format!("{}:{line}: {message}", csv_file.display()))
+        }
+        other => InputError(format!("{}: {other}", csv_file.display())),
     })?;
     check::rows(&csv_file, &axes, &design, &rows)?;
     Ok(Part { rows, ..part })

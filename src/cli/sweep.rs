@@ -167,7 +167,8 @@ pub(super) fn run_sweep(args: &Args) -> anyhow::Result<ExitCode> {
     let axes = axes(args)?;
     // Every point sets the axes' keys on the base design, so one point stands for all.
     let first: Vec<f64> = axes.iter().map(|a| a.values[0]).collect();
-    let point = crate::sweep::point_design(&design, &axes, &first).map_err(InputError)?;
+    let point = crate::sweep::point_design(&design, &axes, &first)
+        .map_err(|e| InputError(e.to_string()))?;
     super::simulate::check_uncertainty(uncertainty.as_ref(), &point)?;
     // The folder is made and held before the (possibly long) run, so that a bad or busy --out
     // fails at once; one this run made and left empty is removed again.
@@ -273,14 +274,15 @@ fn axes(args: &Args) -> Result<Vec<Axis>, InputError> {
     check_value(&format!("--from {}", short_number(from)), &key, from)?;
     check_value(&format!("--to {}", short_number(to)), &key, to)?;
     let steps = args.steps.unwrap_or(steps);
-    let x_axis = Axis::linear(&key, from, to, steps).map_err(InputError)?;
+    let x_axis = Axis::linear(&key, from, to, steps).map_err(|e| InputError(e.to_string()))?;
     if args.kind != Kind::FrequencyAmplitude {
         return Ok(vec![x_axis]);
     }
     for &v in &args.amplitudes {
         check_value(&format!("--amplitudes {}", short_number(v)), "amplitude", v)?;
     }
-    let amplitudes = Axis::list("amplitude", args.amplitudes.clone()).map_err(InputError)?;
+    let amplitudes =
+        Axis::list("amplitude", args.amplitudes.clone()).map_err(|e| InputError(e.to_string()))?;
     Ok(vec![amplitudes, x_axis])
 }
 

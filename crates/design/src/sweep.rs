@@ -12,7 +12,73 @@ use stickslip_engine::dynamics::{steady_guess, Start, State};
 use stickslip_engine::figures::Fig;
 use stickslip_engine::metrics::{evaluate_keeping_state, EvalError, Evaluation};
 use stickslip_engine::model::text::cut;
-use stickslip_engine::model::Design;
+use stickslip_engine::model::{Design, KeyError, ValueError};
+
+/// Why an axis, a part or a sweep.csv is refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    /// An unknown key, or a point's value its key refuses.
+    #[error(transparent)]
+    Key(#[from] KeyError),
+    /// A range with an infinite or NaN end.
+    #[error("the range of `{key}` must be finite")]
+    RangeNotFinite {
+        /// The key as given.
+        key: String,
+    },
+    /// A range whose start is not below its end.
+    #[error("the range of `{key}` is empty: --from {from} must be below --to {to}")]
+    RangeEmpty {
+        /// The key as given.
+        key: String,
+        /// Start.
+        from: f64,
+        /// End.
+        to: f64,
+    },
+    /// Fewer than 2 steps.
+    #[error("--steps {0}: a sweep needs at least 2 steps")]
+    TooFewSteps(usize),
+    /// More than [`MAX_STEPS`].
+    #[error("--steps {0}: at most 100000")]
+    TooManySteps(usize),
+    /// A value the key's range refuses.
+    #[error("`{key}` {error}")]
+    Value {
+        /// The key as given.
+        key: String,
+        /// Why.
+        error: ValueError,
+    },
+    /// A list of no values.
+    #[error("no values given for `{key}`")]
+    NoValues {
+        /// The key as given.
+        key: String,
+    },
+    /// Not `I/N` with 1 ≤ I ≤ N ≤ [`MAX_SHARDS`].
+    #[error(
+        "--shard {}: must be I/N with 1 <= I <= N <= {MAX_SHARDS}, e.g. 2/4",
+        cut(text)
+    )]
+    Shard {
+        /// What was given.
+        text: String,
+    },
+    /// A line of sweep.csv that [`to_csv`] does not write (line 1 is the header).
+    #[error("line {line}: {message}")]
+    Csv {
+        /// The line.
+        line: usize,
+        /// What is wrong with it (and in which column).
+        message: String,
+    },
+}
+
+into_string!(SweepError);
+
+/// Most steps of a linear axis.
+pub const MAX_STEPS: usize = 100_000;
 
 /// One swept axis: a preset key and its values.
 #[derive(Clone, Debug, PartialEq)]
@@ -25,27 +91,29 @@ pub struct Axis {
 
 impl Axis {
     /// `steps` evenly spaced values from `from` to `to` inclusive, checked against the key.
-    pub fn linear(key: &str, from: f64, to: f64, steps: usize) -> Result<Self, String> {
+    pub fn linear(key: &str, from: f64, to: f64, steps: usize) -> Result<Self, SweepError> {
         let s = stickslip_engine::model::spec_or_error(key)?;
+        let key = key.to_string();
         if !(from.is_finite() && to.is_finite()) {
-            return Err(format!("the range of `{key}` must be finite"));
+            return Err(SweepError::RangeNotFinite { key });
         }
         if from >= to {
-            return Err(format!(
-                "the range of `{key}` is empty: --from {from} must be below --to {to}"
-            ));
+            return Err(SweepError::RangeEmpty { key, from, to });
         }
         if steps < 2 {
-            return Err(format!("--steps {steps}: a sweep needs at least 2 steps"));
+            return Err(SweepError::TooFewSteps(steps));
         }
-        if steps > 100_000 {
-            return Err(format!("--steps {steps}: at most 100000"));
+        if steps > MAX_STEPS {
+            return Err(SweepError::TooManySteps(steps));
         }
         let values: Vec<f64> = (0..steps)
             .map(|i| from + (to - from) * i as f64 / (steps - 1) as f64)
             .collect();
         for v in [from, to] {
-            s.check(v).map_err(|e| format!("`{key}` {e}"))?;
+            s.check(v).map_err(|error| SweepError::Value {
+                key: key.clone(),
+                error,
+            })?;
         }
         Ok(Axis {
             key: s.key.to_string(),
@@ -54,13 +122,17 @@ impl Axis {
     }
 
     /// Given values, checked against the key.
-    pub fn list(key: &str, values: Vec<f64>) -> Result<Self, String> {
+    pub fn list(key: &str, values: Vec<f64>) -> Result<Self, SweepError> {
         let s = stickslip_engine::model::spec_or_error(key)?;
+        let key = key.to_string();
         if values.is_empty() {
-            return Err(format!("no values given for `{key}`"));
+            return Err(SweepError::NoValues { key });
         }
         for &v in &values {
-            s.check(v).map_err(|e| format!("`{key}` {e}"))?;
+            s.check(v).map_err(|error| SweepError::Value {
+                key: key.clone(),
+                error,
+            })?;
         }
         Ok(Axis {
             key: s.key.to_string(),
@@ -156,7 +228,7 @@ pub const MAX_SHARDS: usize = 100_000;
 
 impl Shard {
     /// Reads `I/N` (1 ≤ I ≤ N ≤ [`MAX_SHARDS`]).
-    pub fn parse(text: &str) -> Result<Shard, String> {
+    pub fn parse(text: &str) -> Result<Shard, SweepError> {
         let parsed = text
             .split_once('/')
             .and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)));
@@ -164,10 +236,7 @@ impl Shard {
             Some((index, count)) if 1 <= index && index <= count && count <= MAX_SHARDS => {
                 Ok(Shard { index, count })
             }
-            _ => Err(format!(
-                "--shard {}: must be I/N with 1 <= I <= N <= {MAX_SHARDS}, e.g. 2/4",
-                stickslip_engine::model::text::cut(text)
-            )),
+            _ => Err(SweepError::Shard { text: text.into() }),
         }
     }
 
@@ -263,6 +332,7 @@ fn run_points(
                 .iter()
                 .map(|values| {
                     let result = point_design(base, axes, values)
+                        .map_err(|e| e.to_string())
                         .and_then(|d| warm.evaluate(&d, options.uncertainty));
                     progress();
                     (values.clone(), result)
@@ -317,7 +387,7 @@ fn evaluate_warm(design: &Design, deviation: &mut Option<State>) -> Result<Evalu
 }
 
 /// `base` with the axes' keys set to a point's values.
-pub fn point_design(base: &Design, axes: &[Axis], values: &[f64]) -> Result<Design, String> {
+pub fn point_design(base: &Design, axes: &[Axis], values: &[f64]) -> Result<Design, KeyError> {
     let mut d = *base;
     for (axis, &v) in axes.iter().zip(values) {
         d.set(&axis.key, v)?;
@@ -481,26 +551,22 @@ fn header(axes: &[Axis], banded: bool) -> Vec<String> {
 /// the line and the column. What `to_csv` never writes is refused, not read as something else:
 /// a number that is not finite, a `separated` other than `true` or `false`, a failed point's
 /// figure cells not empty.
-pub fn from_csv(axes: &[Axis], bytes: &[u8], banded: bool) -> Result<Vec<Row>, String> {
+pub fn from_csv(axes: &[Axis], bytes: &[u8], banded: bool) -> Result<Vec<Row>, SweepError> {
+    let at = |line: usize, message: String| SweepError::Csv { line, message };
     let mut r = csv::Reader::from_reader(bytes);
     let expected = header(axes, banded);
-    let found = r.headers().map_err(|e| format!("line 1: {e}"))?;
+    let found = r.headers().map_err(|e| at(1, e.to_string()))?;
     if found.iter().ne(expected.iter().map(String::as_str)) {
-        return Err(format!(
-            "line 1: the columns are not {}",
-            expected.join(",")
-        ));
+        let message = format!("the columns are not {}", expected.join(","));
+        return Err(at(1, message));
     }
     let mut rows = Vec::new();
     for (i, record) in r.records().enumerate() {
         let line = i + 2;
-        let record = record.map_err(|e| format!("line {line}: {e}"))?;
+        let record = record.map_err(|e| at(line, e.to_string()))?;
         if record.len() != expected.len() {
-            return Err(format!(
-                "line {line}: {} fields, expected {}",
-                record.len(),
-                expected.len()
-            ));
+            let message = format!("{} fields, expected {}", record.len(), expected.len());
+            return Err(at(line, message));
         }
         let cells = Cells {
             record: &record,
@@ -521,12 +587,15 @@ struct Cells<'a> {
 
 impl Cells<'_> {
     /// `what` is wrong with the cell of column `j`.
-    fn error(&self, j: usize, what: String) -> String {
-        format!("line {}: column `{}`: {what}", self.line, self.header[j])
+    fn error(&self, j: usize, what: String) -> SweepError {
+        SweepError::Csv {
+            line: self.line,
+            message: format!("column `{}`: {what}", self.header[j]),
+        }
     }
 
     /// The row, its first `n` cells the swept values.
-    fn row(&self, n: usize, banded: bool) -> Result<Row, String> {
+    fn row(&self, n: usize, banded: bool) -> Result<Row, SweepError> {
         let values = (0..n).map(|j| self.number(j)).collect::<Result<_, _>>()?;
         let why = &self.record[n + 5];
         let result = if why.is_empty() {
@@ -540,7 +609,7 @@ impl Cells<'_> {
 
     /// The figures of an evaluated point, whose figures start at column `n`, read in column
     /// order so that the first bad cell is the one named.
-    fn figures(&self, n: usize, banded: bool) -> Result<RowFigures, String> {
+    fn figures(&self, n: usize, banded: bool) -> Result<RowFigures, SweepError> {
         let (mean_velocity, mean_power) = (self.number(n)?, self.number(n + 1)?);
         let (min_normal_force, separated) = (self.number(n + 2)?, self.flag(n + 3)?);
         let settle = &self.record[n + 4];
@@ -550,7 +619,7 @@ impl Cells<'_> {
         })?;
         let band = if banded {
             let at = |f: usize, s: usize| self.number(n + 6 + 3 * f + s);
-            let row = |f| Ok::<_, String>([at(f, 0)?, at(f, 1)?, at(f, 2)?]);
+            let row = |f| Ok::<_, SweepError>([at(f, 0)?, at(f, 1)?, at(f, 2)?]);
             Some(RowBand {
                 stats: [row(0)?, row(1)?, row(2)?],
                 separation_probability: self.number(n + 15)?,
@@ -569,7 +638,7 @@ impl Cells<'_> {
     }
 
     /// A finite number: every number [`to_csv`] writes is one.
-    fn number(&self, j: usize) -> Result<f64, String> {
+    fn number(&self, j: usize) -> Result<f64, SweepError> {
         let text = &self.record[j];
         match text.parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(v),
@@ -579,7 +648,7 @@ impl Cells<'_> {
     }
 
     /// `true` or `false`.
-    fn flag(&self, j: usize) -> Result<bool, String> {
+    fn flag(&self, j: usize) -> Result<bool, SweepError> {
         match &self.record[j] {
             "true" => Ok(true),
             "false" => Ok(false),
@@ -588,7 +657,7 @@ impl Cells<'_> {
     }
 
     /// A failed point's cells after its swept values are empty, but for its `error` (column `why`).
-    fn all_empty_but(&self, n: usize, why: usize) -> Result<(), String> {
+    fn all_empty_but(&self, n: usize, why: usize) -> Result<(), SweepError> {
         match (n..self.record.len()).find(|&j| j != why && !self.record[j].is_empty()) {
             Some(j) => Err(self.error(
                 j,

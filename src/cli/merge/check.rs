@@ -61,7 +61,7 @@ pub(super) fn rows(
         let line = i + 2;
         let at = |what: String| InputError(format!("{}:{line}: {what}", csv_file.display()));
         // The error of a swept value out of its key's range names the key, its column.
-        let point = point_design(design, axes, &row.values).map_err(at)?;
+        let point = point_design(design, axes, &row.values).map_err(|e| at(e.to_string()))?;
         figures_hold(figures, &point)
             .map_err(|(column, what)| at(format!("column `{column}`: {what}")))?;
     }
