@@ -102,6 +102,7 @@ fn headers_with_units_read_as_si() {
     assert_eq!(data::column("frequency_kHz").unwrap().unit.factor, 1e3);
     assert!(data::column("amplitude_kg")
         .unwrap_err()
+        .to_string()
         .contains("unknown column `amplitude_kg`"));
     let base = prototype();
     let with_units = "amplitude_V,frequency_kHz,phase_deg,mean_velocity_mm_per_s\n100,6,90,0.065\n";

@@ -71,9 +71,10 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let base = args.design.design()?;
     let (text, name) = data_text(&args.data)?;
-    let data = data::read(&text, &name, &base).map_err(InputError)?;
-    let free = fit::free_parameters(&args.free, &args.bounds, &data).map_err(InputError)?;
-    fit::check_counts(&data, &free).map_err(InputError)?;
+    let input = |e: fit::FitError| InputError(e.to_string());
+    let data = data::read(&text, &name, &base).map_err(input)?;
+    let free = fit::free_parameters(&args.free, &args.bounds, &data).map_err(input)?;
+    fit::check_counts(&data, &free).map_err(input)?;
     let settings = settings(args, &data, &free)?;
     let _lock = args.out.as_deref().map(super::lock::hold).transpose()?;
     let bar = indicatif::ProgressBar::new_spinner();

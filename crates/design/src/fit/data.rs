@@ -3,6 +3,7 @@
 //! `mean_velocity_mm_per_s`). Every value is held in SI; every refusal names the row, the line
 //! and the column.
 
+use super::FitError;
 use stickslip_engine::figures::{figure, Fig, Figure};
 use stickslip_engine::model::text::cut;
 use stickslip_engine::model::units::{Quantity, Unit};
@@ -119,7 +120,7 @@ fn si() -> Unit {
 
 /// Reads a header: the whole name, else `NAME_UNIT` split at the first `_` that leaves a known
 /// name and one of its quantity's units.
-pub fn column(header: &str) -> Result<Column, String> {
+pub fn column(header: &str) -> Result<Column, FitError> {
     let h = header.trim();
     if let Some(role) = role_of(h) {
         return Ok(Column {
@@ -140,13 +141,7 @@ pub fn column(header: &str) -> Result<Column, String> {
             });
         }
     }
-    Err(format!(
-        "unknown column `{}`: a column is a preset key (amplitude, phase, ...), one of {} or \
-         its `{SD_SUFFIX}`, optionally followed by `_UNIT` with `/` written `{PER}` \
-         (amplitude_V, mean_velocity_mm_per_s)",
-        cut(h),
-        MEASURABLE.join(", ")
-    ))
+    Err(FitError::UnknownColumn { header: h.into() })
 }
 
 /// A bad cell or row: the message names the row (1-based data row), its line and the column.
@@ -158,8 +153,11 @@ fn at(row: usize, line: u64, column: &str, message: &str) -> String {
 }
 
 /// Reads data from CSV text; `base` is the design the rows are set on, to check them.
-pub fn read(text: &str, source_name: &str, base: &Design) -> Result<Dataset, String> {
-    let named = |m: String| format!("{source_name}: {m}");
+pub fn read(text: &str, source_name: &str, base: &Design) -> Result<Dataset, FitError> {
+    let named = |message: String| FitError::Data {
+        source_name: source_name.into(),
+        message,
+    };
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         // A spreadsheet's byte-order mark is not part of the first column's name.
@@ -331,15 +329,15 @@ fn assemble(source_name: &str, columns: &[Column], cells: Vec<Vec<f64>>) -> Data
 }
 
 /// Whether a key may be fitted: a real-valued key of the robot or its drive.
-pub fn fittable(p: &ParamSpec) -> Result<(), String> {
+pub fn fittable(p: &ParamSpec) -> Result<(), FitError> {
     if !matches!(p.section, Section::Robot | Section::Drive) {
-        return Err(format!(
-            "`{}` is a [{}] setting, not a property of the robot or its drive",
-            p.key, p.section
-        ));
+        return Err(FitError::NotFittable {
+            key: p.key,
+            section: p.section,
+        });
     }
     if p.kind.is_whole() {
-        return Err(format!("`{}` is a whole number, not a real value", p.key));
+        return Err(FitError::Whole { key: p.key });
     }
     Ok(())
 }

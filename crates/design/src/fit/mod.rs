@@ -17,7 +17,148 @@ pub use data::Dataset;
 pub use solve::{Free, Settings, Solution};
 pub use stats::Statistics;
 use stickslip_engine::model::text::cut;
-use stickslip_engine::model::{spec, spec_or_error, Design};
+use stickslip_engine::model::{spec, spec_or_error, Design, KeyError, Section};
+
+/// Why data, free parameters or a fit are refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FitError {
+    /// A header that names nothing a fit reads.
+    #[error(
+        "unknown column `{}`: a column is a preset key (amplitude, phase, ...), one of {} or \
+         its `{}`, optionally followed by `_UNIT` with `/` written `{}` \
+         (amplitude_V, mean_velocity_mm_per_s)",
+        cut(header),
+        data::MEASURABLE.join(", "),
+        data::SD_SUFFIX,
+        data::PER
+    )]
+    UnknownColumn {
+        /// The header as written.
+        header: String,
+    },
+    /// The data refused; the message names where (line, row, column).
+    #[error("{source_name}: {message}")]
+    Data {
+        /// The file the data came from.
+        source_name: String,
+        /// What is wrong, and where in it.
+        message: String,
+    },
+    /// A key outside the robot and its drive.
+    #[error("`{key}` is a [{section}] setting, not a property of the robot or its drive")]
+    NotFittable {
+        /// The key.
+        key: &'static str,
+        /// Its section.
+        section: Section,
+    },
+    /// A key that counts whole things.
+    #[error("`{key}` is a whole number, not a real value")]
+    Whole {
+        /// The key.
+        key: &'static str,
+    },
+    /// An unknown key, a bound the key cannot parse or its range refuses.
+    #[error(transparent)]
+    Key(#[from] KeyError),
+    /// A free key the data set per row.
+    #[error("`{key}` is a column of the data, set per row")]
+    DataColumn {
+        /// The key.
+        key: &'static str,
+    },
+    /// A free key given twice.
+    #[error("`{key}` is given twice")]
+    Twice {
+        /// The key.
+        key: &'static str,
+    },
+    /// A `--free` or `--bounds` refused, with the option's text.
+    #[error("--{option} {}: {error}", cut(text))]
+    Option {
+        /// `free` or `bounds`.
+        option: &'static str,
+        /// What the option was given.
+        text: String,
+        /// Why it is refused.
+        error: Box<FitError>,
+    },
+    /// Bounds not of the form `KEY=LO..HI`.
+    #[error("expected KEY=LO..HI")]
+    NotBounds,
+    /// Bounds of a key that is not free.
+    #[error("`{}` is not a free parameter (--free)", cut(key))]
+    NotFree {
+        /// The key as given.
+        key: String,
+    },
+    /// Bounds whose lower is not below the upper.
+    #[error("the lower bound must be below the upper")]
+    BoundsOrder,
+    /// Fewer rows than free parameters.
+    #[error(
+        "{source_name}: {rows} rows cannot determine {free} free parameters; give at least {free}"
+    )]
+    TooFewRows {
+        /// The data's file.
+        source_name: String,
+        /// Its rows.
+        rows: usize,
+        /// Free parameters.
+        free: usize,
+    },
+    /// No sds and too few values to estimate the scatter from the residuals.
+    #[error(
+        "{source_name}: without `{}` columns the scatter is estimated from the residuals, which needs \
+         more measured values than free parameters ({free})",
+        data::SD_SUFFIX
+    )]
+    TooFewValues {
+        /// The data's file.
+        source_name: String,
+        /// Free parameters.
+        free: usize,
+    },
+    /// An evaluation budget below one point and its Jacobian.
+    #[error(
+        "a budget of {budget} evaluations cannot pay for one point and its Jacobian ({least})"
+    )]
+    Budget {
+        /// The budget.
+        budget: u64,
+        /// The least it must be.
+        least: u64,
+    },
+    /// No start evaluated.
+    #[error("every start failed to evaluate, e.g. {first}")]
+    EveryStartFailed {
+        /// Why the first failed.
+        first: String,
+    },
+    /// The Jacobian cannot be taken: the model fails on both sides of a value.
+    #[error("the model fails on both sides of {key} = {value}: {why}")]
+    BothSides {
+        /// The free key.
+        key: &'static str,
+        /// Its value (SI).
+        value: f64,
+        /// Why the model failed.
+        why: String,
+    },
+}
+
+into_string!(FitError);
+
+impl FitError {
+    /// This error as the refusal of `--option text`.
+    fn of_option(self, option: &'static str, text: &str) -> FitError {
+        FitError::Option {
+            option,
+            text: text.into(),
+            error: Box::new(self),
+        }
+    }
+}
 
 /// A finished fit.
 #[derive(Clone, Debug)]
@@ -36,7 +177,7 @@ pub fn fit(
     free: &[Free],
     settings: &Settings,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<Fit, String> {
+) -> Result<Fit, FitError> {
     let problem = solve::Problem::new(*base, data, free.to_vec(), settings, progress);
     let solution = problem.solve(settings)?;
     let mut statistics = stats::statistics(data, free, &solution);
@@ -93,65 +234,67 @@ pub fn free_parameters(
     keys: &[String],
     bounds: &[String],
     data: &Dataset,
-) -> Result<Vec<Free>, String> {
+) -> Result<Vec<Free>, FitError> {
     let mut free: Vec<Free> = Vec::new();
     for key in keys {
-        let bad = |m: String| format!("--free {}: {m}", cut(key));
-        let p = spec_or_error(key.trim()).map_err(|e| bad(e.to_string()))?;
-        data::fittable(p).map_err(bad)?;
-        if data.inputs.contains(&p) {
-            return Err(bad(format!(
-                "`{}` is a column of the data, set per row",
-                p.key
-            )));
-        }
-        if free.iter().any(|f| f.spec == p) {
-            return Err(bad(format!("`{}` is given twice", p.key)));
-        }
-        free.push(Free::over_range(p));
+        let p = free_parameter(key, data, &free).map_err(|e| e.of_option("free", key))?;
+        free.push(p);
     }
     for b in bounds {
-        apply_bounds(b, &mut free).map_err(|m| format!("--bounds {}: {m}", cut(b)))?;
+        apply_bounds(b, &mut free).map_err(|e| e.of_option("bounds", b))?;
     }
     Ok(free)
 }
 
+/// One `--free` key over its range, checked against the data and the keys before it.
+fn free_parameter(key: &str, data: &Dataset, before: &[Free]) -> Result<Free, FitError> {
+    let p = spec_or_error(key.trim())?;
+    data::fittable(p)?;
+    if data.inputs.contains(&p) {
+        return Err(FitError::DataColumn { key: p.key });
+    }
+    if before.iter().any(|f| f.spec == p) {
+        return Err(FitError::Twice { key: p.key });
+    }
+    Ok(Free::over_range(p))
+}
+
 /// Applies `KEY=LO..HI` to its free parameter.
-fn apply_bounds(text: &str, free: &mut [Free]) -> Result<(), String> {
-    let (key, range) = text.split_once('=').ok_or("expected KEY=LO..HI")?;
-    let (lo, hi) = range.split_once("..").ok_or("expected KEY=LO..HI")?;
+fn apply_bounds(text: &str, free: &mut [Free]) -> Result<(), FitError> {
+    let (key, range) = text.split_once('=').ok_or(FitError::NotBounds)?;
+    let (lo, hi) = range.split_once("..").ok_or(FitError::NotBounds)?;
     let f = free
         .iter_mut()
         .find(|f| spec(key.trim()) == Some(f.spec))
-        .ok_or_else(|| format!("`{}` is not a free parameter (--free)", cut(key.trim())))?;
+        .ok_or_else(|| FitError::NotFree {
+            key: key.trim().into(),
+        })?;
     let (lo, hi) = (f.spec.parse(lo)?, f.spec.parse(hi)?);
-    f.spec
-        .check(lo)
-        .and(f.spec.check(hi))
-        .map_err(|e| format!("`{}` {e}", f.spec.key))?;
+    let key = f.spec.key;
+    (f.spec.check(lo).and(f.spec.check(hi))).map_err(|error| KeyError::Value { key, error })?;
     if lo >= hi {
-        return Err("the lower bound must be below the upper".into());
+        return Err(FitError::BoundsOrder);
     }
     (f.lo, f.hi) = (lo, hi);
     Ok(())
 }
 
 /// Refuses data too few for the free parameters.
-pub fn check_counts(data: &Dataset, free: &[Free]) -> Result<(), String> {
+pub fn check_counts(data: &Dataset, free: &[Free]) -> Result<(), FitError> {
     let (rows, p) = (data.rows.len(), free.len());
+    let source_name = data.source_name.clone();
     if rows < p {
-        return Err(format!(
-            "{}: {rows} rows cannot determine {p} free parameters; give at least {p}",
-            data.source_name
-        ));
+        return Err(FitError::TooFewRows {
+            source_name,
+            rows,
+            free: p,
+        });
     }
     if rows * data.measured.len() <= p && !data.has_sd() {
-        return Err(format!(
-            "{}: without `{}` columns the scatter is estimated from the residuals, which needs \
-             more measured values than free parameters ({p})",
-            data.source_name,
-            data::SD_SUFFIX
-        ));
+        return Err(FitError::TooFewValues {
+            source_name,
+            free: p,
+        });
     }
     Ok(())
 }

@@ -9,6 +9,7 @@
 //! ([`Settings::max_evaluations`]) can stop the search early, with the best point so far.
 
 use super::data::Dataset;
+use super::FitError;
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -267,14 +268,12 @@ impl<'a> Problem<'a> {
     }
 
     /// The fit: starts, refinement, and the Jacobian at the best point.
-    pub fn solve(&self, settings: &Settings) -> Result<Solution, String> {
+    pub fn solve(&self, settings: &Settings) -> Result<Solution, FitError> {
         let (p, rows) = (self.free.len(), self.data.rows.len());
-        if self.budget < Settings::least_evaluations(p, rows) {
-            return Err(format!(
-                "a budget of {} evaluations cannot pay for one point and its Jacobian ({})",
-                self.budget,
-                Settings::least_evaluations(p, rows)
-            ));
+        let least = Settings::least_evaluations(p, rows);
+        if self.budget < least {
+            let budget = self.budget;
+            return Err(FitError::Budget { budget, least });
         }
         let mut starts = self.starts(settings);
         starts.truncate(self.affordable(starts.len()));
@@ -289,34 +288,35 @@ impl<'a> Problem<'a> {
                 }
             }
         }
-        if ranked.is_empty() {
-            return Err(format!(
-                "every start failed to evaluate, e.g. {}",
-                first_error.unwrap_or_default()
-            ));
-        }
         ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
-        let mut failure = None;
-        for (_, k, model) in ranked.into_iter().take(settings.refine.max(1)) {
-            if self.budget_reached() && best.is_some() {
+        let mut ranked = ranked.into_iter().take(settings.refine.max(1));
+        let Some(first) = ranked.next() else {
+            let first = first_error.unwrap_or_default();
+            return Err(FitError::EveryStartFailed { first });
+        };
+        let refine = |(_, k, model): (f64, usize, Vec<f64>)| {
+            let (t, model) = self.levenberg_marquardt(starts[k].clone(), model, settings)?;
+            Ok((cost(&self.residuals(&model)), t, model))
+        };
+        // The least-cost refined start; until one is, why the last one failed.
+        let mut best: Result<(f64, Vec<f64>, Vec<f64>), FitError> = refine(first);
+        for start in ranked {
+            if self.budget_reached() && best.is_ok() {
                 break;
             }
             // A start whose Jacobian cannot be evaluated is given up; the others go on.
-            match self.levenberg_marquardt(starts[k].clone(), model, settings) {
-                Ok((t, model)) => {
-                    let c = cost(&self.residuals(&model));
-                    if best.as_ref().is_none_or(|b| c < b.0) {
-                        best = Some((c, t, model));
-                    }
-                }
-                Err(e) => failure = Some(e),
+            let refined = refine(start);
+            let better = match (&refined, &best) {
+                (Ok(r), Ok(b)) => r.0 < b.0,
+                (Err(_), Ok(_)) => false,
+                (_, Err(_)) => true,
+            };
+            if better {
+                best = refined;
             }
         }
-        match best {
-            Some((_, t, model)) => self.solution(&t, model),
-            None => Err(failure.unwrap_or_default()),
-        }
+        let (_, t, model) = best?;
+        self.solution(&t, model)
     }
 
     /// The prior design's values (clamped into the bounds), then a seeded Latin hypercube.
@@ -335,7 +335,7 @@ impl<'a> Problem<'a> {
         out
     }
 
-    fn solution(&self, t: &[f64], model: Vec<f64>) -> Result<Solution, String> {
+    fn solution(&self, t: &[f64], model: Vec<f64>) -> Result<Solution, FitError> {
         let residuals = self.residuals(&model);
         let jt = self.jacobian(t, &residuals)?;
         let scale = DVector::from_iterator(self.free.len(), self.free.iter().map(|f| f.hi - f.lo));
@@ -362,7 +362,7 @@ impl<'a> Problem<'a> {
 
     /// d residual / d t by central differences (one-sided at a bound or where one side fails),
     /// all perturbed points in one batch.
-    fn jacobian(&self, t: &[f64], r: &[f64]) -> Result<DMatrix<f64>, String> {
+    fn jacobian(&self, t: &[f64], r: &[f64]) -> Result<DMatrix<f64>, FitError> {
         let p = t.len();
         let mut points = Vec::with_capacity(2 * p);
         let mut steps = Vec::with_capacity(p);
@@ -386,12 +386,11 @@ impl<'a> Problem<'a> {
                 (None, Some(u)) => (r.to_vec(), u, hi - t[j]),
                 (Some(d), None) => (d, r.to_vec(), t[j] - lo),
                 (None, None) => {
-                    let e = outcomes[2 * j].clone().err().unwrap_or_default();
-                    return Err(format!(
-                        "the model fails on both sides of {} = {}: {e}",
-                        self.free[j].spec.key,
-                        self.free[j].value(t[j])
-                    ));
+                    return Err(FitError::BothSides {
+                        key: self.free[j].spec.key,
+                        value: self.free[j].value(t[j]),
+                        why: outcomes[2 * j].clone().err().unwrap_or_default(),
+                    });
                 }
             };
             for i in 0..r.len() {
@@ -408,7 +407,7 @@ impl<'a> Problem<'a> {
         mut t: Vec<f64>,
         mut model: Vec<f64>,
         settings: &Settings,
-    ) -> Result<(Vec<f64>, Vec<f64>), String> {
+    ) -> Result<(Vec<f64>, Vec<f64>), FitError> {
         let mut r = self.residuals(&model);
         let mut c = cost(&r);
         let mut lambda = 1e-3;
