@@ -7,7 +7,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use std::sync::Arc;
 use stickslip_design::study::{
-    check_settings, nsga2_settings, Constraint, Objective, Study, StudyProblem, Variable,
+    check_settings, nsga2_settings, Constraint, Objective, Study, StudyError, StudyProblem,
+    Variable,
 };
 use stickslip_engine::Design;
 use stickslip_nsga2::{Nsga2, ObserverError, Problem, RunError, Settings, Snapshot, Until};
@@ -58,10 +59,10 @@ fn set_part(s: &mut Study, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
     Ok(())
 }
 
-fn parse_all<T>(texts: &[String], parse: fn(&str) -> Result<T, String>) -> PyResult<Vec<T>> {
+fn parse_all<T>(texts: &[String], parse: fn(&str) -> Result<T, StudyError>) -> PyResult<Vec<T>> {
     texts
         .iter()
-        .map(|t| parse(t).map_err(value_error))
+        .map(|t| parse(t).map_err(|e| value_error(e.to_string())))
         .collect()
 }
 

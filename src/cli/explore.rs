@@ -69,7 +69,9 @@ fn design_and_study(
         ));
     }
     let study = preset_study.unwrap_or_else(|| Study::constrained(&design));
-    let study = overrides.apply(study).map_err(InputError)?;
+    let study = overrides
+        .apply(study)
+        .map_err(|e| InputError(e.to_string()))?;
     if let Some(m) = study.measures().find(|m| m.is_robust()) {
         return Err(InputError(format!(
             "the explorer's optimizer runs nominal studies; `{}` is a statistic over samples: run the robust study with `stickslip optimize` and open its selected.toml here",

@@ -150,7 +150,7 @@ pub fn write_outputs(dir: &Path, run: &Finished) -> Result<serde_json::Value, Wr
     let design = best.and_then(|member| Some(run.study()?.design(&member.x)));
     match design {
         Some(design) => {
-            let design = design.map_err(WriteError::Selected)?;
+            let design = design.map_err(|e| WriteError::Selected(e.to_string()))?;
             summary["selected"] = write_selected(dir, run, design, snapshot.ranked.len())?;
         }
         None => remove_results_named(dir, &["selected.toml"])?,

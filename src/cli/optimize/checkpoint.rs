@@ -65,7 +65,7 @@ fn asked_study(args: &Args, base: &Design, preset: Option<Study>) -> Result<Stud
         }
         None => preset.unwrap_or_else(|| Study::constrained(base)),
     };
-    args.study.overrides().apply(study).map_err(InputError)
+    (args.study.overrides().apply(study)).map_err(|e| InputError(e.to_string()))
 }
 
 /// `--formulation NAME`, or `robust` for `--robust`.
@@ -88,7 +88,7 @@ fn asked_uncertainty(
         crate::cli::simulate::uncertainty(&args.design, preset_text, args.uncertainty.as_deref())?;
     study
         .check_uncertainty(base, found.as_ref())
-        .map_err(InputError)?;
+        .map_err(|e| InputError(e.to_string()))?;
     let uncertainty = found.filter(|_| study.is_robust());
     Ok(uncertainty.as_ref().map(crate::robust::to_toml))
 }
@@ -194,7 +194,7 @@ impl RunRecord {
                 .flatten();
             let mut problem = StudyProblem::new(self.base, study)
                 .with_uncertainty(uncertainty)
-                .map_err(InputError)?;
+                .map_err(|e| InputError(e.to_string()))?;
             if let Some(e) = evaluator {
                 problem = problem.with_evaluator(e);
             }
@@ -287,7 +287,7 @@ impl RunRecord {
         }
         let study = match asked {
             Some(s) => s.clone(),
-            None => made.study().map_err(InputError)?,
+            None => made.study().map_err(|e| InputError(e.to_string()))?,
         };
         let now = asked_uncertainty(args, text, &self.base, &study)?;
         Ok((now != self.uncertainty).then(|| uncertainty_difference(&self.uncertainty, &now)))

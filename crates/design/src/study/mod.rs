@@ -3,6 +3,7 @@
 //! variables, v̄ up and P̄ down, no separation) is the default; a preset's `[study]` section or
 //! `--vary`, `--objective` and `--constraint` state another.
 
+mod error;
 pub mod evaluator;
 pub mod problem;
 mod toml_section;
@@ -10,12 +11,21 @@ mod toml_section;
 use crate::robust::Uncertainty;
 use std::f64::consts::PI;
 use stickslip_engine::figures::{figure_or_error, Fig, Figure};
-use stickslip_engine::model::text::{cut, short_number};
+use stickslip_engine::model::text::short_number;
 use stickslip_engine::model::{spec, spec_or_error, Design, OptimizerSettings, ParamSpec};
 use stickslip_nsga2::Settings;
 
+pub use error::StudyError;
 pub use problem::{Formulation, StudyProblem};
 pub use toml_section::from_preset;
+
+/// A figure by name, or [`StudyError::UnknownFigure`].
+fn figure_of(name: &str) -> Result<&'static Figure, StudyError> {
+    figure_or_error(name).map_err(|message| StudyError::UnknownFigure {
+        name: name.into(),
+        message,
+    })
+}
 
 /// Most variables a study may have.
 pub const MAX_VARIABLES: usize = 12;
@@ -38,32 +48,26 @@ pub struct Variable {
 impl Variable {
     /// A variable after checking that the key is a robot or drive key and that `lo < hi` lie in
     /// its range.
-    pub fn new(key: &str, lo: f64, hi: f64) -> Result<Self, String> {
+    pub fn new(key: &str, lo: f64, hi: f64) -> Result<Self, StudyError> {
         let spec = spec_or_error(key)?;
+        let key = spec.key;
         if !spec.section.is_design() {
-            return Err(format!(
-                "`{}` is a [{}] key; a study varies [robot] and [drive] keys",
-                spec.key, spec.section
-            ));
+            let section = spec.section;
+            return Err(StudyError::NotDesignKey { key, section });
         }
         for b in [lo, hi] {
             spec.check(b)
-                .map_err(|e| format!("bound of `{}` {e}", spec.key))?;
+                .map_err(|error| StudyError::Bound { key, error })?;
         }
         if lo >= hi {
-            return Err(format!(
-                "`{}`: the lower bound {} must be below the upper {}",
-                spec.key,
-                short_number(lo),
-                short_number(hi)
-            ));
+            return Err(StudyError::BoundsOrder { key, lo, hi });
         }
         Ok(Variable { spec, lo, hi })
     }
 
     /// Reads `KEY=LO..HI`, each bound with or without a unit of the key (`frequency=5kHz..20kHz`).
-    pub fn parse(text: &str) -> Result<Self, String> {
-        let bad = || format!("`{}` is not KEY=LO..HI", cut(text));
+    pub fn parse(text: &str) -> Result<Self, StudyError> {
+        let bad = || StudyError::NotVariable { text: text.into() };
         let (key, range) = text.split_once('=').ok_or_else(bad)?;
         let (lo, hi) = range.split_once("..").ok_or_else(bad)?;
         let key = key.trim();
@@ -108,7 +112,7 @@ impl Measure {
     }
 
     /// Reads `FIGURE`, `FIGURE.STATISTIC` or `separation_probability`.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, StudyError> {
         let t = text.trim();
         if t == SEPARATION_PROBABILITY {
             return Ok(Measure {
@@ -117,18 +121,16 @@ impl Measure {
             });
         }
         let Some((name, stat)) = t.split_once('.') else {
-            return Ok(Measure::nominal(figure_or_error(t)?));
+            return Ok(Measure::nominal(figure_of(t)?));
         };
         let statistic = STATISTICS.into_iter().find(|s| *s == stat).ok_or_else(|| {
-            format!(
-                "`{}`: unknown statistic `{}`; allowed: {}",
-                cut(t),
-                cut(stat),
-                STATISTICS.join(", ")
-            )
+            StudyError::UnknownStatistic {
+                text: t.into(),
+                statistic: stat.into(),
+            }
         })?;
         Ok(Measure {
-            figure: figure_or_error(name)?,
+            figure: figure_of(name)?,
             statistic: Some(statistic),
         })
     }
@@ -159,20 +161,19 @@ pub struct Objective {
 
 impl Objective {
     /// Reads `max mean_velocity` or `max:mean_velocity`.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, StudyError> {
         let t = text.trim();
         let (sense, name) = t
             .split_once([':', ' '])
-            .ok_or_else(|| format!("`{}` is not `max FIGURE` or `min FIGURE`", cut(t)))?;
+            .ok_or_else(|| StudyError::NotObjective { text: t.into() })?;
         let sense = match sense {
             "max" => Sense::Max,
             "min" => Sense::Min,
             other => {
-                return Err(format!(
-                    "`{}`: `{}` is neither `max` nor `min`",
-                    cut(t),
-                    cut(other)
-                ))
+                return Err(StudyError::NotSense {
+                    text: t.into(),
+                    sense: other.into(),
+                })
             }
         };
         Ok(Objective {
@@ -221,17 +222,14 @@ pub struct Constraint {
 impl Constraint {
     /// Reads `FIGURE >= NUMBER` or `FIGURE <= NUMBER`, the number with or without a unit of the
     /// figure (`min_normal_force>=0.1N`, `mean_power <= 88uW`).
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, StudyError> {
         let t = text.trim();
         let (name, relation, bound) = if let Some((n, b)) = t.split_once(">=") {
             (n, Relation::AtLeast, b)
         } else if let Some((n, b)) = t.split_once("<=") {
             (n, Relation::AtMost, b)
         } else {
-            return Err(format!(
-                "`{}` is not `FIGURE >= NUMBER` or `FIGURE <= NUMBER`",
-                cut(t)
-            ));
+            return Err(StudyError::NotConstraint { text: t.into() });
         };
         let measure = Measure::parse(name)?;
         let bound = (measure.figure.quantity)
@@ -239,20 +237,22 @@ impl Constraint {
                 bound,
                 stickslip_engine::model::units::Quantity::Number.display(),
             )
-            .map_err(|e| format!("constraint `{}`: {e}", cut(t)))?;
+            .map_err(|error| StudyError::ConstraintBound {
+                text: t.into(),
+                error,
+            })?;
         if !bound.is_finite() {
-            return Err(format!("constraint `{}`: the bound must be finite", cut(t)));
+            return Err(StudyError::BoundNotFinite { text: t.into() });
         }
         let quantity = measure.figure.quantity;
         let scale = problem::least_violation_scale(quantity);
         if bound.abs() > LARGEST_SCALED_BOUND * scale {
             let si = |v: f64| format!("{} {}", short_number(v), quantity.si());
-            return Err(format!(
-                "constraint `{}`: the bound must lie within ±{}, or a design's violation (its shortfall in units of {}) would not be finite",
-                cut(t),
-                si(LARGEST_SCALED_BOUND * scale).trim_end(),
-                si(scale).trim_end(),
-            ));
+            return Err(StudyError::BoundTooLarge {
+                text: t.into(),
+                largest: si(LARGEST_SCALED_BOUND * scale).trim_end().into(),
+                scale: si(scale).trim_end().into(),
+            });
         }
         Ok(Constraint {
             measure,
@@ -369,15 +369,12 @@ impl Study {
     }
 
     /// A named study: `constrained` (the default), `paper` or `robust`.
-    pub fn named(name: &str, base: &Design) -> Result<Self, String> {
+    pub fn named(name: &str, base: &Design) -> Result<Self, StudyError> {
         match name {
             "constrained" => Ok(Study::constrained(base)),
             "paper" => Ok(Study::paper()),
             "robust" => Ok(Study::robust(base)),
-            other => Err(format!(
-                "unknown formulation `{}`; allowed: constrained, paper, robust",
-                cut(other)
-            )),
+            other => Err(StudyError::UnknownFormulation { name: other.into() }),
         }
     }
 
@@ -402,29 +399,26 @@ impl Study {
         &self,
         base: &Design,
         uncertainty: Option<&Uncertainty>,
-    ) -> Result<(), String> {
+    ) -> Result<(), StudyError> {
         let robust = self.measures().find(|m| m.is_robust());
         match (robust, uncertainty) {
-            (Some(m), None) => Err(format!(
-                "the study names `{}`, a statistic over samples, but there is no uncertainty: add an [uncertainty] section to the preset or give --uncertainty FILE",
-                m.key()
-            )),
+            (Some(m), None) => Err(StudyError::NoUncertainty { measure: m.key() }),
             (Some(_), Some(u)) => {
                 let mut design = *base;
                 for v in &self.variables {
                     v.spec.set(&mut design, v.lo)?;
                 }
-                u.check_design(&design).map_err(|e| e.to_string())
+                Ok(u.check_design(&design)?)
             }
             (None, _) => Ok(()),
         }
     }
 
     /// Checks the counts and that no key or objective figure repeats.
-    pub fn check(&self) -> Result<(), String> {
-        let count = |what: &str, n: usize, max: usize| {
+    pub fn check(&self) -> Result<(), StudyError> {
+        let count = |what: &'static str, n: usize, max: usize| {
             if n == 0 || n > max {
-                Err(format!("a study has 1 to {max} {what}, not {n}"))
+                Err(StudyError::Count { what, max, n })
             } else {
                 Ok(())
             }
@@ -432,19 +426,16 @@ impl Study {
         count("variables", self.variables.len(), MAX_VARIABLES)?;
         count("objectives", self.objectives.len(), MAX_OBJECTIVES)?;
         if self.constraints.len() > MAX_CONSTRAINTS {
-            return Err(format!(
-                "a study has at most {MAX_CONSTRAINTS} constraints, not {}",
-                self.constraints.len()
-            ));
+            return Err(StudyError::TooManyConstraints(self.constraints.len()));
         }
         for (i, v) in self.variables.iter().enumerate() {
             if self.variables[..i].iter().any(|w| w.spec.key == v.spec.key) {
-                return Err(format!("variable `{}` is given twice", v.spec.key));
+                return Err(StudyError::VariableTwice(v.spec.key));
             }
         }
         for (i, o) in self.objectives.iter().enumerate() {
             if self.objectives[..i].iter().any(|p| p.measure == o.measure) {
-                return Err(format!("objective `{}` is given twice", o.measure.key()));
+                return Err(StudyError::ObjectiveTwice(o.measure.key()));
             }
         }
         Ok(())
@@ -500,7 +491,7 @@ impl From<&Study> for StudyText {
 
 impl StudyText {
     /// The study, checked as if typed.
-    pub fn study(&self) -> Result<Study, String> {
+    pub fn study(&self) -> Result<Study, StudyError> {
         let study = Study {
             variables: self
                 .variables
@@ -540,18 +531,18 @@ pub struct Overrides {
 
 impl Overrides {
     /// The study with these lists in place of its own; errors name the option and its text.
-    pub fn apply(&self, mut study: Study) -> Result<Study, String> {
+    pub fn apply(&self, mut study: Study) -> Result<Study, StudyError> {
         fn each<T>(
-            option: &str,
+            option: &'static str,
             texts: &[String],
-            parse: fn(&str) -> Result<T, String>,
-        ) -> Result<Option<Vec<T>>, String> {
+            parse: fn(&str) -> Result<T, StudyError>,
+        ) -> Result<Option<Vec<T>>, StudyError> {
             if texts.is_empty() {
                 return Ok(None);
             }
-            let parsed: Result<Vec<T>, String> = texts
+            let parsed: Result<Vec<T>, StudyError> = texts
                 .iter()
-                .map(|t| parse(t).map_err(|e| format!("--{option} {}: {e}", cut(t))))
+                .map(|t| parse(t).map_err(|e| e.of_option(option, t)))
                 .collect();
             parsed.map(Some)
         }
@@ -565,7 +556,7 @@ impl Overrides {
             study.constraints = c;
         }
         if let Some(t) = &self.select {
-            let select = Objective::parse(t).map_err(|e| format!("--select {}: {e}", cut(t)))?;
+            let select = Objective::parse(t).map_err(|e| e.of_option("select", t))?;
             study.select = Some(select);
         }
         study.check()?;
@@ -588,10 +579,11 @@ pub fn nsga2_settings(o: &OptimizerSettings) -> Settings {
 
 /// Checks NSGA-II settings given by a user against the preset's ranges of their keys (the
 /// [`stickslip_engine::model::PARAMS`] table), then against what the algorithm needs.
-pub fn check_settings(settings: &Settings) -> Result<(), String> {
+pub fn check_settings(settings: &Settings) -> Result<(), StudyError> {
     for (key, value) in settings.fields() {
-        let spec = spec(key).ok_or_else(|| format!("no spec for `{key}`"))?;
-        spec.check(value).map_err(|e| format!("{key}: {e}"))?;
+        let spec = spec(key).ok_or(StudyError::NoSpec(key))?;
+        spec.check(value)
+            .map_err(|error| StudyError::Setting { key, error })?;
     }
     Ok(settings.check()?)
 }
@@ -624,16 +616,22 @@ mod tests {
             ("frequncy=1..2", "unknown key `frequncy`"),
             ("frequency=5kHz", "KEY=LO..HI"),
         ] {
-            let e = Variable::parse(bad).unwrap_err();
+            let e = Variable::parse(bad).unwrap_err().to_string();
             assert!(e.contains(says), "{bad}: {e}");
         }
-        let e = Constraint::parse("min_normal_force > 0.1").unwrap_err();
+        let e = Constraint::parse("min_normal_force > 0.1")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("`FIGURE >= NUMBER`"), "{e}");
-        let e = Constraint::parse("mean_power <= 3kg").unwrap_err();
+        let e = Constraint::parse("mean_power <= 3kg")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("W, mW"), "{e}");
-        let e = Objective::parse("most mean_velocity").unwrap_err();
+        let e = Objective::parse("most mean_velocity")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("neither `max` nor `min`"), "{e}");
-        let e = Objective::parse("max speed").unwrap_err();
+        let e = Objective::parse("max speed").unwrap_err().to_string();
         assert!(e.contains("unknown figure `speed`"), "{e}");
     }
 
@@ -654,6 +652,7 @@ mod tests {
         assert!(o
             .apply(base.clone())
             .unwrap_err()
+            .to_string()
             .contains("1 to 3 objectives"));
         let o = Overrides {
             vary: vec!["amplitude=20..160".into(), "frequency=5kHz..20kHz".into()],
@@ -666,7 +665,7 @@ mod tests {
             vary: vec!["amplitude=20..160".into(), "amplitude=30..40".into()],
             ..Overrides::default()
         };
-        assert!(o.apply(base).unwrap_err().contains("twice"));
+        assert!(o.apply(base).unwrap_err().to_string().contains("twice"));
     }
 
     #[test]

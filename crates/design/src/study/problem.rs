@@ -12,14 +12,14 @@
 //!   beyond any real design, never a number on the front.
 
 use super::evaluator::{Evaluated, Evaluator, InProcess};
-use super::{Measure, Sense, Study};
+use super::{Measure, Sense, Study, StudyError};
 use crate::robust::{Stats, Uncertainty};
 use std::sync::{Arc, Mutex};
 use stickslip_engine::dynamics::CancelFlag;
 use stickslip_engine::figures::Fig;
 use stickslip_engine::metrics::Evaluation;
 use stickslip_engine::model::units::Quantity;
-use stickslip_engine::model::Design;
+use stickslip_engine::model::{Design, KeyError};
 use stickslip_nsga2::{Individual, Outcome, Problem, Report, Tracked};
 
 /// The value minimised for `max mean_velocity` or any objective of a design that does not
@@ -150,7 +150,10 @@ impl StudyProblem {
     /// Takes a robust study's statistics over `uncertainty`'s samples (shared by every design).
     /// A study that names a statistic needs one; a study that names none ignores it, so its
     /// run costs one evaluation a design.
-    pub fn with_uncertainty(mut self, uncertainty: Option<Uncertainty>) -> Result<Self, String> {
+    pub fn with_uncertainty(
+        mut self,
+        uncertainty: Option<Uncertainty>,
+    ) -> Result<Self, StudyError> {
         self.study
             .check_uncertainty(&self.base, uncertainty.as_ref())?;
         self.uncertainty = uncertainty.filter(|_| self.study.is_robust());
@@ -192,7 +195,7 @@ impl StudyProblem {
 
     /// The full design of a variable vector; an error names a variable outside its preset range
     /// (the optimizer keeps to the bounds, which lie inside, but a vector may come from a file).
-    pub fn design(&self, x: &[f64]) -> Result<Design, String> {
+    pub fn design(&self, x: &[f64]) -> Result<Design, KeyError> {
         let mut d = self.base;
         for (v, &value) in self.study.variables.iter().zip(x) {
             v.spec.set(&mut d, value)?;
@@ -218,17 +221,16 @@ impl StudyProblem {
 
     /// The outcomes of a batch, its designs (and samples) evaluated by the evaluator in one
     /// call; `Err` when the evaluator failed as a whole.
-    pub fn outcomes(&self, xs: &[Vec<f64>]) -> Result<Vec<Outcome>, String> {
+    pub fn outcomes(&self, xs: &[Vec<f64>]) -> Result<Vec<Outcome>, StudyError> {
         let per = self.runs_per_design();
         let planned: Vec<Result<Vec<Design>, String>> = xs.iter().map(|x| self.runs(x)).collect();
         let designs: Vec<Design> = planned.iter().flatten().flatten().copied().collect();
-        let results = self.evaluator.evaluate(&designs)?;
+        let results = (self.evaluator.evaluate(&designs)).map_err(StudyError::Evaluator)?;
         if results.len() != designs.len() {
-            return Err(format!(
-                "the evaluator gave {} results for {} designs",
-                results.len(),
-                designs.len()
-            ));
+            return Err(StudyError::EvaluatorCount {
+                results: results.len(),
+                designs: designs.len(),
+            });
         }
         let mut results = results.chunks(per);
         let mut failures = self.failures.lock().unwrap_or_else(|e| e.into_inner());
@@ -415,7 +417,7 @@ impl Problem for StudyProblem {
     }
 
     fn try_evaluate_batch(&self, xs: &[Vec<f64>]) -> Result<Vec<Outcome>, String> {
-        self.outcomes(xs)
+        Ok(self.outcomes(xs)?)
     }
 
     /// 1/v̄ in 1/(0.01 mm/s); a minimised figure in its [`reference_scale`]; a maximised one
@@ -679,7 +681,7 @@ mod tests {
                 let text = format!("{} {relation} {bound:e}", f.key);
                 study.constraints.push(Constraint::parse(&text).unwrap());
                 let beyond = format!("{} {relation} {:e}", f.key, 2.0 * bound);
-                let e = Constraint::parse(&beyond).unwrap_err();
+                let e = Constraint::parse(&beyond).unwrap_err().to_string();
                 assert!(e.contains("would not be finite"), "{e}");
             }
             let p = StudyProblem::new(base, study);
@@ -843,7 +845,8 @@ mod tests {
         let e = StudyProblem::new(base, Study::robust(&base))
             .with_uncertainty(None)
             .err()
-            .unwrap();
+            .unwrap()
+            .to_string();
         assert!(
             e.contains("mean_velocity.p05") && e.contains("--uncertainty"),
             "{e}"

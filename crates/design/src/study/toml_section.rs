@@ -11,7 +11,7 @@
 //!
 //! Each entry is optional; an absent list is the default study's.
 
-use super::{Constraint, Objective, Study, Variable};
+use super::{Constraint, Objective, Study, StudyError, Variable};
 use stickslip_engine::model::preset::{line_of, number_of, PresetError};
 use stickslip_engine::model::text::cut;
 use stickslip_engine::model::{spec_or_error, Design};
@@ -109,7 +109,7 @@ fn variables(v: &DeValue<'_>) -> Result<Vec<Variable>, String> {
 fn strings<T>(
     key: &str,
     v: &DeValue<'_>,
-    parse: fn(&str) -> Result<T, String>,
+    parse: fn(&str) -> Result<T, StudyError>,
 ) -> Result<Vec<T>, String> {
     let array = v
         .as_array()
@@ -121,7 +121,7 @@ fn strings<T>(
                 .get_ref()
                 .as_str()
                 .ok_or_else(|| format!("`{key}` must be an array of strings"))?;
-            parse(text)
+            Ok(parse(text)?)
         })
         .collect()
 }

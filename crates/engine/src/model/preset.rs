@@ -10,7 +10,7 @@ use std::path::Path;
 pub const BUILTIN_TABLE4: &str = include_str!("../../../../presets/table4-optimized.toml");
 
 /// A preset that could not be read; the message names where and what.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{source_name}{}: {message}", .line.map(|l| format!(":{l}")).unwrap_or_default())]
 pub struct PresetError {
     /// File name (or `<built-in>`).
