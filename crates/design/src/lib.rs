@@ -11,9 +11,9 @@
 //! - [`results`]: an optimisation's files (front.csv, history.csv, summary.json,
 //!   selected.toml) and [`provenance`], the record of what made an output folder.
 //!
-//! Each module refuses with its own error type (`study::StudyError`, `sweep::SweepError`,
-//! `fit::FitError`, `robust::SampleError`, `plan::PlanError`); a `String` error takes any of
-//! them with `?`, as it takes the engine's.
+//! Each module refuses with its own error type ([`study::StudyError`], [`sweep::SweepError`],
+//! [`fit::FitError`], [`robust::SampleError`] and [`robust::RobustError`], [`plan::PlanError`]);
+//! a `String` error takes any of them with `?`, as it takes the engine's.
 #![warn(missing_docs)]
 
 /// `impl From<E> for String` for each error type: the command line and Python report the

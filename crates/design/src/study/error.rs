@@ -118,7 +118,7 @@ pub enum StudyError {
         /// The violation's scale, with its SI unit.
         scale: String,
     },
-    /// Not one of [`Study::named`]'s names.
+    /// Not one of [`super::Study::named`]'s names.
     #[error(
         "unknown formulation `{}`; allowed: constrained, paper, robust",
         cut(name)
