@@ -222,13 +222,25 @@ fn fastest(base: &Design, target: f64, limits: &Limits, grid: &[(f64, f64)]) -> 
         })
 }
 
+/// A wanted velocity refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// Zero, or not finite: no drive moves at it.
+    #[error("`{value}`: the velocity must be finite and not zero")]
+    NoVelocity {
+        /// What was given, as short as it reads exactly.
+        value: String,
+    },
+}
+
+into_string!(PlanError);
+
 /// A wanted velocity (m/s) the planner can aim at: finite and not zero.
-pub fn check_velocity(v: f64) -> Result<f64, String> {
+pub fn check_velocity(v: f64) -> Result<f64, PlanError> {
     if !v.is_finite() || v == 0.0 {
-        return Err(format!(
-            "`{}`: the velocity must be finite and not zero",
-            stickslip_engine::model::text::short_number(v)
-        ));
+        return Err(PlanError::NoVelocity {
+            value: stickslip_engine::model::text::short_number(v),
+        });
     }
     Ok(v)
 }
@@ -261,7 +273,10 @@ mod tests {
     #[test]
     fn a_velocity_to_aim_at_is_finite_and_not_zero() {
         assert_eq!(check_velocity(-5e-5), Ok(-5e-5));
-        assert!(check_velocity(0.0).unwrap_err().contains("not zero"));
+        assert!(check_velocity(0.0)
+            .unwrap_err()
+            .to_string()
+            .contains("not zero"));
         assert!(check_velocity(f64::NAN).is_err());
     }
 }
