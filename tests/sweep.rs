@@ -203,9 +203,12 @@ fn an_unreachable_velocity_is_reported_with_the_fastest_reachable() {
         err.contains("out of reach") && err.contains("fastest forward drive"),
         "{err}"
     );
+    // A bare number is m/s: 0.05 m/s is far out of reach, not a missing unit.
     let r = stickslip(&["plan", "--velocity", "0.05"]);
+    assert_eq!(r.status.code(), Some(1));
+    let r = stickslip(&["plan", "--velocity", "0mm/s"]);
     assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("unit"));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("not zero"));
 }
 
 /// The paper's frequency × amplitude grid (61 × 8) around Table 4.

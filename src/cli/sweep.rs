@@ -86,7 +86,7 @@ pub struct Args {
     /// test's tolerances, not to the bit).
     #[arg(long)]
     cold: bool,
-    /// Print the summary as one JSON object (designs, separated, failed, seconds, files).
+    /// Print the summary as one JSON object (designs, separated_designs, failed, seconds, wrote).
     #[arg(long)]
     json: bool,
 }
@@ -246,7 +246,7 @@ pub(super) fn report(
         .count();
     let text = if json {
         let summary = serde_json::json!({
-            "designs": rows.len(), "separated": separated, "failed": failed,
+            "designs": rows.len(), "separated_designs": separated, "failed": failed,
             "seconds": seconds, "wrote": written,
         });
         format!("{summary}\n")

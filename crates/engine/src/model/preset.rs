@@ -296,6 +296,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("p.toml:2:") && e.contains("frequncy"), "{e}");
+        assert!(e.contains("did you mean `frequency`?"), "{e}");
+        let e = parse("[drive]\nspeed = 5\n", "p.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("allowed: amplitude, frequency"), "{e}");
 
         let e = parse("[drive]\nfrequency = \"x\"\n", "p.toml")
