@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The golden outputs: what the program writes for a fixed set of runs, byte for byte. A pure
-# refactor must leave every file unchanged; `cargo test --release --test golden` runs this
-# script into a temporary folder and compares each file with tests/golden/data/.
+# refactor must leave every file unchanged; `cargo test --release --test cli golden` runs
+# this script into a temporary folder and compares each file with tests/golden/data/.
 #
 #   tests/golden/record.sh OUT   (STICKSLIP_BIN names the binary; default: stickslip on PATH)
 #

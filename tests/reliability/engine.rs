@@ -2,7 +2,7 @@
 //! inside it every evaluation settles, closes its energy balance and agrees with a refined
 //! reference; a failed evaluation is an error everywhere, never a number.
 
-use super::support::{code, run, stderr, stdout};
+use super::support::{stickslip, BIN};
 use rayon::prelude::*;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -11,6 +11,7 @@ use stickslip::dynamics::{steady_min_normal_force, SimError};
 use stickslip::metrics::{evaluate, evaluate_cancellable, evaluate_with, EvalError, Settle};
 use stickslip::Design;
 use stickslip_test_support::fixtures::{long_stick, near_lift_off, paper_box, verified_region};
+use stickslip_test_support::run::Run;
 
 /// The audit's values that gave NaN, infinite or absurd figures with exit 0, or hung.
 const OUTSIDE: [&str; 11] = [
@@ -30,15 +31,17 @@ const OUTSIDE: [&str; 11] = [
 #[test]
 fn values_outside_the_verified_region_are_refused_naming_the_range() {
     for set in OUTSIDE {
-        let out = run(&["simulate", "--json", "--set", set], None);
-        let err = stderr(&out);
+        let out = stickslip()
+            .args(["simulate", "--json", "--set", set])
+            .output();
+        let err = out.stderr_text();
         let key = set.split('=').next().unwrap();
-        assert_eq!(code(&out), Some(2), "{set}: {err}");
+        assert_eq!(out.code(), Some(2), "{set}: {err}");
         assert!(
             err.contains(key) && err.contains("must lie in"),
             "{set}: {err}"
         );
-        assert!(stdout(&out).is_empty(), "{set}: nothing on stdout");
+        assert!(out.stdout_text().is_empty(), "{set}: nothing on stdout");
     }
 }
 
@@ -46,41 +49,45 @@ fn values_outside_the_verified_region_are_refused_naming_the_range() {
 fn sweep_and_plan_refuse_values_outside_the_region_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("sweep");
-    let out = run(
-        &[
-            "sweep", "key", "--key", "damping", "--from", "1e5", "--to", "1e9", "--steps", "5",
-            "--out",
-        ]
-        .into_iter()
-        .chain([out_dir.to_str().unwrap()])
-        .collect::<Vec<_>>(),
-        None,
+    let out = stickslip()
+        .args(
+            [
+                "sweep", "key", "--key", "damping", "--from", "1e5", "--to", "1e9", "--steps", "5",
+                "--out",
+            ]
+            .into_iter()
+            .chain([out_dir.to_str().unwrap()])
+            .collect::<Vec<_>>(),
+        )
+        .output();
+    out.assert_exit(2);
+    assert!(
+        out.stderr_text().contains("damping"),
+        "{}",
+        out.stderr_text()
     );
-    assert_eq!(code(&out), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("damping"), "{}", stderr(&out));
     assert!(!out_dir.exists(), "nothing may be written on bad input");
 
-    let out = run(
-        &[
+    let out = stickslip()
+        .args([
             "plan",
             "--velocity",
             "0.05mm/s",
             "--set",
             "damping=1e6",
             "--json",
-        ],
-        None,
-    );
-    assert_eq!(code(&out), Some(2), "{}", stderr(&out));
-    assert!(!stdout(&out).contains("reachable"));
+        ])
+        .output();
+    out.assert_exit(2);
+    assert!(!out.stdout_text().contains("reachable"));
 }
 
 #[test]
 fn evaluate_refuses_a_line_outside_the_region_without_hanging() {
     let line = br#"{"horizontal_mass":1e-6,"frequency":100,"stiffness":1e15}"#;
-    let out = run(&["evaluate"], Some(line));
-    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
+    let out = stickslip().args(["evaluate"]).stdin(line).output();
+    out.assert_exit(1);
+    let v: serde_json::Value = serde_json::from_str(out.stdout_text().trim()).unwrap();
     let e = v["error"].as_str().unwrap();
     assert!(e.starts_with("line 1:") && e.contains("must lie in"), "{e}");
     assert!(v.get("mean_velocity").is_none());
@@ -92,8 +99,8 @@ fn failing_simulate(sets: &[&str]) -> (Option<i32>, String, String) {
     for s in sets {
         args.extend(["--set", s]);
     }
-    let out = run(&args, None);
-    (code(&out), stdout(&out), stderr(&out))
+    let out = stickslip().args(&args).output();
+    (out.code(), out.stdout_text(), out.stderr_text())
 }
 
 #[test]
@@ -126,9 +133,10 @@ fn a_failed_check_is_exit_1_with_the_reason_and_no_figures() {
 fn evaluate_reports_a_failed_check_as_an_error_object() {
     let lines =
         b"{\"max_steps\": 1000, \"window_periods\": 10}\n{}\n{\"energy_tolerance\": 1e-9}\n";
-    let out = run(&["evaluate"], Some(lines));
-    assert_eq!(code(&out), Some(1));
-    let rows: Vec<serde_json::Value> = stdout(&out)
+    let out = stickslip().args(["evaluate"]).stdin(lines).output();
+    out.assert_exit(1);
+    let rows: Vec<serde_json::Value> = out
+        .stdout_text()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
@@ -148,8 +156,8 @@ fn evaluate_reports_a_failed_check_as_an_error_object() {
 fn a_failed_sweep_row_carries_its_reason_and_no_number() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("s");
-    let out = run(
-        &[
+    let out = stickslip()
+        .args([
             "sweep",
             "key",
             "--key",
@@ -166,12 +174,11 @@ fn a_failed_sweep_row_carries_its_reason_and_no_number() {
             "max_steps=1000",
             "--out",
             out_dir.to_str().unwrap(),
-        ],
-        None,
-    );
+        ])
+        .output();
     let csv = std::fs::read_to_string(out_dir.join("sweep.csv")).unwrap_or_default();
-    assert_eq!(code(&out), Some(1), "{}\n{csv}", stderr(&out));
-    let said = stdout(&out) + &stderr(&out);
+    assert_eq!(out.code(), Some(1), "{}\n{csv}", out.stderr_text());
+    let said = out.stdout_text() + &out.stderr_text();
     assert!(said.contains("1 failed"), "{said}");
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows.len(), 3, "{csv}");
@@ -185,19 +192,18 @@ fn a_failed_sweep_row_carries_its_reason_and_no_number() {
 
 #[test]
 fn plan_counts_failed_evaluations_as_out_of_reach() {
-    let out = run(
-        &[
+    let out = stickslip()
+        .args([
             "plan",
             "--velocity",
             "0.05mm/s",
             "--set",
             "energy_tolerance=1e-9",
             "--json",
-        ],
-        None,
-    );
-    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
+        ])
+        .output();
+    out.assert_exit(1);
+    let v: serde_json::Value = serde_json::from_str(out.stdout_text().trim()).unwrap();
     assert_eq!(v["reachable"], false, "{v}");
 }
 
@@ -359,26 +365,20 @@ fn evaluations_are_bit_identical_on_one_thread_and_two() {
 
 #[test]
 fn plans_suggested_command_runs_the_planned_robot() {
-    let out = run(
-        &["plan", "--velocity", "0.05mm/s", "--set", "main_mass=0.06"],
-        None,
-    );
-    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
-    let text = stdout(&out);
+    let out = stickslip()
+        .args(["plan", "--velocity", "0.05mm/s", "--set", "main_mass=0.06"])
+        .output();
+    out.assert_exit(0);
+    let text = out.stdout_text();
     let line = text.lines().find(|l| l.starts_with("use it")).unwrap();
     let command = line.trim_start_matches("use it").trim();
     assert!(command.contains("main_mass=0.06"), "{command}");
     // Run the suggestion as a user would paste it, through the shell.
-    let shell = command.replacen("stickslip", env!("CARGO_BIN_EXE_stickslip"), 1);
-    let sim = std::process::Command::new("sh")
+    let shell = command.replacen("stickslip", BIN, 1);
+    let sim = Run::new("sh")
         .args(["-c", &format!("{shell} --json")])
-        .output()
-        .unwrap();
-    assert!(
-        sim.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sim.stderr)
-    );
+        .output();
+    sim.assert_success();
     let v: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
     let speed = v["mean_velocity"].as_f64().unwrap();
     assert!((speed - 0.05e-3).abs() < 1e-3 * 0.05e-3, "{speed}");

@@ -4,12 +4,10 @@
 //! with its v̄/P̄, a lift-off marked as none, an energy balance that does not close, a design
 //! not echoed) fails the generation, naming the line and the field.
 
-use super::support;
+use super::support::{self, stickslip, BIN};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
-
-const BIN: &str = env!("CARGO_BIN_EXE_stickslip");
 
 /// Longer than any of these runs takes: a run still going after it is hung.
 const HANG: Duration = Duration::from_secs(60);
@@ -88,11 +86,13 @@ const LEFT_BEHIND: &str = "sleep 600 & echo $! >> PIDS;";
 /// goes to `dir/stderr`.
 fn start(dir: &Path, script: &Script, generations: &str) -> Child {
     let err = std::fs::File::create(dir.join("stderr")).unwrap();
-    Command::new(BIN)
+    // Driven by hand: signalled while it runs, its stderr kept in a file.
+    stickslip()
         .args(["optimize", "--population", "16", "--seed", "3"])
         .args(["--generations", generations, "--out"])
         .arg(dir.join("out"))
         .args(["--evaluator", &script.command])
+        .command()
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(err)
@@ -205,8 +205,8 @@ fn answers_that_do_not_add_up_fail_naming_the_line_and_the_field() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     // Table 4's answer for a line of no keys: figures without any echoed design.
-    let table4 = support::run(&["evaluate"], Some(b"{}\n"));
-    let invented = support::stdout(&table4);
+    let table4 = stickslip().args(["evaluate"]).stdin(b"{}\n").output();
+    let invented = table4.stdout_text();
     let invented = format!("while read -r l; do echo '{}'; done", invented.trim());
     let line1 = "result line 1 of 16: ";
     let cases = [
@@ -240,8 +240,8 @@ fn answers_that_do_not_add_up_fail_naming_the_line_and_the_field() {
         ),
     ];
     for (command, needle) in cases {
-        let failed = super::support::run(
-            &[
+        let failed = stickslip()
+            .args([
                 "optimize",
                 "--population",
                 "16",
@@ -251,11 +251,10 @@ fn answers_that_do_not_add_up_fail_naming_the_line_and_the_field() {
                 out.to_str().unwrap(),
                 "--evaluator",
                 &command,
-            ],
-            None,
-        );
-        let err = support::stderr(&failed);
-        assert_eq!(support::code(&failed), Some(1), "{command}: {err}");
+            ])
+            .output();
+        let err = failed.stderr_text();
+        assert_eq!(failed.code(), Some(1), "{command}: {err}");
         assert!(err.contains(&needle), "{command}: `{needle}` not in {err}");
         assert!(
             err.contains("the initial population: nothing written"),

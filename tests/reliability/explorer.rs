@@ -2,7 +2,7 @@
 //! population), signals restore the terminal, options and typed values are refused in the
 //! user's words, and a failed evaluation shows why.
 
-use super::support::{self, Tmux};
+use super::support::{self, stickslip, Tmux};
 use ratatui::backend::TestBackend;
 use ratatui::symbols::Marker;
 use ratatui::Terminal;
@@ -200,9 +200,9 @@ fn population_and_generations_are_bounded_as_in_presets() {
         ("--population", "2", "[4, 1e6]"),
         ("--generations", "20000000", "[0, 1e7]"),
     ] {
-        let out = support::run(&[option, value], None);
-        let err = support::stderr(&out);
-        assert_eq!(support::code(&out), Some(2), "{option} {value}: {err}");
+        let out = stickslip().args([option, value]).output();
+        let err = out.stderr_text();
+        assert_eq!(out.code(), Some(2), "{option} {value}: {err}");
         assert!(err.contains(option) && err.contains(range), "{err}");
     }
 }

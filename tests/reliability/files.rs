@@ -2,10 +2,11 @@
 //! never written through; an output folder is held by one run at a time; and no input file or
 //! stream is read without bound.
 
-use super::support::{self, code, lock_holder, names_in, stderr, Gate, LOCK_FILE};
+use super::support::{self, lock_holder, names_in, stickslip, Gate, LOCK_FILE};
 use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
+use stickslip_test_support::run::Running;
 
 /// Generous: a hang check, not a speed test.
 const HANG: Duration = Duration::from_secs(300);
@@ -33,7 +34,7 @@ fn assert_links_replaced(args: &[&str], files: &[&str], locked: bool) {
         std::os::unix::fs::symlink(&victim, out.join(f)).unwrap();
     }
     let gate = Gate::new(dir.path());
-    let child = gate.start(dir.path(), args);
+    let child = gate.start(stickslip().dir(dir.path()).args(args).timeout(HANG));
     let mut planted: Vec<String> = files
         .iter()
         .map(|f| format!(".{f}.tmp{}", child.id()))
@@ -42,8 +43,8 @@ fn assert_links_replaced(args: &[&str], files: &[&str], locked: bool) {
         std::os::unix::fs::symlink(&victim, out.join(p)).unwrap();
     }
     gate.open();
-    let run = support::finish(child, HANG);
-    assert_eq!(code(&run), Some(0), "{args:?}: {}", stderr(&run));
+    let run = child.finish();
+    assert_eq!(run.code(), Some(0), "{args:?}: {}", run.stderr_text());
     let kept = std::fs::read_to_string(&victim).unwrap();
     assert!(
         kept == "precious\n",
@@ -107,8 +108,8 @@ fn a_trace_to_a_device_behind_a_link_is_written_directly() {
     let dir = tempfile::tempdir().unwrap();
     std::os::unix::fs::symlink("/dev/null", dir.path().join("null")).unwrap();
     let args = ["simulate", "--trace", "null", "--trace-duration", "1e-3"];
-    let run = support::run_in(Some(dir.path()), &args, None);
-    assert_eq!(code(&run), Some(0), "{}", stderr(&run));
+    let run = stickslip().dir(dir.path()).args(args).output();
+    run.assert_exit(0);
     let link = std::fs::read_link(dir.path().join("null")).unwrap();
     assert_eq!(link, Path::new("/dev/null"), "the link was replaced");
     assert_eq!(names_in(dir.path()), ["null"]);
@@ -119,9 +120,9 @@ fn a_trace_to_a_device_behind_a_link_is_written_directly() {
         "--trace-duration",
         "1e-3",
     ];
-    let run = support::run(&args, None);
-    assert_eq!(code(&run), Some(0), "{}", stderr(&run));
-    assert!(support::stdout(&run).starts_with("t_s,x_m,u_m"));
+    let run = stickslip().args(args).output();
+    run.assert_exit(0);
+    assert!(run.stdout_text().starts_with("t_s,x_m,u_m"));
 }
 
 /// A path that leads to the run's own stdout is written there even when stdout is a regular
@@ -138,8 +139,13 @@ fn a_trace_to_its_own_stdout_goes_there_when_stdout_is_a_file() {
         "--trace-duration",
         "1e-3",
     ];
-    let run = support::run_to(dir.path(), &args, Stdio::null(), Stdio::from(file));
-    assert_eq!(code(&run), Some(0), "{}", stderr(&run));
+    let run = stickslip()
+        .dir(dir.path())
+        .args(args)
+        .stdin_from(Stdio::null())
+        .stdout_to(Stdio::from(file))
+        .output();
+    run.assert_exit(0);
     let written = std::fs::read_to_string(dir.path().join("out.txt")).unwrap();
     assert!(written.starts_with("t_s,x_m,u_m"), "{written:.200}");
     assert!(
@@ -149,7 +155,7 @@ fn a_trace_to_its_own_stdout_goes_there_when_stdout_is_a_file() {
 }
 
 /// `optimize --out out` whose evaluator waits at `gate`: it holds `out` until the gate opens.
-fn held_run(dir: &Path, gate: &Gate, seed: &str) -> std::process::Child {
+fn held_run(dir: &Path, gate: &Gate, seed: &str) -> Running {
     let evaluator = gate.evaluator();
     let args = [
         "--population",
@@ -164,14 +170,7 @@ fn held_run(dir: &Path, gate: &Gate, seed: &str) -> std::process::Child {
     let mut all = vec!["optimize", "--evaluator", &evaluator];
     all.extend(args);
     // Started at once: the run itself is the process that holds the folder.
-    std::process::Command::new(env!("CARGO_BIN_EXE_stickslip"))
-        .args(&all)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+    stickslip().args(&all).dir(dir).timeout(HANG).spawn()
 }
 
 /// Waits (generously) until the folder's lock names `pid`.
@@ -184,14 +183,13 @@ fn wait_until_held(out: &Path, pid: u32) {
 fn a_folder_another_run_holds_is_refused_naming_it_and_the_holder() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let part = support::run_in(
-        Some(d),
-        &[
+    let part = stickslip()
+        .dir(d)
+        .args([
             "sweep", "phase", "--steps", "3", "--shard", "1/1", "--out", "part",
-        ],
-        None,
-    );
-    assert_eq!(code(&part), Some(0), "{}", stderr(&part));
+        ])
+        .output();
+    part.assert_exit(0);
     let data = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/fit-example.csv");
     let gate = Gate::new(d);
     let first = held_run(d, &gate, "1");
@@ -212,15 +210,18 @@ fn a_folder_another_run_holds_is_refused_naming_it_and_the_holder() {
         &["merge", "part"],
     ];
     for args in refused {
-        let second = support::run_in(Some(d), &[args, &["--out", "out"]].concat(), None);
-        let err = stderr(&second);
-        assert_eq!(code(&second), Some(2), "{args:?}: {err}");
+        let second = stickslip()
+            .dir(d)
+            .args([args, &["--out", "out"]].concat())
+            .output();
+        let err = second.stderr_text();
+        assert_eq!(second.code(), Some(2), "{args:?}: {err}");
         let named = format!("--out out: another stickslip run (pid {})", first.id());
         assert!(err.contains(&named), "{args:?}: {err}");
     }
     gate.open();
-    let first = support::finish(first, HANG);
-    assert_eq!(code(&first), Some(0), "{}", stderr(&first));
+    let first = first.finish();
+    first.assert_exit(0);
     let mut expected = OPTIMIZE_FILES.map(String::from).to_vec();
     expected.push(LOCK_FILE.into());
     expected.sort();
@@ -242,7 +243,6 @@ fn a_folder_whose_holder_was_killed_is_free() {
     let mut first = held_run(d, &gate, "1");
     wait_until_held(&d.join("out"), first.id());
     first.kill().unwrap();
-    first.wait().unwrap();
     // Its evaluator still waits at the gate: a lock it had inherited would still hold.
     let args = [
         "optimize",
@@ -253,8 +253,8 @@ fn a_folder_whose_holder_was_killed_is_free() {
         "--out",
         "out",
     ];
-    let next = support::run_in(Some(d), &args, None);
-    assert_eq!(code(&next), Some(0), "{}", stderr(&next));
+    let next = stickslip().dir(d).args(args).output();
+    next.assert_exit(0);
     // The killed run could not end its evaluator: the open gate lets it read its closed input
     // and exit.
     gate.open();
@@ -268,9 +268,13 @@ fn a_link_at_the_lock_file_is_refused_not_followed() {
     std::fs::write(&victim, "precious\n").unwrap();
     std::os::unix::fs::symlink(&victim, out.join(LOCK_FILE)).unwrap();
     let args = ["sweep", "phase", "--steps", "3", "--out", "out"];
-    let run = support::run_in(Some(dir.path()), &args, None);
-    assert_eq!(code(&run), Some(2), "{}", stderr(&run));
-    assert!(stderr(&run).contains("symbolic link"), "{}", stderr(&run));
+    let run = stickslip().dir(dir.path()).args(args).output();
+    run.assert_exit(2);
+    assert!(
+        run.stderr_text().contains("symbolic link"),
+        "{}",
+        run.stderr_text()
+    );
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
     assert_eq!(names_in(&out), [LOCK_FILE]);
 }
@@ -279,9 +283,9 @@ fn a_link_at_the_lock_file_is_refused_not_followed() {
 /// limit, rather than reading on.
 fn assert_read_refused(dir: &Path, args: &[&str], stdin: Stdio, name: &str) {
     let run = support::run_with_memory_limit(dir, 1024, args, stdin);
-    support::assert_no_panic(&run, &args.join(" "));
-    let err = stderr(&run);
-    assert_eq!(code(&run), Some(2), "{args:?}: {err}");
+    run.assert_no_panic();
+    let err = run.stderr_text();
+    assert_eq!(run.code(), Some(2), "{args:?}: {err}");
     assert!(
         err.contains(name) && err.contains("64 MiB"),
         "{args:?}: {err}"

@@ -3,8 +3,9 @@
 
 mod fuzz;
 
-use super::support::{self, code, names_in, stderr, stdout};
+use super::support::{self, names_in, stickslip};
 use std::path::Path;
+use stickslip_test_support::run::Output;
 
 /// The commands that print results, each fast, with its files (if any) going to `out` and
 /// evaluate reading `in.jsonl`.
@@ -32,7 +33,7 @@ fn printing_commands() -> Vec<Vec<&'static str>> {
 }
 
 /// Runs each printing command with `stdout` from `sink`, in a fresh folder.
-fn run_each(sink: fn() -> std::process::Stdio) -> Vec<(String, std::process::Output)> {
+fn run_each(sink: fn() -> std::process::Stdio) -> Vec<(String, Output)> {
     printing_commands()
         .into_iter()
         .map(|args| {
@@ -40,8 +41,13 @@ fn run_each(sink: fn() -> std::process::Stdio) -> Vec<(String, std::process::Out
             let input = dir.path().join("in.jsonl");
             std::fs::write(&input, "{\"frequency\": 7000}\n{\"phase\": 1}\n").unwrap();
             let stdin = std::fs::File::open(&input).unwrap().into();
-            let out = support::run_to(dir.path(), &args, stdin, sink());
-            support::assert_no_panic(&out, &args.join(" "));
+            let out = stickslip()
+                .dir(dir.path())
+                .args(&args)
+                .stdin_from(stdin)
+                .stdout_to(sink())
+                .output();
+            out.assert_no_panic();
             (args.join(" "), out)
         })
         .collect()
@@ -50,8 +56,8 @@ fn run_each(sink: fn() -> std::process::Stdio) -> Vec<(String, std::process::Out
 #[test]
 fn a_closed_pipe_ends_quietly_with_exit_0() {
     for (args, out) in run_each(support::closed_pipe) {
-        assert_eq!(code(&out), Some(0), "{args}: {}", stderr(&out));
-        let err = stderr(&out);
+        assert_eq!(out.code(), Some(0), "{args}: {}", out.stderr_text());
+        let err = out.stderr_text();
         // Progress notes may go to stderr; no error or panic may.
         assert!(
             !err.contains("error") && !err.contains("panicked"),
@@ -63,8 +69,8 @@ fn a_closed_pipe_ends_quietly_with_exit_0() {
 #[test]
 fn a_full_disk_on_stdout_is_exit_1_naming_stdout() {
     for (args, out) in run_each(support::full_disk) {
-        let err = stderr(&out);
-        assert_eq!(code(&out), Some(1), "{args}: {err}");
+        let err = out.stderr_text();
+        assert_eq!(out.code(), Some(1), "{args}: {err}");
         assert!(
             err.contains("stdout") && err.contains("No space left"),
             "{args}: {err}"
@@ -72,8 +78,8 @@ fn a_full_disk_on_stdout_is_exit_1_naming_stdout() {
     }
 }
 
-fn json_lines(out: &std::process::Output) -> Vec<serde_json::Value> {
-    stdout(out)
+fn json_lines(out: &Output) -> Vec<serde_json::Value> {
+    out.stdout_text()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON ({e}): {l}")))
         .collect()
@@ -82,10 +88,10 @@ fn json_lines(out: &std::process::Output) -> Vec<serde_json::Value> {
 #[test]
 fn evaluate_a_line_that_is_not_utf8_is_an_error_for_that_line_only() {
     let input = b"{\"frequency\": 7000}\n{\"frequency\": \xff\xfe}\n\n{\"frequency\": 8000}\n";
-    let out = support::run(&["evaluate"], Some(input));
-    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
+    let out = stickslip().args(["evaluate"]).stdin(input).output();
+    out.assert_exit(1);
     let lines = json_lines(&out);
-    assert_eq!(lines.len(), 3, "{}", stdout(&out));
+    assert_eq!(lines.len(), 3, "{}", out.stdout_text());
     assert!(lines[0]["mean_velocity"].is_number(), "{}", lines[0]);
     assert_eq!(lines[1]["line"], 2);
     let error = lines[1]["error"].as_str().unwrap();
@@ -96,17 +102,17 @@ fn evaluate_a_line_that_is_not_utf8_is_an_error_for_that_line_only() {
     assert_eq!(lines[2]["line"], 4);
     assert!(lines[2]["mean_velocity"].is_number(), "{}", lines[2]);
     assert!(
-        stderr(&out).contains("1 of 3 lines failed"),
+        out.stderr_text().contains("1 of 3 lines failed"),
         "{}",
-        stderr(&out)
+        out.stderr_text()
     );
 }
 
 #[test]
 fn evaluate_refuses_a_repeated_key_naming_it() {
     let input = b"{\"frequency\": 7000, \"phase\": 1, \"frequency\": 8000}\n";
-    let out = support::run(&["evaluate"], Some(input));
-    assert_eq!(code(&out), Some(1));
+    let out = stickslip().args(["evaluate"]).stdin(input).output();
+    out.assert_exit(1);
     let lines = json_lines(&out);
     let error = lines[0]["error"].as_str().unwrap();
     assert!(error.contains("duplicate key `frequency`"), "{error}");
@@ -117,10 +123,10 @@ fn evaluate_refuses_a_repeated_key_naming_it() {
 fn evaluate_skips_a_line_too_long_to_hold_and_goes_on() {
     let mut input = format!("{{\"frequency\": 7{}}}\n", "0".repeat(3 << 20)).into_bytes();
     input.extend_from_slice(b"{\"frequency\": 8000}\n");
-    let out = support::run(&["evaluate"], Some(&input));
-    assert_eq!(code(&out), Some(1));
+    let out = stickslip().args(["evaluate"]).stdin(&input).output();
+    out.assert_exit(1);
     let lines = json_lines(&out);
-    assert_eq!(lines.len(), 2, "{}", stdout(&out));
+    assert_eq!(lines.len(), 2, "{}", out.stdout_text());
     assert!(lines[0]["error"].as_str().unwrap().contains("longer than"));
     assert_eq!(lines[1]["line"], 2);
     assert!(lines[1]["mean_velocity"].is_number());
@@ -132,8 +138,10 @@ fn evaluate_skips_a_line_too_long_to_hold_and_goes_on() {
 #[test]
 fn evaluate_answers_each_line_before_the_input_ends() {
     use std::io::{BufRead, BufReader, Write};
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_stickslip"))
+    // Driven by hand: each line is written only once the answer to the one before has come.
+    let mut child = stickslip()
         .arg("evaluate")
+        .command()
         .stdin(std::process::Stdio::piped())
         .stdout(std::process::Stdio::piped())
         .spawn()
@@ -171,8 +179,8 @@ fn a_trace_streams_to_its_file_and_leaves_nothing_else() {
         "--trace-rate",
         "1e6",
     ];
-    let out = support::run_in(Some(dir.path()), &args, None);
-    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
+    let out = stickslip().dir(dir.path()).args(args).output();
+    out.assert_exit(0);
     assert_eq!(names_in(dir.path()), ["t.csv"]);
     let csv = std::fs::read_to_string(dir.path().join("t.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
@@ -186,12 +194,12 @@ fn a_trace_that_fills_the_disk_leaves_no_file_and_names_its_path() {
     let dir = tempfile::tempdir().unwrap();
     let args = ["simulate", "--trace", "t.csv", "--trace-duration", "3e-3"];
     let out = support::run_with_file_limit(dir.path(), 16, &args);
-    support::assert_no_panic(&out, "trace");
-    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
+    out.assert_no_panic();
+    out.assert_exit(1);
     assert!(
-        stderr(&out).contains("cannot write t.csv"),
+        out.stderr_text().contains("cannot write t.csv"),
         "{}",
-        stderr(&out)
+        out.stderr_text()
     );
     assert_eq!(
         names_in(dir.path()),
@@ -204,9 +212,13 @@ fn a_trace_that_fills_the_disk_leaves_no_file_and_names_its_path() {
 fn a_trace_into_a_missing_folder_names_the_path() {
     let dir = tempfile::tempdir().unwrap();
     let args = ["simulate", "--trace", "no/such/t.csv"];
-    let out = support::run_in(Some(dir.path()), &args, None);
-    assert_eq!(code(&out), Some(1));
-    assert!(stderr(&out).contains("no/such/t.csv"), "{}", stderr(&out));
+    let out = stickslip().dir(dir.path()).args(args).output();
+    out.assert_exit(1);
+    assert!(
+        out.stderr_text().contains("no/such/t.csv"),
+        "{}",
+        out.stderr_text()
+    );
     assert_eq!(names_in(dir.path()), Vec::<String>::new());
 }
 
@@ -232,8 +244,8 @@ fn a_failed_sweep_leaves_the_previous_set_untouched() {
         ];
         [&args[..], &["--out", "out"]].concat()
     }
-    let first = support::run_in(Some(dir.path()), &sweep("0"), None);
-    assert_eq!(code(&first), Some(0), "{}", stderr(&first));
+    let first = stickslip().dir(dir.path()).args(sweep("0")).output();
+    first.assert_exit(0);
     let before = read_all(&dir.path().join("out"));
     assert_eq!(
         before.len(),
@@ -242,12 +254,12 @@ fn a_failed_sweep_leaves_the_previous_set_untouched() {
     );
     // sweep.csv (< 1 KiB) fits under the limit, the plots (~20 KiB) do not.
     let out = support::run_with_file_limit(dir.path(), 4, &sweep("1"));
-    support::assert_no_panic(&out, "sweep");
-    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
+    out.assert_no_panic();
+    out.assert_exit(1);
     assert!(
-        stderr(&out).contains("cannot write out/"),
+        out.stderr_text().contains("cannot write out/"),
         "{}",
-        stderr(&out)
+        out.stderr_text()
     );
     assert_eq!(
         read_all(&dir.path().join("out")),
@@ -261,7 +273,7 @@ fn a_failed_sweep_into_a_new_folder_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let args = ["sweep", "phase", "--steps", "3", "--out", "new"];
     let out = support::run_with_file_limit(dir.path(), 4, &args);
-    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
+    out.assert_exit(1);
     assert_eq!(names_in(dir.path()), Vec::<String>::new());
 }
 
@@ -283,10 +295,14 @@ fn an_atomic_write_that_fails_names_its_path_and_leaves_no_temporary() {
 /// Runs a command that must be refused as bad input in an empty folder: exit 2, a short
 /// message, nothing written. Returns the message.
 fn refused(dir: &Path, args: &[&str], stdin: Option<&[u8]>) -> String {
-    let out = support::run_in(Some(dir), args, stdin);
-    support::assert_no_panic(&out, &args.join(" "));
-    let err = stderr(&out);
-    assert_eq!(code(&out), Some(2), "{args:?}: {err}");
+    let mut run = stickslip().dir(dir).args(args);
+    if let Some(bytes) = stdin {
+        run = run.stdin(bytes);
+    }
+    let out = run.output();
+    out.assert_no_panic();
+    let err = out.stderr_text();
+    assert_eq!(out.code(), Some(2), "{args:?}: {err}");
     // The list of known keys is the longest part; the echoed text itself is cut.
     assert!(err.len() < 800, "{args:?}: message of {} bytes", err.len());
     let left: Vec<String> = names_in(dir)
@@ -320,8 +336,11 @@ fn huge_keys_sections_and_values_are_cut_in_messages() {
     let err = refused(dir.path(), &["sweep", "key", "--key", &long], None);
     assert!(err.contains(&cut), "{err}");
     let line = format!("{{\"{long}\": 1}}\n{{\"phase\": \"{long}\"}}\n");
-    let out = support::run(&["evaluate"], Some(line.as_bytes()));
-    for l in stdout(&out).lines() {
+    let out = stickslip()
+        .args(["evaluate"])
+        .stdin(line.as_bytes())
+        .output();
+    for l in out.stdout_text().lines() {
         assert!(
             l.len() < 600 && l.contains("kkk…"),
             "{} bytes: {l:.200}",
@@ -438,9 +457,9 @@ fn a_huge_option_value_is_cut_in_clap_messages_too() {
         ],
     ] {
         let dir = tempfile::tempdir().unwrap();
-        let out = support::run_in(Some(dir.path()), &args, None);
-        let err = stderr(&out);
-        assert_eq!(code(&out), Some(2), "{}: {err:.200}", args[0]);
+        let out = stickslip().dir(dir.path()).args(&args).output();
+        let err = out.stderr_text();
+        assert_eq!(out.code(), Some(2), "{}: {err:.200}", args[0]);
         assert!(err.len() < 800, "{}: {} bytes", args[0], err.len());
         assert!(
             !err.contains(&huge[..200]),
@@ -466,9 +485,9 @@ fn an_out_that_is_a_file_is_bad_input_before_any_work() {
         ],
         vec!["sweep", "friction", "--out", "afile"],
     ] {
-        let out = support::run_in(Some(dir.path()), &args, None);
-        let err = stderr(&out);
-        assert_eq!(code(&out), Some(2), "{}: {err}", args[0]);
+        let out = stickslip().dir(dir.path()).args(&args).output();
+        let err = out.stderr_text();
+        assert_eq!(out.code(), Some(2), "{}: {err}", args[0]);
         assert!(
             err.contains("afile") && err.contains("not a folder"),
             "{err}"

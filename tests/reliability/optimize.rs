@@ -3,16 +3,17 @@
 //! during the initial population is reported, write errors name their file, and the command
 //! line keeps the presets' bounds.
 
-use super::support::{code, run, stderr};
+use super::support::stickslip;
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
+use stickslip_test_support::run::Output;
 
 /// `stickslip optimize --out DIR ARGS`.
 fn optimize(dir: &Path, args: &[&str]) -> Output {
     let mut all = vec!["optimize", "--out", dir.to_str().unwrap()];
     all.extend_from_slice(args);
-    run(&all, None)
+    stickslip().args(&all).output()
 }
 
 /// A short microrobot run, as the reproducer made it (two generations unless told).
@@ -25,7 +26,7 @@ fn small_run(dir: &Path, extra: &[&str]) {
         args.extend_from_slice(&["--generations", "2"]);
     }
     let out = optimize(dir, &args);
-    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
+    out.assert_exit(0);
 }
 
 fn read(path: &Path) -> String {
@@ -46,8 +47,8 @@ fn assert_refused(dir: &Path, args: &[&str], needles: &[&str]) {
     let mut all = vec!["--resume"];
     all.extend_from_slice(args);
     let out = optimize(dir, &all);
-    let err = stderr(&out);
-    assert_eq!(code(&out), Some(2), "{args:?}: {err}");
+    let err = out.stderr_text();
+    assert_eq!(out.code(), Some(2), "{args:?}: {err}");
     for n in needles {
         assert!(err.contains(n), "{args:?}: `{n}` not in {err}");
     }
@@ -120,9 +121,9 @@ fn resume_with_agreeing_or_absent_options_matches_a_straight_run() {
     small_run(resumed.path(), &set);
     // Some options repeated (they agree), the rest absent: both continue the saved run.
     let again = [&SMALL[..], &set, &["--generations", "3", "--resume"]].concat();
-    assert_eq!(code(&optimize(resumed.path(), &again)), Some(0));
+    optimize(resumed.path(), &again).assert_exit(0);
     let out = optimize(resumed.path(), &["--resume", "--generations", "4"]);
-    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
+    out.assert_exit(0);
     for f in [
         "front.csv",
         "history.csv",
@@ -260,9 +261,11 @@ fn ctrl_c_during_the_initial_population_is_reported_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     small_run(dir.path(), &[]);
     let before = files_of(dir.path());
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+    // Driven by hand: interrupted once its first line on stderr shows the handler is set.
+    let mut child = stickslip()
         .args(["optimize", "--population", "200000", "--out"])
         .arg(dir.path())
+        .command()
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -321,12 +324,8 @@ fn a_result_that_cannot_be_replaced_is_named() {
 /// A failed write: exit 1, the file's path in the message, no temporary left.
 fn assert_write_error_names(out: &Output, dir: &Path, name: &str) {
     let path = dir.join(name);
-    assert_eq!(code(out), Some(1), "{name}: {}", stderr(out));
-    assert!(
-        stderr(out).contains(&*path.to_string_lossy()),
-        "{}",
-        stderr(out)
-    );
+    assert_eq!(out.code(), Some(1), "{name}: {}", out.stderr_text());
+    out.assert_stderr_contains(&path.to_string_lossy());
     assert_no_temporaries(dir);
 }
 
@@ -353,8 +352,12 @@ fn population_and_generations_keep_the_preset_bounds() {
         let dir = tempfile::tempdir().unwrap();
         let out_dir = dir.path().join("out");
         let out = optimize(&out_dir, &[option, &max(key)]);
-        assert_eq!(code(&out), Some(2), "{option}: {}", stderr(&out));
-        assert!(stderr(&out).contains(&range(key)), "{}", stderr(&out));
+        assert_eq!(out.code(), Some(2), "{option}: {}", out.stderr_text());
+        assert!(
+            out.stderr_text().contains(&range(key)),
+            "{}",
+            out.stderr_text()
+        );
         assert!(!out_dir.exists(), "bad input wrote {}", out_dir.display());
     }
 }
@@ -363,8 +366,8 @@ fn population_and_generations_keep_the_preset_bounds() {
 fn an_odd_population_is_rounded_up_and_said_so() {
     let dir = tempfile::tempdir().unwrap();
     let out = optimize(dir.path(), &["--population", "5", "--generations", "1"]);
-    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
-    assert!(stderr(&out).contains("population 5 rounded up to 6: NSGA-II mates in pairs"));
+    out.assert_exit(0);
+    out.assert_stderr_contains("population 5 rounded up to 6: NSGA-II mates in pairs");
     let summary: Value = serde_json::from_str(&read(&dir.path().join("summary.json"))).unwrap();
     assert_eq!(summary["population"], 6);
     // Resuming with the odd number asks for the same run.
@@ -372,7 +375,7 @@ fn an_odd_population_is_rounded_up_and_said_so() {
         dir.path(),
         &["--population", "5", "--generations", "2", "--resume"],
     );
-    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
+    out.assert_exit(0);
 }
 
 /// The text summary's selected line shows the study's own variables in their display units:
@@ -394,8 +397,8 @@ fn the_text_summary_shows_the_studys_variables_never_nan() {
     args.extend_from_slice(&study);
     args.extend_from_slice(&["--generations", "2"]);
     let out = optimize(dir.path(), &args);
-    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
-    let text = super::support::stdout(&out);
+    out.assert_exit(0);
+    let text = out.stdout_text();
     let selected = text
         .lines()
         .find(|l| l.starts_with("selected "))
@@ -413,7 +416,7 @@ fn the_text_summary_shows_the_studys_variables_never_nan() {
     let dir = tempfile::tempdir().unwrap();
     small_run(dir.path(), &[]);
     let out = optimize(dir.path(), &["--resume", "--generations", "2"]);
-    let text = super::support::stdout(&out);
+    let text = out.stdout_text();
     let summary: Value = serde_json::from_str(&read(&dir.path().join("summary.json"))).unwrap();
     let sel = &summary["selected"];
     let g = |k: &str| sel[k].as_f64().unwrap();

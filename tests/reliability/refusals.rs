@@ -4,16 +4,20 @@
 //! cannot apply to its design: each is refused (exit 2) naming where, writing nothing. A run
 //! whose whole initial population fails exits 1 with the reason.
 
-use super::support::{assert_no_panic, code, names_in, run_in, stderr, stdout};
+use super::support::{names_in, stickslip};
 use std::path::Path;
 
 /// Runs `stickslip ARGS` in `dir` and asserts bad input: exit 2, no panic, every `needle` in
 /// the message. Returns the message.
 fn refused(dir: &Path, args: &[&str], stdin: Option<&[u8]>, needles: &[&str]) -> String {
-    let out = run_in(Some(dir), args, stdin);
-    assert_no_panic(&out, &args.join(" "));
-    let err = stderr(&out);
-    assert_eq!(code(&out), Some(2), "{args:?}: {err}");
+    let mut run = stickslip().dir(dir).args(args);
+    if let Some(bytes) = stdin {
+        run = run.stdin(bytes);
+    }
+    let out = run.output();
+    out.assert_no_panic();
+    let err = out.stderr_text();
+    assert_eq!(out.code(), Some(2), "{args:?}: {err}");
     for n in needles {
         assert!(err.contains(n), "{args:?}: `{n}` not in {err}");
     }
@@ -22,9 +26,9 @@ fn refused(dir: &Path, args: &[&str], stdin: Option<&[u8]>, needles: &[&str]) ->
 
 /// Runs `stickslip ARGS` in `dir` and asserts exit 0.
 fn ok(dir: &Path, args: &[&str]) -> String {
-    let out = run_in(Some(dir), args, None);
-    assert_eq!(code(&out), Some(0), "{args:?}: {}", stderr(&out));
-    stdout(&out)
+    let out = stickslip().dir(dir).args(args).output();
+    assert_eq!(out.code(), Some(0), "{args:?}: {}", out.stderr_text());
+    out.stdout_text()
 }
 
 /// Two parts `p1`, `p2` of a small two-axis sweep (8 points, with separated designs), and
@@ -230,9 +234,9 @@ fn a_key_given_under_two_of_its_names_is_refused_naming_both() {
     let d = dir.path();
     let both = "as `friction_coefficient` and as `robot.friction_coefficient`";
     let line = b"{\"friction_coefficient\":0.5,\"robot.friction_coefficient\":1}\n";
-    let out = run_in(Some(d), &["evaluate"], Some(line));
-    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
-    let answer: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
+    let out = stickslip().dir(d).args(["evaluate"]).stdin(line).output();
+    out.assert_exit(1);
+    let answer: serde_json::Value = serde_json::from_str(out.stdout_text().trim()).unwrap();
     let error = answer["error"].as_str().unwrap_or_default();
     assert!(error.contains(both), "{answer}");
     assert!(answer.get("mean_velocity").is_none(), "{answer}");
@@ -294,9 +298,13 @@ fn an_uncertainty_relative_to_an_unset_key_is_refused_when_read() {
     assert_eq!(names_in(d), ["u.toml"], "a refused run wrote something");
     // evaluate checks each line's design: the line that sets the key runs.
     let lines = b"{\"frequency\":9000}\n{\"vertical_amplitude\":90}\n";
-    let out = run_in(Some(d), &["evaluate", u[0], u[1]], Some(lines));
-    assert_eq!(code(&out), Some(1), "{}", stderr(&out));
-    let answers: Vec<serde_json::Value> = (stdout(&out).lines())
+    let out = stickslip()
+        .dir(d)
+        .args(["evaluate", u[0], u[1]])
+        .stdin(lines)
+        .output();
+    out.assert_exit(1);
+    let answers: Vec<serde_json::Value> = (out.stdout_text().lines())
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     let error = answers[0]["error"].as_str().unwrap_or_default();
@@ -339,10 +347,10 @@ fn an_optimize_whose_whole_initial_population_fails_exits_1_with_the_reason() {
         "--out",
         "o",
     ];
-    let out = run_in(Some(d), &args, None);
-    assert_no_panic(&out, "optimize");
-    let err = stderr(&out);
-    assert_eq!(code(&out), Some(1), "{err}");
+    let out = stickslip().dir(d).args(args).output();
+    out.assert_no_panic();
+    let err = out.stderr_text();
+    assert_eq!(out.code(), Some(1), "{err}");
     let says = "every design of the initial population failed (8 of 8)";
     assert!(err.contains(says), "{err}");
     assert!(

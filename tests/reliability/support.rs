@@ -2,123 +2,12 @@
 
 #![allow(dead_code)]
 
-use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+use stickslip_test_support::run::{self, Run, Running};
 
-/// Runs `stickslip ARGS` with `stdin` (closed when `None`) in the current folder.
-pub fn run(args: &[&str], stdin: Option<&[u8]>) -> Output {
-    run_in(None, args, stdin)
-}
-
-/// Runs `stickslip ARGS` in `dir` (the current folder when `None`).
-pub fn run_in(dir: Option<&Path>, args: &[&str], stdin: Option<&[u8]>) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_stickslip"));
-    cmd.args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    if let Some(d) = dir {
-        cmd.current_dir(d);
-    }
-    let mut child = cmd.spawn().expect("binary starts");
-    let mut input = child.stdin.take().expect("piped stdin");
-    let bytes = stdin.unwrap_or_default().to_vec();
-    // Written from a thread while the output is read: a child that streams its answers would
-    // otherwise block on a full stdout pipe while we block on its full stdin.
-    let writer = std::thread::spawn(move || {
-        // A child that exits early closes its end; that is not a test failure.
-        let _ = input.write_all(&bytes);
-    });
-    let out = child.wait_with_output().expect("binary runs");
-    writer.join().expect("stdin writer");
-    out
-}
-
-/// A run of the binary with its wall time; `timed_out` when it was killed at its limit.
-pub struct Timed {
-    /// What it printed and how it ended (killed: no exit code).
-    pub output: Output,
-    /// Wall time from start to exit.
-    pub seconds: f64,
-    /// Whether it was killed for running past its limit.
-    pub timed_out: bool,
-}
-
-/// [`run_in`], killed after `limit`: a hang fails the run instead of the whole test run. Polled
-/// every millisecond (a run of the binary takes ten at least), output read as it comes.
-pub fn run_timed(
-    dir: Option<&Path>,
-    args: &[&str],
-    stdin: Option<&[u8]>,
-    limit: std::time::Duration,
-) -> Timed {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_stickslip"));
-    cmd.args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    if let Some(d) = dir {
-        cmd.current_dir(d);
-    }
-    let started = std::time::Instant::now();
-    let mut child = cmd.spawn().expect("binary starts");
-    let mut input = child.stdin.take().expect("piped stdin");
-    let bytes = stdin.unwrap_or_default().to_vec();
-    let writer = std::thread::spawn(move || {
-        let _ = input.write_all(&bytes);
-    });
-    let out = read_all(child.stdout.take().expect("piped stdout"));
-    let err = read_all(child.stderr.take().expect("piped stderr"));
-    let mut timed_out = false;
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("wait on the child") {
-            break status;
-        }
-        if started.elapsed() >= limit {
-            timed_out = true;
-            let _ = child.kill();
-            break child.wait().expect("wait on the killed child");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(1));
-    };
-    let seconds = started.elapsed().as_secs_f64();
-    writer.join().expect("stdin writer");
-    let output = Output {
-        status,
-        stdout: out.join().expect("stdout reader"),
-        stderr: err.join().expect("stderr reader"),
-    };
-    Timed {
-        output,
-        seconds,
-        timed_out,
-    }
-}
-
-/// Reads a pipe to its end on a thread of its own.
-fn read_all(mut pipe: impl std::io::Read + Send + 'static) -> std::thread::JoinHandle<Vec<u8>> {
-    std::thread::spawn(move || {
-        let mut buf = Vec::new();
-        let _ = pipe.read_to_end(&mut buf);
-        buf
-    })
-}
-
-/// Standard output as text.
-pub fn stdout(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-/// Standard error as text.
-pub fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-/// The exit code (`None` when killed by a signal).
-pub fn code(out: &Output) -> Option<i32> {
-    out.status.code()
-}
+stickslip_test_support::stickslip_binary!();
 
 /// Polls `done` every 20 ms until it holds or `timeout` passes; says whether it held. A hang
 /// check, not a speed test: callers give generous timeouts.
@@ -160,11 +49,7 @@ impl Tmux {
     /// [`Tmux::start`] in the folder `dir` (where the explorer saves presets).
     pub fn start_in(dir: &Path, name: &str, args: &[&str]) -> Tmux {
         let socket = format!("stickslip-test-{}-{name}", std::process::id());
-        let line = format!(
-            "{} {}; echo EXITED $?; sleep 60",
-            env!("CARGO_BIN_EXE_stickslip"),
-            args.join(" ")
-        );
+        let line = format!("{BIN} {}; echo EXITED $?; sleep 60", args.join(" "));
         let t = Tmux { socket };
         let dir = dir.to_str().expect("a UTF-8 folder");
         let ok = t
@@ -270,18 +155,6 @@ fn processes() -> impl Iterator<Item = (u32, Vec<String>)> {
     })
 }
 
-/// Runs `stickslip ARGS` in `dir` with `stdin` and `stdout` given (stderr captured).
-pub fn run_to(dir: &Path, args: &[&str], stdin: Stdio, stdout: Stdio) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stickslip"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(stdin)
-        .stdout(stdout)
-        .stderr(Stdio::piped())
-        .output()
-        .expect("binary runs")
-}
-
 /// The write end of a pipe whose read end is already closed: a reader that has gone away, as
 /// `stickslip … | true` gives once `true` has exited, but without the race of a shell pipeline.
 pub fn closed_pipe() -> Stdio {
@@ -302,28 +175,10 @@ pub fn full_disk() -> Stdio {
 /// Runs `stickslip ARGS` in `dir` where a file may grow to at most `kib` KiB (`ulimit -f`, with
 /// SIGXFSZ ignored so that the write fails with EFBIG instead of killing the process): a disk
 /// that fills up part-way through a write.
-pub fn run_with_file_limit(dir: &Path, kib: u32, args: &[&str]) -> Output {
+pub fn run_with_file_limit(dir: &Path, kib: u32, args: &[&str]) -> run::Output {
     // POSIX sh counts `ulimit -f` in 512-byte blocks.
     let script = format!("trap '' XFSZ; ulimit -f {}", kib * 2);
-    shell_then_binary(&script, dir, args)
-        .output()
-        .expect("sh runs")
-}
-
-/// A shell in `dir` that runs `script`, then `exec`s `stickslip ARGS` (stdin closed, stdout
-/// and stderr piped).
-fn shell_then_binary(script: &str, dir: &Path, args: &[&str]) -> Command {
-    let mut command = Command::new("sh");
-    command
-        .arg("-c")
-        .arg(format!("{script}; exec \"$0\" \"$@\""))
-        .arg(env!("CARGO_BIN_EXE_stickslip"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    command
+    stickslip().dir(dir).shell_first(script).args(args).output()
 }
 
 /// The names in a folder, sorted.
@@ -334,16 +189,6 @@ pub fn names_in(dir: &Path) -> Vec<String> {
         .collect();
     names.sort();
     names
-}
-
-/// Asserts the run did not panic: never exit 101, never "panicked" on stderr.
-pub fn assert_no_panic(out: &Output, what: &str) {
-    let err = stderr(out);
-    assert!(
-        code(out) != Some(101) && !err.contains("panicked"),
-        "{what}: panicked ({:?}): {err}",
-        code(out)
-    );
 }
 
 /// The lock file an output folder holds while a run writes it (docs/files.md).
@@ -382,22 +227,16 @@ impl Gate {
         )
     }
 
-    /// Starts `stickslip ARGS` in `dir` once the gate opens, with the pid of the returned child
-    /// (the waiting shell `exec`s it), so that names holding the pid can be prepared first.
-    pub fn start(&self, dir: &Path, args: &[&str]) -> std::process::Child {
-        shell_then_binary(&self.wait(), dir, args)
-            .spawn()
-            .expect("sh starts")
+    /// Starts `run` once the gate opens, with the pid of the returned run (the waiting shell
+    /// `exec`s it), so that names holding the pid can be prepared first.
+    pub fn start(&self, run: Run) -> Running {
+        run.shell_first(self.wait()).spawn()
     }
 
     /// An `--evaluator` that answers once the gate is open: a run that holds its folder for
     /// as long as the test wants.
     pub fn evaluator(&self) -> String {
-        format!(
-            "{}; exec {} evaluate",
-            self.wait(),
-            env!("CARGO_BIN_EXE_stickslip")
-        )
+        format!("{}; exec {BIN} evaluate", self.wait())
     }
 
     /// Lets the waiting commands go on.
@@ -412,29 +251,15 @@ impl Drop for Gate {
     }
 }
 
-/// The output of `child` once it ends; one still running after `timeout` (a hang, generously
-/// timed) is killed, and the test then fails on its exit.
-pub fn finish(mut child: std::process::Child, timeout: std::time::Duration) -> Output {
-    wait_for(timeout, || child.try_wait().is_ok_and(|s| s.is_some()));
-    let _ = child.kill();
-    child.wait_with_output().expect("child output")
-}
-
 /// Runs `stickslip ARGS` in `dir` with `stdin`, its address space capped at `mib` MiB (`ulimit
 /// -v`): a read without bound fails at the cap instead of filling the machine's memory. Killed
 /// as a hang after five minutes.
-pub fn run_with_memory_limit(dir: &Path, mib: u32, args: &[&str], stdin: Stdio) -> Output {
-    let script = format!("ulimit -v {}; exec \"$0\" \"$@\"", mib * 1024);
-    let child = Command::new("sh")
-        .arg("-c")
-        .arg(script)
-        .arg(env!("CARGO_BIN_EXE_stickslip"))
+pub fn run_with_memory_limit(dir: &Path, mib: u32, args: &[&str], stdin: Stdio) -> run::Output {
+    stickslip()
+        .dir(dir)
+        .shell_first(format!("ulimit -v {}", mib * 1024))
         .args(args)
-        .current_dir(dir)
-        .stdin(stdin)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("sh starts");
-    finish(child, std::time::Duration::from_secs(300))
+        .stdin_from(stdin)
+        .timeout(Duration::from_secs(300))
+        .output()
 }

@@ -17,7 +17,6 @@ mod fit;
 mod study;
 mod tally;
 
-use super::support::{code, stderr, stdout};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stickslip::model::{preset, Design, PARAMS};
@@ -298,11 +297,11 @@ fn presets_and_assignments_through_the_binary() {
         tally.inputs(1);
         let out = tally.run(Some(dir.path()), args, Some(b""), &input);
         let expected_code = if want.is_ok() { 0 } else { 2 };
-        tally.check(code(&out) == Some(expected_code), Defect::WrongExit, || {
-            format!("{input:.300}: {:?} {}", code(&out), stderr(&out))
+        tally.check(out.code() == Some(expected_code), Defect::WrongExit, || {
+            format!("{input:.300}: {:?} {}", out.code(), out.stderr_text())
         });
         tally.nothing_written(dir.path(), &["p.toml"], &input);
-        check_short(&mut tally, &stderr(&out), &input);
+        check_short(&mut tally, &out.stderr_text(), &input);
         refused += usize::from(want.is_err());
         tally.accepted(usize::from(want.is_ok()));
     }
@@ -326,12 +325,12 @@ fn accepted_presets_simulate_to_finite_figures() {
         tally.accepted(1);
         let args = ["simulate", "--json", "--preset", "p.toml"];
         let out = tally.run(Some(dir.path()), &args, None, &text);
-        if !tally.check(code(&out) == Some(0), Defect::WrongExit, || {
-            format!("{text}: {}", stderr(&out))
+        if !tally.check(out.code() == Some(0), Defect::WrongExit, || {
+            format!("{text}: {}", out.stderr_text())
         }) {
             continue;
         }
-        let figures = json_of(&stdout(&out)).and_then(|v| finite_figures(&v));
+        let figures = json_of(&out.stdout_text()).and_then(|v| finite_figures(&v));
         tally.check(figures.is_ok(), Defect::NonFinite, || {
             format!("{figures:?} ({text:.200})")
         });
@@ -479,12 +478,12 @@ fn check_batch(tally: &mut Tally, input: &[u8], expect: &[(usize, bool)]) {
     );
     let any_bad = expect.iter().any(|(_, bad)| *bad);
     tally.check(
-        code(&out) == Some(if any_bad { 1 } else { 0 }),
+        out.code() == Some(if any_bad { 1 } else { 0 }),
         Defect::WrongExit,
-        || format!("{:?}: {}", code(&out), stderr(&out)),
+        || format!("{:?}: {}", out.code(), out.stderr_text()),
     );
     tally.nothing_written(dir.path(), &[], "evaluate batch");
-    let text = stdout(&out);
+    let text = out.stdout_text();
     let lines: Vec<&str> = text.lines().collect();
     tally.check(lines.len() == expect.len(), Defect::Other, || {
         format!(

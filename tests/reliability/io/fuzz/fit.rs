@@ -4,11 +4,11 @@
 
 use super::tally::{cases, Defect, Tally};
 use super::{check_short, finite_numbers, json_of, judge, key_text, value_text, CORRUPT, SEED};
-use crate::support::{code, stderr, stdout};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stickslip::fit::{self, data, Settings};
 use stickslip::model::Design;
+use stickslip_test_support::run::Output;
 
 /// Input columns with a typical value in the header's unit.
 const INPUTS: [(&str, f64); 9] = [
@@ -300,23 +300,23 @@ struct Run<'a> {
 /// A run of `fit`: refused (exit 2, nothing written) exactly when the input is; accepted,
 /// either a converged fit of finite numbers (exit 0), one stopped at its budget (exit 1, its
 /// files written and marked), or a failure (exit 1, nothing written).
-fn check_run(tally: &mut Tally, run: &Run, out: &std::process::Output, accepted: bool) {
-    let c = code(out);
+fn check_run(tally: &mut Tally, run: &Run, out: &Output, accepted: bool) {
+    let c = out.code();
     let right = if accepted {
         matches!(c, Some(0 | 1))
     } else {
         c == Some(2)
     };
     tally.check(right, Defect::WrongExit, || {
-        format!("{c:?} for {:.400}: {}", run.input, stderr(out))
+        format!("{c:?} for {:.400}: {}", run.input, out.stderr_text())
     });
-    let budget = c == Some(1) && stderr(out).contains("(--max-evaluations)");
+    let budget = c == Some(1) && out.stderr_text().contains("(--max-evaluations)");
     if c != Some(0) && !budget {
         tally.nothing_written(run.dir, run.inputs, run.input);
-        check_short(tally, &stderr(out), run.input);
+        check_short(tally, &out.stderr_text(), run.input);
         return;
     }
-    let report = json_of(&stdout(out));
+    let report = json_of(&out.stdout_text());
     let finite = report
         .as_ref()
         .map_err(Clone::clone)

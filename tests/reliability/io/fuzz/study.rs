@@ -7,12 +7,12 @@ use super::{
     anywhere_in_range, check_short, finite_numbers, json_of, judge, key_text, robot_and_drive,
     value_text, SEED,
 };
-use crate::support::{code, stderr, stdout};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stickslip::figures::FIGURES;
 use stickslip::model::{preset, Design};
 use stickslip::study::{from_preset, Overrides, Study, StudyText, STATISTICS};
+use stickslip_test_support::run::Output;
 
 /// One of `items`.
 fn pick<'a>(rng: &mut ChaCha8Rng, items: &[&'a str]) -> &'a str {
@@ -327,28 +327,22 @@ fn study_strings_through_the_binary() {
 /// A run of `optimize`: refused (exit 2, nothing written) exactly when the study is; accepted,
 /// either a summary of finite numbers (exit 0) or nothing written (exit 1: every design
 /// failed).
-fn check_run(
-    tally: &mut Tally,
-    dir: &std::path::Path,
-    out: &std::process::Output,
-    accepted: bool,
-    input: &str,
-) {
-    let c = code(out);
+fn check_run(tally: &mut Tally, dir: &std::path::Path, out: &Output, accepted: bool, input: &str) {
+    let c = out.code();
     let right = if accepted {
         matches!(c, Some(0 | 1))
     } else {
         c == Some(2)
     };
     tally.check(right, Defect::WrongExit, || {
-        format!("{c:?} for {input:.400}: {}", stderr(out))
+        format!("{c:?} for {input:.400}: {}", out.stderr_text())
     });
     if c != Some(0) {
         tally.nothing_written(dir, &["p.toml"], input);
-        check_short(tally, &stderr(out), input);
+        check_short(tally, &out.stderr_text(), input);
         return;
     }
-    let summary = json_of(&stdout(out)).and_then(|v| finite_numbers(&v, "summary"));
+    let summary = json_of(&out.stdout_text()).and_then(|v| finite_numbers(&v, "summary"));
     tally.check(summary.is_ok(), Defect::NonFinite, || {
         format!("{summary:?} for {input:.300}")
     });

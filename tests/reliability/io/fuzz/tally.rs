@@ -2,10 +2,10 @@
 //! first few examples. A category checks everything and fails at its end, listing what it found,
 //! so that a long run gives the figures of all its cases rather than stopping at the first.
 
-use crate::support::{self, code, stderr};
+use crate::support::{self, stickslip};
 use std::path::Path;
-use std::process::Output;
 use std::time::Duration;
+use stickslip_test_support::run::Output;
 
 /// Each generator's case count is multiplied by `STICKSLIP_FUZZ_SCALE` (default 1, the suite's
 /// counts). The seeds stay: a long run takes the same seeded streams further.
@@ -122,18 +122,27 @@ impl Tally {
         stdin: Option<&[u8]>,
         input: &str,
     ) -> Output {
-        let t = support::run_timed(dir, args, stdin, HANG);
+        let mut run = stickslip().args(args).timeout(HANG);
+        if let Some(d) = dir {
+            run = run.dir(d);
+        }
+        if let Some(bytes) = stdin {
+            run = run.stdin(bytes);
+        }
+        let out = run.output_allowing_timeout();
         self.runs += 1;
-        self.slowest = self.slowest.max(t.seconds);
-        let out = t.output;
-        let err = stderr(&out);
-        let what = || format!("{input:.400} ({:?}): {err:.400}", code(&out));
-        let panicked = code(&out) == Some(101) || err.contains("panicked");
+        self.slowest = self.slowest.max(out.seconds);
+        let err = out.stderr_text();
+        let what = || format!("{input:.400} ({:?}): {err:.400}", out.code());
+        let panicked = out.code() == Some(101) || err.contains("panicked");
         self.check(!panicked, Defect::Panic, what);
-        let known = matches!(code(&out), Some(0..=2));
+        let known = matches!(out.code(), Some(0..=2));
         self.check(known || panicked, Defect::WrongExit, what);
-        self.check(t.seconds <= SLOW_SECONDS, Defect::Slow, || {
-            format!("{:.1} s (killed: {}): {input:.400}", t.seconds, t.timed_out)
+        self.check(out.seconds <= SLOW_SECONDS, Defect::Slow, || {
+            format!(
+                "{:.1} s (killed: {}): {input:.400}",
+                out.seconds, out.timed_out
+            )
         });
         out
     }

@@ -3,18 +3,11 @@
 //! text unless `--json`; input power is present wherever the figures go and obeys the energy
 //! balance.
 
+use crate::support::stickslip;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
 use stickslip::model::{preset, Named};
 use stickslip::{evaluate, Design};
-
-fn stickslip(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stickslip"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("binary runs")
-}
+use stickslip_test_support::run::Output;
 
 fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
@@ -39,8 +32,8 @@ fn small_optimize(out: &Path, extra: &[&str]) -> Output {
         out.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
-    let run = stickslip(&args);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    let run = stickslip().args(&args).output();
+    run.assert_success();
     run
 }
 
@@ -97,8 +90,10 @@ fn sweep_folder_records_its_provenance() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("sweep");
     let o = out.to_str().unwrap();
-    let run = stickslip(&["sweep", "amplitude", "--steps", "2", "--out", o]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    let run = stickslip()
+        .args(["sweep", "amplitude", "--steps", "2", "--out", o])
+        .output();
+    run.assert_success();
     let p = json_file(&out.join("provenance.json"));
     assert_eq!(p["version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(p["command_line"][1], "sweep");
@@ -160,7 +155,9 @@ fn selected_preset_comment_figures_reproduce_when_simulated() {
     let design = preset::load(&path).unwrap();
     assert_eq!(shown(&evaluate(&design).unwrap()), figures);
     // ... and through the command line, the same.
-    let sim = stickslip(&["simulate", "--json", "--preset", path.to_str().unwrap()]);
+    let sim = stickslip()
+        .args(["simulate", "--json", "--preset", path.to_str().unwrap()])
+        .output();
     let v: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
     let mv = format!("{:.6}", v["mean_velocity"].as_f64().unwrap() * 1e3);
     assert_eq!(mv, figures[0]);
@@ -211,7 +208,7 @@ fn optimize_prints_text_unless_json() {
     let dir = tempfile::tempdir().unwrap();
     // stdout is a pipe here: the text summary all the same, as simulate and plan print.
     let plain = small_optimize(&dir.path().join("a"), &[]);
-    let t = text(&plain.stdout);
+    let t = plain.stdout_text();
     assert!(
         serde_json::from_str::<serde_json::Value>(&t).is_err(),
         "{t}"
@@ -226,7 +223,7 @@ fn optimize_prints_text_unless_json() {
         "{t}"
     );
     let json = small_optimize(&dir.path().join("b"), &["--json"]);
-    let t = text(&json.stdout);
+    let t = json.stdout_text();
     assert_eq!(t.lines().count(), 1, "{t}");
     let v: serde_json::Value = serde_json::from_str(&t).unwrap();
     let summary = json_file(&dir.path().join("b/summary.json"));
@@ -237,7 +234,7 @@ fn optimize_prints_text_unless_json() {
         "f {:.4} kHz",
         summary["selected"]["frequency"].as_f64().unwrap() * 1e-3
     );
-    assert!(text(&plain.stdout).contains(&khz), "{khz}");
+    assert!(plain.stdout_text().contains(&khz), "{khz}");
 }
 
 /// The vertical stack drives a linear oscillator: in steady state its input is its damper's
@@ -283,29 +280,20 @@ fn input_power_balances_friction_and_damping() {
 
 #[test]
 fn input_power_is_in_every_output() {
-    let sim = stickslip(&["simulate", "--json"]);
+    let sim = stickslip().args(["simulate", "--json"]).output();
     let v: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
     let e = evaluate(&Design::table4()).unwrap();
     assert_eq!(v["input_power"].as_f64().unwrap(), e.input_power);
-    let plain = text(&stickslip(&["simulate"]).stdout);
+    let plain = text(&stickslip().args(["simulate"]).output().stdout);
     let line = format!("P_in input power    {:.6} mW", e.input_power * 1e3);
     assert!(plain.contains(&line), "{plain}");
     assert!(plain.contains("P̄ friction          0.073100 mW"), "{plain}");
 
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+    let out = stickslip()
         .arg("evaluate")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    use std::io::Write;
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(b"{\"frequency\": 7000}\n")
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
+        .stdin(b"{\"frequency\": 7000}\n")
+        .output();
+    out.assert_stdin_written();
     let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let mut d = Design::table4();
     d.drive.frequency = 7000.0;

@@ -3,39 +3,19 @@
 //! existed, bit for bit; every feasible member meets its study when simulated again; bad studies
 //! are refused with exit 2 and nothing written.
 
+use crate::support::stickslip;
 use std::collections::HashMap;
-use std::io::Write;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
-
-fn stickslip(args: &[&str], stdin: Option<&str>) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("binary starts");
-    let mut input = child.stdin.take().unwrap();
-    if let Some(text) = stdin {
-        input.write_all(text.as_bytes()).unwrap();
-    }
-    drop(input);
-    child.wait_with_output().unwrap()
-}
+use stickslip_test_support::run::Output;
 
 fn optimize(dir: &Path, args: &[&str]) -> Output {
     let mut all = vec!["optimize", "--out", dir.to_str().unwrap()];
     all.extend_from_slice(args);
-    stickslip(&all, None)
+    stickslip().args(&all).output()
 }
 
 fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    out.assert_success();
 }
 
 /// A CSV as rows of column → cell.
@@ -113,8 +93,12 @@ fn evaluate_rows(
     for s in set {
         args.extend(["--set", s]);
     }
-    let out = stickslip(&args, Some(&(lines.join("\n") + "\n")));
+    let out = stickslip()
+        .args(&args)
+        .stdin(lines.join("\n") + "\n")
+        .output();
     ok(&out);
+    out.assert_stdin_written();
     String::from_utf8(out.stdout)
         .unwrap()
         .lines()
@@ -315,7 +299,7 @@ fn bad_studies_are_refused_with_the_text_and_what_is_allowed() {
     ] {
         let dir = tempfile::tempdir().unwrap();
         let out = optimize(&dir.path().join("o"), &args);
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = out.stderr_text();
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(says), "{args:?}: {err}");
         assert!(!dir.path().join("o").exists(), "{args:?} wrote something");
@@ -349,7 +333,7 @@ fn a_resume_with_another_study_population_or_base_is_refused() {
         let mut all = vec!["--resume", "--generations", "2"];
         all.extend(args.iter());
         let out = optimize(dir.path(), &all);
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = out.stderr_text();
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(says), "{args:?}: {err}");
         assert_eq!(
@@ -400,7 +384,7 @@ fn a_checkpoint_with_genes_outside_the_bounds_or_a_tiny_population_is_refused() 
         edit(&mut cp);
         std::fs::write(&path, cp.to_string()).unwrap();
         let out = optimize(dir.path(), &["--resume", "--generations", "2"]);
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = out.stderr_text();
         assert_eq!(out.status.code(), Some(2), "{says}: {err}");
         assert!(
             err.contains(says) && !err.contains("panicked"),

@@ -2,11 +2,12 @@
 //! across thread counts, failed samples counted, and the command line (`--uncertainty`, the
 //! preset's `[uncertainty]`, bad input).
 
+use crate::support::stickslip;
 use rand::{Rng, SeedableRng};
-use std::process::{Command, Output};
 use stickslip::metrics::EvalError;
 use stickslip::robust::{self, percentile, Stats};
 use stickslip::Design;
+use stickslip_test_support::run::Output;
 
 const MU_UNIFORM: &str = "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\n";
 
@@ -125,35 +126,16 @@ fn the_optimum_on_the_edge_of_lift_off_separates_under_uncertainty() {
     assert_eq!(r.statistic("mean_velocity.median"), None);
 }
 
-fn stickslip(dir: &std::path::Path, args: &[&str], stdin: &str) -> Output {
-    use std::io::Write;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
-        .current_dir(dir)
-        .args(args)
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
-    child.wait_with_output().unwrap()
-}
-
 #[test]
 fn simulate_and_evaluate_add_the_robust_object_from_the_preset_or_the_option() {
     let dir = tempfile::tempdir().unwrap();
     let preset = format!("[drive]\nfrequency = 9306\n{MU_UNIFORM}samples = 16\n");
     std::fs::write(dir.path().join("p.toml"), &preset).unwrap();
-    let out = stickslip(
-        dir.path(),
-        &["simulate", "--preset", "p.toml", "--json"],
-        "",
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = stickslip()
+        .dir(dir.path())
+        .args(["simulate", "--preset", "p.toml", "--json"])
+        .output();
+    out.assert_success();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let r = &v["robust"];
     assert_eq!(r["samples"], 16);
@@ -174,17 +156,20 @@ fn simulate_and_evaluate_add_the_robust_object_from_the_preset_or_the_option() {
     assert_eq!(v["mean_velocity"].as_f64(), Some(nominal.mean_velocity));
     // `evaluate --uncertainty` on the built-in design gives the same object per line.
     let lines = "{}\n{\"frequency\": 7000}\n";
-    let out = stickslip(dir.path(), &["evaluate", "--uncertainty", "p.toml"], lines);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = stickslip()
+        .dir(dir.path())
+        .args(["evaluate", "--uncertainty", "p.toml"])
+        .stdin(lines)
+        .output();
+    out.assert_success();
     let text = String::from_utf8(out.stdout).unwrap();
     let first: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
     assert_eq!(first["robust"], *r);
     // Text output has a robust block.
-    let out = stickslip(dir.path(), &["simulate", "--uncertainty", "p.toml"], "");
+    let out = stickslip()
+        .dir(dir.path())
+        .args(["simulate", "--uncertainty", "p.toml"])
+        .output();
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
         text.contains("robust              16 samples (0 failed), separation probability 0.0000"),
@@ -209,8 +194,12 @@ fn bad_uncertainty_is_exit_2_naming_file_line_and_key() {
         ("none.toml", "none.toml: no [uncertainty] section"),
     ] {
         for cmd in ["simulate", "evaluate"] {
-            let out = stickslip(dir.path(), &[cmd, "--uncertainty", file], "{}\n");
-            let err = String::from_utf8_lossy(&out.stderr);
+            let out = stickslip()
+                .dir(dir.path())
+                .args([cmd, "--uncertainty", file])
+                .stdin("{}\n")
+                .output();
+            let err = out.stderr_text();
             assert_eq!(out.status.code(), Some(2), "{cmd} {file}: {err}");
             assert!(err.contains(says), "{cmd} {file}: {err}");
             assert!(out.stdout.is_empty());
@@ -228,12 +217,8 @@ fn a_sweep_under_uncertainty_writes_the_band_columns_and_draws_the_band() {
     let args = [
         "sweep", "phase", "--steps", "5", "--cold", "--preset", "p.toml", "--out", "s",
     ];
-    let out = stickslip(dir.path(), &args, "");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = stickslip().dir(dir.path()).args(args).output();
+    out.assert_success();
     let csv = std::fs::read_to_string(dir.path().join("s/sweep.csv")).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -298,7 +283,7 @@ fn robust_run(dir: &std::path::Path, out: &str, generations: &str) -> Output {
         "--out",
         out,
     ];
-    stickslip(dir, &args, "")
+    stickslip().dir(dir).args(args).output()
 }
 
 /// The rows of a CSV file as maps from column to text.
@@ -314,9 +299,9 @@ fn csv_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, Str
 fn a_robust_study_writes_its_statistics_and_simulate_gives_the_same_numbers() {
     let dir = tempfile::tempdir().unwrap();
     let out = robust_run(dir.path(), "r", "2");
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = out.stderr_text();
     assert!(out.status.success(), "{stderr}");
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = out.stdout_text();
     assert!(
         text.contains("(120 simulations: each design and its 4 samples)"),
         "{text}"
@@ -340,7 +325,7 @@ fn a_robust_study_writes_its_statistics_and_simulate_gives_the_same_numbers() {
         .collect();
     let mut args = vec!["simulate", "--uncertainty", "u.toml", "--json"];
     args.extend(sets.iter().map(String::as_str));
-    let sim = stickslip(dir.path(), &args, "");
+    let sim = stickslip().dir(dir.path()).args(&args).output();
     let v: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
     let number = |text: &str| text.parse::<f64>().unwrap();
     let r = &v["robust"];
@@ -410,8 +395,8 @@ fn robust_runs_refuse_what_they_cannot_do_with_exit_2() {
     )
     .unwrap();
     for (args, says) in cases {
-        let out = stickslip(d, args, "");
-        let stderr = String::from_utf8_lossy(&out.stderr);
+        let out = stickslip().dir(d).args(args).output();
+        let stderr = out.stderr_text();
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains(says), "{args:?}: {stderr}");
         assert!(!d.join("a").exists(), "{args:?} wrote a folder");
@@ -431,20 +416,16 @@ fn a_resume_under_another_uncertainty_is_refused_and_the_same_one_continues() {
     .unwrap();
     let args = ["optimize", "--resume", "--out", "r", "--generations", "3"];
     let other = [&args[..], &["--uncertainty", "v.toml"]].concat();
-    let out = stickslip(d, &other, "");
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let out = stickslip().dir(d).args(&other).output();
+    let stderr = out.stderr_text();
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     let says = "uncertainty friction_coefficient = { uniform = [0.3, 0.7] }, \
         not friction_coefficient = { uniform = [0.3, 0.6] }";
     assert!(stderr.contains(says), "{stderr}");
     // Naming the robust study again takes the recorded uncertainty.
     let again = [&args[..], &["--robust"]].concat();
-    let out = stickslip(d, &again, "");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = stickslip().dir(d).args(&again).output();
+    out.assert_success();
     // Three generations in one go give the same front as two and a resumed third.
     assert!(robust_run(d, "s", "3").status.success());
     let front = |f: &str| std::fs::read_to_string(d.join(f).join("front.csv")).unwrap();

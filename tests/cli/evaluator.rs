@@ -3,10 +3,11 @@
 //! that fails stops the run with exit 1, a message naming the problem and, past the initial
 //! population, a checkpoint from which `--resume` finishes the run as if nothing had happened.
 
+use crate::support::{stickslip, BIN};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
+use stickslip_test_support::run::Output;
 
-const BIN: &str = env!("CARGO_BIN_EXE_stickslip");
 /// The files of a run that hold its results (summary.json and provenance.json also hold the
 /// time taken and the command line).
 const RESULTS: [&str; 3] = ["front.csv", "history.csv", "selected.toml"];
@@ -17,23 +18,18 @@ const SMALL: [&str; 3] = ["optimize", "--generations", "3"];
 const FAILING_DESIGNS: [&str; 2] = ["--set", "max_settle_periods=3"];
 
 fn optimize(out: &Path, extra: &[&str], evaluator: Option<&str>) -> Output {
-    let mut command = Command::new(BIN);
-    command.args(SMALL).arg("--out").arg(out).args(extra);
+    let mut run = stickslip().args(SMALL).arg("--out").arg(out).args(extra);
     if !extra.contains(&"--population") {
-        command.args(["--population", "16"]);
+        run = run.args(["--population", "16"]);
     }
     if let Some(e) = evaluator {
-        command.args(["--evaluator", e]);
+        run = run.args(["--evaluator", e]);
     }
-    command.output().unwrap()
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
+    run.output()
 }
 
 fn ok(out: Output) -> Output {
-    assert!(out.status.success(), "{}", stderr(&out));
+    out.assert_success();
     out
 }
 
@@ -211,7 +207,7 @@ fn a_failing_evaluator_stops_the_initial_population_and_writes_nothing() {
     ];
     for (command, message) in cases {
         let failed = optimize(&out, &[], Some(&command));
-        let text = stderr(&failed);
+        let text = failed.stderr_text();
         assert_eq!(failed.status.code(), Some(1), "{command}: {text}");
         // The message names the command (cut if long) and then the problem.
         let named = format!("--evaluator `{}", &command[..command.len().min(40)]);
@@ -254,7 +250,7 @@ fn an_evaluator_failing_in_generation_2_leaves_a_checkpoint_and_resume_loses_not
     let out = dir.path().join("out");
     let flaky = flaky_evaluator(dir.path());
     let failed = optimize(&out, &[], Some(&flaky));
-    let text = stderr(&failed);
+    let text = failed.stderr_text();
     assert_eq!(failed.status.code(), Some(1), "{text}");
     assert!(
         text.contains("flaky: down"),
@@ -282,12 +278,11 @@ fn an_evaluator_failing_in_generation_2_leaves_a_checkpoint_and_resume_loses_not
     std::fs::create_dir(&copy).unwrap();
     std::fs::copy(out.join("checkpoint.json"), copy.join("checkpoint.json")).unwrap();
     let resume = |dir: &Path, evaluator: Option<&str>| {
-        let mut command = Command::new(BIN);
-        command.args(["optimize", "--resume", "--out"]).arg(dir);
+        let mut run = stickslip().args(["optimize", "--resume", "--out"]).arg(dir);
         if let Some(e) = evaluator {
-            command.args(["--evaluator", e]);
+            run = run.args(["--evaluator", e]);
         }
-        ok(command.output().unwrap())
+        ok(run.output())
     };
     resume(&out, None);
     assert_same_results(&whole, &out);

@@ -1,11 +1,12 @@
 //! Scale-out: `sweep --shard I/N` parts joined by `stickslip merge` give the unsharded run's
 //! files byte for byte, in process and through GNU parallel; bad sets of parts are refused.
 
+use crate::support::{stickslip, BIN};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 use stickslip::sweep::{chains, part_chains, part_positions, Axis, Shard, CHAIN};
+use stickslip_test_support::run::{Output, Run};
 
-const BIN: &str = env!("CARGO_BIN_EXE_stickslip");
 const FILES: [&str; 4] = [
     "sweep.csv",
     "velocity.svg",
@@ -22,20 +23,8 @@ const SWEEP: [&str; 6] = [
     "40,100,160",
 ];
 
-fn run(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 fn ok(out: Output) -> Output {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    out.assert_success();
     out
 }
 
@@ -45,7 +34,7 @@ fn sweep(dir: &Path, out: &str, shard: Option<&str>) {
     if let Some(s) = shard {
         args.extend(["--shard", s]);
     }
-    ok(run(dir, &args));
+    ok(stickslip().dir(dir).args(&args).output());
 }
 
 fn assert_same_files(a: &Path, b: &Path) {
@@ -126,7 +115,7 @@ fn parts_that_split_the_chains_unevenly_merge_to_the_unsharded_run_warm_or_cold(
         let mut args = base.to_vec();
         args.extend(["--out", out]);
         args.extend(extra);
-        ok(run(d, &args));
+        ok(stickslip().dir(d).args(&args).output());
     };
     for (tag, cold) in [("w", &[][..]), ("c", &["--cold"][..])] {
         sweep(&format!("{tag}whole"), cold);
@@ -150,19 +139,22 @@ fn parts_that_split_the_chains_unevenly_merge_to_the_unsharded_run_warm_or_cold(
         };
         assert_eq!([rows(1), rows(2), rows(3), rows(4)], expected, "{tag}");
         merge.extend(["--out".into(), format!("{tag}merged")]);
-        ok(run(
-            d,
-            &merge.iter().map(String::as_str).collect::<Vec<_>>(),
-        ));
+        ok(stickslip()
+            .dir(d)
+            .args(merge.iter().map(String::as_str).collect::<Vec<_>>())
+            .output());
         assert_same_files(
             &d.join(format!("{tag}whole")),
             &d.join(format!("{tag}merged")),
         );
     }
     // A warm part and a cold part are parts of different sweeps.
-    let out = run(d, &["merge", "w1", "c2", "w3", "w4", "--out", "mixed"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("c2 is a part of another sweep"));
+    let out = stickslip()
+        .dir(d)
+        .args(["merge", "w1", "c2", "w3", "w4", "--out", "mixed"])
+        .output();
+    out.assert_exit(2);
+    out.assert_stderr_contains("c2 is a part of another sweep");
     assert!(!d.join("mixed").exists());
 }
 
@@ -179,8 +171,11 @@ fn merged_parts_are_the_unsharded_run_byte_for_byte() {
     assert_eq!(part.lines().count(), 1 + 5);
     assert!(!d.join("p2/velocity.svg").exists());
     // Parts in any order.
-    let out = ok(run(d, &["merge", "p3", "p1", "p2", "--out", "merged"]));
-    assert!(String::from_utf8_lossy(&out.stdout).starts_with("15 designs"));
+    let out = ok(stickslip()
+        .dir(d)
+        .args(["merge", "p3", "p1", "p2", "--out", "merged"])
+        .output());
+    assert!(out.stdout_text().starts_with("15 designs"));
     assert_same_files(&d.join("whole"), &d.join("merged"));
 }
 
@@ -197,13 +192,11 @@ fn gnu_parallel_runs_the_parts_and_the_merge_is_identical() {
     let mut args = vec!["-S", ":", "-j", "2", BIN];
     args.extend(SWEEP);
     args.extend(["--shard", "{}/2", "--out", "part{}", ":::", "1", "2"]);
-    let out = Command::new("parallel")
-        .current_dir(d)
-        .args(&args)
-        .output()
-        .unwrap();
-    ok(out);
-    ok(run(d, &["merge", "part1", "part2", "--out", "merged"]));
+    ok(Run::new("parallel").dir(d).args(&args).output());
+    ok(stickslip()
+        .dir(d)
+        .args(["merge", "part1", "part2", "--out", "merged"])
+        .output());
     assert_same_files(&d.join("whole"), &d.join("merged"));
 }
 
@@ -213,16 +206,16 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
     let d = dir.path();
     sweep(d, "p1", Some("1/2"));
     sweep(d, "p2", Some("2/2"));
-    ok(run(
-        d,
-        &[
+    ok(stickslip()
+        .dir(d)
+        .args([
             "sweep", "phase", "--steps", "4", "--shard", "2/2", "--out", "other",
-        ],
-    ));
-    ok(run(
-        d,
-        &["sweep", "phase", "--steps", "4", "--out", "whole"],
-    ));
+        ])
+        .output());
+    ok(stickslip()
+        .dir(d)
+        .args(["sweep", "phase", "--steps", "4", "--out", "whole"])
+        .output());
     std::fs::create_dir(d.join("damaged")).unwrap();
     for name in ["shard.json", "provenance.json"] {
         std::fs::copy(d.join("p2").join(name), d.join("damaged").join(name)).unwrap();
@@ -245,8 +238,8 @@ fn missing_doubled_foreign_or_damaged_parts_are_refused_writing_nothing() {
         let mut args = vec!["merge"];
         args.extend(&parts);
         args.extend(["--out", "merged"]);
-        let out = run(d, &args);
-        let err = String::from_utf8_lossy(&out.stderr);
+        let out = stickslip().dir(d).args(&args).output();
+        let err = out.stderr_text();
         assert_eq!(out.status.code(), Some(2), "{parts:?}: {err}");
         assert!(err.contains(says), "{parts:?}: {err}");
         assert!(!d.join("merged").exists(), "{parts:?}");
@@ -274,15 +267,21 @@ fn a_robust_sweep_merges_identically_and_a_part_under_other_uncertainty_is_forei
         if let Some(s) = shard {
             args.extend(["--shard", s]);
         }
-        ok(run(d, &args));
+        ok(stickslip().dir(d).args(&args).output());
     };
     part("whole", None, "u.toml");
     part("p1", Some("1/2"), "u.toml");
     part("p2", Some("2/2"), "u.toml");
     part("q2", Some("2/2"), "v.toml");
-    ok(run(d, &["merge", "p1", "p2", "--out", "merged"]));
+    ok(stickslip()
+        .dir(d)
+        .args(["merge", "p1", "p2", "--out", "merged"])
+        .output());
     assert_same_files(&d.join("whole"), &d.join("merged"));
-    let out = run(d, &["merge", "p1", "q2", "--out", "other"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("q2 is a part of another sweep"));
+    let out = stickslip()
+        .dir(d)
+        .args(["merge", "p1", "q2", "--out", "other"])
+        .output();
+    out.assert_exit(2);
+    out.assert_stderr_contains("q2 is a part of another sweep");
 }

@@ -2,7 +2,7 @@
 //! and (for the explorer's fields) typed text, in every unit of its quantity; a unit of another
 //! quantity is refused naming the units the key takes.
 
-use std::process::Command;
+use crate::support::stickslip;
 use stickslip::app::fields::FIELDS;
 use stickslip::cli::evaluate::design_of_line;
 use stickslip::model::units::{Quantity, Unit};
@@ -140,15 +140,8 @@ fn sections_are_in_preset_order_and_every_key_has_a_unit_rule() {
 #[test]
 fn the_command_line_takes_units_in_set() {
     let run = |args: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_stickslip"))
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = stickslip().args(args).output();
+        out.assert_success();
         out.stdout
     };
     let si = run(&[
@@ -177,7 +170,7 @@ fn sweep_ranges_take_units() {
     let dir = tempfile::tempdir().unwrap();
     let csv = |from: &str, to: &str, name: &str| {
         let out_dir = dir.path().join(name);
-        let out = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+        let out = stickslip()
             .args([
                 "sweep",
                 "key",
@@ -189,17 +182,12 @@ fn sweep_ranges_take_units() {
                 to,
             ])
             .args(["--steps", "2", "--out", out_dir.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+            .output();
+        out.assert_success();
         std::fs::read_to_string(out_dir.join("sweep.csv")).unwrap()
     };
     assert_eq!(csv("5kHz", "6 kHz", "units"), csv("5000", "6000", "si"));
-    let out = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+    let out = stickslip()
         .args([
             "sweep",
             "key",
@@ -211,9 +199,8 @@ fn sweep_ranges_take_units() {
             "6kHz",
         ])
         .args(["--out", dir.path().join("bad").to_str().unwrap()])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
+        .output();
+    let err = out.stderr_text();
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
         err.contains("--from: `frequency`: `5kg`") && err.contains("Hz, kHz, MHz"),

@@ -3,14 +3,14 @@
 //! are flagged; headers with units read as SI; bad data are refused naming row and column, with
 //! nothing written; the result does not depend on the thread count.
 
+use crate::support::stickslip;
 use std::f64::consts::PI;
-use std::io::Write;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
 use stickslip::fit::data::{self, Role};
 use stickslip::fit::stats::NOT_IDENTIFIABLE;
 use stickslip::fit::{fit, Free, Settings};
 use stickslip::model::{preset, spec, Design, Named};
+use stickslip_test_support::run::Output;
 
 const TRUE_MU: f64 = 0.35;
 const TRUE_B: f64 = 300.0;
@@ -116,27 +116,16 @@ fn headers_with_units_read_as_si() {
     assert!(a.measured[0].sd.is_none() && !a.has_sd());
 }
 
+/// Runs `stickslip ARGS` in `dir` on `threads` threads, reading `stdin` to its end.
 fn run_in(dir: &Path, args: &[&str], stdin: &str, threads: &str) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+    let out = stickslip()
         .args(args)
-        .current_dir(dir)
+        .dir(dir)
         .env("RAYON_NUM_THREADS", threads)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(stdin.as_bytes())
-        .unwrap();
-    child.wait_with_output().unwrap()
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
+        .stdin(stdin)
+        .output();
+    out.assert_stdin_written();
+    out
 }
 
 /// A folder with the prototype preset as `proto.toml`.
@@ -162,7 +151,7 @@ fn velocity_at_one_amplitude_only_is_not_identifiable() {
     let csv = synthetic(&[(100.0, 0.5 * PI); 5], 0.03, 5);
     let args: Vec<&str> = FIT.iter().copied().chain(["-", "--json"]).collect();
     let out = run_in(dir.path(), &args, &csv, "2");
-    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    out.assert_exit(0);
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let warnings = report["warnings"].as_array().unwrap();
     assert!(
@@ -182,7 +171,7 @@ fn the_fit_is_the_same_on_one_and_two_threads_and_writes_its_files() {
     let one = run_in(dir.path(), &args, &csv, "1");
     args.extend(["--out", "out"]);
     let two = run_in(dir.path(), &args, &csv, "2");
-    assert_eq!(two.status.code(), Some(0), "{}", text(&two.stderr));
+    two.assert_exit(0);
     let json = |o: &Output| {
         let mut v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         v.as_object_mut().unwrap().remove("seconds");
@@ -237,12 +226,12 @@ fn refused(csv: &str, extra: &[&str]) -> (Option<i32>, String) {
         .chain(extra.iter().copied())
         .collect();
     let out = run_in(dir.path(), &args, csv, "2");
-    assert!(out.stdout.is_empty(), "{}", text(&out.stdout));
+    assert!(out.stdout.is_empty(), "{}", out.stdout_text());
     assert!(
         !dir.path().join("out").exists(),
         "a refused fit wrote its folder"
     );
-    (out.status.code(), text(&out.stderr))
+    (out.status.code(), out.stderr_text())
 }
 
 #[test]
@@ -384,7 +373,7 @@ fn without_sds_the_errors_are_scaled_by_the_residuals() {
 /// The JSON report of a fit without its timing.
 fn report(o: &Output) -> serde_json::Value {
     let mut v: serde_json::Value =
-        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o.stdout)));
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", o.stdout_text()));
     v.as_object_mut().unwrap().remove("seconds");
     v
 }
@@ -396,7 +385,7 @@ fn a_fit_at_its_evaluation_budget_exits_1_with_the_best_fit_so_far() {
     let csv = synthetic(&rows, 0.03, 2);
     let base: Vec<&str> = FIT.iter().copied().chain(["-", "--json"]).collect();
     let full = run_in(dir.path(), &base, &csv, "2");
-    assert_eq!(full.status.code(), Some(0), "{}", text(&full.stderr));
+    full.assert_exit(0);
     let full = report(&full);
     assert_eq!(full["converged"], true);
     // The least budget (the prior and its Jacobian), one that cuts the starts short, and one
@@ -410,9 +399,9 @@ fn a_fit_at_its_evaluation_budget_exits_1_with_the_best_fit_so_far() {
         args.extend(["--out", "out"]);
         let two = run_in(dir.path(), &args, &csv, "2");
         for o in [&one, &two] {
-            assert_eq!(o.status.code(), Some(1), "{budget}: {}", text(&o.stderr));
+            assert_eq!(o.status.code(), Some(1), "{budget}: {}", o.stderr_text());
             let named = format!("budget of {budget} evaluations (--max-evaluations)");
-            assert!(text(&o.stderr).contains(&named), "{}", text(&o.stderr));
+            assert!(o.stderr_text().contains(&named), "{}", o.stderr_text());
         }
         let (a, b) = (report(&one), report(&two));
         assert_eq!(a, b, "the same on one and two threads");
@@ -439,6 +428,6 @@ fn a_fit_at_its_evaluation_budget_exits_1_with_the_best_fit_so_far() {
     let mut args = base.clone();
     args.extend(["--max-evaluations", &most_text]);
     let same = run_in(dir.path(), &args, &csv, "2");
-    assert_eq!(same.status.code(), Some(0), "{}", text(&same.stderr));
+    same.assert_exit(0);
     assert_eq!(report(&same), full);
 }

@@ -11,6 +11,12 @@ use stickslip::app::{fixtures, App, Effect, Key, Msg};
 use stickslip::tui::render::{draw, key_bar, Theme};
 use stickslip::Design;
 
+/// The binary the tests of its command line run.
+mod support {
+    stickslip_test_support::stickslip_binary!();
+}
+use support::stickslip;
+
 const THEME: Theme = Theme {
     marker: Marker::Braille,
     color: true,
@@ -723,19 +729,14 @@ fn restart_sends_the_study_with_its_bounds() {
 /// terminal work, exit 2, naming the option and its text.
 #[test]
 fn the_explorer_refuses_a_bad_study_option_with_exit_2() {
-    let run = |args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_stickslip"))
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let run = |args: &[&str]| stickslip().args(args).output();
     let out = run(&["tui", "--constraint", "min_normal_force > 0.1"]);
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = out.stderr_text();
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("--constraint min_normal_force > 0.1"), "{err}");
     let out = run(&["tui", "--select", "max:mean_velocity"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--select is optimize's"));
+    out.assert_exit(2);
+    out.assert_stderr_contains("--select is optimize's");
     // A good study: without a terminal, the headless summary.
     let out = run(&[
         "tui",
@@ -744,13 +745,8 @@ fn the_explorer_refuses_a_bad_study_option_with_exit_2() {
         "--constraint",
         "mean_power<=88uW",
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("mm/s"));
+    out.assert_exit(0);
+    out.assert_stdout_contains("mm/s");
 }
 
 /// `w` on f: 41 points along f's whole range from their own thread, each equal to what
@@ -1032,12 +1028,7 @@ fn snapshot_robust_80x24() {
 #[test]
 fn the_explorer_takes_uncertainty_as_simulate_does() {
     let dir = tempfile::tempdir().unwrap();
-    let run = |args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_stickslip"))
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let run = |args: &[&str]| stickslip().args(args).output();
     let bad = dir.path().join("bad.toml");
     std::fs::write(
         &bad,
@@ -1045,7 +1036,7 @@ fn the_explorer_takes_uncertainty_as_simulate_does() {
     )
     .unwrap();
     let out = run(&["tui", "--uncertainty", bad.to_str().unwrap()]);
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = out.stderr_text();
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
         err.contains("bad.toml:2") && err.contains("damping"),
@@ -1060,10 +1051,10 @@ fn the_explorer_takes_uncertainty_as_simulate_does() {
     .unwrap();
     let tui = run(&["tui", "--uncertainty", good.to_str().unwrap()]);
     let simulate = run(&["simulate", "--uncertainty", good.to_str().unwrap()]);
-    assert_eq!(tui.status.code(), Some(0));
-    let text = String::from_utf8_lossy(&tui.stdout);
+    tui.assert_exit(0);
+    let text = tui.stdout_text();
     assert!(text.contains("robust              8 samples"), "{text}");
-    assert_eq!(text, String::from_utf8_lossy(&simulate.stdout));
+    assert_eq!(text, simulate.stdout_text());
 }
 
 /// The preset's `[study] select` orders the front list when the list can order by it, and is

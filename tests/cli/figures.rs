@@ -1,28 +1,17 @@
 //! The sweep's figures as a reviewer reads them: parsed from the SVG the real `stickslip sweep`
 //! writes (small sweeps), checking text sizes, where the legend sits, the ticks and the size.
 
+use crate::support::stickslip;
 use std::f64::consts::PI;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn stickslip(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stickslip"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 /// Runs `sweep ARGS --out DIR` and returns the three SVGs by file name.
 fn sweep(dir: &Path, args: &[&str]) -> Vec<(String, String)> {
     let mut all = vec!["sweep"];
     all.extend_from_slice(args);
     all.extend_from_slice(&["--out", dir.to_str().unwrap()]);
-    let run = stickslip(&all);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let run = stickslip().args(&all).output();
+    run.assert_success();
     ["velocity.svg", "power.svg", "min_normal_force.svg"]
         .iter()
         .map(|f| (f.to_string(), std::fs::read_to_string(dir.join(f)).unwrap()))
@@ -271,16 +260,18 @@ fn width_and_height_set_the_figure_size_and_are_checked() {
         );
     }
     let out = dir.path().join("bad");
-    let run = stickslip(&[
-        "sweep",
-        "phase",
-        "--width",
-        "10",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(run.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&run.stderr);
+    let run = stickslip()
+        .args([
+            "sweep",
+            "phase",
+            "--width",
+            "10",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output();
+    run.assert_exit(2);
+    let err = run.stderr_text();
     assert!(err.contains("--width") && err.contains("400"), "{err}");
     assert!(!out.exists(), "bad input wrote {}", out.display());
 }

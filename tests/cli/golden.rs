@@ -47,7 +47,7 @@ fn every_golden_output_is_unchanged() {
     let run = Command::new("bash")
         .arg(here.join("record.sh"))
         .arg(out.path())
-        .env("STICKSLIP_BIN", env!("CARGO_BIN_EXE_stickslip"))
+        .env("STICKSLIP_BIN", crate::support::BIN)
         .output()
         .unwrap();
     assert!(

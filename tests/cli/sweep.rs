@@ -1,8 +1,8 @@
 //! The paper's sweeps and the drive planner: physics of the sweeps, valid SVG plots, the plan's
 //! answer checked by simulating it again, and clear errors for bad ranges.
 
+use crate::support::stickslip;
 use std::f64::consts::PI;
-use std::process::Command;
 use stickslip::dynamics::steady_min_normal_force;
 use stickslip::plan::{plan, Limits, Plan};
 use stickslip::sweep::{chains, run, run_rows, Axis, Options, Row, RowFigures, Starts, CHAIN};
@@ -72,30 +72,21 @@ fn separated_points_agree_with_the_closed_form() {
     assert!(separated > 0 && separated < points.len());
 }
 
-fn stickslip(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_stickslip"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 #[test]
 fn frequency_amplitude_sweep_writes_csv_and_valid_svg_with_a_series_per_amplitude() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
-    let run = stickslip(&[
-        "sweep",
-        "frequency-amplitude",
-        "--steps",
-        "13",
-        "--out",
-        out,
-    ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let run = stickslip()
+        .args([
+            "sweep",
+            "frequency-amplitude",
+            "--steps",
+            "13",
+            "--out",
+            out,
+        ])
+        .output();
+    run.assert_success();
     let csv = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
     assert_eq!(
         csv.lines().next().unwrap(),
@@ -162,9 +153,9 @@ fn bad_ranges_get_clear_errors() {
         ),
     ];
     for (args, needle) in cases {
-        let r = stickslip(args);
+        let r = stickslip().args(args).output();
         assert_eq!(r.status.code(), Some(2), "{args:?}");
-        let err = String::from_utf8_lossy(&r.stderr);
+        let err = r.stderr_text();
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(
             !dir.path().join("x").exists(),
@@ -196,16 +187,18 @@ fn the_plan_reaches_the_velocity_without_separation() {
 
 #[test]
 fn an_unreachable_velocity_is_reported_with_the_fastest_reachable() {
-    let r = stickslip(&["plan", "--velocity", "5mm/s", "--max-amplitude", "60"]);
-    assert_eq!(r.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&r.stderr);
+    let r = stickslip()
+        .args(["plan", "--velocity", "5mm/s", "--max-amplitude", "60"])
+        .output();
+    r.assert_exit(1);
+    let err = r.stderr_text();
     assert!(
         err.contains("out of reach") && err.contains("fastest forward drive"),
         "{err}"
     );
-    let r = stickslip(&["plan", "--velocity", "0.05"]);
-    assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("unit"));
+    let r = stickslip().args(["plan", "--velocity", "0.05"]).output();
+    r.assert_exit(2);
+    r.assert_stderr_contains("unit");
 }
 
 /// The paper's frequency × amplitude grid (61 × 8) around Table 4.

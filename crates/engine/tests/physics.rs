@@ -2,11 +2,11 @@
 //! force, the energy balance, convergence and independence of the window and the start.
 
 use std::f64::consts::PI;
-use stickslip::dynamics::{steady_min_normal_force, Start};
-use stickslip::metrics::{evaluate, evaluate_from, evaluate_keeping_state, Evaluation};
-use stickslip::trace::time_response;
-use stickslip::Design;
-use stickslip_test_support::fixtures::{heavy, paper_box as box_designs};
+use stickslip_engine::dynamics::{steady_min_normal_force, Start};
+use stickslip_engine::fixtures::{heavy, paper_box as box_designs};
+use stickslip_engine::metrics::{evaluate, evaluate_from, evaluate_keeping_state, Evaluation};
+use stickslip_engine::trace::time_response;
+use stickslip_engine::Design;
 
 fn eval(d: &Design) -> Evaluation {
     evaluate(d).expect("simulation runs")
@@ -222,7 +222,7 @@ fn steady_state_does_not_depend_on_the_start() {
     for d in [
         Design::table4(),
         heavy(),
-        Design::named(stickslip::model::Named::Prototype),
+        Design::named(stickslip_engine::model::Named::Prototype),
     ] {
         let a = evaluate_from(&d, Start::SteadyGuess).unwrap();
         let b = evaluate_from(&d, Start::Rest).unwrap();
@@ -311,5 +311,5 @@ fn almost_no_friction_is_refused() {
         assert!(err.contains("[0.0001, 1.5]"), "{err}");
     }
     let text = "[robot]\nfriction_coefficient = 1e-9\n";
-    assert!(stickslip::model::preset::parse(text, "p.toml").is_err());
+    assert!(stickslip_engine::model::preset::parse(text, "p.toml").is_err());
 }

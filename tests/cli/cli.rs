@@ -1,30 +1,7 @@
 //! The command line as a user meets it: outputs, exit codes and error messages.
 
-use std::io::Write;
-use std::process::{Command, Output, Stdio};
-
-fn stickslip(args: &[&str], stdin: Option<&str>) -> Output {
-    stickslip_in(std::path::Path::new("."), args, stdin.map(str::as_bytes))
-}
-
-/// Runs the binary in folder `dir`, with `stdin` as its standard input (none: closed at once).
-fn stickslip_in(dir: &std::path::Path, args: &[&str], stdin: Option<&[u8]>) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
-        .current_dir(dir)
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("binary starts");
-    if let Some(bytes) = stdin {
-        // A program that refuses its options before reading stdin closes it: not a failure here.
-        let _ = child.stdin.take().unwrap().write_all(bytes);
-    } else {
-        drop(child.stdin.take());
-    }
-    child.wait_with_output().unwrap()
-}
+use crate::support::stickslip;
+use std::process::Stdio;
 
 fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
@@ -36,9 +13,9 @@ fn json(line: &str) -> serde_json::Value {
 
 #[test]
 fn simulate_json_reports_the_table4_design() {
-    let out = stickslip(&["simulate", "--json"], None);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let v = json(text(&out.stdout).trim());
+    let out = stickslip().args(["simulate", "--json"]).output();
+    out.assert_success();
+    let v = json(out.stdout_text().trim());
     let speed = v["mean_velocity"].as_f64().unwrap();
     assert!((speed - 0.0776e-3).abs() < 0.01 * 0.0776e-3, "{speed}");
     assert!((v["mean_power"].as_f64().unwrap() - 0.0731e-3).abs() < 0.01 * 0.0731e-3);
@@ -48,18 +25,17 @@ fn simulate_json_reports_the_table4_design() {
 
 #[test]
 fn simulate_text_names_units() {
-    let out = stickslip(
-        &[
+    let out = stickslip()
+        .args([
             "simulate",
             "--set",
             "frequency=7000",
             "--set",
             "phase=0.5pi",
-        ],
-        None,
-    );
+        ])
+        .output();
     assert!(out.status.success());
-    let s = text(&out.stdout);
+    let s = out.stdout_text();
     for needle in [
         "mm/s",
         "mW",
@@ -79,18 +55,17 @@ fn bad_preset_names_file_line_key_and_range_and_writes_nothing() {
     let preset = dir.path().join("bad.toml");
     std::fs::write(&preset, "[robot]\nmain_mass = 0.05\nvertical_mass = 0\n").unwrap();
     let trace = dir.path().join("trace.csv");
-    let out = stickslip(
-        &[
+    let out = stickslip()
+        .args([
             "simulate",
             "--preset",
             preset.to_str().unwrap(),
             "--trace",
             trace.to_str().unwrap(),
-        ],
-        None,
-    );
-    assert_eq!(out.status.code(), Some(2));
-    let err = text(&out.stderr);
+        ])
+        .output();
+    out.assert_exit(2);
+    let err = out.stderr_text();
     assert!(
         err.contains("bad.toml:3:")
             && err.contains("vertical_mass")
@@ -106,9 +81,11 @@ fn unknown_preset_key_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let preset = dir.path().join("typo.toml");
     std::fs::write(&preset, "[drive]\namplitude = 100\nfrequncy = 7000\n").unwrap();
-    let out = stickslip(&["simulate", "--preset", preset.to_str().unwrap()], None);
-    assert_eq!(out.status.code(), Some(2));
-    let err = text(&out.stderr);
+    let out = stickslip()
+        .args(["simulate", "--preset", preset.to_str().unwrap()])
+        .output();
+    out.assert_exit(2);
+    let err = out.stderr_text();
     assert!(
         err.contains("typo.toml:3:") && err.contains("unknown key `frequncy`"),
         "{err}"
@@ -117,16 +94,20 @@ fn unknown_preset_key_is_an_error() {
 
 #[test]
 fn bad_set_value_is_an_error() {
-    let out = stickslip(&["simulate", "--set", "friction_coefficient=-0.1"], None);
-    assert_eq!(out.status.code(), Some(2));
-    let err = text(&out.stderr);
+    let out = stickslip()
+        .args(["simulate", "--set", "friction_coefficient=-0.1"])
+        .output();
+    out.assert_exit(2);
+    let err = out.stderr_text();
     assert!(
         err.contains("friction_coefficient") && err.contains("[0.0001, 1.5]"),
         "{err}"
     );
-    let out = stickslip(&["simulate", "--set", "frequency=fast"], None);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("not a number"));
+    let out = stickslip()
+        .args(["simulate", "--set", "frequency=fast"])
+        .output();
+    out.assert_exit(2);
+    out.assert_stderr_contains("not a number");
 }
 
 #[test]
@@ -141,8 +122,10 @@ fn shipped_presets_are_the_named_designs() {
             .join("presets")
             .join(file);
         assert_eq!(preset::load(&path).unwrap(), Design::named(which), "{file}");
-        let out = stickslip(&["simulate", "--preset", path.to_str().unwrap()], None);
-        assert!(out.status.success(), "{file}: {}", text(&out.stderr));
+        let out = stickslip()
+            .args(["simulate", "--preset", path.to_str().unwrap()])
+            .output();
+        assert!(out.status.success(), "{file}: {}", out.stderr_text());
     }
 }
 
@@ -150,8 +133,8 @@ fn shipped_presets_are_the_named_designs() {
 fn trace_writes_the_time_response() {
     let dir = tempfile::tempdir().unwrap();
     let trace = dir.path().join("t.csv");
-    let out = stickslip(
-        &[
+    let out = stickslip()
+        .args([
             "simulate",
             "--trace",
             trace.to_str().unwrap(),
@@ -159,10 +142,9 @@ fn trace_writes_the_time_response() {
             "1e5",
             "--trace-duration",
             "1e-3",
-        ],
-        None,
-    );
-    assert!(out.status.success(), "{}", text(&out.stderr));
+        ])
+        .output();
+    out.assert_success();
     let csv = std::fs::read_to_string(&trace).unwrap();
     let mut lines = csv.lines();
     assert_eq!(
@@ -176,30 +158,29 @@ fn trace_writes_the_time_response() {
     assert!((last[0].parse::<f64>().unwrap() - 1e-3).abs() < 1e-12);
     assert!(["stuck", "forward", "backward", "lifted"].contains(&last[7]));
 
-    let bad = stickslip(
-        &[
+    let bad = stickslip()
+        .args([
             "simulate",
             "--trace",
             trace.to_str().unwrap(),
             "--trace-rate",
             "0",
-        ],
-        None,
-    );
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(text(&bad.stderr).contains("--trace-rate"));
+        ])
+        .output();
+    bad.assert_exit(2);
+    bad.assert_stderr_contains("--trace-rate");
 }
 
 #[test]
 fn evaluate_keeps_order_and_reports_bad_lines() {
     let input = "{\"frequency\": 7000}\nnot json\n{\"frequncy\": 1}\n\n{\"main_mass\": -1}\n{\"frequency\": 9306, \"phase\": 1.0995574287564276}\n";
-    let out = stickslip(&["evaluate"], Some(input));
+    let out = stickslip().args(["evaluate"]).stdin(input).output();
     assert_eq!(
         out.status.code(),
         Some(1),
         "a failed line makes the exit non-zero"
     );
-    let lines: Vec<serde_json::Value> = text(&out.stdout).lines().map(json).collect();
+    let lines: Vec<serde_json::Value> = out.stdout_text().lines().map(json).collect();
     assert_eq!(lines.len(), 5, "one output per non-blank input line");
     let numbers: Vec<u64> = lines.iter().map(|l| l["line"].as_u64().unwrap()).collect();
     assert_eq!(numbers, [1, 2, 3, 5, 6]);
@@ -220,7 +201,7 @@ fn evaluate_keeps_order_and_reports_bad_lines() {
     );
     let v = lines[4]["mean_velocity"].as_f64().unwrap();
     assert!((v - 0.0776e-3).abs() < 0.01 * 0.0776e-3);
-    assert!(text(&out.stderr).contains("3 of 5 lines failed"));
+    out.assert_stderr_contains("3 of 5 lines failed");
 }
 
 #[test]
@@ -235,20 +216,13 @@ fn evaluate_is_identical_on_one_and_two_threads() {
         })
         .collect();
     let run = |threads: &str| {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+        let out = stickslip()
             .arg("evaluate")
             .env("RAYON_NUM_THREADS", threads)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .spawn()
-            .unwrap();
-        child
-            .stdin
-            .take()
-            .unwrap()
-            .write_all(input.as_bytes())
-            .unwrap();
-        child.wait_with_output().unwrap().stdout
+            .stdin(&input)
+            .output();
+        out.assert_stdin_written();
+        out.stdout
     };
     assert_eq!(run("1"), run("2"));
 }
@@ -268,10 +242,10 @@ fn optimize_writes_results_and_resumes_to_the_same_answer() {
             out.to_str().unwrap(),
         ];
         args.extend_from_slice(extra);
-        stickslip(&args, None)
+        stickslip().args(&args).output()
     };
     let straight = go(&a, &["--generations", "8"]);
-    assert!(straight.status.success(), "{}", text(&straight.stderr));
+    straight.assert_success();
     for f in [
         "front.csv",
         "history.csv",
@@ -282,7 +256,7 @@ fn optimize_writes_results_and_resumes_to_the_same_answer() {
     }
     assert!(go(&b, &["--generations", "4"]).status.success());
     let resumed = go(&b, &["--generations", "8", "--resume"]);
-    assert!(resumed.status.success(), "{}", text(&resumed.stderr));
+    resumed.assert_success();
     let front = |d: &std::path::Path| std::fs::read_to_string(d.join("front.csv")).unwrap();
     assert_eq!(front(&a), front(&b));
     let history = std::fs::read_to_string(b.join("history.csv")).unwrap();
@@ -300,8 +274,8 @@ fn optimize_writes_results_and_resumes_to_the_same_answer() {
 fn optimize_microrobot_writes_a_selected_preset_that_simulates() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("robot");
-    let run = stickslip(
-        &[
+    let run = stickslip()
+        .args([
             "optimize",
             "--population",
             "16",
@@ -309,10 +283,9 @@ fn optimize_microrobot_writes_a_selected_preset_that_simulates() {
             "2",
             "--out",
             out.to_str().unwrap(),
-        ],
-        None,
-    );
-    assert!(run.status.success(), "{}", text(&run.stderr));
+        ])
+        .output();
+    run.assert_success();
     let header = std::fs::read_to_string(out.join("front.csv")).unwrap();
     let header = header.lines().next().unwrap();
     for col in [
@@ -333,13 +306,12 @@ fn optimize_microrobot_writes_a_selected_preset_that_simulates() {
         );
     }
     let selected = out.join("selected.toml");
-    let sim = stickslip(
-        &["simulate", "--json", "--preset", selected.to_str().unwrap()],
-        None,
-    );
-    assert!(sim.status.success(), "{}", text(&sim.stderr));
+    let sim = stickslip()
+        .args(["simulate", "--json", "--preset", selected.to_str().unwrap()])
+        .output();
+    sim.assert_success();
     let summary = json(&std::fs::read_to_string(out.join("summary.json")).unwrap());
-    let v = json(text(&sim.stdout).trim())["mean_velocity"]
+    let v = json(sim.stdout_text().trim())["mean_velocity"]
         .as_f64()
         .unwrap();
     let chosen = summary["selected"]["mean_velocity"].as_f64().unwrap();
@@ -348,21 +320,20 @@ fn optimize_microrobot_writes_a_selected_preset_that_simulates() {
 
 #[test]
 fn optimize_rejects_bad_options() {
-    let out = stickslip(&["optimize", "--problem", "zdt9"], None);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("allowed microrobot, zdt1"));
+    let out = stickslip().args(["optimize", "--problem", "zdt9"]).output();
+    out.assert_exit(2);
+    out.assert_stderr_contains("allowed microrobot, zdt1");
     let dir = tempfile::tempdir().unwrap();
-    let out = stickslip(
-        &[
+    let out = stickslip()
+        .args([
             "optimize",
             "--resume",
             "--out",
             dir.path().to_str().unwrap(),
-        ],
-        None,
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("--resume: cannot read"));
+        ])
+        .output();
+    out.assert_exit(2);
+    out.assert_stderr_contains("--resume: cannot read");
 }
 
 #[test]
@@ -374,10 +345,10 @@ fn out_dash_is_refused_where_out_is_a_folder() {
         &["fit", "--data", "d.csv", "--free", "damping"],
     ] {
         let args = [command, &["--out", "-"]].concat();
-        let out = stickslip_in(dir.path(), &args, Some(b""));
+        let out = stickslip().dir(dir.path()).args(&args).stdin(b"").output();
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(
-            text(&out.stderr).contains("--out takes a folder"),
+            out.stderr_text().contains("--out takes a folder"),
             "{args:?}"
         );
         assert!(!dir.path().join("-").exists(), "{args:?} made a folder `-`");
@@ -386,9 +357,13 @@ fn out_dash_is_refused_where_out_is_a_folder() {
 
 /// The JSON figures of `simulate --json` with these extra options.
 fn simulate_json(args: &[&str], stdin: Option<&str>) -> serde_json::Value {
-    let out = stickslip(args, stdin);
-    assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
-    json(text(&out.stdout).trim())
+    let mut run = stickslip().args(args);
+    if let Some(text) = stdin {
+        run = run.stdin(text);
+    }
+    let out = run.output();
+    assert!(out.status.success(), "{args:?}: {}", out.stderr_text());
+    json(out.stdout_text().trim())
 }
 
 #[test]
@@ -450,18 +425,20 @@ fn design_options_before_the_subcommand_are_the_subcommand_s() {
 
 #[test]
 fn an_option_the_subcommand_lacks_is_refused_naming_it() {
-    let out = stickslip(&["--marker", "dot", "simulate"], None);
-    assert_eq!(out.status.code(), Some(2));
-    let err = text(&out.stderr);
+    let out = stickslip().args(["--marker", "dot", "simulate"]).output();
+    out.assert_exit(2);
+    let err = out.stderr_text();
     assert!(
         err.contains("'--marker'") && err.contains("stickslip simulate"),
         "{err}"
     );
     assert!(out.stdout.is_empty());
     // The explorer's own options still work without a subcommand (headless: not a terminal).
-    let explorer = stickslip(&["--set", "frequency=7000", "--marker", "dot"], None);
-    assert!(explorer.status.success(), "{}", text(&explorer.stderr));
-    assert!(text(&explorer.stdout).contains("f 7 kHz"));
+    let explorer = stickslip()
+        .args(["--set", "frequency=7000", "--marker", "dot"])
+        .output();
+    explorer.assert_success();
+    explorer.assert_stdout_contains("f 7 kHz");
 }
 
 #[test]
@@ -478,44 +455,47 @@ fn preset_dash_reads_stdin_and_names_it_in_errors() {
     );
     assert_eq!(from_stdin, from_file);
 
-    let bad = stickslip(
-        &["simulate", "--preset", "-"],
-        Some("[drive]\nfrequency = 7000\nbogus = 1\n"),
-    );
-    assert_eq!(bad.status.code(), Some(2));
-    let err = text(&bad.stderr);
+    let bad = stickslip()
+        .args(["simulate", "--preset", "-"])
+        .stdin("[drive]\nfrequency = 7000\nbogus = 1\n")
+        .output();
+    bad.assert_exit(2);
+    let err = bad.stderr_text();
     assert!(err.contains("<stdin>:3:") && err.contains("bogus"), "{err}");
     assert!(bad.stdout.is_empty());
 
-    let range = stickslip(
-        &["simulate", "--preset", "-"],
-        Some("[robot]\nvertical_mass = 0\n"),
-    );
-    assert_eq!(range.status.code(), Some(2));
-    let err = text(&range.stderr);
+    let range = stickslip()
+        .args(["simulate", "--preset", "-"])
+        .stdin("[robot]\nvertical_mass = 0\n")
+        .output();
+    range.assert_exit(2);
+    let err = range.stderr_text();
     assert!(
         err.contains("<stdin>:2:") && err.contains("vertical_mass"),
         "{err}"
     );
 
-    let binary = stickslip_in(
-        dir.path(),
-        &["simulate", "--preset", "-"],
-        Some(b"[drive]\n\xff\n"),
-    );
-    assert_eq!(binary.status.code(), Some(2));
+    let binary = stickslip()
+        .dir(dir.path())
+        .args(["simulate", "--preset", "-"])
+        .stdin(b"[drive]\n\xff\n")
+        .output();
+    binary.assert_exit(2);
     assert!(
-        text(&binary.stderr).contains("<stdin>:2: not UTF-8"),
+        binary.stderr_text().contains("<stdin>:2: not UTF-8"),
         "{}",
-        text(&binary.stderr)
+        binary.stderr_text()
     );
 }
 
 #[test]
 fn evaluate_refuses_a_preset_from_stdin_its_designs_use() {
-    let out = stickslip(&["evaluate", "--preset", "-"], Some("{}\n"));
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("--preset -: evaluate reads its designs from stdin"));
+    let out = stickslip()
+        .args(["evaluate", "--preset", "-"])
+        .stdin("{}\n")
+        .output();
+    out.assert_exit(2);
+    out.assert_stderr_contains("--preset -: evaluate reads its designs from stdin");
     assert!(out.stdout.is_empty());
 }
 
@@ -524,31 +504,33 @@ fn trace_dash_writes_the_csv_to_stdout_and_the_figures_to_stderr() {
     let dir = tempfile::tempdir().unwrap();
     let options = ["--trace-rate", "1e5", "--trace-duration", "1e-3"];
     let file_args = [&["simulate", "--trace", "t.csv"][..], &options].concat();
-    let to_file = stickslip_in(dir.path(), &file_args, None);
-    assert!(to_file.status.success(), "{}", text(&to_file.stderr));
+    let to_file = stickslip().dir(dir.path()).args(&file_args).output();
+    to_file.assert_success();
     let csv = std::fs::read(dir.path().join("t.csv")).unwrap();
 
     let stdout_args = [&["simulate", "--trace", "-"][..], &options].concat();
-    let to_stdout = stickslip_in(dir.path(), &stdout_args, None);
-    assert!(to_stdout.status.success(), "{}", text(&to_stdout.stderr));
+    let to_stdout = stickslip().dir(dir.path()).args(&stdout_args).output();
+    to_stdout.assert_success();
     assert_eq!(
         to_stdout.stdout, csv,
         "stdout holds exactly the CSV the file would"
     );
-    let figures = text(&to_stdout.stderr);
+    let figures = to_stdout.stderr_text();
     assert!(figures.contains("mean velocity") && figures.contains("trace               stdout"));
     assert!(!dir.path().join("-").exists(), "no file named `-`");
 
     let json_args = [&["simulate", "--json", "--trace", "-"][..], &options].concat();
-    let with_json = stickslip_in(dir.path(), &json_args, None);
+    let with_json = stickslip().dir(dir.path()).args(&json_args).output();
     assert_eq!(with_json.stdout, csv);
-    assert!(json(text(&with_json.stderr).trim())["mean_velocity"].is_number());
+    assert!(json(with_json.stderr_text().trim())["mean_velocity"].is_number());
 }
 
 #[test]
 fn trace_dash_into_a_closed_pipe_ends_quietly() {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stickslip"))
+    // Driven by hand: the test reads one line, then closes its end of the pipe.
+    let mut child = stickslip()
         .args(["simulate", "--trace", "-", "--trace-duration", "0.1"])
+        .command()
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -579,35 +561,37 @@ const SUBCOMMANDS: [&str; 9] = [
 #[test]
 fn completions_name_every_subcommand_and_the_design_options() {
     for shell in ["bash", "zsh", "fish"] {
-        let out = stickslip(&["completions", shell], None);
-        assert!(out.status.success(), "{shell}: {}", text(&out.stderr));
-        let script = text(&out.stdout);
+        let out = stickslip().args(["completions", shell]).output();
+        assert!(out.status.success(), "{shell}: {}", out.stderr_text());
+        let script = out.stdout_text();
         for word in SUBCOMMANDS.iter().chain(&["preset", "trace"]) {
             assert!(script.contains(word), "{shell} script lacks {word}");
         }
     }
-    assert!(text(&stickslip(&["completions", "bash"], None).stdout).contains("complete -F"));
-    let bad = stickslip(&["completions", "tcsh"], None);
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(text(&bad.stderr).contains("tcsh"));
+    assert!(
+        text(&stickslip().args(["completions", "bash"]).output().stdout).contains("complete -F")
+    );
+    let bad = stickslip().args(["completions", "tcsh"]).output();
+    bad.assert_exit(2);
+    bad.assert_stderr_contains("tcsh");
 }
 
 #[test]
 fn man_pages_for_the_program_and_each_subcommand() {
-    let out = stickslip(&["man"], None);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let page = text(&out.stdout);
+    let out = stickslip().args(["man"]).output();
+    out.assert_success();
+    let page = out.stdout_text();
     assert!(page.contains(".TH stickslip 1"), "{page}");
     for sub in SUBCOMMANDS {
         let reference = format!("stickslip\\-{sub}(1)");
         assert!(page.contains(&reference), "no {reference} in the page");
     }
-    let simulate = text(&stickslip(&["man", "simulate"], None).stdout);
+    let simulate = text(&stickslip().args(["man", "simulate"]).output().stdout);
     assert!(simulate.contains(".TH stickslip-simulate 1"), "{simulate}");
     assert!(simulate.contains("\\-\\-trace") && simulate.contains("\\-\\-preset"));
-    let bad = stickslip(&["man", "bogus"], None);
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(text(&bad.stderr).contains("unknown subcommand `bogus`; known: tui, simulate"));
+    let bad = stickslip().args(["man", "bogus"]).output();
+    bad.assert_exit(2);
+    bad.assert_stderr_contains("unknown subcommand `bogus`; known: tui, simulate");
 }
 
 /// A key both echoed and measured (`window_periods`, the input counting orbits, the result
@@ -615,12 +599,11 @@ fn man_pages_for_the_program_and_each_subcommand() {
 /// repeated key.
 #[test]
 fn evaluate_writes_each_key_once() {
-    let out = stickslip(&["evaluate"], Some("{\"window_periods\": 1}\n{}\n"));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = stickslip()
+        .args(["evaluate"])
+        .stdin("{\"window_periods\": 1}\n{}\n")
+        .output();
+    out.assert_success();
     let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(text.lines().count(), 2);
     for line in text.lines() {
