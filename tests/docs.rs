@@ -1,5 +1,6 @@
 //! Documentation that cannot drift from the program: every command example of README.md and
-//! docs/*.md runs here.
+//! docs/*.md runs here, and the figures docs/results.sh writes into the pages are checked
+//! against the runs it recorded.
 //!
 //! The examples, in the manner of trycmd:
 //! - A ```console block is a session: `$ COMMAND` lines (continued by lines starting `> `),
@@ -12,8 +13,8 @@
 //!   only where TOOL is installed, and `<!-- file: NAME -->` above any block writes the block's
 //!   text to NAME for the page's later examples.
 //! - A ```sh block whose every command starts the explorer (`stickslip` with options only, or
-//!   `stickslip tui`) is not run: the explorer is interactive, and tests/explorer.rs drives it
-//!   in tmux.
+//!   `stickslip tui`) is not run: the explorer is interactive, and its own tests drive it in
+//!   tmux.
 //!
 //! Each page runs in a folder of its own, with copies of presets/ and the data files of docs/
 //! (docs/fit-example.csv), in order, so that one example can use a file an earlier one wrote;
@@ -25,10 +26,13 @@
 //! `optimize`'s progress lines. Every figure the program computes (velocities, powers, forces,
 //! counts, fitted values, hypervolumes) is deterministic, and the pages show it exactly.
 //!
-//! The tests print how many examples were checked and which were not run, with why.
+//! The examples' test prints how many were checked and which were not run, with why (shown with
+//! `cargo test --release --test docs -- --nocapture`).
 
 #[path = "docs/markdown.rs"]
 mod markdown;
+#[path = "docs/results.rs"]
+mod results;
 #[path = "docs/session.rs"]
 mod session;
 
@@ -67,4 +71,11 @@ fn every_example_runs_and_prints_what_its_page_shows() {
     eprintln!("{}", total.summary());
     assert!(total.failures.is_empty(), "{}", total.failures.join("\n\n"));
     assert!(total.checked > 0, "no example was found");
+}
+
+#[test]
+fn results_in_the_pages_are_those_of_the_recorded_runs() {
+    let write = std::env::var("STICKSLIP_RESULTS").is_ok_and(|v| v == "write");
+    let failures = results::check_pages(root(), write);
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
 }

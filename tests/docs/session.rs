@@ -134,7 +134,7 @@ fn run_block(folder: &Folder, block: &Block, at: &str, report: &mut Report) -> R
     }
     if block.info == "sh" && markdown::only_explorer(&block.body) {
         report.not_run.push(format!(
-            "{at}: the explorer, interactive (tests/explorer.rs)"
+            "{at}: the explorer, interactive (its own tests drive it in tmux)"
         ));
         return Ok(());
     }
