@@ -91,7 +91,7 @@ fn every_panel_is_useful_at_80x24() {
         "Nmin 0.2956 N",
         "no separation",
         "v mm/s",
-        "P mW",
+        "P fric mW",
         "gen 3/200",
         "? help",
     ] {
@@ -561,7 +561,8 @@ fn the_front_list_orders_and_pages() {
     app.update(Msg::Key(Key::PageDown));
     assert_eq!(app.cursor, n - 1);
     for (name, title) in [
-        ("P", "Front by P:"),
+        ("P friction", "Front by P friction:"),
+        ("P input", "Front by P input:"),
         ("Nmin", "Front by Nmin:"),
         ("v/P", "Front by v/P:"),
     ] {
@@ -574,7 +575,7 @@ fn the_front_list_orders_and_pages() {
     let p = first(&app);
     for needle in [
         format!("v {:.5} mm/s", p.velocity * 1e3),
-        format!("P {:.5} mW", p.power * 1e3),
+        format!("P fric {:.5} mW", p.power * 1e3),
         format!("Nmin {:.4} N", p.min_normal_force),
     ] {
         assert!(text.contains(&needle), "{needle} missing:\n{text}");
@@ -590,7 +591,7 @@ fn at_80x24_the_selected_member_shows_when_the_front_has_the_focus() {
     for needle in [
         "#1 of 14 by v/P".to_string(),
         format!("v {:.5} mm/s", p.velocity * 1e3),
-        format!("P {:.5} mW", p.power * 1e3),
+        format!("P fric {:.5} mW", p.power * 1e3),
         format!("Nmin {:.4} N", p.min_normal_force),
     ] {
         assert!(text.contains(&needle), "{needle} missing:\n{text}");
@@ -660,15 +661,21 @@ fn type_value(app: &mut App, text: &str) {
 fn the_task_from_the_front_panel_in_four_keys_after_the_constraints() {
     let mut app = fed_app();
     let table4 = app.figures.clone().unwrap().unwrap();
-    // From M, Up wraps to the Study group's last field, v>=.
+    // From M, Up wraps to the Study group's last field, v>=; two more up, past P in<=, is the
+    // cap on the friction power.
     app.update(Msg::Key(Key::Up));
     type_value(&mut app, &format!("{}mm/s", table4.mean_velocity * 1e3));
+    app.update(Msg::Key(Key::Up));
     app.update(Msg::Key(Key::Up));
     type_value(&mut app, &format!("{}uW", 1.2 * table4.mean_power * 1e6));
     app.update(Msg::Key(Key::Up));
     type_value(&mut app, "0.1N");
     let text = screen_text(&render(&app, 120, 40));
-    for needle in ["Nmin>= 0.1000 N", "P<=    0.0877 mW", "v>=    0.0776 mm/s"] {
+    for needle in [
+        "Nmin>=   0.1000 N",
+        "P fric<= 0.0877 mW",
+        "v>=      0.0776 mm/s",
+    ] {
         assert!(text.contains(needle), "{needle} missing:\n{text}");
     }
     // The front is re-marked at once: every member listed meets the bounds, and some that the
@@ -1098,9 +1105,11 @@ fn the_front_list_follows_the_studys_select() {
         .collect();
     assert!(p.windows(2).all(|w| w[0] <= w[1]), "{p:?}");
     let app = with_select("min:input_power");
+    assert_eq!(app.order, stickslip::app::Order::InputPower);
+    let app = with_select("min:min_normal_force");
     assert_eq!(app.order, stickslip::app::Order::Ratio);
     let (text, _) = app.message.clone().unwrap();
-    assert!(text.contains("selects min input_power"), "{text}");
+    assert!(text.contains("selects min min_normal_force"), "{text}");
 }
 
 /// Pasted text is never keys: outside a field being typed it is ignored and said so (its `q`

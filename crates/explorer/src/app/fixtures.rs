@@ -9,8 +9,9 @@ use std::f64::consts::PI;
 use stickslip_engine::model::Design;
 
 /// A synthetic population of `n` members around Table 4: a front v̄ = a·√P̄ of acceptable
-/// members, every third one behind it, and every fifth one separating. Ranked by v̄/P̄ as the
-/// worker ranks them.
+/// members, every third one behind it, and every fifth one separating; the input power a few
+/// times P̄, most so in the middle of the front, so that least P̄ and least P_in are different
+/// orders. Ranked by v̄/P̄ as the worker ranks them.
 pub fn synthetic_view(n: usize) -> OptimizerView {
     let points: Vec<FrontPoint> = (0..n)
         .map(|i| {
@@ -22,6 +23,7 @@ pub fn synthetic_view(n: usize) -> OptimizerView {
             FrontPoint {
                 velocity,
                 power,
+                input_power: power * (2.0 + 6.0 * (1.0 - s) * (0.4 + s)),
                 acceptable: !separating,
                 first_front: !behind,
                 min_normal_force: if separating {

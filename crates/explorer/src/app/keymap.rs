@@ -278,7 +278,7 @@ pub const KEYMAP: &[Binding] = &[
         &[Key::Char('o')],
         Mode::Any,
         Action::Order,
-        "order: v/P, v, P, Nmin",
+        "order: v/P v Pfric Pin Nmin",
         Some("order"),
     ),
     bind(

@@ -9,6 +9,8 @@ pub mod fixtures;
 pub mod keymap;
 pub mod study;
 pub mod sweep;
+#[cfg(test)]
+mod tests;
 pub mod workers;
 
 use fields::FIELDS;
@@ -76,8 +78,10 @@ pub enum Focus {
 pub struct FrontPoint {
     /// v̄ (m/s).
     pub velocity: f64,
-    /// P̄ (W).
+    /// P̄, the friction power at the contacts (W).
     pub power: f64,
+    /// P_in, the mean power the stacks deliver: what the amplifier must supply (W).
+    pub input_power: f64,
     /// No separation and constraints met.
     pub acceptable: bool,
     /// On the first front.
@@ -240,8 +244,10 @@ pub enum Order {
     Ratio,
     /// Fastest first.
     Velocity,
-    /// Least power first.
+    /// Least friction power P̄ first.
     Power,
+    /// Least input power P_in first (what the amplifier delivers).
+    InputPower,
     /// Largest N_min first.
     NormalForce,
 }
@@ -252,23 +258,26 @@ impl Order {
         match self {
             Order::Ratio => Order::Velocity,
             Order::Velocity => Order::Power,
-            Order::Power => Order::NormalForce,
+            Order::Power => Order::InputPower,
+            Order::InputPower => Order::NormalForce,
             Order::NormalForce => Order::Ratio,
         }
     }
 
-    /// As the front's title shows it.
+    /// As the front's title shows it: the two powers by name, so that neither is taken for
+    /// the other.
     pub fn name(self) -> &'static str {
         match self {
             Order::Ratio => "v/P",
             Order::Velocity => "v",
-            Order::Power => "P",
+            Order::Power => "P friction",
+            Order::InputPower => "P input",
             Order::NormalForce => "Nmin",
         }
     }
 
     /// The order a study's `select` asks for, if the list can order by it (v̄/P̄ and v̄ up, P̄
-    /// down, N_min up).
+    /// and P_in down, N_min up).
     pub fn of_select(select: &stickslip_design::study::Objective) -> Option<Order> {
         use stickslip_design::study::Sense::{Max, Min};
         if select.measure.is_robust() {
@@ -279,6 +288,7 @@ impl Order {
             (Max, Fig::Ratio) => Some(Order::Ratio),
             (Max, Fig::MeanVelocity) => Some(Order::Velocity),
             (Min, Fig::MeanPower) => Some(Order::Power),
+            (Min, Fig::InputPower) => Some(Order::InputPower),
             (Max, Fig::MinNormalForce) => Some(Order::NormalForce),
             _ => None,
         }
@@ -290,6 +300,7 @@ impl Order {
             Order::Ratio => p.velocity / p.power,
             Order::Velocity => p.velocity,
             Order::Power => -p.power,
+            Order::InputPower => -p.input_power,
             Order::NormalForce => p.min_normal_force,
         }
     }
@@ -431,7 +442,8 @@ impl App {
                 Some(order) => self.order = order,
                 None => self.say(
                     format!(
-                        "the study selects {}: the front list orders by v/P, v, P or Nmin (o)",
+                        "the study selects {}: the front list orders by v/P, v, P friction, P \
+                         input or Nmin (o)",
                         select.text()
                     ),
                     false,

@@ -1,5 +1,6 @@
 //! The Study group of the Design panel: the bounds of the study's constraints a user tunes most
-//! (N_min margin, a P̄ cap, a v̄ floor) as editable fields. Editing one changes the explorer's
+//! (N_min margin, a cap on the friction power P̄ and one on the input power P_in, a v̄ floor) as
+//! editable fields. Editing one changes the explorer's
 //! [`Study`] at once, re-marks the front (members that break it are drawn infeasible), and `r`
 //! restarts the optimizer with it. The figures, units and relation come from the figures table.
 
@@ -16,14 +17,19 @@ pub struct Limit {
     pub relation: Relation,
 }
 
-/// The Study group's fields, in display order.
-pub const LIMITS: [Limit; 3] = [
+/// The Study group's fields, in display order (v̄ last: ↑ from the first design field goes
+/// there).
+pub const LIMITS: [Limit; 4] = [
     Limit {
         figure: Fig::MinNormalForce,
         relation: Relation::AtLeast,
     },
     Limit {
         figure: Fig::MeanPower,
+        relation: Relation::AtMost,
+    },
+    Limit {
+        figure: Fig::InputPower,
         relation: Relation::AtMost,
     },
     Limit {
@@ -38,7 +44,8 @@ impl Limit {
         self.figure.figure()
     }
 
-    /// `Nmin>=`, as the panel shows it.
+    /// `Nmin>=`, as the panel shows it; the two powers as `P fric` and `P in`, so that a cap on
+    /// the one is never read as a cap on the other.
     pub fn label(&self) -> String {
         let op = match self.relation {
             Relation::AtLeast => ">=",
@@ -46,7 +53,8 @@ impl Limit {
         };
         let short = match self.figure {
             Fig::MinNormalForce => "Nmin",
-            Fig::MeanPower => "P",
+            Fig::MeanPower => "P fric",
+            Fig::InputPower => "P in",
             _ => "v",
         };
         format!("{short}{op}")
@@ -131,6 +139,7 @@ impl Limit {
         match self.figure {
             Fig::MinNormalForce => p.min_normal_force,
             Fig::MeanPower => p.power,
+            Fig::InputPower => p.input_power,
             _ => p.velocity,
         }
     }

@@ -420,6 +420,7 @@ pub fn view_of(s: &Snapshot, generations: u64, rate: f64, running: bool) -> Opti
         .map(|i| FrontPoint {
             velocity: i.outcome.extra[microrobot::extra::MEAN_VELOCITY],
             power: i.outcome.extra[microrobot::extra::MEAN_POWER],
+            input_power: i.outcome.extra[microrobot::extra::INPUT_POWER],
             acceptable: report.acceptable(i),
             first_front: i.rank == 0,
             min_normal_force: i.outcome.extra[microrobot::extra::MIN_NORMAL_FORCE],

@@ -256,8 +256,8 @@ fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     for (j, l) in LIMITS.iter().enumerate() {
         let i = FIELDS.len() + j;
         let text = match typing(i) {
-            Some(typed) => format!("{:<7}[{}] {typed}_", l.label(), l.unit()),
-            None => format!("{:<7}{}", l.label(), l.show(l.bound(&app.study))),
+            Some(typed) => format!("{:<9}[{}] {typed}_", l.label(), l.unit()),
+            None => format!("{:<9}{}", l.label(), l.show(l.bound(&app.study))),
         };
         lines.push(field_line(text, i == app.field, focused));
     }
@@ -438,7 +438,7 @@ type SweepFigure = (&'static str, f64, fn(&SweepPoint) -> f64);
 
 const SWEEP_FIGURES: [SweepFigure; 3] = [
     ("v mm/s", 1e3, |p| p.velocity),
-    ("P mW", 1e3, |p| p.power),
+    ("P fric mW", 1e3, |p| p.power),
     ("Nmin N", 1.0, |p| p.min_normal_force),
 ];
 
@@ -832,7 +832,7 @@ fn scatter(name: String, marker: Marker, style: Style, data: &[(f64, f64)]) -> D
         .data(data)
 }
 
-/// The scatter's point of a member: (P̄ in mW, v̄ in mm/s).
+/// The scatter's point of a member: (P̄ friction in mW, v̄ in mm/s).
 fn point(p: &FrontPoint) -> (f64, f64) {
     (p.power * 1e3, p.velocity * 1e3)
 }
@@ -841,7 +841,7 @@ fn point(p: &FrontPoint) -> (f64, f64) {
 fn front_title(app: &App, with_status: bool, width: u16) -> String {
     let order = app.order.name();
     if !with_status {
-        return format!(" Front by {order}: v (mm/s) against P (mW) ");
+        return format!(" Front by {order}: v (mm/s) against P fric (mW) ");
     }
     let parts = optimizer_status(app);
     let room = width.saturating_sub(2) as usize;
@@ -950,7 +950,7 @@ fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_sta
         )
         .x_axis(
             Axis::default()
-                .title("P mW")
+                .title("P fric mW")
                 .bounds(xs)
                 .labels(labels(x_labels)),
         )
@@ -1018,7 +1018,8 @@ fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
 fn member_lines(app: &App, p: &FrontPoint, per_line: usize) -> Vec<String> {
     let mut lines = vec![
         format!(" v {:.5} mm/s", p.velocity * 1e3),
-        format!(" P {:.5} mW", p.power * 1e3),
+        format!(" P fric {:.5} mW", p.power * 1e3),
+        format!(" P in {:.5} mW", p.input_power * 1e3),
         format!(" Nmin {:.4} N", p.min_normal_force),
         format!(" v/P {:.4} (mm/s)/mW", p.velocity / p.power),
     ];
