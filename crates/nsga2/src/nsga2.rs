@@ -157,9 +157,29 @@ impl Nsga2 {
         settings: Settings,
         stop: &dyn Fn() -> bool,
     ) -> Option<Self> {
+        Self::seeded_unless(problem, settings, &[], stop)
+    }
+
+    /// A new run whose initial population is `seeds` (another run's genes, to go on from them
+    /// under a changed problem) instead of random candidates: each seed with a gene per
+    /// variable, all finite, is evaluated as it is, clamped into the bounds; the population is
+    /// filled up with random candidates, and seeds beyond it are left out. Without seeds it is
+    /// [`Nsga2::new`], draw for draw.
+    pub fn seeded(problem: Arc<dyn Problem>, settings: Settings, seeds: &[Vec<f64>]) -> Self {
+        Self::seeded_unless(problem, settings, seeds, &|| false).expect("never asked to stop")
+    }
+
+    /// [`Nsga2::seeded`], asking `stop` between chunks of the initial evaluation as
+    /// [`Nsga2::new_unless`] does; `None` when it was.
+    pub fn seeded_unless(
+        problem: Arc<dyn Problem>,
+        settings: Settings,
+        seeds: &[Vec<f64>],
+        stop: &dyn Fn() -> bool,
+    ) -> Option<Self> {
         let evaluator =
             |chunk: &[Vec<f64>]| Ok::<_, std::convert::Infallible>(problem.evaluate_batch(chunk));
-        match Self::start(problem.clone(), settings, stop, &evaluator) {
+        match Self::start(problem.clone(), settings, seeds, stop, &evaluator) {
             Ok(engine) => engine,
             Err(never) => match never {},
         }
@@ -174,25 +194,31 @@ impl Nsga2 {
     ) -> Result<Option<Self>, EvaluatorFailed> {
         let evaluator =
             |chunk: &[Vec<f64>]| problem.try_evaluate_batch(chunk).map_err(EvaluatorFailed);
-        Self::start(problem.clone(), settings, stop, &evaluator)
+        Self::start(problem.clone(), settings, &[], stop, &evaluator)
     }
 
-    /// The initial population drawn, evaluated chunk by chunk by `evaluate`, and ranked.
+    /// The initial population (the usable `seeds`, then random draws), evaluated chunk by
+    /// chunk by `evaluate`, and ranked.
     fn start<E>(
         problem: Arc<dyn Problem>,
         mut settings: Settings,
+        seeds: &[Vec<f64>],
         stop: &dyn Fn() -> bool,
         evaluate: &BatchEvaluation<'_, E>,
     ) -> Result<Option<Self>, E> {
         settings.population = settings.population.max(4).next_multiple_of(2);
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
         let bounds = problem.bounds();
+        let usable = |x: &&Vec<f64>| x.len() == bounds.len() && x.iter().all(|v| v.is_finite());
+        let mut seeds = seeds.iter().filter(usable);
         let xs: Vec<Vec<f64>> = (0..settings.population)
-            .map(|_| {
-                bounds
-                    .iter()
+            .map(|_| match seeds.next() {
+                Some(x) => (x.iter().zip(&bounds))
+                    .map(|(&v, &(lo, hi))| v.clamp(lo, hi))
+                    .collect(),
+                None => (bounds.iter())
                     .map(|&(lo, hi)| lo + (hi - lo) * rng.random::<f64>())
-                    .collect()
+                    .collect(),
             })
             .collect();
         let mut outcomes = Vec::with_capacity(xs.len());
@@ -472,4 +498,75 @@ pub fn front_hypervolume(problem: &dyn Problem, population: &[Individual]) -> f6
 /// says).
 fn gene_key(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| (v + 0.0).to_bits()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problems;
+
+    fn settings(population: usize) -> Settings {
+        Settings {
+            population,
+            mutation_rate: 0.1,
+            crossover_rate: 0.9,
+            crossover_eta: 20.0,
+            mutation_eta: 20.0,
+            seed: 7,
+        }
+    }
+
+    fn zdt1() -> Arc<dyn Problem> {
+        Arc::new(problems::by_name("zdt1").unwrap())
+    }
+
+    fn genes(engine: &Nsga2) -> Vec<Vec<u64>> {
+        let mut g: Vec<Vec<u64>> = engine.population().iter().map(|i| gene_key(&i.x)).collect();
+        g.sort();
+        g
+    }
+
+    /// A seeded run evaluates its seeds as they are (clamped into the bounds), fills up with
+    /// random candidates, and leaves out seeds it cannot use or has no room for.
+    #[test]
+    fn a_seeded_run_starts_from_its_seeds() {
+        let source = Nsga2::new(zdt1(), settings(8));
+        let n = zdt1().bounds().len();
+        let mut seeds: Vec<Vec<f64>> = source.population().iter().map(|i| i.x.clone()).collect();
+        let same = Nsga2::seeded(zdt1(), settings(8), &seeds);
+        assert_eq!(genes(&same), genes(&source));
+        assert_eq!(same.evaluations(), 8);
+        // Out of bounds clamped; wrong length and NaN left out; the rest drawn at random.
+        seeds.truncate(2);
+        seeds[0][0] = 5.0;
+        seeds.insert(0, vec![0.5; n - 1]);
+        seeds.insert(0, vec![f64::NAN; n]);
+        let mixed = Nsga2::seeded(zdt1(), settings(8), &seeds);
+        let xs: Vec<&Vec<f64>> = mixed.population().iter().map(|i| &i.x).collect();
+        let mut clamped = seeds[2].clone();
+        clamped[0] = 1.0;
+        assert!(xs.contains(&&clamped) && xs.contains(&&seeds[3]), "{xs:?}");
+        assert!(xs
+            .iter()
+            .all(|x| x.len() == n && x.iter().all(|v| (0.0..=1.0).contains(v))));
+        // More seeds than room: the first ones.
+        let many: Vec<Vec<f64>> = (0..20).map(|k| vec![k as f64 / 20.0; n]).collect();
+        let first = Nsga2::seeded(zdt1(), settings(8), &many);
+        let mut expected: Vec<Vec<u64>> = many[..8].iter().map(|x| gene_key(x)).collect();
+        expected.sort();
+        assert_eq!(genes(&first), expected);
+    }
+
+    /// Without seeds a seeded run is the random one, and so goes on as it does, bit for bit.
+    #[test]
+    fn a_run_without_seeds_is_the_random_run() {
+        let mut plain = Nsga2::new(zdt1(), settings(12));
+        let mut seeded = Nsga2::seeded(zdt1(), settings(12), &[]);
+        for _ in 0..3 {
+            plain.step();
+            seeded.step();
+        }
+        let all = |e: &Nsga2| e.population().to_vec();
+        assert_eq!(all(&plain), all(&seeded));
+    }
 }

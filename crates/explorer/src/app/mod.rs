@@ -126,6 +126,9 @@ pub enum OptimizerCommand {
     Resume,
     /// Start again from a new random population around this design, on this study.
     Restart(Box<Design>, Box<Study>),
+    /// Go on around this design under this (changed) study from these members' variables,
+    /// evaluated anew, running or paused as before.
+    Continue(Box<Design>, Box<Study>, Vec<Vec<f64>>),
 }
 
 /// What `update` asks the outside world to do.
@@ -468,6 +471,23 @@ impl App {
     /// it, and within the Study group's bounds (tightened since, perhaps).
     pub fn acceptable(&self, p: &FrontPoint) -> bool {
         p.acceptable && meets(&self.study, p)
+    }
+
+    /// How many members of the population are acceptable under the study as it is now: the
+    /// count beside the list, which holds only such members.
+    pub fn acceptable_count(&self) -> usize {
+        let points = self.optimizer.points.iter();
+        points.filter(|p| self.acceptable(p)).count()
+    }
+
+    /// Why the list is empty: no acceptable member at all, or none on the first front yet
+    /// (a bound just changed re-marks the members before the optimizer has ranked them anew).
+    pub fn no_member_text(&self) -> &'static str {
+        if self.acceptable_count() == 0 {
+            "no acceptable member yet"
+        } else {
+            "no acceptable member on the front yet"
+        }
     }
 
     /// The same explorer without an optimizer (`--no-optimizer`): its panels say so.
@@ -841,7 +861,7 @@ impl App {
                 self.cursor = self.best_position();
                 self.focus = Focus::Front;
                 if self.ordered.is_empty() {
-                    self.say("no acceptable front member yet", true);
+                    self.say(self.no_member_text(), true);
                 }
             }
             Action::Order => {
@@ -973,33 +993,47 @@ impl App {
         LIMITS.get(self.field.checked_sub(FIELDS.len())?)
     }
 
-    /// A new bound of the Study group: the front is re-marked at once; `r` restarts with it.
-    fn set_limit(&mut self, l: &study::Limit, bound: Option<f64>) {
+    /// A new bound of the Study group: the front is re-marked at once, and the optimizer goes
+    /// on under the new study from its current population (`r` starts afresh instead).
+    fn set_limit(&mut self, l: &study::Limit, bound: Option<f64>) -> Vec<Effect> {
         let mut candidate = self.study.clone();
         l.set(&mut candidate, bound);
         if let Err(e) = candidate.check() {
             self.say(format!("refused: {e}"), true);
-            return;
+            return Vec::new();
         }
         self.study = candidate;
         self.reorder(true);
-        self.say(
-            format!(
-                "{} {}: front re-marked, r restarts the optimizer with it",
-                l.label(),
-                l.show(bound)
-            ),
-            false,
-        );
+        let what = format!("{} {}: front re-marked", l.label(), l.show(bound));
+        if !self.optimizer_enabled {
+            self.say(what, false);
+            return Vec::new();
+        }
+        self.say(format!("{what}; the optimizer goes on under it"), false);
+        vec![Effect::Optimizer(self.continue_command())]
+    }
+
+    /// The command that carries the optimizer on under the study as it is: from the members
+    /// of its last report, or from a random population when none came yet.
+    fn continue_command(&self) -> OptimizerCommand {
+        let (design, study) = (Box::new(self.design), Box::new(self.study.clone()));
+        let seeds: Vec<Vec<f64>> = self.optimizer.points.iter().map(|p| p.x.clone()).collect();
+        if seeds.is_empty() {
+            OptimizerCommand::Restart(design, study)
+        } else {
+            OptimizerCommand::Continue(design, study, seeds)
+        }
     }
 
     fn step_field(&mut self, direction: f64, large: bool) -> Vec<Effect> {
         if let Some(l) = self.limit() {
-            match l.step(l.bound(&self.study), direction, large) {
+            return match l.step(l.bound(&self.study), direction, large) {
                 Some(b) => self.set_limit(l, Some(b)),
-                None => self.say(format!("{} is off: Enter to type a bound", l.label()), true),
-            }
-            return Vec::new();
+                None => {
+                    self.say(format!("{} is off: Enter to type a bound", l.label()), true);
+                    Vec::new()
+                }
+            };
         }
         let f = &FIELDS[self.field];
         let current = self.design.get(f.key).unwrap_or(0.0);
@@ -1019,11 +1053,13 @@ impl App {
 
     fn apply_typed(&mut self, text: &str) -> Vec<Effect> {
         if let Some(l) = self.limit() {
-            match l.parse(text) {
+            return match l.parse(text) {
                 Ok(bound) => self.set_limit(l, bound),
-                Err(e) => self.say(format!("refused: {e}; {} unchanged", l.label()), true),
-            }
-            return Vec::new();
+                Err(e) => {
+                    self.say(format!("refused: {e}; {} unchanged", l.label()), true);
+                    Vec::new()
+                }
+            };
         }
         let f = &FIELDS[self.field];
         let checked = f.parse_text(text).and_then(|value| {

@@ -30,6 +30,7 @@ fn type_value(app: &mut App, text: &str) -> Vec<Effect> {
 /// The Study group's field of `figure`.
 fn select_limit(app: &mut App, figure: Fig) {
     let at = LIMITS.iter().position(|l| l.figure == figure).unwrap();
+    app.focus = super::Focus::Design;
     app.field = FIELDS.len() + at;
 }
 
@@ -134,4 +135,201 @@ fn a_front_point_carries_the_members_input_power() {
         assert!(p_in.is_nan() || p_in > p.power, "{p_in} vs {}", p.power);
         assert_eq!(p.input_power.to_bits(), p_in.to_bits());
     }
+}
+
+/// The members meeting `v >= floor` that the optimizer found acceptable, counted from the
+/// points themselves.
+fn meeting_floor(app: &App, floor: f64) -> Vec<FrontPoint> {
+    let points = app.optimizer.points.iter();
+    points
+        .filter(|p| p.acceptable && p.velocity >= floor)
+        .cloned()
+        .collect()
+}
+
+/// A bound acts at once: the count beside the list, the list, `b` and the messages all go by
+/// the study as it is now, never by the one the optimizer last ranked under.
+#[test]
+fn a_bound_re_marks_the_front_at_once() {
+    let mut app = fed_app();
+    let all = app.optimizer.points.iter().filter(|p| p.acceptable).count();
+    select_limit(&mut app, Fig::MeanVelocity);
+    type_value(&mut app, "0.09mm/s");
+    let meeting = meeting_floor(&app, 0.09e-3);
+    assert!(
+        !meeting.is_empty() && meeting.len() < all,
+        "{} of {all}",
+        meeting.len()
+    );
+    assert_eq!(app.acceptable_count(), meeting.len());
+    let wide = screen(&app, 120, 40);
+    let count = format!("acceptable {}", meeting.len());
+    assert!(wide.contains(&count), "{count} missing:\n{wide}");
+    let narrow = screen(&app, 80, 24);
+    let ok = format!("ok {}", meeting.len());
+    assert!(narrow.contains(&ok), "{ok} missing:\n{narrow}");
+    assert!(listed(&app).iter().all(|p| p.velocity >= 0.09e-3));
+    // `b`: the largest v/P among the first-front members that meet the floor.
+    press(&mut app, &[Key::Char('b')]);
+    let ratio = |p: &FrontPoint| p.velocity / p.power;
+    let best = meeting
+        .iter()
+        .filter(|p| p.first_front)
+        .map(ratio)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(ratio(app.selected().unwrap()), best);
+    // A floor no member meets: nothing acceptable, said the same way everywhere.
+    select_limit(&mut app, Fig::MeanVelocity);
+    type_value(&mut app, "1mm/s");
+    press(&mut app, &[Key::Char('b')]);
+    assert_eq!(app.acceptable_count(), 0);
+    let (text, error) = app.message.clone().unwrap();
+    assert!(error && text.contains("no acceptable member yet"), "{text}");
+    let wide = screen(&app, 120, 40);
+    for needle in ["acceptable 0", "no acceptable member yet"] {
+        assert!(wide.contains(needle), "{needle} missing:\n{wide}");
+    }
+}
+
+/// A bound carries the optimizer on under the new study, from the variables of the members
+/// it last reported, without `r`; stepping a bound does too. Before any report it starts
+/// afresh; without an optimizer nothing is sent.
+#[test]
+fn a_bound_carries_the_optimizer_on_from_its_population() {
+    use super::OptimizerCommand::{Continue, Restart};
+    let mut app = fed_app();
+    select_limit(&mut app, Fig::MinNormalForce);
+    let effects = type_value(&mut app, "0.1N");
+    let seeds: Vec<Vec<f64>> = app.optimizer.points.iter().map(|p| p.x.clone()).collect();
+    let [Effect::Optimizer(Continue(design, study, from))] = effects.as_slice() else {
+        panic!("{effects:?}")
+    };
+    assert_eq!((**design, &**study, from), (app.design, &app.study, &seeds));
+    assert_eq!(LIMITS[0].bound(study), Some(0.1));
+    let effects = press(&mut app, &[Key::Right { large: false }]);
+    let [Effect::Optimizer(Continue(_, study, _))] = effects.as_slice() else {
+        panic!("{effects:?}")
+    };
+    assert_eq!(LIMITS[0].bound(study), Some(0.1 * 1.01));
+    let (mut fresh, _) = App::new(Design::table4(), "test");
+    select_limit(&mut fresh, Fig::MinNormalForce);
+    let effects = type_value(&mut fresh, "0.1N");
+    assert!(
+        matches!(effects.as_slice(), [Effect::Optimizer(Restart(..))]),
+        "{effects:?}"
+    );
+    let mut off = fed_app().without_optimizer();
+    select_limit(&mut off, Fig::MinNormalForce);
+    assert!(type_value(&mut off, "0.1N").is_empty());
+}
+
+/// Longer than any of these runs takes on a loaded machine.
+const PATIENCE: std::time::Duration = std::time::Duration::from_secs(120);
+
+fn sorted_genes(points: &[FrontPoint]) -> Vec<Vec<u64>> {
+    let mut genes: Vec<Vec<u64>> = points
+        .iter()
+        .map(|p| p.x.iter().map(|v| v.to_bits()).collect())
+        .collect();
+    genes.sort();
+    genes
+}
+
+/// The optimizer worker carries out a bound's change: a run from the members it had, evaluated
+/// under the new study, paused when it was paused.
+#[test]
+fn the_optimizer_goes_on_from_its_population_under_the_new_study() {
+    use super::workers::{Headless, OptimizerOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let options = OptimizerOptions {
+        population: Some(20),
+        generations: Some(10_000),
+        ..OptimizerOptions::default()
+    };
+    let mut h = Headless::new(Design::table4(), options, dir.path());
+    assert!(h.wait_until(PATIENCE, |a| a.optimizer.generation >= 2));
+    h.key(Key::Char('p'));
+    assert!(h.wait_until(PATIENCE, |a| !a.optimizer.running));
+    let seeds = sorted_genes(&h.app.optimizer.points);
+    select_limit(&mut h.app, Fig::MinNormalForce);
+    for k in [Key::Enter, Key::Char('0'), Key::Char('.'), Key::Char('2')] {
+        h.key(k);
+    }
+    h.key(Key::Enter);
+    let seeded = |a: &App| a.optimizer.generation == 0 && a.optimizer.evaluations == 20;
+    assert!(h.wait_until(PATIENCE, seeded));
+    let view = h.app.optimizer.clone();
+    assert_eq!(sorted_genes(&view.points), seeds);
+    assert!(!view.running, "a paused optimizer stays paused");
+    let acceptable = view.points.iter().filter(|p| p.acceptable);
+    assert!(acceptable.clone().all(|p| p.min_normal_force >= 0.2));
+    h.key(Key::Char('p'));
+    assert!(h.wait_until(PATIENCE, |a| a.optimizer.generation >= 1));
+    assert!(h.stop());
+}
+
+/// The README's tuning task, key for key as it gives them: v̄ ≥ 0.1 mm/s and N_min ≥ 0.1 N in
+/// the Study group (the optimizer goes on under them at once), then the acceptable member of
+/// least input power applied and saved; the saved preset gives, as `simulate --preset` prints
+/// them, the member's figures, within the bounds.
+#[test]
+fn the_readme_tuning_task_saves_a_design_within_its_bounds() {
+    use super::workers::{Headless, OptimizerOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = Headless::new(Design::table4(), OptimizerOptions::default(), dir.path());
+    assert!(h.wait_until(PATIENCE, |a| a.optimizer.generation >= 1));
+    let keys = |text: &str| text.chars().map(Key::Char).collect::<Vec<_>>();
+    let mut typed = vec![Key::Up, Key::Enter];
+    typed.extend(keys("0.1mm/s"));
+    typed.extend([Key::Enter, Key::Up, Key::Up, Key::Up, Key::Enter]);
+    typed.extend(keys("0.1N"));
+    typed.push(Key::Enter);
+    for k in typed {
+        h.key(k);
+    }
+    let texts: Vec<String> = h.app.study.constraints.iter().map(|c| c.text()).collect();
+    assert_eq!(
+        texts,
+        ["mean_velocity >= 0.0001", "min_normal_force >= 0.1"]
+    );
+    // The continued run's first report, then some generations of it.
+    assert!(h.wait_until(PATIENCE, |a| a.optimizer.generation == 0));
+    assert!(h.wait_until(PATIENCE, |a| a.optimizer.generation >= 10
+        && !a.ordered.is_empty()));
+    for k in [
+        Key::Tab,
+        Key::Char('o'),
+        Key::Char('o'),
+        Key::Char('o'),
+        Key::Home,
+    ] {
+        h.key(k);
+    }
+    assert_eq!(h.app.order, Order::InputPower);
+    let chosen = h.app.selected().unwrap().clone();
+    let least = listed(&h.app)
+        .iter()
+        .map(|p| p.input_power)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(chosen.input_power, least);
+    h.key(Key::Char('a'));
+    h.key(Key::Char('s'));
+    let saved = |a: &App| a.message.as_ref().is_some_and(|m| m.0.starts_with("saved"));
+    assert!(h.wait_until(PATIENCE, saved), "{:?}", h.app.message);
+    let message = h.app.message.clone().unwrap().0;
+    let path = message.trim_start_matches("saved the design to ");
+    let design = stickslip_engine::model::preset::load(std::path::Path::new(path)).unwrap();
+    let e = stickslip_engine::metrics::evaluate(&design).unwrap();
+    use stickslip_design::report::{figures_line, figures_text};
+    let member = figures_text(
+        chosen.velocity,
+        chosen.power,
+        chosen.input_power,
+        chosen.min_normal_force,
+    );
+    assert_eq!(figures_line(&e), member);
+    let printed = |x: f64| format!("{x:.6}").parse::<f64>().unwrap();
+    assert!(printed(e.mean_velocity * 1e3) >= 0.1, "{member}");
+    assert!(printed(e.min_normal_force) >= 0.1, "{member}");
+    assert!(h.stop());
 }

@@ -313,11 +313,19 @@ impl Default for OptimizerOptions {
     }
 }
 
-/// Commands as the optimizer worker gets them: a restart brings the new run's flag.
+/// Commands as the optimizer worker gets them: a new run brings its flag, and its seeds (none
+/// for a restart, which draws a random population).
 enum Command {
     Pause,
     Resume,
-    Restart(Box<Design>, Box<Study>, CancelFlag),
+    Start(Box<Design>, Box<Study>, Vec<Vec<f64>>, CancelFlag, Stepping),
+}
+
+/// Whether a new run steps at once, or keeps the paused or running state of the one it replaces.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Stepping {
+    Running,
+    AsBefore,
 }
 
 fn spawn_optimizer(
@@ -344,12 +352,14 @@ struct Run {
 }
 
 impl Run {
-    /// A new run around `design`; `None` when it was cancelled before its population was ready.
-    /// The flag also stops the simulations under way ([`StudyProblem::with_cancel`]), so a
-    /// cancelled chunk of the initial population ends within a simulation's time.
+    /// A new run around `design`, from `seeds` and then random candidates ([`Nsga2::seeded`]);
+    /// `None` when it was cancelled before its population was ready. The flag also stops the
+    /// simulations under way ([`StudyProblem::with_cancel`]), so a cancelled chunk of the
+    /// initial population ends within a simulation's time.
     fn start(
         design: &Design,
         study: &Study,
+        seeds: &[Vec<f64>],
         options: &OptimizerOptions,
         cancel: CancelFlag,
     ) -> Option<Run> {
@@ -361,7 +371,7 @@ impl Run {
         let problem = StudyProblem::new(*design, study.clone()).with_cancel(cancel.clone());
         let started = Instant::now();
         let stop = || cancel.load(Ordering::Relaxed);
-        let engine = Nsga2::new_unless(Arc::new(problem), settings, &stop)?;
+        let engine = Nsga2::seeded_unless(Arc::new(problem), settings, seeds, &stop)?;
         let mut run = Run {
             engine,
             generations: options.generations.unwrap_or(o.generations),
@@ -489,7 +499,7 @@ fn optimizer_loop(
 ) {
     let pool = optimizer_pool();
     let study = (options.study.clone()).unwrap_or_else(|| Study::constrained(&design));
-    let mut run = in_pool(&pool, || Run::start(&design, &study, &options, cancel));
+    let mut run = in_pool(&pool, || Run::start(&design, &study, &[], &options, cancel));
     let mut running = true;
     let mut report = run.is_some();
     loop {
@@ -506,9 +516,9 @@ fn optimizer_loop(
         match command {
             Some(Command::Pause) => running = false,
             Some(Command::Resume) => running = true,
-            Some(Command::Restart(d, study, flag)) => {
-                run = in_pool(&pool, || Run::start(&d, &study, &options, flag));
-                running = true;
+            Some(Command::Start(d, study, seeds, flag, stepping)) => {
+                run = in_pool(&pool, || Run::start(&d, &study, &seeds, &options, flag));
+                running |= stepping == Stepping::Running;
             }
             None => {
                 // A completed generation's view is sent by the step's observer.
@@ -648,15 +658,20 @@ impl Workers {
         });
     }
 
-    /// A restart cancels the current run (never shown again); pause and resume act between
-    /// generations.
+    /// A restart or a continued run cancels the current run (never shown again); pause and
+    /// resume act between generations.
     fn command(&self, cmd: OptimizerCommand) {
         let Some(o) = &self.optimizer else { return };
         let command = match cmd {
             OptimizerCommand::Pause => Command::Pause,
             OptimizerCommand::Resume => Command::Resume,
             OptimizerCommand::Restart(d, study) => {
-                Command::Restart(d, study, replace_flag(&self.optimizer_cancel))
+                let flag = replace_flag(&self.optimizer_cancel);
+                Command::Start(d, study, Vec::new(), flag, Stepping::Running)
+            }
+            OptimizerCommand::Continue(d, study, seeds) => {
+                let flag = replace_flag(&self.optimizer_cancel);
+                Command::Start(d, study, seeds, flag, Stepping::AsBefore)
             }
         };
         let _ = o.send(command);

@@ -607,10 +607,7 @@ fn selected_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             .into_iter()
             .map(Line::from)
             .collect(),
-        None => vec![Line::from(Span::styled(
-            "no acceptable member yet",
-            theme.dim(),
-        ))],
+        None => vec![Line::from(Span::styled(app.no_member_text(), theme.dim()))],
     };
     frame.render_widget(Paragraph::new(lines).block(block), area);
 }
@@ -817,7 +814,7 @@ fn optimizer_status(app: &App) -> Vec<String> {
             o.generations,
             optimizer_state(app)
         ),
-        format!("ok {}", o.acceptable),
+        format!("ok {}", app.acceptable_count()),
         format!("hv {:.4}", o.hypervolume),
     ]
 }
@@ -989,7 +986,8 @@ fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         Line::from(format!("{:.0} evaluations/s", o.evaluations_per_second)),
         Line::from(format!(
             "front {} | acceptable {}",
-            o.front_size, o.acceptable
+            o.front_size,
+            app.acceptable_count()
         )),
         Line::from(format!("hypervolume {:.4}", o.hypervolume)),
     ];
@@ -1006,10 +1004,7 @@ fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             )));
             lines.extend(member_lines(app, p, 2).into_iter().map(Line::from));
         }
-        None => lines.push(Line::from(Span::styled(
-            "no acceptable member yet",
-            theme.dim(),
-        ))),
+        None => lines.push(Line::from(Span::styled(app.no_member_text(), theme.dim()))),
     }
     frame.render_widget(Paragraph::new(lines).block(block), area);
 }
