@@ -2,7 +2,10 @@
 //! Ctrl-C, SIGINT, SIGTERM and SIGHUP), an input thread, and the event loop that redraws only when something changed, at
 //! most [`FRAME_INTERVAL`] apart. Only this module knows the terminal.
 
+pub mod axis;
 pub mod render;
+#[cfg(test)]
+mod tests;
 
 use crate::app::workers::{OptimizerOptions, Workers};
 use crate::app::{App, Key, Msg};

@@ -6,6 +6,8 @@ use crate::app::keymap::{bar_entries, keys_text, KEYMAP, KEYS_WIDTH};
 use crate::app::study::LIMITS;
 use crate::app::sweep::{Sweep, SweepPoint};
 use crate::app::{App, Focus, FrontPoint};
+pub use crate::tui::axis::round_axis;
+use crate::tui::axis::{blank_labels, draw_chart, round_ticks, spanning_for, Ticks};
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::Marker;
@@ -308,9 +310,14 @@ fn short_kind(app: &App) -> &'static str {
     }
 }
 
-/// The end labels alone when the axis has too few rows for all of them to stay apart.
+/// The y labels a graph `rows` high shows: the end labels alone when there are too few rows
+/// for all of them to stay apart; none on a single row, where ratatui would write them over
+/// each other.
 fn fewer_labels(labels: Vec<String>, rows: u16) -> Vec<String> {
-    if labels.len() <= 2 || rows as usize >= 2 * labels.len() - 1 {
+    if rows < 2 {
+        return Vec::new();
+    }
+    if labels.len() <= 2 || rows as usize + 2 >= 2 * labels.len() {
         return labels;
     }
     let last = labels.last().cloned().unwrap_or_default();
@@ -324,42 +331,6 @@ fn extremes(values: impl Iterator<Item = f64>) -> (f64, f64) {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         })
-}
-
-/// An axis over `range` padded out to round ticks, 3 to 5 of them when the span allows:
-/// its bounds and labels (ratatui spaces labels evenly, so the bounds are the end ticks).
-pub fn round_axis(range: (f64, f64)) -> ([f64; 2], Vec<String>) {
-    // Round ticks pad the data already; a flat or empty range gets the plots' padding.
-    let (lo, hi) = if range.1 > range.0 {
-        range
-    } else {
-        bounds([range.0, range.1].into_iter())
-    };
-    let span = hi - lo;
-    if !(span.is_finite() && span > 0.0) {
-        return ([lo, hi], vec![format!("{lo}"), format!("{hi}")]);
-    }
-    let base = 10f64.powf((span / 4.0).log10().floor());
-    let step = [1.0, 2.0, 2.5, 5.0, 10.0, 20.0]
-        .into_iter()
-        .map(|m| m * base)
-        .find(|&st| (hi / st).ceil() - (lo / st).floor() <= 4.0)
-        .unwrap_or(20.0 * base);
-    let (first, last) = ((lo / step).floor(), (hi / step).ceil());
-    let decimals = (-(step.log10().floor()) as i64
-        + i64::from((step / 10f64.powf(step.log10().floor()) - 2.5).abs() < 1e-9))
-    .clamp(0, 12) as usize;
-    let labels = (first as i64..=last as i64)
-        .map(|k| {
-            let text = format!("{:.decimals$}", k as f64 * step);
-            if text.starts_with('-') && text.trim_start_matches(['-', '0', '.']).is_empty() {
-                text[1..].to_string()
-            } else {
-                text
-            }
-        })
-        .collect();
-    ([first * step, last * step], labels)
 }
 
 fn labels(texts: Vec<String>) -> Vec<Span<'static>> {
@@ -418,19 +389,26 @@ fn position_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             .style(theme.fg(Color::Yellow))
             .data(&u),
     ];
-    let t_end = x.last().map_or(1.0, |p| p.0.max(1e-9));
     let (y_bounds, y_labels) = round_axis((ylo, yhi));
-    let y_labels = fewer_labels(y_labels, area.height.saturating_sub(3));
+    let y_labels = fewer_labels(y_labels, area.height.saturating_sub(4));
+    let block = Block::default().borders(Borders::ALL).title(title);
+    // The span's whole time, so that its end tick is the span itself.
+    let t = spanning_for(block.inner(area), &y_labels, 0.0, app.span() * 1e3);
     let chart = Chart::new(datasets)
-        .block(Block::default().borders(Borders::ALL).title(title))
-        .x_axis(Axis::default().bounds([0.0, t_end]).labels(vec![
-            Span::raw("0"),
-            Span::raw(format!("{} ms", span_text(app).trim_end_matches(" ms"))),
-        ]))
-        .y_axis(Axis::default().bounds(y_bounds).labels(labels(y_labels)))
+        .x_axis(x_axis(&t).title("ms"))
+        .y_axis(
+            Axis::default()
+                .bounds(y_bounds)
+                .labels(labels(y_labels.clone())),
+        )
         .legend_position(Some(ratatui::widgets::LegendPosition::TopLeft))
         .hidden_legend_constraints((Constraint::Ratio(1, 2), Constraint::Ratio(1, 1)));
-    frame.render_widget(chart, area);
+    draw_chart(frame, area, block, chart, &y_labels, &t);
+}
+
+/// An x axis over `t`'s bounds whose labels [`draw_chart`] writes.
+fn x_axis(t: &Ticks) -> Axis<'static> {
+    Axis::default().bounds(t.bounds).labels(blank_labels())
 }
 
 /// One figure of the sweep: its label, unit factor from SI, and reading.
@@ -450,9 +428,15 @@ fn sweep_panel(frame: &mut Frame, area: Rect, app: &App, sweep: &Sweep, theme: &
     let xs: Vec<f64> = sweep.values.iter().map(|&v| unit.from_si(v)).collect();
     let done = sweep.results.iter().filter(|r| r.is_some()).count();
     let current = unit.from_si(app.design.get(f.key).unwrap_or(f64::NAN));
+    // The bottom chart carries the field's axis: a row more, and the two above it no bottom
+    // border (the next chart's top closes them), so that even at 80x24 each has two rows.
     let rows = Layout::default()
         .direction(Direction::Vertical)
-        .constraints([Constraint::Ratio(1, 3); 3])
+        .constraints([
+            Constraint::Fill(1),
+            Constraint::Fill(1),
+            Constraint::Length(area.height / 3 + 1),
+        ])
         .split(area);
     for (k, (name, scale, read)) in SWEEP_FIGURES.iter().enumerate() {
         let at = |keep: &dyn Fn(&SweepPoint) -> bool| -> Vec<(f64, f64)> {
@@ -514,25 +498,30 @@ fn sweep_panel(frame: &mut Frame, area: Rect, app: &App, sweep: &Sweep, theme: &
                 .marker(Marker::Block)
                 .style(theme.selected()),
         ];
-        let x_axis = Axis::default().bounds([xs[0], xs[xs.len() - 1]]);
-        let x_axis = if k == 2 {
-            x_axis.labels(vec![
-                Span::raw(f.show(sweep.values[0])),
-                Span::raw(f.show(sweep.values[xs.len() - 1])),
-            ])
-        } else {
-            x_axis
-        };
-        let rows_k = rows[k].height.saturating_sub(3);
+        let (lo, hi) = (xs[0], xs[xs.len() - 1]);
+        if k < 2 {
+            let y_labels = fewer_labels(y_labels, rows[k].height.saturating_sub(1));
+            let y_axis = Axis::default().bounds(ys).labels(labels(y_labels));
+            let block = Block::default()
+                .borders(Borders::TOP | Borders::LEFT | Borders::RIGHT)
+                .title(title);
+            let chart = Chart::new(datasets)
+                .block(block)
+                .x_axis(Axis::default().bounds([lo, hi]))
+                .y_axis(y_axis);
+            frame.render_widget(chart, rows[k]);
+            continue;
+        }
+        // The bottom chart's axis: the field's range, its ends and round values between.
+        let y_labels = fewer_labels(y_labels, rows[k].height.saturating_sub(4));
+        let y_axis = Axis::default().bounds(ys).labels(labels(y_labels.clone()));
+        let block = Block::default().borders(Borders::ALL).title(title);
+        let t = spanning_for(block.inner(rows[k]), &y_labels, lo, hi);
+        let unit = format!("{} {}", f.label(), f.unit()).trim_end().to_string();
         let chart = Chart::new(datasets)
-            .block(Block::default().borders(Borders::ALL).title(title))
-            .x_axis(x_axis)
-            .y_axis(
-                Axis::default()
-                    .bounds(ys)
-                    .labels(labels(fewer_labels(y_labels, rows_k))),
-            );
-        frame.render_widget(chart, rows[k]);
+            .x_axis(x_axis(&t).title(unit))
+            .y_axis(y_axis);
+        draw_chart(frame, rows[k], block, chart, &y_labels, &t);
     }
 }
 
@@ -849,21 +838,39 @@ fn front_title(app: &App, with_status: bool, width: u16) -> String {
         .unwrap_or_else(|| format!(" Front by {order} "))
 }
 
-fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_status: bool) {
-    let focused = app.focus == Focus::Front;
-    let o = &app.optimizer;
+/// The scatter's layers of members: those that separate or break a bound, acceptable ones
+/// behind the first front, and acceptable first-front ones.
+fn member_layers(app: &App) -> [Vec<(f64, f64)>; 3] {
     let finite = |p: &&FrontPoint| p.velocity.is_finite() && p.power.is_finite();
     let layer = |keep: &dyn Fn(&FrontPoint) -> bool| -> Vec<(f64, f64)> {
-        o.points
-            .iter()
-            .filter(finite)
-            .filter(|p| keep(p))
-            .map(point)
-            .collect()
+        let points = app.optimizer.points.iter().filter(finite);
+        points.filter(|p| keep(p)).map(point).collect()
     };
-    let infeasible = layer(&|p| !app.acceptable(p));
-    let feasible = layer(&|p| app.acceptable(p) && !p.first_front);
-    let front = layer(&|p| app.acceptable(p) && p.first_front);
+    [
+        layer(&|p| !app.acceptable(p)),
+        layer(&|p| app.acceptable(p) && !p.first_front),
+        layer(&|p| app.acceptable(p) && p.first_front),
+    ]
+}
+
+/// The scatter's P̄ axis and v̄ axis (bounds, labels): round ticks around the acceptable
+/// members, or around all of them while none is acceptable.
+pub fn front_axes(app: &App) -> (Ticks, ([f64; 2], Vec<String>)) {
+    let [infeasible, feasible, front] = member_layers(app);
+    let shown: Vec<&(f64, f64)> = if front.is_empty() && feasible.is_empty() {
+        infeasible.iter().collect()
+    } else {
+        front.iter().chain(&feasible).collect()
+    };
+    (
+        round_ticks(extremes(shown.iter().map(|p| p.0))),
+        round_axis(extremes(shown.iter().map(|p| p.1))),
+    )
+}
+
+fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_status: bool) {
+    let focused = app.focus == Focus::Front;
+    let [infeasible, feasible, front] = member_layers(app);
     let best_point = app.best().map(point);
     let best: Vec<(f64, f64)> = best_point.into_iter().collect();
     let selected: Vec<(f64, f64)> = app.selected().map(point).into_iter().collect();
@@ -872,13 +879,8 @@ fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_sta
         _ => Vec::new(),
     };
     let preset: Vec<(f64, f64)> = app.preset_point.into_iter().collect();
-    let shown: Vec<&(f64, f64)> = if front.is_empty() && feasible.is_empty() {
-        infeasible.iter().collect()
-    } else {
-        front.iter().chain(&feasible).collect()
-    };
-    let (xs, x_labels) = round_axis(extremes(shown.iter().map(|p| p.0)));
-    let (ys, y_labels) = round_axis(extremes(shown.iter().map(|p| p.1)));
+    let (x, (ys, y_labels)) = front_axes(app);
+    let xs = x.bounds;
     // The paper's Fig. 10 selection line: constant v̄/P̄ through the best member.
     let line: Vec<(f64, f64)> = best_point
         .filter(|b| b.0 > 0.0)
@@ -938,31 +940,22 @@ fn front_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, with_sta
     if line.is_empty() {
         datasets.remove(0);
     }
+    let block = Block::default()
+        .borders(Borders::ALL)
+        .border_style(theme.focus_border(focused))
+        .title(front_title(app, with_status, area.width));
+    let y_labels = fewer_labels(y_labels, area.height.saturating_sub(4));
     let chart = Chart::new(datasets)
-        .block(
-            Block::default()
-                .borders(Borders::ALL)
-                .border_style(theme.focus_border(focused))
-                .title(front_title(app, with_status, area.width)),
-        )
-        .x_axis(
-            Axis::default()
-                .title("P fric mW")
-                .bounds(xs)
-                .labels(labels(x_labels)),
-        )
+        .x_axis(x_axis(&x).title("P fric mW"))
         .y_axis(
             Axis::default()
                 .title("v mm/s")
                 .bounds(ys)
-                .labels(labels(fewer_labels(
-                    y_labels,
-                    area.height.saturating_sub(3),
-                ))),
+                .labels(labels(y_labels.clone())),
         )
         .legend_position(Some(ratatui::widgets::LegendPosition::BottomRight))
         .hidden_legend_constraints((Constraint::Ratio(1, 2), Constraint::Ratio(3, 4)));
-    frame.render_widget(chart, area);
+    draw_chart(frame, area, block, chart, &y_labels, &x);
 }
 
 fn optimizer_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
