@@ -181,6 +181,8 @@ fn key_to_figures() {
         latencies.last().unwrap().as_secs_f64() * 1e3,
         latencies.len()
     );
+    // The design was stepped and not saved: the first q asks, the second quits.
+    input.send(Msg::Key(Key::Char('q'))).unwrap();
     input.send(Msg::Key(Key::Char('q'))).unwrap();
     handle.join().unwrap();
 }

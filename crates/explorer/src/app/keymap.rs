@@ -69,6 +69,8 @@ pub enum Action {
     SweepRight,
     /// Set the field to the sweep's point.
     SweepSet,
+    /// Close the sweep panel.
+    CloseSweep,
 }
 
 /// Where a binding acts.
@@ -138,7 +140,7 @@ pub const KEYMAP: &[Binding] = &[
         &[Key::Char('q'), Key::Interrupt],
         Mode::Any,
         Action::Quit,
-        "quit",
+        "quit (twice if unsaved)",
         Some("quit"),
     ),
     bind(
@@ -202,6 +204,13 @@ pub const KEYMAP: &[Binding] = &[
         Mode::Sweep,
         Action::SweepSet,
         "set the field to the point",
+        None,
+    ),
+    bind(
+        &[Key::Esc],
+        Mode::Sweep,
+        Action::CloseSweep,
+        "close the sweep panel",
         None,
     ),
     bind(

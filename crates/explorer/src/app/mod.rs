@@ -16,6 +16,7 @@ pub mod workers;
 use fields::FIELDS;
 use keymap::Action;
 use std::collections::VecDeque;
+use std::time::{Duration, Instant};
 use stickslip_design::robust::RobustFigures;
 use stickslip_design::study::Study;
 use stickslip_engine::metrics::Evaluation;
@@ -198,6 +199,9 @@ pub enum Msg {
     },
     /// A new optimizer report.
     Optimizer(OptimizerView),
+    /// The clock, now: a status message older than [`MESSAGE_TIME`] gives way to the key bar.
+    /// The event loop sends one after each batch of messages and at least every second.
+    Tick(Instant),
     /// A preset was written (path) or could not be (message).
     Saved(Result<String, String>),
     /// The terminal changed size: nothing changes but the next frame.
@@ -236,6 +240,8 @@ pub const SAMPLES_PER_SPAN: usize = 240;
 pub const UNDO_DEPTH: usize = 200;
 /// Members a page key moves through the front list.
 pub const PAGE: usize = 10;
+/// How long a status message stays before the key bar comes back.
+pub const MESSAGE_TIME: Duration = Duration::from_secs(4);
 /// Longest text a paste makes of a field being typed, in characters: far more than a value with
 /// its unit takes, far less than a pasted page.
 pub const PASTE_LIMIT: usize = 40;
@@ -351,6 +357,14 @@ pub struct App {
     pub editing: Option<String>,
     /// The last message and whether it is an error.
     pub message: Option<(String, bool)>,
+    /// When the first tick saw the message (it goes [`MESSAGE_TIME`] later).
+    pub message_since: Option<Instant>,
+    /// `q` was pressed on an unsaved design: the next key, if `q` too, quits.
+    pub quit_asked: bool,
+    /// The design last saved, once the save is confirmed.
+    pub saved: Option<Design>,
+    /// The design being saved.
+    pub saving: Option<Design>,
     /// Figures of the current design (None while they are computed).
     pub figures: Option<Result<Evaluation, String>>,
     /// The robust figures (`None` without an uncertainty: nothing robust shows).
@@ -407,6 +421,10 @@ impl App {
             field: 0,
             editing: None,
             message: None,
+            message_since: None,
+            quit_asked: false,
+            saved: None,
+            saving: None,
             figures: None,
             robust: None,
             sensitivity: None,
@@ -563,6 +581,31 @@ impl App {
 
     fn say(&mut self, text: impl Into<String>, error: bool) {
         self.message = Some((text.into(), error));
+        self.message_since = None;
+    }
+
+    /// Whether quitting would lose the design: it is neither the preset's nor the one saved
+    /// last.
+    pub fn unsaved(&self) -> bool {
+        self.design != self.preset.0 && Some(self.design) != self.saved
+    }
+
+    /// The clock: the first tick after a message stamps it, one [`MESSAGE_TIME`] later clears
+    /// it (and a pending "q again to quit" with it); the prompt of a value being typed stays.
+    fn tick(&mut self, now: Instant) {
+        if self.message.is_none() || self.editing.is_some() {
+            return;
+        }
+        match self.message_since {
+            None => self.message_since = Some(now),
+            Some(since) if now.saturating_duration_since(since) >= MESSAGE_TIME => {
+                self.message = None;
+                self.message_since = None;
+                self.quit_asked = false;
+                self.revision += 1;
+            }
+            Some(_) => {}
+        }
     }
 
     /// A new design: restart the simulation with a new tag, and the sweep when the design left
@@ -598,9 +641,15 @@ impl App {
         effect
     }
 
-    fn toggle_sweep(&mut self) -> Vec<Effect> {
+    fn close_sweep(&mut self) {
         if self.sweep.take().is_some() {
             self.say("sweep closed", false);
+        }
+    }
+
+    fn toggle_sweep(&mut self) -> Vec<Effect> {
+        if self.sweep.is_some() {
+            self.close_sweep();
             return Vec::new();
         }
         if self.field >= FIELDS.len() {
@@ -608,7 +657,7 @@ impl App {
             return Vec::new();
         }
         self.say(
-            ", . move along the sweep, Enter sets the field, w closes",
+            ", . move along the sweep, Enter sets the field, w or Esc closes",
             false,
         );
         vec![self.open_sweep(self.field)]
@@ -679,6 +728,11 @@ impl App {
         if ignored {
             return Vec::new();
         }
+        if let Msg::Tick(now) = msg {
+            // Changes the screen only when it clears the message.
+            self.tick(now);
+            return Vec::new();
+        }
         self.revision += 1;
         match msg {
             Msg::Key(key) => return self.key(key),
@@ -702,9 +756,15 @@ impl App {
                 self.optimizer = view;
                 self.reorder(false);
             }
-            Msg::Saved(Ok(path)) => self.say(format!("saved the design to {path}"), false),
-            Msg::Saved(Err(e)) => self.say(format!("could not save: {e}"), true),
-            Msg::Resize => {}
+            Msg::Saved(Ok(path)) => {
+                self.saved = self.saving.take().or(self.saved);
+                self.say(format!("saved the design to {path}"), false);
+            }
+            Msg::Saved(Err(e)) => {
+                self.saving = None;
+                self.say(format!("could not save: {e}"), true);
+            }
+            Msg::Resize | Msg::Tick(_) => {}
             Msg::Sensitivity { changes, .. } => self.sensitivity = Some(changes),
             Msg::SweepPoint {
                 version,
@@ -739,17 +799,18 @@ impl App {
             self.quitting = true;
             return vec![Effect::Quit];
         }
+        // A quit asked for holds for the next key only.
+        let quit_asked = std::mem::take(&mut self.quit_asked);
         if self.editing.is_some() {
             return self.typing(key);
         }
+        // The key that closes the help does nothing else: `?` then `q` must not quit.
         if self.show_help {
             self.show_help = false;
-            if matches!(key, Key::Char('?') | Key::Esc) {
-                return Vec::new();
-            }
+            return Vec::new();
         }
         match keymap::action(key, self.focus, self.sweep.is_some()) {
-            Some(action) => self.act(action),
+            Some(action) => self.act(action, quit_asked),
             None => Vec::new(),
         }
     }
@@ -832,12 +893,21 @@ impl App {
         }
     }
 
-    fn act(&mut self, action: Action) -> Vec<Effect> {
+    /// `q`: quits, unless the design would be lost and this is the first `q`: then it asks.
+    fn quit(&mut self, asked: bool) -> Vec<Effect> {
+        if self.unsaved() && !asked {
+            self.say("the design is not saved: q again to quit, s saves it", true);
+            self.quit_asked = true;
+            return Vec::new();
+        }
+        self.quitting = true;
+        vec![Effect::Quit]
+    }
+
+    /// Does what a key's action says; `quit_asked` when the key before was a `q` that asked.
+    fn act(&mut self, action: Action, quit_asked: bool) -> Vec<Effect> {
         match action {
-            Action::Quit => {
-                self.quitting = true;
-                return vec![Effect::Quit];
-            }
+            Action::Quit => return self.quit(quit_asked),
             Action::Help => self.show_help = true,
             Action::SwitchPanel => {
                 self.focus = match self.focus {
@@ -871,6 +941,7 @@ impl App {
             }
             Action::Undo => return self.undo(),
             Action::Sweep => return self.toggle_sweep(),
+            Action::CloseSweep => self.close_sweep(),
             Action::SweepLeft => self.sweep_move(-1),
             Action::SweepRight => self.sweep_move(1),
             Action::SweepSet => return self.sweep_apply(),
@@ -886,7 +957,10 @@ impl App {
                 let (design, study) = (Box::new(self.design), Box::new(self.study.clone()));
                 return vec![Effect::Optimizer(OptimizerCommand::Restart(design, study))];
             }
-            Action::Save => return vec![Effect::Save(Box::new(self.design))],
+            Action::Save => {
+                self.saving = Some(self.design);
+                return vec![Effect::Save(Box::new(self.design))];
+            }
             Action::Freeze => {
                 self.frozen = !self.frozen;
                 let text = if self.frozen {

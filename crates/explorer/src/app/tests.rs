@@ -333,3 +333,122 @@ fn the_readme_tuning_task_saves_a_design_within_its_bounds() {
     assert!(printed(e.min_normal_force) >= 0.1, "{member}");
     assert!(h.stop());
 }
+
+/// The key that closes the help does nothing else: `?` then `q` does not quit (and lose an
+/// edited design), `?` then ↓ does not move the field; `?` and Esc close it too.
+#[test]
+fn the_key_that_closes_the_help_does_nothing_else() {
+    let mut app = fed_app();
+    press(&mut app, &[Key::Right { large: false }]);
+    let design = app.design;
+    for closer in [
+        Key::Char('q'),
+        Key::Down,
+        Key::Char('?'),
+        Key::Esc,
+        Key::Char('s'),
+    ] {
+        press(&mut app, &[Key::Char('?')]);
+        assert!(app.show_help);
+        let effects = press(&mut app, &[closer]);
+        assert!(effects.is_empty(), "{closer:?}: {effects:?}");
+        assert!(!app.show_help && !app.quitting, "{closer:?}");
+        assert_eq!((app.field, app.design), (0, design), "{closer:?}");
+    }
+}
+
+/// Esc closes the sweep panel (as `w` does), from either panel.
+#[test]
+fn esc_closes_the_sweep_panel() {
+    for focus in [None, Some(Key::Tab)] {
+        let mut app = fed_app();
+        let effects = press(&mut app, &[Key::Char('w')]);
+        assert!(
+            matches!(effects.as_slice(), [Effect::Sweep { .. }]),
+            "{effects:?}"
+        );
+        press(&mut app, focus.as_slice());
+        assert!(press(&mut app, &[Key::Esc]).is_empty());
+        assert!(app.sweep.is_none(), "{focus:?}");
+        assert_eq!(app.message.clone().unwrap().0, "sweep closed");
+    }
+}
+
+/// `q` on a design that is neither the preset's nor saved asks once and quits on a second `q`;
+/// another key in between asks again; a saved or preset design quits at once; Ctrl-C always.
+#[test]
+fn q_on_an_unsaved_design_asks_once() {
+    let quits = |effects: Vec<Effect>| effects.contains(&Effect::Quit);
+    let mut app = fed_app();
+    assert!(
+        quits(press(&mut app, &[Key::Char('q')])),
+        "the preset quits at once"
+    );
+    let mut app = fed_app();
+    press(&mut app, &[Key::Right { large: false }]);
+    assert!(!quits(press(&mut app, &[Key::Char('q')])));
+    let (text, _) = app.message.clone().unwrap();
+    assert!(text.contains("q again to quit"), "{text}");
+    assert!(!app.quitting);
+    assert!(
+        !quits(press(&mut app, &[Key::Down, Key::Char('q')])),
+        "asks again"
+    );
+    assert!(quits(press(&mut app, &[Key::Char('q')])));
+    // Saved: quits at once; changed again: asks.
+    let mut app = fed_app();
+    press(&mut app, &[Key::Right { large: false }]);
+    let effects = press(&mut app, &[Key::Char('s')]);
+    assert!(matches!(effects.as_slice(), [Effect::Save(_)]));
+    app.update(Msg::Saved(Ok("stickslip-design.toml".into())));
+    assert!(quits(press(&mut app, &[Key::Char('q')])));
+    let mut app = fed_app();
+    press(&mut app, &[Key::Right { large: false }, Key::Char('s')]);
+    app.update(Msg::Saved(Err("disk full".into())));
+    assert!(
+        !quits(press(&mut app, &[Key::Char('q')])),
+        "a failed save saved nothing"
+    );
+    assert!(quits(press(&mut app, &[Key::Interrupt])));
+}
+
+/// A status message gives way to the key bar [`MESSAGE_TIME`] after the first tick that saw it,
+/// by the clock the ticks bring (no sleeping); a "q again" pending goes with it.
+#[test]
+fn the_key_bar_comes_back_after_a_message() {
+    use super::MESSAGE_TIME;
+    let mut app = fed_app();
+    press(&mut app, &[Key::Char('w'), Key::Char('w')]);
+    assert_eq!(app.message.clone().unwrap().0, "sweep closed");
+    let bar = |app: &App| screen(app, 80, 24).lines().last().unwrap().to_string();
+    assert!(bar(&app).contains("sweep closed"));
+    let t0 = std::time::Instant::now();
+    app.update(Msg::Tick(t0));
+    app.update(Msg::Tick(
+        t0 + MESSAGE_TIME - std::time::Duration::from_millis(1),
+    ));
+    assert!(bar(&app).contains("sweep closed"));
+    let revision = app.revision;
+    app.update(Msg::Tick(t0 + MESSAGE_TIME));
+    assert!(app.message.is_none());
+    assert!(app.revision > revision, "the frame is redrawn");
+    assert!(bar(&app).starts_with("q quit  ? help"), "{}", bar(&app));
+    // A new message starts its own time; a tick without one changes nothing.
+    let revision = app.revision;
+    app.update(Msg::Tick(t0 + 10 * MESSAGE_TIME));
+    assert_eq!(app.revision, revision);
+    press(&mut app, &[Key::Right { large: false }, Key::Char('q')]);
+    let t1 = t0 + 20 * MESSAGE_TIME;
+    app.update(Msg::Tick(t1));
+    app.update(Msg::Tick(t1 + MESSAGE_TIME));
+    assert!(app.message.is_none() && !app.quit_asked);
+    assert!(
+        !press(&mut app, &[Key::Char('q')]).contains(&Effect::Quit),
+        "asks again"
+    );
+    // The prompt of a value being typed stays while it is typed.
+    press(&mut app, &[Key::Esc, Key::Enter]);
+    app.update(Msg::Tick(t1));
+    app.update(Msg::Tick(t1 + 2 * MESSAGE_TIME));
+    assert!(app.message.is_some() && app.editing.is_some());
+}

@@ -267,6 +267,11 @@ where
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
         }
+        // The clock, after each batch and at least every second (the wait above), so that a
+        // status message gives way to the key bar.
+        let revision = app.revision;
+        app.update(Msg::Tick(Instant::now()));
+        dirty |= app.revision != revision;
         if app.quitting {
             break;
         }
