@@ -106,7 +106,8 @@ pub struct OptimizerView {
     pub evaluations_per_second: f64,
     /// Size of the first front.
     pub front_size: usize,
-    /// Acceptable members.
+    /// Acceptable members as the optimizer judged them, under the study it ran (the panels count
+    /// them under the study as it is now: [`App::acceptable_count`]).
     pub acceptable: usize,
     /// Hypervolume of the feasible first front.
     pub hypervolume: f64,

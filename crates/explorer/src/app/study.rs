@@ -1,8 +1,9 @@
 //! The Study group of the Design panel: the bounds of the study's constraints a user tunes most
 //! (N_min margin, a cap on the friction power P̄ and one on the input power P_in, a v̄ floor) as
-//! editable fields. Editing one changes the explorer's
-//! [`Study`] at once, re-marks the front (members that break it are drawn infeasible), and `r`
-//! restarts the optimizer with it. The figures, units and relation come from the figures table.
+//! editable fields. Editing one changes the explorer's [`Study`] at once, re-marks the front
+//! (members that break it are drawn infeasible), and the optimizer goes on under it from its
+//! population (`r` restarts it from a random one). The figures, units and relation come from
+//! the figures table.
 
 use super::FrontPoint;
 use stickslip_design::study::{Constraint, Measure, Relation, Study};

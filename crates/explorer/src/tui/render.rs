@@ -252,7 +252,7 @@ fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let header = if hidden {
         " Study below: ↑ from M"
     } else {
-        " Study (r restarts)"
+        " Study (live; r restarts)"
     };
     lines.push(Line::from(Span::styled(header, theme.accent())));
     for (j, l) in LIMITS.iter().enumerate() {
