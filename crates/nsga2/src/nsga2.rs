@@ -213,8 +213,9 @@ impl Nsga2 {
         let mut seeds = seeds.iter().filter(usable);
         let xs: Vec<Vec<f64>> = (0..settings.population)
             .map(|_| match seeds.next() {
+                // max then min, not clamp: a problem's bounds are not trusted to be ordered.
                 Some(x) => (x.iter().zip(&bounds))
-                    .map(|(&v, &(lo, hi))| v.clamp(lo, hi))
+                    .map(|(&v, &(lo, hi))| v.max(lo).min(hi))
                     .collect(),
                 None => (bounds.iter())
                     .map(|&(lo, hi)| lo + (hi - lo) * rng.random::<f64>())
