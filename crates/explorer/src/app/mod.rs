@@ -9,11 +9,14 @@ pub mod fixtures;
 pub mod keymap;
 pub mod study;
 pub mod sweep;
+#[cfg(test)]
+mod tests;
 pub mod workers;
 
 use fields::FIELDS;
 use keymap::Action;
 use std::collections::VecDeque;
+use std::time::{Duration, Instant};
 use stickslip_design::robust::RobustFigures;
 use stickslip_design::study::Study;
 use stickslip_engine::metrics::Evaluation;
@@ -76,8 +79,10 @@ pub enum Focus {
 pub struct FrontPoint {
     /// v̄ (m/s).
     pub velocity: f64,
-    /// P̄ (W).
+    /// P̄, the friction power at the contacts (W).
     pub power: f64,
+    /// P_in, the mean power the stacks deliver: what the amplifier must supply (W).
+    pub input_power: f64,
     /// No separation and constraints met.
     pub acceptable: bool,
     /// On the first front.
@@ -101,7 +106,8 @@ pub struct OptimizerView {
     pub evaluations_per_second: f64,
     /// Size of the first front.
     pub front_size: usize,
-    /// Acceptable members.
+    /// Acceptable members as the optimizer judged them, under the study it ran (the panels count
+    /// them under the study as it is now: [`App::acceptable_count`]).
     pub acceptable: usize,
     /// Hypervolume of the feasible first front.
     pub hypervolume: f64,
@@ -122,6 +128,9 @@ pub enum OptimizerCommand {
     Resume,
     /// Start again from a new random population around this design, on this study.
     Restart(Box<Design>, Box<Study>),
+    /// Go on around this design under this (changed) study from these members' variables,
+    /// evaluated anew, running or paused as before.
+    Continue(Box<Design>, Box<Study>, Vec<Vec<f64>>),
 }
 
 /// What `update` asks the outside world to do.
@@ -191,6 +200,9 @@ pub enum Msg {
     },
     /// A new optimizer report.
     Optimizer(OptimizerView),
+    /// The clock, now: a status message older than [`MESSAGE_TIME`] gives way to the key bar.
+    /// The event loop sends one after each batch of messages and at least every second.
+    Tick(Instant),
     /// A preset was written (path) or could not be (message).
     Saved(Result<String, String>),
     /// The terminal changed size: nothing changes but the next frame.
@@ -229,6 +241,8 @@ pub const SAMPLES_PER_SPAN: usize = 240;
 pub const UNDO_DEPTH: usize = 200;
 /// Members a page key moves through the front list.
 pub const PAGE: usize = 10;
+/// How long a status message stays before the key bar comes back.
+pub const MESSAGE_TIME: Duration = Duration::from_secs(4);
 /// Longest text a paste makes of a field being typed, in characters: far more than a value with
 /// its unit takes, far less than a pasted page.
 pub const PASTE_LIMIT: usize = 40;
@@ -240,8 +254,10 @@ pub enum Order {
     Ratio,
     /// Fastest first.
     Velocity,
-    /// Least power first.
+    /// Least friction power P̄ first.
     Power,
+    /// Least input power P_in first (what the amplifier delivers).
+    InputPower,
     /// Largest N_min first.
     NormalForce,
 }
@@ -252,23 +268,26 @@ impl Order {
         match self {
             Order::Ratio => Order::Velocity,
             Order::Velocity => Order::Power,
-            Order::Power => Order::NormalForce,
+            Order::Power => Order::InputPower,
+            Order::InputPower => Order::NormalForce,
             Order::NormalForce => Order::Ratio,
         }
     }
 
-    /// As the front's title shows it.
+    /// As the front's title shows it: the two powers by name, so that neither is taken for
+    /// the other.
     pub fn name(self) -> &'static str {
         match self {
             Order::Ratio => "v/P",
             Order::Velocity => "v",
-            Order::Power => "P",
+            Order::Power => "P friction",
+            Order::InputPower => "P input",
             Order::NormalForce => "Nmin",
         }
     }
 
     /// The order a study's `select` asks for, if the list can order by it (v̄/P̄ and v̄ up, P̄
-    /// down, N_min up).
+    /// and P_in down, N_min up).
     pub fn of_select(select: &stickslip_design::study::Objective) -> Option<Order> {
         use stickslip_design::study::Sense::{Max, Min};
         if select.measure.is_robust() {
@@ -279,6 +298,7 @@ impl Order {
             (Max, Fig::Ratio) => Some(Order::Ratio),
             (Max, Fig::MeanVelocity) => Some(Order::Velocity),
             (Min, Fig::MeanPower) => Some(Order::Power),
+            (Min, Fig::InputPower) => Some(Order::InputPower),
             (Max, Fig::MinNormalForce) => Some(Order::NormalForce),
             _ => None,
         }
@@ -290,6 +310,7 @@ impl Order {
             Order::Ratio => p.velocity / p.power,
             Order::Velocity => p.velocity,
             Order::Power => -p.power,
+            Order::InputPower => -p.input_power,
             Order::NormalForce => p.min_normal_force,
         }
     }
@@ -337,6 +358,14 @@ pub struct App {
     pub editing: Option<String>,
     /// The last message and whether it is an error.
     pub message: Option<(String, bool)>,
+    /// When the first tick saw the message (it goes [`MESSAGE_TIME`] later).
+    pub message_since: Option<Instant>,
+    /// `q` was pressed on an unsaved design: the next key, if `q` too, quits.
+    pub quit_asked: bool,
+    /// The design last saved, once the save is confirmed.
+    pub saved: Option<Design>,
+    /// The design being saved.
+    pub saving: Option<Design>,
     /// Figures of the current design (None while they are computed).
     pub figures: Option<Result<Evaluation, String>>,
     /// The robust figures (`None` without an uncertainty: nothing robust shows).
@@ -393,6 +422,10 @@ impl App {
             field: 0,
             editing: None,
             message: None,
+            message_since: None,
+            quit_asked: false,
+            saved: None,
+            saving: None,
             figures: None,
             robust: None,
             sensitivity: None,
@@ -431,7 +464,8 @@ impl App {
                 Some(order) => self.order = order,
                 None => self.say(
                     format!(
-                        "the study selects {}: the front list orders by v/P, v, P or Nmin (o)",
+                        "the study selects {}: the front list orders by v/P, v, P friction, P \
+                         input or Nmin (o)",
                         select.text()
                     ),
                     false,
@@ -456,6 +490,23 @@ impl App {
     /// it, and within the Study group's bounds (tightened since, perhaps).
     pub fn acceptable(&self, p: &FrontPoint) -> bool {
         p.acceptable && meets(&self.study, p)
+    }
+
+    /// How many members of the population are acceptable under the study as it is now: the
+    /// count beside the list, which holds only such members.
+    pub fn acceptable_count(&self) -> usize {
+        let points = self.optimizer.points.iter();
+        points.filter(|p| self.acceptable(p)).count()
+    }
+
+    /// Why the list is empty: no acceptable member at all, or none on the first front yet
+    /// (a bound just changed re-marks the members before the optimizer has ranked them anew).
+    pub fn no_member_text(&self) -> &'static str {
+        if self.acceptable_count() == 0 {
+            "no acceptable member yet"
+        } else {
+            "no acceptable member on the front yet"
+        }
     }
 
     /// The same explorer without an optimizer (`--no-optimizer`): its panels say so.
@@ -531,6 +582,31 @@ impl App {
 
     fn say(&mut self, text: impl Into<String>, error: bool) {
         self.message = Some((text.into(), error));
+        self.message_since = None;
+    }
+
+    /// Whether quitting would lose the design: it is neither the preset's nor the one saved
+    /// last.
+    pub fn unsaved(&self) -> bool {
+        self.design != self.preset.0 && Some(self.design) != self.saved
+    }
+
+    /// The clock: the first tick after a message stamps it, one [`MESSAGE_TIME`] later clears
+    /// it (and a pending "q again to quit" with it); the prompt of a value being typed stays.
+    fn tick(&mut self, now: Instant) {
+        if self.message.is_none() || self.editing.is_some() {
+            return;
+        }
+        match self.message_since {
+            None => self.message_since = Some(now),
+            Some(since) if now.saturating_duration_since(since) >= MESSAGE_TIME => {
+                self.message = None;
+                self.message_since = None;
+                self.quit_asked = false;
+                self.revision += 1;
+            }
+            Some(_) => {}
+        }
     }
 
     /// A new design: restart the simulation with a new tag, and the sweep when the design left
@@ -566,9 +642,15 @@ impl App {
         effect
     }
 
-    fn toggle_sweep(&mut self) -> Vec<Effect> {
+    fn close_sweep(&mut self) {
         if self.sweep.take().is_some() {
             self.say("sweep closed", false);
+        }
+    }
+
+    fn toggle_sweep(&mut self) -> Vec<Effect> {
+        if self.sweep.is_some() {
+            self.close_sweep();
             return Vec::new();
         }
         if self.field >= FIELDS.len() {
@@ -576,7 +658,7 @@ impl App {
             return Vec::new();
         }
         self.say(
-            ", . move along the sweep, Enter sets the field, w closes",
+            ", . move along the sweep, Enter sets the field, w or Esc closes",
             false,
         );
         vec![self.open_sweep(self.field)]
@@ -647,6 +729,11 @@ impl App {
         if ignored {
             return Vec::new();
         }
+        if let Msg::Tick(now) = msg {
+            // Changes the screen only when it clears the message.
+            self.tick(now);
+            return Vec::new();
+        }
         self.revision += 1;
         match msg {
             Msg::Key(key) => return self.key(key),
@@ -670,9 +757,15 @@ impl App {
                 self.optimizer = view;
                 self.reorder(false);
             }
-            Msg::Saved(Ok(path)) => self.say(format!("saved the design to {path}"), false),
-            Msg::Saved(Err(e)) => self.say(format!("could not save: {e}"), true),
-            Msg::Resize => {}
+            Msg::Saved(Ok(path)) => {
+                self.saved = self.saving.take().or(self.saved);
+                self.say(format!("saved the design to {path}"), false);
+            }
+            Msg::Saved(Err(e)) => {
+                self.saving = None;
+                self.say(format!("could not save: {e}"), true);
+            }
+            Msg::Resize | Msg::Tick(_) => {}
             Msg::Sensitivity { changes, .. } => self.sensitivity = Some(changes),
             Msg::SweepPoint {
                 version,
@@ -707,17 +800,18 @@ impl App {
             self.quitting = true;
             return vec![Effect::Quit];
         }
+        // A quit asked for holds for the next key only.
+        let quit_asked = std::mem::take(&mut self.quit_asked);
         if self.editing.is_some() {
             return self.typing(key);
         }
+        // The key that closes the help does nothing else: `?` then `q` must not quit.
         if self.show_help {
             self.show_help = false;
-            if matches!(key, Key::Char('?') | Key::Esc) {
-                return Vec::new();
-            }
+            return Vec::new();
         }
         match keymap::action(key, self.focus, self.sweep.is_some()) {
-            Some(action) => self.act(action),
+            Some(action) => self.act(action, quit_asked),
             None => Vec::new(),
         }
     }
@@ -800,12 +894,21 @@ impl App {
         }
     }
 
-    fn act(&mut self, action: Action) -> Vec<Effect> {
+    /// `q`: quits, unless the design would be lost and this is the first `q`: then it asks.
+    fn quit(&mut self, asked: bool) -> Vec<Effect> {
+        if self.unsaved() && !asked {
+            self.say("the design is not saved: q again to quit, s saves it", true);
+            self.quit_asked = true;
+            return Vec::new();
+        }
+        self.quitting = true;
+        vec![Effect::Quit]
+    }
+
+    /// Does what a key's action says; `quit_asked` when the key before was a `q` that asked.
+    fn act(&mut self, action: Action, quit_asked: bool) -> Vec<Effect> {
         match action {
-            Action::Quit => {
-                self.quitting = true;
-                return vec![Effect::Quit];
-            }
+            Action::Quit => return self.quit(quit_asked),
             Action::Help => self.show_help = true,
             Action::SwitchPanel => {
                 self.focus = match self.focus {
@@ -829,7 +932,7 @@ impl App {
                 self.cursor = self.best_position();
                 self.focus = Focus::Front;
                 if self.ordered.is_empty() {
-                    self.say("no acceptable front member yet", true);
+                    self.say(self.no_member_text(), true);
                 }
             }
             Action::Order => {
@@ -839,6 +942,7 @@ impl App {
             }
             Action::Undo => return self.undo(),
             Action::Sweep => return self.toggle_sweep(),
+            Action::CloseSweep => self.close_sweep(),
             Action::SweepLeft => self.sweep_move(-1),
             Action::SweepRight => self.sweep_move(1),
             Action::SweepSet => return self.sweep_apply(),
@@ -854,7 +958,10 @@ impl App {
                 let (design, study) = (Box::new(self.design), Box::new(self.study.clone()));
                 return vec![Effect::Optimizer(OptimizerCommand::Restart(design, study))];
             }
-            Action::Save => return vec![Effect::Save(Box::new(self.design))],
+            Action::Save => {
+                self.saving = Some(self.design);
+                return vec![Effect::Save(Box::new(self.design))];
+            }
             Action::Freeze => {
                 self.frozen = !self.frozen;
                 let text = if self.frozen {
@@ -961,33 +1068,47 @@ impl App {
         LIMITS.get(self.field.checked_sub(FIELDS.len())?)
     }
 
-    /// A new bound of the Study group: the front is re-marked at once; `r` restarts with it.
-    fn set_limit(&mut self, l: &study::Limit, bound: Option<f64>) {
+    /// A new bound of the Study group: the front is re-marked at once, and the optimizer goes
+    /// on under the new study from its current population (`r` starts afresh instead).
+    fn set_limit(&mut self, l: &study::Limit, bound: Option<f64>) -> Vec<Effect> {
         let mut candidate = self.study.clone();
         l.set(&mut candidate, bound);
         if let Err(e) = candidate.check() {
             self.say(format!("refused: {e}"), true);
-            return;
+            return Vec::new();
         }
         self.study = candidate;
         self.reorder(true);
-        self.say(
-            format!(
-                "{} {}: front re-marked, r restarts the optimizer with it",
-                l.label(),
-                l.show(bound)
-            ),
-            false,
-        );
+        let what = format!("{} {}: front re-marked", l.label(), l.show(bound));
+        if !self.optimizer_enabled {
+            self.say(what, false);
+            return Vec::new();
+        }
+        self.say(format!("{what}; the optimizer goes on under it"), false);
+        vec![Effect::Optimizer(self.continue_command())]
+    }
+
+    /// The command that carries the optimizer on under the study as it is: from the members
+    /// of its last report, or from a random population when none came yet.
+    fn continue_command(&self) -> OptimizerCommand {
+        let (design, study) = (Box::new(self.design), Box::new(self.study.clone()));
+        let seeds: Vec<Vec<f64>> = self.optimizer.points.iter().map(|p| p.x.clone()).collect();
+        if seeds.is_empty() {
+            OptimizerCommand::Restart(design, study)
+        } else {
+            OptimizerCommand::Continue(design, study, seeds)
+        }
     }
 
     fn step_field(&mut self, direction: f64, large: bool) -> Vec<Effect> {
         if let Some(l) = self.limit() {
-            match l.step(l.bound(&self.study), direction, large) {
+            return match l.step(l.bound(&self.study), direction, large) {
                 Some(b) => self.set_limit(l, Some(b)),
-                None => self.say(format!("{} is off: Enter to type a bound", l.label()), true),
-            }
-            return Vec::new();
+                None => {
+                    self.say(format!("{} is off: Enter to type a bound", l.label()), true);
+                    Vec::new()
+                }
+            };
         }
         let f = &FIELDS[self.field];
         let current = self.design.get(f.key).unwrap_or(0.0);
@@ -1007,11 +1128,13 @@ impl App {
 
     fn apply_typed(&mut self, text: &str) -> Vec<Effect> {
         if let Some(l) = self.limit() {
-            match l.parse(text) {
+            return match l.parse(text) {
                 Ok(bound) => self.set_limit(l, bound),
-                Err(e) => self.say(format!("refused: {e}; {} unchanged", l.label()), true),
-            }
-            return Vec::new();
+                Err(e) => {
+                    self.say(format!("refused: {e}; {} unchanged", l.label()), true);
+                    Vec::new()
+                }
+            };
         }
         let f = &FIELDS[self.field];
         let checked = f.parse_text(text).and_then(|value| {

@@ -2,7 +2,10 @@
 //! Ctrl-C, SIGINT, SIGTERM and SIGHUP), an input thread, and the event loop that redraws only when something changed, at
 //! most [`FRAME_INTERVAL`] apart. Only this module knows the terminal.
 
+pub mod axis;
 pub mod render;
+#[cfg(test)]
+mod tests;
 
 use crate::app::workers::{OptimizerOptions, Workers};
 use crate::app::{App, Key, Msg};
@@ -264,6 +267,11 @@ where
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
         }
+        // The clock, after each batch and at least every second (the wait above), so that a
+        // status message gives way to the key bar.
+        let revision = app.revision;
+        app.update(Msg::Tick(Instant::now()));
+        dirty |= app.revision != revision;
         if app.quitting {
             break;
         }
