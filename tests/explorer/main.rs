@@ -17,6 +17,8 @@ mod support {
 }
 use support::stickslip;
 
+mod tuning;
+
 const THEME: Theme = Theme {
     marker: Marker::Braille,
     color: true,

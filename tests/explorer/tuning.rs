@@ -2,7 +2,6 @@
 //! N_min ≥ 0.1 N in the Study group, the acceptable member of least input power applied and
 //! saved, `q` (the design is saved, so it quits at once), then `stickslip simulate --preset` on
 //! the saved file. Skips, with a note, without tmux.
-
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
