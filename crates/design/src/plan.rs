@@ -237,7 +237,11 @@ into_string!(PlanError);
 
 /// A wanted velocity (m/s) the planner can aim at: finite and not zero.
 pub fn check_velocity(v: f64) -> Result<f64, PlanError> {
-    if !v.is_finite() || v == 0.0 {
+    // Finite in the unit it is shown in too (mm/s), so no message prints an infinity.
+    let shown = stickslip_engine::model::units::Quantity::Velocity
+        .display()
+        .from_si(v);
+    if !shown.is_finite() || v == 0.0 {
         return Err(PlanError::NoVelocity {
             value: stickslip_engine::model::text::short_number(v),
         });
@@ -278,5 +282,9 @@ mod tests {
             .to_string()
             .contains("not zero"));
         assert!(check_velocity(f64::NAN).is_err());
+        assert!(
+            check_velocity(1e308).is_err(),
+            "1e308 m/s is infinite in mm/s"
+        );
     }
 }
