@@ -1,8 +1,9 @@
 #!/bin/sh
-# Regenerates the figures of docs/results.md and the robust run's cost in docs/robust.md from
-# the built binary (cargo build --release first): the paper-sized optimisation runs (400 x 200,
-# seed 1) of the default study, the paper's three objectives, the N_min margin, the README's own
-# study and the robust study, and the two optimal designs checked on 400 fresh robots.
+# Regenerates the figures of docs/results.md and the robust run's cost and sampling study in
+# docs/robust.md from the built binary and sampling example (see below): the paper-sized
+# optimisation runs (400 x 200, seed 1) of the default study, the paper's three objectives, the
+# N_min margin, the README's own study and the robust study, the two optimal designs checked on
+# 400 fresh robots, and the sampling schemes' errors against 40,000 robots.
 #
 # The runs' own files go to docs/results/ (each run's summary.json as the program wrote it, the
 # checks' and Table 4's `simulate --json` objects, and machine.json: date, cores and load, since
@@ -23,7 +24,11 @@ if [ "${1:-}" = "--render" ]; then
     exit 0
 fi
 bin=$(pwd)/target/release/stickslip
-[ -x "$bin" ] || { echo "results.sh: build first: cargo build --release" >&2; exit 1; }
+sampling=$(pwd)/target/release/examples/sampling
+[ -x "$bin" ] && [ -x "$sampling" ] || {
+    echo "results.sh: build first: cargo build --release && cargo build --release -p stickslip-design --example sampling" >&2
+    exit 1
+}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 # `stickslip` on the PATH, so that the recorded command lines read as a user types them.
@@ -59,6 +64,9 @@ for design in default robust; do
     stickslip simulate --json --preset "$design/selected.toml" \
         --uncertainty fresh.toml >"new/check-$design-400.json"
 done
+# The sampling schemes' errors on Table 4 and the nominal optimum (docs/robust.md).
+echo "results.sh: sampling study" >&2
+"$sampling" presets/uncertainty.toml default/selected.toml >new/sampling.json
 # Table 4 itself, which the pages compare the optima with.
 stickslip simulate --json >new/table4.json
 printf '{"date": "%s", "cores": %s, "load_before": %s, "load_after": %s}\n' \

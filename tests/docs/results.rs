@@ -36,16 +36,18 @@ impl Runs {
         Ok(Runs(runs))
     }
 
-    /// The value at a dotted `path` of the record `file`.
+    /// The value at a dotted `path` of the record `file` (a number steps into a list).
     fn value(&self, file: &str, path: &str) -> Result<&Value, String> {
         let mut v = self
             .0
             .get(file)
             .ok_or_else(|| format!("docs/results/{file}.json is missing"))?;
         for key in path.split('.') {
-            v = v
-                .get(key)
-                .ok_or_else(|| format!("docs/results/{file}.json has no `{path}`"))?;
+            let item = match key.parse::<usize>() {
+                Ok(i) => v.get(i),
+                Err(_) => v.get(key),
+            };
+            v = item.ok_or_else(|| format!("docs/results/{file}.json has no `{path}`"))?;
         }
         Ok(v)
     }
@@ -179,7 +181,7 @@ type Renderer = fn(&Runs) -> Result<String, String>;
 
 /// Every block's text, by name.
 fn render(r: &Runs) -> Result<BTreeMap<&'static str, String>, String> {
-    let renderers: [(&'static str, Renderer); 8] = [
+    let renderers: [(&'static str, Renderer); 10] = [
         ("machine", machine),
         ("paper-table", paper_table),
         ("paper-notes", paper_notes),
@@ -188,6 +190,8 @@ fn render(r: &Runs) -> Result<BTreeMap<&'static str, String>, String> {
         ("robust-table", robust_table),
         ("robust-notes", robust_notes),
         ("robust-cost", robust_cost),
+        ("sampling-table", sampling_table),
+        ("sampling-notes", sampling_notes),
     ];
     renderers
         .iter()
@@ -471,6 +475,120 @@ fn robust_cost(r: &Runs) -> Result<String, String> {
         r.value("machine", "date")?.as_str().unwrap_or("?"),
         sig(seconds * cores / simulations * 1e3, 2),
     ),
+    ))
+}
+
+/// The sampling study's errors of design `d` (0: Table 4, 1: the nominal optimum), by scheme and
+/// count: `[mean, p05, p95, separation]`.
+fn sampling_errors(r: &Runs, d: usize) -> Result<Vec<(String, u64, [f64; 4])>, String> {
+    let rows = r.value("sampling", &format!("designs.{d}.errors"))?;
+    let rows = rows.as_array().ok_or("errors is not a list")?;
+    let stat = |row: &Value, key: &str| {
+        row.get(key)
+            .and_then(Value::as_f64)
+            .ok_or_else(|| format!("docs/results/sampling.json: a row has no `{key}`"))
+    };
+    rows.iter()
+        .map(|row| {
+            let scheme = row.get("sampling").and_then(Value::as_str).unwrap_or("?");
+            let n = row.get("samples").and_then(Value::as_u64).unwrap_or(0);
+            let keys = [
+                "mean_velocity.mean",
+                "mean_velocity.p05",
+                "mean_velocity.p95",
+                "separation_probability",
+            ];
+            let values = [0, 1, 2, 3].map(|i| stat(row, keys[i]));
+            let [a, b, c, e] = values;
+            Ok((scheme.to_string(), n, [a?, b?, c?, e?]))
+        })
+        .collect()
+}
+
+fn sampling_table(r: &Runs) -> Result<String, String> {
+    let (table4, optimum) = (sampling_errors(r, 0)?, sampling_errors(r, 1)?);
+    let mut lines = vec![
+        "| sampling | samples | Table 4: v̄ mean | p05 | p95 | nominal optimum: v̄ mean | p05 | p95 | separation probability |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|".into(),
+    ];
+    for ((scheme, n, a), (_, _, b)) in table4.iter().zip(&optimum) {
+        let p = |x: f64| percent(x, 2);
+        lines.push(format!(
+            "| {scheme} | {n} | {} | {} | {} | {} | {} | {} | {} |",
+            p(a[0]),
+            p(a[1]),
+            p(a[2]),
+            p(b[0]),
+            p(b[1]),
+            p(b[2]),
+            sig(b[3], 2)
+        ));
+    }
+    Ok(lines.join("\n"))
+}
+
+fn sampling_notes(r: &Runs) -> Result<String, String> {
+    let n = |key: &str| r.num("sampling", key);
+    let (table4, optimum) = (sampling_errors(r, 0)?, sampling_errors(r, 1)?);
+    let at = |rows: &[(String, u64, [f64; 4])], scheme: &str, count: u64| {
+        rows.iter()
+            .find(|(s, c, _)| s == scheme && *c == count)
+            .map(|(_, _, e)| *e)
+            .ok_or_else(|| format!("no {scheme} x {count} row"))
+    };
+    let mut sobol_wins = true;
+    for rows in [&table4, &optimum] {
+        let (sobol, latin, random) = (
+            at(rows, "sobol", 32)?,
+            at(rows, "latin", 32)?,
+            at(rows, "random", 32)?,
+        );
+        sobol_wins &= (1..4).all(|i| sobol[i] <= latin[i] && latin[i] <= random[i]);
+    }
+    claim(
+        sobol_wins,
+        "at 32 samples Sobol' points estimate p05, p95 and the separation probability best, and \
+         plain Monte Carlo worst, on both designs",
+    )?;
+    claim(
+        r.num("sampling", "designs.0.reference.separation_probability")? == 0.0,
+        "Table 4 never separates",
+    )?;
+    let half = at(&optimum, "sobol", 16)?[1] > at(&optimum, "latin", 32)?[1];
+    claim(
+        half,
+        "16 Sobol' points do not estimate the optimum's p05 as well as 32 Latin-hypercube ones",
+    )?;
+    let warm = |d: usize, key: &str| r.num("sampling", &format!("designs.{d}.warm_start.{key}"));
+    let (cold, warm_periods, corrected) = (
+        warm(1, "cold_settle_periods")?,
+        warm(1, "warm_settle_periods")?,
+        warm(1, "corrected_settle_periods")?,
+    );
+    claim(
+        warm_periods > cold && corrected > 0.9 * cold,
+        "neither warm start saves settling periods worth having",
+    )?;
+    Ok(wrap(
+        "",
+        &format!(
+            "Root-mean-square errors over {} seeds against {} robots of the same uncertainty, \
+             v̄'s statistics as a share of its mean. At 32 samples, Sobol' points estimate p05, \
+             p95 and the separation probability best and plain Monte Carlo worst, on both \
+             designs; Table 4 never separates. Halving the samples costs more accuracy than any \
+             scheme wins back: 16 Sobol' points estimate the optimum's p05 to {}, 32 \
+             Latin-hypercube ones to {}. Warm samples do not pay either: on the nominal \
+             optimum a sample settles in {} periods from its own steady guess, {} from the \
+             nominal design's steady state, and {} from its guess corrected by the nominal \
+             guess's error.",
+            n("replications")?,
+            thousands(n("reference_samples")?),
+            percent(at(&optimum, "sobol", 16)?[1], 2),
+            percent(at(&optimum, "latin", 32)?[1], 2),
+            sig(cold, 3),
+            sig(warm_periods, 3),
+            sig(corrected, 3),
+        ),
     ))
 }
 

@@ -2,7 +2,7 @@
 //! robot (friction, damping, piezo constant, masses), from a preset's `[uncertainty]` section.
 //!
 //! Every design of a run is evaluated on the same unit-cube samples (common random numbers,
-//! [`sample::latin_hypercube`]), mapped through each key's distribution; a `relative` key is
+//! a Latin hypercube unless the section asks for another [`Sampling`]), mapped through each key's distribution; a `relative` key is
 //! centred on the design's own value, so it follows the design in a study. The samples are
 //! evaluated in parallel and collected in order, so the statistics are bit-identical for any
 //! thread count. A sample whose evaluation fails is counted and reported, never averaged.
@@ -20,6 +20,7 @@ use stickslip_engine::metrics::EvalError;
 use stickslip_engine::model::preset::PresetError;
 use stickslip_engine::model::{Design, KeyError, ParamSpec};
 
+pub use sample::Sampling;
 pub use section::{from_file, from_preset, to_toml};
 
 /// Default number of samples per design.
@@ -107,19 +108,27 @@ pub struct Uncertainty {
     pub samples: usize,
     /// Seed of the samples.
     pub seed: u64,
+    /// How the unit cube is sampled.
+    pub sampling: Sampling,
     /// The file (or preset) it was read from, for errors; empty when made in code.
     pub source_name: String,
     unit: Vec<Vec<f64>>,
 }
 
 impl Uncertainty {
-    /// The uncertainty of `keys`, with its samples drawn once for every design.
+    /// The uncertainty of `keys`, with its Latin-hypercube samples drawn once for every design.
     pub fn new(keys: Vec<Uncertain>, samples: usize, seed: u64) -> Self {
-        let unit = sample::latin_hypercube(samples, keys.len(), seed);
+        Self::sampled(keys, samples, seed, Sampling::default())
+    }
+
+    /// The uncertainty of `keys`, its samples drawn once, by `sampling`, for every design.
+    pub fn sampled(keys: Vec<Uncertain>, samples: usize, seed: u64, sampling: Sampling) -> Self {
+        let unit = sampling.points(samples, keys.len(), seed);
         Uncertainty {
             keys,
             samples,
             seed,
+            sampling,
             source_name: String::new(),
             unit,
         }
@@ -364,7 +373,12 @@ pub fn describe(u: &Uncertainty) -> Value {
             Distribution::Relative { share } => json!({"key": k.spec.key, "relative": share}),
         })
         .collect();
-    json!({"keys": keys, "samples": u.samples, "seed": u.seed})
+    let mut v = json!({"keys": keys, "samples": u.samples, "seed": u.seed});
+    // Written only when it is not the default, so records of Latin-hypercube runs read as before.
+    if u.sampling != Sampling::default() {
+        v["sampling"] = u.sampling.name().into();
+    }
+    v
 }
 
 /// Text lines for `simulate`: each figure's mean ± sd and p05–p95 in its display unit.

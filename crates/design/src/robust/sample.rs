@@ -1,18 +1,94 @@
-//! Space-filling samples of the unit cube and the normal distribution's CDF and inverse.
+//! Samples of the unit cube, and the normal distribution's CDF and inverse.
 //!
-//! The samples are a Latin hypercube: each of the `n` samples falls in a different one of `n`
-//! equal-probability strata of every uncertain key, strata paired at random across keys and
-//! jittered within, all from a ChaCha8 stream seeded by `seed`. Chosen over scrambled Sobol
-//! because it stratifies every marginal exactly for any `n` (Sobol balances only at powers of
-//! two), needs no table of direction numbers for many keys, and the robust figures are mostly
-//! driven by one or two keys, whose quantiles (p05, p95) a stratified marginal pins down best.
+//! Three schemes ([`Sampling`]), each the same for the same `(n, dims, seed)` on every machine:
+//! - **Latin hypercube** (the default): each of the `n` samples falls in a different one of `n`
+//!   equal-probability strata of every uncertain key, strata paired at random across keys and
+//!   jittered within, all from a ChaCha8 stream seeded by `seed`. It stratifies every marginal
+//!   exactly for any `n`, and the robust figures are mostly driven by one or two keys, whose
+//!   quantiles (p05, p95) a stratified marginal pins down best.
+//! - **Sobol'**: Owen-scrambled Sobol' points (Burley's hash-based scrambling, the
+//!   `sobol_burley` crate), balanced in every low-dimensional projection, but only at powers of
+//!   two.
+//! - **Random**: plain Monte Carlo, independent uniform draws; for comparison.
+//!
+//! docs/robust.md compares their errors against a 40,000-robot brute force.
 
 use rand::RngCore;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+/// How the unit cube is sampled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Sampling {
+    /// Latin hypercube (stratified marginals).
+    #[default]
+    Latin,
+    /// Owen-scrambled Sobol' points.
+    Sobol,
+    /// Independent uniform draws (plain Monte Carlo).
+    Random,
+}
+
+impl Sampling {
+    /// Every scheme, in the order documented.
+    pub const ALL: [Sampling; 3] = [Sampling::Latin, Sampling::Sobol, Sampling::Random];
+
+    /// The name a preset writes (`sampling = "latin"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Sampling::Latin => "latin",
+            Sampling::Sobol => "sobol",
+            Sampling::Random => "random",
+        }
+    }
+
+    /// The scheme of a name, if it is one.
+    pub fn from_name(name: &str) -> Option<Sampling> {
+        Sampling::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// `n` points of the `dims`-dimensional unit cube, as `n` rows of `dims` values in (0, 1).
+    pub fn points(self, n: usize, dims: usize, seed: u64) -> Vec<Vec<f64>> {
+        match self {
+            Sampling::Latin => latin_hypercube(n, dims, seed),
+            Sampling::Sobol => scrambled_sobol(n, dims, seed),
+            Sampling::Random => uniform(n, dims, seed),
+        }
+    }
+}
+
+/// A uniform draw in [2^-54, 1 - 2^-54]: never exactly 0 or 1, where a normal's quantile is
+/// infinite.
+fn open_unit(rng: &mut ChaCha8Rng) -> f64 {
+    ((rng.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+}
+
+/// `n` independent uniform points, row by row from a ChaCha8 stream.
+fn uniform(n: usize, dims: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| (0..dims).map(|_| open_unit(&mut rng)).collect())
+        .collect()
+}
+
+/// The first `n` Owen-scrambled Sobol' points; the crate gives multiples of 2^-24 in [0, 1),
+/// taken at the centre of their cell so that none is exactly 0. The seed is folded to the
+/// crate's 32 bits. `dims` is at most the number of design keys, far below the crate's 256
+/// dimensions, and `n` at most 4096, below its 2^16 points.
+fn scrambled_sobol(n: usize, dims: usize, seed: u64) -> Vec<Vec<f64>> {
+    let seed = (seed ^ (seed >> 32)) as u32;
+    let dims = dims.min(sobol_burley::NUM_DIMENSIONS as usize);
+    (0..n.min(1 << 16) as u32)
+        .map(|i| {
+            (0..dims as u32)
+                .map(|d| f64::from(sobol_burley::sample(i, d, seed)) + 0.5 / f64::from(1u32 << 24))
+                .collect()
+        })
+        .collect()
+}
+
 /// `n` points of the `dims`-dimensional unit cube, as `n` rows of `dims` values in (0, 1):
-/// a Latin hypercube, the same for the same `(n, dims, seed)` on every machine.
+/// a Latin hypercube.
 pub fn latin_hypercube(n: usize, dims: usize, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut rows = vec![Vec::with_capacity(dims); n];
@@ -25,8 +101,7 @@ pub fn latin_hypercube(n: usize, dims: usize, seed: u64) -> Vec<Vec<f64>> {
             strata.swap(i, j);
         }
         for (row, stratum) in rows.iter_mut().zip(strata) {
-            // Centre-offset jitter in [2^-54, 1 - 2^-54]: never exactly 0 or 1.
-            let jitter = ((rng.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+            let jitter = open_unit(&mut rng);
             row.push((stratum as f64 + jitter) / n as f64);
         }
     }
@@ -130,6 +205,44 @@ mod tests {
         assert!(rows
             .iter()
             .any(|r| (r[0] * 64.0) as usize != (r[1] * 64.0) as usize));
+    }
+
+    #[test]
+    fn every_scheme_gives_open_unit_points_fixed_by_the_seed() {
+        for scheme in Sampling::ALL {
+            let rows = scheme.points(64, 3, 7);
+            assert_eq!(rows.len(), 64);
+            assert!(rows
+                .iter()
+                .all(|r| r.len() == 3 && r.iter().all(|u| *u > 0.0 && *u < 1.0)));
+            assert_eq!(rows, scheme.points(64, 3, 7), "{scheme:?}");
+            assert_ne!(rows, scheme.points(64, 3, 8), "{scheme:?}");
+            assert_eq!(Sampling::from_name(scheme.name()), Some(scheme));
+        }
+    }
+
+    #[test]
+    fn sobol_points_balance_every_key_at_powers_of_two_and_random_ones_do_not() {
+        let strata = |rows: &[Vec<f64>], d: usize| {
+            let mut s: Vec<usize> = rows.iter().map(|r| (r[d] * 64.0) as usize).collect();
+            s.sort_unstable();
+            s
+        };
+        let sobol = Sampling::Sobol.points(64, 5, 11);
+        for d in 0..5 {
+            assert_eq!(strata(&sobol, d), (0..64).collect::<Vec<_>>(), "key {d}");
+        }
+        let random = Sampling::Random.points(64, 5, 11);
+        assert!((0..5).any(|d| strata(&random, d) != (0..64).collect::<Vec<_>>()));
+    }
+
+    #[test]
+    fn every_design_key_fits_in_the_sobol_dimensions() {
+        let design_keys = stickslip_engine::model::PARAMS
+            .iter()
+            .filter(|p| p.section.is_design())
+            .count();
+        assert!(design_keys < sobol_burley::NUM_DIMENSIONS as usize);
     }
 
     #[test]

@@ -7,11 +7,14 @@
 //! vertical_mass = { relative = 0.05 }          # normal, sd 5 % of the design's own value
 //! samples = 32
 //! seed = 1
+//! sampling = "latin"                           # or "sobol", or "random" (plain Monte Carlo)
 //! ```
 //!
 //! Errors name the file, the line, the key and what is allowed.
 
-use super::{Distribution, Uncertain, Uncertainty, DEFAULT_SAMPLES, DEFAULT_SEED, SAMPLES_RANGE};
+use super::{
+    Distribution, Sampling, Uncertain, Uncertainty, DEFAULT_SAMPLES, DEFAULT_SEED, SAMPLES_RANGE,
+};
 use std::path::Path;
 use stickslip_engine::model::preset::{line_of, number_of, read_text, PresetError};
 use stickslip_engine::model::text::{cut, short_number};
@@ -40,11 +43,13 @@ pub fn from_preset(text: &str, source_name: &str) -> Result<Option<Uncertainty>,
         .as_table()
         .ok_or_else(|| error(Some(section.span()), format!("`{SECTION}` must be a table")))?;
     let (mut keys, mut samples, mut seed) = (Vec::new(), DEFAULT_SAMPLES, DEFAULT_SEED);
+    let mut sampling = Sampling::default();
     for (key, value) in table {
         let at = |m: String| error(Some(value.span()), format!("[{SECTION}] {m}"));
         match key.get_ref().as_ref() {
             "samples" => samples = whole(value.get_ref(), "samples", SAMPLES_RANGE).map_err(at)?,
             "seed" => seed = seed_of(value.get_ref()).map_err(at)?,
+            "sampling" => sampling = sampling_of(value.get_ref()).map_err(at)?,
             name => {
                 let spec = uncertain_spec(name).map_err(at)?;
                 if keys.iter().any(|k: &Uncertain| k.spec == spec) {
@@ -64,7 +69,7 @@ pub fn from_preset(text: &str, source_name: &str) -> Result<Option<Uncertainty>,
         let m = format!("[{SECTION}] names no uncertain key; e.g. friction_coefficient = {{ uniform = [0.3, 0.7] }}");
         return Err(error(Some(section.span()), m));
     }
-    let mut u = Uncertainty::new(keys, samples, seed);
+    let mut u = Uncertainty::sampled(keys, samples, seed, sampling);
     u.source_name = source_name.to_string();
     Ok(Some(u))
 }
@@ -84,6 +89,9 @@ pub fn from_file(path: &Path) -> Result<Uncertainty, PresetError> {
 /// SI, written to round-trip): what a checkpoint records.
 pub fn to_toml(u: &Uncertainty) -> String {
     let mut text = format!("[{SECTION}]\nsamples = {}\nseed = {}\n", u.samples, u.seed);
+    if u.sampling != Sampling::default() {
+        text.push_str(&format!("sampling = \"{}\"\n", u.sampling.name()));
+    }
     for k in &u.keys {
         let d = match k.distribution {
             Distribution::Uniform { lo, hi } => format!("uniform = [{lo:?}, {hi:?}]"),
@@ -104,7 +112,7 @@ fn uncertain_spec(name: &str) -> Result<&'static ParamSpec, String> {
             .map(|p| p.key)
             .collect();
         format!(
-            "unknown key `{}`; allowed: samples, seed, {}",
+            "unknown key `{}`; allowed: samples, seed, sampling, {}",
             cut(name),
             allowed.join(", ")
         )
@@ -190,6 +198,17 @@ fn whole(v: &DeValue<'_>, key: &str, (lo, hi): (usize, usize)) -> Result<usize, 
         .ok_or_else(|| format!("`{key}` must be a whole number in [{lo}, {hi}]"))
 }
 
+/// A sampling scheme's name.
+fn sampling_of(v: &DeValue<'_>) -> Result<Sampling, String> {
+    let names: Vec<String> = Sampling::ALL
+        .iter()
+        .map(|s| format!("\"{}\"", s.name()))
+        .collect();
+    v.as_str()
+        .and_then(Sampling::from_name)
+        .ok_or_else(|| format!("`sampling` must be one of {}", names.join(", ")))
+}
+
 /// A seed, with the range of the optimiser's.
 fn seed_of(v: &DeValue<'_>) -> Result<u64, String> {
     let s = spec("seed").expect("seed is a key");
@@ -205,7 +224,7 @@ mod tests {
 
     #[test]
     fn the_written_section_reads_back_the_same() {
-        let text = "[uncertainty]\nsamples = 7\nseed = 12\n\
+        let text = "[uncertainty]\nsamples = 7\nseed = 12\nsampling = \"sobol\"\n\
             friction_coefficient = { uniform = [0.3, 0.7] }\n\
             damping = { normal = [\"150 N*s/m\", 20.1] }\nvertical_mass = { relative = 0.05 }\n";
         let u = from_preset(text, "t").unwrap().unwrap();
@@ -242,7 +261,7 @@ mod tests {
             (
                 "[uncertainty]\nfriction = { uniform = [0, 1] }\n",
                 2,
-                "unknown key `friction`; allowed: samples, seed, main_mass",
+                "unknown key `friction`; allowed: samples, seed, sampling, main_mass",
             ),
             (
                 "[uncertainty]\n\ndamping = { lognormal = [1, 2] }\n",
@@ -270,6 +289,11 @@ mod tests {
                 "[2, 4096]",
             ),
             ("[uncertainty]\nseed = 1\n", 1, "names no uncertain key"),
+            (
+                "[uncertainty]\ndamping = { normal = [150, 1] }\nsampling = \"halton\"\n",
+                3,
+                "`sampling` must be one of \"latin\", \"sobol\", \"random\"",
+            ),
             (
                 "[uncertainty]\nsettle_tolerance = { relative = 0.1 }\n",
                 2,
