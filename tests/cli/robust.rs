@@ -431,3 +431,43 @@ fn a_resume_under_another_uncertainty_is_refused_and_the_same_one_continues() {
     let front = |f: &str| std::fs::read_to_string(d.join(f).join("front.csv")).unwrap();
     assert_eq!(front("r"), front("s"));
 }
+
+/// `sampling` changes the robots, travels with the checkpoint, and a resume under another
+/// scheme is refused naming it.
+#[test]
+fn the_sampling_scheme_changes_the_robots_and_a_resume_keeps_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\nsamples = 16\n";
+    let mean = |scheme: &str| {
+        let u = uncertainty(&format!("{text}sampling = \"{scheme}\"\n"));
+        let r = robust::evaluate(&Design::table4(), &u).unwrap();
+        r.stats(stickslip::figures::Fig::MeanVelocity).unwrap().mean
+    };
+    let (latin, sobol, random) = (mean("latin"), mean("sobol"), mean("random"));
+    assert!(latin != sobol && sobol != random && latin != random);
+    // The default is the Latin hypercube.
+    let plain = robust::evaluate(&Design::table4(), &uncertainty(text)).unwrap();
+    assert_eq!(
+        plain
+            .stats(stickslip::figures::Fig::MeanVelocity)
+            .unwrap()
+            .mean,
+        latin
+    );
+
+    assert!(robust_run(d, "r", "2").status.success());
+    let sobol_file = "[uncertainty]\nfriction_coefficient = { uniform = [0.3, 0.7] }\n\
+         vertical_mass = { relative = 0.05 }\nsamples = 4\nsampling = \"sobol\"\n";
+    std::fs::write(d.join("s.toml"), sobol_file).unwrap();
+    let args = ["optimize", "--resume", "--out", "r", "--generations", "3"];
+    let out = (stickslip().dir(d))
+        .args([&args[..], &["--uncertainty", "s.toml"]].concat())
+        .output();
+    let stderr = out.stderr_text();
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("uncertainty none, not sampling = \"sobol\""),
+        "{stderr}"
+    );
+}
