@@ -24,6 +24,9 @@ use serde::Deserialize;
 use serde_json::{Map, Value};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::process::{Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
 
 use super::process_group::Group;
 
@@ -36,28 +39,79 @@ const MAX_LINE_BYTES: usize = 1 << 16;
 #[derive(Clone, Debug)]
 pub struct External {
     command: String,
+    /// How long one batch may take before its command is ended and the batch fails.
+    timeout: Option<Duration>,
+    /// How many times a failed batch is run again.
+    retries: u32,
+    /// Set by a signal: a batch that failed because the signal ended its command is not
+    /// retried.
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl External {
-    /// The evaluator running `command` through `/bin/sh -c`; an empty command is refused.
+    /// The evaluator running `command` through `/bin/sh -c`, without a time limit or retries;
+    /// an empty command is refused.
     pub fn new(command: &str) -> Result<Self, String> {
         if command.trim().is_empty() {
             return Err("--evaluator: the command is empty".into());
         }
         Ok(External {
             command: command.to_string(),
+            timeout: None,
+            retries: 0,
+            stop: None,
         })
+    }
+
+    /// Ends a batch's command, failing the batch, once it has run for `timeout`.
+    pub fn with_timeout(mut self, timeout: Option<Duration>) -> Self {
+        self.timeout = timeout;
+        self
+    }
+
+    /// Runs a failed batch again, the same designs in the same order, up to `retries` times,
+    /// unless `stop` is set (a signal ended the command).
+    pub fn with_retries(mut self, retries: u32, stop: Arc<AtomicBool>) -> Self {
+        self.retries = retries;
+        self.stop = Some(stop);
+        self
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
     }
 }
 
 impl Evaluator for External {
+    /// The batch's results from the first run of the command that gives them all. A result is
+    /// the same whichever run gives it (each design's evaluation is deterministic), so a retry
+    /// changes no number; each failure but the last is reported on stderr.
     fn evaluate(&self, designs: &[Design]) -> Result<Vec<Evaluated>, String> {
         if designs.is_empty() {
             return Ok(Vec::new());
         }
         let sent: Vec<Value> = designs.iter().map(design_line).collect();
-        self.run(designs, &sent)
-            .map_err(|e| format!("--evaluator `{}`: {e}", cut(&self.command)))
+        let name = cut(&self.command);
+        let mut attempt = 0;
+        loop {
+            let error = match self.run(designs, &sent) {
+                Ok(results) => return Ok(results),
+                Err(e) => format!("--evaluator `{name}`: {e}"),
+            };
+            if attempt == self.retries || self.stopped() {
+                let tries = match attempt {
+                    0 => String::new(),
+                    n => format!(" (failed {} times: the run and {n} retries)", n + 1),
+                };
+                return Err(format!("{error}{tries}"));
+            }
+            attempt += 1;
+            eprintln!(
+                "{error}; running the batch of {} designs again (retry {attempt} of {})",
+                designs.len(),
+                self.retries
+            );
+        }
     }
 }
 
@@ -86,22 +140,42 @@ impl External {
             .stderr(Stdio::inherit());
         let (mut group, mut stdin, stdout) = Group::spawn_piped(&mut command)
             .map_err(|e| format!("cannot start `/bin/sh -c`: {e}"))?;
+        let watchdog = self.timeout.map(|limit| group.watch(limit));
         // Rust ignores SIGPIPE, so a command that exits early makes this write fail with EPIPE
         // instead of killing the process; dropping `stdin` at the end is the end of the input.
         let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
         // On an error the group is ended as `group` drops; the writer thread is left to end
         // with the pipe, not waited for.
-        let answers = read_answers(BufReader::new(stdout), designs, sent)?;
-        let status = group
-            .wait()
-            .map_err(|e| format!("cannot wait for it: {e}"))?;
-        check_exit(status, &answers, sent.len())?;
+        let answered = read_answers(BufReader::new(stdout), designs, sent).and_then(|answers| {
+            let status = group
+                .wait()
+                .map_err(|e| format!("cannot wait for it: {e}"))?;
+            check_exit(status, &answers, sent.len())?;
+            Ok(answers)
+        });
+        // Whatever went wrong, a command ended at its limit failed for that.
+        let answers = answered.map_err(|e| match (&watchdog, self.timeout) {
+            (Some(w), Some(limit)) if w.fired() => format!(
+                "it ran longer than --evaluator-timeout {} and was ended",
+                short_duration(limit)
+            ),
+            _ => e,
+        })?;
+        drop(watchdog);
         let written = writer
             .join()
             .unwrap_or_else(|_| Err(std::io::Error::other("the writing thread panicked")));
         written.map_err(|e| format!("it did not read all {} designs: {e}", sent.len()))?;
         Ok(answers.results)
     }
+}
+
+/// A time limit as the option takes it: `2 s`, `0.5 s`.
+fn short_duration(limit: Duration) -> String {
+    format!(
+        "{} s",
+        crate::model::text::short_number(limit.as_secs_f64())
+    )
 }
 
 /// Every key that decides a design's evaluation (`[robot]`, `[drive]`, `[simulation]`) with its

@@ -2,8 +2,10 @@
 //! checkpoint and resume, and result files written atomically.
 
 use super::lock::{self, FolderLock};
+use super::quantity::{quantity, Si};
 use super::{DesignArgs, InputError};
 use crate::files::write_atomic;
+use crate::model::units::Quantity;
 use crate::optimize::{
     Nsga2, Observer, ObserverError, Problem, RunError, Settings, Snapshot, Stopped, Tracked, Until,
 };
@@ -16,8 +18,10 @@ use std::sync::Arc;
 use std::time::Instant;
 
 mod checkpoint;
+mod heartbeat;
 
 use checkpoint::{RunFile, RunRecord};
+use heartbeat::{Heartbeat, LOG_EVERY};
 
 /// Options of `optimize`.
 #[derive(clap::Args, Clone, Debug)]
@@ -59,6 +63,17 @@ pub struct Args {
     /// `--evaluator "parallel --pipe -k -N 64 -S host1,host2 stickslip evaluate"`.
     #[arg(long, value_name = "CMD")]
     evaluator: Option<String>,
+    /// End the evaluator command (its process group: SIGTERM, then SIGKILL) when a generation
+    /// takes longer than this, units allowed (`90s`, `500ms`; a bare number is seconds), and
+    /// fail the generation; default: no limit.
+    #[arg(long, value_name = "DURATION", requires = "evaluator", value_parser = quantity(Quantity::Time))]
+    evaluator_timeout: Option<Si>,
+    /// Run a generation whose evaluator command failed or timed out again, the same designs
+    /// in the same order, up to N times (0 to 100; default 0); after the last, the run stops
+    /// with a checkpoint and exit 1.
+    #[arg(long, value_name = "N", requires = "evaluator", default_value_t = 0,
+          value_parser = clap::value_parser!(u32).range(0..=100))]
+    evaluator_retries: u32,
     /// Folder for front.csv, history.csv, summary.json, selected.toml and checkpoint.json.
     #[arg(long, default_value = "optimize-out")]
     out: PathBuf,
@@ -138,7 +153,7 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let checkpoint_path = args.out.join("checkpoint.json");
     let run = if args.resume {
-        resume(args, &checkpoint_path)?
+        resume(args, &checkpoint_path, &interrupted)?
     } else {
         let Some(run) = fresh(args, &interrupted)? else {
             eprintln!("interrupted during the initial population: nothing written");
@@ -149,12 +164,18 @@ pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
     advance(run, &args.out, &interrupted, args.json)
 }
 
+/// Whether progress goes to a log as lines (stderr is not a terminal) rather than to a bar.
+fn logging() -> bool {
+    use std::io::IsTerminal;
+    !std::io::stderr().is_terminal()
+}
+
 /// A new run: checks the options, holds the folder, evaluates the initial population
 /// (interruptibly), and only then clears the folder of the previous run's results.
-fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
+fn fresh(args: &Args, interrupted: &Arc<AtomicBool>) -> anyhow::Result<Option<Run>> {
     let record = RunRecord::from_args(args)?;
     let problem = record
-        .build(evaluator(args)?)
+        .build(evaluator(args, interrupted)?)
         .map_err(|e| InputError(format!("--{}", e.0)))?;
     let settings = settings_of(args, &record.base, problem.as_ref())?;
     let generations = args
@@ -167,6 +188,7 @@ fn fresh(args: &Args, interrupted: &AtomicBool) -> anyhow::Result<Option<Run>> {
         "evaluating the initial population of {}",
         settings.population
     );
+    let _heartbeat = logging().then(|| Heartbeat::start(0, generations));
     let started = Instant::now();
     let stop = || interrupted.load(Ordering::SeqCst);
     let engine = match Nsga2::try_new_unless(problem, settings, &stop) {
@@ -205,24 +227,45 @@ fn check_some_evaluated(engine: &Nsga2) -> anyhow::Result<()> {
     }
 }
 
-/// The `--evaluator` command, if given (the run's record does not hold it: results are the
-/// same whoever evaluates, so a resume may use another).
+/// The `--evaluator` command, if given, with its time limit and retries (the run's record does
+/// not hold them: results are the same whoever evaluates, so a resume may use another); a retry
+/// never follows a signal (`interrupted`).
 fn evaluator(
     args: &Args,
+    interrupted: &Arc<AtomicBool>,
 ) -> Result<Option<Arc<dyn crate::study::evaluator::Evaluator>>, InputError> {
     let Some(command) = &args.evaluator else {
         return Ok(None);
     };
-    let external = super::evaluator::External::new(command).map_err(InputError)?;
+    let timeout = args.evaluator_timeout.map(evaluator_timeout).transpose()?;
+    let external = super::evaluator::External::new(command)
+        .map_err(InputError)?
+        .with_timeout(timeout)
+        .with_retries(args.evaluator_retries, Arc::clone(interrupted));
     Ok(Some(Arc::new(external)))
+}
+
+/// The longest `--evaluator-timeout`: a year, far past any generation.
+const MAX_EVALUATOR_TIMEOUT: f64 = 365.0 * 24.0 * 3600.0;
+
+/// `--evaluator-timeout` as a duration: positive and at most [`MAX_EVALUATOR_TIMEOUT`].
+fn evaluator_timeout(Si(seconds): Si) -> Result<std::time::Duration, InputError> {
+    if seconds > 0.0 && seconds <= MAX_EVALUATOR_TIMEOUT {
+        return Ok(std::time::Duration::from_secs_f64(seconds));
+    }
+    Err(InputError(format!(
+        "--evaluator-timeout {}: must be more than 0 s and at most {} s (a year)",
+        crate::model::text::short_number(seconds),
+        MAX_EVALUATOR_TIMEOUT
+    )))
 }
 
 /// Continues the run saved in `path`, refusing a damaged file or contradicting options; the
 /// folder is held before the checkpoint is read.
-fn resume(args: &Args, path: &Path) -> anyhow::Result<Run> {
+fn resume(args: &Args, path: &Path, interrupted: &Arc<AtomicBool>) -> anyhow::Result<Run> {
     let folder = lock::hold(&args.out)?;
     let file: RunFile = checkpoint::load(path, args)?;
-    let problem = file.run.build(evaluator(args)?)?;
+    let problem = file.run.build(evaluator(args, interrupted)?)?;
     let generations = args.generations.unwrap_or(file.generations);
     check_generations(generations)
         .map_err(|e| InputError(format!("--generations {generations}: {e}")))?;
@@ -286,8 +329,6 @@ impl Observer for Recorder<'_> {
 /// least every [`LOG_EVERY`], and at the end.
 struct Progress {
     bar: indicatif::ProgressBar,
-    /// Whether stderr is a terminal; else lines are logged.
-    terminal: bool,
     tracked: Option<Tracked>,
     generations: u64,
     /// When this session started, and its generation then.
@@ -296,15 +337,13 @@ struct Progress {
     since: (Instant, u64),
     /// When a line was last logged.
     logged: Option<Instant>,
+    /// Lines while a generation is evaluated, when logging.
+    heartbeat: Option<Heartbeat>,
 }
-
-/// The longest a log of a run goes without a line.
-const LOG_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
 
 impl Progress {
     fn new(generations: u64, engine: &Nsga2) -> Self {
-        use std::io::IsTerminal;
-        let terminal = std::io::stderr().is_terminal();
+        let terminal = !logging();
         let bar = if terminal {
             indicatif::ProgressBar::new(generations)
         } else {
@@ -318,12 +357,12 @@ impl Progress {
         let now = (Instant::now(), engine.generation());
         Progress {
             bar,
-            terminal,
             tracked: engine.problem().report().tracked(),
             generations,
             start: now,
             since: (now.0, engine.evaluations()),
             logged: None,
+            heartbeat: (!terminal).then(|| Heartbeat::start(now.1 + 1, generations)),
         }
     }
 
@@ -358,14 +397,19 @@ impl Progress {
     /// A log line when none was written for [`LOG_EVERY`], at the first generation and at the
     /// last.
     fn log(&mut self, s: &Snapshot, status: &str) {
+        let Some(heartbeat) = &self.heartbeat else {
+            return;
+        };
+        heartbeat.next(s.generation + 1);
         let due = self.logged.is_none_or(|t| t.elapsed() >= LOG_EVERY);
-        if self.terminal || !(due || s.generation >= self.generations) {
+        if !(due || s.generation >= self.generations) {
             return;
         }
         eprintln!(
             "generation {}/{}  front {}  {status}",
             s.generation, self.generations, s.front_size
         );
+        heartbeat.logged();
         self.logged = Some(Instant::now());
     }
 }
@@ -411,6 +455,8 @@ fn advance(
         started: Instant::now(),
     };
     let stopped = engine.run(until, &mut [&mut progress, &mut recorder]);
+    // Nothing is evaluated from here on.
+    progress.heartbeat = None;
     *seconds = recorder.seconds();
     // Only an evaluator's failure leaves a generation to save; other errors are the files'.
     let stopped = match stopped {

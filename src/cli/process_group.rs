@@ -7,7 +7,9 @@
 
 use std::os::unix::process::CommandExt;
 use std::process::{ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
-use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -55,6 +57,25 @@ impl Group {
         Ok((group, stdin, stdout))
     }
 
+    /// A watchdog that ends the group (SIGTERM, then SIGKILL after [`GRACE`]) if it is still
+    /// held after `limit`: a command that neither answers nor exits then fails its batch, its
+    /// output closing as its processes end, instead of holding the run forever.
+    pub fn watch(&self, limit: Duration) -> Watchdog {
+        let (cancel, cancelled) = mpsc::channel::<()>();
+        let fired = Arc::new(AtomicBool::new(false));
+        let (flag, id) = (Arc::clone(&fired), self.id);
+        std::thread::spawn(move || {
+            if let Err(RecvTimeoutError::Timeout) = cancelled.recv_timeout(limit) {
+                flag.store(true, Ordering::SeqCst);
+                end(id);
+            }
+        });
+        Watchdog {
+            fired,
+            _cancel: cancel,
+        }
+    }
+
     /// The leader's exit status, once it has exited and the rest of its group has been ended.
     pub fn wait(&mut self) -> std::io::Result<ExitStatus> {
         let leader = self
@@ -72,6 +93,20 @@ impl Drop for Group {
     fn drop(&mut self) {
         end(self.id);
         lock().retain(|&id| id != self.id);
+    }
+}
+
+/// See [`Group::watch`]; dropped, it stands down.
+pub struct Watchdog {
+    fired: Arc<AtomicBool>,
+    /// Dropped with the watchdog, which wakes its thread before the limit.
+    _cancel: mpsc::Sender<()>,
+}
+
+impl Watchdog {
+    /// Whether the limit passed and the group was ended.
+    pub fn fired(&self) -> bool {
+        self.fired.load(Ordering::SeqCst)
     }
 }
 
@@ -127,7 +162,7 @@ mod tests {
                     Some((_, after)) => after.split_whitespace().collect(),
                     None => return false,
                 };
-                fields.get(3) == Some(&id.to_string().as_str()) && fields[0] != "Z"
+                fields.get(2) == Some(&id.to_string().as_str()) && fields[0] != "Z"
             })
         };
         (0..500).all(|_| {
@@ -188,6 +223,23 @@ mod tests {
         let id: i32 = text.trim().parse().unwrap();
         assert!(group.wait().unwrap().success());
         assert!(!left_running(id), "the background job is left");
+    }
+
+    #[test]
+    fn a_watchdog_ends_a_group_past_its_limit_and_one_dropped_in_time_does_not() {
+        let (group, id) = started();
+        let dog = group.watch(Duration::from_millis(50));
+        assert!(!left_running(id), "the group outlived its limit");
+        assert!(dog.fired(), "the group ended, but not by the watchdog");
+        drop(group);
+        let (group, id) = started_with("echo $$; sleep 1");
+        drop(group.watch(Duration::from_millis(50)));
+        std::thread::sleep(Duration::from_millis(200));
+        assert!(
+            signal_group(id, 0),
+            "a watchdog stood down still ended the group"
+        );
+        drop(group);
     }
 
     #[test]

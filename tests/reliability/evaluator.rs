@@ -82,16 +82,27 @@ impl Script {
 /// A job left in the background with the command's output, as a forgotten `&` leaves it.
 const LEFT_BEHIND: &str = "sleep 600 & echo $! >> PIDS;";
 
-/// Starts `optimize` (16 designs, `generations`) with the script as its evaluator; its stderr
-/// goes to `dir/stderr`.
-fn start(dir: &Path, script: &Script, generations: &str) -> Child {
-    let err = std::fs::File::create(dir.join("stderr")).unwrap();
-    // Driven by hand: signalled while it runs, its stderr kept in a file.
+/// The run every test here makes (16 designs, seed 3), to `generations`, into `out`.
+fn optimize(generations: &str, out: &Path) -> stickslip_test_support::run::Run {
     stickslip()
         .args(["optimize", "--population", "16", "--seed", "3"])
         .args(["--generations", generations, "--out"])
-        .arg(dir.join("out"))
+        .arg(out)
+}
+
+/// Starts `optimize` (16 designs, `generations`) with the script as its evaluator; its stderr
+/// goes to `dir/stderr`.
+fn start(dir: &Path, script: &Script, generations: &str) -> Child {
+    start_with(dir, script, generations, &[])
+}
+
+/// [`start`] with more options.
+fn start_with(dir: &Path, script: &Script, generations: &str, extra: &[&str]) -> Child {
+    let err = std::fs::File::create(dir.join("stderr")).unwrap();
+    // Driven by hand: signalled while it runs, its stderr kept in a file.
+    optimize(generations, &dir.join("out"))
         .args(["--evaluator", &script.command])
+        .args(extra)
         .command()
         .stdin(Stdio::null())
         .stdout(Stdio::null())
@@ -262,4 +273,129 @@ fn answers_that_do_not_add_up_fail_naming_the_line_and_the_field() {
         );
         assert!(!out.exists(), "{command} wrote {}", out.display());
     }
+}
+
+/// The files of a run that hold its results.
+const RESULTS: [&str; 3] = ["front.csv", "history.csv", "selected.toml"];
+
+/// Asserts that the run in `dir/out` gave the in-process run's result files, byte for byte.
+fn assert_same_as_in_process(dir: &Path, generations: &str) {
+    let whole = dir.join("whole");
+    optimize(generations, &whole).output().assert_success();
+    for f in RESULTS {
+        let (a, b) = (
+            std::fs::read(whole.join(f)),
+            std::fs::read(dir.join("out").join(f)),
+        );
+        assert!(
+            a.unwrap() == b.unwrap(),
+            "{f} differs from the in-process run's"
+        );
+    }
+}
+
+/// The retry options of these tests: a generation of 16 designs takes well under a second
+/// even on a loaded machine, so 5 s is a hang, and two retries leave room for one slow batch.
+const RETRIES: [&str; 4] = ["--evaluator-timeout", "5s", "--evaluator-retries", "2"];
+
+#[test]
+fn an_evaluator_that_hangs_once_is_ended_and_its_batch_run_again_to_the_same_results() {
+    let dir = tempfile::tempdir().unwrap();
+    // Generation 1's first call never answers, and only SIGKILL ends it and its job.
+    let evaluate = format!("exec {BIN} evaluate");
+    let hang = format!("trap '' TERM; {LEFT_BEHIND} wait");
+    let script = Script::new(dir.path(), &[evaluate.clone(), hang, evaluate]);
+    let child = start_with(dir.path(), &script, "3", &RETRIES);
+    let (code, err) = finish(dir.path(), child, &script);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("it ran longer than --evaluator-timeout 5 s and was ended; running the batch of 16 designs again (retry 1 of 2)"),
+        "{err}"
+    );
+    assert_eq!(script.calls(), 5, "4 batches, one of them twice");
+    script.assert_nothing_left();
+    assert_same_as_in_process(dir.path(), "3");
+}
+
+#[test]
+fn an_evaluator_that_fails_once_has_its_batch_run_again_to_the_same_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let evaluate = format!("exec {BIN} evaluate");
+    let fail = format!("{LEFT_BEHIND} exit 3");
+    let script = Script::new(
+        dir.path(),
+        &[evaluate.clone(), evaluate.clone(), fail, evaluate],
+    );
+    let child = start_with(dir.path(), &script, "3", &RETRIES);
+    let (code, err) = finish(dir.path(), child, &script);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("it exited with status 3 after 0 of 16 result lines; running the batch of 16 designs again (retry 1 of 2)"),
+        "{err}"
+    );
+    assert_eq!(script.calls(), 5, "4 batches, one of them twice");
+    script.assert_nothing_left();
+    assert_same_as_in_process(dir.path(), "3");
+}
+
+#[test]
+fn an_evaluator_that_always_fails_stops_after_its_retries_with_a_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let evaluate = format!("exec {BIN} evaluate");
+    let script = Script::new(dir.path(), &[evaluate, format!("{LEFT_BEHIND} exit 3")]);
+    let child = start_with(dir.path(), &script, "3", &RETRIES);
+    let (code, err) = finish(dir.path(), child, &script);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("error: generation 1: evaluation failed: --evaluator `")
+            && err.contains("it exited with status 3 after 0 of 16 result lines (failed 3 times: the run and 2 retries)"),
+        "{err}"
+    );
+    assert!(
+        err.contains("stopped at generation 0; checkpoint written to"),
+        "{err}"
+    );
+    assert!(dir.path().join("out/checkpoint.json").is_file(), "{err}");
+    assert_eq!(
+        script.calls(),
+        4,
+        "the initial population, then generation 1 three times"
+    );
+    script.assert_nothing_left();
+}
+
+#[test]
+fn a_slow_generation_still_gets_a_log_line_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    // Each call answers only once optimize has logged the line that says it is waiting, so
+    // the test waits for the line instead of timing it; a run that never logs it hangs, and
+    // the script gives up after 30 s so that the run ends and the test fails saying why.
+    let log = dir.path().join("stderr");
+    let wait_for = |line: &str| {
+        format!(
+            "i=0; until grep -q '^{line}' {log} || [ $i -ge 300 ]; do sleep 0.1; i=$((i+1)); done; \
+             exec {BIN} evaluate",
+            log = log.display()
+        )
+    };
+    let bodies = [
+        wait_for(
+            "still evaluating the initial population (generation 0/1), [1-9][0-9][0-9]* s since",
+        ),
+        wait_for("still evaluating generation 1/1, [1-9][0-9][0-9]* s since the last line"),
+    ];
+    let script = Script::new(dir.path(), &bodies);
+    let child = start(dir.path(), &script, "1");
+    let (code, err) = finish(dir.path(), child, &script);
+    assert_eq!(code, Some(0), "{err}");
+    let lines: Vec<&str> = err.lines().collect();
+    let at = |part: &str| lines.iter().position(|l| l.contains(part));
+    let order = [
+        at("evaluating the initial population of 16"),
+        at("still evaluating the initial population (generation 0/1)"),
+        at("still evaluating generation 1/1"),
+        at("generation 1/1  front "),
+    ];
+    assert!(order.iter().all(Option::is_some), "{err}");
+    assert!(order.windows(2).all(|w| w[0] < w[1]), "{err}");
 }
