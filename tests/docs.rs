@@ -10,8 +10,9 @@
 //! - A ```sh block shows commands without their output: it runs as one `sh -e` script and must
 //!   exit 0.
 //! - `<!-- not run: REASON -->` on the line above a block skips it, `<!-- needs: TOOL -->` runs it
-//!   only where TOOL is installed, and `<!-- file: NAME -->` above any block writes the block's
-//!   text to NAME for the page's later examples.
+//!   only where TOOL is installed, `<!-- file: NAME -->` above any block writes the block's
+//!   text to NAME for the page's later examples, and `<!-- same as: PATH -->` checks that the
+//!   block is the repository's file PATH (a Slurm script its own test submits).
 //! - A ```sh block whose every command starts the explorer (`stickslip` with options only, or
 //!   `stickslip tui`) is not run: the explorer is interactive, and its own tests drive it in
 //!   tmux.

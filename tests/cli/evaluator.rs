@@ -10,7 +10,7 @@ use stickslip_test_support::run::Output;
 
 /// The files of a run that hold its results (summary.json and provenance.json also hold the
 /// time taken and the command line).
-const RESULTS: [&str; 3] = ["front.csv", "history.csv", "selected.toml"];
+pub(crate) const RESULTS: [&str; 3] = ["front.csv", "history.csv", "selected.toml"];
 /// A small run: 3 generations (of 16 designs unless said otherwise).
 const SMALL: [&str; 3] = ["optimize", "--generations", "3"];
 /// So few settling periods that some designs fail (`evaluate` then reports them as error lines
@@ -33,7 +33,7 @@ fn ok(out: Output) -> Output {
     out
 }
 
-fn assert_same_results(a: &Path, b: &Path) {
+pub(crate) fn assert_same_results(a: &Path, b: &Path) {
     for f in RESULTS {
         let (x, y) = (std::fs::read(a.join(f)), std::fs::read(b.join(f)));
         let (x, y) = (x.unwrap(), y.unwrap());
@@ -50,7 +50,7 @@ fn evaluate_command() -> String {
     format!("{BIN} evaluate")
 }
 
-fn has_gnu_parallel() -> bool {
+pub(crate) fn has_gnu_parallel() -> bool {
     let version = Command::new("parallel").arg("--version").output();
     let found = version.is_ok_and(|v| String::from_utf8_lossy(&v.stdout).contains("GNU parallel"));
     if !found {

@@ -14,7 +14,7 @@ const FILES: [&str; 4] = [
     "min_normal_force.svg",
 ];
 /// A small two-axis sweep (5 × 3 points) with separated designs in it.
-const SWEEP: [&str; 6] = [
+pub(crate) const SWEEP: [&str; 6] = [
     "sweep",
     "frequency-amplitude",
     "--steps",
@@ -28,7 +28,7 @@ fn ok(out: Output) -> Output {
     out
 }
 
-fn sweep(dir: &Path, out: &str, shard: Option<&str>) {
+pub(crate) fn sweep(dir: &Path, out: &str, shard: Option<&str>) {
     let mut args: Vec<&str> = SWEEP.to_vec();
     args.extend(["--out", out]);
     if let Some(s) = shard {
@@ -37,7 +37,7 @@ fn sweep(dir: &Path, out: &str, shard: Option<&str>) {
     ok(stickslip().dir(dir).args(&args).output());
 }
 
-fn assert_same_files(a: &Path, b: &Path) {
+pub(crate) fn assert_same_files(a: &Path, b: &Path) {
     for f in FILES {
         let (x, y) = (
             std::fs::read(a.join(f)).unwrap(),

@@ -9,6 +9,9 @@ pub enum Marker {
     Needs(String),
     /// `<!-- file: NAME -->`: the block is a file the later examples use.
     File(String),
+    /// `<!-- same as: PATH -->`: the block is the repository's file PATH, whole (a script
+    /// that needs what the page cannot have, such as a Slurm cluster, run by its own test).
+    SameAs(String),
 }
 
 /// One fenced block.
@@ -65,6 +68,7 @@ fn marker(line: &str) -> Option<Marker> {
         "not run" => Some(Marker::NotRun(value)),
         "needs" => Some(Marker::Needs(value)),
         "file" => Some(Marker::File(value)),
+        "same as" => Some(Marker::SameAs(value)),
         _ => None,
     }
 }

@@ -108,7 +108,7 @@ pub fn run_page(root: &Path, page: &Path) -> Report {
     let folder = Folder::new(root);
     for block in &blocks {
         let at = format!("{name}:{}", block.line);
-        if let Err(failure) = run_block(&folder, block, &at, &mut report) {
+        if let Err(failure) = run_block(root, &folder, block, &at, &mut report) {
             report.failures.push(format!("{at}: {failure}"));
         }
     }
@@ -116,9 +116,19 @@ pub fn run_page(root: &Path, page: &Path) -> Report {
 }
 
 /// Runs one block, or says why it is not run.
-fn run_block(folder: &Folder, block: &Block, at: &str, report: &mut Report) -> Result<(), String> {
+fn run_block(
+    root: &Path,
+    folder: &Folder,
+    block: &Block,
+    at: &str,
+    report: &mut Report,
+) -> Result<(), String> {
     let runnable = block.info == "console" || block.info == "sh";
     match &block.marker {
+        Some(Marker::SameAs(path)) => {
+            report.checked += 1;
+            return same_as(root, path, &block.body);
+        }
         Some(Marker::NotRun(why)) => {
             report.not_run.push(format!("{at}: {why}"));
             return Ok(());
@@ -153,6 +163,23 @@ fn run_block(folder: &Folder, block: &Block, at: &str, report: &mut Report) -> R
         "sh" => run_script(folder, &block.body),
         _ => run_session(folder, block, report),
     }
+}
+
+/// A block shown as the repository's file `path` is that file, line for line.
+fn same_as(root: &Path, path: &str, body: &[String]) -> Result<(), String> {
+    let file = std::fs::read_to_string(root.join(path)).map_err(|e| format!("{path}: {e}"))?;
+    let lines: Vec<&str> = file.lines().collect();
+    if lines == body {
+        return Ok(());
+    }
+    let at =
+        (lines.iter().zip(body).position(|(a, b)| a != b)).unwrap_or(lines.len().min(body.len()));
+    Err(format!(
+        "the block is not {path}: they differ from the block's line {} on (the file has {:?}, the block {:?})",
+        at + 1,
+        lines.get(at),
+        body.get(at)
+    ))
 }
 
 fn write_file(folder: &Folder, name: &str, body: &[String]) -> Result<(), String> {

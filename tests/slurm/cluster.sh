@@ -3,14 +3,18 @@
 # writes DIR/slurm.conf and a munge key, starts munged, slurmctld and slurmd (as root, from
 # Debian's slurmctld, slurmd, slurm-client and munge packages) and waits until `sinfo` shows the
 # node idle; `cluster.sh stop DIR` ends exactly the daemons it started, by their pid files.
-# Clients reach the cluster with SLURM_CONF=DIR/slurm.conf. Exit 1 with the reason on stderr
-# (and what the daemons logged) when the cluster cannot start; `start` then stops what it began.
+# Clients reach the cluster with SLURM_CONF=DIR/slurm.conf. `cluster.sh start DIR OWNER` also
+# leaves a watcher that stops the cluster and removes DIR once process OWNER has exited (a test
+# binary, however it ends: a failed test, a kill). Exit 1 with the reason on stderr (and what
+# the daemons logged) when the cluster cannot start; `start` then stops what it began.
 set -euo pipefail
 
-usage() { echo "usage: $0 start|stop DIR" >&2; exit 2; }
-[ $# -eq 2 ] || usage
+usage() { echo "usage: $0 start DIR [OWNER_PID] | stop DIR" >&2; exit 2; }
+[ $# -ge 2 ] && [ $# -le 3 ] || usage
 action=$1
 dir=$(cd "$2" 2>/dev/null && pwd) || { echo "$2: no such folder" >&2; exit 2; }
+owner=${3:-}
+self="$(cd "$(dirname "$0")" && pwd)/$(basename "$0")"
 node=localnode
 # The daemons, in the order they start; stopped in reverse.
 daemons=(munged slurmctld slurmd)
@@ -97,12 +101,20 @@ start() {
     slurmd -f "$SLURM_CONF" -N "$node" || fail "slurmd does not start"
     for _ in $(seq 120); do
         if [ "$(sinfo -h -n "$node" -o %t 2>/dev/null)" = idle ]; then
+            [ -z "$owner" ] || watch_owner
             echo "SLURM_CONF=$SLURM_CONF"
             return 0
         fi
         sleep 0.5
     done
     fail "the node is not idle after 60 s: sinfo shows '$(sinfo -h -n "$node" -o '%t %E' 2>&1)'"
+}
+
+# Stops the cluster and removes its folder once process $owner has exited; in a session of its
+# own, with no standard stream of the caller's, so that nothing waits for it.
+watch_owner() {
+    setsid bash -c 'while kill -0 "$1" 2>/dev/null; do sleep 1; done; "$2" stop "$3"; rm -rf "$3"' \
+        watcher "$owner" "$self" "$dir" </dev/null >/dev/null 2>&1 &
 }
 
 stop() {
