@@ -23,8 +23,9 @@
 //!
 //! Output is compared line by line and exactly (trailing spaces aside), every line shown, except
 //! that `[..]` in a line matches any text. It elides what varies from run to run, and only that:
-//! wall times (`in 0.29 s`, `48 in 0.0 s`), and the evaluations per second and ETA of
-//! `optimize`'s progress lines. Every figure the program computes (velocities, powers, forces,
+//! wall times (`in 0.29 s`, `48 in 0.0 s`), the evaluations per second and ETA of
+//! `optimize`'s progress lines, and its `still evaluating` lines (written when a generation
+//! runs past 10 s: on a slow machine only), which are dropped. Every figure the program computes (velocities, powers, forces,
 //! counts, fitted values, hypervolumes) is deterministic, and the pages show it exactly.
 //!
 //! The examples' test prints how many were checked and which were not run, with why (shown with

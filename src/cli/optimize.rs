@@ -69,7 +69,7 @@ pub struct Args {
     #[arg(long, value_name = "DURATION", requires = "evaluator", value_parser = quantity(Quantity::Time))]
     evaluator_timeout: Option<Si>,
     /// Run a generation whose evaluator command failed or timed out again, the same designs
-    /// in the same order, up to N times (0 to 100; default 0); after the last, the run stops
+    /// in the same order, up to N times (0 to 100); after the last, the run stops
     /// with a checkpoint and exit 1.
     #[arg(long, value_name = "N", requires = "evaluator", default_value_t = 0,
           value_parser = clap::value_parser!(u32).range(0..=100))]

@@ -124,8 +124,7 @@ fn lock() -> MutexGuard<'static, Vec<i32>> {
     RUNNING.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
-/// SIGTERM to every process of group `id`, then SIGKILL to those left after [`GRACE`]. A leader
-/// that has exited but is not yet reaped counts as left (the waiting thread reaps it at once).
+/// SIGTERM to every process of group `id`, then SIGKILL to those left after [`GRACE`].
 fn end(id: i32) {
     if !signal_group(id, libc::SIGTERM) {
         return;
@@ -133,11 +132,30 @@ fn end(id: i32) {
     let deadline = Instant::now() + GRACE;
     while Instant::now() < deadline {
         std::thread::sleep(POLL);
-        if !signal_group(id, 0) {
+        if !runs(id) {
             return;
         }
     }
     signal_group(id, libc::SIGKILL);
+}
+
+/// Whether a process of group `id` still runs. An ended process not yet reaped (state Z) does
+/// not: an orphan that `srun` leaves waits for init, which in a container may never reap it,
+/// and waiting for it cost every generation the whole grace. Read from /proc (field 5 of
+/// `stat` is the group); where there is none, any process of the group counts, zombies too.
+fn runs(id: i32) -> bool {
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return signal_group(id, 0);
+    };
+    let group = id.to_string();
+    entries.flatten().any(|e| {
+        let stat = std::fs::read_to_string(e.path().join("stat")).unwrap_or_default();
+        let Some((_, after)) = stat.rsplit_once(')') else {
+            return false;
+        };
+        let fields: Vec<&str> = after.split_whitespace().collect();
+        fields.get(2) == Some(&group.as_str()) && fields[0] != "Z"
+    })
 }
 
 /// Sends `signal` to group `id` (0 only asks whether it has a process); false when it has none.
@@ -151,23 +169,11 @@ mod tests {
     use super::*;
     use std::io::BufRead;
 
-    /// Whether a process of group `id` still runs five seconds on: read from /proc (field 5 of
-    /// `stat` is the group), where an ended process the system has not yet reaped (state Z: an
-    /// orphan waits for init) does not count.
+    /// Whether a process of group `id` still runs five seconds on.
     fn left_running(id: i32) -> bool {
-        let running = || {
-            std::fs::read_dir("/proc").unwrap().flatten().any(|e| {
-                let stat = std::fs::read_to_string(e.path().join("stat")).unwrap_or_default();
-                let fields: Vec<&str> = match stat.rsplit_once(')') {
-                    Some((_, after)) => after.split_whitespace().collect(),
-                    None => return false,
-                };
-                fields.get(2) == Some(&id.to_string().as_str()) && fields[0] != "Z"
-            })
-        };
         (0..500).all(|_| {
             std::thread::sleep(POLL);
-            running()
+            runs(id)
         })
     }
 
@@ -239,6 +245,18 @@ mod tests {
             signal_group(id, 0),
             "a watchdog stood down still ended the group"
         );
+        drop(group);
+    }
+
+    /// An orphan that exits leaves a zombie in the group until init reaps it, which in a
+    /// container may be never: ending the group does not wait the grace for it.
+    #[test]
+    fn ending_a_group_does_not_wait_for_its_zombies() {
+        let (group, id) = started_with("echo $$; sh -c 'sleep 0.1 &'; sleep 0.5");
+        std::thread::sleep(Duration::from_millis(300));
+        let started = Instant::now();
+        end(id);
+        assert!(started.elapsed() < GRACE, "{:?}", started.elapsed());
         drop(group);
     }
 

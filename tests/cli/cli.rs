@@ -795,3 +795,76 @@ mod newcomer {
         assert!(help.contains("--constraint <LIMIT>"), "{help}");
     }
 }
+
+/// The long options `stickslip ARGS --help` lists (its `Options:` lines), help and version
+/// aside.
+fn long_options(args: &[&str]) -> Vec<String> {
+    let out = stickslip().args(args).arg("--help").output();
+    out.assert_success();
+    let help = out.stdout_text();
+    let options = help.split("\nOptions:").nth(1).unwrap_or_default();
+    options
+        .lines()
+        .filter_map(|l| {
+            l.trim_start()
+                .split_whitespace()
+                .find(|w| w.starts_with("--"))
+        })
+        .map(|w| w.trim_end_matches(',').to_string())
+        .filter(|o| o != "--help" && o != "--version")
+        .collect()
+}
+
+/// The options come from one source, the parser (`--help`, `stickslip man`), and docs/cli.md's
+/// table of commands names each of them in a row of its command.
+#[test]
+fn the_command_reference_names_every_option_of_every_command() {
+    let page =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/cli.md")).unwrap();
+    let out = stickslip().arg("--help").output();
+    let help = out.stdout_text();
+    let commands = help
+        .split("\nCommands:")
+        .nth(1)
+        .unwrap()
+        .split("\n\n")
+        .next()
+        .unwrap();
+    let names: Vec<&str> = commands
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|&c| c != "help")
+        .collect();
+    assert!(
+        names.contains(&"optimize") && names.len() >= 10,
+        "{names:?}"
+    );
+    let mut missing = Vec::new();
+    for name in names {
+        let rows: Vec<&str> = (page.lines())
+            .filter(|l| l.starts_with("| "))
+            .filter(|l| {
+                [" ", "`", "]"]
+                    .iter()
+                    .any(|end| l.contains(&format!("`stickslip {name}{end}")))
+            })
+            .collect();
+        if rows.is_empty() {
+            missing.push(format!("{name}: no row"));
+        }
+        for option in long_options(&[name]) {
+            if !rows.iter().any(|r| {
+                r.contains(&format!("{option} "))
+                    || r.contains(&format!("{option}]"))
+                    || r.contains(&format!("{option}`"))
+            }) {
+                missing.push(format!("{name} {option}"));
+            }
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "docs/cli.md's table of commands lacks: {}",
+        missing.join(", ")
+    );
+}

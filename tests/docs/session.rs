@@ -223,7 +223,10 @@ fn run_session(folder: &Folder, block: &Block, report: &mut Report) -> Result<()
 fn check_step(folder: &Folder, step: &Step) -> Result<(), String> {
     let out = folder.sh(&step.command);
     let got = String::from_utf8_lossy(&out.stdout);
-    let got: Vec<&str> = got.lines().map(str::trim_end).collect();
+    // `optimize`'s line for a generation still running after 10 s comes on a slow machine only.
+    let got: Vec<&str> = (got.lines().map(str::trim_end))
+        .filter(|l| !l.starts_with("still evaluating "))
+        .collect();
     let want: Vec<&str> = step.expected.iter().map(|l| l.trim_end()).collect();
     let code = out.status.code();
     if code == Some(step.code) && lines_match(trim_tail(&want), trim_tail(&got)) {
