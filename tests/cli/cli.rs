@@ -805,11 +805,7 @@ fn long_options(args: &[&str]) -> Vec<String> {
     let options = help.split("\nOptions:").nth(1).unwrap_or_default();
     options
         .lines()
-        .filter_map(|l| {
-            l.trim_start()
-                .split_whitespace()
-                .find(|w| w.starts_with("--"))
-        })
+        .filter_map(|l| l.split_whitespace().find(|w| w.starts_with("--")))
         .map(|w| w.trim_end_matches(',').to_string())
         .filter(|o| o != "--help" && o != "--version")
         .collect()
