@@ -13,6 +13,11 @@
 //! The command leads a process group of its own ([`Group`]), ended with everything in it when
 //! the shell exits, on an error, on a signal and while unwinding: nothing it started outlives
 //! the batch, and a job it left in the background cannot hold the output open.
+//!
+//! A node that hangs or goes down need not end the run: past `--evaluator-timeout` the group is
+//! ended and the batch fails, and a failed batch is run again, whole, up to
+//! `--evaluator-retries` times. Every design's evaluation is deterministic, so whichever run
+//! answers, the results are the same bits.
 
 use crate::figures::Fig;
 use crate::metrics::{self, Evaluation};

@@ -174,11 +174,12 @@ fn same_as(root: &Path, path: &str, body: &[String]) -> Result<(), String> {
     }
     let at =
         (lines.iter().zip(body).position(|(a, b)| a != b)).unwrap_or(lines.len().min(body.len()));
+    let shown = |line: Option<&str>| line.map_or("(the end)".to_string(), |l| format!("`{l}`"));
     Err(format!(
-        "the block is not {path}: they differ from the block's line {} on (the file has {:?}, the block {:?})",
+        "the block is not {path}: from the block's line {} on (the file has {}, the block {})",
         at + 1,
-        lines.get(at),
-        body.get(at)
+        shown(lines.get(at).copied()),
+        shown(body.get(at).map(String::as_str))
     ))
 }
 
