@@ -120,6 +120,9 @@ mod tests {
         match path.first().map(String::as_str) {
             Some("plan") if id != "velocity" => vec!["--velocity".into(), "1mm/s".into()],
             Some("sweep") => vec!["frequency-amplitude".into()],
+            Some("optimize") if id == "evaluator_timeout" => {
+                vec!["--evaluator".into(), "stickslip evaluate".into()]
+            }
             _ => Vec::new(),
         }
     }

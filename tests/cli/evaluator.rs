@@ -289,3 +289,55 @@ fn an_evaluator_failing_in_generation_2_leaves_a_checkpoint_and_resume_loses_not
     resume(&copy, Some(&flaky));
     assert_same_results(&whole, &copy);
 }
+
+#[test]
+fn a_time_limit_or_retries_out_of_range_or_without_an_evaluator_are_refused_writing_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let evaluate = evaluate_command();
+    let cases: [(&[&str], &str); 7] = [
+        (
+            &["--evaluator-timeout", "0"],
+            "--evaluator-timeout 0: must be more than 0 s",
+        ),
+        (
+            &["--evaluator-timeout=-1s"],
+            "--evaluator-timeout -1: must be more than 0 s",
+        ),
+        (
+            &["--evaluator-timeout", "2e9s"],
+            "at most 31536000 s (a year)",
+        ),
+        (
+            &["--evaluator-timeout", "5parsecs"],
+            "`parsecs` is not a unit of time",
+        ),
+        (&["--evaluator-retries", "101"], "101 is not in 0..=100"),
+        (&["--evaluator-retries", "1.5"], "'--evaluator-retries <N>'"),
+        (
+            &["--evaluator", "", "--evaluator-retries", "1"],
+            "--evaluator: the command is empty",
+        ),
+    ];
+    for (extra, says) in cases {
+        let mut run = stickslip().args(SMALL).arg("--out").arg(&out);
+        if !extra.contains(&"--evaluator") {
+            run = run.args(["--evaluator", &evaluate]);
+        }
+        let refused = run.args(extra).output();
+        refused.assert_exit(2).assert_stderr_contains(says);
+        assert!(!out.exists(), "{extra:?} wrote {}", out.display());
+    }
+    for option in [["--evaluator-timeout", "5s"], ["--evaluator-retries", "2"]] {
+        let refused = stickslip()
+            .args(SMALL)
+            .args(option)
+            .arg("--out")
+            .arg(&out)
+            .output();
+        refused
+            .assert_exit(2)
+            .assert_stderr_contains("--evaluator <CMD>");
+        assert!(!out.exists());
+    }
+}
