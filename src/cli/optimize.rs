@@ -128,6 +128,9 @@ struct Run {
     seconds: f64,
     /// The output folder, held as long as the run exists.
     _lock: FolderLock,
+    /// Lines while a generation is evaluated, when logging: started before the initial
+    /// population, and kept to the end, so that no gap between lines exceeds [`LOG_EVERY`].
+    heartbeat: Option<Heartbeat>,
 }
 
 pub(super) fn run(args: &Args) -> anyhow::Result<ExitCode> {
@@ -188,7 +191,7 @@ fn fresh(args: &Args, interrupted: &Arc<AtomicBool>) -> anyhow::Result<Option<Ru
         "evaluating the initial population of {}",
         settings.population
     );
-    let _heartbeat = logging().then(|| Heartbeat::start(0, generations));
+    let heartbeat = logging().then(|| Heartbeat::start(0, generations));
     let started = Instant::now();
     let stop = || interrupted.load(Ordering::SeqCst);
     let engine = match Nsga2::try_new_unless(problem, settings, &stop) {
@@ -208,6 +211,7 @@ fn fresh(args: &Args, interrupted: &Arc<AtomicBool>) -> anyhow::Result<Option<Ru
         history,
         seconds: started.elapsed().as_secs_f64(),
         _lock: folder,
+        heartbeat,
     }))
 }
 
@@ -278,6 +282,7 @@ fn resume(args: &Args, path: &Path, interrupted: &Arc<AtomicBool>) -> anyhow::Re
     }
     let engine = Nsga2::from_checkpoint(problem, file.engine)
         .map_err(|e| InputError(format!("--resume: {}: {e}", path.display())))?;
+    let heartbeat = logging().then(|| Heartbeat::start(engine.generation() + 1, generations));
     Ok(Run {
         engine,
         record: file.run,
@@ -285,6 +290,7 @@ fn resume(args: &Args, path: &Path, interrupted: &Arc<AtomicBool>) -> anyhow::Re
         history: file.history,
         seconds: file.seconds,
         _lock: folder,
+        heartbeat,
     })
 }
 
@@ -342,7 +348,10 @@ struct Progress {
 }
 
 impl Progress {
-    fn new(generations: u64, engine: &Nsga2) -> Self {
+    fn new(generations: u64, engine: &Nsga2, heartbeat: Option<Heartbeat>) -> Self {
+        if let Some(h) = &heartbeat {
+            h.next(engine.generation() + 1);
+        }
         let terminal = !logging();
         let bar = if terminal {
             indicatif::ProgressBar::new(generations)
@@ -362,7 +371,7 @@ impl Progress {
             start: now,
             since: (now.0, engine.evaluations()),
             logged: None,
-            heartbeat: (!terminal).then(|| Heartbeat::start(now.1 + 1, generations)),
+            heartbeat,
         }
     }
 
@@ -436,7 +445,7 @@ fn advance(
     json: bool,
 ) -> anyhow::Result<ExitCode> {
     let checkpoint_path = out.join("checkpoint.json");
-    let mut progress = Progress::new(run.generations, &run.engine);
+    let mut progress = Progress::new(run.generations, &run.engine, run.heartbeat.take());
     let until = Until::generation(run.generations).or_flag(interrupted);
     let Run {
         engine,
