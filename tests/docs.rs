@@ -10,8 +10,9 @@
 //! - A ```sh block shows commands without their output: it runs as one `sh -e` script and must
 //!   exit 0.
 //! - `<!-- not run: REASON -->` on the line above a block skips it, `<!-- needs: TOOL -->` runs it
-//!   only where TOOL is installed, and `<!-- file: NAME -->` above any block writes the block's
-//!   text to NAME for the page's later examples.
+//!   only where TOOL is installed, `<!-- file: NAME -->` above any block writes the block's
+//!   text to NAME for the page's later examples, and `<!-- same as: PATH -->` checks that the
+//!   block is the repository's file PATH (a Slurm script its own test submits).
 //! - A ```sh block whose every command starts the explorer (`stickslip` with options only, or
 //!   `stickslip tui`) is not run: the explorer is interactive, and its own tests drive it in
 //!   tmux.
@@ -22,8 +23,9 @@
 //!
 //! Output is compared line by line and exactly (trailing spaces aside), every line shown, except
 //! that `[..]` in a line matches any text. It elides what varies from run to run, and only that:
-//! wall times (`in 0.29 s`, `48 in 0.0 s`), and the evaluations per second and ETA of
-//! `optimize`'s progress lines. Every figure the program computes (velocities, powers, forces,
+//! wall times (`in 0.29 s`, `48 in 0.0 s`), the evaluations per second and ETA of
+//! `optimize`'s progress lines, and its `still evaluating` lines (written when a generation
+//! runs past 10 s: on a slow machine only), which are dropped. Every figure the program computes (velocities, powers, forces,
 //! counts, fitted values, hypervolumes) is deterministic, and the pages show it exactly.
 //!
 //! The examples' test prints how many were checked and which were not run, with why (shown with

@@ -108,7 +108,7 @@ pub fn run_page(root: &Path, page: &Path) -> Report {
     let folder = Folder::new(root);
     for block in &blocks {
         let at = format!("{name}:{}", block.line);
-        if let Err(failure) = run_block(&folder, block, &at, &mut report) {
+        if let Err(failure) = run_block(root, &folder, block, &at, &mut report) {
             report.failures.push(format!("{at}: {failure}"));
         }
     }
@@ -116,9 +116,19 @@ pub fn run_page(root: &Path, page: &Path) -> Report {
 }
 
 /// Runs one block, or says why it is not run.
-fn run_block(folder: &Folder, block: &Block, at: &str, report: &mut Report) -> Result<(), String> {
+fn run_block(
+    root: &Path,
+    folder: &Folder,
+    block: &Block,
+    at: &str,
+    report: &mut Report,
+) -> Result<(), String> {
     let runnable = block.info == "console" || block.info == "sh";
     match &block.marker {
+        Some(Marker::SameAs(path)) => {
+            report.checked += 1;
+            return same_as(root, path, &block.body);
+        }
         Some(Marker::NotRun(why)) => {
             report.not_run.push(format!("{at}: {why}"));
             return Ok(());
@@ -153,6 +163,24 @@ fn run_block(folder: &Folder, block: &Block, at: &str, report: &mut Report) -> R
         "sh" => run_script(folder, &block.body),
         _ => run_session(folder, block, report),
     }
+}
+
+/// A block shown as the repository's file `path` is that file, line for line.
+fn same_as(root: &Path, path: &str, body: &[String]) -> Result<(), String> {
+    let file = std::fs::read_to_string(root.join(path)).map_err(|e| format!("{path}: {e}"))?;
+    let lines: Vec<&str> = file.lines().collect();
+    if lines == body {
+        return Ok(());
+    }
+    let at =
+        (lines.iter().zip(body).position(|(a, b)| a != b)).unwrap_or(lines.len().min(body.len()));
+    let shown = |line: Option<&str>| line.map_or("(the end)".to_string(), |l| format!("`{l}`"));
+    Err(format!(
+        "the block is not {path}: from the block's line {} on (the file has {}, the block {})",
+        at + 1,
+        shown(lines.get(at).copied()),
+        shown(body.get(at).map(String::as_str))
+    ))
 }
 
 fn write_file(folder: &Folder, name: &str, body: &[String]) -> Result<(), String> {
@@ -196,7 +224,10 @@ fn run_session(folder: &Folder, block: &Block, report: &mut Report) -> Result<()
 fn check_step(folder: &Folder, step: &Step) -> Result<(), String> {
     let out = folder.sh(&step.command);
     let got = String::from_utf8_lossy(&out.stdout);
-    let got: Vec<&str> = got.lines().map(str::trim_end).collect();
+    // `optimize`'s line for a generation still running after 10 s comes on a slow machine only.
+    let got: Vec<&str> = (got.lines().map(str::trim_end))
+        .filter(|l| !l.starts_with("still evaluating "))
+        .collect();
     let want: Vec<&str> = step.expected.iter().map(|l| l.trim_end()).collect();
     let code = out.status.code();
     if code == Some(step.code) && lines_match(trim_tail(&want), trim_tail(&got)) {
