@@ -1,116 +1,25 @@
 //! `stickslip._stickslip`: the engine as a Python module. Designs are dicts of preset keys
 //! (SI numbers, or strings with a unit of the key as the command line takes them); results are
-//! dicts of NumPy arrays. Evaluations run in parallel on rayon with the GIL released, through
-//! the same functions as `stickslip evaluate`, so the numbers are the same bit for bit.
+//! flat NumPy arrays that the module (`__init__.py`) shapes. Every long call runs without the
+//! GIL on a worker thread, through the same functions as the command line (so the numbers are
+//! the same bit for bit), and Ctrl-C cancels it within a poll ([`interrupt`]).
 
+mod inputs;
+mod interrupt;
+mod optimize;
+
+use inputs::{base_of, value_error};
+use interrupt::{flag, interruptible};
 use numpy::IntoPyArray;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString};
+use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
-use stickslip_engine::dynamics::Start;
-use stickslip_engine::figures::Fig;
-use stickslip_engine::figures::FIGURES;
-use stickslip_engine::metrics::{evaluate as evaluate_one, EvalError, Evaluation};
-use stickslip_engine::model::{preset as presets, Design, GivenKeys, Named, PARAMS};
-
-fn value_error(message: impl Into<String>) -> PyErr {
-    PyValueError::new_err(message.into())
-}
-
-/// One value of a design dict: a number (SI) or a string with a unit of the key.
-fn value_of(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
-    let s = stickslip_engine::model::spec_or_error(key).map_err(|e| value_error(e.to_string()))?;
-    if let Ok(text) = v.cast::<PyString>() {
-        return s.parse(&text.to_cow()?).map_err(value_error);
-    }
-    v.extract::<f64>().map_err(|_| {
-        value_error(format!(
-            "`{key}` must be a number or a string with a unit ({})",
-            s.quantity.units_text()
-        ))
-    })
-}
-
-/// `base` with the keys of `overrides` set; errors name the key and the allowed range.
-fn design_of(base: Design, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Design> {
-    let mut d = base;
-    let mut given = GivenKeys::default();
-    for (k, v) in overrides.into_iter().flat_map(|o| o.iter()) {
-        let key: String = k.extract()?;
-        given.add(&key).map_err(value_error)?;
-        let value = value_of(&key, &v)?;
-        d.set(&key, value).map_err(value_error)?;
-    }
-    d.check_consistency().map_err(value_error)?;
-    Ok(d)
-}
-
-/// A column of `designs`: a scalar (broadcast) or a sequence of values.
-enum Column {
-    Scalar(f64),
-    Values(Vec<f64>),
-}
-
-fn column_of(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Column> {
-    if v.cast::<PyString>().is_ok() || v.extract::<f64>().is_ok() {
-        return Ok(Column::Scalar(value_of(key, v)?));
-    }
-    let items: Vec<Bound<'_, PyAny>> = v
-        .try_iter()
-        .map_err(|_| value_error(format!("`{key}` must be a number, a string or a sequence")))?
-        .collect::<PyResult<_>>()?;
-    let values = items
-        .iter()
-        .map(|x| value_of(key, x))
-        .collect::<PyResult<_>>()?;
-    Ok(Column::Values(values))
-}
-
-/// The designs of a dict of columns, on `base`; every sequence must have the same length.
-fn designs_of(base: Design, designs: &Bound<'_, PyDict>) -> PyResult<Vec<Design>> {
-    let mut columns = Vec::new();
-    let mut given = GivenKeys::default();
-    for (k, v) in designs.iter() {
-        let key: String = k.extract()?;
-        given.add(&key).map_err(value_error)?;
-        columns.push((key.clone(), column_of(&key, &v)?));
-    }
-    let lengths: Vec<usize> = columns
-        .iter()
-        .filter_map(|(_, c)| match c {
-            Column::Values(v) => Some(v.len()),
-            Column::Scalar(_) => None,
-        })
-        .collect();
-    let n = lengths.first().copied().unwrap_or(1);
-    if lengths.iter().any(|&l| l != n) {
-        return Err(value_error(format!(
-            "the design columns have different lengths: {lengths:?}"
-        )));
-    }
-    (0..n)
-        .map(|row| {
-            let mut d = base;
-            for (key, c) in &columns {
-                let v = match c {
-                    Column::Scalar(v) => *v,
-                    Column::Values(vs) => vs[row],
-                };
-                d.set(key, v)
-                    .map_err(|e| value_error(format!("row {row}: {e}")))?;
-            }
-            d.check_consistency()
-                .map_err(|e| value_error(format!("row {row}: {e}")))?;
-            Ok(d)
-        })
-        .collect()
-}
-
-/// The base design: Table 4, or a dict of keys on top of it.
-fn base_of(base: Option<&Bound<'_, PyDict>>) -> PyResult<Design> {
-    design_of(Design::table4(), base)
-}
+use std::sync::atomic::Ordering;
+use stickslip_engine::dynamics::{CancelFlag, Start};
+use stickslip_engine::figures::{Fig, FIGURES};
+use stickslip_engine::metrics::{evaluate_cancellable, EvalError, Evaluation};
+use stickslip_engine::model::{preset as presets, spec_or_error, Design, Named, PARAMS};
 
 /// A design as a dict of every preset key (SI).
 fn design_dict<'py>(py: Python<'py>, d: &Design) -> PyResult<Bound<'py, PyDict>> {
@@ -123,12 +32,20 @@ fn design_dict<'py>(py: Python<'py>, d: &Design) -> PyResult<Bound<'py, PyDict>>
     Ok(out)
 }
 
-/// Evaluates designs in parallel without the GIL; results in input order.
-fn run_all(py: Python<'_>, designs: Vec<Design>) -> Vec<Result<Evaluation, EvalError>> {
-    py.detach(move || designs.par_iter().map(evaluate_one).collect())
+/// Evaluates designs in parallel, interruptibly; results in input order.
+fn run_all(py: Python<'_>, designs: Vec<Design>) -> PyResult<Vec<Result<Evaluation, EvalError>>> {
+    let cancel = flag();
+    let c = cancel.clone();
+    interruptible(py, &cancel, move |_| {
+        designs
+            .par_iter()
+            .map(|d| evaluate_cancellable(d, &c))
+            .collect()
+    })
 }
 
-/// The figures of many evaluations as NumPy arrays; a failed one has NaN figures and its error.
+/// The figures of many evaluations as flat NumPy arrays; a failed one has NaN figures and its
+/// error (a list, None where it succeeded).
 fn results_dict<'py>(
     py: Python<'py>,
     results: &[Result<Evaluation, EvalError>],
@@ -159,18 +76,32 @@ fn results_dict<'py>(
     Ok(out)
 }
 
-/// Evaluates designs: `designs` maps preset keys to scalars or equal-length sequences (on top
-/// of `base`, itself a dict on top of Table 4); returns a dict of arrays, one per figure, plus
-/// `separated`, `settled`, `settle_periods` and `error` (None where the evaluation succeeded).
+/// Evaluates a broadcast: `scalars` (key: value) on `base`, and `columns` (key: a flat float64
+/// array or a list, each of `shape`'s size); flat results in C order.
 #[pyfunction]
-#[pyo3(signature = (designs, base=None))]
-fn evaluate<'py>(
+#[pyo3(signature = (scalars, columns, shape, base=None))]
+fn evaluate_columns<'py>(
     py: Python<'py>,
-    designs: &Bound<'py, PyDict>,
+    scalars: &Bound<'py, PyDict>,
+    columns: &Bound<'py, PyDict>,
+    shape: Vec<usize>,
     base: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let designs = designs_of(base_of(base)?, designs)?;
-    let results = run_all(py, designs);
+    let designs = inputs::broadcast_designs(base_of(base)?, scalars, columns, &shape)?;
+    let results = run_all(py, designs)?;
+    results_dict(py, &results)
+}
+
+/// Evaluates a list of design dicts, each on `base`.
+#[pyfunction]
+#[pyo3(signature = (rows, base=None))]
+fn evaluate_rows<'py>(
+    py: Python<'py>,
+    rows: &Bound<'py, PyList>,
+    base: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let designs = inputs::row_designs(base_of(base)?, rows)?;
+    let results = run_all(py, designs)?;
     results_dict(py, &results)
 }
 
@@ -183,8 +114,9 @@ fn simulate<'py>(
     design: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = base_of(design)?;
-    let e = py
-        .detach(move || evaluate_one(&d))
+    let cancel = flag();
+    let c = cancel.clone();
+    let e = interruptible(py, &cancel, move |_| evaluate_cancellable(&d, &c))?
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let out = PyDict::new(py);
     for f in FIGURES {
@@ -211,6 +143,20 @@ fn simulate<'py>(
     Ok(out)
 }
 
+/// The samples of a time response, stopping early once `cancel` is set.
+fn trace_samples(
+    d: &Design,
+    start: Start,
+    duration: f64,
+    rate: f64,
+    cancel: &CancelFlag,
+) -> Result<Vec<stickslip_engine::trace::Sample>, String> {
+    stickslip_engine::trace::samples(d, start, duration, rate)
+        .take_while(|_| !cancel.load(Ordering::Relaxed))
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())
+}
+
 /// The time response from rest (`start="rest"`) or from the steady guess
 /// (`start="steady_guess"`): arrays t (s), x, u, v (m), x_dot, u_dot (m/s), normal_force (N),
 /// main_contact and aux_contact (names).
@@ -223,6 +169,7 @@ fn trace<'py>(
     rate: f64,
     start: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    use stickslip_engine::trace::{contact_name, Sample};
     let d = base_of(design)?;
     let start = match start {
         "rest" => Start::Rest,
@@ -236,34 +183,32 @@ fn trace<'py>(
     let count = duration * rate;
     if !(duration > 0.0 && rate > 0.0 && count.is_finite() && count <= 1e8) {
         return Err(value_error(
-            "duration and rate must be positive, with at most 1e8 samples",
+            "duration (s) and rate (Hz) must be positive, with at most 1e8 samples",
         ));
     }
-    let samples = py
-        .detach(move || stickslip_engine::trace::time_response(&d, start, duration, rate))
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let cancel = flag();
+    let c = cancel.clone();
+    let samples = interruptible(py, &cancel, move |_| {
+        trace_samples(&d, start, duration, rate, &c)
+    })?
+    .map_err(PyRuntimeError::new_err)?;
     let out = PyDict::new(py);
-    let column = |f: fn(&stickslip_engine::trace::Sample) -> f64| -> Vec<f64> {
-        samples.iter().map(f).collect()
-    };
-    out.set_item("t", column(|s| s.t).into_pyarray(py))?;
-    out.set_item("x", column(|s| s.x).into_pyarray(py))?;
-    out.set_item("u", column(|s| s.u).into_pyarray(py))?;
-    out.set_item("v", column(|s| s.v).into_pyarray(py))?;
-    out.set_item("x_dot", column(|s| s.x_dot).into_pyarray(py))?;
-    out.set_item("u_dot", column(|s| s.u_dot).into_pyarray(py))?;
-    out.set_item("normal_force", column(|s| s.normal_force).into_pyarray(py))?;
-    let names = |f: fn(&stickslip_engine::trace::Sample) -> &'static str| -> Vec<&'static str> {
-        samples.iter().map(f).collect()
-    };
-    out.set_item(
-        "main_contact",
-        names(|s| stickslip_engine::trace::contact_name(s.main_contact)),
-    )?;
-    out.set_item(
-        "aux_contact",
-        names(|s| stickslip_engine::trace::contact_name(s.aux_contact)),
-    )?;
+    let column = |f: fn(&Sample) -> f64| -> Vec<f64> { samples.iter().map(f).collect() };
+    for (key, f) in [
+        ("t", (|s| s.t) as fn(&Sample) -> f64),
+        ("x", |s| s.x),
+        ("u", |s| s.u),
+        ("v", |s| s.v),
+        ("x_dot", |s| s.x_dot),
+        ("u_dot", |s| s.u_dot),
+        ("normal_force", |s| s.normal_force),
+    ] {
+        out.set_item(key, column(f).into_pyarray(py))?;
+    }
+    let names =
+        |f: fn(&Sample) -> &'static str| -> Vec<&'static str> { samples.iter().map(f).collect() };
+    out.set_item("main_contact", names(|s| contact_name(s.main_contact)))?;
+    out.set_item("aux_contact", names(|s| contact_name(s.aux_contact)))?;
     Ok(out)
 }
 
@@ -283,11 +228,20 @@ fn preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
     design_dict(py, &Design::named(which))
 }
 
-/// A preset file as a dict of preset keys (SI); errors name the file, line and key.
+/// A preset file as a dict of preset keys (SI); errors name the file, line and key, and a file
+/// that is not there is a FileNotFoundError.
 #[pyfunction]
 fn load_preset<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let d = presets::load(&path).map_err(|e| value_error(e.to_string()))?;
+    let d = presets::load(&path).map_err(|e| missing_or(&path, e.to_string()))?;
     design_dict(py, &d)
+}
+
+/// FileNotFoundError when `path` is not there, else ValueError, with `message`.
+fn missing_or(path: &std::path::Path, message: String) -> PyErr {
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
+        _ => value_error(message),
+    }
 }
 
 /// The parameter table: one dict per key (key, section, label, unit, min, max, kind, doc).
@@ -311,13 +265,42 @@ fn keys<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
     PyList::new(py, rows)
 }
 
-mod optimize;
+/// The figure table: one dict per figure (key, alias, label, unit in SI, doc), whence the
+/// module's docstrings take their units.
+#[pyfunction]
+fn figures<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+    let rows = FIGURES
+        .iter()
+        .map(|f| {
+            let row = PyDict::new(py);
+            row.set_item("key", f.key)?;
+            row.set_item("alias", f.alias)?;
+            row.set_item("label", f.label)?;
+            row.set_item("unit", f.quantity.si())?;
+            row.set_item("doc", f.doc)?;
+            Ok(row)
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    PyList::new(py, rows)
+}
+
+/// Refuses a key `stickslip sweep --key` refuses: only design keys ([robot], [drive]) sweep.
+#[pyfunction]
+fn check_sweep_key(key: &str) -> PyResult<()> {
+    let s = spec_or_error(key).map_err(value_error)?;
+    if !s.section.is_design() {
+        return Err(value_error(format!(
+            "sweep key `{key}`: only [robot] and [drive] keys can be swept"
+        )));
+    }
+    Ok(())
+}
 
 /// Fits the `free` keys of `base` to measured data (`stickslip fit`): `data` is the CSV text or a
 /// path to it; `bounds` maps keys to (lo, hi). Returns the report as JSON text (the module's
 /// `fit` parses it into a dict); bad data raise ValueError naming row and column.
 #[pyfunction]
-#[pyo3(signature = (data, free, bounds=None, base=None, seed=1))]
+#[pyo3(signature = (data, free, bounds=None, base=None, seed=1, max_evaluations=None))]
 fn fit_json(
     py: Python<'_>,
     data: &str,
@@ -325,14 +308,16 @@ fn fit_json(
     bounds: Option<std::collections::BTreeMap<String, (f64, f64)>>,
     base: Option<&Bound<'_, PyDict>>,
     seed: u64,
+    max_evaluations: Option<u64>,
 ) -> PyResult<String> {
     use stickslip_design::fit;
     let base = base_of(base)?;
     let (text, name) = if data.contains('\n') {
         (data.to_string(), "<data>".to_string())
     } else {
-        let bytes = stickslip_engine::files::read_file(std::path::Path::new(data))
-            .map_err(|e| value_error(format!("{data}: {e}")))?;
+        let path = std::path::Path::new(data);
+        let bytes = stickslip_engine::files::read_file(path)
+            .map_err(|e| missing_or(path, format!("{data}: {e}")))?;
         let text =
             String::from_utf8(bytes).map_err(|_| value_error(format!("{data}: not UTF-8 text")))?;
         (text, data.to_string())
@@ -345,20 +330,43 @@ fn fit_json(
         .collect();
     let free = fit::free_parameters(&free, &bounds, &dataset).map_err(value_error)?;
     fit::check_counts(&dataset, &free).map_err(value_error)?;
-    let settings = fit::Settings::for_parameters(free.len(), seed);
-    let result = py.detach(|| fit::fit(&base, &dataset, &free, &settings, &|_| {}));
+    let mut settings = fit::Settings::for_parameters(free.len(), seed);
+    if let Some(n) = max_evaluations {
+        let least = fit::Settings::least_evaluations(free.len(), dataset.rows.len());
+        if n < least {
+            return Err(value_error(format!(
+                "max_evaluations {n}: a fit needs at least {least} (one point and its Jacobian: {} points of {} rows)",
+                1 + 2 * free.len(),
+                dataset.rows.len()
+            )));
+        }
+        settings.max_evaluations = Some(n);
+    }
+    let cancel = flag();
+    let c = cancel.clone();
+    let result = interruptible(py, &cancel, |_| {
+        fit::fit_cancellable(&base, &dataset, &free, &settings, &c)
+    })?;
     let found = result.map_err(|e| PyRuntimeError::new_err(format!("fit failed: {e}")))?;
     Ok(serde_json::Value::Object(fit::output::report_json(&dataset, &found)).to_string())
 }
 
 #[pymodule]
 fn _stickslip(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    // The NumPy C API is looked up on the first array made; made first inside a call that a
+    // Ctrl-C interrupted, the lookup itself would fail (a panic). Looked up here, it never is.
+    let _ = numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
+    let _ = vec![0.0f64].into_pyarray(m.py());
+    m.add_function(wrap_pyfunction!(evaluate_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_rows, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(trace, m)?)?;
     m.add_function(wrap_pyfunction!(preset, m)?)?;
     m.add_function(wrap_pyfunction!(load_preset, m)?)?;
     m.add_function(wrap_pyfunction!(keys, m)?)?;
+    m.add_function(wrap_pyfunction!(figures, m)?)?;
+    m.add_function(wrap_pyfunction!(check_sweep_key, m)?)?;
+    m.add_function(wrap_pyfunction!(inputs::_takes_whole, m)?)?;
     m.add_function(wrap_pyfunction!(optimize::optimize, m)?)?;
     m.add_function(wrap_pyfunction!(fit_json, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -1,7 +1,10 @@
-//! `optimize`: NSGA-II over a study through the executor, without the GIL, with a Python
-//! callback and Ctrl-C (KeyboardInterrupt) looked at between generations (observers of it).
+//! `optimize`: NSGA-II over a study through the executor, on a worker thread without the GIL,
+//! with a Python callback each generation (an observer, run on the calling thread) and Ctrl-C
+//! cancelling the generation under way (KeyboardInterrupt within a poll).
 
-use super::{base_of, design_dict, value_error};
+use super::design_dict;
+use crate::inputs::{base_of, value_error};
+use crate::interrupt::{flag, interruptible, Courier};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -66,16 +69,6 @@ fn parse_all<T>(texts: &[String], parse: fn(&str) -> Result<T, StudyError>) -> P
         .collect()
 }
 
-/// The snapshot a callback receives each generation.
-fn snapshot<'py>(py: Python<'py>, s: &Snapshot) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    out.set_item("generation", s.generation)?;
-    out.set_item("evaluations", s.evaluations)?;
-    out.set_item("feasible", s.feasible)?;
-    out.set_item("hypervolume", s.hypervolume)?;
-    Ok(out)
-}
-
 /// The final population as columns (variables, objectives as minimised, figures, feasible,
 /// rank), the study's ranking of acceptable first-front members, and the selected design.
 fn result<'py>(
@@ -122,8 +115,48 @@ fn result<'py>(
     Ok(out)
 }
 
+/// What a callback is told of a generation (the snapshot, in plain values for the thread).
+struct Seen {
+    generation: u64,
+    evaluations: u64,
+    feasible: usize,
+    hypervolume: f64,
+}
+
+fn snapshot_dict<'py>(py: Python<'py>, s: &Seen) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("generation", s.generation)?;
+    out.set_item("evaluations", s.evaluations)?;
+    out.set_item("feasible", s.feasible)?;
+    out.set_item("hypervolume", s.hypervolume)?;
+    Ok(out)
+}
+
+/// The observer that hands each generation to `callback` on the calling thread.
+fn callback_observer<T>(
+    courier: &Courier<T>,
+    callback: Option<Arc<Py<PyAny>>>,
+) -> impl FnMut(&Snapshot) -> Result<(), ObserverError> + '_ {
+    move |s: &Snapshot| {
+        let Some(cb) = &callback else { return Ok(()) };
+        let seen = Seen {
+            generation: s.generation,
+            evaluations: s.evaluations,
+            feasible: s.feasible,
+            hypervolume: s.hypervolume,
+        };
+        let cb = Arc::clone(cb);
+        courier
+            .call(Box::new(move |py| {
+                let snap = snapshot_dict(py, &seen)?;
+                cb.call1(py, (seen.generation, snap)).map(drop)
+            }))
+            .map_err(|e| Box::new(e) as ObserverError)
+    }
+}
+
 /// Runs NSGA-II on a study around `base` (a dict on top of Table 4); `callback(generation,
-/// snapshot)` after each generation. Ctrl-C raises KeyboardInterrupt between generations.
+/// snapshot)` after each generation. Ctrl-C raises KeyboardInterrupt within a poll.
 #[pyfunction]
 #[pyo3(signature = (study=None, population=None, generations=None, seed=None, base=None, callback=None))]
 pub fn optimize<'py>(
@@ -138,31 +171,26 @@ pub fn optimize<'py>(
     let base = base_of(base)?;
     let study = study_of(&base, study)?;
     let o = &base.optimizer;
+    let population = population.unwrap_or(o.population);
     let settings = Settings {
-        population: population.unwrap_or(o.population).next_multiple_of(2),
+        population: population.checked_next_multiple_of(2).unwrap_or(population),
         seed: seed.unwrap_or(o.seed),
         ..nsga2_settings(o)
     };
     check_settings(&settings).map_err(value_error)?;
     let generations = generations.unwrap_or(o.generations);
-    let problem = Arc::new(StudyProblem::new(base, study));
+    let cancel = flag();
+    let problem = Arc::new(StudyProblem::new(base, study).with_cancel(cancel.clone()));
     let shared: Arc<dyn Problem> = problem.clone();
-    let mut engine = py.detach(move || Nsga2::new(shared, settings));
-    let callback = callback.map(|cb| cb.clone().unbind());
-    // The executor runs without the GIL; its observer takes it to look at Ctrl-C and to call
-    // the callback, once per generation.
-    let mut observe = |s: &Snapshot| -> Result<(), ObserverError> {
-        Python::attach(|py| {
-            py.check_signals()?;
-            match &callback {
-                Some(cb) => cb.call1(py, (s.generation, snapshot(py, s)?)).map(drop),
-                None => Ok(()),
-            }
-        })
-        .map_err(|e| Box::new(e) as ObserverError)
-    };
-    py.check_signals()?;
-    let ran = py.detach(|| engine.run(Until::generation(generations), &mut [&mut observe]));
+    let callback = callback.map(|cb| Arc::new(cb.clone().unbind()));
+    let c = cancel.clone();
+    let (engine, ran) = interruptible(py, &cancel, move |courier| {
+        let mut engine = Nsga2::new(shared, settings);
+        let mut observe = callback_observer(courier, callback);
+        let until = Until::generation(generations).or_cancel(&c);
+        let ran = engine.run(until, &mut [&mut observe]);
+        (engine, ran)
+    })?;
     match ran {
         Ok(_) => {}
         Err(RunError::Observer(e)) => match e.downcast::<PyErr>() {

@@ -16,6 +16,7 @@ pub mod svg;
 pub use data::Dataset;
 pub use solve::{Free, Settings, Solution};
 pub use stats::Statistics;
+use stickslip_engine::dynamics::CancelFlag;
 use stickslip_engine::model::text::cut;
 use stickslip_engine::model::{spec, spec_or_error, Design, KeyError, Section};
 
@@ -179,6 +180,35 @@ pub fn fit(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Fit, FitError> {
     let problem = solve::Problem::new(*base, data, free.to_vec(), settings, progress);
+    fit_problem(base, data, free, settings, problem)
+}
+
+/// [`fit`] that ends soon after `cancel` is set (Python's Ctrl-C), with an error or a result
+/// the caller discards: every evaluation after it fails at once.
+pub fn fit_cancellable(
+    base: &Design,
+    data: &Dataset,
+    free: &[Free],
+    settings: &Settings,
+    cancel: &CancelFlag,
+) -> Result<Fit, FitError> {
+    let problem = solve::Problem::new(*base, data, free.to_vec(), settings, &|_| {});
+    fit_problem(
+        base,
+        data,
+        free,
+        settings,
+        problem.with_cancel(cancel.clone()),
+    )
+}
+
+fn fit_problem(
+    base: &Design,
+    data: &Dataset,
+    free: &[Free],
+    settings: &Settings,
+    problem: solve::Problem,
+) -> Result<Fit, FitError> {
     let solution = problem.solve(settings)?;
     let mut statistics = stats::statistics(data, free, &solution);
     statistics

@@ -15,7 +15,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use stickslip_engine::metrics::evaluate;
+use stickslip_engine::dynamics::CancelFlag;
+use stickslip_engine::metrics::{evaluate, evaluate_cancellable};
 use stickslip_engine::model::{Design, ParamSpec};
 
 /// Finite-difference step as a share of each parameter's bound range. The steady-state
@@ -124,6 +125,8 @@ pub struct Problem<'a> {
     budget: u64,
     /// Set when a batch was not run because the budget could not pay for it.
     budget_reached: AtomicBool,
+    /// Stops each evaluation soon after it is set (the row then fails, and the search ends).
+    cancel: Option<CancelFlag>,
 }
 
 /// What a point (values of the free parameters) gives: the model's figures per row and
@@ -171,7 +174,23 @@ impl<'a> Problem<'a> {
             progress,
             budget,
             budget_reached: AtomicBool::new(false),
+            cancel: None,
         }
+    }
+
+    /// Stops each evaluation soon after `flag` is set: its row fails, so every later batch
+    /// fails too and the search ends within a batch. Python's Ctrl-C sets it.
+    pub fn with_cancel(mut self, flag: CancelFlag) -> Self {
+        self.cancel = Some(flag);
+        self
+    }
+
+    fn evaluate(&self, d: &Design) -> Result<stickslip_engine::metrics::Evaluation, String> {
+        let e = match &self.cancel {
+            Some(flag) => evaluate_cancellable(d, flag),
+            None => evaluate(d),
+        };
+        e.map_err(|e| e.to_string())
     }
 
     /// How many of `points` more points the budget pays for, keeping back the final
@@ -219,7 +238,7 @@ impl<'a> Problem<'a> {
             .into_par_iter()
             .map(|k| {
                 let (p, i) = (k / rows, k % rows);
-                let e = evaluate(&self.design(i, &points[p]))
+                let e = (self.evaluate(&self.design(i, &points[p])))
                     .map_err(|e| format!("row {}: {e}", i + 1))?;
                 Ok(series.iter().map(|s| s.figure.of(&e)).collect())
             })
