@@ -131,24 +131,26 @@ fn index_text(shape: &[usize], row: usize) -> String {
     }
 }
 
-/// The designs of a broadcast: `scalars` set once on `base`, then row `i` of every column
-/// (each of `shape`'s size, flattened in C order). Errors name the key and the index.
+/// The designs of a broadcast: `values` maps keys to a value for every design (set once on
+/// `base`) or, for the keys in `columns`, to a column of `shape`'s size (flattened in C
+/// order) whose row `i` goes to design `i`. Errors name the key and the index.
 pub fn broadcast_designs(
     base: Design,
-    scalars: &Bound<'_, PyDict>,
-    columns: &Bound<'_, PyDict>,
+    values: &Bound<'_, PyDict>,
+    columns: &[String],
     shape: &[usize],
 ) -> PyResult<Vec<Design>> {
     let mut given = GivenKeys::default();
     let mut d = base;
-    for (k, v) in scalars.iter() {
-        set_value(&mut d, &mut given, &k.extract::<String>()?, &v)?;
-    }
     let mut cols = Vec::new();
-    for (k, v) in columns.iter() {
+    for (k, v) in values.iter() {
         let key: String = k.extract()?;
-        given.add(&key).map_err(value_error)?;
-        cols.push((key, column_of(&v)?));
+        if columns.contains(&key) {
+            given.add(&key).map_err(value_error)?;
+            cols.push((key, column_of(&v)?));
+        } else {
+            set_value(&mut d, &mut given, &key, &v)?;
+        }
     }
     let n: usize = shape.iter().product();
     (0..n)

@@ -32,16 +32,18 @@ fn design_dict<'py>(py: Python<'py>, d: &Design) -> PyResult<Bound<'py, PyDict>>
     Ok(out)
 }
 
-/// Evaluates designs in parallel, interruptibly; results in input order.
+/// Evaluates designs in parallel, interruptibly; results in input order. Once cancelled, the
+/// designs not yet started are not started (None), so a long batch stops at once.
 fn run_all(py: Python<'_>, designs: Vec<Design>) -> PyResult<Vec<Result<Evaluation, EvalError>>> {
     let cancel = flag();
     let c = cancel.clone();
-    interruptible(py, &cancel, move |_| {
+    let results = interruptible(py, &cancel, move |_| {
         designs
             .par_iter()
-            .map(|d| evaluate_cancellable(d, &c))
-            .collect()
-    })
+            .map(|d| (!c.load(Ordering::Relaxed)).then(|| evaluate_cancellable(d, &c)))
+            .collect::<Option<Vec<_>>>()
+    })?;
+    results.ok_or_else(|| PyRuntimeError::new_err("the evaluation was cancelled"))
 }
 
 /// The figures of many evaluations as flat NumPy arrays; a failed one has NaN figures and its
@@ -76,18 +78,18 @@ fn results_dict<'py>(
     Ok(out)
 }
 
-/// Evaluates a broadcast: `scalars` (key: value) on `base`, and `columns` (key: a flat float64
-/// array or a list, each of `shape`'s size); flat results in C order.
+/// Evaluates a broadcast on `base`: `values` maps keys to a value, or for the keys in
+/// `columns` to a flat float64 array or list of `shape`'s size; flat results in C order.
 #[pyfunction]
-#[pyo3(signature = (scalars, columns, shape, base=None))]
+#[pyo3(signature = (values, columns, shape, base=None))]
 fn evaluate_columns<'py>(
     py: Python<'py>,
-    scalars: &Bound<'py, PyDict>,
-    columns: &Bound<'py, PyDict>,
+    values: &Bound<'py, PyDict>,
+    columns: Vec<String>,
     shape: Vec<usize>,
     base: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let designs = inputs::broadcast_designs(base_of(base)?, scalars, columns, &shape)?;
+    let designs = inputs::broadcast_designs(base_of(base)?, values, &columns, &shape)?;
     let results = run_all(py, designs)?;
     results_dict(py, &results)
 }

@@ -141,8 +141,9 @@ def _checked(base: Optional["_Mapping[str, Any]"]) -> Optional[Dict[str, Any]]:
 def _evaluate_columns(designs: "_Mapping[str, Any]", base: Optional[Dict[str, Any]]) -> Evaluation:
     scalars, columns = _split(designs)
     shape = _shape_of(columns)
-    flat = {k: _flat(a, shape) for k, a in columns.items()}
-    return _shaped(_core.evaluate_columns(scalars, flat, list(shape), base), shape)
+    # In the order given, so that a key given twice is named as the engine names it.
+    values = {k: _flat(columns[k], shape) if k in columns else scalars[k] for k in designs}
+    return _shaped(_core.evaluate_columns(values, list(columns), list(shape), base), shape)
 
 
 def evaluate(designs: Any, base: Any = None) -> Any:

@@ -4,8 +4,6 @@ The binary is found at $STICKSLIP_BIN, else target/release/stickslip of this rep
 """
 
 import json
-import os
-import pathlib
 import signal
 import subprocess
 import sys
@@ -15,9 +13,7 @@ import numpy as np
 import pytest
 
 import stickslip
-
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-BIN = os.environ.get("STICKSLIP_BIN", str(ROOT / "target" / "release" / "stickslip"))
+from conftest import BIN, ROOT
 
 
 def cli(args, stdin=None):
@@ -73,8 +69,8 @@ def test_bad_input_raises_value_error_naming_the_key_and_range():
         stickslip.simulate({"frequncy": 1e4})
     with pytest.raises(ValueError, match="Hz, kHz, MHz"):
         stickslip.evaluate({"frequency": "9 kg"})
-    with pytest.raises(ValueError, match="different lengths"):
-        stickslip.evaluate({"frequency": [9e3, 1e4], "phase": [1.0]})
+    with pytest.raises(ValueError, match=r"cannot be broadcast together: `frequency` \(2,\), `phase` \(3,\)"):
+        stickslip.evaluate({"frequency": [9e3, 1e4], "phase": [1.0, 2.0, 3.0]})
     both = "given twice, as `friction_coefficient` and as `robot.friction_coefficient`"
     with pytest.raises(ValueError, match=both):
         stickslip.simulate({"friction_coefficient": 0.5, "robot.friction_coefficient": 1.0})
