@@ -39,8 +39,9 @@ pub fn set_value(
     if let Some(e) = refusal(key, v) {
         return Err(e);
     }
+    // A NumPy scalar (float32, int64) is a number too: it has `__float__`, a string has not.
     let number = v.is_instance_of::<PyFloat>() || v.is_instance_of::<PyInt>();
-    if number || v.hasattr("__float__")? && !v.is_instance_of::<PyString>() {
+    if number || v.hasattr("__float__")? {
         let spec = given.add(key).map_err(value_error)?;
         let x: f64 = v.extract().map_err(|_| {
             PyTypeError::new_err(format!(

@@ -75,6 +75,23 @@ def _array(key: str, v: Any) -> "_np.ndarray[Any, Any]":
     raise TypeError(f"`{key}` must hold real numbers or strings with units, got dtype {a.dtype}")
 
 
+def _is_column_of_wholes(key: str, v: Any) -> bool:
+    """Whether ``v`` is a list of values the engine takes whole (one list of pairs a design),
+    which NumPy would otherwise read as one more dimension of numbers."""
+    return (
+        isinstance(v, (list, tuple)) and len(v) > 0 and isinstance(v[0], (list, tuple))
+        and _core._takes_whole(key, v[0])
+    )
+
+
+def _objects(v: Sequence[Any]) -> "_np.ndarray[Any, Any]":
+    """A 1-D object array of ``v``'s items, each kept as it is (a list stays one item)."""
+    a = _np.empty(len(v), dtype=object)
+    for i, x in enumerate(v):
+        a[i] = x
+    return a
+
+
 def _split(designs: "_Mapping[str, Any]") -> Tuple[Dict[str, Any], Dict[str, Any]]:
     """The scalars (one value for every design) and the array columns of a dict of keys. A
     string, or a list the engine takes whole (a list of pairs), is one value."""
@@ -90,6 +107,8 @@ def _split(designs: "_Mapping[str, Any]") -> Tuple[Dict[str, Any], Dict[str, Any
             scalars[key] = v
         elif isinstance(v, (list, tuple)) and _core._takes_whole(key, v):
             scalars[key] = v
+        elif _is_column_of_wholes(key, v):
+            columns[key] = _objects(v)
         else:
             a = _array(key, v)
             if a.ndim == 0:

@@ -95,6 +95,7 @@ def test_refusals_name_the_key():
         ({"phase": np.array([True, False])}, TypeError, "`phase` must hold .* got bools"),
         ({"phase": None}, TypeError, "`phase` must be a number.* got NoneType"),
         ({"phase": [[0.1, 0.2], [0.3]]}, ValueError, "`phase`: not an array of one shape"),
+        ({"phase": "0.35 kg"}, ValueError, "`phase`.*rad"),
         ([{"phase": True}], TypeError, "`phase` .* got a bool"),
     ]
     for designs, error, message in cases:
@@ -171,3 +172,20 @@ ODD_INPUTS = [
 def test_odd_input_is_refused_with_an_error_not_a_panic(call):
     with pytest.raises((TypeError, ValueError, OverflowError, OSError)):
         call()
+
+
+def test_values_the_engine_takes_whole_pass_through_as_one_value(monkeypatch):
+    """A key whose value is a list (the drive's harmonics, as pairs) is one value per design:
+    the engine's parser decides, so broadcasting never splits such a list into numbers."""
+    assert stickslip._core._takes_whole("frequency", "9.306 kHz")
+    assert not stickslip._core._takes_whole("frequency", [9e3, 1e4])
+    assert not stickslip._core._takes_whole("frequency", [[0, 1], [0.1, 0]])
+    pairs = lambda v: isinstance(v, list) and all(isinstance(p, list) and len(p) == 2 for p in v)
+    monkeypatch.setattr(stickslip._core, "_takes_whole", lambda key, v: key == "shape" and pairs(v))
+    one = [[0, 1], [0.1, 0]]
+    scalars, columns = stickslip._split({"shape": one, "frequency": [9e3, 1e4]})
+    assert scalars == {"shape": one} and list(columns) == ["frequency"]
+    scalars, columns = stickslip._split({"shape": [one, [[0, 2]]]})
+    assert scalars == {} and columns["shape"].shape == (2,)
+    assert columns["shape"][0] == one and columns["shape"][1] == [[0, 2]]
+    assert stickslip._flat(columns["shape"], (2,)) == [one, [[0, 2]]]

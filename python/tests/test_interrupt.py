@@ -16,7 +16,7 @@ LONG_CALLS = {
     "simulate": "stickslip.simulate({'min_settle_periods': 1000000, 'max_settle_periods': 1000000, 'max_steps': 1e10})",
     "sweep": "stickslip.sweep('amplitude', np.linspace(20, 160, 200000))",
     "fit": f"stickslip.fit({FIT_DATA}, ['friction_coefficient', 'damping', 'voltage_coefficient'])",
-    "optimize": "stickslip.optimize(population=200, generations=10**6)",
+    "optimize": "stickslip.optimize(population=2000, generations=10**6, base={'steps_per_cycle': 256})",
 }
 
 PROGRAM = """
