@@ -3,8 +3,9 @@
 //! parallel scaling from one thread to two.
 //!
 //! `cargo bench --bench simulation`; the settling table (Newton against Anderson settling, the
-//! method before it, and plain settling, the method before issue 13) and the comparison table
-//! are printed before criterion's rows.
+//! method before it, and plain settling, the method before issue 13), the comparison table and
+//! the waveform table (sawtooth, trapezoid and 3-harmonic Fourier drives against the sine) are
+//! printed before criterion's rows.
 
 use criterion::Criterion;
 use rayon::prelude::*;
@@ -13,6 +14,7 @@ use std::time::Instant;
 use stickslip::dynamics::system::{idx, Contact, Mode, State, System};
 use stickslip::dynamics::{Integrator, Start};
 use stickslip::metrics::{evaluate, evaluate_with, Evaluation};
+use stickslip::model::Shape;
 use stickslip::settle::Settle;
 use stickslip::Design;
 use stickslip_test_support::fixtures::{heavy, paper_box};
@@ -236,13 +238,77 @@ fn comparison_table() {
     );
 }
 
+/// A waveform on the horizontal stack of `d`: `shape` with rise 0.9, or the sine with its
+/// 2nd and 3rd harmonics.
+fn with_waveform(mut d: Design, shape: Shape) -> Design {
+    let w = &mut d.drive.horizontal_wave;
+    w.shape = Some(shape);
+    w.rise = Some(if shape == Shape::Trapezoid { 0.3 } else { 0.9 });
+    w.hold = Some(0.2);
+    w.harmonics[1] = [Some(0.1), Some(0.2)];
+    w.harmonics[2] = [Some(0.05), Some(-0.1)];
+    d
+}
+
+/// Evaluations per second on one core by waveform, for Table 4 and the mean over the first
+/// 100 box designs, against the sine, with the friction events per period that set the cost:
+/// a corner rings both stacks, and each event is a step resolved on the series.
+fn waveform_table() {
+    println!("\n| design | waveform | evals/s (1 core) | of the sine's | events/period |");
+    println!("|---|---|---|---|---|");
+    let cases = [
+        ("Table 4", vec![Design::table4()]),
+        ("box mean (100)", paper_box(100, 1)),
+    ];
+    for (name, base) in cases {
+        let mut sine_rate = None;
+        for shape in [
+            Shape::Sine,
+            Shape::Sawtooth,
+            Shape::Trapezoid,
+            Shape::Fourier,
+        ] {
+            let designs: Vec<Design> = match shape {
+                Shape::Sine => base.clone(),
+                _ => base.iter().map(|d| with_waveform(*d, shape)).collect(),
+            };
+            let run = || {
+                designs
+                    .iter()
+                    .map(|d| evaluate(d).unwrap().events_per_period)
+                    .sum::<f64>()
+            };
+            let events = run() / designs.len() as f64;
+            let rate = per_second(
+                || {
+                    black_box(run());
+                },
+                3.0,
+            ) * designs.len() as f64;
+            let share = rate / *sine_rate.get_or_insert(rate);
+            println!(
+                "| {name} | {} | {rate:.0} | {:.0} % | {events:.1} |",
+                shape.name(),
+                100.0 * share
+            );
+        }
+    }
+}
+
 fn benches(c: &mut Criterion) {
     settling_table();
     comparison_table();
+    waveform_table();
     let mut group = c.benchmark_group("evaluate");
     group.sample_size(30);
     for (name, d) in [("table4", Design::table4()), ("heavy", heavy())] {
         group.bench_function(name, |b| b.iter(|| evaluate(black_box(&d)).unwrap()));
+        for shape in [Shape::Sawtooth, Shape::Fourier] {
+            let w = with_waveform(d, shape);
+            group.bench_function(format!("{name}_{}", shape.name()), |b| {
+                b.iter(|| evaluate(black_box(&w)).unwrap())
+            });
+        }
         group.bench_function(format!("{name}_plain"), |b| {
             b.iter(|| evaluate_with(black_box(&d), Start::SteadyGuess, Settle::Plain).unwrap())
         });

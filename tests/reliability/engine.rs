@@ -11,7 +11,9 @@ use stickslip::dynamics::{steady_min_normal_force, SimError};
 use stickslip::metrics::{evaluate, evaluate_cancellable, evaluate_with, EvalError};
 use stickslip::settle::Settle;
 use stickslip::Design;
-use stickslip_test_support::fixtures::{long_stick, near_lift_off, paper_box, verified_region};
+use stickslip_test_support::fixtures::{
+    long_stick, near_lift_off, paper_box, verified_region, waveform_box,
+};
 use stickslip_test_support::run::Run;
 
 /// The audit's values that gave NaN, infinite or absurd figures with exit 0, or hung.
@@ -304,6 +306,44 @@ fn the_verified_region_agrees_with_a_refined_reference() {
             })
             .collect()
     });
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Sawtooth, trapezoid and Fourier drives (the waveform box) against the same refined reference
+/// and bars as the verified region's: exact between the corners of a piecewise-linear drive
+/// and with every harmonic carried, the grid's fineness moves nothing beyond them; and each
+/// window's energy balance closes with the new waveforms' input work.
+#[test]
+fn the_waveform_box_agrees_with_a_refined_reference() {
+    let designs = waveform_box(60, 4);
+    let worst = std::sync::Mutex::new([0.0f64; 4]);
+    let failures: Vec<String> = own_pool(|| {
+        designs
+            .par_iter()
+            .enumerate()
+            .filter_map(|(i, d)| {
+                let (a, b) = match (evaluate(d), evaluate(&reference(d))) {
+                    (Ok(a), Ok(b)) => (a, b),
+                    (a, b) => return Some(format!("design {i}: {a:?} / {b:?}")),
+                };
+                let v_scale = b.mean_velocity.abs().max(1e-6);
+                let dv = (a.mean_velocity - b.mean_velocity).abs() / v_scale;
+                let dp = (a.mean_power - b.mean_power).abs() / b.mean_power;
+                let dn = (a.min_normal_force - b.min_normal_force).abs()
+                    / weight(d).max(b.min_normal_force.abs());
+                let residual = a.energy.residual.abs().max(b.energy.residual.abs());
+                let mut w = worst.lock().expect("no panic holds it");
+                for (w, x) in w.iter_mut().zip([dv, dp, dn, residual]) {
+                    *w = w.max(x);
+                }
+                (dv > 5e-3 || dp > 5e-3 || dn > 1e-3 || residual > 1e-3).then(|| {
+                    format!("design {i}: v {dv:.1e}, P {dp:.1e}, N {dn:.1e}, energy {residual:.1e}")
+                })
+            })
+            .collect()
+    });
+    let [v, p, n, e] = *worst.lock().expect("no panic holds it");
+    eprintln!("waveform box, worst: v {v:.1e}, P {p:.1e}, N {n:.1e}, energy {e:.1e}");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 

@@ -26,6 +26,49 @@ pub fn paper_box(count: usize, seed: u64) -> Vec<Design> {
         .collect()
 }
 
+/// [`paper_box`] designs with waveforms other than the sine, seeded: each stack a sawtooth,
+/// a trapezoid or a Fourier series of up to three harmonics (drawn in turn, so that every
+/// shape meets every other), rise fractions 0.1–0.9, holds up to what the rise leaves, and
+/// harmonics falling as 1/n.
+pub fn waveform_box(count: usize, seed: u64) -> Vec<Design> {
+    use crate::model::Shape;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x77617665);
+    let shapes = [
+        Shape::Sine,
+        Shape::Sawtooth,
+        Shape::Trapezoid,
+        Shape::Fourier,
+    ];
+    paper_box(count, seed)
+        .into_iter()
+        .enumerate()
+        .map(|(i, mut d)| {
+            let (h, v) = (shapes[1 + i % 3], shapes[(i / 3) % 4]);
+            for (wave, shape) in [
+                (&mut d.drive.horizontal_wave, h),
+                (&mut d.drive.vertical_wave, v),
+            ] {
+                wave.shape = Some(shape);
+                let rise: f64 = rng.random_range(0.1..0.9);
+                wave.rise = Some(if shape == Shape::Trapezoid {
+                    rise / 2.0
+                } else {
+                    rise
+                });
+                wave.hold = Some(rng.random::<f64>() * (1.0 - 2.0 * wave.rise()).max(0.0));
+                for n in 0..3 {
+                    let size = 1.0 / (n + 1) as f64;
+                    wave.harmonics[n] = [
+                        Some(rng.random_range(-size..size)),
+                        Some(rng.random_range(-size..size) + if n == 0 { 1.0 } else { 0.0 }),
+                    ];
+                }
+            }
+            d
+        })
+        .collect()
+}
+
 /// Keys drawn log-uniformly over their whole allowed range in [`verified_region`].
 pub const LOG_UNIFORM_KEYS: [&str; 8] = [
     "main_mass",

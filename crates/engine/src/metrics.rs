@@ -3,7 +3,7 @@
 //!
 //! [`evaluate`] settles the motion ([`crate::settle`], until the once-per-period state stops
 //! changing), then measures whole periods. Powers are integrated on every segment between
-//! friction events, where they are smooth, by a rule of degree 5 (see [`WindowAccumulator`]).
+//! friction events, where they are smooth, by a rule of degree 5 (see [`WindowAccumulator<D>`]).
 
 use crate::dynamics::{
     system::{depends_only_on, idx, VERTICAL_TERMS},
@@ -118,21 +118,21 @@ impl Evaluation {
 
 /// Accumulates the window's integrals segment by segment.
 #[derive(Clone, Debug)]
-pub struct WindowAccumulator {
+pub struct WindowAccumulator<const D: usize = 9> {
     duration: f64,
     /// Integrals of the [`Powers`] entries (J; the last entry, N, in N·s).
     integrals: Powers,
     stuck: [f64; 2],
     min_normal: f64,
-    probe: Probe,
+    probe: Probe<D>,
     /// The end of the last segment, its powers and their rates, which the next segment
     /// starts from.
-    last_end: Option<(State, crate::dynamics::Mode, [Powers; 2])>,
+    last_end: Option<(State<D>, crate::dynamics::Mode, [Powers; 2])>,
 }
 
-impl WindowAccumulator {
+impl<const D: usize> WindowAccumulator<D> {
     /// An empty accumulator for a system.
-    pub fn new(sys: &System) -> Self {
+    pub fn new(sys: &System<D>) -> Self {
         let probe = Probe::new(sys);
         WindowAccumulator {
             duration: 0.0,
@@ -149,10 +149,10 @@ impl WindowAccumulator {
     #[inline(always)]
     fn powers(
         &self,
-        sys: &System,
+        sys: &System<D>,
         mode: crate::dynamics::Mode,
-        z: &State,
-        rate: Option<&State>,
+        z: &State<D>,
+        rate: Option<&State<D>>,
     ) -> [Powers; 2] {
         let q = self.probe.read(z);
         let dq = rate.map_or([0.0; 6], |r| self.probe.read(r));
@@ -189,41 +189,55 @@ impl WindowAccumulator {
 /// Reads ẋ, u̇, v̇, N, kV·Vh and kV·Vv off a scaled state from the entries each depends on:
 /// a velocity is one entry, N is linear in v, v̇, sin ωt and the constant ([`VERTICAL_TERMS`]),
 /// the drive forces in
-/// cos ωt and sin ωt ([`System`]). The products are summed in the order of the dense dot
+/// cos ωt and sin ωt ([`System<D>`]). The products are summed in the order of the dense dot
 /// product, whose other terms are exact zeros, so the values are the dense ones to the bit
 /// (tested), at a tenth of the work: the window reads the state three times a step.
 #[derive(Clone, Copy, Debug)]
-struct Probe {
+struct Probe<const D: usize = 9> {
     velocities: [f64; 3],
     normal: [f64; 4],
     drive_h: [f64; 2],
     drive_v: f64,
+    /// N, kV·Vh and kV·Vv as dense functionals: a drive other than the sine reads them so.
+    dense: [State<D>; 3],
 }
 
-impl Probe {
+impl<const D: usize> Probe<D> {
     const DRIVE: [usize; 2] = [idx::C, idx::S];
 
-    fn new(sys: &System) -> Self {
-        debug_assert!(depends_only_on(&sys.normal_force, &VERTICAL_TERMS));
-        debug_assert!(depends_only_on(&sys.drive_force_h, &Self::DRIVE));
-        debug_assert!(depends_only_on(&sys.drive_force_v, &[idx::S]));
+    fn new(sys: &System<D>) -> Self {
+        let nine = D == crate::dynamics::system::DIM;
+        debug_assert!(!nine || depends_only_on(&sys.normal_force, &VERTICAL_TERMS));
+        debug_assert!(!nine || depends_only_on(&sys.drive_force_h, &Self::DRIVE));
+        debug_assert!(!nine || depends_only_on(&sys.drive_force_v, &[idx::S]));
         let velocity = |i: usize| sys.read(i)[i];
         Probe {
             velocities: [velocity(idx::XD), velocity(idx::UD), velocity(idx::VD)],
             normal: VERTICAL_TERMS.map(|i| sys.normal_force[i]),
             drive_h: Self::DRIVE.map(|i| sys.drive_force_h[i]),
             drive_v: sys.drive_force_v[idx::S],
+            dense: [sys.normal_force, sys.drive_force_h, sys.drive_force_v],
         }
     }
 
     #[inline(always)]
-    fn read(&self, z: &State) -> [f64; 6] {
-        let (n, h, [i, j, k, l], [c, s]) =
-            (&self.normal, &self.drive_h, VERTICAL_TERMS, Self::DRIVE);
-        [
+    fn read(&self, z: &State<D>) -> [f64; 6] {
+        let velocities = [
             self.velocities[0] * z[idx::XD],
             self.velocities[1] * z[idx::UD],
             self.velocities[2] * z[idx::VD],
+        ];
+        if D != crate::dynamics::system::DIM {
+            let [n, h, v] = &self.dense;
+            let [a, b, c] = velocities;
+            return [a, b, c, n.dot(z), h.dot(z), v.dot(z)];
+        }
+        let (n, h, [i, j, k, l], [c, s]) =
+            (&self.normal, &self.drive_h, VERTICAL_TERMS, Self::DRIVE);
+        [
+            velocities[0],
+            velocities[1],
+            velocities[2],
             ((n[0] * z[i] + n[1] * z[j]) + n[2] * z[k]) + n[3] * z[l],
             h[0] * z[c] + h[1] * z[s],
             self.drive_v * z[idx::S],
@@ -242,13 +256,13 @@ const DAMPER: usize = 4;
 const NORMAL: usize = 5;
 
 /// Kinetic, elastic and gravitational energy of a state (J).
-pub fn stored_energy(sys: &System, z: &State) -> f64 {
+pub fn stored_energy<const D: usize>(sys: &System<D>, z: &State<D>) -> f64 {
     let [kinetic, elastic, gravitational] = stored_energy_terms(sys, z);
     kinetic + elastic + gravitational
 }
 
 /// The kinetic, elastic and gravitational parts of [`stored_energy`].
-fn stored_energy_terms(sys: &System, z: &State) -> [f64; 3] {
+fn stored_energy_terms<const D: usize>(sys: &System<D>, z: &State<D>) -> [f64; 3] {
     let si = sys.to_si(z);
     let (xd, ud, vd) = (si[idx::XD], si[idx::UD], si[idx::VD]);
     let (rel, v) = (si[idx::U] - si[idx::X], si[idx::V]);
@@ -275,20 +289,25 @@ const ENERGY_ROUNDING: f64 = 1e-10;
 
 /// The energy the balance of a window from `start` to `end` is taken relative to: the input,
 /// or the rounding of the stored energies where that is larger (see [`ENERGY_ROUNDING`]).
-fn energy_scale(sys: &System, start: &State, end: &State, input: f64) -> f64 {
+fn energy_scale<const D: usize>(
+    sys: &System<D>,
+    start: &State<D>,
+    end: &State<D>,
+    input: f64,
+) -> f64 {
     let magnitude =
-        |z: &State| -> f64 { stored_energy_terms(sys, z).iter().map(|e| e.abs()).sum() };
+        |z: &State<D>| -> f64 { stored_energy_terms(sys, z).iter().map(|e| e.abs()).sum() };
     input
         .abs()
         .max(ENERGY_ROUNDING * magnitude(start).max(magnitude(end)))
 }
 
-impl Observer for WindowAccumulator {
+impl<const D: usize> Observer<D> for WindowAccumulator<D> {
     /// Integrates each power over the segment with the ends' values and rates and the
     /// midpoint's value, `h·(7f₀ + 16f½ + 7f₁)/30 + h²·(f′₀ − f′₁)/60`: exact for polynomials
     /// of degree 5, so its error per step falls as h⁷ (Simpson's rule on the same points falls
     /// as h⁵ and needed a grid twice as fine to close the energy balance as well).
-    fn segment(&mut self, sys: &System, seg: &Segment) {
+    fn segment(&mut self, sys: &System<D>, seg: &Segment<D>) {
         let [start, start_rate] = match self.last_end {
             Some((z, mode, p)) if z == seg.start && mode == seg.mode => p,
             _ => self.powers(sys, seg.mode, &seg.start, Some(&seg.rates[0])),
@@ -308,10 +327,73 @@ impl Observer for WindowAccumulator {
         if seg.mode.aux == Contact::Stuck {
             self.stuck[1] += seg.duration;
         }
-        let n_min = parabola_min(start[NORMAL], mid[NORMAL], end[NORMAL]);
+        let n_min = if D == crate::dynamics::system::DIM {
+            parabola_min(start[NORMAL], mid[NORMAL], end[NORMAL])
+        } else {
+            // A drive with corners or harmonics rings the vertical stack at its own frequency,
+            // a few grid steps a cycle: the ends' slopes too (a quartic) keep N_min within the
+            // bars where the parabola missed a dip by 2 % of the weight.
+            let per_segment = h / sys.time_unit;
+            quartic_min(
+                [start[NORMAL], start_rate[NORMAL] * per_segment],
+                mid[NORMAL],
+                [end[NORMAL], end_rate[NORMAL] * per_segment],
+                self.min_normal,
+            )
+        };
         self.min_normal = self.min_normal.min(n_min);
         self.duration += seg.duration;
         self.last_end = Some((seg.end, seg.mode, [end, end_rate]));
+    }
+}
+
+/// Samples of [`quartic_min`]'s search, besides the ends.
+const QUARTIC_SAMPLES: usize = 32;
+
+/// The least value over [0, 1] of the quartic with value and slope `start` at 0, value `mid`
+/// at ½ and value and slope `end` at 1, from its ends and [`QUARTIC_SAMPLES`] samples refined
+/// by a parabola through the least one and its neighbours; `below` where its Bernstein
+/// coefficients (which bound it from below) show it never goes under `below`, as on most
+/// segments of a window.
+fn quartic_min([a, m0]: [f64; 2], b: f64, [c, m1]: [f64; 2], below: f64) -> f64 {
+    // p(s) = a + m0·s + q2·s² + q3·s³ + q4·s⁴; the three conditions at ½ and 1, solved.
+    let (r1, r2, r3) = (c - a - m0, m1 - m0, b - a - m0 / 2.0);
+    let q4 = 2.0 * r2 - 8.0 * r1 + 16.0 * r3;
+    let q3 = r2 - 2.0 * r1 - 2.0 * q4;
+    let q2 = r1 - q3 - q4;
+    let bernstein = [
+        a,
+        a + m0 / 4.0,
+        a + m0 / 2.0 + q2 / 6.0,
+        a + 0.75 * m0 + q2 / 2.0 + q3 / 4.0,
+        c,
+    ];
+    let floor = bernstein.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+    if floor >= below {
+        return a.min(c).min(below);
+    }
+    let p = |s: f64| a + s * (m0 + s * (q2 + s * (q3 + s * q4)));
+    let step = 1.0 / QUARTIC_SAMPLES as f64;
+    let mut best = a.min(c);
+    for k in 1..QUARTIC_SAMPLES {
+        let s = k as f64 * step;
+        let (l, v, r) = (p(s - step), p(s), p(s + step));
+        best = best.min(v);
+        if v <= l && v <= r {
+            best = best.min(s_min(l, v, r));
+        }
+    }
+    best
+}
+
+/// The least value of the parabola through three equally spaced values with the middle one
+/// the least.
+fn s_min(l: f64, v: f64, r: f64) -> f64 {
+    let curvature = l - 2.0 * v + r;
+    if curvature > 0.0 {
+        v - (r - l) * (r - l) / (8.0 * curvature)
+    } else {
+        v
     }
 }
 
@@ -362,6 +444,23 @@ pub enum EvalError {
 /// grid. With the window's rule of degree 5 the energy balance closes across the verified region
 /// to well under `energy_tolerance` (README, "Verified region").
 pub const WINDOW_MIN_STEPS: u64 = 64;
+
+/// Steps per period of the measurement window: [`WINDOW_MIN_STEPS`], and for a drive with
+/// corners at least [`WINDOW_STEPS_PER_RING`] per cycle of the faster stack mode. Its corners
+/// ring both stacks at their own frequencies, a few grid steps a cycle on the settling grid,
+/// where N_min and the powers need more samples than a smooth forced motion.
+fn window_steps<const D: usize>(sys: &System<D>) -> u64 {
+    if !sys.drive.has_corners() {
+        return WINDOW_MIN_STEPS;
+    }
+    let fastest = sys.omega_vertical.max(sys.omega_horizontal);
+    let ring = (WINDOW_STEPS_PER_RING * fastest / sys.omega).ceil();
+    WINDOW_MIN_STEPS.max(ring.min(1e6) as u64)
+}
+
+/// Window steps per cycle of the faster stack mode for a drive with corners
+/// ([`window_steps`]).
+const WINDOW_STEPS_PER_RING: f64 = 8.0;
 
 /// Settles the run, then measures `window_periods` whole periods.
 pub fn evaluate(design: &Design) -> Result<Evaluation, EvalError> {
@@ -433,8 +532,21 @@ fn run_from(
     cancel: Option<CancelFlag>,
     steady: Option<&mut State>,
 ) -> Result<Evaluation, EvalError> {
+    crate::dynamics::with_size!(crate::dynamics::drive::dimension(design), N => {
+        run_sized::<N>(design, start, method, cancel, steady)
+    })
+}
+
+/// [`run_from`] in a state of `D` entries, the design's drive's.
+fn run_sized<const D: usize>(
+    design: &Design,
+    start: Start,
+    method: Settle,
+    cancel: Option<CancelFlag>,
+    steady: Option<&mut State>,
+) -> Result<Evaluation, EvalError> {
     let settings = &design.simulation;
-    let mut integ = Integrator::new(design, start);
+    let mut integ = Integrator::<D>::sized(design, start);
     if let Some(flag) = cancel {
         integ.set_cancel(flag);
     }
@@ -452,9 +564,9 @@ fn run_from(
         let window_periods =
             (settings.window_periods as u64).saturating_mul(settling.orbit_periods);
         if let Some(out) = steady.as_deref_mut() {
-            *out = integ.system().to_si(integ.state());
+            *out = integ.system().mechanical_si(integ.state());
         }
-        integ.refine(WINDOW_MIN_STEPS);
+        integ.refine(window_steps(integ.system()));
         let start = *integ.state();
         let e = measure(&mut integ, window_periods, settling)?;
         if !speculative || settler.confirms(&start, &mut integ) {
@@ -584,8 +696,8 @@ fn check_ranges(e: &Evaluation) -> Result<(), String> {
 }
 
 /// Measures `periods` whole periods from the integrator's present state.
-pub fn measure(
-    integ: &mut Integrator,
+pub fn measure<const D: usize>(
+    integ: &mut Integrator<D>,
     periods: u64,
     settling: Settling,
 ) -> Result<Evaluation, SimError> {
@@ -673,7 +785,7 @@ mod tests {
     fn probe_reads_the_dense_functionals_to_the_bit() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         for design in crate::fixtures::paper_box(20, 5) {
-            let sys = System::new(&design);
+            let sys = System::<9>::new(&design);
             let probe = Probe::new(&sys);
             let dense = [
                 sys.read(idx::XD),

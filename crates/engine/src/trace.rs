@@ -1,7 +1,7 @@
 //! Time responses: the state sampled at a fixed rate, for `simulate --trace` and the explorer's
 //! live sparklines.
 
-use crate::dynamics::{system::idx, ChatterError, Contact, Integrator, Start};
+use crate::dynamics::{system::idx, ChatterError, Contact, Integrator, Mode, Start};
 use crate::model::Design;
 use serde::Serialize;
 
@@ -28,9 +28,31 @@ pub struct Sample {
     pub aux_contact: Contact,
 }
 
+/// What a tracer needs of a run, whatever its state's length.
+trait Run: Send {
+    fn advance_to(&mut self, t: f64) -> Result<(), ChatterError>;
+    /// The state in SI units (mechanical entries), the normal force on M and the mode.
+    fn now(&self) -> (crate::dynamics::State, f64, Mode);
+    fn set_cancel(&mut self, flag: crate::dynamics::CancelFlag);
+}
+
+impl<const D: usize> Run for Integrator<D> {
+    fn advance_to(&mut self, t: f64) -> Result<(), ChatterError> {
+        Integrator::advance_to(self, t, None)
+    }
+    fn now(&self) -> (crate::dynamics::State, f64, Mode) {
+        let sys = self.system();
+        let normal = sys.normal_force.dot(self.state());
+        (sys.mechanical_si(self.state()), normal, self.mode())
+    }
+    fn set_cancel(&mut self, flag: crate::dynamics::CancelFlag) {
+        Integrator::set_cancel(self, flag);
+    }
+}
+
 /// Samples a run at a fixed interval, one sample per call.
 pub struct Tracer {
-    integ: Integrator,
+    integ: Box<dyn Run>,
     interval: f64,
     index: u64,
     /// The time of the first sample (s): the run's start is this far into the motion.
@@ -41,7 +63,10 @@ impl Tracer {
     /// A tracer of `design` from `start`, sampling every `interval` seconds.
     pub fn new(design: &Design, start: Start, interval: f64) -> Self {
         Tracer {
-            integ: Integrator::new(design, start),
+            integ: crate::dynamics::with_size!(
+                crate::dynamics::drive::dimension(design),
+                N => Box::new(Integrator::<N>::sized(design, start)) as Box<dyn Run>
+            ),
             interval,
             index: 0,
             offset: 0.0,
@@ -64,11 +89,9 @@ impl Tracer {
     /// The sample at the present time, then the tracer moves one interval on.
     pub fn next_sample(&mut self) -> Result<Sample, ChatterError> {
         let t = self.index as f64 * self.interval;
-        self.integ.advance_to(t, None)?;
+        self.integ.advance_to(t)?;
         self.index += 1;
-        let sys = self.integ.system();
-        let si = sys.to_si(self.integ.state());
-        let mode = self.integ.mode();
+        let (si, normal_force, mode) = self.integ.now();
         Ok(Sample {
             t: t + self.offset,
             x: si[idx::X],
@@ -76,7 +99,7 @@ impl Tracer {
             v: si[idx::V],
             x_dot: si[idx::XD],
             u_dot: si[idx::UD],
-            normal_force: sys.normal_force.dot(self.integ.state()),
+            normal_force,
             main_contact: mode.main,
             aux_contact: mode.aux,
         })

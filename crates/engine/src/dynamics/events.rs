@@ -6,7 +6,7 @@
 
 use super::propagator::SparseSystem;
 use super::series::TaylorSeries;
-use super::system::{self, Event, State};
+use super::system::{Event, State, DIM};
 
 /// Most event functionals of one mode (both contacts stuck: two each, and lift-off).
 pub(super) const MAX_EVENTS: usize = 5;
@@ -15,16 +15,16 @@ pub(super) const MAX_EVENTS: usize = 5;
 /// [`MAX_EVENTS`] rows long and padded with zeros (a zero row never fires, so the step's quiet
 /// test runs over a fixed length, unrolled, and all rows are summed at once in wide registers).
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Watch {
+pub(super) struct Watch<const D: usize = DIM> {
     /// Column by column.
-    columns: [WatchValues; system::DIM],
+    columns: [WatchValues; D],
 }
 
 pub(super) type WatchValues = [f64; 2 * MAX_EVENTS];
 
-impl Watch {
-    pub(super) fn new(events: &[Event]) -> Self {
-        let mut columns = [[0.0; 2 * MAX_EVENTS]; system::DIM];
+impl<const D: usize> Watch<D> {
+    pub(super) fn new(events: &[Event<D>]) -> Self {
+        let mut columns = [[0.0; 2 * MAX_EVENTS]; D];
         for (j, e) in events.iter().enumerate() {
             for (i, column) in columns.iter_mut().enumerate() {
                 column[j] = e.w[i];
@@ -38,10 +38,10 @@ impl Watch {
     /// matrix–vector product is (the same numbers, over plain arrays the compiler unrolls).
     #[allow(clippy::needless_range_loop)] // constant bounds unroll; see Transition::apply
     #[inline(always)]
-    pub(super) fn values(&self, z: &State) -> WatchValues {
+    pub(super) fn values(&self, z: &State<D>) -> WatchValues {
         let z = &z.data.0[0];
         let mut out = self.columns[0].map(|c| c * z[0]);
-        for j in 1..system::DIM {
+        for j in 1..D {
             for (o, c) in out.iter_mut().zip(&self.columns[j]) {
                 *o += c * z[j];
             }
@@ -51,14 +51,14 @@ impl Watch {
 }
 
 /// A mode's system and its event functionals, built on the mode's first visit.
-pub(super) struct ModeData {
-    pub(super) a: SparseSystem,
-    pub(super) events: Vec<Event>,
+pub(super) struct ModeData<const D: usize = DIM> {
+    pub(super) a: SparseSystem<D>,
+    pub(super) events: Vec<Event<D>>,
     /// Event functionals stacked: row `j` is event `j`'s `w`, row `MAX_EVENTS + j` its `w·A`.
-    pub(super) watch: Watch,
+    pub(super) watch: Watch<D>,
 }
 
-impl ModeData {
+impl<const D: usize> ModeData<D> {
     /// The watch's values at a grid step's start (`known` when the last step left them), at its
     /// midpoint (when there is one) and at its end. Matches, not closures: a closure is compiled
     /// apart, without the AVX2 of the loop this is inlined into.
@@ -66,9 +66,9 @@ impl ModeData {
     pub(super) fn step_values(
         &self,
         known: Option<WatchValues>,
-        z0: &State,
-        mid: Option<&State>,
-        end: &State,
+        z0: &State<D>,
+        mid: Option<&State<D>>,
+        end: &State<D>,
     ) -> (WatchValues, Option<WatchValues>, WatchValues) {
         let v0 = match known {
             Some(v) => v,
@@ -122,13 +122,13 @@ impl ModeData {
     #[inline(always)]
     pub(super) fn first_event(
         &self,
-        series: &TaylorSeries,
-        z0: &State,
-        z1: &State,
+        series: &TaylorSeries<D>,
+        z0: &State<D>,
+        z1: &State<D>,
         span: f64,
-    ) -> Option<(f64, Event)> {
+    ) -> Option<(f64, Event<D>)> {
         let (v0, v1) = (self.watch.values(z0), self.watch.values(z1));
-        let mut first: Option<(f64, Event)> = None;
+        let mut first: Option<(f64, Event<D>)> = None;
         for (j, e) in self.events.iter().enumerate() {
             let (d0, d1) = (v0[MAX_EVENTS + j] * span, v1[MAX_EVENTS + j] * span);
             if v1[j] <= 0.0 && !hermite_positive(v0[j], d0, v1[j], d1) {

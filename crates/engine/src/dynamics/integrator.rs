@@ -9,31 +9,31 @@ use super::events::{ModeData, Watch, WatchValues, MAX_EVENTS};
 use super::propagator::{SparseSystem, Transition};
 use super::series::{TaylorSeries, EXACT, MAX_TAYLOR_TERMS, RECIPROCALS};
 use super::steady::{initial_state, Start};
-use super::system::{Event, Mode, State, System};
+use super::system::{Event, Mode, State, System, DIM};
 use super::tangent::Tangent;
 use crate::model::Design;
 
 /// A piece of trajectory within one mode, handed to an observer: start, midpoint and end.
 #[derive(Clone, Copy, Debug)]
-pub struct Segment {
+pub struct Segment<const D: usize = DIM> {
     /// The mode throughout.
     pub mode: Mode,
     /// Duration (s).
     pub duration: f64,
     /// State at the start (scaled).
-    pub start: State,
+    pub start: State<D>,
     /// State at the midpoint (scaled).
-    pub mid: State,
+    pub mid: State<D>,
     /// State at the end (scaled).
-    pub end: State,
+    pub end: State<D>,
     /// Rates `ż` at the start and at the end, in the segment's mode (scaled).
-    pub rates: [State; 2],
+    pub rates: [State<D>; 2],
 }
 
 /// Something that watches the trajectory segment by segment (metrics, traces).
-pub trait Observer {
+pub trait Observer<const D: usize = DIM> {
     /// Called for every segment in time order.
-    fn segment(&mut self, system: &System, segment: &Segment);
+    fn segment(&mut self, system: &System<D>, segment: &Segment<D>);
 }
 
 /// Why a run stopped before its end. Each is a reported failure, never a number.
@@ -83,16 +83,16 @@ const CHECK_EVERY: u64 = 256;
 /// A mode's exact steps on the grid: half a step and a whole one. Built only for a mode a grid
 /// step (or its second half) starts in: a mode entered and left within a step (a brief stick,
 /// the modes of a first period's transient) needs only its series.
-pub(super) struct Steps {
-    pub(super) half: Transition,
-    pub(super) full: Transition,
+pub(super) struct Steps<const D: usize = DIM> {
+    pub(super) half: Transition<D>,
+    pub(super) full: Transition<D>,
 }
 
-impl Steps {
+impl<const D: usize> Steps<D> {
     /// A grid step from `z0`: its midpoint and end, in two halves, when observed (the observer
     /// needs the midpoint); else its end, in one whole step.
     #[inline(always)]
-    fn ends(&self, z0: &State, observing: bool) -> (Option<State>, State) {
+    fn ends(&self, z0: &State<D>, observing: bool) -> (Option<State<D>>, State<D>) {
         if observing {
             let mid = self.half.apply(z0);
             (Some(mid), self.half.apply(&mid))
@@ -120,7 +120,7 @@ const MAX_SERIES_SPAN: f64 = 3.0;
 /// An upper bound of the system's eigenvalues' magnitudes in scaled time: for each oscillator
 /// (the reduced horizontal mass and mv on a stack k, b), `c + √(c² + k/m)` with `c = b/2m` bounds
 /// both an underdamped pair (√(k/m)) and an overdamped one's fast root.
-fn fastest_rate(system: &System, design: &Design) -> f64 {
+fn fastest_rate<const D: usize>(system: &System<D>, design: &Design) -> f64 {
     let r = &design.robot;
     let rate = |m: f64| {
         let c = r.damping / (2.0 * m);
@@ -128,7 +128,23 @@ fn fastest_rate(system: &System, design: &Design) -> f64 {
     };
     let inertia = system.main_inertia;
     let reduced = inertia * r.horizontal_mass / (inertia + r.horizontal_mass);
-    (rate(reduced).max(rate(r.vertical_mass)) / system.omega_horizontal).max(1.0)
+    let natural = (rate(reduced).max(rate(r.vertical_mass)) / system.omega_horizontal).max(1.0);
+    // A Fourier drive's highest harmonic turns at n·ω (the sine's ω is left out, as it was).
+    match system.drive.fastest_harmonic() {
+        n if n > 1 => natural.max(n as f64 * system.omega * system.time_unit),
+        _ => natural,
+    }
+}
+
+/// Where the next corner of a piecewise-linear drive falls: its index among the drive's
+/// corners, the drive period it falls in, and its grid step and offset within that step
+/// (`step` is `u64::MAX` for a drive without corners, which never reaches it).
+#[derive(Clone, Copy, Debug)]
+struct NextCorner {
+    index: usize,
+    period: u64,
+    step: u64,
+    offset: f64,
 }
 
 /// The tangent's series over a partial step stops at this relative truncation, not at
@@ -145,22 +161,22 @@ const TANGENT_ACCURACY: f64 = 1e-7;
 const LOOSEST_EVENT_ACCURACY: f64 = 1e-6;
 
 /// The integrator: state, mode and the per-mode transition matrices.
-pub struct Integrator {
-    system: System,
-    modes: Vec<Option<ModeData>>,
+pub struct Integrator<const D: usize = DIM> {
+    system: System<D>,
+    modes: Vec<Option<ModeData<D>>>,
     /// The grid steps of each mode, built on the first step taken in it.
-    steps: Vec<Option<Steps>>,
+    steps: Vec<Option<Steps<D>>>,
     /// The half and whole step of the first mode built: their vertical and drive
     /// blocks are every mode's (the vertical motion and the drive do not see friction).
-    shared: Option<[Transition; 2]>,
+    shared: Option<[Transition<D>; 2]>,
     /// Scaled step.
     pub(super) h: f64,
     steps_per_period: u64,
     /// The fastest natural rate in scaled time, which bounds the Taylor terms.
     fastest_rate: f64,
     /// Storage of the Taylor series of the step being resolved.
-    series_buffer: Vec<State>,
-    z: State,
+    series_buffer: Vec<State<D>>,
+    z: State<D>,
     mode: Mode,
     step: u64,
     /// Steps taken so far, whatever the grid (the work limit counts these).
@@ -182,12 +198,24 @@ pub struct Integrator {
     /// The relative truncation of an event step's series (rounding unless settling asks for
     /// less, [`Integrator::set_event_accuracy`]).
     event_accuracy: f64,
+    /// The drive's next corner (scheduled events at known times).
+    corner: NextCorner,
 }
 
-impl Integrator {
-    /// Prepares a run of `design` with `steps_per_cycle` steps per cycle of the fastest
-    /// horizontal mode.
+impl Integrator<DIM> {
+    /// [`Integrator::sized`] in the sine's 9-entry state: a run of a design whose drive is
+    /// the paper's sine (the tests' and benchmarks' designs; [`crate::metrics`] picks the
+    /// size of any other drive).
     pub fn new(design: &Design, start: Start) -> Self {
+        debug_assert_eq!(super::drive::dimension(design), DIM);
+        Self::sized(design, start)
+    }
+}
+
+impl<const D: usize> Integrator<D> {
+    /// Prepares a run of `design` with `steps_per_cycle` steps per cycle of the fastest
+    /// horizontal mode, in a state of `D` entries, at least [`super::drive::dimension`]'s.
+    pub fn sized(design: &Design, start: Start) -> Self {
         let system = System::new(design);
         let period_scaled = 2.0 * std::f64::consts::PI / (system.omega * system.time_unit);
         let cycle_scaled = 2.0 * std::f64::consts::PI; // ω_h = 1 in scaled time
@@ -224,7 +252,66 @@ impl Integrator {
             tangent: None,
             wide: wide_registers(),
             event_accuracy: EXACT,
+            corner: NextCorner {
+                index: 0,
+                period: 0,
+                step: u64::MAX,
+                offset: 0.0,
+            },
         }
+        .with_corners()
+    }
+
+    /// The run with its first corner scheduled, if the drive has corners.
+    fn with_corners(mut self) -> Self {
+        self.place_corner();
+        self
+    }
+
+    /// Puts the next corner on the present grid: its step and its offset within the step (a
+    /// corner within rounding of a step's end counts as the next step's start, so that no
+    /// step closes past it).
+    fn place_corner(&mut self) {
+        let Some(c) = self.system.drive.corners.get(self.corner.index) else {
+            return;
+        };
+        let within = (c.time / self.h).floor();
+        let mut offset = c.time - within * self.h;
+        let mut step = within as u64;
+        if offset >= self.h * (1.0 - 1e-9) {
+            (step, offset) = (step + 1, 0.0);
+        }
+        self.corner.step = self.corner.period * self.steps_per_period + step;
+        self.corner.offset = offset.max(0.0);
+    }
+
+    /// The scaled time from now to the next corner, if it falls in the present step within
+    /// `span` (zero for one due now or overdue).
+    #[inline(always)]
+    fn corner_within(&self, span: f64) -> Option<f64> {
+        if self.step < self.corner.step {
+            return None;
+        }
+        let to = if self.step > self.corner.step {
+            0.0
+        } else {
+            self.corner.offset - self.offset
+        };
+        (to < span).then_some(to.max(0.0))
+    }
+
+    /// Passes the next corner: the ramp takes the corner's value and the next segment's slope.
+    fn take_corner(&mut self) {
+        let corners = &self.system.drive.corners;
+        let c = corners[self.corner.index];
+        self.z[c.slot] = c.value;
+        self.z[c.slot + 1] = c.slope;
+        self.corner.index += 1;
+        if self.corner.index == corners.len() {
+            self.corner.index = 0;
+            self.corner.period += 1;
+        }
+        self.place_corner();
     }
 
     /// Refines the grid to at least `min_steps` per period, at a period boundary: a drive near
@@ -242,6 +329,7 @@ impl Integrator {
         self.step = periods * self.steps_per_period;
         self.steps.iter_mut().for_each(|slot| *slot = None);
         self.shared = None;
+        self.place_corner();
     }
 
     /// Makes the run stop with [`SimError::Cancelled`] soon after `flag` is set.
@@ -275,7 +363,7 @@ impl Integrator {
     }
 
     /// The derived system.
-    pub fn system(&self) -> &System {
+    pub fn system(&self) -> &System<D> {
         &self.system
     }
     /// Steps per drive period.
@@ -287,7 +375,7 @@ impl Integrator {
         (self.step as f64 * self.h + self.offset) * self.system.time_unit
     }
     /// The state (scaled units; see [`System::to_si`]).
-    pub fn state(&self) -> &State {
+    pub fn state(&self) -> &State<D> {
         &self.z
     }
     /// The current friction mode.
@@ -309,7 +397,7 @@ impl Integrator {
     /// Restarts the motion from state `z` (scaled) at the present grid point, in the mode that
     /// `z` implies (a contact at zero velocity sticks when its load is within the limit). Time,
     /// the grid and the work counts go on; settling uses it to jump to an extrapolated state.
-    pub fn restart_from(&mut self, z: State) {
+    pub fn restart_from(&mut self, z: State<D>) {
         debug_assert!(self.offset == 0.0);
         self.mode = self.system.mode_of(&z);
         self.z = z;
@@ -330,7 +418,7 @@ impl Integrator {
 
     /// Carries the tangent, if any, through a step without events, of transition `t`.
     #[inline(always)]
-    fn carry(tangent: &mut Option<Tangent>, t: &Transition) {
+    fn carry(tangent: &mut Option<Tangent>, t: &Transition<D>) {
         if let Some(d) = tangent.as_mut() {
             d.step(t);
         }
@@ -363,7 +451,7 @@ impl Integrator {
     }
 
     /// A mode's system and events, built on the first visit.
-    fn mode_data(&mut self, mode: Mode) -> &ModeData {
+    fn mode_data(&mut self, mode: Mode) -> &ModeData<D> {
         let i = mode.index();
         if self.modes[i].is_none() {
             let a = self.system.matrix(mode);
@@ -381,7 +469,7 @@ impl Integrator {
 
     /// A mode's system and events with its grid steps, built on the first step in it.
     #[inline(always)]
-    pub(super) fn stepping(&mut self, mode: Mode) -> (&ModeData, &Steps) {
+    pub(super) fn stepping(&mut self, mode: Mode) -> (&ModeData<D>, &Steps<D>) {
         let i = mode.index();
         if self.steps[i].is_none() {
             self.build_steps(mode);
@@ -408,9 +496,39 @@ impl Integrator {
     pub fn advance_steps(
         &mut self,
         count: u64,
-        mut observer: Option<&mut dyn Observer>,
+        mut observer: Option<&mut dyn Observer<D>>,
     ) -> Result<(), SimError> {
-        self.advance_grid(count, &mut observer)
+        self.advance_grid_and_corners(count, &mut observer)
+    }
+
+    /// Whole steps of the grid, a step with a corner of the drive taken in pieces on the
+    /// series and the steps between corners on the grid. (Kept out of the grid's loop: a
+    /// look for corners there cost the sine's steps an eighth more instructions.)
+    fn advance_grid_and_corners(
+        &mut self,
+        count: u64,
+        observer: &mut Option<&mut dyn Observer<D>>,
+    ) -> Result<(), SimError> {
+        if !self.system.drive.has_corners() {
+            return self.advance_grid(count, observer);
+        }
+        if self.offset > 0.0 {
+            let rest = self.h - self.offset;
+            self.advance_within_step(rest, observer)?;
+        }
+        let mut left = count;
+        while left > 0 {
+            let before_corner = self.corner.step.saturating_sub(self.step);
+            let steps = left.min(before_corner);
+            if steps == 0 {
+                self.advance_within_step(self.h, observer)?;
+                left -= 1;
+            } else {
+                self.advance_grid(steps, observer)?;
+                left -= steps;
+            }
+        }
+        self.check()
     }
 
     /// Whole steps of the grid, on AVX2 where the processor has it: the same operations in
@@ -419,7 +537,7 @@ impl Integrator {
     fn advance_grid(
         &mut self,
         count: u64,
-        observer: &mut Option<&mut dyn Observer>,
+        observer: &mut Option<&mut dyn Observer<D>>,
     ) -> Result<(), SimError> {
         #[cfg(target_arch = "x86_64")]
         if self.wide {
@@ -434,7 +552,7 @@ impl Integrator {
     fn advance_grid_avx2(
         &mut self,
         count: u64,
-        observer: &mut Option<&mut dyn Observer>,
+        observer: &mut Option<&mut dyn Observer<D>>,
     ) -> Result<(), SimError> {
         self.advance_grid_portable(count, observer)
     }
@@ -445,7 +563,7 @@ impl Integrator {
     fn advance_grid_portable(
         &mut self,
         count: u64,
-        observer: &mut Option<&mut dyn Observer>,
+        observer: &mut Option<&mut dyn Observer<D>>,
     ) -> Result<(), SimError> {
         if self.offset > 0.0 {
             let rest = self.h - self.offset;
@@ -454,7 +572,7 @@ impl Integrator {
         self.check()?;
         let mut start_values: Option<WatchValues> = None;
         // The rate at the last step's end, in its mode: the next step's start rate.
-        let mut start_rate: Option<State> = None;
+        let mut start_rate: Option<State<D>> = None;
         // The state, as the last step left it: read from here, not from `self.z`, whose
         // stores the processor could not forward to the loads of the next step (a stall of a
         // tenth of a step's time, measured by sampling).
@@ -492,12 +610,12 @@ impl Integrator {
     #[inline(always)]
     fn finish_quiet_step(
         &mut self,
-        observer: &mut Option<&mut dyn Observer>,
+        observer: &mut Option<&mut dyn Observer<D>>,
         mode: Mode,
-        [z0, end]: [State; 2],
-        mid: Option<State>,
-        start_rate: Option<State>,
-    ) -> Option<State> {
+        [z0, end]: [State<D>; 2],
+        mid: Option<State<D>>,
+        start_rate: Option<State<D>>,
+    ) -> Option<State<D>> {
         let observing = observer.is_some();
         let next_rate = match observer.as_deref_mut() {
             Some(obs) => {
@@ -518,11 +636,11 @@ impl Integrator {
     #[inline(always)]
     fn observe_step(
         &self,
-        obs: &mut dyn Observer,
+        obs: &mut dyn Observer<D>,
         mode: Mode,
-        [start, mid, end]: [State; 3],
-        start_rate: Option<State>,
-    ) -> State {
+        [start, mid, end]: [State<D>; 3],
+        start_rate: Option<State<D>>,
+    ) -> State<D> {
         let a = &self.modes[mode.index()].as_ref().expect("built").a;
         let end_rate = a.apply(&end);
         let start_rate = match start_rate {
@@ -587,7 +705,7 @@ impl Integrator {
     pub fn advance_periods(
         &mut self,
         periods: u64,
-        observer: Option<&mut dyn Observer>,
+        observer: Option<&mut dyn Observer<D>>,
     ) -> Result<(), SimError> {
         self.advance_steps(periods.saturating_mul(self.steps_per_period), observer)
     }
@@ -596,7 +714,7 @@ impl Integrator {
     pub fn advance_to(
         &mut self,
         t: f64,
-        mut observer: Option<&mut dyn Observer>,
+        mut observer: Option<&mut dyn Observer<D>>,
     ) -> Result<(), SimError> {
         let target = t / self.system.time_unit;
         loop {
@@ -608,7 +726,7 @@ impl Integrator {
             let to_grid = self.h - self.offset;
             if self.offset == 0.0 && remaining >= self.h {
                 let whole = (remaining / self.h).floor() as u64;
-                self.advance_grid(whole, &mut observer)?;
+                self.advance_grid_and_corners(whole, &mut observer)?;
             } else {
                 self.advance_within_step(remaining.min(to_grid), &mut observer)?;
             }
@@ -622,20 +740,28 @@ impl Integrator {
     fn advance_within_step(
         &mut self,
         duration: f64,
-        observer: &mut Option<&mut dyn Observer>,
+        observer: &mut Option<&mut dyn Observer<D>>,
     ) -> Result<(), SimError> {
         let mut remaining = duration;
         let mut fired = 0;
         while remaining > 0.0 {
+            let piece = match self.corner_within(remaining) {
+                Some(to) if to <= 1e-12 * self.h => {
+                    self.take_corner();
+                    continue;
+                }
+                Some(to) => to,
+                None => remaining,
+            };
             let (mode, z0) = (self.mode, self.z);
-            let terms = self.taylor_terms_within(remaining, self.event_accuracy);
+            let terms = self.taylor_terms_within(piece, self.event_accuracy);
             self.mode_data(mode);
             let buffer = std::mem::take(&mut self.series_buffer);
             let md = &self.modes[mode.index()].as_ref().expect("filled above");
             let series = TaylorSeries::new(&md.a, &z0, terms, buffer);
-            let full_end = series.at(remaining);
-            let first = md.first_event(&series, &z0, &full_end, remaining);
-            let span = first.map_or(remaining, |(t, _)| t);
+            let full_end = series.at(piece);
+            let first = md.first_event(&series, &z0, &full_end, piece);
+            let span = first.map_or(piece, |(t, _)| t);
             let end = if first.is_some() {
                 series.at(span)
             } else {
@@ -667,10 +793,10 @@ impl Integrator {
     /// Hands the observer the piece of `series` (in `mode`) over `span`, from `start` to `end`.
     fn observe_series(
         &self,
-        obs: &mut dyn Observer,
+        obs: &mut dyn Observer<D>,
         mode: Mode,
-        series: &TaylorSeries,
-        [start, end]: [State; 2],
+        series: &TaylorSeries<D>,
+        [start, end]: [State<D>; 2],
         span: f64,
     ) {
         let a = &self.modes[mode.index()].as_ref().expect("built").a;
@@ -692,9 +818,9 @@ impl Integrator {
         &mut self,
         mode: Mode,
         span: f64,
-        end: &State,
+        end: &State<D>,
         at_event: bool,
-    ) -> Option<State> {
+    ) -> Option<State<D>> {
         self.tangent.as_ref()?;
         let flow_terms = self.taylor_terms_within(span, TANGENT_ACCURACY);
         let a = &self.modes[mode.index()].as_ref().expect("built").a;
@@ -715,7 +841,13 @@ impl Integrator {
     /// Switches from mode `from` at `event`, the state `end` (before the switch) and, when the
     /// tangent is carried, its rate there: the new mode, the tangent across the event, the
     /// count and the signature of events.
-    fn enter(&mut self, from: Mode, event: &Event, end: &State, rate_before: Option<State>) {
+    fn enter(
+        &mut self,
+        from: Mode,
+        event: &Event<D>,
+        end: &State<D>,
+        rate_before: Option<State<D>>,
+    ) {
         self.mode = self.system.switch(from, event.kind, &mut self.z);
         if let Some(rate_before) = rate_before {
             let z = self.z;

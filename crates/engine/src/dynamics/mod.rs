@@ -21,6 +21,7 @@
 //! - `tangent`: the period map's derivative carried for settling's Newton step ([`Tangent`]);
 //! - `steady`: where a run starts ([`Start`]) and the steady state in closed form.
 
+pub mod drive;
 mod events;
 mod integrator;
 mod propagator;
@@ -28,6 +29,39 @@ mod series;
 mod steady;
 pub mod system;
 mod tangent;
+
+/// Runs `$body` with `$n` a constant: the state length `$dim` (one of [`drive::SIZES`], from
+/// [`drive::dimension`]), so that the engine's generic code is compiled once per size and the
+/// sine's 9-entry run stays what it was.
+#[macro_export]
+#[doc(hidden)]
+macro_rules! with_size {
+    ($dim:expr, $n:ident => $body:expr) => {
+        match $dim {
+            9 => {
+                const $n: usize = 9;
+                $body
+            }
+            11 => {
+                const $n: usize = 11;
+                $body
+            }
+            13 => {
+                const $n: usize = 13;
+                $body
+            }
+            17 => {
+                const $n: usize = 17;
+                $body
+            }
+            _ => {
+                const $n: usize = 25;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_size;
 
 pub use integrator::{CancelFlag, ChatterError, Integrator, Observer, Segment, SimError};
 pub use steady::{harmonic_response, steady_guess, steady_min_normal_force, Start};

@@ -6,27 +6,39 @@
 use super::series::{MAX_TAYLOR_TERMS, RECIPROCALS};
 use super::system::{self, idx, Matrix, State};
 
-/// A mode's system matrix stored by its structure: the kinematic rows (`ẋ`, `u̇`, `v̇` as
-/// derivatives of the positions, the drive oscillator) are fixed, so only the three acceleration
-/// rows are dense. Applying it costs about a third of a dense 9×9 product, and the Taylor series of
-/// an event step is a chain of such products.
-pub(super) struct SparseSystem {
-    /// Rows of ẍ, ü and v̈.
-    pub(super) accelerations: [[f64; system::DIM]; 3],
-    /// Scaled drive frequency: `ċ = −ω·s`, `ṡ = ω·c`.
-    omega: f64,
+/// The drive's units in a state of `D` entries (two entries each, from [`idx::DRIVE`]).
+const fn units(d: usize) -> usize {
+    (d - idx::DRIVE - 1) / 2
 }
 
-impl SparseSystem {
-    pub(super) fn new(a: &Matrix) -> Self {
+/// A mode's system matrix stored by its structure: the kinematic rows (`ẋ`, `u̇`, `v̇` as
+/// derivatives of the positions, the drive's units) are fixed, so only the three acceleration
+/// rows are dense. Applying it costs about a third of a dense product, and the Taylor series of
+/// an event step is a chain of such products.
+pub(super) struct SparseSystem<const D: usize = { system::DIM }> {
+    /// Rows of ẍ, ü and v̈.
+    pub(super) accelerations: [[f64; D]; 3],
+    /// Each drive unit's two rates (scaled): `ż_a = g₀·z_b`, `ż_b = g₁·z_a` (an oscillator
+    /// `ċ = −nω·s`, `ṡ = nω·c`; a ramp `ẇ = p`, `ṗ = 0`).
+    turns: [[f64; 2]; D],
+}
+
+impl<const D: usize> SparseSystem<D> {
+    pub(super) fn new(a: &Matrix<D>) -> Self {
         debug_assert_eq!(a[(idx::X, idx::XD)], 1.0);
-        let row = |i: usize| -> [f64; system::DIM] { std::array::from_fn(|j| a[(i, j)]) };
+        let row = |i: usize| -> [f64; D] { std::array::from_fn(|j| a[(i, j)]) };
         debug_assert!(
-            (0..system::DIM).all(|j| system::VERTICAL_TERMS.contains(&j) || a[(idx::VD, j)] == 0.0)
+            D != system::DIM
+                || (0..D).all(|j| system::VERTICAL_TERMS.contains(&j) || a[(idx::VD, j)] == 0.0)
         );
+        let mut turns = [[0.0; 2]; D];
+        for (u, t) in turns.iter_mut().enumerate().take(units(D)) {
+            let (c, s) = (idx::DRIVE + 2 * u, idx::DRIVE + 2 * u + 1);
+            *t = [a[(c, s)], a[(s, c)]];
+        }
         SparseSystem {
             accelerations: [row(idx::XD), row(idx::UD), row(idx::VD)],
-            omega: a[(idx::S, idx::C)],
+            turns,
         }
     }
 
@@ -34,7 +46,7 @@ impl SparseSystem {
     /// the last one times `A·span/k` on the right, row by row: a row of the product needs only
     /// the same row of the last term, so only the stored rows are computed (the horizontal
     /// rows densely, the vertical rows over the vertical and drive columns, the drive's
-    /// rotation), about half the work of the whole matrix. `span` is half a step, where the
+    /// units), about half the work of the whole matrix. `span` is half a step, where the
     /// series converges fast (see [`Integrator::taylor_terms`](super::Integrator::taylor_terms)).
     /// With `shared`, a transition over the same span of another mode, its vertical and drive
     /// blocks are taken from it (they are the same in every mode, to the bit).
@@ -42,13 +54,13 @@ impl SparseSystem {
         &self,
         span: f64,
         terms: usize,
-        shared: Option<&Transition>,
-    ) -> Transition {
-        type Row = [f64; system::DIM];
-        let unit = |i: usize| -> Row { std::array::from_fn(|j| f64::from(i == j)) };
-        let mut horizontal: [Row; 4] = std::array::from_fn(unit);
-        let mut vertical: [Row; 2] = [unit(idx::V), unit(idx::VD)];
-        let mut drive: [Row; 2] = [unit(idx::C), unit(idx::S)];
+        shared: Option<&Transition<D>>,
+    ) -> Transition<D> {
+        let unit = |i: usize| -> [f64; D] { std::array::from_fn(|j| f64::from(i == j)) };
+        let drive_rows = D - idx::DRIVE - 1;
+        let mut horizontal: [[f64; D]; 4] = std::array::from_fn(unit);
+        let mut vertical: [[f64; D]; 2] = [unit(idx::V), unit(idx::VD)];
+        let mut drive: [[f64; D]; D] = std::array::from_fn(|k| unit(idx::DRIVE + k));
         let (mut h_sum, mut v_sum, mut d_sum) = (horizontal, vertical, drive);
         for inverse in &RECIPROCALS[1..=terms.min(MAX_TAYLOR_TERMS)] {
             let scale = span * inverse;
@@ -63,7 +75,7 @@ impl SparseSystem {
                 *row = self.right_apply(row, scale);
                 add(sum, row);
             }
-            for (row, sum) in drive.iter_mut().zip(d_sum.iter_mut()) {
+            for (row, sum) in drive.iter_mut().zip(d_sum.iter_mut()).take(drive_rows) {
                 *row = self.turn(row, scale);
                 add(sum, row);
             }
@@ -71,8 +83,16 @@ impl SparseSystem {
         let horizontal = std::array::from_fn(|j| std::array::from_fn(|i| h_sum[i][j]));
         Transition::with_blocks(horizontal, shared, || {
             (
-                std::array::from_fn(|j| std::array::from_fn(|i| v_sum[i][idx::V + j])),
-                std::array::from_fn(|j| std::array::from_fn(|i| d_sum[i][idx::C + j])),
+                std::array::from_fn(|j| {
+                    std::array::from_fn(|i| v_sum[i].get(idx::V + j).copied().unwrap_or(0.0))
+                }),
+                std::array::from_fn(|j| {
+                    let first = j - j % 2;
+                    std::array::from_fn(|i| match d_sum.get(first + i) {
+                        Some(row) if j < drive_rows => row[idx::DRIVE + j],
+                        _ => 0.0,
+                    })
+                }),
             )
         })
     }
@@ -80,7 +100,7 @@ impl SparseSystem {
     /// `r·A·scale` for a row `r` (the kinematic rows of A are unit entries, the three
     /// acceleration rows dense; a row that is zero there skips them exactly).
     #[inline(always)]
-    fn right_apply(&self, r: &[f64; system::DIM], scale: f64) -> [f64; system::DIM] {
+    fn right_apply(&self, r: &[f64; D], scale: f64) -> [f64; D] {
         let mut out = self.turn(r, 1.0);
         out[idx::XD] += r[idx::X];
         out[idx::UD] += r[idx::U];
@@ -98,96 +118,131 @@ impl SparseSystem {
         out.map(|o| o * scale)
     }
 
-    /// `r·A·scale` over the drive oscillator's entries alone (`ċ = −ω·s`, `ṡ = ω·c`).
+    /// `r·A·scale` over the drive units' entries alone.
     #[inline(always)]
-    fn turn(&self, r: &[f64; system::DIM], scale: f64) -> [f64; system::DIM] {
-        let mut out = [0.0; system::DIM];
-        out[idx::S] = -self.omega * r[idx::C] * scale;
-        out[idx::C] = self.omega * r[idx::S] * scale;
+    fn turn(&self, r: &[f64; D], scale: f64) -> [f64; D] {
+        let mut out = [0.0; D];
+        for (u, [to_a, to_b]) in self.turns.iter().enumerate().take(units(D)) {
+            let (c, s) = (idx::DRIVE + 2 * u, idx::DRIVE + 2 * u + 1);
+            out[s] = to_a * r[c] * scale;
+            out[c] = to_b * r[s] * scale;
+        }
         out
     }
 
     /// `A·z·scale`.
     #[inline(always)]
-    pub(super) fn apply_scaled(&self, z: &State, scale: f64) -> State {
+    pub(super) fn apply_scaled(&self, z: &State<D>, scale: f64) -> State<D> {
         let z = &z.data.0[0];
-        let mut out = [0.0; system::DIM];
+        let mut out = [0.0; D];
         out[idx::X] = z[idx::XD];
         out[idx::U] = z[idx::UD];
         out[idx::V] = z[idx::VD];
-        out[idx::C] = -self.omega * z[idx::S];
-        out[idx::S] = self.omega * z[idx::C];
+        for (u, [to_a, to_b]) in self.turns.iter().enumerate().take(units(D)) {
+            let (c, s) = (idx::DRIVE + 2 * u, idx::DRIVE + 2 * u + 1);
+            out[c] = to_a * z[s];
+            out[s] = to_b * z[c];
+        }
         out[idx::XD] = dot(&self.accelerations[0], z);
         out[idx::UD] = dot(&self.accelerations[1], z);
-        let [a, b, c, d] = system::VERTICAL_TERMS.map(|i| self.accelerations[2][i] * z[i]);
-        out[idx::VD] = ((a + b) + c) + d;
+        out[idx::VD] = if D == system::DIM {
+            let [a, b, c, d] = system::VERTICAL_TERMS.map(|i| self.accelerations[2][i] * z[i]);
+            ((a + b) + c) + d
+        } else {
+            dot(&self.accelerations[2], z)
+        };
         State::from(out.map(|o| o * scale))
     }
 
     /// `A·z`.
     #[inline(always)]
-    pub(super) fn apply(&self, z: &State) -> State {
+    pub(super) fn apply(&self, z: &State<D>) -> State<D> {
         self.apply_scaled(z, 1.0)
     }
 }
 
 /// The dot product of two states, its products summed as a tree (a short dependency chain the
-/// processor overlaps), then the ninth.
+/// processor overlaps), then the ninth; a longer state in one chain.
 #[inline(always)]
-fn dot(a: &[f64; system::DIM], b: &[f64; system::DIM]) -> f64 {
+fn dot<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
     let p = |i: usize| a[i] * b[i];
-    (((p(0) + p(4)) + (p(1) + p(5))) + ((p(2) + p(6)) + (p(3) + p(7)))) + p(8)
+    if D == system::DIM {
+        return (((p(0) + p(4)) + (p(1) + p(5))) + ((p(2) + p(6)) + (p(3) + p(7)))) + p(8);
+    }
+    let mut lanes = [0.0; 4];
+    for (i, lane) in (0..D).zip((0..4).cycle()) {
+        lanes[lane] += p(i);
+    }
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
 }
 
 /// `sum += row`, entry by entry.
-fn add(sum: &mut [f64; system::DIM], row: &[f64; system::DIM]) {
+fn add<const D: usize>(sum: &mut [f64; D], row: &[f64; D]) {
     for (s, r) in sum.iter_mut().zip(row) {
         *s += r;
     }
 }
 
 /// A transition matrix `exp(A·τ)` stored by its structure. The vertical part (v, v̇) does not
-/// see the horizontal one, the drive oscillator (c, s) only turns, and the constant stays 1, so
-/// of the 81 entries only the horizontal rows' 36, the vertical rows' 10 and the drive's 4 are
-/// not exactly zero (the series and the squarings that build the matrix keep those zeros exact).
-/// Applying it skips the zeros and sums the rest in the order of the dense product, so it gives
-/// the dense product's numbers at well under half its work: the grid steps are most of a run.
+/// see the horizontal one, each drive unit only turns (or ramps) by itself, and the constant
+/// stays 1, so of the sine's 81 entries only the horizontal rows' 36, the vertical rows' 10 and
+/// the drive's 4 are not exactly zero (the series and the squarings that build the matrix keep
+/// those zeros exact). Applying it skips the zeros and sums the rest in the order of the dense
+/// product, so it gives the dense product's numbers at well under half its work: the grid steps
+/// are most of a run.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Transition {
+pub(super) struct Transition<const D: usize = { system::DIM }> {
     /// Rows x, ẋ, u, u̇ over all columns, column by column.
-    pub(super) horizontal: [[f64; 4]; system::DIM],
-    /// Rows v, v̇ over the columns v, v̇, c, s, 1.
-    vertical: [[f64; 2]; 5],
-    /// Rows c, s over the columns c, s.
-    drive: [[f64; 2]; 2],
+    pub(super) horizontal: [[f64; 4]; D],
+    /// Rows v, v̇ over the columns from v on (v, v̇, the drive, 1), column by column.
+    vertical: [[f64; 2]; D],
+    /// Each drive column's two rows, those of its unit (column `idx::DRIVE + j` at `j`).
+    drive: [[f64; 2]; D],
 }
 
-impl Transition {
+impl<const D: usize> Transition<D> {
     /// The dense matrix (tests check the structured forms against nalgebra's).
     #[cfg(test)]
-    fn dense(&self) -> Matrix {
+    fn dense(&self) -> Matrix<D> {
         let m = self.square();
-        Matrix::from_fn(|i, j| m[i][j])
+        Matrix::<D>::from_fn(|i, j| m[i][j])
     }
 
     /// `self·other`, computing only the stored entries, each a sum over the inner index in
     /// order (the dense product's numbers: the structural zeros add nothing): the squarings
     /// that build a mode's steps. With `shared`, the product over the same span of another
     /// mode, the vertical and drive blocks are taken from it.
-    pub(super) fn then(&self, other: &Transition, shared: Option<&Transition>) -> Transition {
+    pub(super) fn then(&self, other: &Transition<D>, shared: Option<&Transition<D>>) -> Self {
         let (rows, columns) = (self.square(), other.square());
         let sum = |i: usize, j: usize| {
             let mut total = rows[i][0] * columns[0][j];
-            for k in 1..system::DIM {
+            for k in 1..D {
                 total += rows[i][k] * columns[k][j];
             }
             total
         };
         let horizontal = std::array::from_fn(|j| std::array::from_fn(|i| sum(i, j)));
+        let one = idx::one(D);
         Transition::with_blocks(horizontal, shared, || {
             (
-                std::array::from_fn(|j| std::array::from_fn(|i| sum(idx::V + i, idx::V + j))),
-                std::array::from_fn(|j| std::array::from_fn(|i| sum(idx::C + i, idx::C + j))),
+                std::array::from_fn(|j| {
+                    std::array::from_fn(|i| {
+                        if idx::V + j < D {
+                            sum(idx::V + i, idx::V + j)
+                        } else {
+                            0.0
+                        }
+                    })
+                }),
+                std::array::from_fn(|j| {
+                    std::array::from_fn(|i| {
+                        if idx::DRIVE + j < one {
+                            sum(idx::DRIVE + j - j % 2 + i, idx::DRIVE + j)
+                        } else {
+                            0.0
+                        }
+                    })
+                }),
             )
         })
     }
@@ -195,10 +250,10 @@ impl Transition {
     /// A transition of these horizontal rows, with the vertical and drive blocks of `shared`
     /// (another mode's over the same span) or, without one, those `own` computes.
     fn with_blocks(
-        horizontal: [[f64; 4]; system::DIM],
-        shared: Option<&Transition>,
-        own: impl FnOnce() -> ([[f64; 2]; 5], [[f64; 2]; 2]),
-    ) -> Transition {
+        horizontal: [[f64; 4]; D],
+        shared: Option<&Transition<D>>,
+        own: impl FnOnce() -> ([[f64; 2]; D], [[f64; 2]; D]),
+    ) -> Self {
         let (vertical, drive) = shared.map_or_else(own, |s| (s.vertical, s.drive));
         Transition {
             horizontal,
@@ -208,52 +263,68 @@ impl Transition {
     }
 
     /// The dense matrix, row by row, filled block by block.
-    fn square(&self) -> [[f64; system::DIM]; system::DIM] {
-        let mut m = [[0.0; system::DIM]; system::DIM];
+    fn square(&self) -> [[f64; D]; D] {
+        let one = idx::one(D);
+        let mut m = [[0.0; D]; D];
         for (j, column) in self.horizontal.iter().enumerate() {
             for (i, v) in column.iter().enumerate() {
                 m[i][j] = *v;
             }
         }
-        for (j, column) in self.vertical.iter().enumerate() {
+        for (j, column) in self.vertical.iter().enumerate().take(D - idx::V) {
             for (i, v) in column.iter().enumerate() {
                 m[idx::V + i][idx::V + j] = *v;
             }
         }
-        for (j, column) in self.drive.iter().enumerate() {
+        for (j, column) in self.drive.iter().enumerate().take(one - idx::DRIVE) {
             for (i, v) in column.iter().enumerate() {
-                m[idx::C + i][idx::C + j] = *v;
+                m[idx::DRIVE + j - j % 2 + i][idx::DRIVE + j] = *v;
             }
         }
-        m[idx::ONE][idx::ONE] = 1.0;
+        m[one][one] = 1.0;
         m
     }
 
     #[cfg(test)]
-    fn new(dense: Matrix) -> Self {
+    fn new(dense: Matrix<D>) -> Self {
         debug_assert!(Self::structured(&dense), "{dense}");
+        let one = idx::one(D);
         Transition {
             horizontal: std::array::from_fn(|j| std::array::from_fn(|i| dense[(i, j)])),
             vertical: std::array::from_fn(|j| {
-                std::array::from_fn(|i| dense[(idx::V + i, idx::V + j)])
+                std::array::from_fn(|i| {
+                    if idx::V + j < D {
+                        dense[(idx::V + i, idx::V + j)]
+                    } else {
+                        0.0
+                    }
+                })
             }),
             drive: std::array::from_fn(|j| {
-                std::array::from_fn(|i| dense[(idx::C + i, idx::C + j)])
+                std::array::from_fn(|i| {
+                    if idx::DRIVE + j < one {
+                        dense[(idx::DRIVE + j - j % 2 + i, idx::DRIVE + j)]
+                    } else {
+                        0.0
+                    }
+                })
             }),
         }
     }
 
     /// Whether every entry outside the stored blocks is exactly zero, and the constant's is 1.
     #[cfg(test)]
-    fn structured(m: &Matrix) -> bool {
+    fn structured(m: &Matrix<D>) -> bool {
+        let one = idx::one(D);
         let stored = |i: usize, j: usize| {
             i < idx::V
-                || (i < idx::C && j >= idx::V)
-                || (i < idx::ONE && (idx::C..idx::ONE).contains(&j))
+                || (i < idx::DRIVE && j >= idx::V)
+                || (i < one
+                    && j < one
+                    && j >= idx::DRIVE
+                    && (i - idx::DRIVE) / 2 == (j - idx::DRIVE) / 2)
         };
-        (0..system::DIM).all(|i| {
-            (0..system::DIM).all(|j| stored(i, j) || m[(i, j)] == if i == j { 1.0 } else { 0.0 })
-        })
+        (0..D).all(|i| (0..D).all(|j| stored(i, j) || m[(i, j)] == if i == j { 1.0 } else { 0.0 }))
     }
 
     // Index loops with constant bounds: the iterator form (`zip(..).skip(1)`) was not inlined
@@ -263,40 +334,50 @@ impl Transition {
     // stalled every step (a seventh of a step's time, measured by sampling).
     #[allow(clippy::needless_range_loop)]
     #[inline(always)]
-    pub(super) fn apply(&self, z: &State) -> State {
+    pub(super) fn apply(&self, z: &State<D>) -> State<D> {
+        let one = idx::one(D);
         let z = z.as_slice();
-        debug_assert_eq!(z[idx::ONE], 1.0);
+        debug_assert_eq!(z[one], 1.0);
         let mut h = self.horizontal[0].map(|c| c * z[0]);
-        for j in 1..idx::ONE {
+        for j in 1..one {
             for i in 0..4 {
                 h[i] += self.horizontal[j][i] * z[j];
             }
         }
         for i in 0..4 {
-            h[i] += self.horizontal[idx::ONE][i];
+            h[i] += self.horizontal[one][i];
         }
         let mut v = self.vertical[0].map(|c| c * z[idx::V]);
-        for j in 1..4 {
+        for j in 1..one - idx::V {
             for i in 0..2 {
                 v[i] += self.vertical[j][i] * z[idx::V + j];
             }
         }
         for i in 0..2 {
-            v[i] += self.vertical[4][i];
+            v[i] += self.vertical[one - idx::V][i];
         }
-        let (c, s) = (z[idx::C], z[idx::S]);
+        let mut out = [0.0; D];
+        out[..4].copy_from_slice(&h);
+        out[idx::V] = v[0];
+        out[idx::VD] = v[1];
         let d = &self.drive;
-        State::from([
-            h[0],
-            h[1],
-            h[2],
-            h[3],
-            v[0],
-            v[1],
-            d[0][0] * c + d[1][0] * s,
-            d[0][1] * c + d[1][1] * s,
-            1.0,
-        ])
+        if D == system::DIM {
+            // The sine's oscillator alone, written out: the loop below cost the grid step a
+            // tenth more instructions.
+            let (c, s) = (z[idx::C], z[idx::S]);
+            out[idx::C] = d[0][0] * c + d[1][0] * s;
+            out[idx::S] = d[0][1] * c + d[1][1] * s;
+            out[one] = 1.0;
+            return State::from(out);
+        }
+        for u in 0..units(D) {
+            let (a, b) = (2 * u, 2 * u + 1);
+            let (c, s) = (z[idx::DRIVE + a], z[idx::DRIVE + b]);
+            out[idx::DRIVE + a] = d[a][0] * c + d[b][0] * s;
+            out[idx::DRIVE + b] = d[a][1] * c + d[b][1] * s;
+        }
+        out[one] = 1.0;
+        State::from(out)
     }
 }
 

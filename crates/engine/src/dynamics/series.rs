@@ -4,7 +4,7 @@
 //! on the same series.
 
 use super::propagator::SparseSystem;
-use super::system::State;
+use super::system::{State, DIM};
 
 /// Samples per segment when searching an event functional for its first root.
 const ROOT_SAMPLES: usize = 8;
@@ -27,17 +27,22 @@ pub(super) const RECIPROCALS: [f64; MAX_TAYLOR_TERMS + 1] = {
 };
 
 /// The Taylor series `z(τ) = Σ Aᵏ z₀ τᵏ / k!` of the exact solution within one mode.
-pub(super) struct TaylorSeries {
+pub(super) struct TaylorSeries<const D: usize = DIM> {
     /// `Aᵏ z₀ / k!` in `buffer[..len]`; the buffer (`MAX_TAYLOR_TERMS + 1` long) is kept across
     /// calls so that nothing is allocated or cleared per event.
-    pub(super) buffer: Vec<State>,
+    pub(super) buffer: Vec<State<D>>,
     len: usize,
 }
 
-impl TaylorSeries {
+impl<const D: usize> TaylorSeries<D> {
     #[inline(always)]
-    pub(super) fn new(a: &SparseSystem, z0: &State, count: usize, mut buffer: Vec<State>) -> Self {
-        buffer.resize(MAX_TAYLOR_TERMS + 1, State::zeros());
+    pub(super) fn new(
+        a: &SparseSystem<D>,
+        z0: &State<D>,
+        count: usize,
+        mut buffer: Vec<State<D>>,
+    ) -> Self {
+        buffer.resize(MAX_TAYLOR_TERMS + 1, State::<D>::zeros());
         buffer[0] = *z0;
         for k in 1..=count {
             buffer[k] = a.apply_scaled(&buffer[k - 1], RECIPROCALS[k]);
@@ -48,17 +53,17 @@ impl TaylorSeries {
         }
     }
 
-    fn terms(&self) -> &[State] {
+    fn terms(&self) -> &[State<D>] {
         &self.buffer[..self.len]
     }
 
     /// The state at `tau`: the even and the odd powers summed by Horner's rule in `tau²` on
     /// two chains that run side by side, half the dependent steps of one chain in `tau`.
     #[inline(always)]
-    pub(super) fn at(&self, tau: f64) -> State {
+    pub(super) fn at(&self, tau: f64) -> State<D> {
         let terms = self.terms();
         let square = tau * tau;
-        let (mut even, mut odd) = (State::zeros(), State::zeros());
+        let (mut even, mut odd) = (State::<D>::zeros(), State::<D>::zeros());
         for pair in terms.chunks(2).rev() {
             even = even * square + pair[0];
             if let Some(t) = pair.get(1) {
@@ -71,7 +76,7 @@ impl TaylorSeries {
     /// The first time in (0, limit] at which `w·z` rises above zero, to rounding; `None` when
     /// samples at `ROOT_SAMPLES` points find it nowhere positive. With `single`, the caller knows
     /// there is one crossing in (0, limit] and the scan is skipped.
-    pub(super) fn first_root(&self, w: &State, limit: f64, single: bool) -> Option<f64> {
+    pub(super) fn first_root(&self, w: &State<D>, limit: f64, single: bool) -> Option<f64> {
         let mut coeffs = [0.0; MAX_TAYLOR_TERMS + 1];
         for (c, t) in coeffs.iter_mut().zip(self.terms()) {
             *c = w.dot(t);

@@ -4,7 +4,9 @@
 //! apart from the integrator: it is physics worked out by hand, not stepping.
 
 use super::system::{idx, State, System};
-use crate::model::Design;
+use crate::model::{Design, Wave};
+use nalgebra::{Matrix2, Vector2};
+use std::f64::consts::PI;
 
 /// How the run starts.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -26,12 +28,176 @@ pub enum Start {
 /// The steady guess of a design in SI units ([`Start::SteadyGuess`]): what a warm start's
 /// deviation is measured from.
 pub fn steady_guess(design: &Design) -> State {
-    let system = System::new(design);
-    system.to_si(&initial_state(&system, design, Start::SteadyGuess))
+    super::with_size!(super::drive::dimension(design), N => {
+        let system = System::<N>::new(design);
+        system.mechanical_si(&initial_state(&system, design, Start::SteadyGuess))
+    })
 }
 
 /// The starting state of a run, scaled.
-pub(super) fn initial_state(system: &System, design: &Design, start: Start) -> State {
+pub(super) fn initial_state<const D: usize>(
+    system: &System<D>,
+    design: &Design,
+    start: Start,
+) -> State<D> {
+    let si = if design.drive.is_sine() {
+        mechanical_start(system, design, start)
+    } else {
+        mechanical_start_of_any_drive(system, design, start)
+    };
+    let mut z = State::<D>::zeros();
+    z.as_mut_slice()[..idx::DRIVE].copy_from_slice(&si.as_slice()[..idx::DRIVE]);
+    let mut z = system.to_scaled(&z);
+    system.drive_at_start(&mut z);
+    z
+}
+
+/// [`mechanical_start`] for a drive other than the sine: the vertical motion exactly periodic
+/// ([`vertical_periodic`]), the horizontal one the guess of the sine of the horizontal
+/// waveform's fundamental harmonic, shifted by its offset's static deflection.
+fn mechanical_start_of_any_drive<const D: usize>(
+    system: &System<D>,
+    design: &Design,
+    start: Start,
+) -> State {
+    let d = &design.drive;
+    let mut equivalent = *design;
+    let (a1, b1) = fundamental(&d.horizontal_wave);
+    equivalent.drive.horizontal_wave = Wave::default();
+    equivalent.drive.vertical_wave = Wave::default();
+    equivalent.drive.horizontal_amplitude = Some(d.horizontal() * a1.hypot(b1));
+    equivalent.drive.phase = d.phase + a1.atan2(b1);
+    // The vertical stack's fundamental, its phase left out (the guess's normal force swings
+    // at its size; the vertical motion itself is set exactly below).
+    let (a1, b1) = fundamental(&d.vertical_wave);
+    equivalent.drive.vertical_amplitude = Some(d.vertical() * a1.hypot(b1));
+    let mut si = mechanical_start(system, &equivalent, start);
+    if start == Start::Rest {
+        return si;
+    }
+    let (v, vd) = vertical_periodic(design);
+    si[idx::V] = v;
+    si[idx::VD] = vd;
+    if matches!(start, Start::From(_)) {
+        return si;
+    }
+    // The friction-free relative motion of the whole waveform, about the guess's centre.
+    let r = &design.robot;
+    let [main_share, aux_share] = shares(system, design);
+    let centre = main_share * si[idx::XD] + aux_share * si[idx::UD];
+    let reduced = system.main_inertia * aux_share;
+    let kv = r.voltage_coefficient;
+    let force = (
+        kv * d.horizontal(),
+        d.phase,
+        kv * d.horizontal_wave.offset(),
+    );
+    let oscillator = [reduced, r.damping, r.stiffness];
+    let (rel, rel_rate) = periodic_response(oscillator, &d.horizontal_wave, force, d.omega());
+    si[idx::X] = -aux_share * rel;
+    si[idx::U] = main_share * rel;
+    si[idx::XD] = centre - aux_share * rel_rate;
+    si[idx::UD] = centre + main_share * rel_rate;
+    si
+}
+
+/// The vertical motion's exactly periodic state `(v, v̇)` at phase zero under any waveform
+/// (SI): `mv·v̈ + b·v̇ + k·v = kV·Vv(t) − mv·g` ([`periodic_response`]).
+pub fn vertical_periodic(design: &Design) -> (f64, f64) {
+    let (r, d) = (&design.robot, &design.drive);
+    let kv = r.voltage_coefficient;
+    let oscillator = [r.vertical_mass, r.damping, r.stiffness];
+    let constant = kv * d.vertical_wave.offset() - r.vertical_mass * r.gravity;
+    let force = (kv * d.vertical(), 0.0, constant);
+    periodic_response(oscillator, &d.vertical_wave, force, d.omega())
+}
+
+/// The exactly periodic state `(q, q̇)` at t = 0 (SI) of `m·q̈ + b·q̇ + k·q = F·w(ωt + φ) + F₀`,
+/// `oscillator` = `[m, b, k]`, `force` = `(F, φ, F₀)`: a sum of harmonic responses for a sine
+/// or a Fourier series; for a piecewise-linear waveform the fixed point of the period's affine
+/// map, each piece between corners exact (a linear forcing's particular solution plus the free
+/// motion's exponential).
+pub fn periodic_response(
+    [m, b, k]: [f64; 3],
+    wave: &Wave,
+    (amplitude, phase, constant): (f64, f64, f64),
+    w: f64,
+) -> (f64, f64) {
+    let Some(corners) = wave.corners() else {
+        let (mut q, mut qd) = (constant / k, 0.0);
+        let coefficients = match wave.shape() {
+            crate::model::Shape::Sine => [(0.0, 1.0)].to_vec(),
+            _ => wave.coefficients().to_vec(),
+        };
+        for (n, (a, bn)) in coefficients.into_iter().enumerate() {
+            let nw = (n + 1) as f64 * w;
+            let (gain, lag) = harmonic_response(m, b, k, nw);
+            let (s, c) = ((n + 1) as f64 * phase - lag).sin_cos();
+            q += amplitude * gain * (a * c + bn * s);
+            qd += amplitude * gain * nw * (bn * c - a * s);
+        }
+        return (q, qd);
+    };
+    // The forcing's breakpoints over one period from t = 0: its start, the corners, its end.
+    let period = 2.0 * PI / w;
+    let mut points: Vec<(f64, f64)> = corners
+        .iter()
+        .map(|&(theta, value)| ((theta - phase).rem_euclid(2.0 * PI) / w, value))
+        .collect();
+    let start = wave.value_and_slope(phase).0;
+    points.push((0.0, start));
+    points.push((period, start));
+    points.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let free = Matrix2::new(0.0, 1.0, -k / m, -b / m);
+    // y(T) = map·y(0) + shift, piece by piece.
+    let (mut map, mut shift) = (Matrix2::identity(), Vector2::zeros());
+    for pair in points.windows(2) {
+        let [(t0, w0), (t1, w1)] = [pair[0], pair[1]];
+        let span = t1 - t0;
+        if span <= 0.0 {
+            continue;
+        }
+        let (f0, f1) = (amplitude * w0 + constant, amplitude * (w1 - w0) / span);
+        let particular = |s: f64| Vector2::new((f0 + f1 * s) / k - b * f1 / (k * k), f1 / k);
+        let step = (free * span).exp();
+        map = step * map;
+        shift = step * (shift - particular(0.0)) + particular(span);
+    }
+    let y = (Matrix2::identity() - map)
+        .try_inverse()
+        .map_or(Vector2::new(constant / k, 0.0), |inverse| inverse * shift);
+    (y[0], y[1])
+}
+
+/// The fundamental harmonic `(a₁, b₁)` of a waveform, `w ≈ a₁ cos θ + b₁ sin θ`: for a
+/// piecewise-linear one in closed form, each linear piece integrated by parts.
+pub fn fundamental(w: &Wave) -> (f64, f64) {
+    let Some(corners) = w.corners() else {
+        return match w.shape() {
+            crate::model::Shape::Sine => (0.0, 1.0),
+            _ => w.coefficients()[0],
+        };
+    };
+    let (mut a, mut b) = (0.0, 0.0);
+    for (i, &(t0, w0)) in corners.iter().enumerate() {
+        let (t1, w1) = corners
+            .get(i + 1)
+            .copied()
+            .unwrap_or((2.0 * PI, corners[0].1));
+        let slope = (w1 - w0) / (t1 - t0);
+        // ∫ w cos θ = w sin θ + w′ cos θ, ∫ w sin θ = −w cos θ + w′ sin θ.
+        let cos_part = |t: f64, v: f64| v * t.sin() + slope * t.cos();
+        let sin_part = |t: f64, v: f64| -v * t.cos() + slope * t.sin();
+        a += cos_part(t1, w1) - cos_part(t0, w0);
+        b += sin_part(t1, w1) - sin_part(t0, w0);
+    }
+    (a / PI, b / PI)
+}
+
+/// The mechanical part of the start of a run with the paper's sine drive (SI, in the 9-entry
+/// state, its drive at phase zero). Of `system` it reads the drive frequency and the masses
+/// only, which an equivalent sine's system shares.
+fn mechanical_start<const D: usize>(system: &System<D>, design: &Design, start: Start) -> State {
     let r = &design.robot;
     let d = &design.drive;
     let mut si = State::zeros();
@@ -39,7 +205,7 @@ pub(super) fn initial_state(system: &System, design: &Design, start: Start) -> S
     si[idx::C] = 1.0;
     si[idx::V] = -r.vertical_mass * r.gravity / r.stiffness;
     if start == Start::Rest {
-        return system.to_scaled(&si);
+        return si;
     }
     let w = system.omega;
     // Vertical: mv v̈ + b v̇ + k v = kV·Vv·sin ωt − mv g, exactly periodic.
@@ -51,7 +217,7 @@ pub(super) fn initial_state(system: &System, design: &Design, start: Start) -> S
         si[idx::XD] = from[idx::XD];
         si[idx::U] = from[idx::U] - from[idx::X];
         si[idx::UD] = from[idx::UD];
-        return system.to_scaled(&si);
+        return si;
     }
     // Horizontal: the friction-free relative motion, and the centre of mass's velocity from
     // friction's momentum balance.
@@ -61,12 +227,12 @@ pub(super) fn initial_state(system: &System, design: &Design, start: Start) -> S
     si[idx::U] = main_share * h.rel;
     si[idx::XD] = h.centre - aux_share * h.rel_rate;
     si[idx::UD] = h.centre + main_share * h.rel_rate;
-    system.to_scaled(&si)
+    si
 }
 
 /// The shares of the total mass `M + mv + mh` that are M's (with mv) and mh's: with the centre
 /// of mass at rest, x moves by −(mh's share) of the relative motion u − x and u by M's.
-fn shares(system: &System, design: &Design) -> [f64; 2] {
+fn shares<const D: usize>(system: &System<D>, design: &Design) -> [f64; 2] {
     let total = system.main_inertia + design.robot.horizontal_mass;
     [
         system.main_inertia / total,
@@ -95,7 +261,7 @@ struct HorizontalGuess {
 
 /// The friction-free periodic relative motion of `m_red·r̈ + b·ṙ + k·r = kV·Vh·sin(ωt + φ)`
 /// and the drift that friction gives the centre of mass.
-fn horizontal_guess(system: &System, design: &Design) -> HorizontalGuess {
+fn horizontal_guess<const D: usize>(system: &System<D>, design: &Design) -> HorizontalGuess {
     let (r, d) = (&design.robot, &design.drive);
     let w = d.omega();
     let inertia = system.main_inertia;
@@ -120,7 +286,12 @@ fn horizontal_guess(system: &System, design: &Design) -> HorizontalGuess {
 /// finds the c that zeroes the impulse, then the swing from the friction forces at that c.
 /// Without friction there is no drift. The estimate starts settling about four times nearer
 /// the steady state than the friction-free guess (test), which saves a period or two.
-fn centre_velocity(system: &System, design: &Design, speed: f64, phase: f64) -> f64 {
+fn centre_velocity<const D: usize>(
+    system: &System<D>,
+    design: &Design,
+    speed: f64,
+    phase: f64,
+) -> f64 {
     let mut balance = MomentumBalance::new(system, design, speed, phase);
     let Some(mut c) = balance.zero_impulse_drift() else {
         return 0.0;
@@ -157,7 +328,7 @@ struct MomentumBalance {
 }
 
 impl MomentumBalance {
-    fn new(system: &System, design: &Design, speed: f64, phase: f64) -> Self {
+    fn new<const D: usize>(system: &System<D>, design: &Design, speed: f64, phase: f64) -> Self {
         const N: usize = GUESS_SAMPLES;
         let r = &design.robot;
         let [main_share, aux_share] = shares(system, design);

@@ -1,30 +1,35 @@
 //! The equations of motion as a family of linear time-invariant systems, one per friction mode.
 //!
-//! The state is `z = [x, ẋ, u, u̇, v, v̇, c, s, 1]`: the horizontal positions and velocities of M
-//! and mh, the vertical displacement of mv, the drive oscillator (`c = cos ωt`, `s = sin ωt`)
-//! and a constant that carries gravity and kinetic friction. Within a mode `ż = A·z` exactly.
+//! The state is `z = [x, ẋ, u, u̇, v, v̇, drive…, 1]`: the horizontal positions and velocities of
+//! M and mh, the vertical displacement of mv, the drive's units (see [`super::drive`]: for the
+//! paper's sine one oscillator, `c = cos ωt`, `s = sin ωt`) and a constant that carries gravity
+//! and kinetic friction. Within a mode `ż = A·z` exactly. The state's length `D` is a constant
+//! of the type, 9 for the sine (`[x, ẋ, u, u̇, v, v̇, c, s, 1]`), more for other waveforms; every
+//! type here defaults to 9.
 //!
 //! Raw SI entries span 1 to 1e12, so the state is scaled: lengths in nanometres and time in units
 //! of `1/ω_h`, the period of the fastest horizontal mode over 2π. Every linear functional here
 //! returns SI values when applied to the scaled state.
 
+use super::drive::DrivePlan;
 use crate::model::Design;
 use nalgebra::{SMatrix, SVector};
 
-/// State dimension.
+/// State dimension of the sine drive.
 pub const DIM: usize = 9;
 /// A state vector (scaled units).
-pub type State = SVector<f64, DIM>;
+pub type State<const D: usize = DIM> = SVector<f64, D>;
 /// A system or transition matrix (scaled units).
-pub type Matrix = SMatrix<f64, DIM, DIM>;
+pub type Matrix<const D: usize = DIM> = SMatrix<f64, D, D>;
 
-/// The entries the vertical motion's forces depend on (the stack's deflection and rate, the
-/// drive's sine, gravity): the vertical acceleration and the normal force on M read no others,
-/// in every mode ([`System::new`], [`System::matrix`]).
+/// The entries the vertical motion's forces depend on in the 9-entry state (the stack's
+/// deflection and rate, the drive's sine, gravity): the vertical acceleration and the normal
+/// force on M read no others, in every mode ([`System::new`], [`System::matrix`]). A drive is
+/// given 9 entries only where this holds ([`super::drive::DrivePlan`]).
 pub const VERTICAL_TERMS: [usize; 4] = [idx::V, idx::VD, idx::S, idx::ONE];
 
 /// Whether the functional `w` is zero outside `entries` (the structure the fast paths rely on).
-pub fn depends_only_on(w: &State, entries: &[usize]) -> bool {
+pub fn depends_only_on<const D: usize>(w: &State<D>, entries: &[usize]) -> bool {
     w.iter()
         .enumerate()
         .all(|(i, v)| entries.contains(&i) || *v == 0.0)
@@ -48,8 +53,14 @@ pub mod idx {
     pub const C: usize = 6;
     /// sin ωt.
     pub const S: usize = 7;
-    /// The constant 1.
+    /// The constant 1 (of the 9-entry state; in general the last entry, [`one`]).
     pub const ONE: usize = 8;
+    /// The first entry of the drive's units.
+    pub const DRIVE: usize = 6;
+    /// The constant 1 of a state of `d` entries: the last.
+    pub const fn one(d: usize) -> usize {
+        d - 1
+    }
 }
 
 /// The state of one contact.
@@ -123,32 +134,34 @@ pub enum EventKind {
 
 /// An event: `w·z` crossing zero from below.
 #[derive(Clone, Copy, Debug)]
-pub struct Event {
+pub struct Event<const D: usize = DIM> {
     /// What it means.
     pub kind: EventKind,
     /// The functional (scaled state → SI value).
-    pub w: State,
+    pub w: State<D>,
     /// `w·A`, the functional's time derivative.
-    pub wa: State,
+    pub wa: State<D>,
 }
 
 /// The design turned into the linear functionals and constants the integrator needs.
 #[derive(Clone, Debug)]
-pub struct System {
+pub struct System<const D: usize = DIM> {
     /// Seconds per scaled time unit.
     pub time_unit: f64,
     /// Scale of each state component (SI value × scale = scaled value).
-    pub scale: State,
+    pub scale: State<D>,
     /// Angular drive frequency (rad/s).
     pub omega: f64,
     /// Internal force F on M, friction excluded (N).
-    pub internal_force: State,
+    pub internal_force: State<D>,
     /// Normal force N on M (N).
-    pub normal_force: State,
+    pub normal_force: State<D>,
     /// Horizontal and vertical drive voltages, times kV (N).
-    pub drive_force_h: State,
+    pub drive_force_h: State<D>,
     /// Vertical drive force kV·Vv (N).
-    pub drive_force_v: State,
+    pub drive_force_v: State<D>,
+    /// The drive's units in the state: their rates, initial values and corners.
+    pub drive: DrivePlan,
     /// Friction limit of mh, μ·mh·g (N).
     pub aux_friction_limit: f64,
     /// μ.
@@ -174,8 +187,9 @@ pub struct System {
 /// Length unit of the scaled state (m).
 const LENGTH_UNIT: f64 = 1e-9;
 
-impl System {
-    /// Derives the system of a design.
+impl<const D: usize> System<D> {
+    /// Derives the system of a design, whose drive fits `D` entries
+    /// ([`super::drive::dimension`]).
     pub fn new(design: &Design) -> Self {
         let r = &design.robot;
         let d = &design.drive;
@@ -185,22 +199,20 @@ impl System {
         let omega_vertical = (r.stiffness / r.vertical_mass).sqrt();
         let time_unit = 1.0 / omega_horizontal;
         let (pos, vel) = (1.0 / LENGTH_UNIT, time_unit / LENGTH_UNIT);
-        let scale = State::from_column_slice(&[pos, vel, pos, vel, pos, vel, 1.0, 1.0, 1.0]);
-        let si = |v: State| v.component_div(&scale);
+        let plan = DrivePlan::new(design, D, time_unit);
+        let mut scale = State::<D>::from_element(1.0);
+        scale.as_mut_slice()[..idx::DRIVE].copy_from_slice(&[pos, vel, pos, vel, pos, vel]);
+        plan.scale_slopes(&mut scale, time_unit);
+        let si = |v: State<D>| v.component_div(&scale);
 
-        let (kv, vh, vv) = (r.voltage_coefficient, d.horizontal(), d.vertical());
-        let mut drive_h = State::zeros();
-        drive_h[idx::S] = kv * vh * d.phase.cos();
-        drive_h[idx::C] = kv * vh * d.phase.sin();
-        let mut drive_v = State::zeros();
-        drive_v[idx::S] = kv * vv;
+        let (drive_h, drive_v) = plan.forces::<D>(design);
         let mut force = -drive_h;
         force[idx::U] = r.stiffness;
         force[idx::X] = -r.stiffness;
         force[idx::UD] = r.damping;
         force[idx::XD] = -r.damping;
         let mut normal = drive_v;
-        normal[idx::ONE] = r.main_mass * r.gravity;
+        normal[idx::one(D)] += r.main_mass * r.gravity;
         normal[idx::V] = -r.stiffness;
         normal[idx::VD] = -r.damping;
 
@@ -212,6 +224,7 @@ impl System {
             normal_force: si(normal),
             drive_force_h: si(drive_h),
             drive_force_v: si(drive_v),
+            drive: plan,
             aux_friction_limit: r.friction_coefficient * r.horizontal_mass * r.gravity,
             mu: r.friction_coefficient,
             main_inertia,
@@ -226,22 +239,22 @@ impl System {
     }
 
     /// A unit functional reading state component `i` in SI units.
-    pub fn read(&self, i: usize) -> State {
-        let mut w = State::zeros();
+    pub fn read(&self, i: usize) -> State<D> {
+        let mut w = State::<D>::zeros();
         w[i] = 1.0 / self.scale[i];
         w
     }
 
     /// The system matrix of a mode (scaled units).
-    pub fn matrix(&self, mode: Mode) -> Matrix {
+    pub fn matrix(&self, mode: Mode) -> Matrix<D> {
         // Build in SI, then scale: A_s[i][j] = A[i][j]·s_i/s_j·time_unit.
-        let mut a = Matrix::zeros();
+        let mut a = Matrix::<D>::zeros();
         a[(idx::X, idx::XD)] = 1.0;
         a[(idx::U, idx::UD)] = 1.0;
         a[(idx::V, idx::VD)] = 1.0;
-        a[(idx::C, idx::S)] = -self.omega;
-        a[(idx::S, idx::C)] = self.omega;
-        let unscale = |w: &State| w.component_mul(&self.scale);
+        self.drive.rates(&mut a, self.omega);
+        let one = idx::one(D);
+        let unscale = |w: &State<D>| w.component_mul(&self.scale);
         let (force, normal) = (unscale(&self.internal_force), unscale(&self.normal_force));
         let main_row = match mode.main {
             Contact::Stuck => State::zeros(),
@@ -252,24 +265,24 @@ impl System {
             Contact::Stuck => State::zeros(),
             c => {
                 let mut row = -force;
-                row[idx::ONE] -= c.sign() * self.aux_friction_limit;
+                row[one] -= c.sign() * self.aux_friction_limit;
                 row / self.aux_mass
             }
         };
         let mut vertical_row = unscale(&self.drive_force_v);
         vertical_row[idx::V] = -self.stiffness;
         vertical_row[idx::VD] = -self.damping;
-        vertical_row[idx::ONE] = -self.vertical_mass * self.gravity;
+        vertical_row[one] += -self.vertical_mass * self.gravity;
         let vertical_row = vertical_row / self.vertical_mass;
-        for j in 0..DIM {
+        for j in 0..D {
             a[(idx::XD, j)] = main_row[j];
             a[(idx::UD, j)] = aux_row[j];
             a[(idx::VD, j)] = vertical_row[j];
         }
         // Most entries are zero, and stay so without the divisions.
-        let mut scaled = Matrix::zeros();
-        for i in 0..DIM {
-            for j in 0..DIM {
+        let mut scaled = Matrix::<D>::zeros();
+        for i in 0..D {
+            for j in 0..D {
                 if a[(i, j)] != 0.0 {
                     scaled[(i, j)] = a[(i, j)] * self.scale[i] / self.scale[j] * self.time_unit;
                 }
@@ -279,7 +292,7 @@ impl System {
     }
 
     /// The applied force (friction excluded) on contact `c` and its static friction limit.
-    pub fn contact_load(&self, contact: usize, z: &State) -> (f64, f64) {
+    pub fn contact_load(&self, contact: usize, z: &State<D>) -> (f64, f64) {
         let force = self.internal_force.dot(z);
         if contact == 0 {
             (force, self.mu * self.normal_force.dot(z))
@@ -291,8 +304,9 @@ impl System {
     /// A bound on the rounding of comparing the load with the limit at `z`: a few ulps of the
     /// sum of the magnitudes of both dot products' terms (at M the limit's terms are those of
     /// the normal force: the weight and the vertical stack's, which stay large as N crosses 0).
-    fn load_rounding(&self, contact: usize, z: &State) -> f64 {
-        let terms = |w: &State| -> f64 { w.iter().zip(z.iter()).map(|(w, x)| (w * x).abs()).sum() };
+    fn load_rounding(&self, contact: usize, z: &State<D>) -> f64 {
+        let terms =
+            |w: &State<D>| -> f64 { w.iter().zip(z.iter()).map(|(w, x)| (w * x).abs()).sum() };
         let limit_terms = match contact {
             0 => self.mu * terms(&self.normal_force),
             _ => self.aux_friction_limit,
@@ -301,9 +315,9 @@ impl System {
     }
 
     /// The events to watch in a mode, each `w·z` crossing zero from below.
-    pub fn events(&self, mode: Mode, a: &Matrix) -> Vec<Event> {
+    pub fn events(&self, mode: Mode, a: &Matrix<D>) -> Vec<Event<D>> {
         let mut out = Vec::with_capacity(4);
-        let mut push = |kind, w: State| {
+        let mut push = |kind, w: State<D>| {
             out.push(Event {
                 kind,
                 w,
@@ -312,7 +326,7 @@ impl System {
         };
         let force = self.internal_force;
         let normal = self.normal_force;
-        let one = self.read(idx::ONE);
+        let one = self.read(idx::one(D));
         match mode.main {
             Contact::Stuck => {
                 push(EventKind::Break(0), force - normal * self.mu);
@@ -335,7 +349,7 @@ impl System {
     }
 
     /// The mode after `event` fired at state `z`; may zero a halted velocity in `z`.
-    pub fn switch(&self, mode: Mode, event: EventKind, z: &mut State) -> Mode {
+    pub fn switch(&self, mode: Mode, event: EventKind, z: &mut State<D>) -> Mode {
         let mut next = mode;
         match event {
             EventKind::Halt(c) => {
@@ -374,7 +388,7 @@ impl System {
     /// too (M touching down with no horizontal drive) such a load has no sign, and sliding by
     /// it made the next instant halt it again, event after event at one time (the run failed
     /// as degenerate).
-    fn resting_contact(&self, contact: usize, z: &State) -> Contact {
+    fn resting_contact(&self, contact: usize, z: &State<D>) -> Contact {
         let (load, limit) = self.contact_load(contact, z);
         if load.abs() <= limit || load.abs() <= self.load_rounding(contact, z) {
             Contact::Stuck
@@ -384,7 +398,7 @@ impl System {
     }
 
     /// The consistent mode of a state, from its velocities and loads.
-    pub fn mode_of(&self, z: &State) -> Mode {
+    pub fn mode_of(&self, z: &State<D>) -> Mode {
         let pick = |c: usize, vel: f64| {
             if vel != 0.0 {
                 Contact::sliding(vel)
@@ -404,20 +418,35 @@ impl System {
     }
 
     /// Converts an SI state to scaled units.
-    pub fn to_scaled(&self, si: &State) -> State {
+    pub fn to_scaled(&self, si: &State<D>) -> State<D> {
         si.component_mul(&self.scale)
     }
 
     /// Converts a scaled state to SI units.
-    pub fn to_si(&self, z: &State) -> State {
+    pub fn to_si(&self, z: &State<D>) -> State<D> {
         z.component_div(&self.scale)
     }
 
-    /// The drive phase state (c, s) at time t is (cos ωt, sin ωt).
-    pub fn drive_state(&self, t: f64, z: &mut State) {
-        let (s, c) = (self.omega * t).sin_cos();
-        z[idx::C] = c;
-        z[idx::S] = s;
-        z[idx::ONE] = 1.0;
+    /// The drive's entries at a period boundary (phase zero): for the sine's oscillator
+    /// (c, s) = (1, 0); and the constant 1.
+    pub fn drive_at_start(&self, z: &mut State<D>) {
+        self.drive.at_start(z.as_mut_slice());
+        z[idx::one(D)] = 1.0;
+    }
+
+    /// A state (scaled) in SI units in the 9-entry state of the sine: itself for the sine,
+    /// else its mechanical entries with the drive at phase zero. What a warm start and the
+    /// caller of a run see of any drive.
+    pub fn mechanical_si(&self, z: &State<D>) -> State {
+        let si = self.to_si(z);
+        let mut out = State::<DIM>::zeros();
+        if D == DIM {
+            out.as_mut_slice().copy_from_slice(si.as_slice());
+            return out;
+        }
+        out.as_mut_slice()[..idx::DRIVE].copy_from_slice(&si.as_slice()[..idx::DRIVE]);
+        out[idx::C] = 1.0;
+        out[idx::ONE] = 1.0;
+        out
     }
 }

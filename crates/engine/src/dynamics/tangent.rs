@@ -5,7 +5,7 @@
 
 use super::propagator::{SparseSystem, Transition};
 use super::series::{MAX_TAYLOR_TERMS, RECIPROCALS};
-use super::system::{self, idx, Contact, Event, Mode, State};
+use super::system::{idx, Contact, Event, Mode, State};
 
 /// The derivative of the horizontal state `(x, ẋ, u, u̇)` with respect to the start's `ẋ`,
 /// `u` and `u̇` (x and the vertical held: the vertical motion starts exactly periodic, and
@@ -31,7 +31,7 @@ impl Tangent {
 
     /// Through a step of transition `t`, in the order of the state's own product.
     #[inline(always)]
-    pub(super) fn step(&mut self, t: &Transition) {
+    pub(super) fn step<const D: usize>(&mut self, t: &Transition<D>) {
         for d in self.columns.iter_mut() {
             let mut out = t.horizontal[0].map(|c| c * d[0]);
             for (j, dj) in d.iter().enumerate().skip(1) {
@@ -45,11 +45,10 @@ impl Tangent {
 
     /// Through `span` (scaled) of mode `a`, on its Taylor series of `terms` terms.
     #[inline(always)]
-    pub(super) fn flow(&mut self, a: &SparseSystem, span: f64, terms: usize) {
+    pub(super) fn flow<const D: usize>(&mut self, a: &SparseSystem<D>, span: f64, terms: usize) {
         let [r0, r1] = [&a.accelerations[0], &a.accelerations[1]];
-        let rate = |r: &[f64; system::DIM], t: &[f64; 4]| {
-            ((r[0] * t[0] + r[1] * t[1]) + r[2] * t[2]) + r[3] * t[3]
-        };
+        let rate =
+            |r: &[f64; D], t: &[f64; 4]| ((r[0] * t[0] + r[1] * t[1]) + r[2] * t[2]) + r[3] * t[3];
         // The three columns side by side, each on its own series (the same operations, in the
         // same order, as one column at a time: the compiler interleaves them).
         let mut terms_now = self.columns;
@@ -66,7 +65,13 @@ impl Tangent {
     }
 
     /// Across `event` at state `z` (before the switch), with the rates before and after.
-    pub(super) fn cross(&mut self, event: &Event, z: &State, before: &State, after: &State) {
+    pub(super) fn cross<const D: usize>(
+        &mut self,
+        event: &Event<D>,
+        z: &State<D>,
+        before: &State<D>,
+        after: &State<D>,
+    ) {
         let rate = event.wa.dot(z);
         for d in self.columns.iter_mut() {
             let moved = (0..4).map(|i| event.w[i] * d[i]).sum::<f64>() / rate;

@@ -56,6 +56,14 @@ pub enum UnitError {
         /// The units it takes, in words.
         units: String,
     },
+    /// A name that is no waveform shape.
+    #[error("`{}` is not a waveform shape; allowed: {allowed}", cut(text))]
+    NotAShape {
+        /// What was given.
+        text: String,
+        /// The shapes, in words.
+        allowed: String,
+    },
     /// A bare number where the unit is required.
     #[error("`{}`: give the {quantity} with a unit: {units}", cut(text))]
     UnitRequired {

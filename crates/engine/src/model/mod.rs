@@ -37,6 +37,201 @@ pub struct Robot {
     pub friction_coefficient: f64,
     /// g (m/s²).
     pub gravity: f64,
+    /// C of the horizontal stack (F) when set; unset, [`Robot::capacitance_of_stacks`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizontal_capacitance: Option<f64>,
+    /// C of the vertical stack (F) when set; unset, [`Robot::capacitance_of_stacks`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertical_capacitance: Option<f64>,
+}
+
+/// The electromechanical coupling factor k33 of soft PZT (PI's PIC151 lists 0.69, Morgan's
+/// PZT-5A 0.705): what the default capacitance is derived with (docs/model.md).
+pub const COUPLING_FACTOR: f64 = 0.7;
+
+impl Robot {
+    /// The capacitance of a stack of stiffness k and force per volt kV, `C = kV²/(k·k33²)`:
+    /// a stack's coupling factor is `k33² = F_b·ΔL₀/(C·V²)` with blocking force `F_b = kV·V`
+    /// and free stroke `ΔL₀ = kV·V/k` (docs/model.md, "Electrical load").
+    pub fn capacitance_of_stacks(&self) -> f64 {
+        self.voltage_coefficient * self.voltage_coefficient
+            / (self.stiffness * COUPLING_FACTOR * COUPLING_FACTOR)
+    }
+    /// C of the horizontal stack (F).
+    pub fn horizontal_capacitance(&self) -> f64 {
+        self.horizontal_capacitance
+            .unwrap_or_else(|| self.capacitance_of_stacks())
+    }
+    /// C of the vertical stack (F).
+    pub fn vertical_capacitance(&self) -> f64 {
+        self.vertical_capacitance
+            .unwrap_or_else(|| self.capacitance_of_stacks())
+    }
+}
+
+/// The periodic shape `w(θ)` of one stack's drive, `V = offset + amplitude·w(θ)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    /// `sin θ` (the paper's drive, the default).
+    #[default]
+    Sine,
+    /// A linear rise from −1 to +1 over the rise fraction of the period from θ = 0, then a
+    /// linear fall over the rest.
+    Sawtooth,
+    /// A rise over the rise fraction, +1 for the hold fraction, a fall over the rise
+    /// fraction, −1 for the rest.
+    Trapezoid,
+    /// `Σₙ aₙ cos nθ + bₙ sin nθ`, n ≤ [`MAX_HARMONICS`].
+    Fourier,
+}
+
+/// Most harmonics of a Fourier drive.
+pub const MAX_HARMONICS: usize = 8;
+
+impl Shape {
+    /// Every shape, by its code (the number the parameter table holds).
+    pub const ALL: [Shape; 4] = [
+        Shape::Sine,
+        Shape::Sawtooth,
+        Shape::Trapezoid,
+        Shape::Fourier,
+    ];
+    /// The names, by code.
+    pub const NAMES: [&'static str; 4] = ["sine", "sawtooth", "trapezoid", "fourier"];
+
+    /// The name (`sawtooth`).
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+    /// The shape of a code; a code is checked whole and in range before it is written.
+    fn from_code(code: f64) -> Shape {
+        Self::ALL[(code.max(0.0) as usize).min(Self::ALL.len() - 1)]
+    }
+    /// The code of a name, or of the code itself written as a number.
+    pub fn parse(text: &str) -> Result<f64, UnitError> {
+        if let Some(i) = Self::NAMES
+            .iter()
+            .position(|n| n.eq_ignore_ascii_case(text))
+        {
+            return Ok(i as f64);
+        }
+        text.parse::<f64>().map_err(|_| UnitError::NotAShape {
+            text: text.into(),
+            allowed: Self::NAMES.join(", "),
+        })
+    }
+    /// The name of a code, for a value shown or written.
+    pub fn name_of(code: f64) -> &'static str {
+        Self::from_code(code).name()
+    }
+}
+
+/// One stack's waveform (preset keys `horizontal_shape`, `horizontal_rise`, …): every entry
+/// unset by default, which is the paper's sine, so that an existing design is written as it was.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+pub struct Wave {
+    /// The shape; unset is [`Shape::Sine`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape: Option<Shape>,
+    /// Rise fraction r of the period (sawtooth, trapezoid); unset 0.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rise: Option<f64>,
+    /// Hold fraction h at +1 (trapezoid); unset 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hold: Option<f64>,
+    /// Offset voltage (V); unset 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    /// Fourier coefficients aₙ (cos) and bₙ (sin) of n = 1…8; unset 0, except b₁, unset 1 (so
+    /// that `fourier` alone is the sine).
+    #[serde(default, skip_serializing_if = "no_harmonics")]
+    pub harmonics: [[Option<f64>; 2]; MAX_HARMONICS],
+}
+
+fn no_harmonics(h: &[[Option<f64>; 2]; MAX_HARMONICS]) -> bool {
+    h.iter().flatten().all(Option::is_none)
+}
+
+impl Wave {
+    /// The shape.
+    pub fn shape(&self) -> Shape {
+        self.shape.unwrap_or_default()
+    }
+    /// Whether it is the paper's sine with no offset: the run is then the sine's to the bit.
+    pub fn is_plain_sine(&self) -> bool {
+        self.shape() == Shape::Sine && self.offset() == 0.0
+    }
+    /// Rise fraction.
+    pub fn rise(&self) -> f64 {
+        self.rise.unwrap_or(0.5)
+    }
+    /// Hold fraction.
+    pub fn hold(&self) -> f64 {
+        self.hold.unwrap_or(0.0)
+    }
+    /// Offset (V).
+    pub fn offset(&self) -> f64 {
+        self.offset.unwrap_or(0.0)
+    }
+    /// `(aₙ, bₙ)` for n = 1…8.
+    pub fn coefficients(&self) -> [(f64, f64); MAX_HARMONICS] {
+        std::array::from_fn(|n| {
+            let [a, b] = self.harmonics[n];
+            (
+                a.unwrap_or(0.0),
+                b.unwrap_or(if n == 0 { 1.0 } else { 0.0 }),
+            )
+        })
+    }
+    /// The corners of a piecewise-linear shape over one period, `(θ, w)` with θ rising in
+    /// [0, 2π); `None` for a sine or a Fourier series.
+    pub fn corners(&self) -> Option<Vec<(f64, f64)>> {
+        let turn = 2.0 * PI;
+        let (r, h) = (self.rise(), self.hold());
+        match self.shape() {
+            Shape::Sine | Shape::Fourier => None,
+            Shape::Sawtooth => Some(vec![(0.0, -1.0), (turn * r, 1.0)]),
+            Shape::Trapezoid => {
+                // A study may cross 2r + h <= 1 (the preset check refuses it): the shape
+                // then stays a trapezoid within the period.
+                let r = r.min(0.5);
+                let h = h.min(1.0 - 2.0 * r);
+                let mut c = vec![(0.0, -1.0), (turn * r, 1.0)];
+                if h > 0.0 {
+                    c.push((turn * (r + h), 1.0));
+                }
+                if 2.0 * r + h < 1.0 {
+                    c.push((turn * (2.0 * r + h), -1.0));
+                }
+                Some(c)
+            }
+        }
+    }
+    /// `w(θ)` and `dw/dθ` (the slope after θ at a corner).
+    pub fn value_and_slope(&self, theta: f64) -> (f64, f64) {
+        let turn = 2.0 * PI;
+        match self.corners() {
+            None => {
+                let (mut w, mut dw) = (0.0, 0.0);
+                for (k, (a, b)) in self.coefficients().into_iter().enumerate() {
+                    let n = (k + 1) as f64;
+                    let (s, c) = (n * theta).sin_cos();
+                    w += a * c + b * s;
+                    dw += n * (b * c - a * s);
+                }
+                (w, dw)
+            }
+            Some(corners) => {
+                let t = theta.rem_euclid(turn);
+                let i = corners.iter().rposition(|(c, _)| *c <= t).unwrap_or(0);
+                let (t0, w0) = corners[i];
+                let (t1, w1) = corners.get(i + 1).copied().unwrap_or((turn, corners[0].1));
+                let slope = (w1 - w0) / (t1 - t0);
+                (w0 + slope * (t - t0), slope)
+            }
+        }
+    }
 }
 
 /// The harmonic excitation of both stacks (preset section `[drive]`).
@@ -52,6 +247,16 @@ pub struct Drive {
     pub horizontal_amplitude: Option<f64>,
     /// Amplitude of the vertical stack when it differs from `amplitude` (V).
     pub vertical_amplitude: Option<f64>,
+    /// The horizontal stack's waveform (the sine unless set).
+    #[serde(default, skip_serializing_if = "is_default_wave")]
+    pub horizontal_wave: Wave,
+    /// The vertical stack's waveform (the sine unless set).
+    #[serde(default, skip_serializing_if = "is_default_wave")]
+    pub vertical_wave: Wave,
+}
+
+fn is_default_wave(w: &Wave) -> bool {
+    *w == Wave::default()
 }
 
 impl Drive {
@@ -62,6 +267,10 @@ impl Drive {
     /// Voltage amplitude of the vertical stack.
     pub fn vertical(&self) -> f64 {
         self.vertical_amplitude.unwrap_or(self.amplitude)
+    }
+    /// Whether both stacks are driven by the paper's sine with no offset.
+    pub fn is_sine(&self) -> bool {
+        self.horizontal_wave.is_plain_sine() && self.vertical_wave.is_plain_sine()
     }
     /// Angular frequency ω = 2πf (rad/s).
     pub fn omega(&self) -> f64 {
@@ -150,6 +359,8 @@ impl Design {
                 voltage_coefficient: 2.28,
                 friction_coefficient: 0.5,
                 gravity: 9.81,
+                horizontal_capacitance: None,
+                vertical_capacitance: None,
             },
             drive: Drive {
                 amplitude: 100.0,
@@ -157,6 +368,8 @@ impl Design {
                 phase: 0.35 * PI,
                 horizontal_amplitude: None,
                 vertical_amplitude: None,
+                horizontal_wave: Wave::default(),
+                vertical_wave: Wave::default(),
             },
             simulation: SimSettings::default(),
             optimizer: OptimizerSettings::default(),
@@ -197,6 +410,19 @@ impl Design {
 
     /// Checks relations between keys that no single range can express.
     pub fn check_consistency(&self) -> Result<(), String> {
+        for (channel, w) in [
+            ("horizontal", &self.drive.horizontal_wave),
+            ("vertical", &self.drive.vertical_wave),
+        ] {
+            if w.shape() == Shape::Trapezoid && 2.0 * w.rise() + w.hold() > 1.0 + 1e-12 {
+                return Err(format!(
+                    "`{channel}_rise` ({}) twice and `{channel}_hold` ({}) exceed the period: \
+                     a trapezoid needs 2·rise + hold <= 1",
+                    w.rise(),
+                    w.hold()
+                ));
+            }
+        }
         let s = &self.simulation;
         if s.min_settle_periods > s.max_settle_periods {
             return Err(format!(
@@ -301,9 +527,24 @@ mod tests {
             assert_eq!(d.get(p.key), Some(value(i, p)), "{}", p.key);
             seen.push(value(i, p).to_bits());
         }
+        // The two shapes (codes 0 to 3) cannot be told from the other keys by value: each
+        // is checked against the other apart.
+        let shapes = PARAMS
+            .iter()
+            .filter(|p| p.quantity == units::Quantity::Shape);
+        let shapes: Vec<_> = shapes.map(|p| p.key).collect();
+        assert_eq!(shapes, ["horizontal_shape", "vertical_shape"]);
+        let mut both = Design::table4();
+        both.set(shapes[0], 1.0).unwrap();
+        both.set(shapes[1], 2.0).unwrap();
+        assert_eq!(both.drive.horizontal_wave.shape, Some(Shape::Sawtooth));
+        assert_eq!(both.drive.vertical_wave.shape, Some(Shape::Trapezoid));
         seen.sort_unstable();
         seen.dedup();
-        assert_eq!(seen.len(), PARAMS.len(), "test values must be distinct");
+        assert!(
+            seen.len() >= PARAMS.len() - shapes.len(),
+            "test values must be distinct"
+        );
     }
 
     #[test]

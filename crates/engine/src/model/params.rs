@@ -135,6 +135,16 @@ impl Slot for Option<f64> {
     }
 }
 
+/// An optional shape, held in the table as its code ([`super::Shape::ALL`]).
+impl Slot for Option<super::Shape> {
+    fn read(&self) -> Option<f64> {
+        self.map(|s| s as usize as f64)
+    }
+    fn write(&mut self, v: f64) {
+        *self = Some(super::Shape::ALL[(v.max(0.0) as usize).min(3)]);
+    }
+}
+
 // Counts and seeds are checked whole and in range (≤ 2^53) before they are written, so the
 // conversions are exact.
 impl Slot for usize {
@@ -197,6 +207,27 @@ macro_rules! param {
     };
 }
 
+/// A table line of a field reached by a path (`drive.horizontal_wave.rise`): `key, |d| place,
+/// label, quantity, [min, max] (or above[min, max]), kind, doc`.
+macro_rules! param_at {
+    ($key:literal, |$d:ident| $place:expr, $label:literal, $q:ident, [$min:expr, $max:expr], $kind:ident, $doc:literal) => {
+        ParamSpec {
+            section: Section::Drive,
+            key: $key,
+            label: $label,
+            quantity: Quantity::$q,
+            unit: Quantity::$q.si(),
+            min: $min,
+            min_inclusive: true,
+            max: $max,
+            kind: ValueKind::$kind,
+            doc: $doc,
+            read: |$d: &Design| Slot::read(&$place),
+            write: |$d: &mut Design, v: f64| Slot::write(&mut $place, v),
+        }
+    };
+}
+
 /// Largest seed: every whole number up to it is exact as an f64.
 const MAX_SEED: f64 = 9.007_199_254_740_992e15;
 
@@ -211,11 +242,53 @@ pub const PARAMS: &[ParamSpec] = &[
     param!(robot.voltage_coefficient, "kV", ForcePerVolt, [0.1, 10.0], Real, "kV, force per volt of each stack"),
     param!(robot.friction_coefficient, "mu", Number, [1e-4, 1.5], Real, "mu, Coulomb friction coefficient at both contacts"),
     param!(robot.gravity, "g", Acceleration, [1.0, 25.0], Real, "g, gravitational acceleration"),
+    param!(robot.horizontal_capacitance, "Ch", Capacitance, above[0.0, 1e-3], Real, "capacitance of the horizontal stack (unset: kV^2/(k*0.49), docs/model.md)"),
+    param!(robot.vertical_capacitance, "Cv", Capacitance, above[0.0, 1e-3], Real, "capacitance of the vertical stack (unset: kV^2/(k*0.49), docs/model.md)"),
     param!(drive.amplitude, "V", Voltage, [0.0, 200.0], Real, "V, voltage amplitude of both stacks"),
     param!(drive.frequency, "f", Frequency, [1e3, 5e4], Real, "f, drive frequency"),
     param!(drive.phase, "phi", Angle, [-100.0, 100.0], Real, "phi = phi_h - phi_v, phase difference (phi_v = 0)"),
     param!(drive.horizontal_amplitude, "Vh", Voltage, [0.0, 200.0], Real, "horizontal stack amplitude, when not `amplitude`"),
     param!(drive.vertical_amplitude, "Vv", Voltage, [0.0, 200.0], Real, "vertical stack amplitude, when not `amplitude`"),
+    param_at!("horizontal_shape", |d| d.drive.horizontal_wave.shape, "shape_h", Shape, [0.0, 3.0], Integer, "horizontal waveform: sine (default), sawtooth, trapezoid or fourier"),
+    param_at!("horizontal_rise", |d| d.drive.horizontal_wave.rise, "rise_h", Number, [0.01, 0.99], Real, "horizontal sawtooth/trapezoid: rise fraction of the period (unset 0.5)"),
+    param_at!("horizontal_hold", |d| d.drive.horizontal_wave.hold, "hold_h", Number, [0.0, 0.98], Real, "horizontal trapezoid: fraction of the period held at +1 (unset 0)"),
+    param_at!("horizontal_offset", |d| d.drive.horizontal_wave.offset, "Voff_h", Voltage, [-200.0, 200.0], Real, "horizontal stack: offset voltage added to the waveform (unset 0)"),
+    param_at!("horizontal_a1", |d| d.drive.horizontal_wave.harmonics[0][0], "a1h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of cos 1theta (unset 0)"),
+    param_at!("horizontal_b1", |d| d.drive.horizontal_wave.harmonics[0][1], "b1h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of sin 1theta (unset 1)"),
+    param_at!("horizontal_a2", |d| d.drive.horizontal_wave.harmonics[1][0], "a2h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of cos 2theta (unset 0)"),
+    param_at!("horizontal_b2", |d| d.drive.horizontal_wave.harmonics[1][1], "b2h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of sin 2theta (unset 0)"),
+    param_at!("horizontal_a3", |d| d.drive.horizontal_wave.harmonics[2][0], "a3h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of cos 3theta (unset 0)"),
+    param_at!("horizontal_b3", |d| d.drive.horizontal_wave.harmonics[2][1], "b3h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of sin 3theta (unset 0)"),
+    param_at!("horizontal_a4", |d| d.drive.horizontal_wave.harmonics[3][0], "a4h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of cos 4theta (unset 0)"),
+    param_at!("horizontal_b4", |d| d.drive.horizontal_wave.harmonics[3][1], "b4h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of sin 4theta (unset 0)"),
+    param_at!("horizontal_a5", |d| d.drive.horizontal_wave.harmonics[4][0], "a5h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of cos 5theta (unset 0)"),
+    param_at!("horizontal_b5", |d| d.drive.horizontal_wave.harmonics[4][1], "b5h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of sin 5theta (unset 0)"),
+    param_at!("horizontal_a6", |d| d.drive.horizontal_wave.harmonics[5][0], "a6h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of cos 6theta (unset 0)"),
+    param_at!("horizontal_b6", |d| d.drive.horizontal_wave.harmonics[5][1], "b6h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of sin 6theta (unset 0)"),
+    param_at!("horizontal_a7", |d| d.drive.horizontal_wave.harmonics[6][0], "a7h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of cos 7theta (unset 0)"),
+    param_at!("horizontal_b7", |d| d.drive.horizontal_wave.harmonics[6][1], "b7h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of sin 7theta (unset 0)"),
+    param_at!("horizontal_a8", |d| d.drive.horizontal_wave.harmonics[7][0], "a8h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of cos 8theta (unset 0)"),
+    param_at!("horizontal_b8", |d| d.drive.horizontal_wave.harmonics[7][1], "b8h", Number, [-10.0, 10.0], Real, "horizontal fourier drive: coefficient of sin 8theta (unset 0)"),
+    param_at!("vertical_shape", |d| d.drive.vertical_wave.shape, "shape_v", Shape, [0.0, 3.0], Integer, "vertical waveform: sine (default), sawtooth, trapezoid or fourier"),
+    param_at!("vertical_rise", |d| d.drive.vertical_wave.rise, "rise_v", Number, [0.01, 0.99], Real, "vertical sawtooth/trapezoid: rise fraction of the period (unset 0.5)"),
+    param_at!("vertical_hold", |d| d.drive.vertical_wave.hold, "hold_v", Number, [0.0, 0.98], Real, "vertical trapezoid: fraction of the period held at +1 (unset 0)"),
+    param_at!("vertical_offset", |d| d.drive.vertical_wave.offset, "Voff_v", Voltage, [-200.0, 200.0], Real, "vertical stack: offset voltage added to the waveform (unset 0)"),
+    param_at!("vertical_a1", |d| d.drive.vertical_wave.harmonics[0][0], "a1v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of cos 1theta (unset 0)"),
+    param_at!("vertical_b1", |d| d.drive.vertical_wave.harmonics[0][1], "b1v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of sin 1theta (unset 1)"),
+    param_at!("vertical_a2", |d| d.drive.vertical_wave.harmonics[1][0], "a2v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of cos 2theta (unset 0)"),
+    param_at!("vertical_b2", |d| d.drive.vertical_wave.harmonics[1][1], "b2v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of sin 2theta (unset 0)"),
+    param_at!("vertical_a3", |d| d.drive.vertical_wave.harmonics[2][0], "a3v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of cos 3theta (unset 0)"),
+    param_at!("vertical_b3", |d| d.drive.vertical_wave.harmonics[2][1], "b3v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of sin 3theta (unset 0)"),
+    param_at!("vertical_a4", |d| d.drive.vertical_wave.harmonics[3][0], "a4v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of cos 4theta (unset 0)"),
+    param_at!("vertical_b4", |d| d.drive.vertical_wave.harmonics[3][1], "b4v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of sin 4theta (unset 0)"),
+    param_at!("vertical_a5", |d| d.drive.vertical_wave.harmonics[4][0], "a5v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of cos 5theta (unset 0)"),
+    param_at!("vertical_b5", |d| d.drive.vertical_wave.harmonics[4][1], "b5v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of sin 5theta (unset 0)"),
+    param_at!("vertical_a6", |d| d.drive.vertical_wave.harmonics[5][0], "a6v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of cos 6theta (unset 0)"),
+    param_at!("vertical_b6", |d| d.drive.vertical_wave.harmonics[5][1], "b6v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of sin 6theta (unset 0)"),
+    param_at!("vertical_a7", |d| d.drive.vertical_wave.harmonics[6][0], "a7v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of cos 7theta (unset 0)"),
+    param_at!("vertical_b7", |d| d.drive.vertical_wave.harmonics[6][1], "b7v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of sin 7theta (unset 0)"),
+    param_at!("vertical_a8", |d| d.drive.vertical_wave.harmonics[7][0], "a8v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of cos 8theta (unset 0)"),
+    param_at!("vertical_b8", |d| d.drive.vertical_wave.harmonics[7][1], "b8v", Number, [-10.0, 10.0], Real, "vertical fourier drive: coefficient of sin 8theta (unset 0)"),
     param!(simulation.steps_per_cycle, "steps/cycle", Number, [4.0, 256.0], Real, "steps per cycle of the fastest internal mode"),
     param!(simulation.window_periods, "window", Number, [1.0, 1e4], Integer, "whole orbits measured (an orbit is 1 drive period, or 2 after period doubling)"),
     param!(simulation.settle_tolerance, "settle tol", Number, [1e-12, 1e-2], Real, "relative per-period change that counts as steady"),
@@ -285,6 +358,9 @@ impl ParamSpec {
     /// A value as people read it: in the display unit, to 6 significant digits (`14.7 g`,
     /// `9.306 kHz`, `0.35 pi rad`).
     pub fn show(&self, value: f64) -> String {
+        if self.quantity == Quantity::Shape {
+            return super::Shape::name_of(value).to_string();
+        }
         let unit = self.display();
         let rounded = super::preset::round_significant(unit.from_si(value), 6);
         match unit.symbol {

@@ -233,7 +233,9 @@ pub fn to_toml_with(design: &Design, description: &str, comments: &[String]) -> 
         };
         let _ = writeln!(out, "# {}{unit}, allowed {}", p.doc, p.range_text());
         // `{:?}` prints the shortest text that parses back to the same f64.
-        let text = if p.kind.is_whole() {
+        let text = if p.quantity == super::units::Quantity::Shape {
+            format!("\"{}\"", super::Shape::name_of(value))
+        } else if p.kind.is_whole() {
             format!("{}", value as i64)
         } else {
             format!("{value:?}")
@@ -280,6 +282,45 @@ mod tests {
             let text = to_toml(&d, "test");
             assert_eq!(parse(&text, "t").unwrap(), d, "{text}");
         }
+    }
+
+    /// The waveform keys: a shape is written by name, and everything reads back as it was; a
+    /// shape that is none is refused naming the shapes.
+    #[test]
+    fn waveforms_are_written_by_name_and_read_back() {
+        let mut d = Design::table4();
+        d.apply_assignment("horizontal_shape=trapezoid").unwrap();
+        d.apply_assignment("horizontal_rise=0.2").unwrap();
+        d.apply_assignment("horizontal_hold=0.3").unwrap();
+        d.apply_assignment("vertical_shape=fourier").unwrap();
+        d.apply_assignment("vertical_b3=-0.25").unwrap();
+        d.apply_assignment("vertical_offset=30 V").unwrap();
+        d.apply_assignment("horizontal_capacitance=1.8 uF").unwrap();
+        let c = d.robot.horizontal_capacitance.unwrap();
+        assert!((c - 1.8e-6).abs() < 1e-21, "{c}");
+        let text = to_toml(&d, "test");
+        assert!(
+            text.contains("horizontal_shape = \"trapezoid\"\n"),
+            "{text}"
+        );
+        assert_eq!(parse(&text, "t").unwrap(), d, "{text}");
+        let e = parse("[drive]\nhorizontal_shape = \"square\"\n", "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("p.toml:2:") && e.contains("sine, sawtooth, trapezoid, fourier"),
+            "{e}"
+        );
+        let e = parse(
+            "[drive]\nhorizontal_shape = \"trapezoid\"\nhorizontal_rise = 0.6\n",
+            "p.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("horizontal_rise") && e.contains("2·rise + hold <= 1"),
+            "{e}"
+        );
     }
 
     #[test]

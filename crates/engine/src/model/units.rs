@@ -44,6 +44,12 @@ pub enum Quantity {
     Length,
     /// J.
     Energy,
+    /// F (a stack's capacitance).
+    Capacitance,
+    /// A (a stack's current).
+    Current,
+    /// A drive waveform's shape, held as its code ([`crate::model::Shape`]) and written by name.
+    Shape,
 }
 
 /// A unit: its symbol and its size in SI units.
@@ -155,6 +161,21 @@ const LENGTH: &[Unit] = &[
     unit("\u{3bc}m", 1e-6),
     unit("nm", 1e-9),
 ];
+const CAPACITANCE: &[Unit] = &[
+    unit("F", 1.0),
+    unit("mF", 1e-3),
+    unit("uF", 1e-6),
+    unit("\u{b5}F", 1e-6),
+    unit("\u{3bc}F", 1e-6),
+    unit("nF", 1e-9),
+];
+const CURRENT: &[Unit] = &[
+    unit("A", 1.0),
+    unit("mA", 1e-3),
+    unit("uA", 1e-6),
+    unit("\u{b5}A", 1e-6),
+    unit("\u{3bc}A", 1e-6),
+];
 const ENERGY: &[Unit] = &[
     unit("J", 1.0),
     unit("mJ", 1e-3),
@@ -183,6 +204,9 @@ impl Quantity {
             Quantity::Time => TIME,
             Quantity::Length => LENGTH,
             Quantity::Energy => ENERGY,
+            Quantity::Capacitance => CAPACITANCE,
+            Quantity::Current => CURRENT,
+            Quantity::Shape => &[],
         }
     }
 
@@ -203,13 +227,15 @@ impl Quantity {
             Quantity::Power => POWER[1],
             Quantity::Velocity => VELOCITY[1],
             Quantity::VelocityPerPower => VELOCITY_PER_POWER[1],
-            Quantity::Number => unit("", 1.0),
+            Quantity::Capacitance => CAPACITANCE[2],
+            Quantity::Current => CURRENT[1],
+            Quantity::Number | Quantity::Shape => unit("", 1.0),
             _ => self.units()[0],
         }
     }
 
     /// Every quantity.
-    pub const ALL: [Quantity; 16] = [
+    pub const ALL: [Quantity; 19] = [
         Quantity::Number,
         Quantity::Mass,
         Quantity::Stiffness,
@@ -226,6 +252,9 @@ impl Quantity {
         Quantity::Time,
         Quantity::Length,
         Quantity::Energy,
+        Quantity::Capacitance,
+        Quantity::Current,
+        Quantity::Shape,
     ];
 
     /// What the quantity is called in messages.
@@ -247,11 +276,17 @@ impl Quantity {
             Quantity::Time => "time",
             Quantity::Length => "length",
             Quantity::Energy => "energy",
+            Quantity::Capacitance => "capacitance",
+            Quantity::Current => "current",
+            Quantity::Shape => "waveform shape",
         }
     }
 
     /// The units in words for a message: `Hz, kHz, MHz`, or `no unit`.
     pub fn units_text(self) -> String {
+        if self == Quantity::Shape {
+            return crate::model::Shape::NAMES.join(", ");
+        }
         let names: Vec<&str> = self.units().iter().map(|u| u.symbol).collect();
         if names.is_empty() {
             "no unit (a pure number)".into()
@@ -264,6 +299,9 @@ impl Quantity {
     /// A bare number is in `bare` (SI, or the display unit in the explorer); `pi` alone is π.
     pub fn parse(self, text: &str, bare: Unit) -> Result<f64, UnitError> {
         let t = text.trim();
+        if self == Quantity::Shape {
+            return crate::model::Shape::parse(t);
+        }
         let (number, symbol) = split_number(t);
         let symbol = symbol.trim().trim_start_matches('*').trim();
         let value = match number {
@@ -319,6 +357,7 @@ impl Quantity {
     pub fn admits(self, c: char) -> bool {
         is_number_char(c)
             || matches!(c, ' ' | '*')
+            || (self == Quantity::Shape && c.is_ascii_lowercase())
             || self.units().iter().any(|u| u.symbol.contains(c))
     }
 }

@@ -16,7 +16,7 @@ pub(super) struct Fingerprint {
 }
 
 impl Fingerprint {
-    pub(super) fn new(sys: &System, design: &Design) -> Self {
+    pub(super) fn new<const D: usize>(sys: &System<D>, design: &Design) -> Self {
         let r = &design.robot;
         let drive = r.voltage_coefficient * design.drive.horizontal().max(design.drive.vertical());
         let deflection = (drive / r.stiffness).max(1e-15) * sys.scale[idx::X];
@@ -27,7 +27,7 @@ impl Fingerprint {
     }
 
     /// The fingerprint of state `z`, a period after the main body stood at `x0`.
-    pub(super) fn of(&self, z: &State, x0: f64) -> [f64; 6] {
+    pub(super) fn of<const D: usize>(&self, z: &State<D>, x0: f64) -> [f64; 6] {
         let p = self.point(z);
         [
             p[0],
@@ -40,7 +40,7 @@ impl Fingerprint {
     }
 
     /// The once-per-period state of `z` that the dynamics depends on (x does not).
-    pub(super) fn point(&self, z: &State) -> Point {
+    pub(super) fn point<const D: usize>(&self, z: &State<D>) -> Point {
         let (d, v) = (self.deflection, self.speed);
         [
             z[idx::XD] / v,
@@ -52,7 +52,7 @@ impl Fingerprint {
     }
 
     /// `z` with its once-per-period state replaced by `p` (x and the drive kept).
-    pub(super) fn place(&self, z: &State, p: &Point) -> State {
+    pub(super) fn place<const D: usize>(&self, z: &State<D>, p: &Point) -> State<D> {
         let (d, v) = (self.deflection, self.speed);
         let mut out = *z;
         out[idx::XD] = p[0] * v;

@@ -59,7 +59,10 @@ pub enum Settle {
 /// Runs whole periods until the once-per-period state (velocities, stack deflections and the
 /// step per period) repeats to within `settle_tolerance`, relative to the drive's own deflection
 /// and velocity scales, after one period or (a period-doubled orbit) after two.
-pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimError> {
+pub fn settle<const D: usize>(
+    integ: &mut Integrator<D>,
+    design: &Design,
+) -> Result<Settling, SimError> {
     settle_by(integ, design, Settle::Newton)
 }
 
@@ -69,8 +72,8 @@ pub fn settle(integ: &mut Integrator, design: &Design) -> Result<Settling, SimEr
 /// slowest contraction rate known. Newton's method also stops on a period whose linearised
 /// distance to the steady state ([`newton::Step::left`]) is below it. (Its speculative stop,
 /// which needs the window to confirm it, is [`crate::metrics::evaluate`]'s alone.)
-pub fn settle_by(
-    integ: &mut Integrator,
+pub fn settle_by<const D: usize>(
+    integ: &mut Integrator<D>,
     design: &Design,
     method: Settle,
 ) -> Result<Settling, SimError> {
@@ -81,7 +84,7 @@ pub fn settle_by(
 
 /// Settling's state across periods, so that a window measured on a speculation (see
 /// [`Settler::run`]) that turns out unsteady can go on settling where it stopped.
-pub(crate) struct Settler {
+pub(crate) struct Settler<const D: usize = 9> {
     scales: Fingerprint,
     tolerance: f64,
     min: u64,
@@ -100,11 +103,11 @@ pub(crate) struct Settler {
     /// The Jacobian and step gradient of the last period, for [`Settler::confirms`].
     last_jacobian: Option<(Matrix3<f64>, Vector3<f64>)>,
     /// Where the last Newton step was taken from (the period's end it replaced).
-    before_jump: Option<State>,
+    before_jump: Option<State<D>>,
 }
 
-impl Settler {
-    pub(crate) fn new(integ: &mut Integrator, design: &Design, method: Settle) -> Self {
+impl<const D: usize> Settler<D> {
+    pub(crate) fn new(integ: &mut Integrator<D>, design: &Design, method: Settle) -> Self {
         let s = &design.simulation;
         integ.take_event_signature();
         Settler {
@@ -148,7 +151,7 @@ impl Settler {
     /// for the window to confirm.
     pub(crate) fn run_speculating(
         &mut self,
-        integ: &mut Integrator,
+        integ: &mut Integrator<D>,
     ) -> Result<(Settling, bool), SimError> {
         while self.periods < self.max {
             if let Some(done) = self.period(integ)? {
@@ -160,7 +163,7 @@ impl Settler {
 
     /// One period, its tests, and the jump to start the next from: the settling and whether
     /// it is a speculation, once settled.
-    fn period(&mut self, integ: &mut Integrator) -> Result<Option<(Settling, bool)>, SimError> {
+    fn period(&mut self, integ: &mut Integrator<D>) -> Result<Option<(Settling, bool)>, SimError> {
         let start = *integ.state();
         if self.newton.as_ref().is_some_and(Newton::active) {
             integ.start_tangent();
@@ -207,8 +210,8 @@ impl Settler {
     /// one) from Anderson's extrapolation, or from where this period ended.
     fn jump(
         &mut self,
-        integ: &mut Integrator,
-        start: &State,
+        integ: &mut Integrator<D>,
+        start: &State<D>,
         now: &[f64; 6],
         newton_step: Option<newton::Step>,
     ) {
@@ -232,14 +235,14 @@ impl Settler {
         self.transients[1] = Transient::default();
     }
 
-    fn run(&mut self, integ: &mut Integrator) -> Result<Settling, SimError> {
+    fn run(&mut self, integ: &mut Integrator<D>) -> Result<Settling, SimError> {
         self.run_speculating(integ).map(|(s, _)| s)
     }
 
     /// After a period that started on a Newton step and failed to reduce the residual, the state
     /// the step was taken from: settling goes back there, forgets the failed period, and goes
     /// on without Newton (Anderson's extrapolation starts afresh).
-    fn undo_rejected(&mut self, integ: &mut Integrator) -> Option<State> {
+    fn undo_rejected(&mut self, integ: &mut Integrator<D>) -> Option<State<D>> {
         let before = self.before_jump.take();
         if !self.newton.as_ref().is_some_and(|n| n.rejected) {
             return None;
@@ -247,7 +250,7 @@ impl Settler {
         let mut undo = before?;
         // Time and the drive go on; the state is the one the step replaced.
         let now = integ.state();
-        for i in [idx::C, idx::S, idx::ONE] {
+        for i in idx::DRIVE..D {
             undo[i] = now[i];
         }
         self.forget(integ);
@@ -259,8 +262,8 @@ impl Settler {
     /// by `step` (the fingerprint's last entry), if it has one.
     fn newton_step(
         &mut self,
-        start: &State,
-        integ: &mut Integrator,
+        start: &State<D>,
+        integ: &mut Integrator<D>,
         step: f64,
     ) -> Option<newton::Step> {
         let n = self.newton.as_mut()?;
@@ -317,7 +320,7 @@ impl Settler {
     /// motion steady: its change, linearised with the last period's Jacobian (as Newton's own
     /// test), below the tolerance. Otherwise settling goes on from `end`, the window counted
     /// as a settling period.
-    pub(crate) fn confirms(&mut self, start: &State, integ: &mut Integrator) -> bool {
+    pub(crate) fn confirms(&mut self, start: &State<D>, integ: &mut Integrator<D>) -> bool {
         let (y, gy) = (self.scales.point(start), self.scales.point(integ.state()));
         let residual = newton::residual(&y, &gy);
         let steady = self
@@ -335,7 +338,7 @@ impl Settler {
     /// Forgets the periods before this one, as after a period that did not follow them (an
     /// undone step, a window that did not confirm a speculation): the plain rule's history and
     /// transients, Newton's last step, the event signature.
-    fn forget(&mut self, integ: &mut Integrator) {
+    fn forget(&mut self, integ: &mut Integrator<D>) {
         self.history = [None, None];
         self.transients = [Transient::default(); 2];
         self.jumped = false;
