@@ -23,7 +23,7 @@
 pub mod cli;
 
 pub use stickslip_design::{fit, plan, provenance, report, results, robust, study, sweep};
-pub use stickslip_engine::{dynamics, figures, files, metrics, model, settle, trace};
+pub use stickslip_engine::{dynamics, electrical, figures, files, metrics, model, settle, trace};
 pub use stickslip_engine::{evaluate, Design, Evaluation};
 pub use stickslip_explorer::{app, tui};
 pub use stickslip_nsga2 as optimize;

@@ -190,8 +190,10 @@ fn answer(
         }
         return Ok(Err(message));
     }
-    let evaluation = Evaluation::deserialize(&object)
+    let mut evaluation = Evaluation::deserialize(&object)
         .map_err(|e| format!("not an evaluation: {e}: `{}`", cut(text)))?;
+    // The stacks' currents and voltages follow from the design sent, whatever the answer says.
+    evaluation.set_load(&crate::electrical::load(design));
     check_evaluation(&object, &evaluation, design, sent)?;
     Ok(Ok(evaluation))
 }

@@ -28,6 +28,24 @@ pub enum Fig {
     StickShareMain,
     /// Share of the window mh sticks.
     StickShareAux,
+    /// Peak current of the horizontal stack.
+    HorizontalPeakCurrent,
+    /// RMS current of the horizontal stack.
+    HorizontalRmsCurrent,
+    /// Peak current of the vertical stack.
+    VerticalPeakCurrent,
+    /// RMS current of the vertical stack.
+    VerticalRmsCurrent,
+    /// Σ V_rms·I_rms.
+    ApparentPower,
+    /// Least horizontal voltage.
+    HorizontalMinVoltage,
+    /// Largest horizontal voltage.
+    HorizontalMaxVoltage,
+    /// Least vertical voltage.
+    VerticalMinVoltage,
+    /// Largest vertical voltage.
+    VerticalMaxVoltage,
 }
 
 impl Fig {
@@ -161,6 +179,87 @@ pub const FIGURES: &[Figure] = &[
         quantity: Quantity::Number,
         doc: "share of the window the horizontal mass sticks",
         read: |e| e.stick_share_aux,
+    },
+    Figure {
+        id: Fig::HorizontalPeakCurrent,
+        key: "horizontal_peak_current",
+        alias: "Ih_peak",
+        label: "Ih peak",
+        quantity: Quantity::Current,
+        doc: "largest current the horizontal stack draws, C*|dV/dt| (a pure capacitor)",
+        read: |e| e.horizontal_peak_current,
+    },
+    Figure {
+        id: Fig::HorizontalRmsCurrent,
+        key: "horizontal_rms_current",
+        alias: "Ih_rms",
+        label: "Ih rms",
+        quantity: Quantity::Current,
+        doc: "RMS current of the horizontal stack",
+        read: |e| e.horizontal_rms_current,
+    },
+    Figure {
+        id: Fig::VerticalPeakCurrent,
+        key: "vertical_peak_current",
+        alias: "Iv_peak",
+        label: "Iv peak",
+        quantity: Quantity::Current,
+        doc: "largest current the vertical stack draws, C*|dV/dt|",
+        read: |e| e.vertical_peak_current,
+    },
+    Figure {
+        id: Fig::VerticalRmsCurrent,
+        key: "vertical_rms_current",
+        alias: "Iv_rms",
+        label: "Iv rms",
+        quantity: Quantity::Current,
+        doc: "RMS current of the vertical stack",
+        read: |e| e.vertical_rms_current,
+    },
+    Figure {
+        id: Fig::ApparentPower,
+        key: "apparent_power",
+        alias: "S",
+        label: "S",
+        quantity: Quantity::Power,
+        doc: "sum of V_rms*I_rms of both stacks, in VA: what the amplifiers supply, reactive included",
+        read: |e| e.apparent_power,
+    },
+    Figure {
+        id: Fig::HorizontalMinVoltage,
+        key: "horizontal_min_voltage",
+        alias: "Vh_min",
+        label: "Vh min",
+        quantity: Quantity::Voltage,
+        doc: "least voltage on the horizontal stack",
+        read: |e| e.horizontal_min_voltage,
+    },
+    Figure {
+        id: Fig::HorizontalMaxVoltage,
+        key: "horizontal_max_voltage",
+        alias: "Vh_max",
+        label: "Vh max",
+        quantity: Quantity::Voltage,
+        doc: "largest voltage on the horizontal stack",
+        read: |e| e.horizontal_max_voltage,
+    },
+    Figure {
+        id: Fig::VerticalMinVoltage,
+        key: "vertical_min_voltage",
+        alias: "Vv_min",
+        label: "Vv min",
+        quantity: Quantity::Voltage,
+        doc: "least voltage on the vertical stack",
+        read: |e| e.vertical_min_voltage,
+    },
+    Figure {
+        id: Fig::VerticalMaxVoltage,
+        key: "vertical_max_voltage",
+        alias: "Vv_max",
+        label: "Vv max",
+        quantity: Quantity::Voltage,
+        doc: "largest voltage on the vertical stack",
+        read: |e| e.vertical_max_voltage,
     },
 ];
 

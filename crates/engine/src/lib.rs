@@ -21,6 +21,7 @@
 #![warn(missing_docs)]
 
 pub mod dynamics;
+pub mod electrical;
 pub mod figures;
 pub mod files;
 #[cfg(any(test, feature = "fixtures"))]

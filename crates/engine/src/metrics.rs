@@ -106,9 +106,53 @@ pub struct Evaluation {
     pub steps_per_period: u64,
     /// Energy over the window.
     pub energy: EnergyBalance,
+    /// Largest current the horizontal stack draws, C·|dV/dt| (A).
+    #[serde(default)]
+    pub horizontal_peak_current: f64,
+    /// RMS current of the horizontal stack (A).
+    #[serde(default)]
+    pub horizontal_rms_current: f64,
+    /// Largest current the vertical stack draws (A).
+    #[serde(default)]
+    pub vertical_peak_current: f64,
+    /// RMS current of the vertical stack (A).
+    #[serde(default)]
+    pub vertical_rms_current: f64,
+    /// Σ V_rms·I_rms of both stacks (VA): what the amplifiers must supply, reactive power
+    /// included (a pure capacitor takes no real power).
+    #[serde(default)]
+    pub apparent_power: f64,
+    /// Least voltage on the horizontal stack (V).
+    #[serde(default)]
+    pub horizontal_min_voltage: f64,
+    /// Largest voltage on the horizontal stack (V).
+    #[serde(default)]
+    pub horizontal_max_voltage: f64,
+    /// Least voltage on the vertical stack (V).
+    #[serde(default)]
+    pub vertical_min_voltage: f64,
+    /// Largest voltage on the vertical stack (V).
+    #[serde(default)]
+    pub vertical_max_voltage: f64,
 }
 
 impl Evaluation {
+    /// Sets the stacks' electrical figures, which follow from the drive alone
+    /// ([`crate::electrical`]): every evaluation of a design, however it was measured (an
+    /// `--evaluator` command's answer too), has them from its design.
+    pub fn set_load(&mut self, load: &crate::electrical::Load) {
+        let (h, v) = (&load.horizontal, &load.vertical);
+        self.horizontal_peak_current = h.peak_current;
+        self.horizontal_rms_current = h.rms_current;
+        self.vertical_peak_current = v.peak_current;
+        self.vertical_rms_current = v.rms_current;
+        self.apparent_power = load.apparent_power;
+        self.horizontal_min_voltage = h.min_voltage;
+        self.horizontal_max_voltage = h.max_voltage;
+        self.vertical_min_voltage = v.min_voltage;
+        self.vertical_max_voltage = v.max_voltage;
+    }
+
     /// v̄/P̄ (m/J), the paper's selection figure; `None` unless v̄ > 0 and P̄ > 0.
     pub fn ratio(&self) -> Option<f64> {
         (self.mean_velocity > 0.0 && self.mean_power > 0.0)
@@ -568,7 +612,8 @@ fn run_sized<const D: usize>(
         }
         integ.refine(window_steps(integ.system()));
         let start = *integ.state();
-        let e = measure(&mut integ, window_periods, settling)?;
+        let mut e = measure(&mut integ, window_periods, settling)?;
+        e.set_load(&crate::electrical::load(design));
         if !speculative || settler.confirms(&start, &mut integ) {
             return accept(&e, settings.energy_tolerance);
         }
@@ -695,7 +740,8 @@ fn check_ranges(e: &Evaluation) -> Result<(), String> {
     Ok(())
 }
 
-/// Measures `periods` whole periods from the integrator's present state.
+/// Measures `periods` whole periods from the integrator's present state (the electrical
+/// figures, which need the design, are left at 0: [`Evaluation::set_load`]).
 pub fn measure<const D: usize>(
     integ: &mut Integrator<D>,
     periods: u64,
@@ -737,6 +783,15 @@ pub fn measure<const D: usize>(
         events_per_period: events_seen as f64 / periods as f64,
         steps_per_period: integ.steps_per_period(),
         energy,
+        horizontal_peak_current: 0.0,
+        horizontal_rms_current: 0.0,
+        vertical_peak_current: 0.0,
+        vertical_rms_current: 0.0,
+        apparent_power: 0.0,
+        horizontal_min_voltage: 0.0,
+        horizontal_max_voltage: 0.0,
+        vertical_min_voltage: 0.0,
+        vertical_max_voltage: 0.0,
     })
 }
 

@@ -170,3 +170,30 @@ fn the_ramps_pass_their_corners_where_the_waveform_has_them() {
         assert!((now - w).abs() < 1e-9, "{shape:?}: {now} against {w}");
     }
 }
+
+/// Every evaluation carries its stacks' electrical load: a sine's current is C·A·ω at its
+/// peak and C·A·ω/√2 in RMS on each stack, its voltage ±A, and the apparent power is the sum
+/// of V_rms·I_rms; a sawtooth's peak is its steep edge's.
+#[test]
+fn a_sine_draws_c_a_omega_from_each_stack() {
+    let mut d = Design::table4();
+    d.robot.vertical_capacitance = Some(2.5e-9);
+    d.drive.vertical_amplitude = Some(80.0);
+    let e = eval(&d);
+    let w = d.drive.omega();
+    let (ch, cv) = (d.robot.capacitance_of_stacks(), 2.5e-9);
+    assert!(rel(e.horizontal_peak_current, ch * 100.0 * w) < 1e-15);
+    assert!(rel(e.horizontal_rms_current, ch * 100.0 * w / 2f64.sqrt()) < 1e-15);
+    assert!(rel(e.vertical_peak_current, cv * 80.0 * w) < 1e-15);
+    assert!(rel(e.vertical_rms_current, cv * 80.0 * w / 2f64.sqrt()) < 1e-15);
+    assert_eq!(
+        (e.vertical_min_voltage, e.vertical_max_voltage),
+        (-80.0, 80.0)
+    );
+    let s = 100.0 / 2f64.sqrt() * e.horizontal_rms_current
+        + 80.0 / 2f64.sqrt() * e.vertical_rms_current;
+    assert!(rel(e.apparent_power, s) < 1e-15);
+    let saw = eval(&shaped(d, Shape::Sawtooth, 0.9));
+    let edge = 2.0 / (2.0 * std::f64::consts::PI * 0.1);
+    assert!(rel(saw.horizontal_peak_current, ch * 100.0 * w * edge) < 1e-12);
+}

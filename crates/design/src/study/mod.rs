@@ -598,6 +598,12 @@ mod tests {
         assert_eq!((v.lo, v.hi), (5e3, 2e4));
         let c = Constraint::parse("mean_power<=88uW").unwrap();
         assert_eq!((c.relation, c.bound), (Relation::AtMost, 88e-6));
+        let c = Constraint::parse("horizontal_peak_current<=50mA").unwrap();
+        assert_eq!((c.relation, c.bound), (Relation::AtMost, 0.05));
+        let c = Constraint::parse("vertical_min_voltage>=-30V").unwrap();
+        assert_eq!((c.relation, c.bound), (Relation::AtLeast, -30.0));
+        let v = Variable::parse("horizontal_rise=0.5..0.98").unwrap();
+        assert_eq!((v.lo, v.hi), (0.5, 0.98));
         assert_eq!(
             Constraint::parse(" min_normal_force >= 0.1N")
                 .unwrap()

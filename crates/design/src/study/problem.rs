@@ -351,6 +351,7 @@ fn violation_scale(q: Quantity, weight: f64) -> f64 {
         Quantity::Force => weight,
         Quantity::Velocity => VELOCITY_SCALE,
         Quantity::Power => 1e-3,
+        Quantity::Current => 1e-3,
         _ => 1.0,
     }
 }
@@ -363,11 +364,11 @@ pub(super) fn least_violation_scale(q: Quantity) -> f64 {
     violation_scale(q, weight)
 }
 
-/// The hypervolume's unit for a figure: 0.01 mm/s, 1 mW, 1 N, or 1.
+/// The hypervolume's unit for a figure: 0.01 mm/s, 1 mW, 1 mA, 1 N, or 1.
 fn reference_scale(q: Quantity) -> f64 {
     match q {
         Quantity::Velocity => 1e-5,
-        Quantity::Power => 1e-3,
+        Quantity::Power | Quantity::Current => 1e-3,
         _ => 1.0,
     }
 }
