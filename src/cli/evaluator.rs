@@ -105,12 +105,11 @@ impl External {
 }
 
 /// Every key that decides a design's evaluation (`[robot]`, `[drive]`, `[simulation]`) with its
-/// SI value. An amplitude left to follow `amplitude` is sent as the value it follows, which is
-/// what the simulation uses, so that a remote preset setting it cannot change the design.
+/// SI value. A key left to follow another or a default (an amplitude, a capacitance, a
+/// waveform's entries) is sent as the value it follows, which is what the simulation uses, so
+/// that a remote preset setting it cannot change the design ([`Design::resolved`]).
 fn design_line(design: &Design) -> Value {
-    let mut d = *design;
-    d.drive.horizontal_amplitude = Some(d.drive.horizontal());
-    d.drive.vertical_amplitude = Some(d.drive.vertical());
+    let d = design.resolved();
     PARAMS
         .iter()
         .filter(|p| p.section != Section::Optimizer)
@@ -351,8 +350,11 @@ mod tests {
         }
         let line = design_line(&design).to_string();
         let (read, _) = design_of_line(&remote, line.as_bytes()).unwrap();
-        let mut expected = design;
-        expected.drive.horizontal_amplitude = Some(design.drive.amplitude);
+        let expected = design.resolved();
+        assert_eq!(
+            expected.drive.horizontal_amplitude,
+            Some(design.drive.amplitude)
+        );
         assert_eq!(read, expected);
         assert_eq!(read.drive.horizontal(), design.drive.horizontal());
     }

@@ -408,6 +408,27 @@ impl Design {
         spec_or_error(key)?.set(self, value)
     }
 
+    /// The same design with every key that follows another or a default set to the value it
+    /// follows (the per-stack amplitudes, the capacitances, each waveform's entries): what a
+    /// design sent elsewhere must carry so that no other preset fills them in.
+    pub fn resolved(&self) -> Design {
+        let mut d = *self;
+        d.drive.horizontal_amplitude = Some(d.drive.horizontal());
+        d.drive.vertical_amplitude = Some(d.drive.vertical());
+        d.robot.horizontal_capacitance = Some(d.robot.horizontal_capacitance());
+        d.robot.vertical_capacitance = Some(d.robot.vertical_capacitance());
+        for w in [&mut d.drive.horizontal_wave, &mut d.drive.vertical_wave] {
+            *w = Wave {
+                shape: Some(w.shape()),
+                rise: Some(w.rise()),
+                hold: Some(w.hold()),
+                offset: Some(w.offset()),
+                harmonics: w.coefficients().map(|(a, b)| [Some(a), Some(b)]),
+            };
+        }
+        d
+    }
+
     /// Checks relations between keys that no single range can express.
     pub fn check_consistency(&self) -> Result<(), String> {
         for (channel, w) in [
