@@ -359,8 +359,9 @@ fn finite_figures(v: &serde_json::Value) -> Result<(), String> {
                 let positive = |x: &serde_json::Value| x.as_f64().is_some_and(|x| x > 0.0);
                 !(positive(speed) && positive(power))
             }
-            // An echoed optional input left unset (`horizontal_amplitude`), not a figure.
-            serde_json::Value::Null if key.ends_with("_amplitude") => true,
+            // An echoed optional input left unset (`horizontal_amplitude`, a waveform's
+            // entries, a capacitance), not a figure.
+            serde_json::Value::Null if stickslip::model::spec(key).is_some() => true,
             serde_json::Value::Bool(_) | serde_json::Value::String(_) => true,
             _ => false,
         };
