@@ -3,7 +3,7 @@
 //! docs/model.md, "Electrical load"). The figures depend on the drive alone, not on the
 //! motion, and are computed from the waveform in closed form: a piecewise-linear drive's
 //! current is constant on each piece, a Fourier series' RMS is Parseval's sum (its peak and
-//! its voltage's extremes are searched on a fine grid of the period, refined by a parabola).
+//! its voltage's extremes are found by sampling and Newton's method).
 
 use crate::model::{Design, Shape, Wave};
 use std::f64::consts::PI;
@@ -33,9 +33,6 @@ pub struct Load {
     /// Σ V_rms·I_rms of both stacks (VA).
     pub apparent_power: f64,
 }
-
-/// Samples of a period where a Fourier series' extremes are searched.
-const SAMPLES: usize = 4096;
 
 /// The electrical load of a design's drive.
 pub fn load(design: &Design) -> Load {
@@ -129,8 +126,9 @@ fn piecewise_linear(corners: &[(f64, f64)]) -> Unit {
     u
 }
 
-/// A Fourier series `Σ aₙ cos nθ + bₙ sin nθ`: Parseval's sums for the mean squares, the
-/// extremes of the value and of the slope searched.
+/// A Fourier series `Σ aₙ cos nθ + bₙ sin nθ`: Parseval's sums for the mean squares; the
+/// extremes of the value and of the slope from the best of [`SAMPLES_PER_HARMONIC`] samples per
+/// harmonic, polished by Newton's method on the next derivative (exact to rounding).
 fn fourier(coefficients: &[(f64, f64)]) -> Unit {
     let (mut mean_square, mut mean_square_slope) = (0.0, 0.0);
     for (k, (a, b)) in coefficients.iter().enumerate() {
@@ -138,42 +136,79 @@ fn fourier(coefficients: &[(f64, f64)]) -> Unit {
         mean_square += (a * a + b * b) / 2.0;
         mean_square_slope += n * n * (a * a + b * b) / 2.0;
     }
-    let value = |theta: f64| -> (f64, f64) {
-        let (mut w, mut dw) = (0.0, 0.0);
-        for (k, (a, b)) in coefficients.iter().enumerate() {
-            let n = (k + 1) as f64;
-            let (s, c) = (n * theta).sin_cos();
-            w += a * c + b * s;
-            dw += n * (b * c - a * s);
+    let highest = coefficients
+        .iter()
+        .rposition(|(a, b)| *a != 0.0 || *b != 0.0)
+        .map_or(1, |n| n + 1);
+    let series = Series {
+        coefficients: &coefficients[..highest],
+    };
+    let samples = SAMPLES_PER_HARMONIC * highest;
+    let extreme = |order: usize, sign: f64| -> f64 {
+        let at = |theta: f64| sign * series.derivative(order, theta);
+        let (mut best, mut top) = (0.0, f64::NEG_INFINITY);
+        for k in 0..samples {
+            let theta = 2.0 * PI * k as f64 / samples as f64;
+            let v = at(theta);
+            if v > top {
+                (best, top) = (theta, v);
+            }
         }
-        (w, dw)
+        let mut theta = best;
+        for _ in 0..8 {
+            let (d1, d2) = (
+                series.derivative(order + 1, theta),
+                series.derivative(order + 2, theta),
+            );
+            if d2 == 0.0 {
+                break;
+            }
+            let next = theta - d1 / d2;
+            if (next - best).abs() > 2.0 * PI / samples as f64 {
+                break;
+            }
+            theta = next;
+        }
+        sign * at(best).max(at(theta))
     };
-    let samples: Vec<(f64, f64)> = (0..SAMPLES)
-        .map(|k| value(2.0 * PI * k as f64 / SAMPLES as f64))
-        .collect();
-    let extreme = |pick: fn(&(f64, f64)) -> f64, sign: f64| {
-        let at = |k: usize| sign * pick(&samples[k % SAMPLES]);
-        (0..SAMPLES)
-            .map(|k| {
-                let (l, v, r) = (at(k + SAMPLES - 1), at(k), at(k + 1));
-                let curvature = l - 2.0 * v + r;
-                if v >= l && v >= r && curvature < 0.0 {
-                    v - (r - l) * (r - l) / (8.0 * curvature)
-                } else {
-                    v
-                }
-            })
-            .fold(f64::NEG_INFINITY, f64::max)
-            * sign
-    };
-    let peak_slope = extreme(|s| s.1, 1.0).max(-extreme(|s| s.1, -1.0));
     Unit {
-        peak_slope,
+        peak_slope: extreme(1, 1.0).max(-extreme(1, -1.0)),
         mean_square_slope,
         mean: 0.0,
         mean_square,
-        low: extreme(|s| s.0, -1.0),
-        high: extreme(|s| s.0, 1.0),
+        low: extreme(0, -1.0),
+        high: extreme(0, 1.0),
+    }
+}
+
+/// Samples per harmonic where a Fourier series' extremes are first looked for.
+const SAMPLES_PER_HARMONIC: usize = 16;
+
+/// A Fourier series' coefficients `(aₙ, bₙ)`, n from 1.
+struct Series<'a> {
+    coefficients: &'a [(f64, f64)],
+}
+
+impl Series<'_> {
+    /// The `order`-th derivative of the series at θ, its harmonics turned from `(cos θ, sin θ)`
+    /// by products (one `sin_cos` a call).
+    fn derivative(&self, order: usize, theta: f64) -> f64 {
+        let (s1, c1) = theta.sin_cos();
+        let (mut c, mut s) = (c1, s1);
+        let mut total = 0.0;
+        for (k, (a, b)) in self.coefficients.iter().enumerate() {
+            let n = (k + 1) as f64;
+            // d^order/dθ^order of a·cos nθ + b·sin nθ: the pair turned by order quarter turns.
+            let turned = match order % 4 {
+                0 => a * c + b * s,
+                1 => b * c - a * s,
+                2 => -(a * c + b * s),
+                _ => -(b * c - a * s),
+            };
+            total += turned * n.powi(order as i32);
+            (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
+        }
+        total
     }
 }
 
@@ -207,6 +242,35 @@ mod tests {
         assert!((g.horizontal.peak_current / l.horizontal.peak_current - 1.0).abs() < 1e-9);
         assert!((g.horizontal.rms_current / l.horizontal.rms_current - 1.0).abs() < 1e-12);
         assert!((g.horizontal.max_voltage - a).abs() < 1e-9);
+    }
+
+    /// A Fourier series' peak current and voltage extremes are those a fine scan of the period
+    /// finds (to its resolution), and never below them.
+    #[test]
+    fn a_fourier_series_extremes_are_a_fine_scans() {
+        let mut d = Design::table4();
+        let w = &mut d.drive.horizontal_wave;
+        w.shape = Some(Shape::Fourier);
+        w.harmonics[1] = [Some(0.3), Some(-0.2)];
+        w.harmonics[2] = [Some(-0.15), Some(0.25)];
+        w.harmonics[6] = [Some(0.05), None];
+        let l = load(&d).horizontal;
+        let (mut high, mut low, mut slope) = (f64::MIN, f64::MAX, 0.0f64);
+        for k in 0..200_000 {
+            let (v, dv) = d
+                .drive
+                .horizontal_wave
+                .value_and_slope(2.0 * PI * k as f64 / 2e5);
+            (high, low, slope) = (high.max(v), low.min(v), slope.max(dv.abs()));
+        }
+        let (c, a, om) = (d.robot.capacitance_of_stacks(), 100.0, d.drive.omega());
+        let peak = l.peak_current / (c * a * om);
+        assert!(
+            peak >= slope - 1e-12 && peak - slope < 1e-6,
+            "{peak} against {slope}"
+        );
+        assert!(l.max_voltage / a >= high - 1e-12 && l.max_voltage / a - high < 1e-6);
+        assert!(l.min_voltage / a <= low + 1e-12 && low - l.min_voltage / a < 1e-6);
     }
 
     /// A sawtooth of rise r draws C·A·ω·(2/2πr) while it rises and C·A·ω·(2/2π(1−r)) while it
