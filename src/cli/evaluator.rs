@@ -184,12 +184,11 @@ fn short_duration(limit: Duration) -> String {
 }
 
 /// Every key that decides a design's evaluation (`[robot]`, `[drive]`, `[simulation]`) with its
-/// SI value. An amplitude left to follow `amplitude` is sent as the value it follows, which is
-/// what the simulation uses, so that a remote preset setting it cannot change the design.
+/// SI value. A key left to follow another or a default (an amplitude, a capacitance, a
+/// waveform's entries) is sent as the value it follows, which is what the simulation uses, so
+/// that a remote preset setting it cannot change the design ([`Design::resolved`]).
 fn design_line(design: &Design) -> Value {
-    let mut d = *design;
-    d.drive.horizontal_amplitude = Some(d.drive.horizontal());
-    d.drive.vertical_amplitude = Some(d.drive.vertical());
+    let d = design.resolved();
     PARAMS
         .iter()
         .filter(|p| p.section != Section::Optimizer)
@@ -269,8 +268,10 @@ fn answer(
         }
         return Ok(Err(message));
     }
-    let evaluation = Evaluation::deserialize(&object)
+    let mut evaluation = Evaluation::deserialize(&object)
         .map_err(|e| format!("not an evaluation: {e}: `{}`", cut(text)))?;
+    // The stacks' currents and voltages follow from the design sent, whatever the answer says.
+    evaluation.set_load(&crate::electrical::load(design));
     check_evaluation(&object, &evaluation, design, sent)?;
     Ok(Ok(evaluation))
 }
@@ -428,8 +429,11 @@ mod tests {
         }
         let line = design_line(&design).to_string();
         let (read, _) = design_of_line(&remote, line.as_bytes()).unwrap();
-        let mut expected = design;
-        expected.drive.horizontal_amplitude = Some(design.drive.amplitude);
+        let expected = design.resolved();
+        assert_eq!(
+            expected.drive.horizontal_amplitude,
+            Some(design.drive.amplitude)
+        );
         assert_eq!(read, expected);
         assert_eq!(read.drive.horizontal(), design.drive.horizontal());
     }
