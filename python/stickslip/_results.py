@@ -25,6 +25,15 @@ class Evaluation(TypedDict):
     separated: npt.NDArray[np.bool_]
     stick_share_main: FloatArray
     stick_share_aux: FloatArray
+    horizontal_peak_current: FloatArray
+    horizontal_rms_current: FloatArray
+    vertical_peak_current: FloatArray
+    vertical_rms_current: FloatArray
+    apparent_power: FloatArray
+    horizontal_min_voltage: FloatArray
+    horizontal_max_voltage: FloatArray
+    vertical_min_voltage: FloatArray
+    vertical_max_voltage: FloatArray
     settled: npt.NDArray[np.bool_]
     settle_periods: npt.NDArray[np.uint64]
     error: npt.NDArray[np.object_]
@@ -54,6 +63,15 @@ class Simulation(TypedDict):
     separated: bool
     stick_share_main: float
     stick_share_aux: float
+    horizontal_peak_current: float
+    horizontal_rms_current: float
+    vertical_peak_current: float
+    vertical_rms_current: float
+    apparent_power: float
+    horizontal_min_voltage: float
+    horizontal_max_voltage: float
+    vertical_min_voltage: float
+    vertical_max_voltage: float
     settle_periods: int
     orbit_periods: int
     window_seconds: float

@@ -7,7 +7,7 @@ use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 use stickslip_engine::figures::Fig;
 use stickslip_engine::metrics::{self, EvalError, Evaluation};
-use stickslip_engine::model::{preset, Design};
+use stickslip_engine::model::{preset, Design, Shape};
 
 /// The design in one line, in the units a user thinks in: `M 50 g, mh 14.7 g, …`.
 pub fn design_line(d: &Design) -> String {
@@ -27,7 +27,7 @@ pub fn design_line(d: &Design) -> String {
     .iter()
     .chain(amplitudes)
     .chain(&["friction_coefficient", "damping"]);
-    let parts: Vec<String> = keys
+    let mut parts: Vec<String> = keys
         .filter_map(|&k| {
             let s = stickslip_engine::model::spec(k)?;
             // An unset per-stack amplitude is the shared one.
@@ -35,7 +35,93 @@ pub fn design_line(d: &Design) -> String {
             Some(format!("{} {}", s.label, s.show(value)))
         })
         .collect();
+    parts.extend(wave_parts(d));
     parts.join(", ")
+}
+
+/// The keys that make a stack's drive other than the paper's sine, as `label value`: its shape,
+/// the fractions that shape reads, a nonzero offset and the Fourier coefficients other than
+/// the sine's. Nothing for a plain sine, so the paper's designs read as they always did.
+fn wave_parts(d: &Design) -> Vec<String> {
+    let mut parts = Vec::new();
+    for (channel, w) in [
+        ("horizontal", &d.drive.horizontal_wave),
+        ("vertical", &d.drive.vertical_wave),
+    ] {
+        if w.is_plain_sine() {
+            continue;
+        }
+        let mut keys = vec!["shape".to_string()];
+        match w.shape() {
+            Shape::Sawtooth => keys.push("rise".into()),
+            Shape::Trapezoid => keys.extend(["rise".into(), "hold".into()]),
+            Shape::Fourier => {
+                for (i, (a, b)) in w.coefficients().iter().enumerate() {
+                    let n = i + 1;
+                    if *a != 0.0 {
+                        keys.push(format!("a{n}"));
+                    }
+                    if *b != f64::from(u8::from(n == 1)) {
+                        keys.push(format!("b{n}"));
+                    }
+                }
+            }
+            Shape::Sine => {}
+        }
+        if w.offset() != 0.0 {
+            keys.push("offset".into());
+        }
+        let resolved = d.resolved();
+        parts.extend(keys.iter().filter_map(|k| {
+            let s = stickslip_engine::model::spec(&format!("{channel}_{k}"))?;
+            Some(format!("{} {}", s.label, s.show(s.get(&resolved)?)))
+        }));
+    }
+    parts
+}
+
+/// What the stacks draw, for `simulate`'s text, on two lines: each stack's RMS and peak current
+/// and voltage range, and the apparent power of both (in the figure's unit: W are VA here).
+fn stacks_line(e: &Evaluation) -> String {
+    let channel = |name: &str, rms: Fig, peak: Fig, lo: Fig, hi: Fig| {
+        format!(
+            "{name} {} rms, {} peak, {} to {}",
+            shown_short(rms, e),
+            shown_short(peak, e),
+            shown_short(lo, e),
+            shown_short(hi, e)
+        )
+    };
+    format!(
+        "stacks              {}\n                    {}; apparent power {}",
+        channel(
+            "horizontal",
+            Fig::HorizontalRmsCurrent,
+            Fig::HorizontalPeakCurrent,
+            Fig::HorizontalMinVoltage,
+            Fig::HorizontalMaxVoltage
+        ),
+        channel(
+            "vertical",
+            Fig::VerticalRmsCurrent,
+            Fig::VerticalPeakCurrent,
+            Fig::VerticalMinVoltage,
+            Fig::VerticalMaxVoltage
+        ),
+        shown_short(Fig::ApparentPower, e)
+    )
+}
+
+/// A figure in its display unit at 4 significant digits: `5.395 mA`.
+fn shown_short(id: Fig, e: &Evaluation) -> String {
+    let f = id.figure();
+    let unit = f.quantity.display();
+    let value = stickslip_engine::model::preset::round_significant(unit.from_si(f.of(e)), 4);
+    format!(
+        "{} {}",
+        stickslip_engine::model::text::short_number(value),
+        unit.symbol
+    )
 }
 
 /// A figure in its display unit at 6 decimals: `0.077622 mm/s`.
@@ -95,6 +181,7 @@ pub fn summary(d: &Design, e: &Evaluation) -> String {
         mean_mw(en.friction_aux),
         mean_mw(en.damper)
     );
+    let _ = writeln!(s, "{}", stacks_line(e));
     let _ = writeln!(
         s,
         "energy balance      residual {:.2e} of input (stored-energy change {:.2e} J per window)",
@@ -232,5 +319,31 @@ mod tests {
                 serde_json::from_str(&format!("{{{}}}", evaluation_members(&e))).unwrap();
             assert_eq!(members, Value::Object(evaluation_json(&e)));
         }
+    }
+
+    /// A plain sine adds nothing to the design line; another waveform names its shape and the
+    /// keys it reads, and a Fourier drive only the coefficients other than the sine's.
+    #[test]
+    fn the_design_line_names_a_waveform_and_only_what_it_reads() {
+        let set = |pairs: &[(&str, f64)]| {
+            let mut d = Design::table4();
+            for (k, v) in pairs {
+                stickslip_engine::model::spec(k)
+                    .unwrap()
+                    .set(&mut d, *v)
+                    .unwrap();
+            }
+            design_line(&d)
+        };
+        assert!(!set(&[]).contains("shape"));
+        let saw = set(&[("horizontal_shape", 1.0), ("horizontal_rise", 0.9)]);
+        assert!(
+            saw.ends_with("b 150 N*s/m, shape_h sawtooth, rise_h 0.9"),
+            "{saw}"
+        );
+        let fourier = set(&[("horizontal_shape", 3.0), ("horizontal_a2", 0.2)]);
+        assert!(fourier.ends_with(", shape_h fourier, a2h 0.2"), "{fourier}");
+        let offset = set(&[("vertical_offset", 20.0)]);
+        assert!(offset.ends_with(", shape_v sine, Voff_v 20 V"), "{offset}");
     }
 }
