@@ -719,7 +719,7 @@ fn the_task_from_the_front_panel_in_four_keys_after_the_constraints() {
 #[test]
 fn restart_sends_the_study_with_its_bounds() {
     let mut app = fed_app();
-    app.field = FIELDS.len() + 1;
+    app.field = app.fields().len() + 1;
     type_value(&mut app, "0.1mW");
     let effects = app.update(Msg::Key(Key::Char('r')));
     let [Effect::Optimizer(stickslip::app::OptimizerCommand::Restart(_, study))] =

@@ -2,10 +2,12 @@
 
 use std::f64::consts::PI;
 use stickslip_engine::model::text::cut;
-use stickslip_engine::model::{spec, ParamSpec};
+use stickslip_engine::model::units::Quantity;
+use stickslip_engine::model::{spec, Design, ParamSpec, Shape, Wave, MAX_HARMONICS};
 
-/// How a field steps: by a factor (masses, frequency) or by an amount (phase, μ).
-#[derive(Clone, Copy, Debug)]
+/// How a field steps: by a factor (masses, frequency), by an amount (phase, μ), or to the next
+/// of its choices (a waveform's shape).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Stepping {
     /// Multiply or divide by (1 + small) or (1 + large).
     Relative {
@@ -21,11 +23,15 @@ pub enum Stepping {
         /// Large step.
         large: f64,
     },
+    /// The next or previous whole code of the key's range, round from the last to the first:
+    /// the choices are the table's (a shape's codes, [`Shape::ALL`]), not a list of the
+    /// explorer's.
+    Choice,
 }
 
 /// One editable field: a preset key and how it steps. Its label, units and range come from the
 /// parameter table.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Field {
     /// Preset key.
     pub key: &'static str,
@@ -69,6 +75,7 @@ impl Field {
             Stepping::Absolute { small, large: big } => {
                 value + direction * if large { big } else { small }
             }
+            Stepping::Choice => return self.next_choice(value, direction),
         };
         let s = self.spec();
         let lo = if s.min_inclusive {
@@ -79,9 +86,26 @@ impl Field {
         next.clamp(lo, s.max)
     }
 
-    /// The allowed range in the field's unit, e.g. `[10, 200] g`.
+    /// The code after `value` in `direction` (±1) among the whole codes of the key's range,
+    /// round from the last to the first.
+    fn next_choice(&self, value: f64, direction: f64) -> f64 {
+        let s = self.spec();
+        let count = (s.max - s.min).round() + 1.0;
+        let at = (value - s.min).round() + direction.signum();
+        s.min + at.rem_euclid(count)
+    }
+
+    /// Whether ←/→ cycle its choices rather than step a number.
+    pub fn is_choice(&self) -> bool {
+        matches!(self.stepping, Stepping::Choice)
+    }
+
+    /// The allowed range in the field's unit, e.g. `[10, 200] g`; a choice's names.
     pub fn range_text(&self) -> String {
         let s = self.spec();
+        if self.is_choice() {
+            return s.quantity.units_text();
+        }
         let open = if s.min_inclusive { '[' } else { '(' };
         let (lo, hi) = (self.shown(s.min), self.shown(s.max));
         format!("{open}{}, {}]{}", tidy(lo), tidy(hi), self.unit_suffix())
@@ -117,6 +141,7 @@ impl Field {
         };
         match s.check(value) {
             Ok(()) => Ok(value),
+            Err(_) if self.is_choice() => Err(format!("{typed} is none of {}", self.range_text())),
             Err(_) => Err(format!("{typed} is outside {}", self.range_text())),
         }
     }
@@ -127,8 +152,11 @@ impl Field {
         self.spec().quantity.admits(c)
     }
 
-    /// The value as shown, with its unit.
+    /// The value as shown, with its unit (a choice by its name).
     pub fn show(&self, value: f64) -> String {
+        if self.is_choice() {
+            return self.spec().show(value);
+        }
         let v = self.shown(value);
         let digits = if v.abs() >= 100.0 {
             1
@@ -138,6 +166,8 @@ impl Field {
             3
         };
         format!("{v:.digits$} {}", self.unit())
+            .trim_end()
+            .to_string()
     }
 }
 
@@ -192,3 +222,97 @@ pub const FIELDS: [Field; 8] = [
         },
     ),
 ];
+
+/// The drive's channels by the prefix of their keys in the parameter table (`horizontal_rise`).
+pub const CHANNELS: [&str; 2] = ["horizontal", "vertical"];
+
+/// A channel's waveform in a design.
+pub fn wave(design: &Design, channel: usize) -> &Wave {
+    match channel {
+        0 => &design.drive.horizontal_wave,
+        _ => &design.drive.vertical_wave,
+    }
+}
+
+/// The field of a channel's key (`rise` of `horizontal`), stepping as its quantity does: a
+/// shape by its choices, an offset by 1 V and 10 V, a fraction or a coefficient by 0.01 and
+/// 0.1. `None` for a name the table does not have.
+fn wave_field(channel: usize, name: &str) -> Option<Field> {
+    let spec = spec(&format!("{}_{name}", CHANNELS[channel]))?;
+    let stepping = match spec.quantity {
+        Quantity::Shape => Stepping::Choice,
+        Quantity::Voltage => Stepping::Absolute {
+            small: 1.0,
+            large: 10.0,
+        },
+        _ => Stepping::Absolute {
+            small: 0.01,
+            large: 0.1,
+        },
+    };
+    Some(field(spec.key, stepping))
+}
+
+/// The names of a channel's waveform keys that its shape reads: the shape and the offset
+/// always, the rise for a sawtooth or a trapezoid, the hold for a trapezoid, and for a Fourier
+/// series the coefficients up to its highest harmonic and one more (so that a harmonic can be
+/// added without a list of sixteen rows).
+fn wave_names(w: &Wave) -> Vec<String> {
+    let mut names = vec!["shape".to_string()];
+    match w.shape() {
+        Shape::Sine => {}
+        Shape::Sawtooth => names.push("rise".into()),
+        Shape::Trapezoid => names.extend(["rise".into(), "hold".into()]),
+        Shape::Fourier => {
+            let c = w.coefficients();
+            let highest = c.iter().rposition(|&(a, b)| a != 0.0 || b != 0.0);
+            let shown = highest.map_or(1, |n| n + 2).min(MAX_HARMONICS);
+            for n in 1..=shown {
+                names.extend([format!("a{n}"), format!("b{n}")]);
+            }
+        }
+    }
+    names.push("offset".into());
+    names
+}
+
+/// The waveform fields a design's shapes read, both channels, in display order after
+/// [`FIELDS`].
+pub fn wave_fields(design: &Design) -> Vec<Field> {
+    (0..CHANNELS.len())
+        .flat_map(|c| {
+            let names = wave_names(wave(design, c));
+            names.into_iter().filter_map(move |n| wave_field(c, &n))
+        })
+        .collect()
+}
+
+/// A key's value as the engine reads it: set, or what an unset waveform key means (an unset
+/// rise is 0.5, an unset b1 is 1, an unset shape the sine), so that a field shows and steps
+/// from the value in force.
+pub fn value_of(design: &Design, key: &str) -> Option<f64> {
+    design.get(key).or_else(|| unset_wave_value(design, key))
+}
+
+/// The value in force of an unset waveform key, from the engine's own readings of a wave.
+fn unset_wave_value(design: &Design, key: &str) -> Option<f64> {
+    let (prefix, name) = key.split_once('_')?;
+    let w = wave(design, CHANNELS.iter().position(|c| *c == prefix)?);
+    match name {
+        "shape" => Some(w.shape() as usize as f64),
+        "rise" => Some(w.rise()),
+        "hold" => Some(w.hold()),
+        "offset" => Some(w.offset()),
+        _ => {
+            let (which, n) = name.split_at(1);
+            let (a, b) = *w
+                .coefficients()
+                .get(n.parse::<usize>().ok()?.checked_sub(1)?)?;
+            match which {
+                "a" => Some(a),
+                "b" => Some(b),
+                _ => None,
+            }
+        }
+    }
+}

@@ -102,16 +102,18 @@ pub fn fed_app(design: Design, source: &str, members: usize) -> App {
     app
 }
 
-/// Opens the sweep panel of `field` on `app` with every point evaluated, as the sweep thread
-/// would send them.
+/// Opens the sweep panel of `field` (an index into [`App::fields`]) on `app` with every point
+/// evaluated, as the sweep thread would send them.
 pub fn open_sweep(app: &mut App, field: usize) {
+    let field = app.fields()[field];
     let mut s = super::sweep::Sweep::new(field, app.design, 1);
-    let key = super::FIELDS[field].key;
+    let key = field.key;
     for (r, &v) in s.results.iter_mut().zip(&s.values) {
         let mut d = app.design;
         *r = Some(
             d.set(key, v)
                 .map_err(|e| e.to_string())
+                .and_then(|()| d.check_consistency())
                 .and_then(|()| stickslip_engine::metrics::evaluate(&d).map_err(|e| e.to_string()))
                 .map(|e| super::sweep::SweepPoint {
                     velocity: e.mean_velocity,

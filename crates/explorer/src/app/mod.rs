@@ -3,6 +3,7 @@
 //! outside (restart the simulation, command the optimizer, save a file) leaves as [`Effect`]s.
 //! The terminal face (`tui`) and the headless driver ([`workers::Headless`]) run the same core.
 
+pub mod drive;
 pub mod fields;
 #[cfg(any(test, feature = "fixtures"))]
 pub mod fixtures;
@@ -13,7 +14,7 @@ pub mod sweep;
 mod tests;
 pub mod workers;
 
-use fields::FIELDS;
+use fields::{Field, FIELDS};
 use keymap::Action;
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -352,7 +353,7 @@ pub struct App {
     pub history: Vec<Origin>,
     /// Focused panel.
     pub focus: Focus,
-    /// Selected field: an index into [`FIELDS`], then into [`LIMITS`] (the Study group).
+    /// Selected field: an index into [`App::fields`], then into [`LIMITS`] (the Study group).
     pub field: usize,
     /// Text being typed into the selected field.
     pub editing: Option<String>,
@@ -629,12 +630,12 @@ impl App {
     }
 
     /// Opens (or restarts) the sweep of a design field around the design.
-    fn open_sweep(&mut self, field: usize) -> Effect {
+    fn open_sweep(&mut self, field: Field) -> Effect {
         self.sweep_version += 1;
         let s = sweep::Sweep::new(field, self.design, self.sweep_version);
         let effect = Effect::Sweep {
             design: Box::new(self.design),
-            key: FIELDS[field].key,
+            key: field.key,
             values: s.values.clone(),
             version: s.version,
         };
@@ -653,15 +654,20 @@ impl App {
             self.close_sweep();
             return Vec::new();
         }
-        if self.field >= FIELDS.len() {
+        let Some(field) = self.selected_field() else {
             self.say("w sweeps a design field, not a study bound", true);
+            return Vec::new();
+        };
+        if field.is_choice() {
+            let text = format!("w sweeps a number: ←/→ cycle {}", field.label());
+            self.say(text, true);
             return Vec::new();
         }
         self.say(
             ", . move along the sweep, Enter sets the field, w or Esc closes",
             false,
         );
-        vec![self.open_sweep(self.field)]
+        vec![self.open_sweep(field)]
     }
 
     /// Moves the sweep's selected point.
@@ -677,11 +683,12 @@ impl App {
         let Some(s) = &self.sweep else {
             return Vec::new();
         };
-        let (f, value) = (&FIELDS[s.field], s.values[s.selected]);
-        self.field = s.field;
-        let mut design = self.design;
-        match design.set(f.key, value) {
-            Ok(()) => {
+        let (f, value) = (s.field, s.values[s.selected]);
+        if let Some(i) = self.fields().iter().position(|g| g.key == f.key) {
+            self.field = i;
+        }
+        match self.with_value(&f, value) {
+            Ok(design) => {
                 self.say(
                     format!("{} set to {} from the sweep", f.label(), f.show(value)),
                     false,
@@ -695,8 +702,55 @@ impl App {
         }
     }
 
+    /// The design's fields in display order: [`FIELDS`], then the waveform fields its shapes
+    /// read ([`fields::wave_fields`]), so that a sine design shows no rise, hold or Fourier row.
+    pub fn fields(&self) -> Vec<Field> {
+        let mut all = FIELDS.to_vec();
+        all.extend(fields::wave_fields(&self.design));
+        all
+    }
+
+    /// The design field selected, if the cursor is on one.
+    pub fn selected_field(&self) -> Option<Field> {
+        self.fields().get(self.field).copied()
+    }
+
+    /// The design with field `f` at `value`, if the key's range and the relations between keys
+    /// (a trapezoid's 2·rise + hold <= 1) allow it: a design the explorer holds is one a preset
+    /// may hold, so that `s` never writes a file that does not read back.
+    fn with_value(&self, f: &Field, value: f64) -> Result<Design, String> {
+        let mut design = self.design;
+        design.set(f.key, value).map_err(|e| e.to_string())?;
+        design.check_consistency()?;
+        Ok(design)
+    }
+
+    /// Where the cursor is, by key or by bound: a change of shape adds or takes away rows, and
+    /// the cursor stays on what it was on.
+    fn selection(&self) -> Result<&'static str, usize> {
+        let fields = self.fields();
+        match fields.get(self.field) {
+            Some(f) => Ok(f.key),
+            None => Err(self.field - fields.len()),
+        }
+    }
+
+    /// Puts the cursor back on `selection` among the fields of the design now; on a key that
+    /// went, on the row where it was (the last field at most).
+    fn reselect(&mut self, selection: Result<&'static str, usize>) {
+        let fields = self.fields();
+        self.field = match selection {
+            Ok(key) => match fields.iter().position(|f| f.key == key) {
+                Some(i) => i,
+                None => self.field.min(fields.len() - 1),
+            },
+            Err(bound) => fields.len() + bound,
+        };
+    }
+
     /// Replaces the design, keeping the old one for undo.
     fn set_design(&mut self, design: Design, source: Option<String>) -> Vec<Effect> {
+        let selection = self.selection();
         if self.history.len() >= UNDO_DEPTH {
             self.history.remove(0);
         }
@@ -706,6 +760,7 @@ impl App {
             edited: self.edited,
         });
         self.design = design;
+        self.reselect(selection);
         match source {
             Some(s) => {
                 self.source = s;
@@ -882,7 +937,7 @@ impl App {
     fn admits(&self, c: char) -> bool {
         match self.limit() {
             Some(l) => l.admits(c),
-            None => FIELDS[self.field].admits(c),
+            None => self.selected_field().is_some_and(|f| f.admits(c)),
         }
     }
 
@@ -890,7 +945,9 @@ impl App {
     fn selected_label(&self) -> String {
         match self.limit() {
             Some(l) => l.label(),
-            None => FIELDS[self.field].label().to_string(),
+            None => self
+                .selected_field()
+                .map_or(String::new(), |f| f.label().to_string()),
         }
     }
 
@@ -1016,14 +1073,19 @@ impl App {
                 l.label(),
                 l.unit()
             ),
-            None => {
-                let f = &FIELDS[self.field];
-                format!(
+            None => match self.selected_field() {
+                Some(f) if f.is_choice() => format!(
+                    "type {}: {}, Enter to apply, Esc to cancel",
+                    f.label(),
+                    f.range_text()
+                ),
+                Some(f) => format!(
                     "type {} in {} (or with a unit), Enter to apply, Esc to cancel",
                     f.label(),
                     f.unit()
-                )
-            }
+                ),
+                None => String::new(),
+            },
         };
         self.say(text, false);
     }
@@ -1033,7 +1095,9 @@ impl App {
             self.say("nothing to undo", true);
             return Vec::new();
         };
+        let selection = self.selection();
         self.design = last.design;
+        self.reselect(selection);
         self.source = last.source;
         self.edited = last.edited;
         self.say("undone: the design before the last change", false);
@@ -1049,7 +1113,7 @@ impl App {
     fn move_cursor(&mut self, delta: isize) {
         match self.focus {
             Focus::Design => {
-                let n = (FIELDS.len() + LIMITS.len()) as isize;
+                let n = (self.fields().len() + LIMITS.len()) as isize;
                 let step = delta.clamp(-1, 1);
                 self.field = ((self.field as isize + step).rem_euclid(n)) as usize;
             }
@@ -1065,7 +1129,7 @@ impl App {
 
     /// The Study group's field selected, if the cursor is on one.
     pub fn limit(&self) -> Option<&'static study::Limit> {
-        LIMITS.get(self.field.checked_sub(FIELDS.len())?)
+        LIMITS.get(self.field.checked_sub(self.fields().len())?)
     }
 
     /// A new bound of the Study group: the front is re-marked at once, and the optimizer goes
@@ -1110,13 +1174,18 @@ impl App {
                 }
             };
         }
-        let f = &FIELDS[self.field];
-        let current = self.design.get(f.key).unwrap_or(0.0);
+        let Some(f) = self.selected_field() else {
+            return Vec::new();
+        };
+        let current = fields::value_of(&self.design, f.key).unwrap_or(0.0);
         let next = f.step(current, direction, large);
-        let mut design = self.design;
-        match design.set(f.key, next) {
-            Ok(()) => {
+        match self.with_value(&f, next) {
+            Ok(design) => {
                 self.message = None;
+                if f.is_choice() {
+                    let text = format!("{} {} (←/→: {})", f.label(), f.show(next), f.range_text());
+                    self.say(text, false);
+                }
                 self.set_design(design, None)
             }
             Err(e) => {
@@ -1136,12 +1205,12 @@ impl App {
                 }
             };
         }
-        let f = &FIELDS[self.field];
-        let checked = f.parse_text(text).and_then(|value| {
-            let mut candidate = self.design;
-            candidate.set(f.key, value)?;
-            Ok((candidate, value))
-        });
+        let Some(f) = self.selected_field() else {
+            return Vec::new();
+        };
+        let checked = f
+            .parse_text(text)
+            .and_then(|value| Ok((self.with_value(&f, value)?, value)));
         match checked {
             Ok((candidate, value)) => {
                 self.say(format!("{} set to {}", f.label(), f.show(value)), false);

@@ -2,7 +2,7 @@
 //! the design on screen (the paper's Figs. 13–18 for any design), computed on its own thread and
 //! streamed point by point. Enter sets the field to the selected point.
 
-use super::fields::{Field, Stepping};
+use super::fields::{value_of, Field, Stepping};
 use stickslip_engine::model::Design;
 
 /// Points per sweep.
@@ -24,9 +24,10 @@ pub struct SweepPoint {
 /// A sweep as the panel shows it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sweep {
-    /// The field swept (index into `FIELDS`).
-    pub field: usize,
-    /// The design it sweeps around (its own value of the field aside).
+    /// The field swept.
+    pub field: Field,
+    /// The design it sweeps around (its own value of the field aside), the field set to its
+    /// value in force (an unset rise to 0.5) so that a step of it stays on the sweep.
     pub base: Design,
     /// Tag of this sweep: results of an older one are dropped.
     pub version: u64,
@@ -61,10 +62,15 @@ pub fn sweep_values(field: &Field) -> Vec<f64> {
 
 impl Sweep {
     /// A new sweep of `field` around `base`.
-    pub fn new(field: usize, base: Design, version: u64) -> Self {
-        let values = sweep_values(&super::FIELDS[field]);
-        let current = base.get(super::FIELDS[field].key).unwrap_or(values[0]);
+    pub fn new(field: Field, base: Design, version: u64) -> Self {
+        let values = sweep_values(&field);
+        let current = value_of(&base, field.key).unwrap_or(values[0]);
         let selected = nearest(&values, current);
+        let mut base = base;
+        if base.get(field.key).is_none() {
+            // In range: the value in force of a key of the table.
+            base.set(field.key, current).ok();
+        }
         Sweep {
             field,
             base,
@@ -77,7 +83,7 @@ impl Sweep {
 
     /// Whether `design` lies on this sweep: equal to its base in every key but the field's.
     pub fn covers(&self, design: &Design) -> bool {
-        let key = super::FIELDS[self.field].key;
+        let key = self.field.key;
         let mut d = *design;
         match self.base.get(key) {
             Some(v) => d.set(key, v).is_ok() && d == self.base,

@@ -4,7 +4,6 @@
 use super::fixtures::{buffer_text, fed_app as fed};
 use super::study::LIMITS;
 use super::{App, Effect, FrontPoint, Key, Msg, Order};
-use crate::app::fields::FIELDS;
 use stickslip_engine::figures::Fig;
 use stickslip_engine::model::Design;
 
@@ -31,7 +30,7 @@ fn type_value(app: &mut App, text: &str) -> Vec<Effect> {
 fn select_limit(app: &mut App, figure: Fig) {
     let at = LIMITS.iter().position(|l| l.figure == figure).unwrap();
     app.focus = super::Focus::Design;
-    app.field = FIELDS.len() + at;
+    app.field = app.fields().len() + at;
 }
 
 fn screen(app: &App, w: u16, h: u16) -> String {

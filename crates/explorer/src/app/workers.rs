@@ -733,12 +733,15 @@ fn sweep(
                 return;
             }
             let mut d = design;
-            let result = d.set(key, value).map_err(|e| e.to_string()).and_then(|()| {
-                match evaluate_cancellable(&d, &cancel) {
-                    Err(EvalError::Sim(SimError::Cancelled)) => Err(String::new()),
-                    r => r.map_err(|e| e.to_string()),
-                }
-            });
+            // A point the explorer would refuse to set (a trapezoid's 2·rise + hold over the
+            // period) is a failed point, not a curve through a shape it cannot hold.
+            let set = d.set(key, value).map_err(|e| e.to_string());
+            let result =
+                set.and_then(|()| d.check_consistency())
+                    .and_then(|()| match evaluate_cancellable(&d, &cancel) {
+                        Err(EvalError::Sim(SimError::Cancelled)) => Err(String::new()),
+                        r => r.map_err(|e| e.to_string()),
+                    });
             if cancel.load(Ordering::Relaxed) {
                 return;
             }

@@ -1,7 +1,7 @@
 //! One render function per panel. They read a frozen [`App`] and draw into any ratatui backend,
 //! so the terminal and the headless tests draw exactly the same frames.
 
-use crate::app::fields::FIELDS;
+use crate::app::fields::{self, Field, FIELDS};
 use crate::app::keymap::{bar_entries, keys_text, KEYMAP, KEYS_WIDTH};
 use crate::app::study::LIMITS;
 use crate::app::sweep::{Sweep, SweepPoint};
@@ -52,6 +52,10 @@ pub enum Layer {
     Current,
     /// The preset's design.
     Preset,
+    /// The horizontal stack's V(t).
+    DriveH,
+    /// The vertical stack's V(t).
+    DriveV,
 }
 
 impl Theme {
@@ -85,6 +89,9 @@ impl Theme {
             Layer::Best => '#',
             Layer::Current => '+',
             Layer::Preset => '%',
+            // The curve drawn in its channel's letter is its own legend.
+            Layer::DriveH => 'h',
+            Layer::DriveV => 'v',
         })
     }
 
@@ -176,7 +183,18 @@ pub fn draw(frame: &mut Frame, app: &App, theme: &Theme) {
         Some(sweep) => sweep_panel(frame, top[1], app, sweep, theme),
         None => {
             position_panel(frame, traces[0], app, theme);
-            normal_force_panel(frame, traces[1], app, theme);
+            // The paper's sine needs no picture: its N(t) keeps the whole row.
+            if app.design.drive.is_sine() {
+                normal_force_panel(frame, traces[1], app, theme);
+            } else {
+                let preview = if wide { 34 } else { 24 };
+                let row = Layout::default()
+                    .direction(Direction::Horizontal)
+                    .constraints([Constraint::Min(20), Constraint::Length(preview)])
+                    .split(traces[1]);
+                normal_force_panel(frame, row[0], app, theme);
+                drive_panel(frame, row[1], app, theme);
+            }
         }
     }
     figures_panel(frame, bottom[0], app, theme, !wide);
@@ -223,51 +241,67 @@ fn sensitivity_signs(app: &App, i: usize) -> String {
     }
 }
 
+/// A design field's line: label, value and, for the paper's fields, which way v̄ and P̄ move.
+fn design_field_text(app: &App, i: usize, f: &Field) -> String {
+    // The waveform's labels (`shape_h`, `Voff_v`) are longer than the paper's symbols.
+    let width = if i < FIELDS.len() { 4 } else { 8 };
+    match app.editing.as_ref().filter(|_| i == app.field) {
+        Some(typed) => format!("{:<width$}[{}] {typed}_", f.label(), f.unit()),
+        None => {
+            let value = fields::value_of(&app.design, f.key).unwrap_or(f64::NAN);
+            let signs = sensitivity_signs(app, i);
+            format!("{:<width$}{:<13}{signs}", f.label(), f.show(value))
+        }
+    }
+}
+
+/// The Design panel: the paper's fields, where the design came from, the waveform fields its
+/// shapes read, and the Study group's bounds.
 fn design_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let focused = app.focus == Focus::Design;
-    let typing = |i: usize| app.editing.as_ref().filter(|_| i == app.field);
-    let mut lines: Vec<Line> = Vec::new();
-    for (i, f) in FIELDS.iter().enumerate() {
-        let value = app.design.get(f.key).unwrap_or(f64::NAN);
-        let text = match typing(i) {
-            Some(typed) => format!("{:<4}[{}] {typed}_", f.label(), f.unit()),
-            None => format!(
-                "{:<4}{:<13}{}",
-                f.label(),
-                f.show(value),
-                sensitivity_signs(app, i)
-            ),
-        };
-        lines.push(field_line(text, i == app.field, focused));
-    }
+    let shown = app.fields();
+    let field = |i: usize| {
+        field_line(
+            design_field_text(app, i, &shown[i]),
+            i == app.field,
+            focused,
+        )
+    };
+    let mut lines: Vec<Line> = (0..FIELDS.len()).map(field).collect();
     let edited = if app.edited { ", edited" } else { "" };
     lines.push(Line::from(Span::styled(
         format!(" {}{edited}", app.source),
         theme.dim(),
     )));
-    // On a short panel (80x24) the Study group's bounds fall below the fold until the cursor
-    // goes there: the header says how to reach them.
+    // On a short panel (80x24) the waveform fields and the Study group's bounds fall below the
+    // fold until the cursor goes there: a line under the source says how to reach the bounds.
     let inner = area.height.saturating_sub(2) as usize;
-    let hidden = lines.len() + 1 + LIMITS.len() > inner && app.field < FIELDS.len();
-    let header = if hidden {
-        " Study below: ↑ from M"
-    } else {
-        " Study (live; r restarts)"
-    };
-    lines.push(Line::from(Span::styled(header, theme.accent())));
+    let header_row = lines.len() + 1 + shown.len() - FIELDS.len();
+    if header_row >= inner && app.field < FIELDS.len() {
+        lines.push(Line::from(Span::styled(
+            " Study below: ↑ from M",
+            theme.accent(),
+        )));
+    }
+    lines.extend((FIELDS.len()..shown.len()).map(field));
+    lines.push(Line::from(Span::styled(
+        " Study (live; r restarts)",
+        theme.accent(),
+    )));
     for (j, l) in LIMITS.iter().enumerate() {
-        let i = FIELDS.len() + j;
-        let text = match typing(i) {
+        let i = shown.len() + j;
+        let text = match app.editing.as_ref().filter(|_| i == app.field) {
             Some(typed) => format!("{:<9}[{}] {typed}_", l.label(), l.unit()),
             None => format!("{:<9}{}", l.label(), l.show(l.bound(&app.study))),
         };
         lines.push(field_line(text, i == app.field, focused));
     }
-    // The selected line stays in view when the panel is short (80x24).
-    let selected_line = if app.field < FIELDS.len() {
-        app.field
-    } else {
-        app.field + 2
+    // The selected line stays in view when the panel is short (80x24): past the source line
+    // for a waveform field, and the Study header too for a bound.
+    let selected_line = match app.field {
+        i if i < FIELDS.len() => i,
+        i if i < shown.len() => i + 1,
+        i => i + 2,
     };
     let scroll = (selected_line + 1).saturating_sub(inner) as u16;
     let block = Block::default()
@@ -291,14 +325,16 @@ fn trace_kind(app: &App) -> &'static str {
 }
 
 /// The first title that fits a panel `width` wide (the last, shortest, otherwise).
-fn fitting(width: u16, titles: [String; 2]) -> String {
+fn fitting(width: u16, titles: impl IntoIterator<Item = String>) -> String {
     let room = width.saturating_sub(2) as usize;
-    let [long, short] = titles;
-    if long.chars().count() <= room {
-        long
-    } else {
-        short
+    let mut last = String::new();
+    for title in titles {
+        if title.chars().count() <= room {
+            return title;
+        }
+        last = title;
     }
+    last
 }
 
 /// The trace kind in a word, for narrow titles.
@@ -423,7 +459,7 @@ const SWEEP_FIGURES: [SweepFigure; 3] = [
 /// The sweep panel: v̄, P̄ and N_min along the field, stacked; the selected point (`,` `.`)
 /// as a block, separating designs as `x`, the current value as a vertical line.
 fn sweep_panel(frame: &mut Frame, area: Rect, app: &App, sweep: &Sweep, theme: &Theme) {
-    let f = &FIELDS[sweep.field];
+    let f: &Field = &sweep.field;
     let unit = f.spec().display();
     let xs: Vec<f64> = sweep.values.iter().map(|&v| unit.from_si(v)).collect();
     let done = sweep.results.iter().filter(|r| r.is_some()).count();
@@ -525,6 +561,60 @@ fn sweep_panel(frame: &mut Frame, area: Rect, app: &App, sweep: &Sweep, theme: &
     }
 }
 
+/// The V(t) preview: both stacks' voltage over one period from a period boundary, the
+/// engine's waveforms ([`crate::app::drive::voltages`]), each curve in its channel's colour
+/// (its letter with NO_COLOR) as the title names them. With room for it, an axis of t/T
+/// (0 to 1: the title says it is one period).
+fn drive_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
+    let [h, v] = crate::app::drive::voltages(&app.design);
+    let (lo, hi) = extremes(h.iter().chain(&v).map(|p| p.1));
+    let (ys, y_labels) = round_axis((lo, hi));
+    let rows = area.height.saturating_sub(2);
+    let with_axis = rows >= 6;
+    let y_labels = fewer_labels(y_labels, rows.saturating_sub(if with_axis { 2 } else { 0 }));
+    let (h_style, v_style) = (theme.accent(), theme.fg(Color::Yellow));
+    // The legend is the title's channel letters, in their curves' styles.
+    let head = fitting(
+        area.width.saturating_sub(4),
+        [
+            " V (V) over one period: ".to_string(),
+            " V(t): ".to_string(),
+        ],
+    );
+    let title = Line::from(vec![
+        Span::raw(head),
+        Span::styled("h", h_style),
+        Span::raw(" "),
+        Span::styled("v", v_style),
+        Span::raw(" "),
+    ]);
+    let curve = |data, layer, style| {
+        Dataset::default()
+            .marker(theme.layer_marker(layer))
+            .graph_type(GraphType::Line)
+            .style(style)
+            .data(data)
+    };
+    // The horizontal curve on top: it is the one a stick-slip drive shapes.
+    let datasets = vec![
+        curve(&v, Layer::DriveV, v_style),
+        curve(&h, Layer::DriveH, h_style),
+    ];
+    let y_axis = Axis::default().bounds(ys).labels(labels(y_labels.clone()));
+    let block = Block::default().borders(Borders::ALL).title(title);
+    if !with_axis {
+        let chart = Chart::new(datasets)
+            .block(block)
+            .x_axis(Axis::default().bounds([0.0, 1.0]))
+            .y_axis(y_axis);
+        frame.render_widget(chart, area);
+        return;
+    }
+    let t = spanning_for(block.inner(area), &y_labels, 0.0, 1.0);
+    let chart = Chart::new(datasets).x_axis(x_axis(&t)).y_axis(y_axis);
+    draw_chart(frame, area, block, chart, &y_labels, &t);
+}
+
 /// The N(t) panel's warning: LIFT-OFF when the steady state separates (the figures say so),
 /// "transient dip" when only the samples shown dip to zero or below.
 fn lift_off(app: &App, values: &[f64]) -> Option<&'static str> {
@@ -555,6 +645,8 @@ fn normal_force_panel(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
                     span_text(app)
                 ),
                 format!(" N(t){warn} {} | {extremes} ", short_kind(app)),
+                // Beside the V(t) preview at 80 columns.
+                format!(" N(t){warn} {lo:.4}..{hi:.4} N "),
             ],
         )
     };
