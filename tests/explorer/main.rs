@@ -18,6 +18,7 @@ mod support {
 use support::stickslip;
 
 mod tuning;
+mod waveforms;
 
 const THEME: Theme = Theme {
     marker: Marker::Braille,
