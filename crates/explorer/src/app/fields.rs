@@ -125,7 +125,17 @@ impl Field {
     /// text and give the range in the field's unit.
     pub fn parse_text(&self, text: &str) -> Result<f64, String> {
         let s = self.spec();
-        let value = s.quantity.parse(text, s.display())?;
+        let value = match s.quantity.parse(text, s.display()) {
+            // The names alone: the engine's sentence does not fit the status line at 80.
+            Err(_) if self.is_choice() => {
+                return Err(format!(
+                    "`{}` is none of {}",
+                    cut(text.trim()),
+                    self.range_text()
+                ))
+            }
+            parsed => parsed?,
+        };
         // A bound typed as shown (200 g, 1 pi rad) must not fall out by a rounding of the
         // unit conversion.
         let value = [s.min, s.max]
