@@ -327,13 +327,14 @@ fn saving_writes_a_preset_that_reads_back() {
     h.stop();
 }
 
-/// The number after `label ` in `text`.
-fn number_after(text: &str, label: &str) -> f64 {
+/// The number after `label` in `text`, past the blanks that align it.
+pub(crate) fn number_after(text: &str, label: &str) -> f64 {
     let at = text
         .find(label)
         .unwrap_or_else(|| panic!("{label:?} missing:\n{text}"))
         + label.len();
     let word: String = text[at..]
+        .trim_start()
         .chars()
         .take_while(|c| c.is_ascii_digit() || *c == '.' || *c == '-')
         .collect();

@@ -1,7 +1,7 @@
 //! The waveform fields and the V(t) preview: the shape fields cycle the engine's shapes, the
 //! fields a shape reads come and go with it, a sawtooth design's numbers are `simulate`'s, and
 //! the sweep panel runs along `horizontal_rise`.
-use super::{render, screen_text, support::stickslip, type_value};
+use super::{number_after, render, screen_text, support::stickslip, type_value};
 use ratatui::backend::TestBackend;
 use ratatui::symbols::Marker;
 use ratatui::Terminal;
@@ -178,21 +178,6 @@ fn the_cursor_stays_on_its_field_when_rows_come_and_go() {
     app.update(Msg::Key(Key::Char('u')));
     assert_eq!(app.design, Design::table4());
     assert_eq!(app.fields()[app.field].key, "vertical_shape");
-}
-
-/// The number after `label` in `text`, past the blanks that align it.
-fn number_after(text: &str, label: &str) -> f64 {
-    let at = text
-        .find(label)
-        .unwrap_or_else(|| panic!("{label:?} missing:\n{text}"))
-        + label.len();
-    let word: String = text[at..]
-        .trim_start()
-        .chars()
-        .take_while(|c| c.is_ascii_digit() || *c == '.' || *c == '-')
-        .collect();
-    word.parse()
-        .unwrap_or_else(|_| panic!("no number after {label:?}: {text}"))
 }
 
 /// Every number the explorer shows for the sawtooth design is what `stickslip simulate --set
