@@ -712,6 +712,18 @@ fn shown(id: Fig, si: f64, decimals: usize) -> String {
     format!("{value:.decimals$}")
 }
 
+/// The stacks' RMS currents, horizontal then vertical, in the figure's display unit: what an
+/// amplifier must deliver.
+fn current_text(e: &stickslip_engine::metrics::Evaluation) -> String {
+    let (h, v) = (Fig::HorizontalRmsCurrent, Fig::VerticalRmsCurrent);
+    let unit = h.figure().quantity.display().symbol;
+    format!(
+        "Irms h {} v {} {unit}",
+        shown(h, h.figure().of(e), 3),
+        shown(v, v.figure().of(e), 3)
+    )
+}
+
 /// A figure line of the panel: label, value and unit.
 fn figure_text(
     e: &stickslip_engine::metrics::Evaluation,
@@ -831,6 +843,10 @@ fn figures_lines(app: &App, theme: &Theme, with_optimizer: bool) -> Vec<Line<'st
             "optimizer off".to_string()
         };
         lines.push(Line::from(Span::styled(text, theme.accent())));
+    }
+    // Last, so that a short panel (80×24) drops it before anything above.
+    if let Some(Ok(e)) = &app.figures {
+        lines.push(Line::from(current_text(e)));
     }
     lines
 }
