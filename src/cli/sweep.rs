@@ -304,11 +304,12 @@ const BASE_KEYS: [&str; 10] = [
 ];
 
 /// A sweep's subtitle: `base: NAME (M 50 g, mh 14.7 g, …)`, the base design's values of
-/// [`BASE_KEYS`] not swept, with the parameter table's labels and display units, so that a
-/// figure says what it was computed around.
+/// [`BASE_KEYS`] and of its waveform keys ([`crate::report::wave_keys`]) not swept, with the
+/// parameter table's labels and display units, so that a figure says what it was computed
+/// around.
 pub(super) fn base_caption(name: &str, design: &crate::Design, axes: &[Axis]) -> String {
     let swept = |key: &str| axes.iter().any(|a| a.key == key);
-    let values: Vec<String> = BASE_KEYS
+    let mut values: Vec<String> = BASE_KEYS
         .iter()
         .filter(|key| !swept(key))
         .filter_map(|key| {
@@ -316,6 +317,9 @@ pub(super) fn base_caption(name: &str, design: &crate::Design, axes: &[Axis]) ->
             Some(typeset(&format!("{} {}", s.label, s.show(s.get(design)?))))
         })
         .collect();
+    let waves = crate::report::wave_keys(design);
+    let unswept = waves.iter().filter(|key| !swept(key));
+    values.extend(unswept.filter_map(|key| Some(typeset(&crate::report::key_text(design, key)?))));
     format!("base: {name} ({})", values.join(", "))
 }
 

@@ -517,4 +517,23 @@ fn the_subtitle_names_the_base_design_and_its_values_not_swept() {
         }
         assert!(!s.contains('φ'), "{s}: the swept phase in the subtitle");
     }
+    // A waveform is named, and its swept key left to the axis.
+    let args = [
+        "key",
+        "--key",
+        "horizontal_rise",
+        "--from",
+        "0.2",
+        "--to",
+        "0.8",
+        "--steps",
+        "3",
+        "--set",
+        "horizontal_shape=sawtooth",
+    ];
+    for (_, svg) in sweep(&dir.path().join("saw"), &args) {
+        let s = subtitle(&svg);
+        assert!(s.contains("shape_h sawtooth"), "{s}");
+        assert!(!s.contains("rise_h"), "{s}: the swept rise in the subtitle");
+    }
 }

@@ -35,15 +35,15 @@ pub fn design_line(d: &Design) -> String {
             Some(format!("{} {}", s.label, s.show(value)))
         })
         .collect();
-    parts.extend(wave_parts(d));
+    parts.extend(wave_keys(d).iter().filter_map(|k| key_text(d, k)));
     parts.join(", ")
 }
 
-/// The keys that make a stack's drive other than the paper's sine, as `label value`: its shape,
-/// the fractions that shape reads, a nonzero offset and the Fourier coefficients other than
-/// the sine's. Nothing for a plain sine, so the paper's designs read as they always did.
-fn wave_parts(d: &Design) -> Vec<String> {
-    let mut parts = Vec::new();
+/// The keys that make a stack's drive other than the paper's sine: its shape, the fractions
+/// that shape reads, a nonzero offset and the Fourier coefficients other than the sine's.
+/// None for a plain sine, so the paper's designs are described as they always were.
+pub fn wave_keys(d: &Design) -> Vec<String> {
+    let mut keys = Vec::new();
     for (channel, w) in [
         ("horizontal", &d.drive.horizontal_wave),
         ("vertical", &d.drive.vertical_wave),
@@ -51,33 +51,35 @@ fn wave_parts(d: &Design) -> Vec<String> {
         if w.is_plain_sine() {
             continue;
         }
-        let mut keys = vec!["shape".to_string()];
+        let mut own = vec!["shape".to_string()];
         match w.shape() {
-            Shape::Sawtooth => keys.push("rise".into()),
-            Shape::Trapezoid => keys.extend(["rise".into(), "hold".into()]),
+            Shape::Sawtooth => own.push("rise".into()),
+            Shape::Trapezoid => own.extend(["rise".into(), "hold".into()]),
             Shape::Fourier => {
                 for (i, (a, b)) in w.coefficients().iter().enumerate() {
                     let n = i + 1;
                     if *a != 0.0 {
-                        keys.push(format!("a{n}"));
+                        own.push(format!("a{n}"));
                     }
                     if *b != f64::from(u8::from(n == 1)) {
-                        keys.push(format!("b{n}"));
+                        own.push(format!("b{n}"));
                     }
                 }
             }
             Shape::Sine => {}
         }
         if w.offset() != 0.0 {
-            keys.push("offset".into());
+            own.push("offset".into());
         }
-        let resolved = d.resolved();
-        parts.extend(keys.iter().filter_map(|k| {
-            let s = stickslip_engine::model::spec(&format!("{channel}_{k}"))?;
-            Some(format!("{} {}", s.label, s.show(s.get(&resolved)?)))
-        }));
+        keys.extend(own.iter().map(|k| format!("{channel}_{k}")));
     }
-    parts
+    keys
+}
+
+/// `label value` of a key, the value as in force (an unset rise is the 0.5 it reads as).
+pub fn key_text(d: &Design, key: &str) -> Option<String> {
+    let s = stickslip_engine::model::spec(key)?;
+    Some(format!("{} {}", s.label, s.show(s.get(&d.resolved())?)))
 }
 
 /// What the stacks draw, for `simulate`'s text, on two lines: each stack's RMS and peak current
