@@ -83,6 +83,17 @@ fn ok(out: Output) -> Output {
     out
 }
 
+/// Asserts that `sbatch --wait` exited 0, showing what its jobs wrote when it did not.
+fn job_succeeded(sbatch: &Output, dir: &Path) {
+    assert_eq!(
+        sbatch.code(),
+        Some(0),
+        "{}{}",
+        sbatch.stderr_text(),
+        job_logs(dir)
+    );
+}
+
 /// What each job array task or batch job wrote, for a failure's message.
 fn job_logs(dir: &Path) -> String {
     let mut text = String::new();
@@ -111,13 +122,7 @@ fn a_job_array_of_sweep_parts_merges_to_the_one_process_sweep() {
         .arg(example("sweep.sbatch"))
         .args(&SWEEP[1..])
         .output();
-    assert_eq!(
-        sbatch.code(),
-        Some(0),
-        "{}{}",
-        sbatch.stderr_text(),
-        job_logs(d)
-    );
+    job_succeeded(&sbatch, d);
     ok(stickslip()
         .dir(d)
         .args([
@@ -202,13 +207,7 @@ fn a_whole_robust_run_as_one_batch_job_gives_the_in_process_files() {
         .args(run)
         .args(["--out", "b"])
         .output();
-    assert_eq!(
-        sbatch.code(),
-        Some(0),
-        "{}{}",
-        sbatch.stderr_text(),
-        job_logs(d)
-    );
+    job_succeeded(&sbatch, d);
     assert!(
         job_logs(d).contains("generation 2/2  front"),
         "{}",
