@@ -197,3 +197,40 @@ fn a_sine_draws_c_a_omega_from_each_stack() {
     let edge = 2.0 / (2.0 * std::f64::consts::PI * 0.1);
     assert!(rel(saw.horizontal_peak_current, ch * 100.0 * w * edge) < 1e-12);
 }
+
+/// The steady N_min without simulating (`steady_min_normal_force`: the vertical oscillator's
+/// exact periodic response) is the simulated window's, for every shape of the vertical stack,
+/// on box designs and on the same designs with the vertical amplitude set to put N_min near
+/// zero (a random −5 % to 5 % of the weight: N − weight is linear in that amplitude), where
+/// the verdict `separated` matters.
+#[test]
+fn the_steady_least_normal_force_is_the_simulated_one_for_every_shape() {
+    use rand::{Rng, SeedableRng};
+    use stickslip_engine::dynamics::steady_min_normal_force;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(41);
+    let (mut worst, mut verdicts) = (0.0f64, 0);
+    for d in waveform_box(96, 41) {
+        let weight = (d.robot.main_mass + d.robot.vertical_mass) * d.robot.gravity;
+        let mut edge = d;
+        let target = weight * rng.random_range(-0.05..0.05);
+        let swing = weight - steady_min_normal_force(&d);
+        edge.drive.vertical_amplitude = Some(d.drive.vertical() * (weight - target) / swing);
+        for design in [d, edge] {
+            let (e, exact) = (eval(&design), steady_min_normal_force(&design));
+            // The window's error grows with the swing of N about the weight.
+            let scale = weight.max(weight - exact);
+            let off = (e.min_normal_force - exact).abs() / scale;
+            worst = worst.max(off);
+            assert!(
+                off < 2e-5,
+                "N_min off by {off:e}: {e:?} vs {exact}: {design:?}"
+            );
+            if exact.abs() > 2e-5 * scale {
+                assert_eq!(e.separated, exact <= 0.0, "{design:?}");
+                verdicts += 1;
+            }
+        }
+    }
+    assert!(verdicts > 180, "{verdicts} verdicts compared");
+    eprintln!("worst {worst:e} of the weight or the swing");
+}

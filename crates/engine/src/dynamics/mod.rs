@@ -19,11 +19,13 @@
 //! - `series`: the Taylor series an event step is resolved on, and its event root;
 //! - `events`: whether an event may fire in a step, and the first one on a series;
 //! - `tangent`: the period map's derivative carried for settling's Newton step ([`Tangent`]);
-//! - `steady`: where a run starts ([`Start`]) and the steady state in closed form.
+//! - `steady`: where a run starts ([`Start`]) and the steady state in closed form;
+//! - `lift`: the steady state's least normal force for any waveform ([`steady_min_normal_force`]).
 
 pub mod drive;
 mod events;
 mod integrator;
+mod lift;
 mod propagator;
 mod series;
 mod steady;
@@ -64,6 +66,7 @@ macro_rules! with_size {
 pub(crate) use with_size;
 
 pub use integrator::{CancelFlag, ChatterError, Integrator, Observer, Segment, SimError};
-pub use steady::{harmonic_response, steady_guess, steady_min_normal_force, Start};
+pub use lift::steady_min_normal_force;
+pub use steady::{harmonic_response, steady_guess, Start};
 pub use system::{Contact, Mode, State, System};
 pub use tangent::Tangent;

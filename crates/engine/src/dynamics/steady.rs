@@ -118,11 +118,12 @@ pub fn vertical_periodic(design: &Design) -> (f64, f64) {
 /// map, each piece between corners exact (a linear forcing's particular solution plus the free
 /// motion's exponential).
 pub fn periodic_response(
-    [m, b, k]: [f64; 3],
+    oscillator: [f64; 3],
     wave: &Wave,
     (amplitude, phase, constant): (f64, f64, f64),
     w: f64,
 ) -> (f64, f64) {
+    let [m, b, k] = oscillator;
     let Some(corners) = wave.corners() else {
         let (mut q, mut qd) = (constant / k, 0.0);
         let coefficients = match wave.shape() {
@@ -138,7 +139,37 @@ pub fn periodic_response(
         }
         return (q, qd);
     };
-    // The forcing's breakpoints over one period from t = 0: its start, the corners, its end.
+    let free = Matrix2::new(0.0, 1.0, -k / m, -b / m);
+    let pieces = linear_pieces(wave, &corners, (amplitude, phase, constant), w);
+    let y = periodic_start([m, b, k], &pieces, constant, |span| (free * span).exp());
+    (y[0], y[1])
+}
+
+/// One piece of a piecewise-linear forcing between breakpoints: its length (s) and the force
+/// `f0 + f1·s` over it, `s` the time from its start.
+pub(super) struct Piece {
+    pub span: f64,
+    pub f0: f64,
+    pub f1: f64,
+}
+
+impl Piece {
+    /// The particular solution `(q, q̇)` of `m·q̈ + b·q̇ + k·q = f0 + f1·s` (a linear forcing's
+    /// response is linear): what is left of the motion is free.
+    pub fn particular(&self, [_, b, k]: [f64; 3], s: f64) -> Vector2<f64> {
+        let (f0, f1) = (self.f0, self.f1);
+        Vector2::new((f0 + f1 * s) / k - b * f1 / (k * k), f1 / k)
+    }
+}
+
+/// The pieces of `amplitude·w(ωt + phase) + constant` over one period from t = 0, between its
+/// start, the waveform's corners and its end (empty pieces left out).
+pub(super) fn linear_pieces(
+    wave: &Wave,
+    corners: &[(f64, f64)],
+    (amplitude, phase, constant): (f64, f64, f64),
+    w: f64,
+) -> Vec<Piece> {
     let period = 2.0 * PI / w;
     let mut points: Vec<(f64, f64)> = corners
         .iter()
@@ -148,25 +179,42 @@ pub fn periodic_response(
     points.push((0.0, start));
     points.push((period, start));
     points.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let free = Matrix2::new(0.0, 1.0, -k / m, -b / m);
+    points
+        .windows(2)
+        .filter_map(|pair| {
+            let [(t0, w0), (t1, w1)] = [pair[0], pair[1]];
+            let span = t1 - t0;
+            (span > 0.0).then(|| Piece {
+                span,
+                f0: amplitude * w0 + constant,
+                f1: amplitude * (w1 - w0) / span,
+            })
+        })
+        .collect()
+}
+
+/// The exactly periodic state `(q, q̇)` at t = 0 under `pieces`: the fixed point of the
+/// period's affine map, `step(span)` being the free motion's transition over a piece (the
+/// static deflection under `constant` where the map has no fixed point).
+pub(super) fn periodic_start(
+    oscillator: [f64; 3],
+    pieces: &[Piece],
+    constant: f64,
+    step: impl Fn(f64) -> Matrix2<f64>,
+) -> Vector2<f64> {
     // y(T) = map·y(0) + shift, piece by piece.
     let (mut map, mut shift) = (Matrix2::identity(), Vector2::zeros());
-    for pair in points.windows(2) {
-        let [(t0, w0), (t1, w1)] = [pair[0], pair[1]];
-        let span = t1 - t0;
-        if span <= 0.0 {
-            continue;
-        }
-        let (f0, f1) = (amplitude * w0 + constant, amplitude * (w1 - w0) / span);
-        let particular = |s: f64| Vector2::new((f0 + f1 * s) / k - b * f1 / (k * k), f1 / k);
-        let step = (free * span).exp();
+    for piece in pieces {
+        let step = step(piece.span);
         map = step * map;
-        shift = step * (shift - particular(0.0)) + particular(span);
+        shift = step * (shift - piece.particular(oscillator, 0.0))
+            + piece.particular(oscillator, piece.span);
     }
-    let y = (Matrix2::identity() - map)
+    (Matrix2::identity() - map)
         .try_inverse()
-        .map_or(Vector2::new(constant / k, 0.0), |inverse| inverse * shift);
-    (y[0], y[1])
+        .map_or(Vector2::new(constant / oscillator[2], 0.0), |inverse| {
+            inverse * shift
+        })
 }
 
 /// The fundamental harmonic `(a₁, b₁)` of a waveform, `w ≈ a₁ cos θ + b₁ sin θ`: for a
@@ -421,15 +469,10 @@ pub fn harmonic_response(mass: f64, damping: f64, stiffness: f64, omega: f64) ->
     (1.0 / re.hypot(im), im.atan2(re))
 }
 
-/// The least normal force of the periodic steady state, in closed form (model.md).
-pub fn steady_min_normal_force(design: &Design) -> f64 {
-    let (weight, lift, _) = normal_force_swing(design);
-    weight - lift
-}
-
 /// The normal force on M in the periodic vertical motion, `N = weight − lift·sin(ωt − lag)`
-/// (the weight of M and mv, less mv's inertia force): `(weight, lift, lag)`.
-fn normal_force_swing(design: &Design) -> (f64, f64, f64) {
+/// (the weight of M and mv, less mv's inertia force): `(weight, lift, lag)`. For the sine
+/// (an offset changes only the static deflection, not N).
+pub(super) fn normal_force_swing(design: &Design) -> (f64, f64, f64) {
     let r = &design.robot;
     let w = design.drive.omega();
     let (gain, lag) = harmonic_response(r.vertical_mass, r.damping, r.stiffness, w);
