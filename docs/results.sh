@@ -3,7 +3,8 @@
 # docs/robust.md from the built binary and sampling example (see below): the paper-sized
 # optimisation runs (400 x 200, seed 1) of the default study, the paper's three objectives, the
 # N_min margin, the README's own study and the robust study, the two optimal designs checked on
-# 400 fresh robots, and the sampling schemes' errors against 40,000 robots.
+# 4,000 fresh robots (the fresh example: plain Monte Carlo, each simulated), and the sampling
+# schemes' errors against 40,000 robots.
 #
 # The runs' own files go to docs/results/ (each run's summary.json as the program wrote it, the
 # checks' and Table 4's `simulate --json` objects, and machine.json: date, cores and load, since
@@ -25,8 +26,9 @@ if [ "${1:-}" = "--render" ]; then
 fi
 bin=$(pwd)/target/release/stickslip
 sampling=$(pwd)/target/release/examples/sampling
-[ -x "$bin" ] && [ -x "$sampling" ] || {
-    echo "results.sh: build first: cargo build --release && cargo build --release -p stickslip-design --example sampling" >&2
+fresh=$(pwd)/target/release/examples/fresh
+[ -x "$bin" ] && [ -x "$sampling" ] && [ -x "$fresh" ] || {
+    echo "results.sh: build first: cargo build --release && cargo build --release -p stickslip-design --example sampling --example fresh" >&2
     exit 1
 }
 tmp=$(mktemp -d)
@@ -54,15 +56,12 @@ run paper --formulation paper
 run task --constraint 'min_normal_force>=0.1N' --constraint 'mean_power<=88uW' \
     --select max:mean_velocity
 run robust --robust --uncertainty presets/uncertainty.toml
-# 400 fresh robots: the run's uncertainty with more samples and another seed.
-sed -e 's/^samples = 32$/samples = 400/' -e 's/^seed = 1$/seed = 2/' presets/uncertainty.toml \
-    >fresh.toml
-grep -q '^samples = 400$' fresh.toml && grep -q '^seed = 2$' fresh.toml
+# Each selected design under the run's uncertainty, then on 4,000 fresh robots (plain Monte
+# Carlo, seed 2), each simulated.
 for design in default robust; do
     stickslip simulate --json --preset "$design/selected.toml" \
-        --uncertainty presets/uncertainty.toml >"new/check-$design-32.json"
-    stickslip simulate --json --preset "$design/selected.toml" \
-        --uncertainty fresh.toml >"new/check-$design-400.json"
+        --uncertainty presets/uncertainty.toml >"new/check-$design.json"
+    "$fresh" "$design/selected.toml" presets/uncertainty.toml 4000 2 >"new/fresh-$design.json"
 done
 # The sampling schemes' errors on Table 4 and the nominal optimum (docs/robust.md).
 echo "results.sh: sampling study" >&2
@@ -73,6 +72,7 @@ printf '{"date": "%s", "cores": %s, "load_before": %s, "load_after": %s}\n' \
     "$(date -u +%Y-%m-%d)" "$(nproc)" "$load_before" "$(cut -d' ' -f1 /proc/loadavg)" \
     >new/machine.json
 # Every file at once, once every run has finished: a failed run leaves the old set.
+rm -f "$root"/docs/results/*.json
 mkdir -p "$root/docs/results"
 cp new/*.json "$root/docs/results/"
 cd "$root"

@@ -89,13 +89,91 @@ fn a_failed_sample_is_counted_and_left_out_of_every_statistic() {
         stickslip::evaluate(&d)
     };
     let bad: Result<_, EvalError> = Err(EvalError::Unsettled { periods: 7 });
-    let with = robust::summarise(&[e(0.4), bad.clone(), e(0.6)]).unwrap();
-    let without = robust::summarise(&[e(0.4), e(0.6)]).unwrap();
+    let with = robust::summarise(&[e(0.4), bad.clone(), e(0.6)], 0.0).unwrap();
+    let without = robust::summarise(&[e(0.4), e(0.6)], 0.0).unwrap();
     assert_eq!((with.samples, with.failed), (3, 1));
     assert_eq!(with.figures, without.figures);
     assert!(with.first_error.unwrap().contains("not steady after 7"));
-    let too_few = robust::summarise(&[e(0.4), bad]).unwrap_err().to_string();
+    let too_few = robust::summarise(&[e(0.4), bad], 0.0)
+        .unwrap_err()
+        .to_string();
     assert!(too_few.contains("only 1 of 2 samples"), "{too_few}");
+}
+
+/// presets/uncertainty.toml, the README's robust run's uncertainty.
+fn preset_uncertainty() -> robust::Uncertainty {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/uncertainty.toml");
+    uncertainty(&std::fs::read_to_string(path).unwrap())
+}
+
+/// A design on the edge of lift-off: near the default study's optimum (mh 11 g, mv 2 g,
+/// 18.5 kHz, 0.458π).
+fn edge() -> Design {
+    let mut edge = Design::table4();
+    for (k, v) in [
+        ("horizontal_mass", 0.011),
+        ("vertical_mass", 0.002),
+        ("frequency", 18_500.0),
+        ("phase", 0.458 * std::f64::consts::PI),
+    ] {
+        edge.set(k, v).unwrap();
+    }
+    edge
+}
+
+/// The premise of counting lift-off without simulating: on 256 samples around the design on
+/// the edge (half of them lift off), the steady state's least normal force is the simulated
+/// window's, to 2e-5 of the weight, and so is the verdict wherever N_min is farther from 0.
+#[test]
+fn the_steady_verdict_on_lift_off_is_the_simulated_one() {
+    use stickslip::dynamics::steady_min_normal_force;
+    let mut u = preset_uncertainty();
+    u = robust::Uncertainty::sampled(u.keys, 256, 3, robust::Sampling::Random);
+    let (mut lifting, mut compared) = (0, 0);
+    for d in u.designs(&edge()).unwrap() {
+        let (e, steady) = (
+            stickslip::evaluate(&d).unwrap(),
+            steady_min_normal_force(&d),
+        );
+        let weight = (d.robot.main_mass + d.robot.vertical_mass) * d.robot.gravity;
+        let off = (e.min_normal_force - steady).abs() / weight;
+        assert!(off < 2e-5, "{off:e}: {} vs {steady}", e.min_normal_force);
+        if steady.abs() > 2e-5 * weight {
+            assert_eq!(e.separated, steady <= 0.0, "{d:?}");
+            compared += 1;
+        }
+        lifting += usize::from(e.separated);
+    }
+    assert!(
+        compared > 250 && (80..180).contains(&lifting),
+        "{compared}, {lifting}"
+    );
+}
+
+/// The README's robust run selected this design when the probability was counted among its
+/// 32 samples: none of them lifted off, but 1.58 % of 4,000 fresh robots did. Counted on
+/// 4,096 robots' steady states, it is over the 1 % bound, and it is their share.
+#[test]
+fn a_design_clear_on_32_samples_but_not_on_fresh_robots_is_over_the_bound() {
+    let mut d = Design::table4();
+    for (k, v) in [
+        ("horizontal_mass", 0.01367279),
+        ("vertical_mass", 0.00208098),
+        ("frequency", 16983.58),
+        ("phase", 1.352074),
+    ] {
+        d.set(k, v).unwrap();
+    }
+    let u = preset_uncertainty();
+    let r = robust::evaluate(&d, &u).unwrap();
+    let p = r.separation_probability;
+    assert!((0.012..0.025).contains(&p), "{p}");
+    let flags = u.separations(&d).unwrap();
+    assert_eq!(flags.len(), robust::SEPARATION_ROBOTS);
+    assert_eq!(p, flags.iter().sum::<f64>() / flags.len() as f64);
+    let samples = u.designs(&d).unwrap();
+    let simulated = samples.iter().map(|s| stickslip::evaluate(s).unwrap());
+    assert_eq!(simulated.filter(|e| e.separated).count(), 0);
 }
 
 #[test]

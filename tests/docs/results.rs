@@ -346,13 +346,14 @@ struct Checked {
 }
 
 fn checked(r: &Runs, design_of: &str) -> Result<Checked, String> {
-    let (run, fresh) = (
-        format!("check-{design_of}-32"),
-        format!("check-{design_of}-400"),
-    );
+    let (run, fresh) = (format!("check-{design_of}"), format!("fresh-{design_of}"));
     let n = |file: &str, key: &str| r.num(file, key);
+    claim(
+        n(&fresh, "steady_separation_probability")? == n(&fresh, "separation_probability")?,
+        "the fresh robots' steady states lift off where their simulations do",
+    )?;
     Ok(Checked {
-        fresh_samples: n(&fresh, "robust.samples")?,
+        fresh_samples: n(&fresh, "robots")?,
         design: design(r, &run, "design.")?,
         itself: format!(
             "{}, {}, {}",
@@ -361,20 +362,19 @@ fn checked(r: &Runs, design_of: &str) -> Result<Checked, String> {
             newtons(n(&run, "min_normal_force")?)
         ),
         separation_run: n(&run, "robust.separation_probability")?,
-        separation_fresh: n(&fresh, "robust.separation_probability")?,
+        separation_fresh: n(&fresh, "separation_probability")?,
         fresh_speed: format!(
             "{} / {}",
-            sig(n(&fresh, "robust.mean_velocity.p05")? * 1e3, 4),
-            mm_s(n(&fresh, "robust.mean_velocity.mean")?)
+            sig(n(&fresh, "mean_velocity.p05")? * 1e3, 4),
+            mm_s(n(&fresh, "mean_velocity.mean")?)
         ),
-        fresh_power: n(&fresh, "robust.mean_power.mean")?,
+        fresh_power: n(&fresh, "mean_power.mean")?,
     })
 }
 
 fn robust_table(r: &Runs) -> Result<String, String> {
     let (a, b) = (checked(r, "default")?, checked(r, "robust")?);
-    let samples = r.num("check-default-400", "robust.samples")?;
-    let run_samples = r.num("check-default-32", "robust.samples")?;
+    let samples = thousands(r.num("fresh-default", "robots")?);
     Ok([
         "| | nominal optimum | robust optimum |".to_string(),
         "|---|---|---|".into(),
@@ -394,7 +394,7 @@ fn robust_table(r: &Runs) -> Result<String, String> {
             a.itself, b.itself
         ),
         format!(
-            "| separation probability, {run_samples} samples of the run | {} | {} |",
+            "| separation probability of the run (4,096 robots' steady states) | {} | {} |",
             sig(a.separation_run, 2),
             sig(b.separation_run, 2)
         ),
@@ -426,8 +426,8 @@ fn robust_notes(r: &Runs) -> Result<String, String> {
         "the nominal optimum leaves the ground on many robots",
     )?;
     claim(
-        lifting_robust < lifting / 4.0 && b.separation_run == 0.0,
-        "the robust optimum stays down on nearly all robots, and on all of the run's",
+        b.separation_run <= 0.01 && lifting_robust < lifting / 4.0,
+        "the robust optimum keeps the run's bound and stays down on nearly all robots",
     )?;
     claim(
         more_power > 0.0,
@@ -436,17 +436,18 @@ fn robust_notes(r: &Runs) -> Result<String, String> {
     Ok(wrap(
         "",
         &format!(
-        "The nominal optimum rides the edge of lift-off and leaves the ground on {lifting:.0} of \
-         the {robots} fresh robots; the robust one keeps its speed, stays down on {:.0} of them, \
-         and pays {} more friction power. Its {lifting_robust:.0} separating robots, against \
-         none of the 32 in the run, are what a bound of 1 % estimated from 32 samples gives: for \
-         a tail that thin, use more samples or a margin on a quantile \
-         (`'min_normal_force.p05>=0.02N'`). The robust run costs {} simulations a design; its \
-         time is on [robust.md](robust.md#cost).",
-        robots - lifting_robust,
-        percent(more_power, 0),
-        r.num("robust", "runs_per_evaluation")?,
-    ),
+            "The nominal optimum rides the edge of lift-off and leaves the ground on {lifting:.0} \
+             of the {} fresh robots (plain Monte Carlo, seed 2, each simulated); the robust one \
+             lifts off on {lifting_robust:.0} of them ({}), against the {} of its run's 4,096 \
+             robots, and pays {} more friction power. On every fresh robot the steady state's \
+             verdict is the simulation's. The robust run costs {} simulations a design; its \
+             time is on [robust.md](robust.md#cost).",
+            thousands(robots),
+            percent(b.separation_fresh, 2),
+            percent(b.separation_run, 2),
+            percent(more_power, 0),
+            r.num("robust", "runs_per_evaluation")?,
+        ),
     ))
 }
 
@@ -580,7 +581,9 @@ fn sampling_notes(r: &Runs) -> Result<String, String> {
              Latin-hypercube ones to {}. Warm samples do not pay either: on the nominal \
              optimum a sample settles in {} periods from its own steady guess, {} from the \
              nominal design's steady state, and {} from its guess corrected by the nominal \
-             guess's error.",
+             guess's error. The separation probability a study counts, the steady states of \
+             4,096 Sobol' robots, is off by {} on the nominal optimum, against {} from 32 \
+             simulated Sobol' samples.",
             n("replications")?,
             thousands(n("reference_samples")?),
             percent(at(&optimum, "sobol", 16)?[1], 2),
@@ -588,6 +591,8 @@ fn sampling_notes(r: &Runs) -> Result<String, String> {
             sig(cold, 3),
             sig(warm_periods, 3),
             sig(corrected, 3),
+            sig(n("designs.1.steady_separation.separation_probability")?, 2),
+            sig(at(&optimum, "sobol", 32)?[3], 2),
         ),
     ))
 }

@@ -1,7 +1,9 @@
 //! How well each sampling scheme estimates a design's robust figures for its number of samples:
 //! the root-mean-square error, over independent seeds, of the mean, p05 and p95 of v̄ and of the
-//! separation probability, against a 40,000-robot brute force; and what a warm start from the
-//! nominal design's steady state saves each sample in settling periods.
+//! separation probability, against a 40,000-robot brute force; the same error of the
+//! separation probability a robust study counts (the steady state on
+//! [`robust::SEPARATION_ROBOTS`] Sobol' points, over the same seeds); and what a warm start from
+//! the nominal design's steady state saves each sample in settling periods.
 //!
 //! ```sh
 //! cargo run --release -p stickslip-design --example sampling -- \
@@ -112,8 +114,19 @@ fn study(name: &str, design: &Design, u: &Uncertainty) -> Result<Value, String> 
             rows.push(errors(sampling, n, &estimates, &reference));
         }
     }
+    let steady: Vec<f64> = (1..=REPLICATIONS)
+        .map(|seed| with(u, 2, seed, Sampling::Sobol).separation_probability(design))
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    let steady_error = steady
+        .iter()
+        .map(|p| (p - reference.separation).powi(2))
+        .sum::<f64>()
+        / REPLICATIONS as f64;
     Ok(json!({
         "design": name,
+        "steady_separation": {"robots": robust::SEPARATION_ROBOTS,
+            "separation_probability": steady_error.sqrt()},
         "reference": {"mean_velocity.mean": reference.mean, "mean_velocity.p05": reference.p05,
             "mean_velocity.p95": reference.p95, "separation_probability": reference.separation},
         "errors": rows,

@@ -368,7 +368,10 @@ impl Warm {
             .zip(self.samples.par_iter_mut())
             .map(|(d, state)| evaluate_warm(d, state))
             .collect();
-        let band = robust::summarise(&results).map_err(|e| format!("robust figures: {e}"))?;
+        let separation = (u.separation_probability(design))
+            .map_err(|e| format!("robust figures: {}", RobustError::Samples(e)))?;
+        let band =
+            robust::summarise(&results, separation).map_err(|e| format!("robust figures: {e}"))?;
         Ok((e, Some(RowBand::of(&band))))
     }
 }

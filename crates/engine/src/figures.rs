@@ -159,7 +159,7 @@ pub const FIGURES: &[Figure] = &[
         alias: "lift_off",
         label: "lift-off",
         quantity: Quantity::Number,
-        doc: "1 when the body lifts off (N_min <= 0), else 0; its mean over samples is separation_probability",
+        doc: "1 when the body lifts off (N_min <= 0), else 0; its mean over a robust study's 4096 separation robots (steady state) is separation_probability",
         read: |e| if e.separated { 1.0 } else { 0.0 },
     },
     Figure {

@@ -5,7 +5,10 @@
 //! a Latin hypercube unless the section asks for another [`Sampling`]), mapped through each key's distribution; a `relative` key is
 //! centred on the design's own value, so it follows the design in a study. The samples are
 //! evaluated in parallel and collected in order, so the statistics are bit-identical for any
-//! thread count. A sample whose evaluation fails is counted and reported, never averaged.
+//! thread count. A sample whose evaluation fails is counted and reported, never averaged. The
+//! separation probability is counted apart, on [`SEPARATION_ROBOTS`] robots whose steady-state
+//! lift-off needs no simulation (N reads the exactly known vertical oscillator alone), so that a
+//! bound of 1 % is resolved rather than read as "none of 32 samples".
 //!
 //! A study wires it in per design: `robust::evaluate(&design, &uncertainty)` gives
 //! [`RobustFigures`], whose [`RobustFigures::statistic`] reads `mean_velocity.p05` and friends.
@@ -15,6 +18,7 @@ pub mod section;
 
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
+use stickslip_engine::dynamics::steady_min_normal_force;
 use stickslip_engine::figures::{Fig, Figure};
 use stickslip_engine::metrics::EvalError;
 use stickslip_engine::model::preset::PresetError;
@@ -29,6 +33,14 @@ pub const DEFAULT_SAMPLES: usize = 32;
 pub const SAMPLES_RANGE: (usize, usize) = (2, 4096);
 /// Default seed of the samples.
 pub const DEFAULT_SEED: u64 = 1;
+
+/// Robots the separation probability is counted on: scrambled Sobol' points of the
+/// uncertainty, each judged by the steady state's least normal force without simulating
+/// ([`steady_min_normal_force`]: N reads the vertical oscillator alone, whose periodic response
+/// is exact). Counting among the 32 simulated samples, a bound of 1 % meant "none of 32 lifts
+/// off", which the optimiser met with designs that lifted off on 1.6–2 % of fresh robots; 4096
+/// points resolve 1 % to about a tenth of itself, at well under a millisecond a design.
+pub const SEPARATION_ROBOTS: usize = 4096;
 
 /// The figures summarised.
 pub const ROBUST_FIGURES: [Fig; 4] = [
@@ -74,11 +86,11 @@ pub struct Uncertain {
 }
 
 impl Uncertain {
-    /// The key's value at the unit-interval sample `u`, around the design `base`.
-    fn value(&self, base: &Design, u: f64) -> Result<f64, SampleError> {
+    /// How the key's value follows a unit-interval sample, around the design `base`.
+    fn mapping(&self, base: &Design) -> Result<Mapping, SampleError> {
         let s = self.spec;
         let (mean, sd) = match self.distribution {
-            Distribution::Uniform { lo, hi } => return Ok(lo + (hi - lo) * u),
+            Distribution::Uniform { lo, hi } => return Ok(Mapping::Uniform { lo, hi }),
             Distribution::Normal { mean, sd } => (mean, sd),
             Distribution::Relative { share } => {
                 let v = s
@@ -88,14 +100,54 @@ impl Uncertain {
             }
         };
         if sd == 0.0 {
-            return Ok(mean);
+            return Ok(Mapping::Fixed(mean));
         }
         let (a, b) = (
             sample::normal_cdf((s.min - mean) / sd),
             sample::normal_cdf((s.max - mean) / sd),
         );
-        let x = mean + sd * sample::normal_quantile(a + (b - a) * u);
-        Ok(x.clamp(s.min, s.max))
+        Ok(Mapping::Normal {
+            mean,
+            sd,
+            cdf: (a, b),
+            range: (s.min, s.max),
+        })
+    }
+}
+
+/// A key's value as a function of a unit-interval sample around one design: the
+/// distribution's inverse CDF, its truncation worked out once for all the design's robots.
+#[derive(Clone, Copy, Debug)]
+enum Mapping {
+    Uniform {
+        lo: f64,
+        hi: f64,
+    },
+    Fixed(f64),
+    /// A normal truncated to `range`: Φ⁻¹ between the CDF's values `cdf` at the range's ends.
+    Normal {
+        mean: f64,
+        sd: f64,
+        cdf: (f64, f64),
+        range: (f64, f64),
+    },
+}
+
+impl Mapping {
+    fn at(&self, u: f64) -> f64 {
+        match *self {
+            Mapping::Uniform { lo, hi } => lo + (hi - lo) * u,
+            Mapping::Fixed(v) => v,
+            Mapping::Normal {
+                mean,
+                sd,
+                cdf: (a, b),
+                range: (min, max),
+            } => {
+                let x = mean + sd * sample::normal_quantile(a + (b - a) * u);
+                x.clamp(min, max)
+            }
+        }
     }
 }
 
@@ -113,6 +165,8 @@ pub struct Uncertainty {
     /// The file (or preset) it was read from, for errors; empty when made in code.
     pub source_name: String,
     unit: Vec<Vec<f64>>,
+    /// The [`SEPARATION_ROBOTS`] points the separation probability is counted on.
+    separation_unit: Vec<Vec<f64>>,
 }
 
 impl Uncertainty {
@@ -124,6 +178,7 @@ impl Uncertainty {
     /// The uncertainty of `keys`, its samples drawn once, by `sampling`, for every design.
     pub fn sampled(keys: Vec<Uncertain>, samples: usize, seed: u64, sampling: Sampling) -> Self {
         let unit = sampling.points(samples, keys.len(), seed);
+        let separation_unit = Sampling::Sobol.points(SEPARATION_ROBOTS, keys.len(), seed);
         Uncertainty {
             keys,
             samples,
@@ -131,6 +186,7 @@ impl Uncertainty {
             sampling,
             source_name: String::new(),
             unit,
+            separation_unit,
         }
     }
 
@@ -157,18 +213,52 @@ impl Uncertainty {
 
     /// The sampled robots around `base`, in sample order.
     pub fn designs(&self, base: &Design) -> Result<Vec<Design>, SampleError> {
-        self.unit
+        let mappings = self.mappings(base)?;
+        (self.unit.iter())
+            .map(|row| self.robot(base, &mappings, row))
+            .collect()
+    }
+
+    /// How each key's value follows its sample around `base`.
+    fn mappings(&self, base: &Design) -> Result<Vec<Mapping>, SampleError> {
+        self.keys.iter().map(|k| k.mapping(base)).collect()
+    }
+
+    /// The robot around `base` at a point `row` of the unit cube.
+    fn robot(
+        &self,
+        base: &Design,
+        mappings: &[Mapping],
+        row: &[f64],
+    ) -> Result<Design, SampleError> {
+        let mut d = *base;
+        for ((key, mapping), &u) in self.keys.iter().zip(mappings).zip(row) {
+            key.spec.set(&mut d, mapping.at(u))?;
+        }
+        d.check_consistency().map_err(SampleError::Inconsistent)?;
+        Ok(d)
+    }
+
+    /// Whether each of the [`SEPARATION_ROBOTS`] robots around `base` lifts off in the steady
+    /// state (1) or not (0), as the `separated` figure reads: their mean is the separation
+    /// probability.
+    pub fn separations(&self, base: &Design) -> Result<Vec<f64>, SampleError> {
+        let mappings = self.mappings(base)?;
+        self.separation_unit
             .iter()
             .map(|row| {
-                let mut d = *base;
-                for (key, &u) in self.keys.iter().zip(row) {
-                    let v = key.value(base, u)?;
-                    key.spec.set(&mut d, v)?;
-                }
-                d.check_consistency().map_err(SampleError::Inconsistent)?;
-                Ok(d)
+                let robot = self.robot(base, &mappings, row)?;
+                let lifts = steady_min_normal_force(&robot) <= 0.0;
+                Ok(if lifts { 1.0 } else { 0.0 })
             })
             .collect()
+    }
+
+    /// The share of the [`SEPARATION_ROBOTS`] robots around `base` that lift off in the steady
+    /// state.
+    pub fn separation_probability(&self, base: &Design) -> Result<f64, SampleError> {
+        let lifting: f64 = self.separations(base)?.iter().sum();
+        Ok(lifting / SEPARATION_ROBOTS as f64)
     }
 }
 
@@ -234,7 +324,7 @@ pub struct RobustFigures {
     pub first_error: Option<String>,
     /// Statistics of each of [`ROBUST_FIGURES`], over the samples that evaluated.
     pub figures: Vec<(&'static Figure, Stats)>,
-    /// Share of the evaluated samples that lift off (N_min ≤ 0).
+    /// Share of the [`SEPARATION_ROBOTS`] robots that lift off in the steady state (N_min ≤ 0).
     pub separation_probability: f64,
 }
 
@@ -304,12 +394,14 @@ pub fn evaluate(design: &Design, uncertainty: &Uncertainty) -> Result<RobustFigu
         .par_iter()
         .map(stickslip_engine::metrics::evaluate)
         .collect();
-    summarise(&results)
+    summarise(&results, uncertainty.separation_probability(design)?)
 }
 
-/// The statistics of evaluated samples, in sample order (so the sums are the same every run).
+/// The statistics of evaluated samples, in sample order (so the sums are the same every run),
+/// beside the separation probability ([`Uncertainty::separation_probability`]).
 pub fn summarise(
     results: &[Result<stickslip_engine::Evaluation, EvalError>],
+    separation_probability: f64,
 ) -> Result<RobustFigures, RobustError> {
     let ok: Vec<&stickslip_engine::Evaluation> =
         results.iter().filter_map(|r| r.as_ref().ok()).collect();
@@ -332,13 +424,12 @@ pub fn summarise(
             (f, Stats::of(&values))
         })
         .collect();
-    let separated = ok.iter().filter(|e| e.separated).count();
     Ok(RobustFigures {
         samples: results.len(),
         failed: results.len() - ok.len(),
         first_error,
         figures,
-        separation_probability: separated as f64 / ok.len() as f64,
+        separation_probability,
     })
 }
 
@@ -384,7 +475,7 @@ pub fn describe(u: &Uncertainty) -> Value {
 /// Text lines for `simulate`: each figure's mean ± sd and p05–p95 in its display unit.
 pub fn to_text(r: &RobustFigures) -> String {
     let mut text = format!(
-        "robust              {} samples ({} failed), separation probability {:.4}\n",
+        "robust              {} samples ({} failed), separation probability {:.4} (steady state, {SEPARATION_ROBOTS} robots)\n",
         r.samples, r.failed, r.separation_probability
     );
     for (f, s) in &r.figures {

@@ -88,8 +88,9 @@ pub enum Sense {
 /// The statistics a robust study may name, as in [`crate::robust::Stats::get`].
 pub const STATISTICS: [&str; 4] = ["mean", "sd", "p05", "p95"];
 
-/// The name of the probability of lifting off over the samples: the mean of the `separated`
-/// figure (1 when N_min ≤ 0).
+/// The name of the probability of lifting off: the mean of the `separated` figure (1 when
+/// N_min ≤ 0) over the uncertainty's separation robots' steady states
+/// ([`crate::robust::Uncertainty::separations`]).
 pub const SEPARATION_PROBABILITY: &str = "separation_probability";
 
 /// What an objective or constraint reads: a figure of the design itself (`mean_velocity`), or

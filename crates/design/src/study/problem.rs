@@ -14,6 +14,7 @@
 use super::evaluator::{Evaluated, Evaluator, InProcess};
 use super::{Measure, Sense, Study, StudyError};
 use crate::robust::{Stats, Uncertainty};
+use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
 use stickslip_engine::dynamics::CancelFlag;
 use stickslip_engine::figures::Fig;
@@ -233,18 +234,42 @@ impl StudyProblem {
             });
         }
         let mut results = results.chunks(per);
+        type Separations = Result<Option<Vec<f64>>, String>;
+        let separations: Vec<Separations> = planned
+            .par_iter()
+            .map(|runs| self.separations(runs))
+            .collect();
         let mut failures = self.failures.lock().unwrap_or_else(|e| e.into_inner());
-        let mut outcome = |runs: &Result<Vec<Design>, String>| {
-            let outcome = match runs {
-                Ok(runs) => self.outcome(&runs[0], results.next().expect("counted above")),
-                Err(why) => Err(why.clone()),
+        let mut outcome = |(runs, separations): (&Result<Vec<Design>, String>, &Separations)| {
+            let outcome = match (runs, separations) {
+                (Ok(runs), Ok(separations)) => {
+                    let separations = separations.as_deref();
+                    let results = results.next().expect("counted above");
+                    self.outcome(&runs[0], results, separations)
+                }
+                (Err(why), _) | (_, Err(why)) => Err(why.clone()),
             };
             outcome.unwrap_or_else(|why| {
                 failures.add(&why);
                 self.failed()
             })
         };
-        Ok(planned.iter().map(&mut outcome).collect())
+        Ok(planned.iter().zip(&separations).map(&mut outcome).collect())
+    }
+
+    /// Whether each robot of the uncertainty's separation set lifts off around the design of
+    /// `runs` ([`Uncertainty::separations`]), when the study reads a statistic of `separated`
+    /// (`separation_probability`); `None` when it reads none, which then costs nothing.
+    fn separations(&self, runs: &Result<Vec<Design>, String>) -> Result<Option<Vec<f64>>, String> {
+        let (Some(u), Ok(runs)) = (&self.uncertainty, runs) else {
+            return Ok(None);
+        };
+        let separation = |m: &Measure| m.is_robust() && m.figure.id == Fig::Separated;
+        if !self.columns.iter().any(separation) {
+            return Ok(None);
+        }
+        let flags = u.separations(&runs[0]).map_err(|e| e.to_string())?;
+        Ok(Some(flags))
     }
 
     /// Why evaluations failed so far, most common first, with how many did.
@@ -267,7 +292,12 @@ impl StudyProblem {
     /// an unsettled run and a non-finite figure are failures, in the design or any sample: a
     /// statistic over the samples that ran would hide the ones that did not.
     /// `Err` says why the design failed.
-    fn outcome(&self, design: &Design, results: &[Evaluated]) -> Result<Outcome, String> {
+    fn outcome(
+        &self,
+        design: &Design,
+        results: &[Evaluated],
+        separations: Option<&[f64]>,
+    ) -> Result<Outcome, String> {
         let runs: Vec<&Evaluation> = results
             .iter()
             .enumerate()
@@ -277,7 +307,7 @@ impl StudyProblem {
             })
             .collect::<Result<_, _>>()?;
         let (nominal, samples) = runs.split_first().ok_or("no evaluation")?;
-        let value = |m: &Measure| measured(m, nominal, samples);
+        let value = |m: &Measure| measured(m, nominal, samples, separations);
         let objectives = (self.study.objectives.iter())
             .map(|o| minimised(o.sense, &o.measure, value(&o.measure)))
             .collect();
@@ -316,12 +346,24 @@ impl StudyProblem {
 }
 
 /// A measure's value: the figure of the design itself, or its statistic over the samples (NaN
-/// without samples).
-fn measured(m: &Measure, nominal: &Evaluation, samples: &[&Evaluation]) -> f64 {
-    match m.statistic {
-        None => m.figure.of(nominal),
-        Some(_) if samples.len() < 2 => f64::NAN,
-        Some(s) => {
+/// without samples); a statistic of `separated` is over the separation robots' steady states
+/// (`separation_probability` their mean, the share that lifts off).
+fn measured(
+    m: &Measure,
+    nominal: &Evaluation,
+    samples: &[&Evaluation],
+    separations: Option<&[f64]>,
+) -> f64 {
+    match (m.statistic, separations) {
+        (Some("mean"), Some(flags)) if m.figure.id == Fig::Separated => {
+            flags.iter().sum::<f64>() / flags.len() as f64
+        }
+        (Some(s), Some(flags)) if m.figure.id == Fig::Separated => {
+            Stats::of(flags).get(s).unwrap_or(f64::NAN)
+        }
+        (None, _) => m.figure.of(nominal),
+        (Some(_), _) if samples.len() < 2 => f64::NAN,
+        (Some(s), _) => {
             let values: Vec<f64> = samples.iter().map(|e| m.figure.of(e)).collect();
             Stats::of(&values).get(s).unwrap_or(f64::NAN)
         }
@@ -631,7 +673,7 @@ mod tests {
             let p = StudyProblem::formulated(Design::table4(), formulation);
             let design = p.design(&TABLE4).unwrap();
             let err: Evaluated = Err("any failure of the engine".into());
-            let why = p.outcome(&design, &[err]).unwrap_err();
+            let why = p.outcome(&design, &[err], None).unwrap_err();
             assert_eq!(why, "any failure of the engine");
             assert_failed(&p, &p.failed());
             assert!(

@@ -286,7 +286,11 @@ pub fn robust_figures(
     if cancel.load(Ordering::Relaxed) {
         return None;
     }
-    Some(stickslip_design::robust::summarise(&results).map_err(|e| e.to_string()))
+    let separation = match uncertainty.separation_probability(design) {
+        Ok(p) => p,
+        Err(e) => return Some(Err(RobustError::Samples(e).to_string())),
+    };
+    Some(stickslip_design::robust::summarise(&results, separation).map_err(|e| e.to_string()))
 }
 
 /// Settings of the explorer's optimizer.
