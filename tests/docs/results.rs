@@ -436,12 +436,13 @@ fn robust_notes(r: &Runs) -> Result<String, String> {
     Ok(wrap(
         "",
         &format!(
-            "The nominal optimum rides the edge of lift-off and leaves the ground on {lifting:.0} \
-             of the {} fresh robots (plain Monte Carlo, seed 2, each simulated); the robust one \
+            "The nominal optimum rides the edge of lift-off and leaves the ground on {} of the \
+             {} fresh robots (plain Monte Carlo, seed 2, each simulated); the robust one \
              lifts off on {lifting_robust:.0} of them ({}), against the {} of its run's 4,096 \
              robots, and pays {} more friction power. On every fresh robot the steady state's \
              verdict is the simulation's. The robust run costs {} simulations a design; its \
              time is on [robust.md](robust.md#cost).",
+            thousands(lifting),
             thousands(robots),
             percent(b.separation_fresh, 2),
             percent(b.separation_run, 2),

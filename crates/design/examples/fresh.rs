@@ -15,6 +15,7 @@ use serde_json::json;
 use std::path::Path;
 use stickslip_design::robust::{self, Sampling, Stats, Uncertainty};
 use stickslip_engine::dynamics::steady_min_normal_force;
+use stickslip_engine::figures::Fig;
 use stickslip_engine::metrics::{evaluate, Evaluation};
 use stickslip_engine::model::preset;
 
@@ -50,18 +51,23 @@ fn run() -> Result<(), String> {
         .iter()
         .filter(|d| steady_min_normal_force(d) <= 0.0)
         .count();
-    let stats = |f: &dyn Fn(&Evaluation) -> f64| Stats::of(&runs.iter().map(f).collect::<Vec<_>>());
-    let out = json!({
+    let stats = |f: Fig| {
+        let f = f.figure();
+        json!(Stats::of(&runs.iter().map(|e| f.of(e)).collect::<Vec<_>>()))
+    };
+    let design_share = u.separation_probability(&design);
+    let mut out = json!({
         "robots": robots,
         "seed": seed,
         "sampling": Sampling::Random.name(),
-        "separated": separated,
+        "lifting_robots": separated,
         "separation_probability": share(separated),
         "steady_separation_probability": share(steady),
-        "mean_velocity": stats(&|e| e.mean_velocity),
-        "mean_power": stats(&|e| e.mean_power),
-        "design_separation_probability": u.separation_probability(&design).map_err(|e| e.to_string())?,
+        "design_separation_probability": design_share.map_err(|e| e.to_string())?,
     });
+    for f in [Fig::MeanVelocity, Fig::MeanPower] {
+        out[f.key()] = stats(f);
+    }
     println!(
         "{}",
         serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?
