@@ -317,9 +317,11 @@ fn benches(c: &mut Criterion) {
 }
 
 /// Profiling mode, for instruction counts under callgrind (repeatable on a loaded machine):
-/// `SIMULATION_PROFILE=table4|heavy|box [SIMULATION_COUNT=n] valgrind --tool=callgrind
-/// target/release/deps/simulation-*` evaluates `n` times (the box: the first `n` of the 400
-/// seeded box designs of the accuracy test) and prints the mean settling periods.
+/// `SIMULATION_PROFILE=table4|heavy|box [SIMULATION_COUNT=n] [SIMULATION_SHAPE=sawtooth|
+/// trapezoid|fourier] valgrind --tool=callgrind target/release/deps/simulation-*` evaluates
+/// `n` times (the box: the first `n` of the 400 seeded box designs of the accuracy test; with
+/// a shape, the waveform table's drive on the horizontal stack) and prints the mean settling
+/// periods.
 fn profile(which: &str) {
     let count: usize = std::env::var("SIMULATION_COUNT")
         .ok()
@@ -333,6 +335,24 @@ fn profile(which: &str) {
             vec![paper_box(400, 1)[one[4..].parse::<usize>().unwrap()]]
         }
         other => panic!("SIMULATION_PROFILE={other}: expected table4, heavy or box"),
+    };
+    let designs: Vec<Design> = match std::env::var("SIMULATION_SHAPE").as_deref() {
+        Ok("sawtooth") => designs
+            .iter()
+            .map(|d| with_waveform(*d, Shape::Sawtooth))
+            .collect(),
+        Ok("trapezoid") => designs
+            .iter()
+            .map(|d| with_waveform(*d, Shape::Trapezoid))
+            .collect(),
+        Ok("fourier") => designs
+            .iter()
+            .map(|d| with_waveform(*d, Shape::Fourier))
+            .collect(),
+        Ok("sine") | Err(_) => designs,
+        Ok(other) => {
+            panic!("SIMULATION_SHAPE={other}: expected sine, sawtooth, trapezoid or fourier")
+        }
     };
     let method = match std::env::var("SIMULATION_SETTLE").as_deref() {
         Ok("plain") => Settle::Plain,
