@@ -490,15 +490,20 @@ pub enum EvalError {
 pub const WINDOW_MIN_STEPS: u64 = 64;
 
 /// Steps per period of the measurement window: [`WINDOW_MIN_STEPS`], and for a drive with
-/// corners at least [`WINDOW_STEPS_PER_RING`] per cycle of the faster stack mode. Its corners
-/// ring both stacks at their own frequencies, a few grid steps a cycle on the settling grid,
-/// where N_min and the powers need more samples than a smooth forced motion.
+/// corners at least [`WINDOW_STEPS_PER_RING`] per cycle of the modes its corners ring, a few
+/// grid steps a cycle on the settling grid, where N_min and the powers need more samples than
+/// a smooth forced motion. A horizontal corner rings the horizontal modes alone (the vertical
+/// motion does not see them: N stays smooth); a vertical corner rings the vertical stack, and
+/// through N the friction at M, so the horizontal modes too. (Both stacks' rule gave a
+/// horizontal sawtooth on Table 4 252 window steps where its ring needs 141: 3.6 % of the
+/// sawtooth's instructions, 11 % of a trapezoid's.)
 fn window_steps<const D: usize>(sys: &System<D>) -> u64 {
-    if !sys.drive.has_corners() {
-        return WINDOW_MIN_STEPS;
-    }
-    let fastest = sys.omega_vertical.max(sys.omega_horizontal);
-    let ring = (WINDOW_STEPS_PER_RING * fastest / sys.omega).ceil();
+    let ringing = match sys.drive.corner_channels() {
+        [_, true] => sys.omega_vertical.max(sys.omega_horizontal),
+        [true, false] => sys.omega_horizontal,
+        [false, false] => return WINDOW_MIN_STEPS,
+    };
+    let ring = (WINDOW_STEPS_PER_RING * ringing / sys.omega).ceil();
     WINDOW_MIN_STEPS.max(ring.min(1e6) as u64)
 }
 
@@ -832,6 +837,25 @@ mod tests {
             let message = check_answer(&answer, &design).unwrap_err();
             assert!(message.starts_with(&format!("`{figure}`")), "{message}");
         }
+    }
+
+    /// A corner on the horizontal stack alone rings the horizontal modes, not the vertical
+    /// stack: the window gets 8 steps per cycle of the fastest horizontal mode (141 on Table
+    /// 4, not the vertical stack's 252); a corner on the vertical stack gets its rule.
+    #[test]
+    fn the_window_steps_follow_the_stacks_the_corners_ring() {
+        use crate::model::Shape;
+        let mut d = Design::table4();
+        d.drive.horizontal_wave.shape = Some(Shape::Sawtooth);
+        d.drive.horizontal_wave.rise = Some(0.9);
+        let sys = System::<11>::new(&d);
+        let per_cycle = |omega: f64| (8.0 * omega / sys.omega).ceil() as u64;
+        assert_eq!(window_steps(&sys), per_cycle(sys.omega_horizontal));
+        assert_eq!(evaluate(&d).unwrap().steps_per_period, 141);
+        d.drive.vertical_wave = d.drive.horizontal_wave;
+        let both = System::<11>::new(&d);
+        assert_eq!(window_steps(&both), per_cycle(both.omega_vertical));
+        assert_eq!(evaluate(&d).unwrap().steps_per_period, 252);
     }
 
     /// The probe reads what the dense functionals read, to the bit, on box designs and states

@@ -210,6 +210,13 @@ impl DrivePlan {
         !self.corners.is_empty()
     }
 
+    /// Whether the horizontal and the vertical channel have corners.
+    pub fn corner_channels(&self) -> [bool; 2] {
+        self.forms
+            .each_ref()
+            .map(|form| matches!(form, Form::Ramp(_, corners) if !corners.is_empty()))
+    }
+
     /// Gives the ramps' slope entries their scale: a slope is per unit of time.
     pub fn scale_slopes<const D: usize>(&self, scale: &mut State<D>, time_unit: f64) {
         for &slot in &self.ramps {
