@@ -144,32 +144,31 @@ fn fourier(coefficients: &[(f64, f64)]) -> Unit {
         coefficients: &coefficients[..highest],
     };
     let samples = SAMPLES_PER_HARMONIC * highest;
+    // The samples' derivatives, shared by the four extremes (one `sin_cos` a sample).
+    let sampled: Vec<(f64, [f64; ORDERS])> = (0..samples)
+        .map(|k| 2.0 * PI * k as f64 / samples as f64)
+        .map(|theta| (theta, series.derivatives(theta)))
+        .collect();
     let extreme = |order: usize, sign: f64| -> f64 {
-        let at = |theta: f64| sign * series.derivative(order, theta);
-        let (mut best, mut top) = (0.0, f64::NEG_INFINITY);
-        for k in 0..samples {
-            let theta = 2.0 * PI * k as f64 / samples as f64;
-            let v = at(theta);
-            if v > top {
-                (best, top) = (theta, v);
+        let (mut best, mut top) = (sampled[0], f64::NEG_INFINITY);
+        for &(theta, d) in &sampled {
+            if sign * d[order] > top {
+                (best, top) = ((theta, d), sign * d[order]);
             }
         }
-        let mut theta = best;
+        let (mut theta, mut d) = best;
         for _ in 0..8 {
-            let (d1, d2) = (
-                series.derivative(order + 1, theta),
-                series.derivative(order + 2, theta),
-            );
+            let (d1, d2) = (d[order + 1], d[order + 2]);
             if d2 == 0.0 {
                 break;
             }
             let next = theta - d1 / d2;
-            if (next - best).abs() > 2.0 * PI / samples as f64 {
+            if (next - best.0).abs() > 2.0 * PI / samples as f64 {
                 break;
             }
-            theta = next;
+            (theta, d) = (next, series.derivatives(next));
         }
-        sign * at(best).max(at(theta))
+        sign * (sign * best.1[order]).max(sign * d[order])
     };
     Unit {
         peak_slope: extreme(1, 1.0).max(-extreme(1, -1.0)),
@@ -190,27 +189,29 @@ struct Series<'a> {
 }
 
 impl Series<'_> {
-    /// The `order`-th derivative of the series at θ, its harmonics turned from `(cos θ, sin θ)`
-    /// by products (one `sin_cos` a call).
-    fn derivative(&self, order: usize, theta: f64) -> f64 {
+    /// The derivatives of orders 0 to 3 of the series at θ, its harmonics turned from
+    /// `(cos θ, sin θ)` by products (one `sin_cos` a call, shared by the orders).
+    fn derivatives(&self, theta: f64) -> [f64; ORDERS] {
         let (s1, c1) = theta.sin_cos();
         let (mut c, mut s) = (c1, s1);
-        let mut total = 0.0;
+        let mut total = [0.0; ORDERS];
         for (k, (a, b)) in self.coefficients.iter().enumerate() {
             let n = (k + 1) as f64;
             // d^order/dθ^order of a·cos nθ + b·sin nθ: the pair turned by order quarter turns.
-            let turned = match order % 4 {
-                0 => a * c + b * s,
-                1 => b * c - a * s,
-                2 => -(a * c + b * s),
-                _ => -(b * c - a * s),
-            };
-            total += turned * n.powi(order as i32);
+            let (even, odd) = (a * c + b * s, b * c - a * s);
+            let turned = [even, odd, -even, -odd];
+            for (order, (t, v)) in total.iter_mut().zip(turned).enumerate() {
+                *t += v * n.powi(order as i32);
+            }
             (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
         }
         total
     }
 }
+
+/// Orders of a Fourier series' derivatives the extremes need: the value's and the slope's, and
+/// the two after each for Newton's method.
+const ORDERS: usize = 4;
 
 #[cfg(test)]
 mod tests {
