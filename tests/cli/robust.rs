@@ -183,16 +183,9 @@ fn the_optimum_on_the_edge_of_lift_off_separates_under_uncertainty() {
     let u = uncertainty(&format!(
         "{MU_UNIFORM}voltage_coefficient = {{ relative = 0.05 }}\nvertical_mass = {{ relative = 0.05 }}\nsamples = 128\n"
     ));
-    let mut edge = Design::table4();
-    for (k, v) in [
-        ("horizontal_mass", 0.011),
-        ("vertical_mass", 0.002),
-        ("frequency", 18_500.0),
-        ("phase", 0.458 * std::f64::consts::PI),
-    ] {
-        edge.set(k, v).unwrap();
-    }
-    let p = robust::evaluate(&edge, &u).unwrap().separation_probability;
+    let p = robust::evaluate(&edge(), &u)
+        .unwrap()
+        .separation_probability;
     assert!((0.3..0.6).contains(&p), "{p}");
     let r = robust::evaluate(&Design::table4(), &u).unwrap();
     assert_eq!(r.separation_probability, 0.0);
